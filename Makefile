@@ -1,0 +1,97 @@
+# flexrig - plain, non-recursive Makefile.  Objects go under build/.
+#   make          build flexrigd and flexrig
+#   make check    every test (installs missing Debian packages first)
+#   make demo     the paper's experiment
+#   make bench    benchmarks (not tests)
+#   V=1           show the commands; CI=1 adds -Werror; SANITIZE=1 ASan+UBSan
+
+CC      ?= cc
+CFLAGS  ?= -O2 -g
+WARN    := -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
+           -Wpointer-arith -Wformat=2 -Wno-unused-parameter
+ifneq ($(CI),)
+WARN    += -Werror
+endif
+ifneq ($(SANITIZE),)
+CFLAGS  += -fsanitize=address,undefined -fno-omit-frame-pointer
+LDFLAGS += -fsanitize=address,undefined
+endif
+CPPFLAGS += -I. -D_GNU_SOURCE -MMD -MP
+LDLIBS  := -lyaml -ljansson -lgsl -lgslcblas -lm -lpthread
+B       := build
+PREFIX  ?= /usr/local
+
+ifeq ($(V),)
+Q = @
+E = @printf '  %-6s %s\n'
+else
+Q =
+E = @true
+endif
+
+# The project's library: everything but the two mains and the HAL.
+LIB_SRC := $(wildcard config/*.c model/*.c) \
+           $(filter-out daemon/flexrigd.c daemon/flexrig.c,$(wildcard daemon/*.c))
+LIB_OBJ := $(LIB_SRC:%.c=$(B)/%.o)
+LIB     := $(B)/libflexrig.a
+# HAL backends are linked as objects, not from the archive: hal.c finds
+# them through weak references, which would not pull them out of it.
+HAL_SRC := hal/hal.c hal/sim.c
+HAL_OBJ := $(HAL_SRC:%.c=$(B)/%.o)
+
+UNIT_SRC := $(wildcard tests/unit/*.c)
+UNIT_OBJ := $(UNIT_SRC:%.c=$(B)/%.o)
+BENCH_SRC := $(wildcard tests/bench/*.c)
+BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(B)/bench/%)
+
+DEPS_OK := $(B)/.deps-ok
+
+.PHONY: all check demo bench deps clean
+all: flexrigd flexrig
+
+# Missing Debian packages are installed (as root) or named (otherwise).
+deps: $(DEPS_OK)
+$(DEPS_OK): tools/apt-packages.txt tools/deps.sh
+	$(Q)mkdir -p $(B)
+	$(Q)sh tools/deps.sh
+	$(Q)touch $@
+
+$(B)/%.o: %.c | $(DEPS_OK)
+	$(E) CC $<
+	$(Q)mkdir -p $(dir $@)
+	$(Q)$(CC) $(CPPFLAGS) $(CFLAGS) $(WARN) -c -o $@ $<
+
+$(LIB): $(LIB_OBJ)
+	$(E) AR $@
+	$(Q)rm -f $@ && ar rcs $@ $^
+
+flexrigd: $(B)/daemon/flexrigd.o $(HAL_OBJ) $(LIB)
+	$(E) LD $@
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+flexrig: $(B)/daemon/flexrig.o $(HAL_OBJ) $(LIB)
+	$(E) LD $@
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+$(B)/tests/unit-tests: $(UNIT_OBJ) $(HAL_OBJ) $(LIB)
+	$(E) LD $@
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+$(B)/bench/%: $(B)/tests/bench/%.o $(HAL_OBJ) $(LIB)
+	$(E) LD $@
+	$(Q)mkdir -p $(dir $@)
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+check: all $(B)/tests/unit-tests
+	$(Q)sh tests/run.sh $(B)
+
+demo: all
+	$(Q)sh tools/demo.sh
+
+bench: all $(BENCH_BIN)
+	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
+
+clean:
+	rm -rf $(B) flexrigd flexrig
+
+-include $(shell find $(B) -name '*.d' 2>/dev/null)

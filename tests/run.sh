@@ -1,0 +1,36 @@
+#!/bin/sh
+# run.sh - every test: the unit-test binary, then each tests/cli/*.sh.
+# Prints one line per test and a closing "check: N passed, N failed".
+# Usage: tests/run.sh BUILD_DIR
+B=${1:-build}
+pass=0
+fail=0
+out=$(mktemp)
+trap 'rm -f "$out"' EXIT
+
+"$B/tests/unit-tests" >"$out" 2>&1
+cat "$out"
+p=$(sed -n 's/^unit: \([0-9]*\) passed, \([0-9]*\) failed$/\1/p' "$out")
+f=$(sed -n 's/^unit: \([0-9]*\) passed, \([0-9]*\) failed$/\2/p' "$out")
+if [ -z "$p" ]; then
+	echo "FAIL unit-tests (crashed or did not finish)"
+	fail=$((fail + 1))
+else
+	pass=$((pass + p))
+	fail=$((fail + f))
+fi
+
+for t in tests/cli/*.sh; do
+	[ -e "$t" ] || continue
+	name=$(basename "$t" .sh)
+	if sh "$t" >"$out" 2>&1; then
+		echo "ok   cli/$name"
+		pass=$((pass + 1))
+	else
+		echo "FAIL cli/$name"
+		sed 's/^/    /' "$out"
+		fail=$((fail + 1))
+	fi
+done
+echo "check: $pass passed, $fail failed"
+[ "$fail" -eq 0 ]
