@@ -1,0 +1,206 @@
+/*
+ * cfg.h - the experiment file as a validated, frozen struct.
+ *
+ * config/ turns a YAML experiment file into a `const struct cfg`:
+ * defaults -> parse (libyaml) -> validate -> freeze.  Nothing outside
+ * config/ ever sees YAML; the RT thread sees only the frozen struct.
+ * Every field carries its unit in its name.  docs/config.md lists every key.
+ */
+#ifndef FLEXRIG_CFG_H
+#define FLEXRIG_CFG_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#define CFG_JOINTS 2          /* two links, two hubs, two drives */
+#define CFG_MODES_MAX 4       /* assumed modes per link, at most */
+#define CFG_SEGMENTS_MAX 64   /* points of a `segments` profile */
+#define CFG_PATH_MAX 512
+#define CFG_NAME_MAX 128
+#define CFG_ERR_MAX 512
+
+/* One flexible link with its hub (paper Table 1). */
+struct cfg_link {
+	double length_m;
+	double mass_kg;               /* uniform: rho = mass / length */
+	double flexural_rigidity_Nm2; /* EI */
+	double hub_inertia_kgm2;      /* J_h, reflected to the joint */
+	double gauge_position_m;      /* strain gauge distance from the hub */
+	double thickness_m;           /* for strain = (t/2) * curvature */
+};
+
+/* Volts -> hub torque: tau = gain*V - viscous*w - coulomb*sgn(w) - gain*back_emf*w. */
+struct cfg_drive {
+	double gain_Nm_per_V;
+	double viscous_Nms_per_rad;
+	double coulomb_Nm;
+	double back_emf_Vs_per_rad;
+};
+
+enum cfg_stiffness { CFG_STIFFNESS_CONSISTENT, CFG_STIFFNESS_PAPER };
+enum cfg_damping { CFG_DAMPING_MODAL, CFG_DAMPING_PAPER };
+
+struct cfg_rig {
+	struct cfg_link links[CFG_JOINTS];
+	double hub2_mass_kg;
+	double payload_mass_kg;
+	double payload_inertia_kgm2;
+	struct cfg_drive drive[CFG_JOINTS];
+};
+
+struct cfg_model {
+	int modes_per_link;                 /* 1..4 */
+	enum cfg_stiffness stiffness;
+	enum cfg_damping damping;
+	double damping_ratio;               /* modal damping ratio zeta */
+	int substeps;                       /* RK4 steps per loop period */
+	double pose_theta2_rad;             /* linearisation pose for `flexrig modes` */
+	double coulomb_smoothing_rad_per_s; /* sgn(w) ~ tanh(w / this) */
+};
+
+enum cfg_clock { CFG_CLOCK_VIRTUAL, CFG_CLOCK_REAL };
+
+struct cfg_loop {
+	double period_ms;    /* 1..100 */
+	double duration_s;   /* experiment length */
+	enum cfg_clock clock;
+	int priority;        /* SCHED_FIFO priority, 0 = do not ask */
+	int ring_records;    /* run-log ring capacity, records */
+};
+
+enum cfg_backend { CFG_BACKEND_SIM, CFG_BACKEND_COMEDI, CFG_BACKEND_CAN, CFG_BACKEND_REPLAY };
+
+/* Encoder: counts per revolution after quadrature decoding, and sign. */
+struct cfg_encoder {
+	double counts_per_rev;
+	int direction; /* +1 or -1 */
+};
+
+/* Strain-gauge bridge: HAL converts bridge volts to deflection at the gauge. */
+struct cfg_bridge {
+	double m_per_V;  /* deflection at the gauge per bridge volt (after amplifier) */
+	double offset_V; /* bridge output at zero deflection */
+};
+
+struct cfg_dac {
+	double min_V;
+	double max_V;
+};
+
+/* The simulated rig's own plant and sensor models (hal/sim.c). */
+struct cfg_sim {
+	uint64_t seed;
+	int modes_per_link;           /* plant modes, default 4 */
+	int substeps;                 /* plant steps per loop period */
+	double payload_mass_kg;       /* true payload; < 0 = same as rig */
+	double payload_inertia_kgm2;  /* < 0 = same as rig */
+	double ei_scale;              /* true EI = rig EI * this */
+	double drive_gain_scale;      /* true drive gain = rig gain * this */
+	double hub_viscous_Nms_per_rad[CFG_JOINTS]; /* extra true friction */
+	double hub_coulomb_Nm[CFG_JOINTS];
+	double amp_limit_V[CFG_JOINTS]; /* amplifier saturation */
+	double dac_bits;              /* DAC quantisation, bits over the DAC range */
+	double adc_bits;
+	double adc_range_V;           /* ADC input +/- range */
+	double gauge_factor;
+	double excitation_V;
+	double amp_gain;              /* bridge amplifier gain */
+	double noise_V;               /* RMS noise at the ADC input */
+};
+
+enum cfg_profile_kind { CFG_PROFILE_ZERO, CFG_PROFILE_BANGBANG, CFG_PROFILE_SEGMENTS, CFG_PROFILE_CSV };
+enum cfg_interp { CFG_INTERP_LINEAR, CFG_INTERP_HOLD };
+
+struct cfg_segment_point {
+	double t_s;
+	double volts;
+};
+
+struct cfg_profile {
+	enum cfg_profile_kind kind;
+	/* bang-bang: +amplitude from start to switch, -amplitude to stop, then 0 */
+	double amplitude_V;
+	double start_s, switch_s, stop_s;
+	/* segments: points (t, V) */
+	int n_points;
+	struct cfg_segment_point points[CFG_SEGMENTS_MAX];
+	/* csv: file of `time_s,volts` lines, resolved relative to the YAML file */
+	char csv_path[CFG_PATH_MAX];
+	enum cfg_interp interp;
+};
+
+struct cfg_backend_cfg {
+	enum cfg_backend type;
+	struct cfg_encoder encoders[CFG_JOINTS];
+	struct cfg_bridge bridges[CFG_JOINTS];
+	struct cfg_dac dac[CFG_JOINTS];
+	struct cfg_sim sim;
+};
+
+struct cfg_output {
+	char dir[CFG_PATH_MAX]; /* run directory parent; "" = runs/ */
+};
+
+struct cfg {
+	char name[CFG_NAME_MAX];   /* experiment name; default: file's base name */
+	char source[CFG_PATH_MAX]; /* the file it came from */
+	struct cfg_rig rig;
+	struct cfg_model model;
+	struct cfg_loop loop;
+	struct cfg_backend_cfg backend;
+	struct cfg_profile profile[CFG_JOINTS];
+	struct cfg_output output;
+};
+
+/* One override from the command line: dotted key = YAML scalar. */
+struct cfg_override {
+	const char *key;   /* e.g. "rig.payload.mass_kg" or "rig.links.1.mass_kg" */
+	const char *value; /* e.g. "0.05" */
+};
+
+/*
+ * cfg_defaults - fill @c with every default value.
+ * Context: init.
+ */
+void cfg_defaults(struct cfg *c);
+
+/*
+ * cfg_load - defaults, then parse @path, then apply @n_over overrides, then
+ * validate.  On error writes "file:line:col: key: message" into @err.
+ * Context: init.  Return: 0, or -EINVAL (bad content) / -errno (I/O).
+ */
+int cfg_load(const char *path, const struct cfg_override *over, int n_over, struct cfg *c,
+	     char *err, size_t errlen);
+
+/*
+ * cfg_validate - bounds and cross-field checks on a filled struct.
+ * Context: init.  Return: 0 or -EINVAL with a message in @err.
+ */
+int cfg_validate(const struct cfg *c, char *err, size_t errlen);
+
+/*
+ * cfg_print - the resolved values, with units, one per line, as YAML
+ * that cfg_load reads back.  Context: init.
+ */
+void cfg_print(const struct cfg *c, FILE *out);
+
+/* Names of enum values, as in the YAML. */
+const char *cfg_backend_name(enum cfg_backend b);
+const char *cfg_profile_kind_name(enum cfg_profile_kind k);
+
+/*
+ * cfg_hash - a stable 64-bit FNV-1a hash of the resolved config, for run logs.
+ * Context: init.
+ */
+uint64_t cfg_hash(const struct cfg *c);
+
+/*
+ * cfg_schema_print - every key with its type, unit, default and allowed
+ * values, as the markdown tables of docs/config.md (`flexrig check --schema`).
+ * Context: init.
+ */
+void cfg_schema_print(FILE *out);
+
+#endif

@@ -1,0 +1,15 @@
+/*
+ * cmd.h - the `flexrig` subcommands.  Each takes the arguments after its
+ * own name (argv[0] is the subcommand) and returns the process exit code.
+ * Context: init (these are whole programs).
+ */
+#ifndef FLEXRIG_CMD_H
+#define FLEXRIG_CMD_H
+
+#define EXIT_CONFIG 78 /* EX_CONFIG, sysexits.h */
+#define EXIT_USAGE 64  /* EX_USAGE */
+
+int cmd_check(int argc, char **argv);
+int cmd_modes(int argc, char **argv);
+
+#endif

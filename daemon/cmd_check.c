@@ -1,0 +1,124 @@
+/*
+ * cmd_check.c - `flexrig check FILE [--set KEY=VALUE]...`: load and validate
+ * an experiment file, print "FILE: ok" and the resolved values with units,
+ * or the first error as "flexrig: FILE:LINE:COL: KEY: message".  It never
+ * touches hardware.  `--schema` prints the key tables of docs/config.md.
+ */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "config/cfg.h"
+#include "daemon/cmd.h"
+
+static void usage(FILE *out)
+{
+	fprintf(out, "usage: flexrig check FILE [--set KEY=VALUE]...\n"
+		     "       flexrig check --schema\n");
+}
+
+/* "KEY=VALUE" -> split in place in @buf; Return: 0 or -EINVAL. */
+static int split_override(char *buf, struct cfg_override *o)
+{
+	char *eq = strchr(buf, '=');
+
+	if (!eq || eq == buf)
+		return -EINVAL;
+	*eq = '\0';
+	o->key = buf;
+	o->value = eq + 1;
+	return 0;
+}
+
+/*
+ * cmd_check - the `check` subcommand; argv[0] is "check".
+ * Context: init.  Return: 0, EXIT_CONFIG (78) if the file is bad,
+ * EXIT_USAGE (64) for bad arguments, EXIT_FAILURE if out of memory.
+ */
+int cmd_check(int argc, char **argv)
+{
+	struct cfg_override *over;
+	char **bufs;
+	const char *file = NULL;
+	char err[CFG_ERR_MAX];
+	struct cfg *c;
+	int n_over = 0, ret = EXIT_USAGE;
+
+	over = calloc((size_t)argc + 1, sizeof(*over));
+	bufs = calloc((size_t)argc + 1, sizeof(*bufs));
+	c = malloc(sizeof(*c));
+	if (!over || !bufs || !c) {
+		fprintf(stderr, "flexrig: out of memory\n");
+		ret = EXIT_FAILURE;
+		goto err_free;
+	}
+	for (int i = 1; i < argc; i++) {
+		const char *arg = argv[i], *kv = NULL;
+
+		if (!strcmp(arg, "-h") || !strcmp(arg, "--help")) {
+			usage(stdout);
+			ret = 0;
+			goto err_free;
+		} else if (!strcmp(arg, "--schema")) {
+			cfg_schema_print(stdout);
+			ret = 0;
+			goto err_free;
+		} else if (!strcmp(arg, "--set")) {
+			if (i + 1 >= argc) {
+				fprintf(stderr, "flexrig: --set needs KEY=VALUE\n");
+				usage(stderr);
+				goto err_free;
+			}
+			kv = argv[++i];
+		} else if (!strncmp(arg, "--set=", 6)) {
+			kv = arg + 6;
+		} else if (arg[0] == '-' && arg[1]) {
+			fprintf(stderr, "flexrig: check: unknown option '%s'\n", arg);
+			usage(stderr);
+			goto err_free;
+		} else if (file) {
+			fprintf(stderr, "flexrig: check: one FILE only, got '%s' and '%s'\n", file,
+				arg);
+			usage(stderr);
+			goto err_free;
+		} else {
+			file = arg;
+			continue;
+		}
+		bufs[n_over] = strdup(kv);
+		if (!bufs[n_over]) {
+			fprintf(stderr, "flexrig: out of memory\n");
+			ret = EXIT_FAILURE;
+			goto err_free;
+		}
+		if (split_override(bufs[n_over], &over[n_over])) {
+			fprintf(stderr, "flexrig: --set %s: expected KEY=VALUE\n", kv);
+			usage(stderr);
+			free(bufs[n_over]);
+			bufs[n_over] = NULL;
+			goto err_free;
+		}
+		n_over++;
+	}
+	if (!file) {
+		fprintf(stderr, "flexrig: check: no FILE given\n");
+		usage(stderr);
+		goto err_free;
+	}
+	if (cfg_load(file, over, n_over, c, err, sizeof(err))) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		ret = EXIT_CONFIG;
+		goto err_free;
+	}
+	printf("%s: ok\n", file);
+	cfg_print(c, stdout);
+	ret = fflush(stdout) ? EXIT_FAILURE : 0;
+err_free:
+	for (int i = 0; bufs && i < n_over; i++)
+		free(bufs[i]);
+	free(bufs);
+	free(over);
+	free(c);
+	return ret;
+}
