@@ -1,0 +1,531 @@
+/*
+ * dynamics.c - the nonlinear Lagrangian dynamics of the two-link arm,
+ * M(pos) acc + c(pos, vel) + K q + D qdot = tau (paper eq. 28), and a
+ * fixed-step RK4 integrator.  Init computes every constant; the RT
+ * functions only do arithmetic on the struct and the stack.
+ *
+ * Kinetic energy is that of every mass point, written in the link frames
+ * (docs/model.md, "Kinetic energy"): link 1 (eq. 8), the hub-2 mass, the
+ * hub-2 rotor at link 2's absolute rate, link 2, the payload (eq. 16).
+ * The bias c is the sum over the same points of V^T a_vp, where V is the
+ * point's velocity Jacobian and a_vp the velocity-product part of its
+ * acceleration: this is Lagrange's equation (26)-(27) without forming
+ * derivatives of M.
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "model/model.h"
+
+#define N_MAX MODEL_N_MAX
+
+static double dot(const double *a, const double *b, int n)
+{
+	double s = 0;
+	for (int i = 0; i < n; i++)
+		s += a[i] * b[i];
+	return s;
+}
+
+
+/* M += alpha u u^T */
+static void rank1(double *mm, int n, double alpha, const double *u)
+{
+	for (int i = 0; i < n; i++) {
+		double ai = alpha * u[i];
+		if (ai == 0.0)
+			continue;
+		for (int j = 0; j < n; j++)
+			mm[i * n + j] += ai * u[j];
+	}
+}
+
+/* M += alpha (u v^T + v u^T) */
+static void rank2(double *mm, int n, double alpha, const double *u, const double *v)
+{
+	for (int i = 0; i < n; i++)
+		for (int j = 0; j < n; j++)
+			mm[i * n + j] += alpha * (u[i] * v[j] + v[i] * u[j]);
+}
+
+static double mass_at_hub2(const struct model *m)
+{
+	return m->hub2_mass_kg + m->link[1].rho_kg_m * m->link[1].l_m + m->payload_mass_kg;
+}
+
+enum { MB_CONST, MB_GG, MB_EG, MB_PG, MB_EC, MB_PC };
+
+/*
+ * The mass matrix is the sum over the arm's mass points of V^T V, V being
+ * a point's velocity Jacobian in its link's frame (docs/model.md).  Written
+ * out, every term is a constant matrix times a scalar of the pose:
+ *
+ *   M = Mc + (rho1 q1'Mphi1 q1 + m_h e1^2) E00 + (rho2 q2'Mphi2 q2 + Mp e2^2) g g'
+ *       + sigma cos(psi) e1 S(E, g) - sigma sin(psi) S(p, g)
+ *       + sin(psi) e1 S(E, c) + cos(psi) S(p, c)
+ *
+ * with S(u, v) = u v' + v u', E = unit theta1, g = link 2's absolute rate,
+ * p = hub 2's velocity along link 1's normal, c = link 2's and the
+ * payload's first moment, sigma = rho2 int w2 + Mp e2, psi = theta2 + w1'(l1),
+ * m_h everything that rides on hub 2.  mass_basis() builds the constants.
+ */
+static void mass_basis(struct model *m)
+{
+	const struct model_link *l1 = &m->link[0], *l2 = &m->link[1];
+	int n = m->n, nm = m->n_modes;
+	double r1 = l1->rho_kg_m, r2 = l2->rho_kg_m, L1 = l1->l_m, L2 = l2->l_m;
+	double mp = m->payload_mass_kg;
+	double e[N_MAX] = {0}, g[N_MAX] = {0}, p[N_MAX] = {0}, c[N_MAX] = {0}, h2[N_MAX] = {0},
+	       b1[N_MAX] = {0}, b2[N_MAX] = {0}, rot[N_MAX] = {0};
+	double *mc = m->mbasis[MB_CONST];
+
+	e[0] = 1;
+	g[0] = g[1] = 1;
+	p[0] = L1;
+	for (int j = 0; j < nm; j++) {
+		g[2 + j] = l1->dphi_tip[j];
+		p[2 + j] = l1->phi_tip[j];
+		b1[2 + j] = l1->int_xphi[j];
+		h2[2 + nm + j] = l2->phi_tip[j];
+		b2[2 + nm + j] = l2->int_xphi[j];
+	}
+	for (int i = 0; i < n; i++) {
+		c[i] = (r2 * L2 * L2 / 2 + mp * L2) * g[i] + mp * h2[i];
+		rot[i] = g[i];
+	}
+	for (int j = 0; j < nm; j++) {
+		c[2 + nm + j] += r2 * l2->int_phi[j];
+		rot[2 + nm + j] += l2->dphi_tip[j];
+	}
+	memset(m->mbasis, 0, sizeof(m->mbasis));
+	/* hub 1 (eq. 7) and link 1 (eq. 8) */
+	mc[0] = m->hub_inertia_kgm2[0] + r1 * L1 * L1 * L1 / 3;
+	rank2(mc, n, r1, e, b1);
+	for (int i = 0; i < nm; i++)
+		for (int j = 0; j < nm; j++)
+			mc[(2 + i) * n + 2 + j] += r1 * l1->mphi[i][j];
+	/* all that rides on hub 2, its motion along link 1's normal */
+	rank1(mc, n, mass_at_hub2(m), p);
+	/* link 2 and the payload about hub 2, and the hub-2 rotor, which
+	 * turns at link 2's absolute rate (NOTES.md on J_h) */
+	rank1(mc, n, r2 * L2 * L2 * L2 / 3 + mp * L2 * L2 + m->hub_inertia_kgm2[1], g);
+	rank2(mc, n, r2, g, b2);
+	rank2(mc, n, mp * L2, g, h2);
+	rank1(mc, n, mp, h2);
+	for (int i = 0; i < nm; i++)
+		for (int j = 0; j < nm; j++)
+			mc[(2 + nm + i) * n + 2 + nm + j] += r2 * l2->mphi[i][j];
+	/* payload rotary inertia (eq. 16 with J_p for I_P) */
+	rank1(mc, n, m->payload_inertia_kgm2, rot);
+
+	rank1(m->mbasis[MB_GG], n, 1, g);
+	rank2(m->mbasis[MB_EG], n, 1, e, g);
+	rank2(m->mbasis[MB_PG], n, 1, p, g);
+	rank2(m->mbasis[MB_EC], n, 1, e, c);
+	rank2(m->mbasis[MB_PC], n, 1, p, c);
+	memcpy(m->g2, g, sizeof(g));
+	memcpy(m->p1, p, sizeof(p));
+	m->mb_nnz = 0;
+	for (int k = MB_GG; k <= MB_PC; k++)
+		for (int i = 0; i < n * n; i++)
+			if (m->mbasis[k][i] != 0.0 && i / n >= i % n) {
+				m->mb_idx[m->mb_nnz] = (unsigned short)i;
+				m->mb_w[m->mb_nnz] = (unsigned char)k;
+				m->mb_val[m->mb_nnz] = m->mbasis[k][i];
+				m->mb_nnz++;
+			}
+}
+
+/* The pose's scalars: tip deflections and slopes, the joint-2 frame angle. */
+struct pose {
+	double e1, cs, sn, a2, e2, qm1, qm2;
+	double mq1[MODEL_MODES_MAX], mq2[MODEL_MODES_MAX]; /* Mphi q */
+};
+
+static void pose_of(const struct model *m, const double *pos, struct pose *p)
+{
+	const struct model_link *l1 = &m->link[0], *l2 = &m->link[1];
+	int nm = m->n_modes;
+	const double *q1 = pos + 2, *q2 = pos + 2 + nm;
+	double psi = pos[1] + dot(l1->dphi_tip, q1, nm); /* eq. (2): tip slope */
+
+	p->e1 = dot(l1->phi_tip, q1, nm);
+	p->cs = cos(psi);
+	p->sn = sin(psi);
+	p->a2 = dot(l2->int_phi, q2, nm);
+	p->e2 = dot(l2->phi_tip, q2, nm);
+	p->qm1 = p->qm2 = 0;
+	for (int i = 0; i < nm; i++) {
+		p->mq1[i] = p->mq2[i] = 0;
+		for (int j = 0; j < nm; j++) {
+			p->mq1[i] += l1->mphi[i][j] * q1[j];
+			p->mq2[i] += l2->mphi[i][j] * q2[j];
+		}
+		p->qm1 += p->mq1[i] * q1[i];
+		p->qm2 += p->mq2[i] * q2[i];
+	}
+}
+
+/*
+ * M = constant part, then the sparse pose-dependent terms (mass_basis).
+ * Only the lower triangle and diagonal are formed: all the solver reads.
+ */
+static void mass_of_pose(const struct model *m, const struct pose *p, double *mm)
+{
+	double sigma = m->link[1].rho_kg_m * p->a2 + m->payload_mass_kg * p->e2;
+	double w[6] = {1,
+		       m->link[1].rho_kg_m * p->qm2 + m->payload_mass_kg * p->e2 * p->e2,
+		       sigma * p->cs * p->e1,
+		       -sigma * p->sn,
+		       p->sn * p->e1,
+		       p->cs};
+
+	memcpy(mm, m->mbasis[MB_CONST], sizeof(double) * (size_t)(m->n * m->n));
+	for (int i = 0; i < m->mb_nnz; i++)
+		mm[m->mb_idx[i]] += w[m->mb_w[i]] * m->mb_val[i];
+	mm[0] += m->link[0].rho_kg_m * p->qm1 + mass_at_hub2(m) * p->e1 * p->e1;
+}
+
+void model_mass(const struct model *m, const double *pos, double *mm)
+{
+	struct pose p;
+	int n = m->n;
+
+	pose_of(m, pos, &p);
+	mass_of_pose(m, &p, mm);
+	for (int i = 0; i < n; i++)
+		for (int j = i + 1; j < n; j++)
+			mm[i * n + j] = mm[j * n + i];
+}
+
+/*
+ * The velocity-product forces: sum over the mass points of V^T a_vp, a_vp
+ * being the part of the point's acceleration that is quadratic in the
+ * rates (centripetal and Coriolis in the rotating link frames).
+ */
+static void bias_of_pose(const struct model *m, const struct pose *p, const double *vel,
+			 double *c)
+{
+	const struct model_link *l1 = &m->link[0], *l2 = &m->link[1];
+	int n = m->n, nm = m->n_modes;
+	const double *v1 = vel + 2, *v2 = vel + 2 + nm;
+	double r1 = l1->rho_kg_m, r2 = l2->rho_kg_m, L1 = l1->l_m, L2 = l2->l_m;
+	double mp = m->payload_mass_kg, mh = mass_at_hub2(m);
+	double w1 = vel[0], w2 = dot(m->g2, vel, n);
+	double e1d = dot(l1->phi_tip, v1, nm), a2d = dot(l2->int_phi, v2, nm);
+	double e2d = dot(l2->phi_tip, v2, nm), qmv1 = dot(p->mq1, v1, nm),
+	       qmv2 = dot(p->mq2, v2, nm);
+	/* hub 2's velocity-product acceleration, link 1's frame, then link 2's */
+	double ap0 = -w1 * w1 * L1 - 2 * w1 * e1d, ap1 = -w1 * w1 * p->e1;
+	double qa0 = p->cs * ap0 + p->sn * ap1, qa1 = -p->sn * ap0 + p->cs * ap1;
+	/* link 2 and payload relative to hub 2, summed, in link 2's frame */
+	double l2x = r2 * (-w2 * w2 * L2 * L2 / 2 - 2 * w2 * a2d) +
+		     mp * (-w2 * w2 * L2 - 2 * w2 * e2d);
+	double l2y = -w2 * w2 * (r2 * p->a2 + mp * p->e2);
+	double gterm = r2 * (-qa0 * p->a2 + qa1 * L2 * L2 / 2 + 2 * w2 * qmv2) +
+		       mp * (-p->e2 * qa0 + L2 * qa1 + 2 * w2 * p->e2 * e2d);
+	/* coefficients of unit theta1 and of p: hub 2's Jacobian rows in
+	 * link 1's frame are (-e1 E) and p, in link 2's frame rotated by psi */
+	double ce = -mh * p->e1 * ap0 + p->e1 * (-p->cs * l2x + p->sn * l2y) + 2 * r1 * w1 * qmv1;
+	double cp = mh * ap1 + p->sn * l2x + p->cs * l2y;
+
+	for (int i = 0; i < n; i++)
+		c[i] = cp * m->p1[i] + gterm * m->g2[i];
+	c[0] += ce;
+	for (int j = 0; j < nm; j++) {
+		c[2 + j] += -r1 * w1 * w1 * p->mq1[j];
+		c[2 + nm + j] += r2 * (l2->int_phi[j] * qa1 - w2 * w2 * p->mq2[j]) +
+				 mp * l2->phi_tip[j] * (qa1 - w2 * w2 * p->e2);
+	}
+}
+
+void model_bias(const struct model *m, const double *pos, const double *vel, double *c)
+{
+	struct pose p;
+
+	pose_of(m, pos, &p);
+	bias_of_pose(m, &p, vel, c);
+}
+
+void model_drive_forces(const struct model *m, const double *x, const double volts[2],
+			double *tau)
+{
+	const double *vel = x + m->n;
+
+	for (int i = 0; i < m->n; i++)
+		tau[i] = 0;
+	for (int j = 0; j < 2; j++) {
+		const struct model_drive *d = &m->drive[j];
+		double w = vel[j]; /* joint 2: rotor relative to its stator on link 1 */
+
+		tau[j] = d->gain_Nm_per_V * volts[j] -
+			 (d->viscous_Nms_per_rad + d->gain_Nm_per_V * d->back_emf_Vs_per_rad) * w;
+		if (d->coulomb_Nm > 0)
+			tau[j] -= d->coulomb_Nm * tanh(w / m->coulomb_smoothing_rad_per_s);
+	}
+}
+
+/*
+ * The body is written once and inlined with a constant n for each size the
+ * model can have, so the compiler unrolls it (about 3x faster at n = 6).
+ */
+static inline __attribute__((always_inline)) int ldlt_solve(int n, double *a, double *b)
+{
+	/* a = L D L^T: unit L below the diagonal, 1/d on it.  No square
+	 * roots and one division per row, which matters at 20 solves a tick. */
+	double d[N_MAX];
+
+	for (int j = 0; j < n; j++) {
+		double v[N_MAX], dj = a[j * n + j], inv;
+
+		for (int k = 0; k < j; k++) {
+			v[k] = a[j * n + k] * d[k]; /* L_jk d_k */
+			dj -= a[j * n + k] * v[k];
+		}
+		if (!(dj > 0))
+			return -EDOM;
+		d[j] = dj;
+		inv = 1.0 / dj;
+		a[j * n + j] = inv;
+		for (int i = j + 1; i < n; i++) {
+			double s = a[i * n + j];
+			for (int k = 0; k < j; k++)
+				s -= a[i * n + k] * v[k];
+			a[i * n + j] = s * inv;
+		}
+	}
+	for (int i = 0; i < n; i++) {
+		double s = b[i];
+		for (int k = 0; k < i; k++)
+			s -= a[i * n + k] * b[k];
+		b[i] = s;
+	}
+	for (int i = 0; i < n; i++)
+		b[i] *= a[i * n + i];
+	for (int i = n - 1; i >= 0; i--) {
+		double s = b[i];
+		for (int k = i + 1; k < n; k++)
+			s -= a[k * n + i] * b[k];
+		b[i] = s;
+	}
+	return 0;
+}
+
+int model_spd_solve(int n, double *a, double *b)
+{
+	switch (n) {
+	case 4:
+		return ldlt_solve(4, a, b);
+	case 6:
+		return ldlt_solve(6, a, b);
+	case 8:
+		return ldlt_solve(8, a, b);
+	case 10:
+		return ldlt_solve(10, a, b);
+	default:
+		return ldlt_solve(n, a, b);
+	}
+}
+
+int model_deriv(const struct model *m, const double *x, const double volts[2], double *xdot)
+{
+	int n = m->n;
+	const double *pos = x, *vel = x + n;
+	double mm[N_MAX * N_MAX], c[N_MAX], rhs[N_MAX];
+
+	struct pose p;
+
+	pose_of(m, pos, &p);
+	mass_of_pose(m, &p, mm);
+	bias_of_pose(m, &p, vel, c);
+	model_drive_forces(m, x, volts, rhs);
+	for (int i = 2; i < n; i++) {
+		double f = 0;
+		for (int j = 2; j < n; j++)
+			f += m->kmat[i][j] * pos[j] + m->dmat[i][j] * vel[j];
+		rhs[i] -= f;
+	}
+	for (int i = 0; i < n; i++)
+		rhs[i] -= c[i];
+	if (model_spd_solve(n, mm, rhs))
+		return -EDOM;
+	memcpy(xdot, vel, sizeof(double) * (size_t)n);
+	memcpy(xdot + n, rhs, sizeof(double) * (size_t)n);
+	return 0;
+}
+
+int model_step(struct model *m, const double volts[2])
+{
+	int nx = 2 * m->n;
+	double h = m->h_s, k1[MODEL_X_MAX], k2[MODEL_X_MAX], k3[MODEL_X_MAX], k4[MODEL_X_MAX],
+	       tmp[MODEL_X_MAX];
+
+	for (int s = 0; s < m->substeps; s++) {
+		int bad = model_deriv(m, m->x, volts, k1);
+		for (int i = 0; i < nx; i++)
+			tmp[i] = m->x[i] + 0.5 * h * k1[i];
+		bad |= model_deriv(m, tmp, volts, k2);
+		for (int i = 0; i < nx; i++)
+			tmp[i] = m->x[i] + 0.5 * h * k2[i];
+		bad |= model_deriv(m, tmp, volts, k3);
+		for (int i = 0; i < nx; i++)
+			tmp[i] = m->x[i] + h * k3[i];
+		bad |= model_deriv(m, tmp, volts, k4);
+		if (bad)
+			return -EDOM;
+		for (int i = 0; i < nx; i++)
+			m->x[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+	}
+	m->t_s += m->period_s;
+	for (int i = 0; i < nx; i++)
+		if (!isfinite(m->x[i]))
+			return -EDOM;
+	return 0;
+}
+
+void model_outputs(const struct model *m, const double *x, struct model_out *o)
+{
+	int nm = m->n_modes;
+
+	for (int j = 0; j < 2; j++) {
+		const struct model_link *lk = &m->link[j];
+		const double *q = x + 2 + j * nm;
+
+		o->theta_rad[j] = x[j];
+		o->omega_rad_s[j] = x[m->n + j];
+		o->gauge_defl_m[j] = dot(lk->phi_gauge, q, nm);
+		o->gauge_strain[j] = lk->half_thickness_m * dot(lk->ddphi_gauge, q, nm);
+		o->tip_defl_m[j] = dot(lk->phi_tip, q, nm);
+	}
+}
+
+double model_energy(const struct model *m, const double *x)
+{
+	int n = m->n;
+	double mm[N_MAX * N_MAX], e = 0;
+
+	model_mass(m, x, mm);
+	for (int i = 0; i < n; i++)
+		for (int j = 0; j < n; j++)
+			e += 0.5 * x[n + i] * mm[i * n + j] * x[n + j] +
+			     0.5 * x[i] * m->kmat[i][j] * x[j];
+	return e;
+}
+
+void model_reset(struct model *m, double theta2_rad)
+{
+	memset(m->x, 0, sizeof(m->x));
+	m->x[1] = theta2_rad;
+	m->t_s = 0;
+}
+
+/*
+ * RK4 is stable for omega h < 2.785 on the imaginary axis.  Refuse a step
+ * that the fastest coupled mode would blow up (with a margin), and with
+ * substeps = 0 pick the fewest that keep omega_max h <= 1, where RK4's
+ * amplitude error is below 0.7 % per step even for that mode.
+ */
+#define RK4_STABLE_WH 2.5
+#define RK4_AUTO_WH 1.0
+
+static int model_choose_step(struct model *m, int substeps, char *err, size_t errlen)
+{
+	double hz[2 * MODEL_MODES_MAX], wmax;
+	int k = model_coupled_hz(m, 0.0, hz);
+
+	if (k <= 0) {
+		snprintf(err, errlen, "model: eigenfrequencies could not be computed");
+		return -EDOM;
+	}
+	wmax = 2 * M_PI * hz[k - 1];
+	if (substeps <= 0)
+		substeps = (int)ceil(wmax * m->period_s / RK4_AUTO_WH);
+	if (substeps < 1)
+		substeps = 1;
+	if (wmax * m->period_s / substeps > RK4_STABLE_WH) {
+		snprintf(err, errlen,
+			 "model: %d RK4 substeps of a %.3g ms period are unstable for the "
+			 "%.1f Hz coupled mode (omega h = %.2f > %.1f); use at least %d, or 0 "
+			 "to choose automatically",
+			 substeps, m->period_s * 1e3, hz[k - 1], wmax * m->period_s / substeps,
+			 RK4_STABLE_WH, (int)ceil(wmax * m->period_s / RK4_STABLE_WH));
+		return -EINVAL;
+	}
+	m->substeps = substeps;
+	m->h_s = m->period_s / substeps;
+	model_reset(m, 0.0);
+	return 0;
+}
+
+int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_model *mc,
+	       double period_s, char *err, size_t errlen)
+{
+	const struct cfg_link *c1 = &rig->links[0], *c2 = &rig->links[1];
+	int nm = mc->modes_per_link, ret;
+	double mp = rig->payload_mass_kg, jp = rig->payload_inertia_kgm2;
+	/* tip loads that shape the assumed modes, eqs. (24)-(25); J_o2 is link
+	 * 2's own inertia about joint 2, m2 l2^2 / 3 (docs/model.md) */
+	double ml1 = c2->mass_kg + rig->hub2_mass_kg + mp;
+	double jl1 = c2->mass_kg * c2->length_m * c2->length_m / 3 + c2->hub_inertia_kgm2 + jp +
+		     mp * c2->length_m * c2->length_m;
+
+	memset(m, 0, sizeof(*m));
+	if (nm < 1 || nm > MODEL_MODES_MAX || !(period_s > 0) || mc->substeps < 0) {
+		snprintf(err, errlen, "model: bad modes (%d), period or substeps", nm);
+		return -EINVAL;
+	}
+	m->n_modes = nm;
+	m->n = 2 + 2 * nm;
+	ret = model_link_modes(&m->link[0], nm, c1->length_m, c1->mass_kg,
+			       c1->flexural_rigidity_Nm2, ml1, jl1, c1->gauge_position_m,
+			       c1->thickness_m);
+	if (!ret)
+		ret = model_link_modes(&m->link[1], nm, c2->length_m, c2->mass_kg,
+				       c2->flexural_rigidity_Nm2, mp, jp, c2->gauge_position_m,
+				       c2->thickness_m);
+	if (ret) {
+		snprintf(err, errlen, "model: no %d roots of the frequency equation (22)", nm);
+		return ret;
+	}
+	for (int j = 0; j < 2; j++) {
+		m->hub_inertia_kgm2[j] = rig->links[j].hub_inertia_kgm2;
+		m->drive[j].gain_Nm_per_V = rig->drive[j].gain_Nm_per_V;
+		m->drive[j].viscous_Nms_per_rad = rig->drive[j].viscous_Nms_per_rad;
+		m->drive[j].coulomb_Nm = rig->drive[j].coulomb_Nm;
+		m->drive[j].back_emf_Vs_per_rad = rig->drive[j].back_emf_Vs_per_rad;
+	}
+	m->hub2_mass_kg = rig->hub2_mass_kg;
+	m->payload_mass_kg = mp;
+	m->payload_inertia_kgm2 = jp;
+	m->coulomb_smoothing_rad_per_s = mc->coulomb_smoothing_rad_per_s > 0
+						 ? mc->coulomb_smoothing_rad_per_s
+						 : 0.01;
+	for (int j = 0; j < 2; j++) {
+		const struct model_link *lk = &m->link[j];
+		int o = 2 + j * nm;
+
+		for (int a = 0; a < nm; a++) {
+			if (mc->stiffness == CFG_STIFFNESS_PAPER) {
+				/* eq. (29): omega^2 times the link's own modal mass */
+				double w = 2 * M_PI * lk->clamped_hz[a];
+				m->kmat[o + a][o + a] = w * w * lk->rho_kg_m * lk->mphi[a][a];
+			} else {
+				for (int b = 0; b < nm; b++)
+					m->kmat[o + a][o + b] = lk->kphi[a][b]; /* eq. (17) */
+			}
+		}
+		for (int a = 0; a < nm; a++) {
+			double kk = m->kmat[o + a][o + a];
+			if (mc->damping == CFG_DAMPING_PAPER)
+				m->dmat[o + a][o + a] = 0.1 * sqrt(kk); /* eq. (30) */
+			else
+				m->dmat[o + a][o + a] =
+					2 * mc->damping_ratio * sqrt(kk * lk->modal_mass_kg[a]);
+		}
+	}
+	mass_basis(m);
+	m->period_s = period_s;
+	return model_choose_step(m, mc->substeps, err, errlen);
+}

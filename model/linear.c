@@ -1,0 +1,101 @@
+/*
+ * linear.c - the model linearised about rest, and the coupled
+ * eigenfrequencies with the hubs free.  At rest the velocity-product
+ * terms and their first derivatives vanish, so the linear model is
+ * M0 acc + (D + D_drive) vel + K pos = G volts, with M0 = M(pose).
+ * Init-time only (GSL's eigensolver allocates).
+ */
+#include <errno.h>
+#include <math.h>
+#include <string.h>
+
+#include <gsl/gsl_eigen.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_sort.h>
+
+#include "model/model.h"
+
+/* Hub damping of the drive linearised at zero rate: viscous, back-EMF, Coulomb. */
+static double drive_damping(const struct model *m, int j)
+{
+	const struct model_drive *d = &m->drive[j];
+	return d->viscous_Nms_per_rad + d->gain_Nm_per_V * d->back_emf_Vs_per_rad +
+	       d->coulomb_Nm / m->coulomb_smoothing_rad_per_s;
+}
+
+int model_linearise(const struct model *m, double theta2_rad, double *a, double *b)
+{
+	int n = m->n, nx = 2 * n;
+	double pos[MODEL_N_MAX] = {0}, mm[MODEL_N_MAX * MODEL_N_MAX], col[MODEL_N_MAX];
+
+	pos[1] = theta2_rad;
+	memset(a, 0, sizeof(double) * (size_t)(nx * nx));
+	memset(b, 0, sizeof(double) * (size_t)(nx * 2));
+	for (int i = 0; i < n; i++)
+		a[i * nx + n + i] = 1.0;
+	/* columns of M0^-1 K and M0^-1 D, one solve each */
+	for (int j = 0; j < nx + 2; j++) {
+		for (int i = 0; i < n; i++) {
+			if (j < n)
+				col[i] = -m->kmat[i][j];
+			else if (j < nx)
+				col[i] = -m->dmat[i][j - n] -
+					 (i == j - n && i < 2 ? drive_damping(m, i) : 0);
+			else
+				col[i] = (i == j - nx) ? m->drive[i].gain_Nm_per_V : 0;
+		}
+		model_mass(m, pos, mm);
+		if (model_spd_solve(n, mm, col))
+			return -EDOM;
+		for (int i = 0; i < n; i++) {
+			if (j < nx)
+				a[(n + i) * nx + j] = col[i];
+			else
+				b[(n + i) * 2 + (j - nx)] = col[i];
+		}
+	}
+	return 0;
+}
+
+int model_coupled_hz(const struct model *m, double theta2_rad, double *hz)
+{
+	int n = m->n, ret = 0, k = 0;
+	double pos[MODEL_N_MAX] = {0}, mm[MODEL_N_MAX * MODEL_N_MAX], lam[MODEL_N_MAX];
+	gsl_matrix *km = gsl_matrix_alloc((size_t)n, (size_t)n);
+	gsl_matrix *mmat = gsl_matrix_alloc((size_t)n, (size_t)n);
+	gsl_vector *ev = gsl_vector_alloc((size_t)n);
+	gsl_eigen_gensymm_workspace *w = gsl_eigen_gensymm_alloc((size_t)n);
+	gsl_error_handler_t *old = gsl_set_error_handler_off();
+
+	if (!km || !mmat || !ev || !w) {
+		ret = -ENOMEM;
+		goto out;
+	}
+	pos[1] = theta2_rad;
+	model_mass(m, pos, mm);
+	for (int i = 0; i < n; i++)
+		for (int j = 0; j < n; j++) {
+			gsl_matrix_set(km, (size_t)i, (size_t)j, m->kmat[i][j]);
+			/* symmetrise against rounding */
+			gsl_matrix_set(mmat, (size_t)i, (size_t)j,
+				       0.5 * (mm[i * n + j] + mm[j * n + i]));
+		}
+	if (gsl_eigen_gensymm(km, mmat, ev, w)) {
+		ret = -EDOM;
+		goto out;
+	}
+	for (int i = 0; i < n; i++)
+		lam[i] = gsl_vector_get(ev, (size_t)i);
+	gsl_sort(lam, 1, (size_t)n);
+	/* the two smallest are the hubs' rigid-body modes */
+	for (int i = 2; i < n; i++)
+		hz[k++] = sqrt(fmax(lam[i], 0.0)) / (2 * M_PI);
+	ret = k;
+out:
+	gsl_set_error_handler(old);
+	gsl_eigen_gensymm_free(w);
+	gsl_vector_free(ev);
+	gsl_matrix_free(mmat);
+	gsl_matrix_free(km);
+	return ret;
+}

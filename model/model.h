@@ -1,0 +1,162 @@
+/*
+ * model.h - the assumed-mode (AMM) model of the two-link flexible arm.
+ *
+ * A pure library: parameters in, mode shapes, mass matrix, dynamics,
+ * integrator and outputs out.  No I/O, no threads, no HAL.  The observer,
+ * the simulated rig and every command use it; nobody else derives the
+ * equations.  docs/model.md gives the derivation equation by equation.
+ *
+ * Coordinates (N = 2 + 2n): theta1, theta2 (joint 2 relative to link 1's
+ * tip), q1[0..n-1], q2[0..n-1] (modal amplitudes, m; shapes are
+ * normalised so that (1/l) * integral phi^2 dx = 1).
+ */
+#ifndef FLEXRIG_MODEL_H
+#define FLEXRIG_MODEL_H
+
+#include <stddef.h>
+
+#include "config/cfg.h"
+
+#define MODEL_MODES_MAX CFG_MODES_MAX
+#define MODEL_N_MAX (2 + 2 * MODEL_MODES_MAX) /* generalized coordinates */
+#define MODEL_X_MAX (2 * MODEL_N_MAX)         /* state: positions, rates */
+
+/* Assumed modes of one link, clamped at its hub with tip loads (eqs. 20-25). */
+struct model_link {
+	int n;                               /* modes */
+	double l_m, rho_kg_m, ei_Nm2;        /* length, mass per length, EI */
+	double tip_mass_kg, tip_inertia_kgm2; /* M_L, J_L of eqs. (24)-(25) */
+	double beta_per_m[MODEL_MODES_MAX];  /* roots of eq. (22) over l */
+	double gamma[MODEL_MODES_MAX];       /* eq. (21), from the tip conditions */
+	double scale[MODEL_MODES_MAX];       /* normalisation factor of eq. (20) */
+	double clamped_hz[MODEL_MODES_MAX];  /* eq. (23) */
+	/* shape values used by the dynamics and the outputs */
+	double phi_tip[MODEL_MODES_MAX];     /* phi(l) */
+	double dphi_tip[MODEL_MODES_MAX];    /* phi'(l), 1/m */
+	double phi_gauge[MODEL_MODES_MAX];   /* phi(x_g) */
+	double ddphi_gauge[MODEL_MODES_MAX]; /* phi''(x_g), 1/m^2 */
+	double int_phi[MODEL_MODES_MAX];     /* integral phi dx, m */
+	double int_xphi[MODEL_MODES_MAX];    /* integral x phi dx, m^2 */
+	double mphi[MODEL_MODES_MAX][MODEL_MODES_MAX]; /* integral phi_i phi_j dx, m */
+	double kphi[MODEL_MODES_MAX][MODEL_MODES_MAX]; /* EI integral phi_i'' phi_j'' dx, N/m */
+	double modal_mass_kg[MODEL_MODES_MAX]; /* rho int phi^2 + M_L phi(l)^2 + J_L phi'(l)^2 */
+	double gauge_x_m, half_thickness_m;
+};
+
+struct model_drive {
+	double gain_Nm_per_V, viscous_Nms_per_rad, coulomb_Nm, back_emf_Vs_per_rad;
+};
+
+/* One instance: constants computed at init, the state, and scratch. */
+struct model {
+	int n_modes; /* per link */
+	int n;       /* generalized coordinates, 2 + 2 n_modes */
+	struct model_link link[2];
+	double hub_inertia_kgm2[2];
+	double hub2_mass_kg, payload_mass_kg, payload_inertia_kgm2;
+	struct model_drive drive[2];
+	double coulomb_smoothing_rad_per_s;
+	double kmat[MODEL_N_MAX][MODEL_N_MAX]; /* K: stiffness, zero on theta rows */
+	double dmat[MODEL_N_MAX][MODEL_N_MAX]; /* D: structural damping on q */
+	/*
+	 * M(pos) = mc + a0 E00 + a1 gg + a2 s_eg + a3 s_pg + a4 s_ec + a5 s_pc,
+	 * constant matrices built at init, scalar weights per pose
+	 * (dynamics.c, docs/model.md "Mass matrix").
+	 */
+	double mbasis[6][MODEL_N_MAX * MODEL_N_MAX];
+	/* the nonzeros of mbasis[1..5], as (entry, weight index, value) */
+	int mb_nnz;
+	unsigned short mb_idx[5 * MODEL_N_MAX * MODEL_N_MAX];
+	unsigned char mb_w[5 * MODEL_N_MAX * MODEL_N_MAX];
+	double mb_val[5 * MODEL_N_MAX * MODEL_N_MAX];
+	double g2[MODEL_N_MAX]; /* link 2's absolute rate: omega2 = g2 . vel */
+	double p1[MODEL_N_MAX]; /* hub 2's velocity along link 1's normal, / omega1 part */
+	double period_s, h_s;   /* loop period, RK4 substep */
+	int substeps;
+	/* state */
+	double x[MODEL_X_MAX]; /* positions then rates */
+	double t_s;
+};
+
+/* What a step reports: the quantities the rig's sensors see, and more. */
+struct model_out {
+	double theta_rad[2];    /* hub angles (theta2 relative to link 1) */
+	double omega_rad_s[2];  /* hub rates */
+	double gauge_defl_m[2]; /* deflection at each gauge */
+	double gauge_strain[2]; /* surface strain at each gauge */
+	double tip_defl_m[2];   /* deflection at each tip */
+};
+
+/*
+ * model_init - mode shapes, integrals, K, D, drive; state at rest.
+ * @rig: the physical rig; @mc: model options; @period_s: loop period.
+ * Context: init.  Return: 0, or -EINVAL with a reason in @err.
+ */
+int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_model *mc,
+	       double period_s, char *err, size_t errlen);
+
+/*
+ * model_link_modes - assumed modes of one clamped link with tip loads:
+ * roots of the frequency equation (22) by bracketing + Brent.
+ * Context: init.  Return: 0 or -EINVAL.
+ */
+int model_link_modes(struct model_link *lk, int n, double l_m, double mass_kg, double ei_Nm2,
+		     double tip_mass_kg, double tip_inertia_kgm2, double gauge_x_m,
+		     double thickness_m);
+
+/*
+ * model_freq_eq - left side of the corrected frequency equation (22) at
+ * s = beta*l, with mu = M_L/(rho l), j = J_L/(rho l^3).  Context: any.
+ */
+double model_freq_eq(double s, double mu, double j);
+
+/* Mode shape phi_k(x) and its derivatives (order 0..3).  Context: any. */
+double model_shape(const struct model_link *lk, int k, double x_m, int order);
+
+/* Mass matrix M(pos) (eq. 28), n x n row-major in @mm.  Context: RT. */
+void model_mass(const struct model *m, const double *pos, double *mm);
+
+/*
+ * Coriolis, centrifugal and coupling terms f + g of eq. (28): the
+ * velocity-product generalized forces, @c[n].  Context: RT.
+ */
+void model_bias(const struct model *m, const double *pos, const double *vel, double *c);
+
+/* Generalized drive forces for hub @volts at state @x.  Context: RT. */
+void model_drive_forces(const struct model *m, const double *x, const double volts[2],
+			double *tau);
+
+/* State derivative: d/dt [pos; vel].  Context: RT.  Return 0, -EDOM if M not SPD. */
+int model_deriv(const struct model *m, const double *x, const double volts[2], double *xdot);
+
+/* Advance one loop period with @substeps RK4 steps at constant volts.  Context: RT. */
+int model_step(struct model *m, const double volts[2]);
+
+/* Sensor-level outputs of state @x.  Context: RT. */
+void model_outputs(const struct model *m, const double *x, struct model_out *o);
+
+/* Kinetic + strain energy, J.  Context: any. */
+double model_energy(const struct model *m, const double *x);
+
+/* Rest at the pose theta = (0, theta2), all rates and modes zero.  Context: RT. */
+void model_reset(struct model *m, double theta2_rad);
+
+/*
+ * model_linearise - A (2n x 2n) and B (2n x 2) of the model linearised
+ * about rest at @theta2_rad: xdot = A x + B volts.  Context: init.
+ * Return 0 or -EDOM.
+ */
+int model_linearise(const struct model *m, double theta2_rad, double *a, double *b);
+
+/*
+ * model_coupled_hz - eigenfrequencies (Hz, ascending) of the undamped
+ * model linearised about @theta2_rad with the hubs free; the two rigid
+ * modes (0 Hz) are left out, so @hz gets 2*n_modes values.
+ * Context: init.  Return: count, or -errno.
+ */
+int model_coupled_hz(const struct model *m, double theta2_rad, double *hz);
+
+/* Cholesky solve of an SPD n x n system in place: @a is destroyed, @b becomes x. */
+int model_spd_solve(int n, double *a, double *b);
+
+#endif

@@ -1,0 +1,229 @@
+/*
+ * modes.c - assumed mode shapes of one link: a beam clamped at its hub
+ * with a tip mass and tip rotary inertia (paper eqs. 20-25, corrected as
+ * docs/model.md says), and the integrals of the shapes that the
+ * Lagrangian needs.  Everything here runs once, at init.
+ */
+#include <errno.h>
+#include <math.h>
+#include <string.h>
+
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_integration.h>
+#include <gsl/gsl_roots.h>
+
+#include "model/model.h"
+
+/*
+ * The clamped shape basis, u = beta*x (eq. 20 with its bracket fixed):
+ *   phi = A(u) + gamma B(u), A = cos u - cosh u, B = sin u - sinh u.
+ * ab() returns A and B differentiated @order times with respect to u.
+ */
+static void ab(double u, int order, double *a, double *b)
+{
+	double c = cos(u), s = sin(u), ch = cosh(u), sh = sinh(u);
+
+	switch (order & 3) {
+	case 0:
+		*a = c - ch;
+		*b = s - sh;
+		break;
+	case 1:
+		*a = -s - sh;
+		*b = c - ch;
+		break;
+	case 2:
+		*a = -c - ch;
+		*b = -s - sh;
+		break;
+	default:
+		*a = s - sh;
+		*b = -c - ch;
+		break;
+	}
+}
+
+/*
+ * Tip conditions at x = l for harmonic motion, omega^2 = beta^4 EI / rho:
+ *   moment: EI phi''(l) = omega^2 J_L phi'(l)   ->  phi'' - j s^3 phi' = 0
+ *   shear:  EI phi'''(l) = -omega^2 M_L phi(l)  ->  phi''' + mu s phi = 0
+ * (in u-derivatives, mu = M_L/(rho l), j = J_L/(rho l^3), s = beta l).
+ * Each row is (coefficient of A, coefficient of gamma B).
+ */
+static void tip_rows(double s, double mu, double j, double r1[2], double r2[2])
+{
+	double a0, b0, a1, b1, a2, b2, a3, b3;
+
+	ab(s, 0, &a0, &b0);
+	ab(s, 1, &a1, &b1);
+	ab(s, 2, &a2, &b2);
+	ab(s, 3, &a3, &b3);
+	r1[0] = a2 - j * s * s * s * a1;
+	r1[1] = b2 - j * s * s * s * b1;
+	r2[0] = a3 + mu * s * a0;
+	r2[1] = b3 + mu * s * b0;
+}
+
+/*
+ * The frequency equation: the determinant of the tip conditions, halved.
+ * It equals the corrected eq. (22),
+ *   1 + cos s cosh s - mu s (sin s cosh s - cos s sinh s)
+ *     - j s^3 (sin s cosh s + cos s sinh s) + mu j s^4 (1 - cos s cosh s),
+ * which a unit test checks term by term.
+ */
+double model_freq_eq(double s, double mu, double j)
+{
+	double r1[2], r2[2];
+
+	tip_rows(s, mu, j, r1, r2);
+	return 0.5 * (r1[0] * r2[1] - r1[1] * r2[0]);
+}
+
+struct feq_args {
+	double mu, j;
+};
+
+static double feq_gsl(double s, void *p)
+{
+	const struct feq_args *a = p;
+	/* divided by cosh s so the scan does not overflow for high modes */
+	return model_freq_eq(s, a->mu, a->j) / cosh(s);
+}
+
+/* Brent on [lo, hi], which brackets a sign change. */
+static int brent(double lo, double hi, struct feq_args *args, double *root)
+{
+	gsl_function f = {.function = feq_gsl, .params = args};
+	gsl_root_fsolver *sv = gsl_root_fsolver_alloc(gsl_root_fsolver_brent);
+	int status, iter = 0;
+
+	if (!sv)
+		return -ENOMEM;
+	gsl_root_fsolver_set(sv, &f, lo, hi);
+	do {
+		iter++;
+		status = gsl_root_fsolver_iterate(sv);
+		if (status)
+			break;
+		lo = gsl_root_fsolver_x_lower(sv);
+		hi = gsl_root_fsolver_x_upper(sv);
+		status = gsl_root_test_interval(lo, hi, 0, 1e-14);
+	} while (status == GSL_CONTINUE && iter < 200);
+	*root = gsl_root_fsolver_root(sv);
+	gsl_root_fsolver_free(sv);
+	return status == GSL_SUCCESS ? 0 : -EDOM;
+}
+
+double model_shape(const struct model_link *lk, int k, double x_m, int order)
+{
+	double beta = lk->beta_per_m[k], a, b, f = 1.0;
+
+	ab(beta * x_m, order, &a, &b);
+	for (int i = 0; i < order; i++)
+		f *= beta;
+	return lk->scale[k] * f * (a + lk->gamma[k] * b);
+}
+
+#define GL_POINTS 96
+
+int model_link_modes(struct model_link *lk, int n, double l_m, double mass_kg, double ei_Nm2,
+		     double tip_mass_kg, double tip_inertia_kgm2, double gauge_x_m,
+		     double thickness_m)
+{
+	struct feq_args args;
+	gsl_integration_glfixed_table *gl;
+	gsl_error_handler_t *old;
+	int found = 0, ret = 0;
+
+	if (n < 1 || n > MODEL_MODES_MAX || !(l_m > 0) || !(mass_kg > 0) || !(ei_Nm2 > 0) ||
+	    tip_mass_kg < 0 || tip_inertia_kgm2 < 0)
+		return -EINVAL;
+	memset(lk, 0, sizeof(*lk));
+	lk->n = n;
+	lk->l_m = l_m;
+	lk->rho_kg_m = mass_kg / l_m;
+	lk->ei_Nm2 = ei_Nm2;
+	lk->tip_mass_kg = tip_mass_kg;
+	lk->tip_inertia_kgm2 = tip_inertia_kgm2;
+	lk->gauge_x_m = gauge_x_m;
+	lk->half_thickness_m = 0.5 * thickness_m;
+	args.mu = tip_mass_kg / (lk->rho_kg_m * l_m);
+	args.j = tip_inertia_kgm2 / (lk->rho_kg_m * l_m * l_m * l_m);
+
+	old = gsl_set_error_handler_off();
+	/* Bracket: scan s = beta l in small steps; roots are spaced ~pi apart. */
+	double step = 0.005, s0 = 1e-6, f0 = feq_gsl(s0, &args);
+	for (double s1 = step; found < n && s1 < 20.0 * n + 40.0; s1 += step) {
+		double f1 = feq_gsl(s1, &args), root;
+
+		if (f0 == 0.0 || (f0 < 0) != (f1 < 0)) {
+			ret = brent(s0, s1, &args, &root);
+			if (ret)
+				goto out;
+			lk->beta_per_m[found++] = root / l_m;
+		}
+		s0 = s1;
+		f0 = f1;
+	}
+	if (found < n) {
+		ret = -EDOM;
+		goto out;
+	}
+
+	gl = gsl_integration_glfixed_table_alloc(GL_POINTS);
+	if (!gl) {
+		ret = -ENOMEM;
+		goto out;
+	}
+	for (int k = 0; k < n; k++) {
+		double s = lk->beta_per_m[k] * l_m, r1[2], r2[2], sq = 0;
+
+		/* gamma from the better-conditioned tip row (eq. 21 is its first) */
+		tip_rows(s, args.mu, args.j, r1, r2);
+		lk->gamma[k] = fabs(r1[1]) > fabs(r2[1]) ? -r1[0] / r1[1] : -r2[0] / r2[1];
+		lk->scale[k] = 1.0;
+		for (int p = 0; p < GL_POINTS; p++) {
+			double xi, wi, v;
+
+			gsl_integration_glfixed_point(0, l_m, p, &xi, &wi, gl);
+			v = model_shape(lk, k, xi, 0);
+			sq += wi * v * v;
+		}
+		/* normalise: (1/l) int phi^2 = 1, and phi(l) > 0 */
+		lk->scale[k] = sqrt(l_m / sq);
+		if (model_shape(lk, k, l_m, 0) < 0)
+			lk->scale[k] = -lk->scale[k];
+		lk->clamped_hz[k] = lk->beta_per_m[k] * lk->beta_per_m[k] *
+				    sqrt(ei_Nm2 / lk->rho_kg_m) / (2 * M_PI); /* eq. (23) */
+	}
+	for (int p = 0; p < GL_POINTS; p++) {
+		double xi, wi, v[MODEL_MODES_MAX], dd[MODEL_MODES_MAX];
+
+		gsl_integration_glfixed_point(0, l_m, p, &xi, &wi, gl);
+		for (int k = 0; k < n; k++) {
+			v[k] = model_shape(lk, k, xi, 0);
+			dd[k] = model_shape(lk, k, xi, 2);
+		}
+		for (int a = 0; a < n; a++) {
+			lk->int_phi[a] += wi * v[a];
+			lk->int_xphi[a] += wi * xi * v[a];
+			for (int b = 0; b < n; b++) {
+				lk->mphi[a][b] += wi * v[a] * v[b];
+				lk->kphi[a][b] += wi * ei_Nm2 * dd[a] * dd[b];
+			}
+		}
+	}
+	gsl_integration_glfixed_table_free(gl);
+	for (int k = 0; k < n; k++) {
+		lk->phi_tip[k] = model_shape(lk, k, l_m, 0);
+		lk->dphi_tip[k] = model_shape(lk, k, l_m, 1);
+		lk->phi_gauge[k] = model_shape(lk, k, gauge_x_m, 0);
+		lk->ddphi_gauge[k] = model_shape(lk, k, gauge_x_m, 2);
+		lk->modal_mass_kg[k] = lk->rho_kg_m * lk->mphi[k][k] +
+				       tip_mass_kg * lk->phi_tip[k] * lk->phi_tip[k] +
+				       tip_inertia_kgm2 * lk->dphi_tip[k] * lk->dphi_tip[k];
+	}
+out:
+	gsl_set_error_handler(old);
+	return ret;
+}
