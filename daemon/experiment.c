@@ -1,0 +1,294 @@
+/*
+ * experiment.c - one experiment from a YAML file to a run directory:
+ * `flexrig run FILE --out DIR` and `flexrigd --once FILE --out DIR`.
+ * The main thread becomes the RT thread; a progress thread prints, the
+ * run log's writer thread writes.  Every exit path leaves the DACs at 0 V.
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <jansson.h>
+#include <math.h>
+#include <pthread.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "daemon/cmd.h"
+#include "daemon/experiment.h"
+#include "daemon/loop.h"
+#include "daemon/runlog.h"
+
+#define OVERRIDES_MAX 64
+
+static volatile sig_atomic_t stop_flag; /* the one mutable file-scope state */
+
+static void on_signal(int sig)
+{
+	(void)sig;
+	stop_flag = 1;
+}
+
+struct progress {
+	struct loop *loop;
+	pthread_t thread;
+	_Atomic bool done;
+	bool tty;
+};
+
+/* Non-RT: a progress line on a terminal, five times a second. */
+static void *progress_main(void *arg)
+{
+	struct progress *p = arg;
+	const struct loop *l = p->loop;
+	struct timespec pause = {.tv_sec = 0, .tv_nsec = 200 * 1000 * 1000};
+
+	while (!atomic_load(&p->done)) {
+		nanosleep(&pause, NULL);
+		if (!p->tty)
+			continue;
+		uint64_t t = atomic_load_explicit(&l->pub_tick, memory_order_acquire);
+		double sim_s = (double)t * (double)l->period_ns * 1e-9;
+		fprintf(stderr, "\r  %s: t = %6.2f / %.2f s  tick %llu / %llu  ", l->cfg->name,
+			sim_s, l->cfg->loop.duration_s, (unsigned long long)t,
+			(unsigned long long)l->n_ticks);
+		fflush(stderr);
+	}
+	if (p->tty)
+		fprintf(stderr, "\r%-78s\r", "");
+	return NULL;
+}
+
+static void usage(FILE *f, const char *prog)
+{
+	fprintf(f,
+		"usage: %s FILE [--out DIR] [--set KEY=VALUE]... [--clock virtual|real] [--quiet]\n"
+		"  runs one experiment and writes DIR/run.csv, DIR/summary.json, DIR/config.yaml\n",
+		prog);
+}
+
+/* Default run directory: OUTPUT_DIR/NAME-YYYYmmdd-HHMMSS.  Return: 0 or -ENAMETOOLONG. */
+static int default_out(const struct cfg *c, char *out, size_t len)
+{
+	time_t now = time(NULL);
+	struct tm tm;
+	char stamp[32];
+
+	gmtime_r(&now, &tm);
+	strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", &tm);
+	int n = snprintf(out, len, "%s/%s-%s", c->output.dir[0] ? c->output.dir : "runs", c->name,
+			 stamp);
+	return n < 0 || (size_t)n >= len ? -ENAMETOOLONG : 0;
+}
+
+static double jnum(json_t *o, const char *path)
+{
+	/* "a.b.c" or "a.b[1].c"-free: dotted keys with integer segments for arrays */
+	char buf[128], *save = NULL, *tok;
+	json_t *cur = o;
+
+	snprintf(buf, sizeof(buf), "%s", path);
+	for (tok = strtok_r(buf, ".", &save); tok && cur; tok = strtok_r(NULL, ".", &save)) {
+		if (json_is_array(cur))
+			cur = json_array_get(cur, (size_t)atoi(tok));
+		else
+			cur = json_object_get(cur, tok);
+	}
+	return cur && json_is_number(cur) ? json_number_value(cur) : NAN;
+}
+
+/* The one-screen summary, from summary.json so it says what the file says. */
+static void print_summary(const char *dir, FILE *f)
+{
+	char path[CFG_PATH_MAX + 32];
+	json_error_t jerr;
+	json_t *s;
+
+	snprintf(path, sizeof(path), "%s/summary.json", dir);
+	s = json_load_file(path, 0, &jerr);
+	if (!s) {
+		fprintf(f, "flexrig: cannot read %s: %s\n", path, jerr.text);
+		return;
+	}
+	fprintf(f, "%s: %s, %.0f ticks, %.0f overruns, %.0f dropped records (%s clock, %.3f s wall)\n",
+		json_string_value(json_object_get(s, "name")),
+		json_string_value(json_object_get(s, "end_reason")), jnum(s, "ticks"),
+		jnum(s, "overruns"), jnum(s, "dropped_records"),
+		json_string_value(json_object_get(s, "clock")), jnum(s, "wall_s"));
+	fprintf(f, "\n                     link 1              link 2\n");
+	fprintf(f, "                     rig      model      rig      model\n");
+	static const struct {
+		const char *label, *key;
+		double scale;
+	} rows[] = {
+		{"steady state (rad)", "steady_state_rad", 1},
+		{"settling time (s)", "settling_time_s", 1},
+		{"overshoot (%)", "overshoot_pct", 1},
+		{"max deflection (mm)", "max_deflection_mm", 1},
+	};
+	for (size_t i = 0; i < sizeof(rows) / sizeof(rows[0]); i++) {
+		char k[4][96];
+		for (int j = 0; j < 2; j++) {
+			snprintf(k[2 * j], sizeof(k[0]), "rig.links.%d.%s", j, rows[i].key);
+			snprintf(k[2 * j + 1], sizeof(k[0]), "model.links.%d.%s", j, rows[i].key);
+		}
+		fprintf(f, "  %-19s %8.3f %8.3f   %8.3f %8.3f\n", rows[i].label, jnum(s, k[0]),
+			jnum(s, k[1]), jnum(s, k[2]), jnum(s, k[3]));
+	}
+	fprintf(f, "\n  observer error (rig - model)   link 1      link 2\n");
+	fprintf(f, "  angle RMS (mrad)            %9.3f   %9.3f\n",
+		1e3 * jnum(s, "observer.rms_angle_error_rad.0"),
+		1e3 * jnum(s, "observer.rms_angle_error_rad.1"));
+	fprintf(f, "  angle max (mrad)            %9.3f   %9.3f\n",
+		1e3 * jnum(s, "observer.max_angle_error_rad.0"),
+		1e3 * jnum(s, "observer.max_angle_error_rad.1"));
+	fprintf(f, "  deflection RMS (mm)         %9.4f   %9.4f\n",
+		jnum(s, "observer.rms_deflection_error_mm.0"),
+		jnum(s, "observer.rms_deflection_error_mm.1"));
+	const char *clk = json_string_value(json_object_get(s, "clock"));
+	if (clk && !strcmp(clk, "real"))
+		fprintf(f,
+			"\n  loop: period %.1f ms, wake-up latency p50 %.1f us, p99 %.1f us, "
+			"max %.1f us\n",
+			jnum(s, "loop.period_ns") * 1e-6, jnum(s, "loop.latency_ns.p50") * 1e-3,
+			jnum(s, "loop.latency_ns.p99") * 1e-3, jnum(s, "loop.latency_ns.max") * 1e-3);
+	else
+		fprintf(f, "\n  loop: period %.1f ms on the virtual clock; tick work p50 %.1f us, "
+			   "p99 %.1f us\n",
+			jnum(s, "loop.period_ns") * 1e-6, jnum(s, "loop.compute_ns.p50") * 1e-3,
+			jnum(s, "loop.compute_ns.p99") * 1e-3);
+	fprintf(f, "  files: %s/run.csv, %s/summary.json, %s/config.yaml\n", dir, dir, dir);
+	json_decref(s);
+}
+
+int experiment_main(const char *prog, int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{"out", required_argument, NULL, 'o'},
+		{"set", required_argument, NULL, 's'},
+		{"clock", required_argument, NULL, 'k'},
+		{"quiet", no_argument, NULL, 'q'},
+		{"help", no_argument, NULL, 'h'},
+		{0, 0, 0, 0},
+	};
+	struct cfg_override over[OVERRIDES_MAX];
+	int n_over = 0, opt, ret, state, code = EXIT_SUCCESS;
+	const char *out = NULL, *clock_arg = NULL;
+	bool quiet = false;
+	char err[CFG_ERR_MAX], dir[CFG_PATH_MAX], reason[256];
+	static struct cfg cfg; /* large; and the loop keeps a pointer to it */
+	static struct loop loop;
+	struct runlog log;
+	struct run_stats st;
+	struct progress prog_thr = {0};
+	struct sigaction sa;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "o:s:qh", opts, NULL)) != -1) {
+		switch (opt) {
+		case 'o':
+			out = optarg;
+			break;
+		case 's': {
+			char *eq = strchr(optarg, '=');
+			if (!eq || n_over == OVERRIDES_MAX) {
+				fprintf(stderr, "%s: --set wants KEY=VALUE, got '%s'\n", prog, optarg);
+				return EXIT_USAGE;
+			}
+			*eq = '\0';
+			over[n_over].key = optarg;
+			over[n_over].value = eq + 1;
+			n_over++;
+			break;
+		}
+		case 'k':
+			clock_arg = optarg;
+			break;
+		case 'q':
+			quiet = true;
+			break;
+		case 'h':
+			usage(stdout, prog);
+			return EXIT_SUCCESS;
+		default:
+			usage(stderr, prog);
+			return EXIT_USAGE;
+		}
+	}
+	if (optind != argc - 1) {
+		usage(stderr, prog);
+		return EXIT_USAGE;
+	}
+	if (clock_arg) {
+		if (strcmp(clock_arg, "virtual") && strcmp(clock_arg, "real")) {
+			fprintf(stderr, "%s: --clock is 'virtual' or 'real', not '%s'\n", prog,
+				clock_arg);
+			return EXIT_USAGE;
+		}
+		if (n_over == OVERRIDES_MAX)
+			return EXIT_USAGE;
+		over[n_over].key = "loop.clock";
+		over[n_over].value = clock_arg;
+		n_over++;
+	}
+	/* config errors touch no hardware */
+	ret = cfg_load(argv[optind], over, n_over, &cfg, err, sizeof(err));
+	if (ret) {
+		fprintf(stderr, "%s: %s\n", prog, err);
+		return EXIT_CONFIG;
+	}
+	if (out ? snprintf(dir, sizeof(dir), "%s", out) >= (int)sizeof(dir)
+		: default_out(&cfg, dir, sizeof(dir)) != 0) {
+		fprintf(stderr, "%s: run directory name too long\n", prog);
+		return EXIT_USAGE;
+	}
+
+	memset(&sa, 0, sizeof(sa));
+	sa.sa_handler = on_signal;
+	sigemptyset(&sa.sa_mask);
+	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGTERM, &sa, NULL);
+
+	ret = loop_init(&loop, &cfg, err, sizeof(err));
+	if (ret) {
+		fprintf(stderr, "%s: %s\n", prog, err);
+		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
+	}
+	memset(&log, 0, sizeof(log));
+	ret = runlog_open(&log, &cfg, dir, &loop.ring, err, sizeof(err));
+	if (ret) {
+		fprintf(stderr, "%s: %s\n", prog, err);
+		loop_fini(&loop);
+		return EXIT_FAILURE;
+	}
+	loop_rt_setup(&loop, stderr);
+	prog_thr.loop = &loop;
+	prog_thr.tty = !quiet && isatty(STDERR_FILENO);
+	if (pthread_create(&prog_thr.thread, NULL, progress_main, &prog_thr))
+		prog_thr.thread = 0;
+
+	state = loop_run(&loop, &stop_flag);
+
+	atomic_store(&prog_thr.done, true);
+	if (prog_thr.thread)
+		pthread_join(prog_thr.thread, NULL);
+	loop_stats(&loop, &st, reason, sizeof(reason));
+	hal_close(&loop.hal); /* outputs safe and the device closed first */
+	ret = runlog_close(&log, &st, err, sizeof(err)); /* drains the ring */
+	loop_fini(&loop);
+	if (ret) {
+		fprintf(stderr, "%s: run log: %s\n", prog, err);
+		code = EXIT_FAILURE;
+	}
+	if (state == LOOP_FAULT) {
+		fprintf(stderr, "%s: %s; outputs are at 0 V\n", prog, reason);
+		code = EXIT_FAILURE;
+	} else if (state == LOOP_STOPPED) {
+		fprintf(stderr, "%s: %s by signal; outputs are at 0 V\n", prog, reason);
+	}
+	if (!quiet && !ret)
+		print_summary(dir, stdout);
+	return code;
+}

@@ -1,0 +1,58 @@
+/*
+ * flexrig.c - the command-line tool: one binary, one subcommand per job.
+ * Each subcommand is a small program of its own (daemon/cmd_*.c).
+ */
+#include <stdio.h>
+#include <string.h>
+
+#include "daemon/cmd.h"
+#include "daemon/experiment.h"
+
+#ifndef FLEXRIG_VERSION
+#define FLEXRIG_VERSION "0.1"
+#endif
+
+static int cmd_run(int argc, char **argv)
+{
+	return experiment_main("flexrig run", argc, argv);
+}
+
+static const struct {
+	const char *name;
+	int (*fn)(int argc, char **argv);
+	const char *help;
+} cmds[] = {
+	{"check", cmd_check, "FILE             validate an experiment file, print resolved values"},
+	{"modes", cmd_modes, "FILE [--json]    model eigenfrequencies and assumed-mode roots"},
+	{"run", cmd_run, "FILE [--out DIR] run one experiment (same as flexrigd --once)"},
+};
+
+static void usage(FILE *f)
+{
+	fprintf(f, "usage: flexrig COMMAND [ARGS]\n\ncommands:\n");
+	for (size_t i = 0; i < sizeof(cmds) / sizeof(cmds[0]); i++)
+		fprintf(f, "  %-6s %s\n", cmds[i].name, cmds[i].help);
+	fprintf(f, "\n'flexrig COMMAND --help' for a command's options; man flexrig(1).\n");
+}
+
+int main(int argc, char **argv)
+{
+	if (argc < 2) {
+		usage(stderr);
+		return EXIT_USAGE;
+	}
+	if (!strcmp(argv[1], "-h") || !strcmp(argv[1], "--help") || !strcmp(argv[1], "help")) {
+		usage(stdout);
+		return 0;
+	}
+	if (!strcmp(argv[1], "--version")) {
+		printf("flexrig %s\n", FLEXRIG_VERSION);
+		return 0;
+	}
+	for (size_t i = 0; i < sizeof(cmds) / sizeof(cmds[0]); i++)
+		if (!strcmp(argv[1], cmds[i].name))
+			return cmds[i].fn(argc - 1, argv + 1);
+	fprintf(stderr, "flexrig: unknown command '%s'\n", argv[1]);
+	usage(stderr);
+	return EXIT_USAGE;
+}

@@ -1,0 +1,465 @@
+/*
+ * profile.c - per-joint command profiles (zero, bang-bang, segments, CSV).
+ * profile_init copies or reads the whole profile into two arrays at init;
+ * profile_volts only reads them, with a cursor, so a tick costs O(1) for
+ * increasing time and never allocates, prints or blocks.
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "daemon/profile.h"
+
+#define PROFILE_SCAN	  4    /* segments stepped forward before a binary search */
+#define PROFILE_CSV_CAP0  1024 /* rows allocated first; doubled as needed */
+#define PROFILE_QUOTE_MAX 40   /* characters of a bad field quoted in an error */
+
+static void set_err(char *err, size_t errlen, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+static void set_err(char *err, size_t errlen, const char *fmt, ...)
+{
+	va_list ap;
+
+	if (!err || !errlen)
+		return;
+	va_start(ap, fmt);
+	vsnprintf(err, errlen, fmt, ap);
+	va_end(ap);
+}
+
+/* The shortest of %.15g / %.17g that reads back as @x, so that two close times differ. */
+static const char *fmt_num(double x, char *buf, size_t len)
+{
+	snprintf(buf, len, "%.15g", x);
+	if (strtod(buf, NULL) != x)
+		snprintf(buf, len, "%.17g", x);
+	return buf;
+}
+
+static bool volts_ok(const struct cfg_dac *d, double v)
+{
+	return v >= d->min_V && v <= d->max_V; /* false for NaN */
+}
+
+static int alloc_points(struct profile *p, int n)
+{
+	p->t_s = malloc((size_t)n * sizeof(*p->t_s));
+	p->volts = malloc((size_t)n * sizeof(*p->volts));
+	if (!p->t_s || !p->volts) {
+		free(p->t_s);
+		free(p->volts);
+		p->t_s = p->volts = NULL;
+		return -ENOMEM;
+	}
+	return 0;
+}
+
+/*
+ * The config validator checks the same things; they are checked again
+ * here because profile_volts relies on them (finite, ascending, in range)
+ * and a struct cfg can be filled without cfg_validate.
+ */
+static int init_bangbang(struct profile *p, const struct cfg_profile *cp, const struct cfg_dac *d,
+			 int joint, char *err, size_t errlen)
+{
+	char a[32], b[32], c[32];
+	double amp = fabs(cp->amplitude_V);
+
+	if (!isfinite(cp->amplitude_V) || !isfinite(cp->start_s) || !isfinite(cp->switch_s) ||
+	    !isfinite(cp->stop_s)) {
+		set_err(err, errlen, "joint %d: bang-bang: amplitude and times must be finite",
+			joint);
+		return -EINVAL;
+	}
+	if (!(cp->start_s >= 0 && cp->start_s < cp->switch_s && cp->switch_s < cp->stop_s)) {
+		set_err(
+		    err, errlen,
+		    "joint %d: bang-bang: need 0 <= start_s < switch_s < stop_s, got %s, %s, %s s",
+		    joint, fmt_num(cp->start_s, a, sizeof(a)), fmt_num(cp->switch_s, b, sizeof(b)),
+		    fmt_num(cp->stop_s, c, sizeof(c)));
+		return -EINVAL;
+	}
+	if (!volts_ok(d, amp) || !volts_ok(d, -amp)) {
+		set_err(err, errlen,
+			"joint %d: bang-bang: +/-%s V is outside the DAC range [%s, %s] V", joint,
+			fmt_num(amp, a, sizeof(a)), fmt_num(d->min_V, b, sizeof(b)),
+			fmt_num(d->max_V, c, sizeof(c)));
+		return -EINVAL;
+	}
+	p->amplitude_V = cp->amplitude_V;
+	p->start_s = cp->start_s;
+	p->switch_s = cp->switch_s;
+	p->stop_s = cp->stop_s;
+	return 0;
+}
+
+static int init_segments(struct profile *p, const struct cfg_profile *cp, const struct cfg_dac *d,
+			 int joint, char *err, size_t errlen)
+{
+	char a[32], b[32], c[32];
+	int ret;
+
+	if (cp->n_points < 2 || cp->n_points > CFG_SEGMENTS_MAX) {
+		set_err(err, errlen, "joint %d: segments: need 2..%d points, got %d", joint,
+			CFG_SEGMENTS_MAX, cp->n_points);
+		return -EINVAL;
+	}
+	for (int i = 0; i < cp->n_points; i++) {
+		double t = cp->points[i].t_s, v = cp->points[i].volts;
+		char at[48]; /* "joint J: segments: point I" */
+
+		snprintf(at, sizeof(at), "joint %d: segments: point %d", joint, i);
+		if (!isfinite(t) || !isfinite(v)) {
+			set_err(err, errlen, "%s is not finite", at);
+			return -EINVAL;
+		}
+		if (t < 0) {
+			set_err(err, errlen, "%s: time must not be negative, got %s s", at,
+				fmt_num(t, a, sizeof(a)));
+			return -EINVAL;
+		}
+		if (i && !(t > cp->points[i - 1].t_s)) {
+			set_err(err, errlen,
+				"%s: time %s s is not greater than the previous point's %s s", at,
+				fmt_num(t, a, sizeof(a)),
+				fmt_num(cp->points[i - 1].t_s, b, sizeof(b)));
+			return -EINVAL;
+		}
+		if (!volts_ok(d, v)) {
+			set_err(err, errlen, "%s: %s V is outside the DAC range [%s, %s] V", at,
+				fmt_num(v, a, sizeof(a)), fmt_num(d->min_V, b, sizeof(b)),
+				fmt_num(d->max_V, c, sizeof(c)));
+			return -EINVAL;
+		}
+	}
+	ret = alloc_points(p, cp->n_points);
+	if (ret) {
+		set_err(err, errlen, "joint %d: segments: out of memory", joint);
+		return ret;
+	}
+	for (int i = 0; i < cp->n_points; i++) {
+		p->t_s[i] = cp->points[i].t_s;
+		p->volts[i] = cp->points[i].volts;
+	}
+	p->n = cp->n_points;
+	return 0;
+}
+
+/* Trim spaces and tabs around [s, e) in place; Return: the NUL-terminated field. */
+static char *trim(char *s, char *e)
+{
+	while (s < e && (*s == ' ' || *s == '\t'))
+		s++;
+	while (e > s && (e[-1] == ' ' || e[-1] == '\t'))
+		e--;
+	*e = '\0';
+	return s;
+}
+
+/* A whole field as a number (NaN and inf included: they are numbers, just not finite). */
+static bool parse_num(const char *s, double *x)
+{
+	char *end;
+
+	if (!*s)
+		return false;
+	*x = strtod(s, &end);
+	return *end == '\0'; /* overflow gives +/-HUGE_VAL = inf, caught as not finite */
+}
+
+static int grow_rows(struct profile *p, int *cap)
+{
+	int ncap = *cap ? *cap * 2 : PROFILE_CSV_CAP0;
+	double *t, *v;
+
+	if (ncap > PROFILE_CSV_MAX)
+		ncap = PROFILE_CSV_MAX;
+	t = realloc(p->t_s, (size_t)ncap * sizeof(*t));
+	if (!t)
+		return -ENOMEM;
+	p->t_s = t;
+	v = realloc(p->volts, (size_t)ncap * sizeof(*v));
+	if (!v)
+		return -ENOMEM;
+	p->volts = v;
+	*cap = ncap;
+	return 0;
+}
+
+/* Give back what doubling over-allocated; keeping the larger block on failure is harmless. */
+static void shrink_rows(struct profile *p)
+{
+	double *x;
+
+	x = realloc(p->t_s, (size_t)p->n * sizeof(*x));
+	if (x)
+		p->t_s = x;
+	x = realloc(p->volts, (size_t)p->n * sizeof(*x));
+	if (x)
+		p->volts = x;
+}
+
+/*
+ * The CSV format: one `time_s,volts` row per line, comma-separated (no
+ * `;` or tab), spaces and tabs around fields ignored; blank lines and
+ * lines whose first non-blank character is `#` skipped; the first other
+ * line is a header, skipped, if its first field is not a number; LF or
+ * CRLF line ends, final newline optional, a UTF-8 BOM ignored.  Numbers
+ * are read with strtod in the C locale (the daemon never calls setlocale).
+ */
+static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d, char *err,
+		    size_t errlen)
+{
+	char a[32], b[32], c[32];
+	char *line = NULL;
+	size_t line_cap = 0;
+	ssize_t len;
+	int lineno = 0, cap = 0, ret;
+	bool seen_content = false; /* a header or a row: no header can follow */
+	FILE *f;
+
+	f = fopen(path, "re");
+	if (!f) {
+		ret = -errno;
+		set_err(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+		return ret;
+	}
+	while (errno = 0, (len = getline(&line, &line_cap, f)) >= 0) {
+		char *s = line, *e = line + len, *comma, *f1, *f2;
+		double t, v = 0;
+		int n_fields;
+		bool t_ok;
+
+		lineno++;
+		if ((size_t)len != strlen(line)) {
+			set_err(err, errlen, "%s:%d: NUL byte in line", path, lineno);
+			ret = -EINVAL;
+			goto err_free_rows;
+		}
+		if (lineno == 1 && len >= 3 && !memcmp(s, "\xEF\xBB\xBF", 3))
+			s += 3;
+		if (e > s && e[-1] == '\n')
+			e--;
+		if (e > s && e[-1] == '\r')
+			e--;
+		*e = '\0';
+		s += strspn(s, " \t");
+		if (!*s || *s == '#')
+			continue;
+
+		n_fields = 1;
+		for (char *q = s; (q = strchr(q, ',')); q++)
+			n_fields++;
+		comma = strchr(s, ',');
+		f1 = trim(s, comma ? comma : e); /* overwrites the comma, counted above */
+		t_ok = parse_num(f1, &t);
+		if (!seen_content) {
+			seen_content = true;
+			if (!t_ok)
+				continue; /* the header */
+		}
+		if (n_fields != 2) {
+			set_err(err, errlen,
+				"%s:%d: expected 2 comma-separated fields (time_s,volts), got %d",
+				path, lineno, n_fields);
+			ret = -EINVAL;
+			goto err_free_rows;
+		}
+		f2 = trim(comma + 1, e);
+		if (!t_ok || !parse_num(f2, &v)) {
+			set_err(err, errlen, "%s:%d: %s is not a number: '%.*s'", path, lineno,
+				t_ok ? "volts" : "time_s", PROFILE_QUOTE_MAX, t_ok ? f2 : f1);
+			ret = -EINVAL;
+			goto err_free_rows;
+		}
+		if (!isfinite(t) || !isfinite(v)) {
+			bool t_bad = !isfinite(t);
+
+			set_err(err, errlen, "%s:%d: %s is not finite: '%.*s'", path, lineno,
+				t_bad ? "time_s" : "volts", PROFILE_QUOTE_MAX, t_bad ? f1 : f2);
+			ret = -EINVAL;
+			goto err_free_rows;
+		}
+		if (t < 0) {
+			set_err(err, errlen, "%s:%d: time must not be negative, got %s s", path,
+				lineno, fmt_num(t, a, sizeof(a)));
+			ret = -EINVAL;
+			goto err_free_rows;
+		}
+		if (p->n && !(t > p->t_s[p->n - 1])) {
+			set_err(err, errlen,
+				"%s:%d: time %s s is not greater than the previous row's %s s",
+				path, lineno, fmt_num(t, a, sizeof(a)),
+				fmt_num(p->t_s[p->n - 1], b, sizeof(b)));
+			ret = -EINVAL;
+			goto err_free_rows;
+		}
+		if (!volts_ok(d, v)) {
+			set_err(err, errlen, "%s:%d: %s V is outside the DAC range [%s, %s] V",
+				path, lineno, fmt_num(v, a, sizeof(a)),
+				fmt_num(d->min_V, b, sizeof(b)), fmt_num(d->max_V, c, sizeof(c)));
+			ret = -EINVAL;
+			goto err_free_rows;
+		}
+		if (p->n == PROFILE_CSV_MAX) {
+			set_err(err, errlen, "%s:%d: more than %d data rows", path, lineno,
+				PROFILE_CSV_MAX);
+			ret = -EINVAL;
+			goto err_free_rows;
+		}
+		if (p->n == cap) {
+			ret = grow_rows(p, &cap);
+			if (ret) {
+				set_err(err, errlen, "%s:%d: out of memory", path, lineno);
+				goto err_free_rows;
+			}
+		}
+		p->t_s[p->n] = t;
+		p->volts[p->n] = v;
+		p->n++;
+	}
+	if (ferror(f)) {
+		ret = errno ? -errno : -EIO;
+		set_err(err, errlen, "%s:%d: read error: %s", path, lineno + 1, strerror(-ret));
+		goto err_free_rows;
+	}
+	if (p->n < 2) {
+		set_err(err, errlen, "%s:%d: need at least 2 data rows, got %d", path,
+			lineno ? lineno : 1, p->n);
+		ret = -EINVAL;
+		goto err_free_rows;
+	}
+	shrink_rows(p);
+	free(line);
+	fclose(f);
+	return 0;
+
+err_free_rows:
+	free(p->t_s);
+	free(p->volts);
+	p->t_s = p->volts = NULL;
+	p->n = 0;
+	free(line);
+	fclose(f);
+	return ret;
+}
+
+int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, size_t errlen)
+{
+	const struct cfg_profile *cp;
+	const struct cfg_dac *d;
+	int ret;
+
+	memset(p, 0, sizeof(*p));
+	if (joint < 0 || joint >= CFG_JOINTS) {
+		set_err(err, errlen, "joint %d: no such joint (0..%d)", joint, CFG_JOINTS - 1);
+		return -EINVAL;
+	}
+	cp = &c->profile[joint];
+	d = &c->backend.dac[joint];
+	if (cp->interp != CFG_INTERP_LINEAR && cp->interp != CFG_INTERP_HOLD) {
+		set_err(err, errlen, "joint %d: unknown interp %d", joint, (int)cp->interp);
+		return -EINVAL;
+	}
+	switch (cp->kind) {
+	case CFG_PROFILE_ZERO:
+		ret = 0;
+		break;
+	case CFG_PROFILE_BANGBANG:
+		ret = init_bangbang(p, cp, d, joint, err, errlen);
+		break;
+	case CFG_PROFILE_SEGMENTS:
+		ret = init_segments(p, cp, d, joint, err, errlen);
+		break;
+	case CFG_PROFILE_CSV:
+		ret = read_csv(p, cp->csv_path, d, err, errlen);
+		break;
+	default:
+		set_err(err, errlen, "joint %d: unknown profile kind %d", joint, (int)cp->kind);
+		ret = -EINVAL;
+		break;
+	}
+	if (ret) {
+		memset(p, 0, sizeof(*p));
+		return ret;
+	}
+	p->kind = cp->kind;
+	p->interp = cp->interp;
+	return 0;
+}
+
+/*
+ * The segment i, t_s[i] <= t < t_s[i + 1], given t_s[0] < t < t_s[n - 1]
+ * and the last one used, @i.  Forward by a few steps (the usual tick),
+ * else binary search: O(1) per tick for increasing t, O(log n) at worst.
+ */
+static int find_segment(const struct profile *p, double t, int i)
+{
+	int lo, hi;
+
+	if (t >= p->t_s[i]) {
+		/* t < t_s[n - 1] stops this at i = n - 2 at the latest */
+		for (int k = 0; k < PROFILE_SCAN; k++, i++)
+			if (t < p->t_s[i + 1])
+				return i;
+		lo = i;
+		hi = p->n - 2;
+	} else {
+		/* time went backwards: t_s[0] < t < t_s[i], so i >= 1 */
+		lo = 0;
+		hi = i - 1;
+	}
+	/* invariant: t_s[lo] <= t < t_s[hi + 1] */
+	while (lo < hi) {
+		int mid = lo + (hi - lo + 1) / 2;
+
+		if (p->t_s[mid] <= t)
+			lo = mid;
+		else
+			hi = mid - 1;
+	}
+	return lo;
+}
+
+double profile_volts(struct profile *p, double t_s)
+{
+	double r;
+	int i;
+
+	switch (p->kind) {
+	case CFG_PROFILE_BANGBANG:
+		if (t_s >= p->start_s && t_s < p->switch_s)
+			return p->amplitude_V;
+		if (t_s >= p->switch_s && t_s < p->stop_s)
+			return -p->amplitude_V;
+		return 0.0; /* outside [start, stop), and NaN t */
+	case CFG_PROFILE_SEGMENTS:
+	case CFG_PROFILE_CSV:
+		if (!(t_s > p->t_s[0])) /* also NaN t */
+			return p->volts[0];
+		if (t_s >= p->t_s[p->n - 1])
+			return p->volts[p->n - 1];
+		i = find_segment(p, t_s, p->cursor);
+		p->cursor = i;
+		if (p->interp == CFG_INTERP_HOLD)
+			return p->volts[i];
+		/* r in [0, 1] (up to rounding): a convex combination stays within the two volts */
+		r = (t_s - p->t_s[i]) / (p->t_s[i + 1] - p->t_s[i]);
+		return (1.0 - r) * p->volts[i] + r * p->volts[i + 1];
+	case CFG_PROFILE_ZERO:
+	default:
+		return 0.0;
+	}
+}
+
+void profile_free(struct profile *p)
+{
+	free(p->t_s);
+	free(p->volts);
+	memset(p, 0, sizeof(*p));
+}

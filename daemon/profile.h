@@ -1,0 +1,43 @@
+/*
+ * profile.h - per-joint command profiles: bang-bang, piecewise segments
+ * from the YAML, or a user CSV of (time, volts).  Built at init from the
+ * frozen config; evaluated in the tick with no allocation and no I/O.
+ */
+#ifndef FLEXRIG_PROFILE_H
+#define FLEXRIG_PROFILE_H
+
+#include <stddef.h>
+
+#include "config/cfg.h"
+
+#define PROFILE_CSV_MAX 1000000 /* rows of a CSV profile, at most */
+
+struct profile {
+	enum cfg_profile_kind kind;
+	enum cfg_interp interp;
+	double amplitude_V, start_s, switch_s, stop_s; /* bang-bang */
+	int n;                                          /* points (segments, csv) */
+	double *t_s, *volts;                            /* n points, ascending t */
+	int cursor;                                     /* last segment used: O(1) per tick */
+};
+
+/*
+ * profile_init - build joint @joint's profile from @c.  A CSV profile is
+ * read here, whole; every bad row is an error "FILE:LINE: message"
+ * (non-numeric, NaN/inf, not two columns, times not strictly increasing,
+ * fewer than two rows, volts outside the DAC range of the config).
+ * Context: init.  Return: 0, or -EINVAL / -errno with @err set.
+ */
+int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, size_t errlen);
+
+/*
+ * profile_volts - the command at experiment time @t_s.  Before the first
+ * point and after the last, the profile holds its end values; bang-bang
+ * is 0 outside [start, stop).  Context: RT.
+ */
+double profile_volts(struct profile *p, double t_s);
+
+/* profile_free - release what init allocated; safe on a zeroed struct.  Context: init. */
+void profile_free(struct profile *p);
+
+#endif

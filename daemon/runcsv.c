@@ -1,0 +1,296 @@
+/*
+ * runcsv.c - reads a run.csv back into a row-major table of doubles:
+ * optional "# key: value" comment lines (name, config_hash, start_time
+ * are kept), one column-name line, then one row of numbers per line.
+ * It also reads a plain "header + rows" CSV from another system (comma
+ * separated, optional double quotes, CRLF and a UTF-8 BOM tolerated).
+ */
+#include <errno.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "daemon/runcsv.h"
+
+#define RUNCSV_ROWS_INITIAL 1024
+
+__attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errlen, const char *fmt,
+							  ...)
+{
+	va_list ap;
+
+	if (!err || !errlen)
+		return;
+	va_start(ap, fmt);
+	vsnprintf(err, errlen, fmt, ap);
+	va_end(ap);
+}
+
+static bool is_blank(char c)
+{
+	return c == ' ' || c == '\t';
+}
+
+static char *skip_blank(char *p)
+{
+	while (is_blank(*p))
+		p++;
+	return p;
+}
+
+static void copy_str(char *dst, size_t size, const char *src)
+{
+	snprintf(dst, size, "%s", src);
+}
+
+/* "# key: value" -> the fields of @r we know; other comments are ignored. */
+static void parse_comment(struct runcsv *r, char *line)
+{
+	char *p = skip_blank(line + 1), *end;
+
+	if (!strncmp(p, "name:", 5)) {
+		copy_str(r->name, sizeof(r->name), skip_blank(p + 5));
+	} else if (!strncmp(p, "start_time:", 11)) {
+		copy_str(r->start_time, sizeof(r->start_time), skip_blank(p + 11));
+	} else if (!strncmp(p, "config_hash:", 12)) {
+		unsigned long long h;
+
+		p = skip_blank(p + 12);
+		errno = 0;
+		h = strtoull(p, &end, 16);
+		if (end != p && !errno)
+			r->config_hash = (uint64_t)h;
+	}
+}
+
+/* Split the column-name line into @r->names.  Return: 0 or -ENOMEM. */
+static int parse_header(struct runcsv *r, char *line)
+{
+	size_t n = 1;
+	char *p = line;
+
+	for (char *q = line; *q; q++)
+		if (*q == ',')
+			n++;
+	r->names = calloc(n, sizeof(*r->names));
+	if (!r->names)
+		return -ENOMEM;
+	for (size_t i = 0; i < n; i++) {
+		char *comma = strchr(p, ',');
+		char *s, *e;
+
+		if (comma)
+			*comma = '\0';
+		s = skip_blank(p);
+		e = s + strlen(s);
+		while (e > s && is_blank(e[-1]))
+			e--;
+		if (e - s >= 2 && *s == '"' && e[-1] == '"') {
+			s++;
+			e--;
+		}
+		*e = '\0';
+		r->names[i] = strdup(s);
+		if (!r->names[i])
+			return -ENOMEM;
+		r->cols = i + 1;
+		p = comma ? comma + 1 : e;
+	}
+	return 0;
+}
+
+enum row_status { ROW_OK, ROW_SHORT, ROW_LONG, ROW_NAN };
+
+/*
+ * One row of @cols numbers into @out.  On ROW_SHORT @field is the number
+ * of fields found; on ROW_NAN it is the 0-based field that is not a number.
+ */
+static enum row_status parse_row(char *line, double *out, size_t cols, size_t *field)
+{
+	char *p = line, *end;
+
+	for (size_t i = 0; i < cols; i++) {
+		bool quoted;
+
+		p = skip_blank(p);
+		quoted = *p == '"';
+		if (quoted)
+			p++;
+		out[i] = strtod(p, &end);
+		if (end == p) {
+			*field = i;
+			/* an empty last field of a short line is "short", not "not a number" */
+			return *p == '\0' && !quoted ? ROW_SHORT : ROW_NAN;
+		}
+		p = end;
+		if (quoted) {
+			if (*p != '"') {
+				*field = i;
+				return ROW_NAN;
+			}
+			p++;
+		}
+		p = skip_blank(p);
+		if (*p == ',') {
+			if (i == cols - 1)
+				return ROW_LONG;
+			p++;
+		} else if (*p == '\0') {
+			if (i < cols - 1) {
+				*field = i + 1;
+				return ROW_SHORT;
+			}
+		} else {
+			*field = i;
+			return ROW_NAN;
+		}
+	}
+	return ROW_OK;
+}
+
+/* Room for one more row.  Return: 0 or -ENOMEM. */
+static int grow(struct runcsv *r, size_t *cap_rows)
+{
+	size_t cap = *cap_rows ? *cap_rows * 2 : RUNCSV_ROWS_INITIAL;
+	double *d;
+
+	if (r->rows < *cap_rows)
+		return 0;
+	if (cap > SIZE_MAX / sizeof(double) / r->cols)
+		return -ENOMEM;
+	d = realloc(r->data, cap * r->cols * sizeof(double));
+	if (!d)
+		return -ENOMEM;
+	r->data = d;
+	*cap_rows = cap;
+	return 0;
+}
+
+/*
+ * runcsv_load - read @path into @r (which need not be initialised).
+ * A last line without its newline, or with fewer fields than the header,
+ * is what a crash mid-write leaves: it is dropped silently.  Blank lines
+ * and '#' lines are skipped anywhere.  On error @r is left empty.
+ * Context: init.
+ * Return: 0; -errno on I/O errors ("PATH: reason"); -EINVAL for a bad
+ * row ("PATH:LINE: message") or a file without a column-name line;
+ * -ENOMEM.
+ */
+int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
+{
+	char *line = NULL;
+	size_t line_cap = 0, cap_rows = 0, lineno = 0, field = 0;
+	ssize_t len;
+	bool have_header = false;
+	FILE *f;
+	int ret = 0;
+
+	memset(r, 0, sizeof(*r));
+	f = fopen(path, "re");
+	if (!f) {
+		ret = -errno;
+		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+		return ret;
+	}
+	while ((len = getline(&line, &line_cap, f)) >= 0) {
+		bool has_nl = len > 0 && line[len - 1] == '\n';
+		char *s = line;
+		enum row_status st;
+
+		lineno++;
+		while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r'))
+			line[--len] = '\0';
+		if (lineno == 1 && !strncmp(s, "\xEF\xBB\xBF", 3))
+			s += 3;
+		if (*skip_blank(s) == '\0')
+			continue;
+		if (s[0] == '#') {
+			if (!have_header)
+				parse_comment(r, s);
+			continue;
+		}
+		if (!have_header) {
+			ret = parse_header(r, s);
+			if (ret) {
+				set_err(err, errlen, "%s: out of memory", path);
+				goto err_free;
+			}
+			have_header = true;
+			continue;
+		}
+		if (!has_nl)
+			break; /* torn last line */
+		ret = grow(r, &cap_rows);
+		if (ret) {
+			set_err(err, errlen, "%s:%zu: out of memory", path, lineno);
+			goto err_free;
+		}
+		st = parse_row(s, r->data + r->rows * r->cols, r->cols, &field);
+		if (st == ROW_SHORT) {
+			int c = getc(f);
+
+			if (c == EOF)
+				break; /* torn last line */
+			ungetc(c, f);
+			ret = -EINVAL;
+			set_err(err, errlen, "%s:%zu: %zu fields, the header has %zu", path, lineno,
+				field, r->cols);
+			goto err_free;
+		}
+		if (st == ROW_LONG) {
+			ret = -EINVAL;
+			set_err(err, errlen, "%s:%zu: more fields than the header's %zu", path,
+				lineno, r->cols);
+			goto err_free;
+		}
+		if (st == ROW_NAN) {
+			ret = -EINVAL;
+			set_err(err, errlen, "%s:%zu: field %zu (%s) is not a number", path, lineno,
+				field + 1, r->names[field]);
+			goto err_free;
+		}
+		r->rows++;
+	}
+	if (ferror(f)) {
+		ret = -EIO;
+		set_err(err, errlen, "%s: read error", path);
+		goto err_free;
+	}
+	if (!have_header) {
+		ret = -EINVAL;
+		set_err(err, errlen, "%s: no column-name line", path);
+		goto err_free;
+	}
+	free(line);
+	fclose(f);
+	return 0;
+
+err_free:
+	free(line);
+	fclose(f);
+	runcsv_free(r);
+	return ret;
+}
+
+/* runcsv_col - index of the first column called @name, or -1.  Context: any. */
+int runcsv_col(const struct runcsv *r, const char *name)
+{
+	for (size_t i = 0; i < r->cols; i++)
+		if (r->names[i] && !strcmp(r->names[i], name))
+			return (int)i;
+	return -1;
+}
+
+/* runcsv_free - release @r; safe on a zeroed or freed table.  Context: init. */
+void runcsv_free(struct runcsv *r)
+{
+	if (r->names)
+		for (size_t i = 0; i < r->cols; i++)
+			free(r->names[i]);
+	free(r->names);
+	free(r->data);
+	memset(r, 0, sizeof(*r));
+}

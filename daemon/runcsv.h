@@ -1,0 +1,39 @@
+/*
+ * runcsv.h - reads a flexrig run.csv back into columns: for
+ * summary.json, `flexrig report`, and the replay backend.
+ */
+#ifndef FLEXRIG_RUNCSV_H
+#define FLEXRIG_RUNCSV_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+struct runcsv {
+	size_t rows, cols;
+	char **names;      /* cols column names, e.g. "theta1_rad" */
+	double *data;      /* rows * cols, row-major */
+	uint64_t config_hash;
+	char start_time[64];
+	char name[128];
+};
+
+/*
+ * runcsv_load - read @path.  A torn last line (no newline, or fewer
+ * fields: what a crash mid-write could leave) is dropped, not an error;
+ * any other bad row is an error "PATH:LINE: message".
+ * Context: init.  Return: 0 or -errno / -EINVAL with @err set.
+ */
+int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen);
+
+/* runcsv_col - index of column @name, or -1.  Context: any. */
+int runcsv_col(const struct runcsv *r, const char *name);
+
+/* runcsv_get - value at (row, col).  Context: any. */
+static inline double runcsv_get(const struct runcsv *r, size_t row, int col)
+{
+	return r->data[row * r->cols + (size_t)col];
+}
+
+void runcsv_free(struct runcsv *r);
+
+#endif

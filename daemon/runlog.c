@@ -1,0 +1,785 @@
+/*
+ * runlog.c - the run directory: config.yaml, run.csv and summary.json.
+ *
+ * Flush policy: the writer thread formats each popped record as one whole
+ * row into its own buffer and hands the buffer to write(2) (no stdio for
+ * rows) when the ring goes empty, when RUNLOG_FLUSH_MS has passed since
+ * the last write, or when the buffer is nearly full.  A kill -9 therefore
+ * loses at most the last RUNLOG_FLUSH_MS of rows (plus what is still in
+ * the ring); since write(2) can be cut short only at its end, every
+ * complete line in run.csv is a complete row and at most the last line is
+ * torn, which runcsv_load drops.  run.csv is fsync()ed at close only, so
+ * a power cut can lose what the kernel had not yet written back.
+ *
+ * After the first write error (ENOSPC, EFBIG, EIO) run.csv is cut back to
+ * its last whole row and no more rows are written; records keep being
+ * popped (and counted as lost) so the RT thread never sees a full ring
+ * because of the disk.  runlog_close reports the error.
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <inttypes.h>
+#include <math.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <jansson.h>
+
+#include "daemon/runcsv.h"
+#include "daemon/runlog.h"
+#include "model/metrics.h"
+
+#define RUNLOG_BUF_BYTES (256 * 1024) /* rows between two write(2)s */
+#define RUNLOG_ROW_MAX	 1024	      /* one formatted row; the longest is ~460 bytes */
+#define RUNLOG_POLL_NS	 1000000      /* sleep when the ring is empty */
+#define NS_PER_MS	 1000000LL
+
+const char *const runlog_columns[] = {
+    "tick",
+    "t_s",
+    "cmd1_V",
+    "cmd2_V",
+    "enc1_counts",
+    "enc2_counts",
+    "bridge1_V",
+    "bridge2_V",
+    "theta1_rad",
+    "theta2_rad",
+    "defl1_m",
+    "defl2_m",
+    "model_theta1_rad",
+    "model_theta2_rad",
+    "model_defl1_m",
+    "model_defl2_m",
+    "err_theta1_rad",
+    "err_theta2_rad",
+    "err_defl1_m",
+    "err_defl2_m",
+    "latency_ns",
+    "compute_ns",
+    "faults",
+    "state",
+    NULL,
+};
+_Static_assert(sizeof(runlog_columns) / sizeof(runlog_columns[0]) == RUNLOG_NCOLS + 1,
+	       "runlog_columns and RUNLOG_NCOLS disagree");
+_Static_assert(CFG_JOINTS == 2, "run.csv has two columns per joint");
+
+__attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errlen, const char *fmt,
+							  ...)
+{
+	va_list ap;
+
+	if (!err || !errlen)
+		return;
+	va_start(ap, fmt);
+	vsnprintf(err, errlen, fmt, ap);
+	va_end(ap);
+}
+
+static int64_t mono_ns(void)
+{
+	struct timespec ts;
+
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+/* ---------------------------------------------------------------------- */
+/* Rows                                                                   */
+/* ---------------------------------------------------------------------- */
+
+/*
+ * The shortest of %.15g / %.16g / %.17g that reads back as exactly @v:
+ * for the columns a replay feeds back into the loop (volts), so a replay
+ * of run.csv sees bit-identical inputs.
+ */
+static void fmt_exact(char *s, size_t size, double v)
+{
+	for (int prec = 15; prec < 17; prec++) {
+		snprintf(s, size, "%.*g", prec, v);
+		if (strtod(s, NULL) == v)
+			return;
+	}
+	snprintf(s, size, "%.17g", v);
+}
+
+/* t_ns as seconds with exactly nine decimals, without going through a double. */
+static void fmt_seconds(char *s, size_t size, int64_t t_ns)
+{
+	uint64_t a = t_ns < 0 ? -(uint64_t)t_ns : (uint64_t)t_ns;
+
+	snprintf(s, size, "%s%" PRIu64 ".%09" PRIu64, t_ns < 0 ? "-" : "", a / 1000000000u,
+		 a % 1000000000u);
+}
+
+/* One row, with its newline, into @p.  Return: its length, or -1 if it did not fit. */
+static int format_row(char *p, size_t room, const struct tick_record *r)
+{
+	char t[32], cmd[2][32], br[2][32];
+	int n;
+
+	fmt_seconds(t, sizeof(t), r->t_ns);
+	for (int j = 0; j < 2; j++) {
+		fmt_exact(cmd[j], sizeof(cmd[j]), r->cmd_V[j]);
+		fmt_exact(br[j], sizeof(br[j]), r->bridge_V[j]);
+	}
+	n = snprintf(p, room,
+		     "%" PRIu64 ",%s,%s,%s,%" PRId64 ",%" PRId64 ",%s,%s,"
+		     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
+		     "%" PRId64 ",%" PRId64 ",%" PRIu32 ",%" PRIu32 "\n",
+		     r->tick, t, cmd[0], cmd[1], r->enc_counts[0], r->enc_counts[1], br[0], br[1],
+		     r->theta_rad[0], r->theta_rad[1], r->defl_m[0], r->defl_m[1],
+		     r->model_theta_rad[0], r->model_theta_rad[1], r->model_defl_m[0],
+		     r->model_defl_m[1], r->err_theta_rad[0], r->err_theta_rad[1], r->err_defl_m[0],
+		     r->err_defl_m[1], r->latency_ns, r->compute_ns, r->faults, r->state);
+	return n < 0 || (size_t)n >= room ? -1 : n;
+}
+
+/* Remember the first I/O error only. */
+static void set_io_error(struct runlog *w, int e)
+{
+	int none = 0;
+
+	atomic_compare_exchange_strong(&w->io_error, &none, e);
+}
+
+/* write(2) the buffered rows; on error cut run.csv back to its last whole row. */
+static void flush_rows(struct runlog *w)
+{
+	const char *p = w->buf;
+	size_t left = w->buf_len;
+	int fd = fileno(w->csv);
+
+	if (!w->buf_len)
+		return;
+	while (left && !atomic_load(&w->io_error)) {
+		ssize_t n = write(fd, p, left);
+
+		if (n < 0 && errno == EINTR)
+			continue;
+		if (n <= 0) {
+			set_io_error(w, n < 0 ? -errno : -EIO);
+			break;
+		}
+		p += n;
+		left -= (size_t)n;
+	}
+	if (left) {
+		/* best effort: a failed truncate leaves a torn last line, which readers drop */
+		if (ftruncate(fd, (off_t)w->file_bytes) == 0)
+			lseek(fd, (off_t)w->file_bytes, SEEK_SET);
+		atomic_fetch_add(&w->rows_lost, w->buf_rows);
+	} else {
+		w->file_bytes += (int64_t)w->buf_len;
+		atomic_fetch_add(&w->rows, w->buf_rows);
+	}
+	w->buf_len = 0;
+	w->buf_rows = 0;
+	w->last_flush_ns = mono_ns();
+}
+
+static void append_row(struct runlog *w, const struct tick_record *rec)
+{
+	int n;
+
+	if (atomic_load_explicit(&w->io_error, memory_order_relaxed)) {
+		atomic_fetch_add(&w->rows_lost, 1);
+		return;
+	}
+	if (w->buf_cap - w->buf_len < RUNLOG_ROW_MAX)
+		flush_rows(w);
+	n = format_row(w->buf + w->buf_len, w->buf_cap - w->buf_len, rec);
+	if (n < 0) {
+		/* cannot happen with RUNLOG_ROW_MAX; never write a partial row */
+		atomic_fetch_add(&w->rows_lost, 1);
+		return;
+	}
+	w->buf_len += (size_t)n;
+	w->buf_rows++;
+}
+
+/* Pop until the ring is empty, then write what is buffered. */
+static void drain(struct runlog *w)
+{
+	struct tick_record rec;
+
+	while (ring_pop(w->ring, &rec)) {
+		append_row(w, &rec);
+		if (mono_ns() - w->last_flush_ns >= RUNLOG_FLUSH_MS * NS_PER_MS)
+			flush_rows(w);
+	}
+	flush_rows(w);
+}
+
+static void *writer_main(void *arg)
+{
+	struct runlog *w = arg;
+	const struct timespec poll = {0, RUNLOG_POLL_NS};
+
+	for (;;) {
+		/* read before draining: what was pushed before stop is drained below */
+		bool stop = atomic_load_explicit(&w->stop, memory_order_acquire);
+
+		drain(w);
+		if (stop)
+			break;
+		nanosleep(&poll, NULL);
+	}
+	return NULL;
+}
+
+/* ---------------------------------------------------------------------- */
+/* Opening                                                                */
+/* ---------------------------------------------------------------------- */
+
+/* mkdir -p @dir; an existing directory is fine, anything else there is not. */
+static int mkdir_p(const char *dir, char *err, size_t errlen)
+{
+	char path[CFG_PATH_MAX];
+	struct stat sb;
+	int ret;
+
+	snprintf(path, sizeof(path), "%s", dir);
+	for (char *p = path + 1; *p; p++) {
+		if (*p != '/')
+			continue;
+		*p = '\0';
+		if (mkdir(path, 0755) && errno != EEXIST) {
+			ret = -errno;
+			set_err(err, errlen, "mkdir %s: %s", path, strerror(-ret));
+			return ret;
+		}
+		*p = '/';
+	}
+	if (mkdir(path, 0755) && errno != EEXIST) {
+		ret = -errno;
+		set_err(err, errlen, "mkdir %s: %s", path, strerror(-ret));
+		return ret;
+	}
+	if (stat(path, &sb)) {
+		ret = -errno;
+		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+		return ret;
+	}
+	if (!S_ISDIR(sb.st_mode)) {
+		set_err(err, errlen, "%s: exists and is not a directory", path);
+		return -ENOTDIR;
+	}
+	return 0;
+}
+
+static int write_config(const struct runlog *w, const struct cfg *c, char *err, size_t errlen)
+{
+	char path[CFG_PATH_MAX + 16];
+	FILE *f;
+	int ret = 0;
+
+	snprintf(path, sizeof(path), "%s/config.yaml", w->dir);
+	f = fopen(path, "we");
+	if (!f) {
+		ret = -errno;
+		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+		return ret;
+	}
+	cfg_print(c, f);
+	if (fflush(f) || ferror(f) || fsync(fileno(f)))
+		ret = -(errno ? errno : EIO);
+	if (fclose(f) && !ret)
+		ret = -(errno ? errno : EIO);
+	if (ret)
+		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+	return ret;
+}
+
+/* Now, as ISO 8601 UTC with milliseconds: 2024-05-01T12:00:00.123Z */
+static void iso_now(char *s, size_t size)
+{
+	struct timespec ts;
+	struct tm tm;
+	char base[32];
+
+	clock_gettime(CLOCK_REALTIME, &ts);
+	gmtime_r(&ts.tv_sec, &tm);
+	strftime(base, sizeof(base), "%Y-%m-%dT%H:%M:%S", &tm);
+	snprintf(s, size, "%s.%03ldZ", base, ts.tv_nsec / 1000000);
+}
+
+/* The comment block and the column-name line, through stdio, before any row. */
+static int write_header(struct runlog *w, const struct cfg *c)
+{
+	char name[CFG_NAME_MAX], now[64];
+	FILE *f = w->csv;
+
+	/* a comment line must stay one line */
+	snprintf(name, sizeof(name), "%s", c->name);
+	for (char *p = name; *p; p++)
+		if ((unsigned char)*p < 0x20 || *p == 0x7f)
+			*p = '?';
+	iso_now(now, sizeof(now));
+
+	fprintf(f, "# flexrig run log\n");
+	fprintf(f, "# name: %s\n", name);
+	fprintf(f, "# config_hash: %016" PRIx64 "\n", cfg_hash(c));
+	fprintf(f, "# start_time: %s\n", now);
+	fprintf(f, "# period_ns: %lld\n", (long long)llround(c->loop.period_ms * 1e6));
+	fprintf(f, "# backend: %s\n", cfg_backend_name(c->backend.type));
+	fprintf(f, "# clock: %s\n", c->loop.clock == CFG_CLOCK_REAL ? "real" : "virtual");
+	fprintf(f, "# units: tick = loop periods from 0, s = seconds, V = volts, "
+		   "counts = encoder counts, rad = radians, m = metres, ns = nanoseconds; "
+		   "faults = HAL_FAULT_* bits, state = loop state\n");
+	fprintf(f,
+		"# flush: whole rows at least every %d ms; after a crash only the last "
+		"line can be torn\n",
+		RUNLOG_FLUSH_MS);
+	for (int i = 0; runlog_columns[i]; i++)
+		fprintf(f, "%s%s", i ? "," : "", runlog_columns[i]);
+	fputc('\n', f);
+	if (fflush(f) || ferror(f))
+		return -(errno ? errno : EIO);
+	w->file_bytes = (int64_t)ftello(f);
+	return 0;
+}
+
+/*
+ * runlog_open - create @dir (and parents), write config.yaml and the
+ * run.csv header, and start the writer thread that drains @ring.  A run
+ * directory is used once: an existing run.csv is an error, not
+ * overwritten.  @c and @ring must stay valid until runlog_close.
+ * Context: init.
+ * Return: 0, or -errno with @err set (-ENOTDIR if @dir is a file,
+ * -EEXIST if it already holds a run.csv, -EINVAL for bad arguments).
+ */
+int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct ring *ring,
+		char *err, size_t errlen)
+{
+	sigset_t all, old;
+	int fd, ret;
+
+	memset(w, 0, sizeof(*w));
+	if (!c || !dir || !dir[0] || !ring || !ring->slots) {
+		set_err(err, errlen, "runlog: no config, directory or ring");
+		return -EINVAL;
+	}
+	if (strlen(dir) >= sizeof(w->dir)) {
+		set_err(err, errlen, "%s: path too long", dir);
+		return -ENAMETOOLONG;
+	}
+	snprintf(w->dir, sizeof(w->dir), "%s", dir);
+	snprintf(w->csv_path, sizeof(w->csv_path), "%s/run.csv", dir);
+	w->cfg = c;
+	w->ring = ring;
+
+	ret = mkdir_p(w->dir, err, errlen);
+	if (ret)
+		return ret;
+	ret = write_config(w, c, err, errlen);
+	if (ret)
+		return ret;
+
+	w->buf_cap = RUNLOG_BUF_BYTES;
+	w->buf = malloc(w->buf_cap);
+	if (!w->buf) {
+		set_err(err, errlen, "runlog: out of memory");
+		return -ENOMEM;
+	}
+
+	fd = open(w->csv_path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+	if (fd < 0) {
+		ret = -errno;
+		if (ret == -EEXIST)
+			set_err(err, errlen, "%s: exists; a run directory is used once",
+				w->csv_path);
+		else
+			set_err(err, errlen, "%s: %s", w->csv_path, strerror(-ret));
+		goto err_free_buf;
+	}
+	w->csv = fdopen(fd, "w");
+	if (!w->csv) {
+		ret = -errno;
+		close(fd);
+		set_err(err, errlen, "%s: %s", w->csv_path, strerror(-ret));
+		goto err_unlink_csv;
+	}
+	ret = write_header(w, c);
+	if (ret) {
+		set_err(err, errlen, "%s: %s", w->csv_path, strerror(-ret));
+		goto err_close_csv;
+	}
+	w->last_flush_ns = mono_ns();
+
+	/* the writer takes no signals: they belong to the main thread */
+	sigfillset(&all);
+	pthread_sigmask(SIG_SETMASK, &all, &old);
+	ret = -pthread_create(&w->thread, NULL, writer_main, w);
+	pthread_sigmask(SIG_SETMASK, &old, NULL);
+	if (ret) {
+		set_err(err, errlen, "runlog: writer thread: %s", strerror(-ret));
+		goto err_close_csv;
+	}
+	pthread_setname_np(w->thread, "flexrig-log");
+	w->thread_started = true;
+	return 0;
+
+err_close_csv:
+	fclose(w->csv);
+	w->csv = NULL;
+err_unlink_csv:
+	unlink(w->csv_path);
+err_free_buf:
+	free(w->buf);
+	w->buf = NULL;
+	return ret;
+}
+
+/* ---------------------------------------------------------------------- */
+/* summary.json                                                           */
+/* ---------------------------------------------------------------------- */
+
+/* Builds a JSON tree; any failed allocation is remembered, not checked at each call. */
+struct jb {
+	bool oom;
+};
+
+static json_t *jnum(double v)
+{
+	return isfinite(v) ? json_real(v) : json_null();
+}
+
+static json_t *jint(int64_t v)
+{
+	return json_integer((json_int_t)v);
+}
+
+static void jset(struct jb *b, json_t *obj, const char *key, json_t *v)
+{
+	/* jansson drops @v if @obj is NULL */
+	if (!v || json_object_set_new(obj, key, v))
+		b->oom = true;
+}
+
+static void jpush(struct jb *b, json_t *arr, json_t *v)
+{
+	if (!v || json_array_append_new(arr, v))
+		b->oom = true;
+}
+
+/* Column @name as a new array; NULL if it is absent or empty (or no memory). */
+static double *column(const struct runcsv *csv, const char *name)
+{
+	int c = runcsv_col(csv, name);
+	double *y;
+
+	if (c < 0 || csv->rows == 0)
+		return NULL;
+	y = malloc(csv->rows * sizeof(*y));
+	if (!y)
+		return NULL;
+	for (size_t i = 0; i < csv->rows; i++)
+		y[i] = runcsv_get(csv, i, c);
+	return y;
+}
+
+/* {"steady_state_rad", "settling_time_s", "overshoot_pct", "max_deflection_mm", "settled"} */
+static json_t *link_json(struct jb *b, const struct runcsv *csv, const double *t,
+			 const char *theta_col, const char *defl_col)
+{
+	json_t *o = json_object();
+	double *y = column(csv, theta_col), *d = column(csv, defl_col);
+	struct step_metrics m;
+
+	if (t && y && metrics_step(t, y, csv->rows, &m) == 0) {
+		jset(b, o, "steady_state_rad", jnum(m.steady_state));
+		jset(b, o, "settling_time_s", jnum(m.settling_time_s));
+		jset(b, o, "overshoot_pct", jnum(m.overshoot_pct));
+		jset(b, o, "settled", json_boolean(m.settled));
+	} else {
+		jset(b, o, "steady_state_rad", json_null());
+		jset(b, o, "settling_time_s", json_null());
+		jset(b, o, "overshoot_pct", json_null());
+		jset(b, o, "settled", json_null());
+	}
+	jset(b, o, "max_deflection_mm",
+	     d ? jnum(1e3 * metrics_max_abs(d, csv->rows)) : json_null());
+	free(y);
+	free(d);
+	return o;
+}
+
+/* {"links": [link 1, link 2]} for the rig (prefix "") or the model ("model_"). */
+static json_t *side_json(struct jb *b, const struct runcsv *csv, const double *t,
+			 const char *prefix)
+{
+	json_t *o = json_object(), *links = json_array();
+
+	for (int j = 1; j <= 2; j++) {
+		char th[64], de[64];
+
+		snprintf(th, sizeof(th), "%stheta%d_rad", prefix, j);
+		snprintf(de, sizeof(de), "%sdefl%d_m", prefix, j);
+		jpush(b, links, link_json(b, csv, t, th, de));
+	}
+	jset(b, o, "links", links);
+	return o;
+}
+
+/* rms / max of the observer's errors, [joint 1, joint 2]; deflections in mm. */
+static json_t *observer_json(struct jb *b, const struct runcsv *csv)
+{
+	json_t *o = json_object();
+	json_t *rms_a = json_array(), *max_a = json_array();
+	json_t *rms_d = json_array(), *max_d = json_array();
+
+	for (int j = 1; j <= 2; j++) {
+		char name[64];
+		double *ea, *ed;
+
+		snprintf(name, sizeof(name), "err_theta%d_rad", j);
+		ea = column(csv, name);
+		snprintf(name, sizeof(name), "err_defl%d_m", j);
+		ed = column(csv, name);
+		jpush(b, rms_a, ea ? jnum(metrics_rms(ea, csv->rows)) : json_null());
+		jpush(b, max_a, ea ? jnum(metrics_max_abs(ea, csv->rows)) : json_null());
+		jpush(b, rms_d, ed ? jnum(1e3 * metrics_rms(ed, csv->rows)) : json_null());
+		jpush(b, max_d, ed ? jnum(1e3 * metrics_max_abs(ed, csv->rows)) : json_null());
+		free(ea);
+		free(ed);
+	}
+	jset(b, o, "rms_angle_error_rad", rms_a);
+	jset(b, o, "max_angle_error_rad", max_a);
+	jset(b, o, "rms_deflection_error_mm", rms_d);
+	jset(b, o, "max_deflection_error_mm", max_d);
+	return o;
+}
+
+static json_t *pct_json(struct jb *b, int64_t p50, int64_t p99, int64_t max)
+{
+	json_t *o = json_object();
+
+	jset(b, o, "p50", jint(p50));
+	jset(b, o, "p99", jint(p99));
+	jset(b, o, "max", jint(max));
+	return o;
+}
+
+/* p50/p99/max of a run.csv column, for a summary without run_stats. */
+static json_t *pct_from_csv(struct jb *b, const struct runcsv *csv, const char *name)
+{
+	double *y = column(csv, name);
+	json_t *o;
+
+	if (!y)
+		return pct_json(b, 0, 0, 0);
+	o = pct_json(b, llround(metrics_percentile(y, csv->rows, 50)),
+		     llround(metrics_percentile(y, csv->rows, 99)),
+		     llround(metrics_percentile(y, csv->rows, 100)));
+	free(y);
+	return o;
+}
+
+static json_t *summary_json(struct jb *b, const struct runlog *w, const struct run_stats *st,
+			    const struct runcsv *csv)
+{
+	const struct cfg *c = w->cfg;
+	json_t *root = json_object(), *loop = json_object();
+	double *t = column(csv, "t_s");
+	char hash[32];
+	int io = atomic_load(&w->io_error);
+
+	snprintf(hash, sizeof(hash), "%016" PRIx64, cfg_hash(c));
+	jset(b, root, "name", json_string(c->name));
+	jset(b, root, "config_hash", json_string(hash));
+	jset(b, root, "start_time", json_string(csv->start_time));
+	jset(b, root, "ticks", jint(st ? (int64_t)st->ticks : (int64_t)csv->rows));
+	jset(b, root, "overruns", st ? jint((int64_t)st->overruns) : json_null());
+	jset(b, root, "dropped_records",
+	     jint((int64_t)(st ? st->dropped_records : atomic_load(&w->ring->dropped))));
+	jset(b, root, "rows_written", jint((int64_t)atomic_load(&w->rows)));
+	jset(b, root, "rows_lost", jint((int64_t)atomic_load(&w->rows_lost)));
+	jset(b, root, "io_error", io ? json_string(strerror(-io)) : json_null());
+	jset(b, root, "end_reason", json_string(st && st->end_reason ? st->end_reason : "unknown"));
+	jset(b, root, "wall_s", st ? jnum(st->wall_s) : json_null());
+	jset(b, root, "clock",
+	     json_string(st && st->clock		   ? st->clock
+			 : c->loop.clock == CFG_CLOCK_REAL ? "real"
+							   : "virtual"));
+	jset(b, root, "rig", side_json(b, csv, t, ""));
+	jset(b, root, "model", side_json(b, csv, t, "model_"));
+	jset(b, root, "observer", observer_json(b, csv));
+
+	jset(b, loop, "period_ns",
+	     jint(st ? st->period_ns : (int64_t)llround(c->loop.period_ms * 1e6)));
+	if (st) {
+		jset(b, loop, "latency_ns",
+		     pct_json(b, st->latency_p50_ns, st->latency_p99_ns, st->latency_max_ns));
+		jset(b, loop, "compute_ns",
+		     pct_json(b, st->compute_p50_ns, st->compute_p99_ns, st->compute_max_ns));
+	} else {
+		jset(b, loop, "latency_ns", pct_from_csv(b, csv, "latency_ns"));
+		jset(b, loop, "compute_ns", pct_from_csv(b, csv, "compute_ns"));
+	}
+	jset(b, root, "loop", loop);
+	free(t);
+	return root;
+}
+
+/* @text into DIR/NAME via NAME.tmp, fsync and rename, so readers see all or nothing. */
+static int write_atomic(const char *dir, const char *name, const char *text, char *err,
+			size_t errlen)
+{
+	char path[CFG_PATH_MAX + 32], tmp[CFG_PATH_MAX + 40];
+	size_t left = strlen(text);
+	int fd, dfd, ret = 0;
+
+	snprintf(path, sizeof(path), "%s/%s", dir, name);
+	snprintf(tmp, sizeof(tmp), "%s.tmp", path);
+	fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+	if (fd < 0) {
+		ret = -errno;
+		set_err(err, errlen, "%s: %s", tmp, strerror(-ret));
+		return ret;
+	}
+	while (left) {
+		ssize_t n = write(fd, text, left);
+
+		if (n < 0 && errno == EINTR)
+			continue;
+		if (n <= 0) {
+			ret = n < 0 ? -errno : -EIO;
+			set_err(err, errlen, "%s: %s", tmp, strerror(-ret));
+			goto err_close_tmp;
+		}
+		text += n;
+		left -= (size_t)n;
+	}
+	if (fsync(fd)) {
+		ret = -errno;
+		set_err(err, errlen, "%s: fsync: %s", tmp, strerror(-ret));
+		goto err_close_tmp;
+	}
+	if (close(fd)) {
+		ret = -errno;
+		set_err(err, errlen, "%s: %s", tmp, strerror(-ret));
+		goto err_unlink_tmp;
+	}
+	if (rename(tmp, path)) {
+		ret = -errno;
+		set_err(err, errlen, "rename %s: %s", tmp, strerror(-ret));
+		goto err_unlink_tmp;
+	}
+	/* the rename itself is durable once the directory is synced; best effort */
+	dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+	if (dfd >= 0) {
+		fsync(dfd);
+		close(dfd);
+	}
+	return 0;
+
+err_close_tmp:
+	close(fd);
+err_unlink_tmp:
+	unlink(tmp);
+	return ret;
+}
+
+static int write_summary(const struct runlog *w, const struct run_stats *st,
+			 const struct runcsv *csv, char *err, size_t errlen)
+{
+	struct jb b = {.oom = false};
+	json_t *root = summary_json(&b, w, st, csv);
+	char *text = NULL;
+	int ret;
+
+	if (!b.oom)
+		text = json_dumps(root, JSON_INDENT(2) | JSON_REAL_PRECISION(12));
+	json_decref(root);
+	if (!text) {
+		set_err(err, errlen, "%s/summary.json: out of memory", w->dir);
+		return -ENOMEM;
+	}
+	/* json_dumps gives no trailing newline; add one for cat and diff */
+	{
+		size_t n = strlen(text);
+		char *t2 = realloc(text, n + 2);
+
+		if (!t2) {
+			free(text);
+			set_err(err, errlen, "%s/summary.json: out of memory", w->dir);
+			return -ENOMEM;
+		}
+		text = t2;
+		text[n] = '\n';
+		text[n + 1] = '\0';
+	}
+	ret = write_atomic(w->dir, "summary.json", text, err, errlen);
+	free(text);
+	return ret;
+}
+
+/* ---------------------------------------------------------------------- */
+/* Closing                                                                */
+/* ---------------------------------------------------------------------- */
+
+/*
+ * runlog_close - stop and join the writer, drain what is left in the
+ * ring, fsync and close run.csv, then read run.csv back (runcsv_load),
+ * compute the step and observer metrics and write summary.json
+ * atomically.  summary.json is written even after a write error, which is
+ * then returned.  @st may be NULL: the loop figures then come from
+ * run.csv.  Safe on a zeroed or already closed struct (returns 0).
+ * Context: init (after the RT thread has stopped pushing).
+ * Return: 0, or the first error as -errno with @err set: the writer's
+ * I/O error, then reading run.csv back, then writing summary.json.
+ */
+int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t errlen)
+{
+	struct runcsv csv;
+	char msg[CFG_ERR_MAX];
+	int ret = 0, r, io;
+
+	if (!w->csv) {
+		free(w->buf);
+		w->buf = NULL;
+		return 0;
+	}
+	atomic_store_explicit(&w->stop, true, memory_order_release);
+	if (w->thread_started) {
+		pthread_join(w->thread, NULL);
+		w->thread_started = false;
+	}
+	drain(w); /* we are the consumer now */
+	if (fsync(fileno(w->csv)))
+		set_io_error(w, -errno);
+	if (fclose(w->csv))
+		set_io_error(w, -errno);
+	w->csv = NULL;
+	free(w->buf);
+	w->buf = NULL;
+
+	io = atomic_load(&w->io_error);
+	if (io) {
+		ret = io;
+		set_err(err, errlen, "%s: %s (%" PRIu64 " rows written, %" PRIu64 " lost)",
+			w->csv_path, strerror(-io), (uint64_t)atomic_load(&w->rows),
+			(uint64_t)atomic_load(&w->rows_lost));
+	}
+
+	r = runcsv_load(w->csv_path, &csv, msg, sizeof(msg));
+	if (r && !ret) {
+		ret = r;
+		set_err(err, errlen, "%s", msg);
+	}
+	/* on failure csv is empty: the summary then has nulls for the metrics */
+	r = write_summary(w, st, &csv, msg, sizeof(msg));
+	if (r && !ret) {
+		ret = r;
+		set_err(err, errlen, "%s", msg);
+	}
+	runcsv_free(&csv);
+	return ret;
+}

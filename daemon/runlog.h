@@ -1,0 +1,74 @@
+/*
+ * runlog.h - the run directory of one experiment: a writer thread drains
+ * the record ring into run.csv (whole rows only, written at least every
+ * RUNLOG_FLUSH_MS, so a crash loses at most that much and can tear only
+ * the very last line, which runcsv_load drops), and at the end writes
+ * summary.json.  Never touched by the RT thread except through the ring.
+ */
+#ifndef FLEXRIG_RUNLOG_H
+#define FLEXRIG_RUNLOG_H
+
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "config/cfg.h"
+#include "daemon/ring.h"
+
+#define RUNLOG_FLUSH_MS 100 /* run.csv is flushed at least this often */
+#define RUNLOG_NCOLS 24     /* entries of runlog_columns, without the NULL */
+
+/* What the loop knows at the end, for summary.json. */
+struct run_stats {
+	uint64_t ticks;
+	uint64_t overruns;
+	uint64_t dropped_records;
+	int64_t period_ns;
+	int64_t latency_p50_ns, latency_p99_ns, latency_max_ns;
+	int64_t compute_p50_ns, compute_p99_ns, compute_max_ns;
+	double wall_s;      /* wall time of the run */
+	const char *clock;  /* "virtual" or "real" */
+	const char *end_reason; /* "completed", "stopped", "fault: ..." */
+};
+
+struct runlog {
+	char dir[CFG_PATH_MAX];
+	char csv_path[CFG_PATH_MAX + 16];
+	FILE *csv;
+	struct ring *ring;       /* drained by the writer: free it only after runlog_close */
+	pthread_t thread;
+	bool thread_started;
+	_Atomic bool stop;       /* set by runlog_close: drain and exit */
+	_Atomic uint64_t rows;   /* rows written */
+	_Atomic int io_error;    /* first write error (-errno), 0 if none */
+	const struct cfg *cfg;   /* must stay valid until runlog_close */
+	/* Owned by the writer thread (by runlog_close once it is joined): */
+	char *buf;               /* whole rows not yet written to run.csv */
+	size_t buf_len, buf_cap; /* bytes */
+	uint64_t buf_rows;       /* rows in buf */
+	int64_t file_bytes;      /* run.csv length up to the last whole row */
+	int64_t last_flush_ns;   /* CLOCK_MONOTONIC of the last write(2) */
+	_Atomic uint64_t rows_lost; /* rows popped but not written (after an I/O error) */
+};
+
+/*
+ * runlog_open - create @dir (and parents), write config.yaml (the
+ * resolved config, cfg_print) and the run.csv header, start the writer.
+ * Context: init.  Return: 0 or -errno with @err set.
+ */
+int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct ring *ring,
+		char *err, size_t errlen);
+
+/*
+ * runlog_close - drain the ring, flush and close run.csv, then compute
+ * the metrics from run.csv and write summary.json.  Safe on a zeroed
+ * struct.  Context: init.  Return: 0 or -errno with @err set.
+ */
+int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t errlen);
+
+/* The run.csv columns, in order, with units: "t_s", "cmd1_V", ... (NULL-terminated). */
+extern const char *const runlog_columns[];
+
+#endif

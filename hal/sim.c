@@ -1,0 +1,239 @@
+/*
+ * sim.c - the simulated rig: a real backend that drives no hardware.
+ *
+ * Its plant is a model instance of its own (more modes, a finer step and,
+ * through the `backend.sim` knobs, other parameters than the observer's),
+ * behind the sensor and actuator chain of the real rig: 16-bit DACs,
+ * amplifier saturation, hub friction, quadrature encoders and
+ * strain-gauge bridges with an amplifier, seeded noise and a 16-bit ADC.
+ * Deterministic for a given seed.  Fault switches let tests break it.
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hal/hal.h"
+#include "hal/sim.h"
+#include "model/model.h"
+
+struct sim {
+	struct model plant;
+	struct cfg_sim cs;
+	struct cfg_backend_cfg bcfg;
+	double dac_V[HAL_JOINTS];  /* what the DACs hold, quantised */
+	double strain_to_V[HAL_JOINTS]; /* bridge and amplifier gain, V per strain */
+	uint64_t rng[4];           /* xoshiro256** state */
+	uint32_t faults;           /* SIM_FAULT_* switched on */
+	int64_t frozen_counts[HAL_JOINTS];
+	double frozen_V[HAL_JOINTS];
+	bool frozen_valid;
+	uint64_t reads;
+	int plant_error;
+};
+
+static uint64_t rotl(uint64_t x, int k)
+{
+	return (x << k) | (x >> (64 - k));
+}
+
+/* xoshiro256** (Blackman & Vigna): small, fast, good enough for noise */
+static uint64_t rng_next(uint64_t *s)
+{
+	uint64_t r = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
+
+	s[2] ^= s[0];
+	s[3] ^= s[1];
+	s[1] ^= s[2];
+	s[0] ^= s[3];
+	s[2] ^= t;
+	s[3] = rotl(s[3], 45);
+	return r;
+}
+
+static void rng_seed(uint64_t *s, uint64_t seed)
+{
+	for (int i = 0; i < 4; i++) { /* splitmix64 */
+		uint64_t z = (seed += 0x9e3779b97f4a7c15ULL);
+		z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+		z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+		s[i] = z ^ (z >> 31);
+	}
+}
+
+/* standard normal, Box-Muller */
+static double rng_gauss(uint64_t *s)
+{
+	double u1 = ((double)(rng_next(s) >> 11) + 0.5) / 9007199254740992.0;
+	double u2 = (double)(rng_next(s) >> 11) / 9007199254740992.0;
+	return sqrt(-2 * log(u1)) * cos(2 * M_PI * u2);
+}
+
+/*
+ * Round to the nearest of 2^bits codes lo + k (hi - lo) / 2^bits, as a
+ * bipolar converter does: 0 V is a code when lo = -hi, hi is not.
+ */
+static double quantise(double v, double lo, double hi, double bits)
+{
+	double codes = exp2(bits) - 1, lsb = (hi - lo) / exp2(bits);
+	double c = nearbyint((v - lo) / lsb);
+
+	c = c < 0 ? 0 : c > codes ? codes : c;
+	return lo + c * lsb;
+}
+
+static int sim_open(const struct cfg *cfg, void **priv, char *err, size_t errlen)
+{
+	const struct cfg_sim *cs = &cfg->backend.sim;
+	struct cfg_rig truth = cfg->rig;
+	struct cfg_model mc = cfg->model;
+	struct sim *s;
+	int ret;
+
+	s = calloc(1, sizeof(*s));
+	if (!s) {
+		snprintf(err, errlen, "sim: out of memory");
+		return -ENOMEM;
+	}
+	s->cs = *cs;
+	s->bcfg = cfg->backend;
+	/* the rig as it really is: the mismatch knobs */
+	if (cs->payload_mass_kg >= 0)
+		truth.payload_mass_kg = cs->payload_mass_kg;
+	if (cs->payload_inertia_kgm2 >= 0)
+		truth.payload_inertia_kgm2 = cs->payload_inertia_kgm2;
+	for (int j = 0; j < HAL_JOINTS; j++) {
+		truth.links[j].flexural_rigidity_Nm2 *= cs->ei_scale;
+		truth.drive[j].gain_Nm_per_V *= cs->drive_gain_scale;
+		truth.drive[j].viscous_Nms_per_rad += cs->hub_viscous_Nms_per_rad[j];
+		truth.drive[j].coulomb_Nm += cs->hub_coulomb_Nm[j];
+		/* quarter bridge: V = Vexc GF strain / 4, then the amplifier */
+		s->strain_to_V[j] = cs->excitation_V * cs->gauge_factor / 4 * cs->amp_gain;
+	}
+	mc.modes_per_link = cs->modes_per_link;
+	mc.substeps = cs->substeps;
+	mc.stiffness = CFG_STIFFNESS_CONSISTENT;
+	ret = model_init(&s->plant, &truth, &mc, cfg->loop.period_ms * 1e-3, err, errlen);
+	/* automatic step: also at most half the observer's, so the rig is
+	 * never integrated more coarsely than the model that watches it */
+	if (!ret && cs->substeps == 0 && s->plant.substeps < 2 * cfg->model.substeps) {
+		mc.substeps = 2 * cfg->model.substeps;
+		ret = model_init(&s->plant, &truth, &mc, cfg->loop.period_ms * 1e-3, err, errlen);
+	}
+	if (ret)
+		goto err_free;
+	rng_seed(s->rng, cs->seed);
+	*priv = s;
+	return 0;
+
+err_free:
+	free(s);
+	return ret;
+}
+
+static int sim_read(void *priv, int64_t now_ns, struct hal_in *in)
+{
+	struct sim *s = priv;
+	struct model_out o;
+	double rail = s->cs.adc_range_V;
+	int ret = 0;
+
+	model_outputs(&s->plant, s->plant.x, &o);
+	in->t_ns = now_ns;
+	in->faults = 0;
+	for (int j = 0; j < HAL_JOINTS; j++) {
+		const struct cfg_encoder *e = &s->bcfg.encoders[j];
+		/* the encoder counts whole quadrature edges */
+		in->enc_counts[j] =
+			(int64_t)floor(e->direction * o.theta_rad[j] * e->counts_per_rev / (2 * M_PI));
+		double v = o.gauge_strain[j] * s->strain_to_V[j] + s->bcfg.bridges[j].offset_V +
+			   s->cs.noise_V * rng_gauss(s->rng);
+		if (s->faults & SIM_FAULT_ADC_SAT)
+			v = rail * 2;
+		if (v >= rail || v <= -rail)
+			in->faults |= HAL_FAULT_ADC_SAT;
+		in->bridge_V[j] = quantise(v, -rail, rail, s->cs.adc_bits);
+	}
+	if (s->faults & SIM_FAULT_ENCODER_GLITCH)
+		in->enc_counts[0] += (int64_t)(s->bcfg.encoders[0].counts_per_rev / 4);
+	if (s->faults & SIM_FAULT_FROZEN_BRIDGE) {
+		if (!s->frozen_valid) {
+			memcpy(s->frozen_V, in->bridge_V, sizeof(s->frozen_V));
+			s->frozen_valid = true;
+		}
+		memcpy(in->bridge_V, s->frozen_V, sizeof(s->frozen_V));
+	} else {
+		s->frozen_valid = false;
+	}
+	if (s->faults & SIM_FAULT_READ_TIMEOUT) {
+		in->faults |= HAL_FAULT_TIMEOUT;
+		ret = -ETIMEDOUT;
+	}
+	if (s->plant_error) {
+		in->faults |= HAL_FAULT_IO;
+		ret = s->plant_error;
+	}
+	s->reads++;
+	return ret;
+}
+
+/* The DACs hold @out for one period: the plant moves under it. */
+static int sim_write(void *priv, const struct hal_out *out)
+{
+	struct sim *s = priv;
+	double applied[HAL_JOINTS];
+
+	if (s->faults & SIM_FAULT_DAC_ERROR)
+		return -EIO;
+	for (int j = 0; j < HAL_JOINTS; j++) {
+		double lim = s->cs.amp_limit_V[j];
+
+		s->dac_V[j] = quantise(out->dac_V[j], s->bcfg.dac[j].min_V, s->bcfg.dac[j].max_V,
+				       s->cs.dac_bits);
+		applied[j] = s->dac_V[j] > lim ? lim : s->dac_V[j] < -lim ? -lim : s->dac_V[j];
+	}
+	if (model_step(&s->plant, applied))
+		s->plant_error = -EDOM;
+	return 0;
+}
+
+static void sim_safe(void *priv)
+{
+	struct sim *s = priv;
+
+	s->dac_V[0] = s->dac_V[1] = 0;
+}
+
+static void sim_close(void *priv)
+{
+	free(priv);
+}
+
+const struct hal_ops hal_sim_ops = {
+	.name = "sim",
+	.open = sim_open,
+	.read = sim_read,
+	.write = sim_write,
+	.safe = sim_safe,
+	.close = sim_close,
+};
+
+void sim_set_faults(void *priv, uint32_t faults)
+{
+	((struct sim *)priv)->faults = faults;
+}
+
+void sim_dac_volts(const void *priv, double volts[2])
+{
+	const struct sim *s = priv;
+
+	volts[0] = s->dac_V[0];
+	volts[1] = s->dac_V[1];
+}
+
+const struct model *sim_plant(const void *priv)
+{
+	return &((const struct sim *)priv)->plant;
+}

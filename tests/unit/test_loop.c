@@ -1,0 +1,234 @@
+/*
+ * test_loop.c - the controller end to end on the simulated rig: the paper
+ * preset through the real loop, HAL, observer, ring and run log, checked
+ * the way a user would check a run.
+ */
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "daemon/loop.h"
+#include "daemon/runcsv.h"
+#include "daemon/runlog.h"
+#include "hal/sim.h"
+#include "test.h"
+
+struct run_result {
+	int state;
+	struct run_stats st;
+	char reason[256];
+	char dir[256];
+	double final_theta[2];
+	double rms_err[4], max_err[4];
+	double dac_after[2];
+};
+
+/* Run @file with @n overrides through loop + run log into a fresh temp dir. */
+static int run_file(const char *file, const char **keys, const char **vals, int n,
+		    uint32_t faults, struct run_result *res)
+{
+	static struct cfg cfg;
+	static struct loop loop;
+	struct cfg_override over[16];
+	struct runlog log;
+	char err[512];
+	static const volatile sig_atomic_t no_stop = 0;
+
+	memset(res, 0, sizeof(*res));
+	for (int i = 0; i < n; i++) {
+		over[i].key = keys[i];
+		over[i].value = vals[i];
+	}
+	if (cfg_load(file, over, n, &cfg, err, sizeof(err))) {
+		printf("    cfg_load: %s\n", err);
+		return -1;
+	}
+	snprintf(res->dir, sizeof(res->dir), "/tmp/flexrig-test-loop-XXXXXX");
+	if (!mkdtemp(res->dir))
+		return -1;
+	if (loop_init(&loop, &cfg, err, sizeof(err))) {
+		printf("    loop_init: %s\n", err);
+		return -1;
+	}
+	memset(&log, 0, sizeof(log));
+	if (runlog_open(&log, &cfg, res->dir, &loop.ring, err, sizeof(err))) {
+		printf("    runlog_open: %s\n", err);
+		loop_fini(&loop);
+		return -1;
+	}
+	if (faults)
+		sim_set_faults(loop.hal.priv, faults);
+	res->state = loop_run(&loop, &no_stop);
+	sim_dac_volts(loop.hal.priv, res->dac_after);
+	loop_stats(&loop, &res->st, res->reason, sizeof(res->reason));
+	res->st.end_reason = res->reason;
+	for (int k = 0; k < 4; k++) {
+		res->rms_err[k] = loop.err.n ? sqrt(loop.err.sum_sq[k] / (double)loop.err.n) : 0;
+		res->max_err[k] = loop.err.max_abs[k];
+	}
+	hal_close(&loop.hal);
+	int closed = runlog_close(&log, &res->st, err, sizeof(err));
+	loop_fini(&loop);
+	if (closed) {
+		printf("    runlog_close: %s\n", err);
+		return -1;
+	}
+	/* the user's view: the last row of run.csv */
+	struct runcsv csv;
+	char path[300];
+	snprintf(path, sizeof(path), "%s/run.csv", res->dir);
+	if (runcsv_load(path, &csv, err, sizeof(err))) {
+		printf("    runcsv_load: %s\n", err);
+		return -1;
+	}
+	if (csv.rows) {
+		res->final_theta[0] = runcsv_get(&csv, csv.rows - 1, runcsv_col(&csv, "theta1_rad"));
+		res->final_theta[1] = runcsv_get(&csv, csv.rows - 1, runcsv_col(&csv, "theta2_rad"));
+	}
+	if (csv.rows != res->st.ticks)
+		printf("    run.csv has %zu rows for %llu ticks\n", csv.rows,
+		       (unsigned long long)res->st.ticks);
+	int rows_ok = csv.rows == res->st.ticks;
+	runcsv_free(&csv);
+	return rows_ok ? 0 : -1;
+}
+
+static void rm_rf(const char *dir)
+{
+	char cmd[320];
+	snprintf(cmd, sizeof(cmd), "rm -rf '%s'", dir);
+	if (system(cmd) != 0)
+		printf("    could not remove %s\n", dir);
+}
+
+TEST(loop_paper_preset_on_sim_virtual_clock)
+{
+	struct run_result r;
+
+	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, 0, &r) == 0);
+	CHECK(r.state == LOOP_DONE);
+	CHECK_MSG(r.st.ticks >= 499 && r.st.ticks <= 501, "ticks %llu",
+		  (unsigned long long)r.st.ticks);
+	CHECK(r.st.overruns == 0);
+	CHECK(r.st.dropped_records == 0);
+	/* the arm went where the bang-bang sends it (docs/model.md, Drive) */
+	CHECK_NEAR(r.final_theta[0], -0.50, 0.05);
+	CHECK_NEAR(r.final_theta[1], 0.35, 0.05);
+	/* the observer tracks the sim closely but not exactly: the sim has
+	 * four modes, a finer step, quantised DACs, encoders of 3.1 mrad a
+	 * count, and noise; within three counts RMS */
+	for (int j = 0; j < 2; j++) {
+		CHECK_MSG(r.rms_err[j] > 1e-4 && r.rms_err[j] < 1e-2, "angle RMS err %d = %g", j,
+			  r.rms_err[j]);
+		CHECK_MSG(r.rms_err[2 + j] > 1e-7 && r.rms_err[2 + j] < 1e-3,
+			  "defl RMS err %d = %g m", j, r.rms_err[2 + j]);
+	}
+	CHECK(r.dac_after[0] == 0 && r.dac_after[1] == 0);
+	/* summary.json says the same */
+	char path[300];
+	json_error_t je;
+	snprintf(path, sizeof(path), "%s/summary.json", r.dir);
+	json_t *s = json_load_file(path, 0, &je);
+	CHECK(s != NULL);
+	if (s) {
+		CHECK(json_integer_value(json_object_get(s, "ticks")) == (json_int_t)r.st.ticks);
+		json_t *l0 = json_array_get(
+			json_object_get(json_object_get(s, "rig"), "links"), 0);
+		CHECK_NEAR(json_number_value(json_object_get(l0, "steady_state_rad")), -0.50, 0.05);
+		json_decref(s);
+	}
+	rm_rf(r.dir);
+}
+
+TEST(loop_observer_error_grows_with_mismatch)
+{
+	struct run_result a, b;
+	const char *k[] = {"backend.sim.payload_mass_kg"}, *v[] = {"0.05"};
+
+	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, 0, &a) == 0);
+	CHECK(run_file("config/paper.yaml", k, v, 1, 0, &b) == 0);
+	/* the rig carries 50 g that the model does not know about */
+	for (int j = 0; j < 2; j++)
+		CHECK_MSG(b.rms_err[j] > 3 * a.rms_err[j], "joint %d: %g vs %g", j, b.rms_err[j],
+			  a.rms_err[j]);
+	CHECK(b.rms_err[2] > 2 * a.rms_err[2]);
+	rm_rf(a.dir);
+	rm_rf(b.dir);
+}
+
+TEST(loop_sim_is_deterministic_for_a_seed)
+{
+	struct run_result a, b, c;
+	const char *k[] = {"backend.sim.seed"}, *v[] = {"2"};
+
+	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, 0, &a) == 0);
+	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, 0, &b) == 0);
+	CHECK(run_file("config/paper.yaml", k, v, 1, 0, &c) == 0);
+	for (int i = 0; i < 4; i++) {
+		CHECK(a.rms_err[i] == b.rms_err[i]);
+		CHECK(a.max_err[i] == b.max_err[i]);
+	}
+	/* another seed, other noise */
+	CHECK(a.rms_err[2] != c.rms_err[2]);
+	rm_rf(a.dir);
+	rm_rf(b.dir);
+	rm_rf(c.dir);
+}
+
+TEST(loop_real_clock_keeps_time)
+{
+	struct run_result r;
+	const char *k[] = {"loop.clock", "loop.duration_s"}, *v[] = {"real", "1.0"};
+
+	CHECK(run_file("config/paper.yaml", k, v, 2, 0, &r) == 0);
+	CHECK(r.state == LOOP_DONE);
+	CHECK(r.st.ticks == 100);
+	CHECK(r.st.dropped_records == 0);
+	/* 100 ticks on absolute 10 ms deadlines: at least 1 s, well under 2 */
+	CHECK_MSG(r.st.wall_s >= 1.0 && r.st.wall_s < 2.0, "wall %.3f s", r.st.wall_s);
+	CHECK(r.st.latency_max_ns > 0);
+	CHECK(r.st.latency_p50_ns <= r.st.latency_p99_ns);
+	CHECK(r.st.latency_p99_ns <= r.st.latency_max_ns);
+	rm_rf(r.dir);
+}
+
+TEST(loop_dac_fault_trips_to_safe)
+{
+	struct run_result r;
+
+	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, SIM_FAULT_DAC_ERROR, &r) == 0);
+	CHECK(r.state == LOOP_FAULT);
+	CHECK(strstr(r.reason, "DAC write failed") != NULL);
+	CHECK(r.dac_after[0] == 0 && r.dac_after[1] == 0);
+	rm_rf(r.dir);
+}
+
+TEST(loop_read_timeout_trips_to_safe)
+{
+	struct run_result r;
+
+	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, SIM_FAULT_READ_TIMEOUT, &r) == 0);
+	CHECK(r.state == LOOP_FAULT);
+	CHECK_MSG(strstr(r.reason, "read timed out") != NULL, "reason: %s", r.reason);
+	CHECK(r.st.ticks == 0);
+	rm_rf(r.dir);
+}
+
+TEST(loop_zero_drops_at_1khz)
+{
+	struct run_result r;
+	const char *k[] = {"loop.period_ms", "model.substeps", "backend.sim.substeps",
+			   "loop.clock", "loop.duration_s"},
+		   *v[] = {"1", "1", "5", "real", "1.0"};
+
+	/* real clock: the RT thread never waits for the writer, so a drop
+	 * would show; the writer must keep up with 1000 rows a second */
+	CHECK(run_file("config/paper.yaml", k, v, 5, 0, &r) == 0);
+	CHECK(r.state == LOOP_DONE);
+	CHECK(r.st.ticks == 1000);
+	CHECK(r.st.dropped_records == 0);
+	rm_rf(r.dir);
+}

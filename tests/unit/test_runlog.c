@@ -1,0 +1,751 @@
+/*
+ * test_runlog.c - the run directory end to end: records through the ring
+ * and a real writer thread into run.csv, read back with runcsv_load, and
+ * summary.json checked against known step metrics; kill -9 and write
+ * errors mid-run; runcsv on torn, short, malformed and foreign files.
+ */
+#include <errno.h>
+#include <ftw.h>
+#include <inttypes.h>
+#include <math.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <jansson.h>
+
+#include "config/cfg.h"
+#include "daemon/ring.h"
+#include "daemon/runcsv.h"
+#include "daemon/runlog.h"
+#include "test.h"
+
+#define PERIOD_NS 1000000 /* 1 ms */
+#define TAU1_S	  0.2
+#define TAU2_S	  0.1
+
+static const char *const expect_cols[] = {
+    "tick",
+    "t_s",
+    "cmd1_V",
+    "cmd2_V",
+    "enc1_counts",
+    "enc2_counts",
+    "bridge1_V",
+    "bridge2_V",
+    "theta1_rad",
+    "theta2_rad",
+    "defl1_m",
+    "defl2_m",
+    "model_theta1_rad",
+    "model_theta2_rad",
+    "model_defl1_m",
+    "model_defl2_m",
+    "err_theta1_rad",
+    "err_theta2_rad",
+    "err_defl1_m",
+    "err_defl2_m",
+    "latency_ns",
+    "compute_ns",
+    "faults",
+    "state",
+};
+
+/* ---------------------------------------------------------------------- */
+/* Helpers                                                                */
+/* ---------------------------------------------------------------------- */
+
+static int rm_one(const char *path, const struct stat *sb, int flag, struct FTW *ftw)
+{
+	return remove(path);
+}
+
+static void rm_rf(const char *dir)
+{
+	nftw(dir, rm_one, 16, FTW_DEPTH | FTW_PHYS);
+}
+
+static void make_tmpdir(char *buf, size_t size)
+{
+	snprintf(buf, size, "/tmp/flexrig-test-XXXXXX");
+	if (!mkdtemp(buf))
+		buf[0] = '\0';
+}
+
+static int write_file(const char *path, const char *text)
+{
+	FILE *f = fopen(path, "w");
+
+	if (!f)
+		return -errno;
+	fputs(text, f);
+	return fclose(f) ? -errno : 0;
+}
+
+static void cfg_for_test(struct cfg *c, const char *name)
+{
+	cfg_defaults(c);
+	snprintf(c->name, sizeof(c->name), "%s", name);
+	c->loop.period_ms = PERIOD_NS / 1e6;
+}
+
+/* A step response in theta, a ringing deflection, an observer 10 % low. */
+static void make_rec(struct tick_record *r, uint64_t i)
+{
+	double t = (double)i * PERIOD_NS * 1e-9;
+
+	memset(r, 0, sizeof(*r));
+	r->tick = i;
+	r->t_ns = (int64_t)i * PERIOD_NS;
+	r->cmd_V[0] = (double)i / 3.0; /* no short decimal form */
+	r->cmd_V[1] = -0.1 * (double)i;
+	r->enc_counts[0] = (int64_t)i * 17 - 5000;
+	r->enc_counts[1] = -(int64_t)i;
+	r->bridge_V[0] = sin((double)i);
+	r->bridge_V[1] = 1e-7 * cos((double)i);
+	r->theta_rad[0] = 1.0 - exp(-t / TAU1_S);
+	r->theta_rad[1] = -0.5 * (1.0 - exp(-t / TAU2_S));
+	r->defl_m[0] = 2e-3 * exp(-t) * sin(20.0 * t);
+	r->defl_m[1] = -1e-3 * exp(-2.0 * t) * sin(30.0 * t);
+	for (int j = 0; j < 2; j++) {
+		r->model_theta_rad[j] = 0.9 * r->theta_rad[j];
+		r->model_defl_m[j] = 0.5 * r->defl_m[j];
+		r->err_theta_rad[j] = r->theta_rad[j] - r->model_theta_rad[j];
+		r->err_defl_m[j] = r->defl_m[j] - r->model_defl_m[j];
+	}
+	r->latency_ns = (int64_t)((i * 37) % 5000);
+	r->compute_ns = 1000 + (int64_t)(i % 7);
+	r->faults = i % 3 ? 1u << (i % 5) : 0;
+	r->state = 1;
+}
+
+/* Push, waiting when the ring is full: the test producer may wait, the RT one never. */
+static void push_wait(struct ring *r, const struct tick_record *rec)
+{
+	const struct timespec nap = {0, 50000};
+
+	while (!ring_push(r, rec))
+		nanosleep(&nap, NULL);
+}
+
+static bool near_rel(double a, double b, double rel)
+{
+	return fabs(a - b) <= rel * fabs(b) || a == b;
+}
+
+/* The value at a dotted path in @root: "rig.links.0.settling_time_s"; NULL if absent. */
+static json_t *jat(json_t *root, const char *path)
+{
+	char buf[256], *save = NULL;
+	json_t *v = root;
+
+	snprintf(buf, sizeof(buf), "%s", path);
+	for (char *k = strtok_r(buf, ".", &save); k && v; k = strtok_r(NULL, ".", &save)) {
+		if (json_is_array(v))
+			v = json_array_get(v, (size_t)atoi(k));
+		else
+			v = json_object_get(v, k);
+	}
+	return v;
+}
+
+static double jnum_at(json_t *root, const char *path)
+{
+	json_t *v = jat(root, path);
+
+	if (!json_is_number(v)) {
+		test_fail(__FILE__, __LINE__, "summary.json: %s is not a number", path);
+		return NAN;
+	}
+	return json_number_value(v);
+}
+
+static const char *jstr_at(json_t *root, const char *path)
+{
+	const char *s = json_string_value(jat(root, path));
+
+	return s ? s : "(missing)";
+}
+
+/* ---------------------------------------------------------------------- */
+/* The writer, end to end                                                 */
+/* ---------------------------------------------------------------------- */
+
+#define N_ROWS 3000
+
+TEST(runlog_writes_run_csv_and_summary)
+{
+	static struct tick_record recs[N_ROWS];
+	char tmp[64], dir[128], path[192], err[CFG_ERR_MAX], line_want[1024] = "";
+	struct cfg c;
+	struct ring ring;
+	struct runlog w;
+	struct runcsv csv;
+	struct run_stats st = {
+	    .ticks = N_ROWS,
+	    .overruns = 3,
+	    .dropped_records = 0,
+	    .period_ns = PERIOD_NS,
+	    .latency_p50_ns = 2500,
+	    .latency_p99_ns = 4950,
+	    .latency_max_ns = 4999,
+	    .compute_p50_ns = 1003,
+	    .compute_p99_ns = 1006,
+	    .compute_max_ns = 1006,
+	    .wall_s = 3.25,
+	    .clock = "virtual",
+	    .end_reason = "completed",
+	};
+	char *line = NULL, *yaml = NULL;
+	size_t cap = 0, yaml_len = 0;
+	int comments = 0, rows = 0, header_lines = 0;
+	bool saw_title = false, saw_name = false, saw_hash = false, saw_time = false;
+	bool saw_period = false, saw_units = false;
+	FILE *f;
+	json_t *sum;
+	json_error_t jerr;
+
+	make_tmpdir(tmp, sizeof(tmp));
+	CHECK(tmp[0]);
+	snprintf(dir, sizeof(dir), "%s/runs/a/b", tmp); /* parents created too */
+	cfg_for_test(&c, "unit-step");
+	CHECK(ring_init(&ring, 64) == 0); /* small: the writer must keep up */
+	CHECK_MSG(runlog_open(&w, &c, dir, &ring, err, sizeof(err)) == 0, "%s", err);
+
+	for (uint64_t i = 0; i < N_ROWS; i++) {
+		make_rec(&recs[i], i);
+		push_wait(&ring, &recs[i]);
+	}
+	CHECK_MSG(runlog_close(&w, &st, err, sizeof(err)) == 0, "%s", err);
+	CHECK(atomic_load(&w.rows) == N_ROWS); /* push_wait's refused pushes count as drops */
+	CHECK(ring_used(&ring) == 0);
+
+	/* config.yaml is exactly cfg_print of the config */
+	snprintf(path, sizeof(path), "%s/config.yaml", dir);
+	f = open_memstream(&yaml, &yaml_len);
+	cfg_print(&c, f);
+	fclose(f);
+	f = fopen(path, "r");
+	CHECK(f != NULL);
+	if (f) {
+		char *got = calloc(1, yaml_len + 2);
+		size_t n = fread(got, 1, yaml_len + 1, f);
+
+		CHECK(yaml_len > 0 && n == yaml_len && !memcmp(got, yaml, yaml_len));
+		free(got);
+		fclose(f);
+	}
+	free(yaml);
+
+	/* run.csv as text: the comment block, one exact column line, N rows */
+	for (size_t k = 0; k < sizeof(expect_cols) / sizeof(expect_cols[0]); k++) {
+		strcat(line_want, k ? "," : "");
+		strcat(line_want, expect_cols[k]);
+	}
+	strcat(line_want, "\n");
+	snprintf(path, sizeof(path), "%s/run.csv", dir);
+	f = fopen(path, "r");
+	CHECK(f != NULL);
+	while (f && getline(&line, &cap, f) > 0) {
+		char want[64];
+
+		if (!strncmp(line, "# ", 2)) {
+			CHECK(header_lines == 0 && rows == 0);
+			comments++;
+			saw_title |= !strcmp(line, "# flexrig run log\n") && comments == 1;
+			saw_name |= !strcmp(line, "# name: unit-step\n");
+			snprintf(want, sizeof(want), "# config_hash: %016" PRIx64 "\n",
+				 cfg_hash(&c));
+			saw_hash |= !strcmp(line, want);
+			saw_period |= !strcmp(line, "# period_ns: 1000000\n");
+			saw_units |= !strncmp(line, "# units: ", 9);
+			if (!strncmp(line, "# start_time: ", 14)) {
+				int Y, M, D, h, m, s;
+				char z = 0;
+
+				saw_time = sscanf(line + 14, "%4d-%2d-%2dT%2d:%2d:%2d.%*3d%c", &Y,
+						  &M, &D, &h, &m, &s, &z) == 7 &&
+					   z == 'Z' && Y >= 2024;
+			}
+		} else if (header_lines == 0) {
+			header_lines++;
+			CHECK_MSG(!strcmp(line, line_want), "column line: %s", line);
+		} else {
+			rows++;
+		}
+	}
+	if (f)
+		fclose(f);
+	free(line);
+	CHECK(saw_title && saw_name && saw_hash && saw_time && saw_period && saw_units);
+	CHECK(header_lines == 1);
+	CHECK_MSG(rows == N_ROWS, "%d rows", rows);
+
+	/* runlog_columns is the same list */
+	for (size_t k = 0; k < RUNLOG_NCOLS; k++)
+		CHECK(runlog_columns[k] && !strcmp(runlog_columns[k], expect_cols[k]));
+	CHECK(runlog_columns[RUNLOG_NCOLS] == NULL);
+
+	/* values round-trip through runcsv_load */
+	CHECK_MSG(runcsv_load(path, &csv, err, sizeof(err)) == 0, "%s", err);
+	CHECK(csv.rows == N_ROWS);
+	CHECK(csv.cols == RUNLOG_NCOLS);
+	for (size_t k = 0; k < csv.cols && k < RUNLOG_NCOLS; k++)
+		CHECK(!strcmp(csv.names[k], expect_cols[k]));
+	CHECK(csv.config_hash == cfg_hash(&c));
+	CHECK(!strcmp(csv.name, "unit-step"));
+	CHECK(!strncmp(csv.start_time, "20", 2) && strchr(csv.start_time, 'Z'));
+	for (size_t i = 0; i < csv.rows && i < N_ROWS; i++) {
+		const struct tick_record *r = &recs[i];
+		const double *v = &csv.data[i * csv.cols];
+		bool ok = v[0] == (double)r->tick && llround(v[1] * 1e9) == r->t_ns &&
+			  v[2] == r->cmd_V[0] && v[3] == r->cmd_V[1] && /* exact */
+			  v[4] == (double)r->enc_counts[0] && v[5] == (double)r->enc_counts[1] &&
+			  v[6] == r->bridge_V[0] && v[7] == r->bridge_V[1] && /* exact */
+			  v[20] == (double)r->latency_ns && v[21] == (double)r->compute_ns &&
+			  v[22] == (double)r->faults && v[23] == (double)r->state;
+		const double *phys[12] = {
+		    &r->theta_rad[0],	  &r->theta_rad[1],	  &r->defl_m[0],
+		    &r->defl_m[1],	  &r->model_theta_rad[0], &r->model_theta_rad[1],
+		    &r->model_defl_m[0],  &r->model_defl_m[1],	  &r->err_theta_rad[0],
+		    &r->err_theta_rad[1], &r->err_defl_m[0],	  &r->err_defl_m[1],
+		};
+
+		for (int k = 0; k < 12; k++)
+			ok = ok && near_rel(v[8 + k], *phys[k], 6e-9); /* %.9g */
+		CHECK_MSG(ok, "row %zu does not round-trip", i);
+		if (!ok)
+			break;
+	}
+	runcsv_free(&csv);
+
+	/* summary.json */
+	snprintf(path, sizeof(path), "%s/summary.json.tmp", dir);
+	CHECK(access(path, F_OK) != 0);
+	snprintf(path, sizeof(path), "%s/summary.json", dir);
+	sum = json_load_file(path, 0, &jerr);
+	CHECK_MSG(sum != NULL, "summary.json: %s", jerr.text);
+	if (sum) {
+		double rms_e1 = 0, max_e1 = 0, max_d1 = 0, max_ed2 = 0;
+
+		for (int i = 0; i < N_ROWS; i++) {
+			rms_e1 += recs[i].err_theta_rad[0] * recs[i].err_theta_rad[0];
+			max_e1 = fmax(max_e1, fabs(recs[i].err_theta_rad[0]));
+			max_d1 = fmax(max_d1, fabs(recs[i].defl_m[0]));
+			max_ed2 = fmax(max_ed2, fabs(recs[i].err_defl_m[1]));
+		}
+		rms_e1 = sqrt(rms_e1 / N_ROWS);
+
+		CHECK(!strcmp(jstr_at(sum, "name"), "unit-step"));
+		CHECK(jnum_at(sum, "ticks") == N_ROWS);
+		CHECK(jnum_at(sum, "overruns") == 3);
+		CHECK(jnum_at(sum, "dropped_records") == 0);
+		CHECK(jnum_at(sum, "rows_written") == N_ROWS);
+		CHECK(!strcmp(jstr_at(sum, "end_reason"), "completed"));
+		CHECK(!strcmp(jstr_at(sum, "clock"), "virtual"));
+		CHECK(jnum_at(sum, "wall_s") == 3.25);
+
+		/* theta1 = 1 - exp(-t/0.2): steady 1, settles at 0.2 ln 50 = 0.782 s */
+		CHECK_NEAR(jnum_at(sum, "rig.links.0.steady_state_rad"), 1.0, 1e-5);
+		CHECK_NEAR(jnum_at(sum, "rig.links.0.settling_time_s"), TAU1_S * log(50.0), 1e-3);
+		CHECK_NEAR(jnum_at(sum, "rig.links.0.overshoot_pct"), 0.0, 1e-3);
+		CHECK_NEAR(jnum_at(sum, "rig.links.0.max_deflection_mm"), 1e3 * max_d1, 1e-7);
+		CHECK_NEAR(jnum_at(sum, "rig.links.1.steady_state_rad"), -0.5, 1e-6);
+		CHECK_NEAR(jnum_at(sum, "rig.links.1.settling_time_s"), TAU2_S * log(50.0), 1e-3);
+		CHECK(jat(sum, "rig.links.2") == NULL);
+		/* the model is 0.9 x the rig: same settling, steady 0.9 */
+		CHECK_NEAR(jnum_at(sum, "model.links.0.steady_state_rad"), 0.9, 1e-5);
+		CHECK_NEAR(jnum_at(sum, "model.links.0.settling_time_s"), TAU1_S * log(50.0), 1e-3);
+		CHECK_NEAR(jnum_at(sum, "model.links.0.max_deflection_mm"), 0.5e3 * max_d1, 1e-7);
+		/* observer error = 0.1 theta, 0.5 defl */
+		CHECK_NEAR(jnum_at(sum, "observer.rms_angle_error_rad.0"), rms_e1, 1e-8);
+		CHECK_NEAR(jnum_at(sum, "observer.max_angle_error_rad.0"), max_e1, 1e-8);
+		CHECK_NEAR(jnum_at(sum, "observer.max_deflection_error_mm.1"), 1e3 * max_ed2, 1e-7);
+		CHECK(jnum_at(sum, "observer.rms_deflection_error_mm.0") > 0);
+		CHECK(json_array_size(jat(sum, "observer.rms_angle_error_rad")) == 2);
+		CHECK(jnum_at(sum, "loop.period_ns") == PERIOD_NS);
+		CHECK(jnum_at(sum, "loop.latency_ns.p50") == 2500);
+		CHECK(jnum_at(sum, "loop.latency_ns.p99") == 4950);
+		CHECK(jnum_at(sum, "loop.latency_ns.max") == 4999);
+		CHECK(jnum_at(sum, "loop.compute_ns.p50") == 1003);
+		CHECK(jnum_at(sum, "loop.compute_ns.max") == 1006);
+		json_decref(sum);
+	}
+
+	/* closing again is a no-op */
+	CHECK(runlog_close(&w, &st, err, sizeof(err)) == 0);
+	ring_free(&ring);
+	rm_rf(tmp);
+}
+
+TEST(runlog_summary_without_stats_uses_run_csv)
+{
+	char tmp[64], path[128], err[CFG_ERR_MAX];
+	struct cfg c;
+	struct ring ring;
+	struct runlog w;
+	struct tick_record rec;
+	json_t *sum;
+
+	make_tmpdir(tmp, sizeof(tmp));
+	cfg_for_test(&c, "no-stats");
+	CHECK(ring_init(&ring, 4096) == 0);
+	CHECK_MSG(runlog_open(&w, &c, tmp, &ring, err, sizeof(err)) == 0, "%s", err);
+	for (uint64_t i = 0; i < 1000; i++) {
+		make_rec(&rec, i);
+		rec.latency_ns = (int64_t)i + 1; /* 1 .. 1000 */
+		push_wait(&ring, &rec);
+	}
+	CHECK_MSG(runlog_close(&w, NULL, err, sizeof(err)) == 0, "%s", err);
+	snprintf(path, sizeof(path), "%s/summary.json", tmp);
+	sum = json_load_file(path, 0, NULL);
+	CHECK(sum != NULL);
+	if (sum) {
+		CHECK(jnum_at(sum, "ticks") == 1000);
+		CHECK(jnum_at(sum, "loop.latency_ns.p50") == 500);
+		CHECK(jnum_at(sum, "loop.latency_ns.p99") == 990);
+		CHECK(jnum_at(sum, "loop.latency_ns.max") == 1000);
+		CHECK(jnum_at(sum, "loop.period_ns") == PERIOD_NS);
+		json_decref(sum);
+	}
+	ring_free(&ring);
+	rm_rf(tmp);
+}
+
+TEST(runlog_open_errors)
+{
+	char tmp[64], path[128], sub[160], err[CFG_ERR_MAX];
+	struct cfg c;
+	struct ring ring;
+	struct runlog w;
+
+	make_tmpdir(tmp, sizeof(tmp));
+	cfg_for_test(&c, "errors");
+	CHECK(ring_init(&ring, 16) == 0);
+
+	/* the directory exists as a file, or below a file */
+	snprintf(path, sizeof(path), "%s/file", tmp);
+	CHECK(write_file(path, "x\n") == 0);
+	err[0] = '\0';
+	CHECK(runlog_open(&w, &c, path, &ring, err, sizeof(err)) == -ENOTDIR);
+	CHECK(strstr(err, "not a directory") != NULL);
+	CHECK(runlog_close(&w, NULL, err, sizeof(err)) == 0); /* nothing to close */
+	snprintf(sub, sizeof(sub), "%s/sub", path);
+	CHECK(runlog_open(&w, &c, sub, &ring, err, sizeof(err)) == -ENOTDIR);
+
+	/* an existing empty directory is fine; a used one is refused */
+	snprintf(path, sizeof(path), "%s/exists", tmp);
+	CHECK(mkdir(path, 0755) == 0);
+	CHECK_MSG(runlog_open(&w, &c, path, &ring, err, sizeof(err)) == 0, "%s", err);
+	CHECK(runlog_close(&w, NULL, err, sizeof(err)) == 0);
+	CHECK(runlog_open(&w, &c, path, &ring, err, sizeof(err)) == -EEXIST);
+	CHECK(strstr(err, "run.csv") != NULL);
+
+	CHECK(runlog_open(&w, &c, "", &ring, err, sizeof(err)) == -EINVAL);
+	ring_free(&ring);
+	rm_rf(tmp);
+}
+
+TEST(runlog_close_on_zeroed_struct)
+{
+	struct runlog w;
+	char err[64];
+
+	memset(&w, 0, sizeof(w));
+	CHECK(runlog_close(&w, NULL, err, sizeof(err)) == 0);
+}
+
+/* ---------------------------------------------------------------------- */
+/* Crashes and write errors, in a child process                           */
+/* ---------------------------------------------------------------------- */
+
+/* Report the failing line through @fd and leave: the child must not run the harness. */
+#define CHILD_CHECK(fd, cond)                                                                      \
+	do {                                                                                       \
+		if (!(cond)) {                                                                     \
+			int line_ = __LINE__;                                                      \
+			if (write(fd, &line_, sizeof(line_)) < 0)                                  \
+				_exit(3);                                                          \
+			_exit(2);                                                                  \
+		}                                                                                  \
+	} while (0)
+
+TEST(runlog_kill9_leaves_only_whole_rows)
+{
+	for (int round = 0; round < 4; round++) {
+		char tmp[64], path[128], err[CFG_ERR_MAX];
+		struct runcsv csv;
+		struct timespec wait = {0, (60 + 45 * round) * 1000000L};
+		pid_t pid;
+		int st;
+
+		make_tmpdir(tmp, sizeof(tmp));
+		fflush(stdout);
+		pid = fork();
+		CHECK(pid >= 0);
+		if (pid == 0) {
+			static struct cfg c;
+			static struct ring ring;
+			static struct runlog w;
+			struct tick_record rec;
+			const struct timespec nap = {0, 1000000};
+
+			cfg_for_test(&c, "kill9");
+			if (ring_init(&ring, 4096) ||
+			    runlog_open(&w, &c, tmp, &ring, err, sizeof(err)))
+				_exit(1);
+			for (uint64_t i = 0;; i++) {
+				make_rec(&rec, i);
+				push_wait(&ring, &rec);
+				if (i % 200 == 199)
+					nanosleep(&nap, NULL);
+			}
+		}
+		nanosleep(&wait, NULL);
+		kill(pid, SIGKILL);
+		waitpid(pid, &st, 0);
+		CHECK(WIFSIGNALED(st) && WTERMSIG(st) == SIGKILL);
+
+		snprintf(path, sizeof(path), "%s/run.csv", tmp);
+		CHECK_MSG(runcsv_load(path, &csv, err, sizeof(err)) == 0, "round %d: %s", round,
+			  err);
+		CHECK_MSG(csv.rows > 0, "round %d: no rows", round);
+		CHECK(csv.cols == RUNLOG_NCOLS);
+		for (size_t i = 0; i < csv.rows; i++) {
+			if (runcsv_get(&csv, i, 0) != (double)i) {
+				CHECK_MSG(0, "round %d: row %zu has tick %.0f", round, i,
+					  runcsv_get(&csv, i, 0));
+				break;
+			}
+		}
+		runcsv_free(&csv);
+		rm_rf(tmp);
+	}
+}
+
+TEST(runlog_write_error_is_reported_and_file_stays_whole)
+{
+	char tmp[64];
+	int fds[2], line = 0, st;
+	pid_t pid;
+
+	make_tmpdir(tmp, sizeof(tmp));
+	CHECK(pipe(fds) == 0);
+	fflush(stdout);
+	pid = fork();
+	CHECK(pid >= 0);
+	if (pid == 0) {
+		static struct cfg c;
+		static struct ring ring;
+		static struct runlog w;
+		static struct runcsv csv;
+		struct tick_record rec;
+		struct rlimit rl;
+		struct stat sb;
+		char err[CFG_ERR_MAX], path[128];
+		const rlim_t limit = 600000; /* bytes: more than two 256 KiB writes */
+		json_t *sum;
+		uint64_t n = 5000;
+
+		close(fds[0]);
+		signal(SIGXFSZ, SIG_IGN); /* writes past the limit fail with EFBIG instead */
+		CHILD_CHECK(fds[1], getrlimit(RLIMIT_FSIZE, &rl) == 0);
+		rl.rlim_cur = limit;
+		CHILD_CHECK(fds[1], setrlimit(RLIMIT_FSIZE, &rl) == 0);
+
+		cfg_for_test(&c, "efbig");
+		CHILD_CHECK(fds[1], ring_init(&ring, 256) == 0);
+		CHILD_CHECK(fds[1], runlog_open(&w, &c, tmp, &ring, err, sizeof(err)) == 0);
+		for (uint64_t i = 0; i < n; i++) {
+			make_rec(&rec, i);
+			push_wait(&ring, &rec); /* would hang if the writer stopped popping */
+		}
+		CHILD_CHECK(fds[1], runlog_close(&w, NULL, err, sizeof(err)) == -EFBIG);
+		CHILD_CHECK(fds[1], strstr(err, "run.csv") != NULL);
+		CHILD_CHECK(fds[1], atomic_load(&w.rows) > 0 && atomic_load(&w.rows) < n);
+		CHILD_CHECK(fds[1], atomic_load(&w.rows) + atomic_load(&w.rows_lost) == n);
+
+		snprintf(path, sizeof(path), "%s/run.csv", tmp);
+		CHILD_CHECK(fds[1], stat(path, &sb) == 0 && sb.st_size <= (off_t)limit);
+		/* cut back to whole rows: it loads, with exactly the rows counted */
+		CHILD_CHECK(fds[1], runcsv_load(path, &csv, err, sizeof(err)) == 0);
+		CHILD_CHECK(fds[1], csv.rows == atomic_load(&w.rows));
+		for (size_t i = 0; i < csv.rows; i++)
+			CHILD_CHECK(fds[1], runcsv_get(&csv, i, 0) == (double)i);
+
+		snprintf(path, sizeof(path), "%s/summary.json", tmp);
+		sum = json_load_file(path, 0, NULL);
+		CHILD_CHECK(fds[1], sum != NULL);
+		CHILD_CHECK(fds[1], json_is_string(json_object_get(sum, "io_error")));
+		CHILD_CHECK(fds[1], json_integer_value(json_object_get(sum, "rows_written")) ==
+					(json_int_t)csv.rows);
+		_exit(0);
+	}
+	close(fds[1]);
+	waitpid(pid, &st, 0);
+	if (read(fds[0], &line, sizeof(line)) != sizeof(line))
+		line = 0;
+	close(fds[0]);
+	CHECK_MSG(WIFEXITED(st) && WEXITSTATUS(st) == 0, "child failed (status %d) at %s:%d", st,
+		  __FILE__, line);
+	rm_rf(tmp);
+}
+
+/* ---------------------------------------------------------------------- */
+/* runcsv on hand-made files                                              */
+/* ---------------------------------------------------------------------- */
+
+static const char csv_head[] = "# flexrig run log\n"
+			       "# name: hand\n"
+			       "# config_hash: 00000000deadbeef\n"
+			       "# start_time: 2024-05-01T12:00:00.000Z\n"
+			       "tick,t_s,theta1_rad\n";
+
+static int load_text(const char *text, struct runcsv *csv, char *err, size_t errlen, char *path,
+		     size_t pathlen)
+{
+	char tmp[64];
+	int ret;
+
+	make_tmpdir(tmp, sizeof(tmp));
+	snprintf(path, pathlen, "%s/run.csv", tmp);
+	ret = write_file(path, text);
+	if (!ret)
+		ret = runcsv_load(path, csv, err, errlen);
+	unlink(path);
+	rmdir(tmp);
+	return ret;
+}
+
+TEST(runcsv_torn_last_line_is_dropped)
+{
+	char text[512], err[256], path[128];
+	struct runcsv csv;
+
+	/* no newline after the last row: what a crash mid-write leaves */
+	snprintf(text, sizeof(text), "%s0,0.000,0.5\n1,0.001,0.25\n2,0.002,0.1\n3,0.00", csv_head);
+	CHECK_MSG(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == 0, "%s", err);
+	CHECK(csv.rows == 3);
+	CHECK(csv.cols == 3);
+	CHECK(csv.config_hash == 0xdeadbeefULL);
+	CHECK(!strcmp(csv.name, "hand"));
+	CHECK(!strcmp(csv.start_time, "2024-05-01T12:00:00.000Z"));
+	CHECK(runcsv_col(&csv, "theta1_rad") == 2);
+	CHECK(runcsv_col(&csv, "nope") == -1);
+	CHECK(runcsv_get(&csv, 2, 0) == 2.0);
+	CHECK(runcsv_get(&csv, 1, 2) == 0.25);
+	runcsv_free(&csv);
+
+	/* a complete-looking last row without its newline is also dropped */
+	snprintf(text, sizeof(text), "%s0,0.000,0.5\n1,0.001,0.25", csv_head);
+	CHECK(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == 0);
+	CHECK(csv.rows == 1);
+	runcsv_free(&csv);
+}
+
+TEST(runcsv_short_last_line_is_dropped)
+{
+	char text[512], err[256], path[128];
+	struct runcsv csv;
+
+	snprintf(text, sizeof(text), "%s0,0.000,0.5\n1,0.001,0.25\n2,0.002\n", csv_head);
+	CHECK_MSG(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == 0, "%s", err);
+	CHECK(csv.rows == 2);
+	runcsv_free(&csv);
+}
+
+TEST(runcsv_bad_row_is_an_error_with_its_line)
+{
+	char text[512], err[256], path[128], want[192];
+	struct runcsv csv;
+
+	/* line 7 (five header lines, then rows): short, but not the last line */
+	snprintf(text, sizeof(text), "%s0,0.000,0.5\n1,0.001\n2,0.002,0.1\n", csv_head);
+	CHECK(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == -EINVAL);
+	snprintf(want, sizeof(want), "%s:7: 2 fields, the header has 3", path);
+	CHECK_MSG(!strcmp(err, want), "err '%s'", err);
+	CHECK(csv.rows == 0 && csv.data == NULL && csv.names == NULL);
+
+	snprintf(text, sizeof(text), "%s0,0.000,0.5\n1,0.001,abc\n2,0.002,0.1\n", csv_head);
+	CHECK(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == -EINVAL);
+	snprintf(want, sizeof(want), "%s:7: field 3 (theta1_rad) is not a number", path);
+	CHECK_MSG(!strcmp(err, want), "err '%s'", err);
+
+	snprintf(text, sizeof(text), "%s0,0.000,0.5,9\n1,0.001,0.2\n", csv_head);
+	CHECK(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == -EINVAL);
+	snprintf(want, sizeof(want), "%s:6: more fields than the header's 3", path);
+	CHECK_MSG(!strcmp(err, want), "err '%s'", err);
+
+	/* a bad number on the last line that is complete is still an error */
+	snprintf(text, sizeof(text), "%s0,0.000,0.5\n1,0.0x1,0.2\n", csv_head);
+	CHECK(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == -EINVAL);
+
+	/* only comments: no column-name line */
+	CHECK(load_text("# flexrig run log\n", &csv, err, sizeof(err), path, sizeof(path)) ==
+	      -EINVAL);
+	CHECK(strstr(err, "no column-name line") != NULL);
+
+	CHECK(runcsv_load("/nonexistent/run.csv", &csv, err, sizeof(err)) == -ENOENT);
+	CHECK(strstr(err, "/nonexistent/run.csv") != NULL);
+}
+
+TEST(runcsv_reads_plain_csv_from_other_systems)
+{
+	char err[256], path[128];
+	struct runcsv csv;
+
+	/* BOM, quoted names, CRLF, spaces, no comment lines */
+	CHECK_MSG(load_text("\xEF\xBB\xBF\"time_s\", \"volts\"\r\n"
+			    "0, 1.5\r\n"
+			    "0.01,-2.25e-1\r\n"
+			    "\r\n"
+			    "0.02,\"3\"\r\n",
+			    &csv, err, sizeof(err), path, sizeof(path)) == 0,
+		  "%s", err);
+	CHECK(csv.cols == 2);
+	CHECK(csv.rows == 3);
+	CHECK(csv.cols == 2 && !strcmp(csv.names[0], "time_s") && !strcmp(csv.names[1], "volts"));
+	CHECK(csv.config_hash == 0 && csv.name[0] == '\0');
+	if (csv.rows == 3) {
+		CHECK(runcsv_get(&csv, 0, 1) == 1.5);
+		CHECK(runcsv_get(&csv, 1, 1) == -0.225);
+		CHECK(runcsv_get(&csv, 2, 0) == 0.02);
+		CHECK(runcsv_get(&csv, 2, 1) == 3.0);
+	}
+	runcsv_free(&csv);
+
+	/* header only */
+	CHECK(load_text("a,b,c\n", &csv, err, sizeof(err), path, sizeof(path)) == 0);
+	CHECK(csv.rows == 0 && csv.cols == 3);
+	runcsv_free(&csv);
+}
+
+TEST(runcsv_grows_past_initial_capacity)
+{
+	char tmp[64], path[128], err[256];
+	struct runcsv csv;
+	FILE *f;
+	const int n = 10000;
+
+	make_tmpdir(tmp, sizeof(tmp));
+	snprintf(path, sizeof(path), "%s/big.csv", tmp);
+	f = fopen(path, "w");
+	CHECK(f != NULL);
+	if (!f)
+		return;
+	fprintf(f, "i,sq\n");
+	for (int i = 0; i < n; i++)
+		fprintf(f, "%d,%d\n", i, i * i);
+	fclose(f);
+	CHECK_MSG(runcsv_load(path, &csv, err, sizeof(err)) == 0, "%s", err);
+	CHECK(csv.rows == (size_t)n);
+	if (csv.rows == (size_t)n)
+		CHECK(runcsv_get(&csv, 9999, 1) == 9999.0 * 9999.0);
+	runcsv_free(&csv);
+	rm_rf(tmp);
+}
