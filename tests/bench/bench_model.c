@@ -59,7 +59,7 @@ static void run(const char *what, int modes, int substeps, int steps)
 
 int main(void)
 {
-	run("observer (default)", 2, 5, STEPS);
-	run("sim plant (default)", 4, 50, STEPS / 10);
+	run("observer (default)", 2, 4, STEPS);
+	run("sim plant (default)", 4, 20, STEPS / 10);
 	return 0;
 }
