@@ -68,6 +68,7 @@ struct cfg_loop {
 	enum cfg_clock clock;
 	int priority;        /* SCHED_FIFO priority, 0 = do not ask */
 	int ring_records;    /* run-log ring capacity, records */
+	double stop_ramp_s;  /* a stop ramps the outputs to 0 V over this; 0 = cut */
 };
 
 enum cfg_backend { CFG_BACKEND_SIM, CFG_BACKEND_COMEDI, CFG_BACKEND_CAN, CFG_BACKEND_REPLAY };

@@ -33,6 +33,7 @@ static void on_signal(int sig)
 
 struct progress {
 	struct loop *loop;
+	uint64_t total;
 	pthread_t thread;
 	_Atomic bool done;
 	bool tty;
@@ -49,11 +50,13 @@ static void *progress_main(void *arg)
 		nanosleep(&pause, NULL);
 		if (!p->tty)
 			continue;
-		uint64_t t = atomic_load_explicit(&l->pub_tick, memory_order_acquire);
+		struct loop_status ls;
+		status_read(&l->status, &ls);
+		uint64_t t = ls.exp_tick;
 		double sim_s = (double)t * (double)l->period_ns * 1e-9;
 		fprintf(stderr, "\r  %s: t = %6.2f / %.2f s  tick %llu / %llu  ", l->cfg->name,
 			sim_s, l->cfg->loop.duration_s, (unsigned long long)t,
-			(unsigned long long)l->n_ticks);
+			(unsigned long long)p->total);
 		fflush(stderr);
 	}
 	if (p->tty)
@@ -174,13 +177,13 @@ int experiment_main(const char *prog, int argc, char **argv)
 		{0, 0, 0, 0},
 	};
 	struct cfg_override over[OVERRIDES_MAX];
-	int n_over = 0, opt, ret, state, code = EXIT_SUCCESS;
+	int n_over = 0, opt, ret, end, code = EXIT_SUCCESS;
 	const char *out = NULL, *clock_arg = NULL;
 	bool quiet = false;
 	char err[CFG_ERR_MAX], dir[CFG_PATH_MAX], reason[256];
 	static struct cfg cfg; /* large; and the loop keeps a pointer to it */
 	static struct loop loop;
-	struct runlog log;
+	struct exp *exp;
 	struct run_stats st;
 	struct progress prog_thr = {0};
 	struct sigaction sa;
@@ -256,36 +259,38 @@ int experiment_main(const char *prog, int argc, char **argv)
 		fprintf(stderr, "%s: %s\n", prog, err);
 		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
 	}
-	memset(&log, 0, sizeof(log));
-	ret = runlog_open(&log, &cfg, dir, &loop.ring, err, sizeof(err));
-	if (ret) {
+	exp = exp_prepare(&cfg, &loop, dir, err, sizeof(err), &ret);
+	if (!exp) {
 		fprintf(stderr, "%s: %s\n", prog, err);
 		loop_fini(&loop);
-		return EXIT_FAILURE;
+		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
 	}
+	loop_submit(&loop, exp);
 	loop_rt_setup(&loop, stderr);
 	prog_thr.loop = &loop;
+	prog_thr.total = exp->n_ticks;
 	prog_thr.tty = !quiet && isatty(STDERR_FILENO);
 	if (pthread_create(&prog_thr.thread, NULL, progress_main, &prog_thr))
 		prog_thr.thread = 0;
 
-	state = loop_run(&loop, &stop_flag);
+	loop_run(&loop, &stop_flag, true);
 
 	atomic_store(&prog_thr.done, true);
 	if (prog_thr.thread)
 		pthread_join(prog_thr.thread, NULL);
-	loop_stats(&loop, &st, reason, sizeof(reason));
 	hal_close(&loop.hal); /* outputs safe and the device closed first */
-	ret = runlog_close(&log, &st, err, sizeof(err)); /* drains the ring */
+	exp = loop_collect(&loop);
+	end = exp ? exp->end : EXP_SHUTDOWN;
+	ret = exp ? exp_finish(exp, &loop, &st, reason, sizeof(reason), err, sizeof(err)) : 0;
 	loop_fini(&loop);
 	if (ret) {
 		fprintf(stderr, "%s: run log: %s\n", prog, err);
 		code = EXIT_FAILURE;
 	}
-	if (state == LOOP_FAULT) {
+	if (end == EXP_FAULT) {
 		fprintf(stderr, "%s: %s; outputs are at 0 V\n", prog, reason);
 		code = EXIT_FAILURE;
-	} else if (state == LOOP_STOPPED) {
+	} else if (end != EXP_DONE) {
 		fprintf(stderr, "%s: %s by signal; outputs are at 0 V\n", prog, reason);
 	}
 	if (!quiet && !ret)

@@ -1,12 +1,14 @@
 /*
- * loop.c - the RT loop.  Everything it touches is prepared by loop_init;
- * a tick only reads the HAL, evaluates profiles, writes the HAL, steps
- * the observer, pushes a record and samples the clock.  Nothing in a tick
- * allocates, prints, opens files or waits on a lock.
+ * loop.c - the RT loop and the life of an experiment.  Everything a tick
+ * touches is prepared by loop_init or exp_prepare; a tick only reads the
+ * HAL, evaluates profiles, writes the HAL, steps the observer, pushes and
+ * publishes records and samples the clock.  Nothing in a tick allocates,
+ * prints, opens files or waits on a lock.
  */
 #include <errno.h>
 #include <math.h>
 #include <sched.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
 #include <time.h>
@@ -14,6 +16,7 @@
 #include "daemon/loop.h"
 
 #define RT_STACK_PREFAULT (256 * 1024)
+#define STATUS_QUANTILE_EVERY 50 /* ticks between latency percentiles for status */
 
 int64_t loop_now_ns(void)
 {
@@ -29,6 +32,19 @@ static struct timespec ts_of(int64_t ns)
 	return t;
 }
 
+const char *loop_state_name(int state)
+{
+	static const char *const names[] = {"idle", "running", "stopping", "tripped", "exited"};
+	return state >= 0 && state <= LOOP_EXITED ? names[state] : "?";
+}
+
+const char *exp_end_name(int end)
+{
+	static const char *const names[] = {"running", "completed", "stopped",
+					    "safe",    "fault",     "shutdown"};
+	return end >= 0 && end <= EXP_SHUTDOWN ? names[end] : "?";
+}
+
 int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen)
 {
 	int ret;
@@ -36,35 +52,21 @@ int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen)
 	memset(l, 0, sizeof(*l));
 	l->cfg = c;
 	l->period_ns = (int64_t)llround(c->loop.period_ms * 1e6);
-	l->n_ticks = (uint64_t)llround(c->loop.duration_s * 1e9 / (double)l->period_ns);
 	l->virtual_clock = c->loop.clock == CFG_CLOCK_VIRTUAL;
+	l->stop_ramp_s = c->loop.stop_ramp_s;
 	hist_reset(&l->lat);
 	hist_reset(&l->comp);
-
-	ret = model_init(&l->obs, &c->rig, &c->model, (double)l->period_ns * 1e-9, err, errlen);
-	if (ret)
-		return ret;
-	for (int j = 0; j < 2; j++) {
-		ret = profile_init(&l->prof[j], c, j, err, errlen);
-		if (ret)
-			goto err_profiles;
+	if (telem_init(&l->telem)) {
+		snprintf(err, errlen, "out of memory for the telemetry ring");
+		return -ENOMEM;
 	}
-	ret = ring_init(&l->ring, (size_t)c->loop.ring_records);
-	if (ret) {
-		snprintf(err, errlen, "out of memory for a ring of %d records", c->loop.ring_records);
-		goto err_profiles;
-	}
-	/* the hardware last, so a bad profile never touched it */
 	ret = hal_open(&l->hal, c, err, errlen);
 	if (ret)
-		goto err_ring;
+		goto err_telem;
 	return 0;
 
-err_ring:
-	ring_free(&l->ring);
-err_profiles:
-	for (int j = 0; j < 2; j++)
-		profile_free(&l->prof[j]);
+err_telem:
+	telem_free(&l->telem);
 	return ret;
 }
 
@@ -86,48 +88,221 @@ void loop_rt_setup(struct loop *l, FILE *warn)
 			l->cfg->loop.priority, strerror(errno));
 }
 
-static void fault(struct loop *l, const char *where, int code, uint32_t flags)
+void loop_command(struct loop *l, enum loop_cmd cmd)
 {
-	if (!l->fault_code && !l->fault_flags) {
-		l->fault_where = where;
-		l->fault_code = code;
-		l->fault_flags = flags;
+	atomic_store_explicit(&l->cmd, cmd, memory_order_release);
+}
+
+int loop_submit(struct loop *l, struct exp *e)
+{
+	struct exp *none = NULL;
+
+	if (atomic_load(&l->state) == LOOP_TRIPPED)
+		return -EPERM;
+	if (atomic_load(&l->finished))
+		return -EBUSY;
+	if (atomic_load(&l->state) != LOOP_IDLE)
+		return -EBUSY;
+	if (!atomic_compare_exchange_strong(&l->pending, &none, e))
+		return -EBUSY;
+	return 0;
+}
+
+struct exp *loop_collect(struct loop *l)
+{
+	return atomic_exchange(&l->finished, NULL);
+}
+
+/* Context: RT.  The experiment leaves the RT thread here. */
+static void end_exp(struct loop *l, int end)
+{
+	struct exp *e = l->cur;
+
+	if (!e)
+		return;
+	e->end = end;
+	e->wall_end_ns = loop_now_ns();
+	l->cur = NULL;
+	atomic_store_explicit(&l->finished, e, memory_order_release);
+}
+
+/* Context: RT.  Outputs to 0 V and the tripped state. */
+static void trip(struct loop *l, const char *where, int code, uint32_t flags)
+{
+	hal_safe(&l->hal);
+	l->trip_where = where;
+	l->trip_code = code;
+	l->trip_flags = flags;
+	if (l->cur) {
+		l->cur->fault_where = where;
+		l->cur->fault_code = code;
+		l->cur->fault_flags = flags;
+		end_exp(l, EXP_FAULT);
+	}
+	atomic_store(&l->state, LOOP_TRIPPED);
+}
+
+static void take_command(struct loop *l)
+{
+	int cmd = atomic_exchange_explicit(&l->cmd, LOOP_CMD_NONE, memory_order_acquire);
+	int state = atomic_load_explicit(&l->state, memory_order_relaxed);
+
+	switch (cmd) {
+	case LOOP_CMD_STOP:
+		if (l->cur && state == LOOP_RUNNING) {
+			struct exp *e = l->cur;
+			e->ramp_ticks = (uint64_t)llround(l->stop_ramp_s * 1e9 / (double)l->period_ns);
+			if (!e->ramp_ticks) {
+				hal_safe(&l->hal);
+				end_exp(l, EXP_STOPPED);
+				atomic_store(&l->state, LOOP_IDLE);
+				break;
+			}
+			e->ramp_left = e->ramp_ticks;
+			e->ramp_from_V[0] = l->hal.last.dac_V[0];
+			e->ramp_from_V[1] = l->hal.last.dac_V[1];
+			atomic_store(&l->state, LOOP_STOPPING);
+		}
+		break;
+	case LOOP_CMD_SAFE:
+		hal_safe(&l->hal);
+		if (l->cur) {
+			end_exp(l, EXP_SAFE);
+			atomic_store(&l->state, LOOP_IDLE);
+		}
+		break;
+	case LOOP_CMD_RESET:
+		if (state == LOOP_TRIPPED) {
+			l->trip_code = 0;
+			l->trip_flags = 0;
+			l->trip_where = NULL;
+			atomic_store(&l->state, LOOP_IDLE);
+		}
+		break;
+	default:
+		break;
 	}
 }
 
-/* One tick at nominal time @t_ns.  Context: RT.  Return: false to end the run. */
-static bool tick(struct loop *l, int64_t t_ns, int64_t wake_ns, int64_t latency_ns)
+static void publish_status(struct loop *l, const struct tick_record *r, int64_t now_ns)
+{
+	struct loop_status *s = status_begin(&l->status);
+	const struct exp *e = l->cur;
+
+	s->state = atomic_load_explicit(&l->state, memory_order_relaxed);
+	s->loop_tick = l->loop_tick;
+	s->overruns = l->overruns;
+	s->last = *r;
+	s->heartbeat_ns = now_ns;
+	if (l->loop_tick % STATUS_QUANTILE_EVERY == 0) {
+		s->latency_p50_ns = hist_quantile(&l->lat, 0.5);
+		s->latency_p99_ns = hist_quantile(&l->lat, 0.99);
+		s->latency_max_ns = l->lat.max_ns;
+	}
+	if (e) {
+		s->exp_tick = e->tick;
+		s->exp_ticks = e->n_ticks;
+		for (int k = 0; k < 4; k++) {
+			s->err_rms[k] = e->err.n ? sqrt(e->err.sum_sq[k] / (double)e->err.n) : 0;
+			s->err_max[k] = e->err.max_abs[k];
+		}
+	}
+	status_end(&l->status);
+}
+
+/* Strings change only when an experiment starts or ends: off the tick's hot path. */
+static void publish_names(struct loop *l, const char *name, const char *dir, const char *reason)
+{
+	struct loop_status *s = status_begin(&l->status);
+
+	if (name) {
+		snprintf(s->exp_name, sizeof(s->exp_name), "%s", name);
+		snprintf(s->exp_dir, sizeof(s->exp_dir), "%s", dir);
+	}
+	if (reason)
+		snprintf(s->trip_reason, sizeof(s->trip_reason), "%s", reason);
+	status_end(&l->status);
+}
+
+/*
+ * One tick at loop time @now (nominal deadline), woken at @wake.
+ * Context: RT.
+ */
+static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 {
 	struct tick_record r;
 	struct hal_in in;
-	struct hal_out out;
+	struct hal_out out = {{0, 0}};
 	struct model_out mo;
-	double t_s = (double)t_ns * 1e-9;
-	int ret;
+	struct exp *e;
+	int ret, state;
 
+	take_command(l);
+	/* an experiment ends at the deadline after its last period, so its
+	 * last command is held for a whole period like every other */
+	if (l->cur && l->cur->tick >= l->cur->n_ticks) {
+		end_exp(l, EXP_DONE);
+		atomic_store(&l->state, LOOP_IDLE);
+	}
+	state = atomic_load_explicit(&l->state, memory_order_relaxed);
+	if (!l->cur && state == LOOP_IDLE) {
+		e = atomic_exchange_explicit(&l->pending, NULL, memory_order_acquire);
+		if (e) {
+			l->cur = e;
+			e->wall_start_ns = wake_ns;
+			atomic_store(&l->state, LOOP_RUNNING);
+			state = LOOP_RUNNING;
+			publish_names(l, e->cfg.name, e->log.dir, "");
+		}
+	}
+	e = l->cur;
+
+	memset(&mo, 0, sizeof(mo));
 	memset(&in, 0, sizeof(in));
-	ret = hal_read(&l->hal, t_ns, &in);
-	if (ret || in.faults) {
+	ret = hal_read(&l->hal, e ? (int64_t)e->tick * l->period_ns : 0, &in);
+	if (in.faults & HAL_FAULT_END) {
+		/* a recording has run out: the experiment is complete */
 		hal_safe(&l->hal);
-		fault(l, "read", ret, in.faults);
-		return false;
+		end_exp(l, EXP_DONE);
+		atomic_store(&l->state, LOOP_IDLE);
+		return;
 	}
-	/* the observer was stepped to this instant at the end of the last tick */
-	model_outputs(&l->obs, l->obs.x, &mo);
-	for (int j = 0; j < 2; j++)
-		out.dac_V[j] = profile_volts(&l->prof[j], t_s);
-	ret = hal_write(&l->hal, &out);
-	if (ret) {
-		hal_safe(&l->hal);
-		fault(l, "write", ret, HAL_FAULT_DAC);
-		return false;
+	if ((ret || in.faults) && state != LOOP_TRIPPED) {
+		trip(l, "read", ret, in.faults);
+		state = LOOP_TRIPPED;
+		e = NULL;
 	}
 
-	r.tick = l->tick;
-	r.t_ns = t_ns;
+	if (e) {
+		double t_s = (double)e->tick * (double)l->period_ns * 1e-9;
+		/* the observer was stepped to this instant at the end of the last tick */
+		model_outputs(&e->obs, e->obs.x, &mo);
+		if (state == LOOP_STOPPING) {
+			double f = (double)(e->ramp_left - 1) / (double)e->ramp_ticks;
+			out.dac_V[0] = e->ramp_from_V[0] * f;
+			out.dac_V[1] = e->ramp_from_V[1] * f;
+		} else {
+			for (int j = 0; j < 2; j++)
+				out.dac_V[j] = profile_volts(&e->prof[j], t_s);
+		}
+		/* a recording supplies the volts that were commanded then */
+		if (in.have_cmd)
+			memcpy(out.dac_V, in.cmd_V, sizeof(out.dac_V));
+	}
+	ret = hal_write(&l->hal, &out); /* idle and tripped ticks hold 0 V */
+	if (ret && state != LOOP_TRIPPED) {
+		trip(l, "write", ret, HAL_FAULT_DAC);
+		state = LOOP_TRIPPED;
+		e = NULL;
+	}
+
+	memset(&r, 0, sizeof(r));
+	r.loop_tick = l->loop_tick;
 	r.faults = in.faults;
-	r.state = LOOP_RUNNING;
+	r.state = (uint32_t)state;
 	r.latency_ns = latency_ns;
+	r.t_ns = e ? (int64_t)e->tick * l->period_ns : 0;
+	r.tick = e ? e->tick : 0;
 	for (int j = 0; j < 2; j++) {
 		r.cmd_V[j] = l->hal.last.dac_V[j];
 		r.enc_counts[j] = in.enc_counts[j];
@@ -136,59 +311,64 @@ static bool tick(struct loop *l, int64_t t_ns, int64_t wake_ns, int64_t latency_
 		r.defl_m[j] = in.defl_m[j];
 		r.model_theta_rad[j] = mo.theta_rad[j];
 		r.model_defl_m[j] = mo.gauge_defl_m[j];
-		r.err_theta_rad[j] = in.theta_rad[j] - mo.theta_rad[j];
-		r.err_defl_m[j] = in.defl_m[j] - mo.gauge_defl_m[j];
+		r.err_theta_rad[j] = e ? in.theta_rad[j] - mo.theta_rad[j] : 0;
+		r.err_defl_m[j] = e ? in.defl_m[j] - mo.gauge_defl_m[j] : 0;
 	}
-	double e[4] = {r.err_theta_rad[0], r.err_theta_rad[1], r.err_defl_m[0], r.err_defl_m[1]};
-	for (int k = 0; k < 4; k++) {
-		l->err.sum_sq[k] += e[k] * e[k];
-		if (fabs(e[k]) > l->err.max_abs[k])
-			l->err.max_abs[k] = fabs(e[k]);
-	}
-	l->err.n++;
 
-	/* the observer follows the same commanded volts */
-	if (model_step(&l->obs, l->hal.last.dac_V)) {
-		hal_safe(&l->hal);
-		fault(l, "observer", -EDOM, 0);
-		return false;
+	if (e) {
+		double ev[4] = {r.err_theta_rad[0], r.err_theta_rad[1], r.err_defl_m[0],
+				r.err_defl_m[1]};
+		for (int k = 0; k < 4; k++) {
+			e->err.sum_sq[k] += ev[k] * ev[k];
+			if (fabs(ev[k]) > e->err.max_abs[k])
+				e->err.max_abs[k] = fabs(ev[k]);
+		}
+		e->err.n++;
+		/* the observer follows the same commanded volts */
+		if (model_step(&e->obs, l->hal.last.dac_V)) {
+			trip(l, "observer", -EDOM, 0);
+			e = NULL;
+		}
 	}
 	r.compute_ns = loop_now_ns() - wake_ns;
-	if (l->virtual_clock) {
-		/* simulated time has no deadline: wait for the writer, drop nothing */
-		if (!ring_free_slots(&l->ring))
-			l->ring_waits++;
-		while (!ring_free_slots(&l->ring))
-			sched_yield();
-		ring_push(&l->ring, &r); /* single producer: the slot is still free */
-	} else {
-		ring_push(&l->ring, &r); /* never blocks; a full ring counts a drop */
+	if (e) {
+		if (l->virtual_clock) {
+			/* simulated time has no deadline: wait for the writer, drop nothing */
+			if (!ring_free_slots(&e->ring))
+				e->ring_waits++;
+			while (!ring_free_slots(&e->ring))
+				sched_yield();
+		}
+		ring_push(&e->ring, &r); /* real clock: never blocks, a full ring counts */
+		hist_add(&e->comp, r.compute_ns);
+		hist_add(&e->lat, latency_ns);
+		e->tick++;
+		if (state == LOOP_STOPPING && --e->ramp_left == 0) {
+			hal_safe(&l->hal);
+			end_exp(l, EXP_STOPPED);
+			atomic_store(&l->state, LOOP_IDLE);
+		}
 	}
 	hist_add(&l->comp, r.compute_ns);
 	hist_add(&l->lat, latency_ns);
-	return true;
+	telem_publish(&l->telem, &r);
+	publish_status(l, &r, wake_ns);
+	l->loop_tick++;
 }
 
-int loop_run(struct loop *l, const volatile sig_atomic_t *stop)
+int loop_run(struct loop *l, const volatile sig_atomic_t *stop, bool once)
 {
-	int64_t start, next;
-	int state = LOOP_DONE;
+	int64_t start = loop_now_ns() + l->period_ns, k = 0;
+	bool started = false;
 
-	atomic_store(&l->pub_state, LOOP_RUNNING);
-	l->wall_start_ns = loop_now_ns();
-	/* first deadline one period out, so tick 0 is on time too */
-	start = l->wall_start_ns + l->period_ns;
-	for (l->tick = 0; l->tick < l->n_ticks; l->tick++) {
-		int64_t t_ns = (int64_t)l->tick * l->period_ns, wake, lat = 0;
+	for (;; k++) {
+		int64_t next = start + k * l->period_ns, wake, lat = 0;
 
-		if (*stop) {
-			state = LOOP_STOPPED;
+		if (*stop || atomic_load(&l->cmd) == LOOP_CMD_SHUTDOWN)
 			break;
-		}
 		if (l->virtual_clock) {
 			wake = loop_now_ns();
 		} else {
-			next = start + t_ns;
 			struct timespec ts = ts_of(next);
 			while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
 				if (*stop)
@@ -196,22 +376,81 @@ int loop_run(struct loop *l, const volatile sig_atomic_t *stop)
 			wake = loop_now_ns();
 			lat = wake - next;
 		}
-		if (!tick(l, t_ns, wake, lat)) {
-			state = LOOP_FAULT;
-			break;
-		}
+		tick(l, wake, lat);
 		/* an overrun: this tick's work ended past the next deadline */
-		if (!l->virtual_clock && loop_now_ns() > start + t_ns + l->period_ns)
+		if (!l->virtual_clock && loop_now_ns() > next + l->period_ns) {
 			l->overruns++;
-		atomic_store_explicit(&l->pub_tick, l->tick + 1, memory_order_release);
+			if (l->cur)
+				l->cur->overruns++;
+		}
+		if (once) {
+			if (l->cur || atomic_load(&l->pending))
+				started = true;
+			else if (started || atomic_load(&l->state) == LOOP_TRIPPED)
+				break;
+		}
 	}
+	/* leaving: the running experiment ends here, the outputs at 0 V */
 	hal_safe(&l->hal);
-	/* the last write of 0 V also advances a simulated plant; harmless on hardware */
+	end_exp(l, *stop ? EXP_STOPPED : EXP_SHUTDOWN);
 	struct hal_out zero = {{0, 0}};
-	hal_write(&l->hal, &zero);
-	l->wall_end_ns = loop_now_ns();
-	atomic_store(&l->pub_state, state);
-	return state;
+	hal_write(&l->hal, &zero); /* also advances a simulated plant: harmless on hardware */
+	atomic_store(&l->state, LOOP_EXITED);
+	return 0;
+}
+
+void loop_fini(struct loop *l)
+{
+	hal_close(&l->hal);
+	telem_free(&l->telem);
+}
+
+/* ---- experiments, off the RT thread ---- */
+
+struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
+			size_t errlen, int *code)
+{
+	struct exp *e = calloc(1, sizeof(*e));
+	int ret;
+
+	if (!e) {
+		snprintf(err, errlen, "out of memory");
+		*code = -ENOMEM;
+		return NULL;
+	}
+	e->cfg = *c;
+	e->n_ticks = (uint64_t)llround(c->loop.duration_s * 1e9 / (double)l->period_ns);
+	hist_reset(&e->lat);
+	hist_reset(&e->comp);
+	ret = model_init(&e->obs, &e->cfg.rig, &e->cfg.model, (double)l->period_ns * 1e-9, err,
+			 errlen);
+	if (ret)
+		goto err_free;
+	for (int j = 0; j < 2; j++) {
+		ret = profile_init(&e->prof[j], &e->cfg, j, err, errlen);
+		if (ret)
+			goto err_profiles;
+	}
+	ret = ring_init(&e->ring, (size_t)c->loop.ring_records);
+	if (ret) {
+		snprintf(err, errlen, "out of memory for a ring of %d records", c->loop.ring_records);
+		goto err_profiles;
+	}
+	ret = runlog_open(&e->log, &e->cfg, dir, &e->ring, err, errlen);
+	if (ret)
+		goto err_ring;
+	e->log_open = true;
+	return e;
+
+err_ring:
+	ring_free(&e->ring);
+err_profiles:
+	for (int j = 0; j < 2; j++)
+		profile_free(&e->prof[j]);
+err_free:
+	free(e);
+	*code = ret;
+	return NULL;
 }
 
 static const char *fault_text(uint32_t f)
@@ -226,48 +465,46 @@ static const char *fault_text(uint32_t f)
 		return "read timed out";
 	if (f & HAL_FAULT_DAC)
 		return "DAC write failed";
-	if (f & HAL_FAULT_END)
-		return "end of recorded data";
 	if (f & HAL_FAULT_IO)
 		return "device error";
 	return NULL;
 }
 
-void loop_stats(const struct loop *l, struct run_stats *st, char *reason, size_t reasonlen)
+int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *reason,
+	       size_t reasonlen, char *err, size_t errlen)
 {
-	int state = atomic_load(&l->pub_state);
+	int ret = 0;
 
 	memset(st, 0, sizeof(*st));
-	st->ticks = atomic_load(&l->pub_tick);
-	st->overruns = l->overruns;
-	st->dropped_records = atomic_load(&l->ring.dropped);
+	st->ticks = e->tick;
+	st->overruns = e->overruns;
+	st->dropped_records = atomic_load(&e->ring.dropped);
 	st->period_ns = l->period_ns;
-	st->latency_p50_ns = hist_quantile(&l->lat, 0.5);
-	st->latency_p99_ns = hist_quantile(&l->lat, 0.99);
-	st->latency_max_ns = l->lat.max_ns;
-	st->compute_p50_ns = hist_quantile(&l->comp, 0.5);
-	st->compute_p99_ns = hist_quantile(&l->comp, 0.99);
-	st->compute_max_ns = l->comp.max_ns;
-	st->wall_s = (double)(l->wall_end_ns - l->wall_start_ns) * 1e-9;
+	st->latency_p50_ns = hist_quantile(&e->lat, 0.5);
+	st->latency_p99_ns = hist_quantile(&e->lat, 0.99);
+	st->latency_max_ns = e->lat.max_ns;
+	st->compute_p50_ns = hist_quantile(&e->comp, 0.5);
+	st->compute_p99_ns = hist_quantile(&e->comp, 0.99);
+	st->compute_max_ns = e->comp.max_ns;
+	st->wall_s = (double)(e->wall_end_ns - e->wall_start_ns) * 1e-9;
 	st->clock = l->virtual_clock ? "virtual" : "real";
-	if (state == LOOP_DONE) {
-		snprintf(reason, reasonlen, "completed");
-	} else if (state == LOOP_STOPPED) {
-		snprintf(reason, reasonlen, "stopped at tick %llu",
-			 (unsigned long long)st->ticks);
-	} else {
-		const char *what = fault_text(l->fault_flags);
+	if (e->end == EXP_FAULT) {
+		const char *what = fault_text(e->fault_flags);
 		snprintf(reason, reasonlen, "fault at tick %llu: %s: %s",
-			 (unsigned long long)st->ticks, l->fault_where ? l->fault_where : "?",
-			 what ? what : strerror(-l->fault_code));
+			 (unsigned long long)e->tick, e->fault_where ? e->fault_where : "?",
+			 what ? what : strerror(-e->fault_code));
+	} else if (e->end == EXP_DONE) {
+		snprintf(reason, reasonlen, "completed");
+	} else {
+		snprintf(reason, reasonlen, "%s at tick %llu", exp_end_name(e->end),
+			 (unsigned long long)e->tick);
 	}
 	st->end_reason = reason;
-}
-
-void loop_fini(struct loop *l)
-{
-	hal_close(&l->hal);
-	ring_free(&l->ring);
+	if (e->log_open)
+		ret = runlog_close(&e->log, st, err, errlen);
+	ring_free(&e->ring);
 	for (int j = 0; j < 2; j++)
-		profile_free(&l->prof[j]);
+		profile_free(&e->prof[j]);
+	free(e);
+	return ret;
 }

@@ -1,8 +1,13 @@
 /*
- * loop.h - the fixed-rate control loop of one experiment: every period it
- * reads the HAL, evaluates the profiles, writes the DACs, steps the
- * observer with the same volts, compares, and pushes a record.  The same
- * code runs on the real clock (absolute deadlines) and on a virtual one.
+ * loop.h - the fixed-rate control loop.  It owns the HAL and ticks for as
+ * long as the daemon lives: idle ticks read the rig and hold the DACs at
+ * 0 V; when an experiment has been handed to it, each tick reads the HAL,
+ * evaluates the profiles, writes the DACs, steps the observer with the
+ * same volts, compares, and pushes a record.  The same code runs on the
+ * real clock (absolute deadlines) and on a virtual one.
+ *
+ * States: idle -> running -> idle, and from anywhere -> tripped (0 V),
+ * which only an explicit reset leaves (ARCHITECTURE.md).
  */
 #ifndef FLEXRIG_LOOP_H
 #define FLEXRIG_LOOP_H
@@ -19,15 +24,35 @@
 #include "daemon/record.h"
 #include "daemon/ring.h"
 #include "daemon/runlog.h"
+#include "daemon/telem.h"
 #include "hal/hal.h"
 #include "model/model.h"
 
 enum loop_state {
 	LOOP_IDLE = 0,
 	LOOP_RUNNING = 1,
-	LOOP_DONE = 2,    /* the experiment ran to its end */
-	LOOP_STOPPED = 3, /* stopped on request */
-	LOOP_FAULT = 4,   /* a HAL or model fault ended it, outputs safe */
+	LOOP_STOPPING = 2, /* ramping the outputs to 0 V after a stop */
+	LOOP_TRIPPED = 3,  /* a fault: outputs at 0 V until reset */
+	LOOP_EXITED = 4,   /* the loop has returned */
+};
+
+/* How an experiment ended. */
+enum exp_end {
+	EXP_RUNNING = 0,
+	EXP_DONE,     /* ran to its end */
+	EXP_STOPPED,  /* stop command or signal */
+	EXP_SAFE,     /* safe command: cut to 0 V */
+	EXP_FAULT,    /* a HAL or observer fault tripped the rig */
+	EXP_SHUTDOWN, /* the daemon was shut down under it */
+};
+
+/* Commands to the RT thread, read at the start of a tick. */
+enum loop_cmd {
+	LOOP_CMD_NONE = 0,
+	LOOP_CMD_STOP,     /* end the experiment, ramping to 0 V as configured */
+	LOOP_CMD_SAFE,     /* cut to 0 V now, end any experiment */
+	LOOP_CMD_RESET,    /* leave the tripped state */
+	LOOP_CMD_SHUTDOWN, /* end any experiment, 0 V, return from loop_run */
 };
 
 /* Running observer error per signal: theta1, theta2, defl1, defl2. */
@@ -37,35 +62,53 @@ struct loop_err {
 	uint64_t n;
 };
 
-struct loop {
-	const struct cfg *cfg;
-	struct hal hal;
+/* One experiment: prepared off the RT thread, run by it, finished off it. */
+struct exp {
+	struct cfg cfg;            /* its own copy */
 	struct model obs;          /* the observer: the AMM model in lockstep */
 	struct profile prof[2];
-	struct ring ring;
-	int64_t period_ns;
+	struct ring ring;          /* records to the writer thread */
+	struct runlog log;
+	bool log_open;
 	uint64_t n_ticks;          /* planned: duration / period */
-	bool virtual_clock;
-	/* kept by the RT thread */
+	/* kept by the RT thread while it runs */
 	uint64_t tick;
-	uint64_t overruns;
-	uint64_t ring_waits;       /* virtual clock: ticks that waited for the writer */
+	uint64_t overruns, ring_waits;
 	struct hist lat, comp;
 	struct loop_err err;
-	int fault_code;            /* -errno of what ended the run, 0 if none */
+	uint64_t ramp_ticks, ramp_left; /* stop ramp */
+	double ramp_from_V[2];
+	int end;                   /* enum exp_end */
+	int fault_code;            /* -errno of what ended it, 0 if none */
 	uint32_t fault_flags;      /* HAL_FAULT_* */
-	const char *fault_where;   /* static string: "read", "write", "observer" */
-	/* published for other threads */
-	_Atomic uint64_t pub_tick;
-	_Atomic int pub_state;
+	const char *fault_where;   /* "read", "write", "observer" */
 	int64_t wall_start_ns, wall_end_ns;
 };
 
+struct loop {
+	const struct cfg *cfg;     /* the rig's config; outlives the loop */
+	struct hal hal;
+	int64_t period_ns;
+	bool virtual_clock;
+	double stop_ramp_s;
+	uint64_t loop_tick;
+	uint64_t overruns;
+	struct hist lat, comp;     /* the whole life of the loop */
+	struct exp *cur;           /* RT-owned: the experiment running */
+	_Atomic(struct exp *) pending;  /* control -> RT: the next experiment */
+	_Atomic(struct exp *) finished; /* RT -> control: one that ended */
+	_Atomic int cmd;           /* enum loop_cmd */
+	_Atomic int state;         /* enum loop_state */
+	struct telem telem;        /* every tick's record, for subscribers */
+	struct status_pub status;
+	int trip_code;
+	uint32_t trip_flags;
+	const char *trip_where;
+};
+
 /*
- * loop_init - open the HAL (DACs at 0 V), the observer, the profiles and
- * the record ring, all from @c, which must outlive the loop.
- * Context: init.  Return: 0 or -errno with @err set; on error nothing is
- * left open.
+ * loop_init - open the HAL from the rig config @c (DACs at 0 V) and the
+ * publication buffers.  Context: init.  Return: 0 or -errno with @err set.
  */
 int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen);
 
@@ -77,17 +120,50 @@ int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen);
 void loop_rt_setup(struct loop *l, FILE *warn);
 
 /*
- * loop_run - run the experiment to its end, to a fault, or until *@stop.
- * Outputs are at 0 V when it returns.  Context: RT thread.
- * Return: the final enum loop_state.
+ * loop_run - tick until LOOP_CMD_SHUTDOWN or *@stop, or, with @once,
+ * until the submitted experiment has ended.  Outputs are at 0 V when it
+ * returns.  Context: the RT thread.  Return: 0.
  */
-int loop_run(struct loop *l, const volatile sig_atomic_t *stop);
+int loop_run(struct loop *l, const volatile sig_atomic_t *stop, bool once);
 
-/* loop_stats - what summary.json needs; @reason gets the end reason.  Context: init. */
-void loop_stats(const struct loop *l, struct run_stats *st, char *reason, size_t reasonlen);
+/* loop_command - ask the RT thread for @cmd at its next tick.  Context: any. */
+void loop_command(struct loop *l, enum loop_cmd cmd);
 
-/* loop_fini - outputs safe, then release everything.  Safe after a failed init.  Context: init. */
+/*
+ * loop_submit - hand a prepared experiment to the RT thread.
+ * Context: non-RT.  Return: 0, -EBUSY (one is running or waiting to be
+ * collected), or -EPERM (tripped: reset first).
+ */
+int loop_submit(struct loop *l, struct exp *e);
+
+/* loop_collect - an experiment that has ended, or NULL.  Context: non-RT. */
+struct exp *loop_collect(struct loop *l);
+
+/* loop_fini - outputs safe, HAL closed, buffers freed.  Context: init. */
 void loop_fini(struct loop *l);
+
+/*
+ * exp_prepare - an experiment from @c for a loop on rig @rig: observer,
+ * profiles, ring, and the run directory @dir with its writer thread.
+ * Context: init (non-RT).  Return: the experiment, or NULL with @err set
+ * and *@code = -errno (-EINVAL for a config problem).
+ */
+struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
+			size_t errlen, int *code);
+
+/*
+ * exp_finish - drain and close the run log (summary.json), fill @st and
+ * @reason, free the experiment.  Context: non-RT.  Return: 0 or -errno
+ * from the run log, with @err set.
+ */
+int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *reason,
+	       size_t reasonlen, char *err, size_t errlen);
+
+/* exp_end_name - "completed", "stopped", ...  Context: any. */
+const char *exp_end_name(int end);
+
+/* loop_state_name - "idle", "running", ...  Context: any. */
+const char *loop_state_name(int state);
 
 /* Monotonic time in ns.  Context: any. */
 int64_t loop_now_ns(void);

@@ -10,6 +10,7 @@
 
 struct tick_record {
 	uint64_t tick;               /* 0, 1, 2, ... from the start of the experiment */
+	uint64_t loop_tick;          /* 0, 1, 2, ... from the start of the loop */
 	int64_t t_ns;                /* experiment time of the read */
 	double cmd_V[2];             /* DAC volts written this tick (after clamping) */
 	int64_t enc_counts[2];       /* raw encoder counts */

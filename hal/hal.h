@@ -8,6 +8,7 @@
 #ifndef FLEXRIG_HAL_H
 #define FLEXRIG_HAL_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -35,6 +36,8 @@ struct hal_in {
 	double theta_rad[HAL_JOINTS];      /* hub angles, from counts (hal.c) */
 	double defl_m[HAL_JOINTS];         /* deflection at the gauges, from volts (hal.c) */
 	uint32_t faults;                   /* HAL_FAULT_* */
+	bool have_cmd;                     /* a recording supplies the commanded volts */
+	double cmd_V[HAL_JOINTS];          /* ... and these are they */
 };
 
 /* One tick's outputs. */

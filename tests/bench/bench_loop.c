@@ -26,24 +26,22 @@ static int one_run(const char *file, double *speed, int64_t *p50, int64_t *p99)
 	static struct cfg cfg;
 	static struct loop loop;
 	static const volatile sig_atomic_t no_stop = 0;
-	struct runlog log;
 	struct run_stats st;
 	char err[512], dir[] = "/tmp/flexrig-bench-XXXXXX", reason[256], cmd[64];
 
+	int code;
+	struct exp *e;
+
 	if (cfg_load(file, NULL, 0, &cfg, err, sizeof(err)) || !mkdtemp(dir) ||
-	    loop_init(&loop, &cfg, err, sizeof(err))) {
+	    loop_init(&loop, &cfg, err, sizeof(err)) ||
+	    !(e = exp_prepare(&cfg, &loop, dir, err, sizeof(err), &code)) ||
+	    loop_submit(&loop, e)) {
 		fprintf(stderr, "bench: %s\n", err);
 		return -1;
 	}
-	memset(&log, 0, sizeof(log));
-	if (runlog_open(&log, &cfg, dir, &loop.ring, err, sizeof(err))) {
-		fprintf(stderr, "bench: %s\n", err);
-		return -1;
-	}
-	loop_run(&loop, &no_stop);
-	loop_stats(&loop, &st, reason, sizeof(reason));
-	hal_close(&loop.hal);
-	runlog_close(&log, &st, err, sizeof(err));
+	loop_run(&loop, &no_stop, true);
+	e = loop_collect(&loop);
+	exp_finish(e, &loop, &st, reason, sizeof(reason), err, sizeof(err));
 	loop_fini(&loop);
 	*speed = cfg.loop.duration_s / st.wall_s;
 	*p50 = st.compute_p50_ns;

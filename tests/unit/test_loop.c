@@ -33,7 +33,6 @@ static int run_file(const char *file, const char **keys, const char **vals, int 
 	static struct cfg cfg;
 	static struct loop loop;
 	struct cfg_override over[16];
-	struct runlog log;
 	char err[512];
 	static const volatile sig_atomic_t no_stop = 0;
 
@@ -53,27 +52,35 @@ static int run_file(const char *file, const char **keys, const char **vals, int 
 		printf("    loop_init: %s\n", err);
 		return -1;
 	}
-	memset(&log, 0, sizeof(log));
-	if (runlog_open(&log, &cfg, res->dir, &loop.ring, err, sizeof(err))) {
-		printf("    runlog_open: %s\n", err);
+	int code;
+	struct exp *e = exp_prepare(&cfg, &loop, res->dir, err, sizeof(err), &code);
+	if (!e) {
+		printf("    exp_prepare: %s\n", err);
 		loop_fini(&loop);
 		return -1;
 	}
 	if (faults)
 		sim_set_faults(loop.hal.priv, faults);
-	res->state = loop_run(&loop, &no_stop);
+	CHECK(loop_submit(&loop, e) == 0);
+	loop_run(&loop, &no_stop, true);
 	sim_dac_volts(loop.hal.priv, res->dac_after);
-	loop_stats(&loop, &res->st, res->reason, sizeof(res->reason));
-	res->st.end_reason = res->reason;
-	for (int k = 0; k < 4; k++) {
-		res->rms_err[k] = loop.err.n ? sqrt(loop.err.sum_sq[k] / (double)loop.err.n) : 0;
-		res->max_err[k] = loop.err.max_abs[k];
-	}
 	hal_close(&loop.hal);
-	int closed = runlog_close(&log, &res->st, err, sizeof(err));
+	e = loop_collect(&loop);
+	if (!e) {
+		printf("    no experiment came back from the loop\n");
+		loop_fini(&loop);
+		return -1;
+	}
+	res->state = e->end;
+	for (int k = 0; k < 4; k++) {
+		res->rms_err[k] = e->err.n ? sqrt(e->err.sum_sq[k] / (double)e->err.n) : 0;
+		res->max_err[k] = e->err.max_abs[k];
+	}
+	int closed = exp_finish(e, &loop, &res->st, res->reason, sizeof(res->reason), err,
+				sizeof(err));
 	loop_fini(&loop);
 	if (closed) {
-		printf("    runlog_close: %s\n", err);
+		printf("    exp_finish: %s\n", err);
 		return -1;
 	}
 	/* the user's view: the last row of run.csv */
@@ -109,7 +116,7 @@ TEST(loop_paper_preset_on_sim_virtual_clock)
 	struct run_result r;
 
 	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, 0, &r) == 0);
-	CHECK(r.state == LOOP_DONE);
+	CHECK(r.state == EXP_DONE);
 	CHECK_MSG(r.st.ticks >= 499 && r.st.ticks <= 501, "ticks %llu",
 		  (unsigned long long)r.st.ticks);
 	CHECK(r.st.overruns == 0);
@@ -184,7 +191,7 @@ TEST(loop_real_clock_keeps_time)
 	const char *k[] = {"loop.clock", "loop.duration_s"}, *v[] = {"real", "1.0"};
 
 	CHECK(run_file("config/paper.yaml", k, v, 2, 0, &r) == 0);
-	CHECK(r.state == LOOP_DONE);
+	CHECK(r.state == EXP_DONE);
 	CHECK(r.st.ticks == 100);
 	CHECK(r.st.dropped_records == 0);
 	/* 100 ticks on absolute 10 ms deadlines: at least 1 s, well under 2 */
@@ -200,7 +207,7 @@ TEST(loop_dac_fault_trips_to_safe)
 	struct run_result r;
 
 	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, SIM_FAULT_DAC_ERROR, &r) == 0);
-	CHECK(r.state == LOOP_FAULT);
+	CHECK(r.state == EXP_FAULT);
 	CHECK(strstr(r.reason, "DAC write failed") != NULL);
 	CHECK(r.dac_after[0] == 0 && r.dac_after[1] == 0);
 	rm_rf(r.dir);
@@ -211,7 +218,7 @@ TEST(loop_read_timeout_trips_to_safe)
 	struct run_result r;
 
 	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, SIM_FAULT_READ_TIMEOUT, &r) == 0);
-	CHECK(r.state == LOOP_FAULT);
+	CHECK(r.state == EXP_FAULT);
 	CHECK_MSG(strstr(r.reason, "read timed out") != NULL, "reason: %s", r.reason);
 	CHECK(r.st.ticks == 0);
 	rm_rf(r.dir);
@@ -227,7 +234,7 @@ TEST(loop_zero_drops_at_1khz)
 	/* real clock: the RT thread never waits for the writer, so a drop
 	 * would show; the writer must keep up with 1000 rows a second */
 	CHECK(run_file("config/paper.yaml", k, v, 5, 0, &r) == 0);
-	CHECK(r.state == LOOP_DONE);
+	CHECK(r.state == EXP_DONE);
 	CHECK(r.st.ticks == 1000);
 	CHECK(r.st.dropped_records == 0);
 	rm_rf(r.dir);
