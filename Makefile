@@ -17,7 +17,7 @@ CFLAGS  += -fsanitize=address,undefined -fno-omit-frame-pointer
 LDFLAGS += -fsanitize=address,undefined
 endif
 CPPFLAGS += -I. -D_GNU_SOURCE -MMD -MP
-LDLIBS  := -lyaml -ljansson -lgsl -lgslcblas -lm -lpthread
+LDLIBS  := -lyaml -ljansson -lgsl -lgslcblas -lfftw3 -lm -lpthread
 B       := build
 PREFIX  ?= /usr/local
 
