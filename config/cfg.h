@@ -111,6 +111,64 @@ struct cfg_sim {
 	double noise_V;               /* RMS noise at the ADC input */
 };
 
+/* Comedi backend (hal/comedi.c): where each signal is on the card. */
+enum cfg_aref { CFG_AREF_DIFF, CFG_AREF_GROUND, CFG_AREF_COMMON, CFG_AREF_OTHER };
+enum cfg_counting { CFG_COUNTING_X4, CFG_COUNTING_X2, CFG_COUNTING_X1, CFG_COUNTING_NONE };
+
+struct cfg_comedi_ai {
+	int channel;
+	double range_V;     /* the smallest card range covering +/- this */
+	enum cfg_aref aref;
+};
+
+struct cfg_comedi_ao {
+	int channel;
+	double range_V;     /* the smallest card range covering +/- this */
+	enum cfg_aref aref;
+};
+
+struct cfg_comedi_encoder {
+	enum cfg_counting counting; /* quadrature decoding; none = no encoder (counts read 0) */
+	int subdevice;              /* counter subdevice; -1 = the joint's counter in card order */
+	int pfi_a, pfi_b, pfi_z;    /* PFI lines routed to A, B, Z; -1 = not routed */
+};
+
+struct cfg_comedi {
+	char device[CFG_PATH_MAX];
+	int ai_subdevice;           /* -1 = the first analogue-input subdevice */
+	int ao_subdevice;           /* -1 = the first analogue-output subdevice */
+	int ai_samples;             /* conversions per bridge per tick, the first discarded if > 1 */
+	char calibration[CFG_PATH_MAX]; /* "auto" = comedilib's default file for the board */
+	double max_speed_rad_per_s; /* a larger encoder step in one period is a fault */
+	struct cfg_comedi_ai ai[CFG_JOINTS];
+	struct cfg_comedi_ao ao[CFG_JOINTS];
+	struct cfg_comedi_encoder encoders[CFG_JOINTS];
+};
+
+/* SocketCAN backend (hal/can.c): one signal's place in a frame. */
+enum cfg_can_format { CFG_CAN_U8, CFG_CAN_S8, CFG_CAN_U16, CFG_CAN_S16, CFG_CAN_U32, CFG_CAN_S32,
+		      CFG_CAN_S64 };
+enum cfg_byte_order { CFG_ORDER_LITTLE, CFG_ORDER_BIG };
+
+struct cfg_can_signal {
+	int id;                     /* CAN ID; > 0x7ff = 29-bit extended frame */
+	int byte;                   /* first data byte, 0..7 */
+	enum cfg_can_format format;
+	enum cfg_byte_order order;
+	double scale;               /* physical unit per raw count (counts, V) */
+	double offset;              /* physical = raw * scale + offset */
+};
+
+struct cfg_can {
+	char interface[CFG_NAME_MAX];
+	int sync_id;                /* SYNC frame sent at the start of a tick; -1 = none */
+	double rx_timeout_ms;       /* a tick's sensor frames must all arrive within this */
+	double max_speed_rad_per_s; /* a larger encoder step in one period is a fault */
+	struct cfg_can_signal encoders[CFG_JOINTS]; /* counts */
+	struct cfg_can_signal bridges[CFG_JOINTS];  /* V */
+	struct cfg_can_signal dac[CFG_JOINTS];      /* V, commands to the drives */
+};
+
 enum cfg_profile_kind { CFG_PROFILE_ZERO, CFG_PROFILE_BANGBANG, CFG_PROFILE_SEGMENTS, CFG_PROFILE_CSV };
 enum cfg_interp { CFG_INTERP_LINEAR, CFG_INTERP_HOLD };
 
@@ -138,6 +196,8 @@ struct cfg_backend_cfg {
 	struct cfg_bridge bridges[CFG_JOINTS];
 	struct cfg_dac dac[CFG_JOINTS];
 	struct cfg_sim sim;
+	struct cfg_comedi comedi;
+	struct cfg_can can;
 };
 
 struct cfg_output {
