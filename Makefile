@@ -36,8 +36,8 @@ LIB_OBJ := $(LIB_SRC:%.c=$(B)/%.o)
 LIB     := $(B)/libflexrig.a
 # HAL backends are linked as objects, not from the archive: hal.c finds
 # them through weak references, which would not pull them out of it.
-HAL_SRC := hal/hal.c hal/sim.c
-HAL_OBJ := $(HAL_SRC:%.c=$(B)/%.o)
+HAL_SRC := hal/hal.c hal/sim.c hal/canframe.c
+HAL_OBJ = $(HAL_SRC:%.c=$(B)/%.o)
 
 UNIT_SRC := $(wildcard tests/unit/*.c)
 UNIT_OBJ := $(UNIT_SRC:%.c=$(B)/%.o)
@@ -48,6 +48,23 @@ DEPS_OK := $(B)/.deps-ok
 
 .PHONY: all check demo bench deps clean
 all: flexrigd flexrig
+
+# Backends whose library or headers are missing are left out (hal.c finds
+# them through weak symbols).  Decided once the packages are installed:
+# make re-reads this Makefile after it has made $(B)/backends.mk.
+ifneq ($(MAKECMDGOALS),clean)
+-include $(B)/backends.mk
+endif
+$(B)/backends.mk: $(DEPS_OK)
+	$(Q){ test -e /usr/include/comedilib.h && echo 'HAVE_COMEDI := 1'; \
+	      test -e /usr/include/linux/can/raw.h && echo 'HAVE_CAN := 1'; true; } >$@
+ifneq ($(HAVE_COMEDI),)
+HAL_SRC += hal/comedi.c
+LDLIBS  += -lcomedi
+endif
+ifneq ($(HAVE_CAN),)
+HAL_SRC += hal/can.c
+endif
 
 # Missing Debian packages are installed (as root) or named (otherwise).
 deps: $(DEPS_OK)
