@@ -32,5 +32,23 @@ for t in tests/cli/*.sh; do
 		fail=$((fail + 1))
 	fi
 done
+
+# Real-kernel tests: Debian's kernel under QEMU (tests/vm/run.sh), one
+# line per check.  FLEXRIG_VM=0 skips them, and says so.
+if [ "${FLEXRIG_VM:-1}" = 0 ]; then
+	echo "skip vm (FLEXRIG_VM=0)"
+else
+	sh tests/vm/run.sh "$B" >"$out" 2>&1
+	grep -v '^vm: [0-9]* passed, [0-9]* failed$' "$out"
+	p=$(sed -n 's/^vm: \([0-9]*\) passed, \([0-9]*\) failed$/\1/p' "$out")
+	f=$(sed -n 's/^vm: \([0-9]*\) passed, \([0-9]*\) failed$/\2/p' "$out")
+	if [ -z "$p" ]; then
+		echo "FAIL vm (tests/vm/run.sh did not finish)"
+		fail=$((fail + 1))
+	else
+		pass=$((pass + p))
+		fail=$((fail + f))
+	fi
+fi
 echo "check: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]
