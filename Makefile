@@ -107,6 +107,7 @@ demo: all
 
 bench: all $(BENCH_BIN)
 	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
+	$(Q)sh tests/vm/bench.sh $(B)
 
 clean:
 	rm -rf $(B) flexrigd flexrig
