@@ -56,7 +56,8 @@ vm_kernel() {
 
 # vm_base: $VM/base.cpio.gz with busybox, the modules and /dev/console.
 vm_base() {
-	if [ -s "$VM/base.cpio.gz" ] && [ "$VM/base.cpio.gz" -nt "$VM/kernel/vmlinuz" ]; then
+	if [ -s "$VM/base.cpio.gz" ] && [ "$VM/base.cpio.gz" -nt "$VM/kernel/vmlinuz" ] &&
+		[ "$VM/base.cpio.gz" -nt tests/vm/lib.sh ]; then
 		return 0
 	fi
 	r="$VM/base"

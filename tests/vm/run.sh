@@ -44,8 +44,10 @@ fi
 # boot time: QEMU's wall time less what the guest spent after /init started
 up0=$(tr -d '\r' <"$log" | sed -n 's/.*VMTEST BOOT \([0-9.]*\).*/\1/p')
 up1=$(tr -d '\r' <"$log" | sed -n 's/.*VMTEST DONE \([0-9.]*\).*/\1/p')
-awk -v a="$t0" -v b="$t1" -v c="$t2" -v u0="${up0:-0}" -v u1="${up1:-0}" 'BEGIN {
-	printf "vm: prepared in %.1f s; QEMU ran %.1f s: boot to /init and power-off %.1f s, " \
-	       "tests %.1f s\n", b - a, c - b, (c - b) - (u1 - u0), u1 - u0 }'
+awk -v a="$t0" -v b="$t1" -v c="$t2" -v u0="$up0" -v u1="$up1" 'BEGIN {
+	printf "vm: prepared in %.1f s; QEMU ran %.1f s", b - a, c - b
+	if (u0 != "" && u1 != "")
+		printf ": boot to /init and power-off %.1f s, tests %.1f s", (c - b) - (u1 - u0), u1 - u0
+	printf "\n" }'
 echo "vm: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]
