@@ -344,7 +344,7 @@ static int cm_enc_setup(struct cm *m, int j, const struct cfg_comedi_encoder *ce
 		if (pfi[i] < 0 && i < 2)
 			continue; /* A and B: the counter's own default pins */
 		if (comedi_set_other_source(m->dev, s, 0, other[i],
-					    pfi[i] < 0 ? NI_GPCT_DISABLED_GATE_SELECT
+					    pfi[i] < 0 ? NI_GPCT_DISABLED_OTHER_SELECT
 						       : NI_GPCT_PFI_OTHER_SELECT(pfi[i])) < 0)
 			goto err;
 	}
