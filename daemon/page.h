@@ -1,0 +1,72 @@
+/*
+ * page.h - the pieces of a self-contained HTML report page (inline CSS,
+ * figures embedded as data: URIs, nothing fetched from the network) and a
+ * small table model that renders as HTML or as Markdown, so the page and
+ * docs/reproduction.md show the same tables.
+ */
+#ifndef FLEXRIG_PAGE_H
+#define FLEXRIG_PAGE_H
+
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+
+#define TABLE_COLS_MAX 16
+#define TABLE_CELL_MAX 48
+
+struct table {
+	char title[256];
+	char note[1024];
+	int ncols, nrows, cap;
+	char head[TABLE_COLS_MAX][TABLE_CELL_MAX];
+	char (*cell)[TABLE_COLS_MAX][TABLE_CELL_MAX]; /* nrows rows */
+	int oom;
+};
+
+/* table_init - an empty table titled @title with @ncols columns.  Context: init. */
+void table_init(struct table *t, const char *title, int ncols);
+
+/* table_head - column @c's heading.  Context: init. */
+void table_head(struct table *t, int c, const char *text);
+
+/* table_row - append an empty row.  Return: its index, or -1 (no memory).  Context: init. */
+int table_row(struct table *t);
+
+/* table_set - cell (@r, @c) from a printf format; out-of-range cells are ignored. */
+void table_set(struct table *t, int r, int c, const char *fmt, ...)
+	__attribute__((format(printf, 4, 5)));
+
+/* table_html / table_md - render @t.  Context: init. */
+void table_html(const struct table *t, FILE *f);
+void table_md(const struct table *t, FILE *f);
+
+void table_free(struct table *t);
+
+/* page_begin - doctype, head, inline style, <h1>@title</h1>.  Context: init. */
+void page_begin(FILE *f, const char *title);
+
+/* page_end - a footer line and the closing tags.  Context: init. */
+void page_end(FILE *f, const char *footer);
+
+/* page_text - @s with &, <, >, " escaped.  Context: any. */
+void page_text(FILE *f, const char *s);
+
+/* page_printf - formatted text, escaped.  Context: init. */
+void page_printf(FILE *f, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/*
+ * page_figure - <figure> with the SVG file @path embedded as a base64
+ * data: URI in an <img>, and @caption.  Context: init.
+ * Return: 0, or -errno when the file cannot be read (a note is written
+ * in the figure's place).
+ */
+int page_figure(FILE *f, const char *path, const char *alt, const char *caption);
+
+/*
+ * page_write_file - @len bytes of @data to @path via PATH.tmp and
+ * rename, so a reader sees the old file or the whole new one.
+ * Context: init.  Return: 0 or -errno.
+ */
+int page_write_file(const char *path, const char *data, size_t len);
+
+#endif

@@ -1,0 +1,52 @@
+/*
+ * report.h - one run directory read back and characterised: run.csv and
+ * config.yaml in, metrics.json and a self-contained report.html out.
+ * `flexrig report` is a thin command around it; `flexrig sweep` uses it
+ * for each of its runs.
+ */
+#ifndef FLEXRIG_REPORT_H
+#define FLEXRIG_REPORT_H
+
+#include <stdbool.h>
+
+#include "config/cfg.h"
+#include "daemon/paper.h"
+#include "daemon/runcsv.h"
+#include "daemon/runmetrics.h"
+
+struct report_run {
+	char dir[CFG_PATH_MAX];
+	struct runcsv csv;
+	struct cfg cfg;
+	bool cfg_ok;                /* config.yaml loaded; else cfg_err says why */
+	char cfg_err[CFG_ERR_MAX];
+	struct runmetrics m;
+	const struct paper_case *paper; /* the paper case this run reproduces, or NULL */
+};
+
+/*
+ * report_load - read DIR/run.csv (required) and DIR/config.yaml (without
+ * it the page says so and has no paper tables), and compute the metrics.
+ * Context: init.  Return: 0, or -errno with @err set.
+ */
+int report_load(struct report_run *r, const char *dir, char *err, size_t errlen);
+
+/* report_json - the whole metrics.json object.  Context: init.  Return: new ref or NULL. */
+json_t *report_json(const struct report_run *r);
+
+/* report_write_metrics - DIR/metrics.json, atomically.  Context: init.  Return: 0 or -errno. */
+int report_write_metrics(const struct report_run *r, char *err, size_t errlen);
+
+/*
+ * report_write_page - DIR/report.html with its figures (gnuplot).  If
+ * gnuplot cannot run, the page is still written, without figures, and
+ * the error is returned.  Context: init.  Return: 0 or -errno.
+ */
+int report_write_page(const struct report_run *r, char *err, size_t errlen);
+
+/* report_rig_label - "rig (simulated)" for the sim backend, else "rig".  Context: any. */
+const char *report_rig_label(const struct report_run *r);
+
+void report_free(struct report_run *r);
+
+#endif
