@@ -46,6 +46,20 @@ fi
 dacs_zero && grep -Eq '50[0-9] ticks served' /tmp/rig && ok can-end-at-0V ||
 	bad can-end-at-0V "$(tail -1 /tmp/rig)"
 
+# without SYNC: the rig sends its sensor frames every period on its own clock.
+# Two clocks under emulation drift and stall (tens of ms seen): a wide deadline
+rig_start --set backend.can.sync_id=-1
+./flexrigd --once config/paper.yaml $K --set backend.can.sync_id=-1 --clock real \
+	--set loop.duration_s=2 --set backend.can.rx_timeout_ms=250 --out /tmp/k5 --quiet >/tmp/out 2>&1
+rc=$?
+rig_stop
+if [ $rc -eq 0 ] && [ "$(json /tmp/k5/summary.json end_reason)" = completed ] && dacs_zero &&
+	grep -q '(cyclic, no SYNC)' /tmp/rig; then
+	ok can-cyclic-no-sync
+else
+	bad can-cyclic-no-sync "exit $rc; rig: $(tail -1 /tmp/rig)"
+fi
+
 # a peer that falls silent: the receive deadline trips the run, outputs to 0 V
 rig_start --fault silent --after 100
 ./flexrigd --once config/paper.yaml $K --set backend.can.rx_timeout_ms=50 --out /tmp/k2 \
