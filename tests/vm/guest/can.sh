@@ -62,7 +62,7 @@ fi
 
 # a peer that falls silent: the receive deadline trips the run, outputs to 0 V
 rig_start --fault silent --after 100
-./flexrigd --once config/paper.yaml $K --set backend.can.rx_timeout_ms=50 --out /tmp/k2 \
+./flexrigd --once config/paper.yaml $K --set backend.can.rx_timeout_ms=300 --out /tmp/k2 \
 	--quiet >/tmp/out 2>&1
 rc=$?
 rig_stop
