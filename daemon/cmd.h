@@ -11,6 +11,7 @@
 
 int cmd_check(int argc, char **argv);
 int cmd_modes(int argc, char **argv);
+int cmd_sweep(int argc, char **argv);
 int cmd_report(int argc, char **argv);
 int cmd_safe(int argc, char **argv);
 int cmd_probe(int argc, char **argv);

@@ -25,6 +25,7 @@ static const struct {
 	{"check", cmd_check, "FILE             validate an experiment file, print resolved values"},
 	{"modes", cmd_modes, "FILE [--json]    model eigenfrequencies and assumed-mode roots"},
 	{"run", cmd_run, "FILE [--out DIR] run one experiment (same as flexrigd --once)"},
+	{"sweep", cmd_sweep, "FILE --payload L runs in parallel over values, one combined page"},
 	{"report", cmd_report, "RUNDIR           metrics.json and report.html of a run"},
 	{"safe", cmd_safe, "[FILE]           motor outputs to 0 V without the daemon (after a crash)"},
 	{"probe", cmd_probe, "[DEVICE]         list a Comedi card, print a starting backend: section"},
