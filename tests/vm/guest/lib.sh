@@ -1,4 +1,4 @@
-# guest/lib.sh - helpers for the guest scripts (busybox sh, inside the VM).
+# guest/lib.sh - functions shared by the guest scripts (busybox sh, inside the VM).
 # Each check prints "VMTEST ok NAME" or "VMTEST FAIL NAME: why"; the host
 # counts them.
 cd /flexrig
