@@ -7,8 +7,10 @@
 
 CC      ?= cc
 CFLAGS  ?= -O2 -g
+# Messages go into fixed buffers on purpose (no allocation on error paths):
+# a truncated message is accepted, so -Wformat-truncation is off.
 WARN    := -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
-           -Wpointer-arith -Wformat=2 -Wno-unused-parameter
+           -Wpointer-arith -Wformat=2 -Wno-unused-parameter -Wno-format-truncation
 ifneq ($(CI),)
 WARN    += -Werror
 endif
@@ -99,7 +101,15 @@ $(B)/bench/%: $(B)/tests/bench/%.o $(HAL_OBJ) $(LIB)
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-check: all $(B)/tests/unit-tests
+# Programs the shell tests drive (load generators and the like).
+TOOL_SRC := $(wildcard tests/tools/*.c)
+TOOL_BIN := $(TOOL_SRC:tests/tools/%.c=$(B)/tools/%)
+$(B)/tools/%: $(B)/tests/tools/%.o $(HAL_OBJ) $(LIB)
+	$(E) LD $@
+	$(Q)mkdir -p $(dir $@)
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+check: all $(B)/tests/unit-tests $(TOOL_BIN)
 	$(Q)sh tests/run.sh $(B)
 
 demo: all

@@ -450,7 +450,7 @@ static const struct key keys[] = {
      .unit = "N m s/rad",
      .lo = 0,
      .hi = 100,
-     .doc = "extra true viscous friction [joint 1, joint 2]"},
+     .doc = "the rig's own viscous hub friction, beyond the model's [joint 1, joint 2]"},
     {.path = "backend.sim.hub_coulomb_Nm",
      .type = K_PAIR,
      SIM(hub_coulomb_Nm),
@@ -916,6 +916,20 @@ static const struct key keys[] = {
      .size = CFG_PATH_MAX,
      .sdef = "runs",
      .doc = "parent directory of run directories"},
+
+    {.path = "daemon", .type = K_MAP, .doc = "flexrigd in service mode"},
+    {.path = "daemon.socket_path",
+     .type = K_STR,
+     OFF(daemon.socket_path),
+     .size = sizeof(((struct cfg *)0)->daemon.socket_path),
+     .sdef = "/run/flexrig/flexrigd.sock",
+     .doc = "the control socket (flexrigd --socket overrides it)"},
+    {.path = "daemon.group",
+     .type = K_STR,
+     OFF(daemon.group),
+     .size = sizeof(((struct cfg *)0)->daemon.group),
+     .sdef = "flexrig",
+     .doc = "group whose members may start, stop and reset (others may only read)"},
 };
 
 #define N_KEYS ((int)ARRAY_SIZE(keys))

@@ -204,6 +204,12 @@ struct cfg_output {
 	char dir[CFG_PATH_MAX]; /* run directory parent; "" = runs/ */
 };
 
+/* flexrigd in service mode. */
+struct cfg_daemon {
+	char socket_path[108]; /* sun_path's size */
+	char group[64];
+};
+
 struct cfg {
 	char name[CFG_NAME_MAX];   /* experiment name; default: file's base name */
 	char source[CFG_PATH_MAX]; /* the file it came from */
@@ -213,6 +219,7 @@ struct cfg {
 	struct cfg_backend_cfg backend;
 	struct cfg_profile profile[CFG_JOINTS];
 	struct cfg_output output;
+	struct cfg_daemon daemon;
 };
 
 /* One override from the command line: dotted key = YAML scalar. */

@@ -11,10 +11,18 @@
 
 int cmd_check(int argc, char **argv);
 int cmd_modes(int argc, char **argv);
-int cmd_sweep(int argc, char **argv);
 int cmd_report(int argc, char **argv);
+int cmd_sweep(int argc, char **argv);
 int cmd_safe(int argc, char **argv);
 int cmd_probe(int argc, char **argv);
 int cmd_canrig(int argc, char **argv);
+/* talking to a running flexrigd (daemon/client.c, daemon/watch.c) */
+int cmd_status(int argc, char **argv);
+int cmd_watch(int argc, char **argv);
+int cmd_start(int argc, char **argv);
+int cmd_stop(int argc, char **argv);
+int cmd_reset(int argc, char **argv);
+int cmd_tail(int argc, char **argv);
+int cmd_shutdown(int argc, char **argv);
 
 #endif

@@ -72,20 +72,6 @@ static void usage(FILE *f, const char *prog)
 		prog);
 }
 
-/* Default run directory: OUTPUT_DIR/NAME-YYYYmmdd-HHMMSS.  Return: 0 or -ENAMETOOLONG. */
-static int default_out(const struct cfg *c, char *out, size_t len)
-{
-	time_t now = time(NULL);
-	struct tm tm;
-	char stamp[32];
-
-	gmtime_r(&now, &tm);
-	strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", &tm);
-	int n = snprintf(out, len, "%s/%s-%s", c->output.dir[0] ? c->output.dir : "runs", c->name,
-			 stamp);
-	return n < 0 || (size_t)n >= len ? -ENAMETOOLONG : 0;
-}
-
 static double jnum(json_t *o, const char *path)
 {
 	/* "a.b.c" or "a.b[1].c"-free: dotted keys with integer segments for arrays */
@@ -102,8 +88,7 @@ static double jnum(json_t *o, const char *path)
 	return cur && json_is_number(cur) ? json_number_value(cur) : NAN;
 }
 
-/* The one-screen summary, from summary.json so it says what the file says. */
-static void print_summary(const char *dir, FILE *f)
+void experiment_print_summary(const char *dir, FILE *f)
 {
 	char path[CFG_PATH_MAX + 32];
 	json_error_t jerr;
@@ -243,7 +228,8 @@ int experiment_main(const char *prog, int argc, char **argv)
 		return EXIT_CONFIG;
 	}
 	if (out ? snprintf(dir, sizeof(dir), "%s", out) >= (int)sizeof(dir)
-		: default_out(&cfg, dir, sizeof(dir)) != 0) {
+		: exp_default_dir(cfg.output.dir[0] ? cfg.output.dir : "runs", cfg.name, dir,
+				  sizeof(dir)) != 0) {
 		fprintf(stderr, "%s: run directory name too long\n", prog);
 		return EXIT_USAGE;
 	}
@@ -294,6 +280,6 @@ int experiment_main(const char *prog, int argc, char **argv)
 		fprintf(stderr, "%s: %s by signal; outputs are at 0 V\n", prog, reason);
 	}
 	if (!quiet && !ret)
-		print_summary(dir, stdout);
+		experiment_print_summary(dir, stdout);
 	return code;
 }

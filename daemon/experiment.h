@@ -13,4 +13,11 @@
  */
 int experiment_main(const char *prog, int argc, char **argv);
 
+/*
+ * experiment_print_summary - the one-screen summary of the run in @dir,
+ * read from its summary.json so it says what the file says.  Context: init.
+ */
+#include <stdio.h>
+void experiment_print_summary(const char *dir, FILE *f);
+
 #endif

@@ -25,18 +25,25 @@ static const struct {
 	{"check", cmd_check, "FILE             validate an experiment file, print resolved values"},
 	{"modes", cmd_modes, "FILE [--json]    model eigenfrequencies and assumed-mode roots"},
 	{"run", cmd_run, "FILE [--out DIR] run one experiment (same as flexrigd --once)"},
-	{"sweep", cmd_sweep, "FILE --payload L runs in parallel over values, one combined page"},
 	{"report", cmd_report, "RUNDIR           metrics.json and report.html of a run"},
+	{"sweep", cmd_sweep, "FILE --payload L runs in parallel over values, one combined page"},
 	{"safe", cmd_safe, "[FILE]           motor outputs to 0 V without the daemon (after a crash)"},
 	{"probe", cmd_probe, "[DEVICE]         list a Comedi card, print a starting backend: section"},
 	{"can-rig", cmd_canrig, "FILE             serve the simulated rig over CAN (backend.can)"},
+	{"status", cmd_status, "                 the running daemon's state, on one screen"},
+	{"watch", cmd_watch, "                 a live view of the daemon (q quits)"},
+	{"start", cmd_start, "FILE [--wait]    start an experiment on the running daemon"},
+	{"stop", cmd_stop, "                 stop the experiment (outputs to 0 V)"},
+	{"reset", cmd_reset, "                 leave the tripped state"},
+	{"tail", cmd_tail, "[--decimation N] the tick records as CSV lines"},
+	{"shutdown", cmd_shutdown, "                 shut the daemon down (outputs at 0 V)"},
 };
 
 static void usage(FILE *f)
 {
 	fprintf(f, "usage: flexrig COMMAND [ARGS]\n\ncommands:\n");
 	for (size_t i = 0; i < sizeof(cmds) / sizeof(cmds[0]); i++)
-		fprintf(f, "  %-6s %s\n", cmds[i].name, cmds[i].help);
+		fprintf(f, "  %-8s %s\n", cmds[i].name, cmds[i].help);
 	fprintf(f, "\n'flexrig COMMAND --help' for a command's options; man flexrig(1).\n");
 }
 

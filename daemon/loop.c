@@ -11,6 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <sys/stat.h>
 #include <time.h>
 
 #include "daemon/loop.h"
@@ -170,6 +171,9 @@ static void take_command(struct loop *l)
 			end_exp(l, EXP_SAFE);
 			atomic_store(&l->state, LOOP_IDLE);
 		}
+		break;
+	case LOOP_CMD_SHUTDOWN:
+		l->quit = true; /* loop_run leaves after this tick */
 		break;
 	case LOOP_CMD_RESET:
 		if (state == LOOP_TRIPPED) {
@@ -364,7 +368,7 @@ int loop_run(struct loop *l, const volatile sig_atomic_t *stop, bool once)
 	for (;; k++) {
 		int64_t next = start + k * l->period_ns, wake, lat = 0;
 
-		if (*stop || atomic_load(&l->cmd) == LOOP_CMD_SHUTDOWN)
+		if (*stop || l->quit)
 			break;
 		if (l->virtual_clock) {
 			wake = loop_now_ns();
@@ -406,6 +410,26 @@ void loop_fini(struct loop *l)
 }
 
 /* ---- experiments, off the RT thread ---- */
+
+int exp_default_dir(const char *parent, const char *name, char *out, size_t len)
+{
+	time_t now = time(NULL);
+	struct tm tm;
+	char stamp[32];
+	struct stat st;
+
+	gmtime_r(&now, &tm);
+	strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", &tm);
+	for (int k = 1; k < 1000; k++) {
+		int n = k == 1 ? snprintf(out, len, "%s/%s-%s", parent, name, stamp)
+			       : snprintf(out, len, "%s/%s-%s-%d", parent, name, stamp, k);
+		if (n < 0 || (size_t)n >= len)
+			return -ENAMETOOLONG;
+		if (stat(out, &st) && errno == ENOENT)
+			return 0;
+	}
+	return -EEXIST;
+}
 
 struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
 			size_t errlen, int *code)

@@ -92,6 +92,7 @@ struct loop {
 	bool virtual_clock;
 	double stop_ramp_s;
 	uint64_t loop_tick;
+	bool quit;                 /* RT-owned: a shutdown was asked for */
 	uint64_t overruns;
 	struct hist lat, comp;     /* the whole life of the loop */
 	struct exp *cur;           /* RT-owned: the experiment running */
@@ -158,6 +159,12 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
  */
 int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *reason,
 	       size_t reasonlen, char *err, size_t errlen);
+
+/*
+ * exp_default_dir - PARENT/NAME-YYYYmmdd-HHMMSS, with -2, -3, ... added
+ * when that exists already.  Context: non-RT.  Return: 0 or -errno.
+ */
+int exp_default_dir(const char *parent, const char *name, char *out, size_t len);
 
 /* exp_end_name - "completed", "stopped", ...  Context: any. */
 const char *exp_end_name(int end);

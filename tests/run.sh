@@ -23,7 +23,7 @@ fi
 for t in tests/cli/*.sh; do
 	[ -e "$t" ] || continue
 	name=$(basename "$t" .sh)
-	if sh "$t" >"$out" 2>&1; then
+	if sh "$t" "$B" >"$out" 2>&1; then
 		echo "ok   cli/$name"
 		pass=$((pass + 1))
 	else

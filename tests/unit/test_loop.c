@@ -24,6 +24,7 @@ struct run_result {
 	double final_theta[2];
 	double rms_err[4], max_err[4];
 	double dac_after[2];
+	double wall_s; /* around loop_run, as a user would time it */
 };
 
 /* Run @file with @n overrides through loop + run log into a fresh temp dir. */
@@ -62,7 +63,9 @@ static int run_file(const char *file, const char **keys, const char **vals, int 
 	if (faults)
 		sim_set_faults(loop.hal.priv, faults);
 	CHECK(loop_submit(&loop, e) == 0);
+	int64_t t0 = loop_now_ns();
 	loop_run(&loop, &no_stop, true);
+	res->wall_s = (double)(loop_now_ns() - t0) * 1e-9;
 	sim_dac_volts(loop.hal.priv, res->dac_after);
 	hal_close(&loop.hal);
 	e = loop_collect(&loop);
@@ -195,7 +198,7 @@ TEST(loop_real_clock_keeps_time)
 	CHECK(r.st.ticks == 100);
 	CHECK(r.st.dropped_records == 0);
 	/* 100 ticks on absolute 10 ms deadlines: at least 1 s, well under 2 */
-	CHECK_MSG(r.st.wall_s >= 1.0 && r.st.wall_s < 2.0, "wall %.3f s", r.st.wall_s);
+	CHECK_MSG(r.wall_s >= 1.0 && r.wall_s < 2.0, "wall %.6f s", r.wall_s);
 	CHECK(r.st.latency_max_ns > 0);
 	CHECK(r.st.latency_p50_ns <= r.st.latency_p99_ns);
 	CHECK(r.st.latency_p99_ns <= r.st.latency_max_ns);

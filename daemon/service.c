@@ -1,0 +1,151 @@
+/*
+ * service.c - flexrigd in service mode: `flexrigd -c RIG.yaml [--socket PATH]`.
+ * Opens the HAL with the DACs at 0 V, serves the control socket from a
+ * thread of its own, and runs the RT loop on the main thread until a
+ * shutdown request, SIGTERM or SIGINT.  Every exit path passes through
+ * the HAL's safe state.
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <libgen.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "daemon/cmd.h"
+#include "daemon/control.h"
+#include "daemon/loop.h"
+#include "daemon/service.h"
+
+static volatile sig_atomic_t stop_flag; /* the one mutable file-scope state */
+
+static void on_signal(int sig)
+{
+	(void)sig;
+	stop_flag = 1;
+}
+
+static void usage(FILE *f)
+{
+	fprintf(f, "usage: flexrigd -c RIG.yaml [--socket PATH] [--set KEY=VALUE]...\n"
+		   "       flexrigd --once FILE [--out DIR] [--set KEY=VALUE]... "
+		   "[--clock virtual|real] [--quiet]\n");
+}
+
+/* mkdir -p of @path's parent, for a socket in a directory nobody made yet */
+static void make_parent(const char *path)
+{
+	char buf[256], *dir;
+
+	snprintf(buf, sizeof(buf), "%s", path);
+	dir = dirname(buf);
+	for (char *p = dir + 1; *p; p++)
+		if (*p == '/') {
+			*p = '\0';
+			mkdir(dir, 0755);
+			*p = '/';
+		}
+	mkdir(dir, 0755);
+}
+
+int service_main(int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{"config", required_argument, NULL, 'c'},
+		{"socket", required_argument, NULL, 'S'},
+		{"set", required_argument, NULL, 's'},
+		{"help", no_argument, NULL, 'h'},
+		{0, 0, 0, 0},
+	};
+	static struct cfg cfg;
+	static struct loop loop;
+	static struct ctl ctl;
+	struct cfg_override over[64];
+	const char *file = NULL, *sock = NULL;
+	char err[CFG_ERR_MAX];
+	struct sigaction sa;
+	int opt, n_over = 0, ret;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "c:S:s:h", opts, NULL)) != -1) {
+		switch (opt) {
+		case 'c':
+			file = optarg;
+			break;
+		case 'S':
+			sock = optarg;
+			break;
+		case 's': {
+			char *eq = strchr(optarg, '=');
+			if (!eq || n_over == 64) {
+				fprintf(stderr, "flexrigd: --set wants KEY=VALUE, got '%s'\n", optarg);
+				return EXIT_USAGE;
+			}
+			*eq = '\0';
+			over[n_over].key = optarg;
+			over[n_over++].value = eq + 1;
+			break;
+		}
+		case 'h':
+			usage(stdout);
+			return 0;
+		default:
+			usage(stderr);
+			return EXIT_USAGE;
+		}
+	}
+	if (!file || optind != argc) {
+		usage(stderr);
+		return EXIT_USAGE;
+	}
+	if (cfg_load(file, over, n_over, &cfg, err, sizeof(err))) {
+		fprintf(stderr, "flexrigd: %s\n", err);
+		return EXIT_CONFIG;
+	}
+	cfg.loop.clock = CFG_CLOCK_REAL; /* a service drives its rig in real time */
+	if (!sock)
+		sock = cfg.daemon.socket_path;
+
+	memset(&sa, 0, sizeof(sa));
+	sa.sa_handler = on_signal;
+	sigemptyset(&sa.sa_mask);
+	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGTERM, &sa, NULL);
+	sa.sa_handler = SIG_IGN;
+	sigaction(SIGPIPE, &sa, NULL);
+	sigaction(SIGHUP, &sa, NULL);
+
+	ret = loop_init(&loop, &cfg, err, sizeof(err));
+	if (ret) {
+		fprintf(stderr, "flexrigd: %s\n", err);
+		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
+	}
+	make_parent(sock);
+	ret = ctl_open(&ctl, &loop, &cfg, sock, cfg.daemon.group, err, sizeof(err));
+	if (ret) {
+		fprintf(stderr, "flexrigd: %s\n", err);
+		loop_fini(&loop);
+		return EXIT_FAILURE;
+	}
+	loop_rt_setup(&loop, stderr);
+	if (ctl_start(&ctl)) {
+		fprintf(stderr, "flexrigd: cannot start the control thread\n");
+		ctl_close(&ctl);
+		loop_fini(&loop);
+		return EXIT_FAILURE;
+	}
+	fprintf(stderr, "flexrigd: %s on %s, %s backend, %.3g ms period, outputs at 0 V\n",
+		cfg.name, sock, loop.hal.ops->name, cfg.loop.period_ms);
+
+	loop_run(&loop, &stop_flag, false);
+
+	hal_safe(&loop.hal);
+	ctl_close(&ctl);   /* joins the control thread */
+	ctl_collect(&ctl); /* an experiment the loop ended on its way out */
+	loop_fini(&loop);
+	fprintf(stderr, "flexrigd: %s, outputs at 0 V\n",
+		stop_flag ? "stopped by signal" : "shut down on request");
+	return 0;
+}
