@@ -1,9 +1,11 @@
 /*
- * cmd_safe.c - `flexrig safe [FILE] [--set KEY=VALUE]...`: put the rig's
- * motor outputs at 0 V without the daemon, from the experiment file's
- * backend section.  Meant for after a crash (systemd runs it when
- * flexrigd has died): a DAQ card holds its last output after the process
- * that wrote it is gone.  Touches nothing but the outputs.
+ * cmd_safe.c - `flexrig safe [FILE] [--set KEY=VALUE]... [--socket PATH]`:
+ * put the rig's motor outputs at 0 V.  A running flexrigd is asked first
+ * (it cuts the outputs and ends its experiment); when none answers, the
+ * device is opened from the file's backend section and written directly.
+ * Meant also for after a crash (systemd runs it when flexrigd has died):
+ * a DAQ card holds its last output after the process that wrote it is
+ * gone.  Touches nothing but the outputs.
  */
 #include <errno.h>
 #include <getopt.h>
@@ -12,6 +14,7 @@
 #include <string.h>
 
 #include "config/cfg.h"
+#include "daemon/client.h"
 #include "daemon/cmd.h"
 
 #define SAFE_DEFAULT_FILE "/etc/flexrig/rig.yaml"
@@ -25,9 +28,9 @@ extern int can_zero_outputs(const struct cfg *c, FILE *out, char *err, size_t er
 
 static void usage(FILE *f)
 {
-	fprintf(f, "usage: flexrig safe [FILE] [--set KEY=VALUE]...\n"
-		   "  writes 0 V to both motor outputs of FILE's backend (default "
-		   SAFE_DEFAULT_FILE ")\n");
+	fprintf(f, "usage: flexrig safe [FILE] [--set KEY=VALUE]... [--socket PATH]\n"
+		   "  asks a running flexrigd for 0 V; without one, writes 0 V to both motor\n"
+		   "  outputs of FILE's backend (default " SAFE_DEFAULT_FILE ")\n");
 }
 
 /*
@@ -39,18 +42,22 @@ int cmd_safe(int argc, char **argv)
 {
 	static const struct option opts[] = {
 		{"set", required_argument, NULL, 's'},
+		{"socket", required_argument, NULL, 'S'},
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
 	struct cfg_override over[OVERRIDES_MAX];
 	int n_over = 0, opt, ret;
-	const char *file = SAFE_DEFAULT_FILE;
+	const char *file = SAFE_DEFAULT_FILE, *sock = NULL;
 	char err[CFG_ERR_MAX];
 	static struct cfg c;
 
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "s:h", opts, NULL)) != -1) {
+	while ((opt = getopt_long(argc, argv, "s:S:h", opts, NULL)) != -1) {
 		switch (opt) {
+		case 'S':
+			sock = optarg;
+			break;
 		case 's': {
 			char *eq = strchr(optarg, '=');
 
@@ -77,6 +84,12 @@ int cmd_safe(int argc, char **argv)
 	}
 	if (optind < argc)
 		file = argv[optind];
+	/* a live daemon owns the device: ask it */
+	if (client_safe(sock, err, sizeof(err)) == 0) {
+		printf("flexrig safe: flexrigd on %s cut the outputs to 0 V\n",
+		       client_socket_path(sock));
+		return 0;
+	}
 	ret = cfg_load(file, over, n_over, &c, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "flexrig safe: %s\n", err);

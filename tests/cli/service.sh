@@ -69,6 +69,17 @@ expect_out '^flexrigd: running paper'
 expect_out 'overruns 0$'
 expect_exit 0 ./flexrig stop --socket "$S"
 
+# flexrig safe asks the live daemon: outputs cut, the run ends "safe"
+expect_exit 0 ./flexrig start config/paper.yaml --socket "$S" --set loop.duration_s=30
+sleep 0.2
+expect_exit 0 ./flexrig safe --socket "$S"
+expect_out 'flexrigd on .* cut the outputs to 0 V'
+sleep 0.2
+expect_exit 0 ./flexrig status --socket "$S"
+expect_out '^flexrigd: idle'
+expect_out '^joint 1 .* 0\.000$'
+expect_out 'last experiment: paper: safe at tick'
+
 expect_exit 0 ./flexrig shutdown --socket "$S"
 for i in $(seq 30); do kill -0 $dpid 2>/dev/null || break; sleep 0.1; done
 kill -0 $dpid 2>/dev/null && fail "flexrigd still running 3 s after shutdown"
