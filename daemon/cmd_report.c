@@ -12,27 +12,31 @@
 
 static void usage(FILE *f)
 {
-	fprintf(f, "usage: flexrig report RUNDIR [--quiet]\n"
+	fprintf(f, "usage: flexrig report RUNDIR [--figures] [--quiet]\n"
 		   "  reads RUNDIR/run.csv and RUNDIR/config.yaml, writes RUNDIR/metrics.json\n"
-		   "  and RUNDIR/report.html (figures by gnuplot)\n");
+		   "  and RUNDIR/report.html (figures by gnuplot, embedded); --figures also\n"
+		   "  writes each figure as RUNDIR/figure-NAME.svg\n");
 }
 
 int cmd_report(int argc, char **argv)
 {
 	static const struct option opts[] = {
+		{"figures", no_argument, NULL, 'f'},
 		{"quiet", no_argument, NULL, 'q'},
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
 	char err[CFG_ERR_MAX + 256];
 	struct report_run *r;
-	bool quiet = false;
+	bool quiet = false, figures = false;
 	int opt, code = 0;
 
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "qh", opts, NULL)) != -1) {
+	while ((opt = getopt_long(argc, argv, "fqh", opts, NULL)) != -1) {
 		if (opt == 'q') {
 			quiet = true;
+		} else if (opt == 'f') {
+			figures = true;
 		} else {
 			usage(opt == 'h' ? stdout : stderr);
 			return opt == 'h' ? 0 : EXIT_USAGE;
@@ -59,7 +63,7 @@ int cmd_report(int argc, char **argv)
 		fprintf(stderr, "flexrig: %s\n", err);
 		code = 1;
 	}
-	if (report_write_page(r, err, sizeof(err))) {
+	if (report_write_page(r, figures, err, sizeof(err))) {
 		fprintf(stderr, "flexrig: report.html: %s\n", err);
 		code = 1;
 	}

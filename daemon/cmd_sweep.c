@@ -71,7 +71,7 @@ struct sweep {
 	struct cfg_override sets[SWEEP_SETS_MAX];
 	int n_sets;
 	int jobs;
-	bool quiet, tty;
+	bool quiet, tty, keep_figures;
 	struct run runs[SWEEP_RUNS_MAX];
 	int n_runs;
 	double wall_s;
@@ -90,11 +90,12 @@ static void usage(FILE *f)
 {
 	fprintf(f,
 		"usage: flexrig sweep FILE [--payload M1,M2,...] [--param KEY=V1,V2,...]\n"
-		"                    [--out DIR] [--jobs N] [--set KEY=VALUE]... [--quiet]\n"
+		"                    [--out DIR] [--jobs N] [--set KEY=VALUE]... [--figures] [--quiet]\n"
 		"  runs FILE once per value (both axes: every pair) on the simulated rig and the\n"
 		"  virtual clock, N at a time (default: online CPUs), and writes DIR/report.html,\n"
 		"  DIR/sweep.json, DIR/tables.md and each run's directory with its metrics.json.\n"
-		"  --payload M sets rig.payload.mass_kg = M and rig.payload.inertia_kgm2 = 5e-3 M.\n");
+		"  --payload M sets rig.payload.mass_kg = M and rig.payload.inertia_kgm2 = 5e-3 M.\n"
+		"  --figures also writes each figure as DIR/figure-NAME.svg.\n");
 }
 
 /* "a,b,c" into @ax.  Return: 0 or -EINVAL with a message on stderr. */
@@ -607,6 +608,8 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 			     NULL);
 		sweep_figure(&p, s, paper, "steady", "steady-state hub angle (rad)", q_ss, 1, NULL);
 		plot_ret = plot_run(&p, plot_err, sizeof(plot_err));
+		if (!plot_ret && s->keep_figures)
+			plot_ret = plot_keep(&p, s->out, plot_err, sizeof(plot_err));
 	}
 	f = open_memstream(&html, &len);
 	if (!f) {
@@ -793,6 +796,7 @@ int cmd_sweep(int argc, char **argv)
 		{"out", required_argument, NULL, 'o'},
 		{"jobs", required_argument, NULL, 'j'},
 		{"set", required_argument, NULL, 's'},
+		{"figures", no_argument, NULL, 'f'},
 		{"quiet", no_argument, NULL, 'q'},
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
@@ -805,7 +809,7 @@ int cmd_sweep(int argc, char **argv)
 
 	memset(s, 0, sizeof(*s));
 	optind = 1;
-	while ((opt = getopt_long(argc, argv, "p:P:o:j:s:qh", opts, NULL)) != -1) {
+	while ((opt = getopt_long(argc, argv, "p:P:o:j:s:fqh", opts, NULL)) != -1) {
 		switch (opt) {
 		case 'p':
 			if (s->has_pay || parse_list(&s->pay, "payload", optarg))
@@ -856,6 +860,9 @@ int cmd_sweep(int argc, char **argv)
 			s->n_sets++;
 			break;
 		}
+		case 'f':
+			s->keep_figures = true;
+			break;
 		case 'q':
 			s->quiet = true;
 			break;

@@ -16,6 +16,8 @@
 
 #include "daemon/plot.h"
 
+#define PLOT_PATH_MAX 1024 /* a kept figure's path */
+
 extern char **environ;
 
 __attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errlen, const char *fmt,
@@ -71,6 +73,7 @@ int plot_figure(struct plot *p, const char *name, int w, int h)
 		return -ENOSPC;
 	snprintf(path, sizeof(path), "%s/%02d-%s.svg", p->dir, p->n, name);
 	memcpy(p->path[p->n], path, sizeof(path));
+	snprintf(p->name[p->n], sizeof(p->name[p->n]), "%s", name);
 	fprintf(p->gp,
 		"\nreset\n"
 		"set terminal svg size %d,%d font 'DejaVu Sans,13' linewidth 1 "
@@ -167,6 +170,41 @@ int plot_run(struct plot *p, char *err, size_t errlen)
 		if (stat(p->path[i], &st) || st.st_size == 0) {
 			set_err(err, errlen, "gnuplot wrote no %s: %s", p->path[i],
 				msgs[0] ? msgs : "no message");
+			return -EIO;
+		}
+	}
+	return 0;
+}
+
+int plot_keep(const struct plot *p, const char *dir, char *err, size_t errlen)
+{
+	for (int i = 0; i < p->n; i++) {
+		char dest[PLOT_PATH_MAX];
+		FILE *in, *out;
+		char buf[8192];
+		size_t n;
+		int ret = 0;
+
+		snprintf(dest, sizeof(dest), "%s/figure-%s.svg", dir, p->name[i]);
+		in = fopen(p->path[i], "re");
+		if (!in) {
+			ret = -errno;
+			set_err(err, errlen, "%s: %s", p->path[i], strerror(-ret));
+			return ret;
+		}
+		out = fopen(dest, "we");
+		if (!out) {
+			ret = -errno;
+			fclose(in);
+			set_err(err, errlen, "%s: %s", dest, strerror(-ret));
+			return ret;
+		}
+		while ((n = fread(buf, 1, sizeof(buf), in)) > 0)
+			if (fwrite(buf, 1, n, out) != n)
+				ret = -EIO;
+		fclose(in);
+		if (fclose(out) || ret) {
+			set_err(err, errlen, "%s: write error", dest);
 			return -EIO;
 		}
 	}

@@ -20,6 +20,7 @@ struct plot {
 	size_t script_len;
 	int n;                       /* figures started */
 	char path[PLOT_MAX][320];    /* figure i's SVG file */
+	char name[PLOT_MAX][64];     /* and its name */
 };
 
 /* Colours and styles shared by every figure: rig, model, paper sim, paper exp. */
@@ -49,6 +50,13 @@ int plot_figure(struct plot *p, const char *name, int w, int h);
  * was not written).
  */
 int plot_run(struct plot *p, char *err, size_t errlen);
+
+/*
+ * plot_keep - copy every figure to DIR/figure-NAME.svg (NAME as given to
+ * plot_figure), for documents that link the files.  Context: init.
+ * Return: 0 or -errno with @err set.
+ */
+int plot_keep(const struct plot *p, const char *dir, char *err, size_t errlen);
 
 /* plot_end - remove the directory and its files, free the script.  Context: init. */
 void plot_end(struct plot *p);

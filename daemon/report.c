@@ -584,7 +584,7 @@ static void caption(char *out, size_t len, const int *figs, int which, const cha
 		snprintf(out, len, "%s.", text);
 }
 
-int report_write_page(const struct report_run *r, char *err, size_t errlen)
+int report_write_page(const struct report_run *r, bool keep_figures, char *err, size_t errlen)
 {
 	char path[CFG_PATH_MAX + 32], title[CFG_PATH_MAX + 32], cap[512], plot_err[1024] = "";
 	const int *figs = paper_figs(r->paper);
@@ -599,6 +599,8 @@ int report_write_page(const struct report_run *r, char *err, size_t errlen)
 	if (!plot_ret) {
 		figures(&p, r, idx);
 		plot_ret = plot_run(&p, plot_err, sizeof(plot_err));
+		if (!plot_ret && keep_figures)
+			plot_ret = plot_keep(&p, r->dir, plot_err, sizeof(plot_err));
 	}
 
 	f = open_memstream(&html, &html_len);

@@ -38,11 +38,12 @@ json_t *report_json(const struct report_run *r);
 int report_write_metrics(const struct report_run *r, char *err, size_t errlen);
 
 /*
- * report_write_page - DIR/report.html with its figures (gnuplot).  If
- * gnuplot cannot run, the page is still written, without figures, and
- * the error is returned.  Context: init.  Return: 0 or -errno.
+ * report_write_page - DIR/report.html with its figures (gnuplot); with
+ * @keep_figures also each figure as DIR/figure-NAME.svg.  If gnuplot
+ * cannot run, the page is still written, without figures, and the error
+ * is returned.  Context: init.  Return: 0 or -errno.
  */
-int report_write_page(const struct report_run *r, char *err, size_t errlen);
+int report_write_page(const struct report_run *r, bool keep_figures, char *err, size_t errlen);
 
 /* report_rig_label - "rig (simulated)" for the sim backend, else "rig".  Context: any. */
 const char *report_rig_label(const struct report_run *r);
