@@ -119,6 +119,12 @@ bench: all $(BENCH_BIN)
 	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
 	$(Q)sh tests/vm/bench.sh $(B)
 
+# tools/calibrate.c: the presets' drive gains and switching time, from the paper
+$(B)/repro/calibrate: $(B)/tools/calibrate.o $(LIB)
+	$(E) LD $@
+	$(Q)mkdir -p $(dir $@)
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
 clean:
 	rm -rf $(B) flexrigd flexrig
 

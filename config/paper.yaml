@@ -21,7 +21,11 @@
 #   - Table 1's J_o (m*l^2/4) is the links' own rotary inertia, which the
 #     distributed link mass already carries: it is deliberately not a key.
 #   - The strain gauges sit 10 cm from the hubs (section 2).
-#   - Fig. 4's switching times are not given; 0.35 s / 0.70 s are our choice.
+#   - Fig. 4's switching times are not given.  0.42 s / 0.84 s come from
+#     Table 2: a rigid arm driven rest to rest by +A for T and -A for T
+#     enters the 2 % band at 1.8 T, and the experiment settles at 0.88 s and
+#     0.63 s, so T = mean / 1.8 = 0.42 s (tools/calibrate.c,
+#     docs/reproduction.md).
 
 name: paper
 
@@ -48,10 +52,11 @@ rig:
   # The paper gives no gear ratio, torque constant or amplifier gain, so
   # volts -> torque is a calibration: these gains make the bang-bang below
   # reach the paper's zero-payload steady states, -0.50 rad and +0.35 rad
-  # (section 4.1), on the model with no payload (docs/model.md, Drive).
+  # (section 4.1), on the model with no payload (docs/model.md, Drive;
+  # tools/calibrate.c solves for them).
   drive:
-    - gain_Nm_per_V: 1.868            # N m/V, joint 1
-    - gain_Nm_per_V: 0.910            # N m/V, joint 2
+    - gain_Nm_per_V: 1.297            # N m/V, joint 1
+    - gain_Nm_per_V: 0.640            # N m/V, joint 2
 
 # The observer model: every key at its default (2 modes per link, consistent
 # stiffness, 2 % modal damping, 4 RK4 substeps per period).
@@ -73,16 +78,17 @@ backend:
     - { m_per_V: 5.966e-3, offset_V: 0 }   # link 2, t = 1.49 mm
 
 # The bang-bang torque input of section 4 (Fig. 4): +A until switch_s, -A
-# until stop_s, then 0 V.  Amplitudes are the paper's; the times are ours.
+# until stop_s, then 0 V.  Amplitudes are the paper's; the times are
+# calibrated from its Table 2 (see the top of this file).
 profile:
   joints:
     - type: bang-bang                 # joint 1
       amplitude_V: -0.15              # V
       start_s: 0.0                    # s
-      switch_s: 0.35                  # s
-      stop_s: 0.70                    # s
+      switch_s: 0.42                  # s
+      stop_s: 0.84                    # s
     - type: bang-bang                 # joint 2: the same form; its polarity
       amplitude_V: -0.03              # V  is the one that ends at +0.35 rad
       start_s: 0.0                    # s
-      switch_s: 0.35                  # s
-      stop_s: 0.70                    # s
+      switch_s: 0.42                  # s
+      stop_s: 0.84                    # s

@@ -211,8 +211,8 @@ TEST(config_preset_paper)
 	CHECK_NEAR(c.rig.hub2_mass_kg, 0.155, 0);
 	CHECK_NEAR(c.rig.payload_mass_kg, 0, 0);
 	CHECK_NEAR(c.rig.payload_inertia_kgm2, 0, 0);
-	CHECK_NEAR(c.rig.drive[0].gain_Nm_per_V, 1.868, 0);
-	CHECK_NEAR(c.rig.drive[1].gain_Nm_per_V, 0.910, 0);
+	CHECK_NEAR(c.rig.drive[0].gain_Nm_per_V, 1.297, 0);
+	CHECK_NEAR(c.rig.drive[1].gain_Nm_per_V, 0.640, 0);
 	CHECK_NEAR(c.backend.bridges[0].m_per_V, 4.444e-3, 0);
 	CHECK(c.model.modes_per_link == 2);
 	CHECK(c.model.stiffness == CFG_STIFFNESS_CONSISTENT);
@@ -222,8 +222,8 @@ TEST(config_preset_paper)
 	for (int j = 0; j < CFG_JOINTS; j++) {
 		CHECK(c.profile[j].kind == CFG_PROFILE_BANGBANG);
 		CHECK_NEAR(c.profile[j].start_s, 0.0, 0);
-		CHECK_NEAR(c.profile[j].switch_s, 0.35, 0);
-		CHECK_NEAR(c.profile[j].stop_s, 0.70, 0);
+		CHECK_NEAR(c.profile[j].switch_s, 0.42, 0);
+		CHECK_NEAR(c.profile[j].stop_s, 0.84, 0);
 	}
 	CHECK_NEAR(c.profile[0].amplitude_V, -0.15, 0);
 	CHECK_NEAR(c.profile[1].amplitude_V, -0.03, 0);
