@@ -107,6 +107,7 @@ _Static_assert(CFG_JOINTS == 2, "the YAML layout and docs assume two joints");
 #define CAO(f)	  OFF(backend.comedi.ao[0].f), .stride = sizeof(struct cfg_comedi_ao)
 #define CENC(f)	  OFF(backend.comedi.encoders[0].f), .stride = sizeof(struct cfg_comedi_encoder)
 #define CAN(f)	  OFF(backend.can.f)
+#define REPLAY(f) OFF(backend.replay.f)
 #define CANSIG(g, f) OFF(backend.can.g[0].f), .stride = sizeof(struct cfg_can_signal)
 
 static const struct key keys[] = {
@@ -670,6 +671,44 @@ static const struct key keys[] = {
      .doc = "PFI line of the index Z (PCI-6221: CTR 0 GATE = PFI 9, CTR 1 GATE = PFI 4); "
 	    "-1 = not used"},
 
+    {.path = "backend.replay",
+     .type = K_MAP,
+     .doc = "a recording fed through the loop and the observer (hal/replay.c)"},
+    {.path = "backend.replay.file",
+     .type = K_PATH,
+     REPLAY(file),
+     .size = CFG_PATH_MAX,
+     .doc = "the recording: a flexrig run.csv, or a CSV with a header line"},
+    {.path = "backend.replay.theta1_column",
+     .type = K_STR,
+     REPLAY(col_theta[0]),
+     .size = 64,
+     .doc = "column of hub angle 1, rad; empty: a run.csv's own"},
+    {.path = "backend.replay.theta2_column",
+     .type = K_STR,
+     REPLAY(col_theta[1]),
+     .size = 64,
+     .doc = "column of hub angle 2, rad; empty: a run.csv's own"},
+    {.path = "backend.replay.deflection1_column",
+     .type = K_STR,
+     REPLAY(col_defl[0]),
+     .size = 64,
+     .doc = "column of gauge deflection of link 1, m; empty: a run.csv's own"},
+    {.path = "backend.replay.deflection2_column",
+     .type = K_STR,
+     REPLAY(col_defl[1]),
+     .size = 64,
+     .doc = "column of gauge deflection of link 2, m; empty: a run.csv's own"},
+    {.path = "backend.replay.command1_column",
+     .type = K_STR,
+     REPLAY(col_cmd[0]),
+     .size = 64,
+     .doc = "column of commanded volts of joint 1; empty: a run.csv's own, else the profile's"},
+    {.path = "backend.replay.command2_column",
+     .type = K_STR,
+     REPLAY(col_cmd[1]),
+     .size = 64,
+     .doc = "column of commanded volts of joint 2; empty: a run.csv's own, else the profile's"},
     {.path = "backend.can",
      .type = K_MAP,
      .doc = "drives and sensors on a CAN bus (hal/can.c), SocketCAN"},
@@ -1481,7 +1520,8 @@ static int apply_scalar(struct ctx *x, int k, int idx, const char *s, bool plain
 			return report_key(x, o, k, idx, NULL, "must not be empty");
 		/* whole buffer: equal configs are equal bytes (memcmp) */
 		memset(dst, 0, kk->size);
-		if (kk->type == K_PATH && s[0] != '/' && base[0]) {
+		/* an empty path stays empty: "none given" */
+		if (kk->type == K_PATH && n && s[0] != '/' && base[0]) {
 			if (strlen(base) + 1 + n >= kk->size)
 				return report_key(x, o, k, idx, NULL,
 						  "path too long (at most %zu characters)",
@@ -2800,8 +2840,10 @@ static void default_str(const struct key *k, char *buf, size_t len)
 	case K_PATH:
 		if (k->sdef)
 			snprintf(buf, len, "`%s`", k->sdef);
-		else
+		else if (!strcmp(k->path, "name"))
 			snprintf(buf, len, "file's base name");
+		else
+			snprintf(buf, len, "empty");
 		return;
 	default:
 		snprintf(buf, len, "-");

@@ -169,6 +169,18 @@ struct cfg_can {
 	struct cfg_can_signal dac[CFG_JOINTS];      /* V, commands to the drives */
 };
 
+/*
+ * The replay backend: a recording fed through the loop.  A flexrig run.csv
+ * is read by its own column names (raw counts and volts, and the commanded
+ * volts); another system's CSV names its columns here, in SI units.
+ */
+struct cfg_replay {
+	char file[CFG_PATH_MAX];
+	char col_theta[CFG_JOINTS][64]; /* hub angles, rad */
+	char col_defl[CFG_JOINTS][64];  /* gauge deflections, m */
+	char col_cmd[CFG_JOINTS][64];   /* commanded volts; "" = the profile's */
+};
+
 enum cfg_profile_kind { CFG_PROFILE_ZERO, CFG_PROFILE_BANGBANG, CFG_PROFILE_SEGMENTS, CFG_PROFILE_CSV };
 enum cfg_interp { CFG_INTERP_LINEAR, CFG_INTERP_HOLD };
 
@@ -198,6 +210,7 @@ struct cfg_backend_cfg {
 	struct cfg_sim sim;
 	struct cfg_comedi comedi;
 	struct cfg_can can;
+	struct cfg_replay replay;
 };
 
 struct cfg_output {

@@ -275,10 +275,85 @@ static int simple(int argc, char **argv, const char *cmd, const char *usage, con
 	return 0;
 }
 
+/*
+ * Poll status until the experiment has left the loop: state idle or
+ * tripped.  Return: the final status (caller frees) or NULL on error.
+ */
+static json_t *wait_idle(int fd, double timeout_s, char *err, size_t errlen)
+{
+	for (double waited = 0; waited <= timeout_s; waited += 0.02) {
+		struct timespec ts = {0, 20 * 1000 * 1000};
+		json_t *s = client_request(fd, json_pack("{s:s}", "cmd", "status"), err, errlen, NULL);
+		const char *st = s ? json_string_value(json_object_get(s, "state")) : NULL;
+
+		if (!s)
+			return NULL;
+		if (st && (!strcmp(st, "idle") || !strcmp(st, "tripped")))
+			return s;
+		json_decref(s);
+		nanosleep(&ts, NULL);
+	}
+	snprintf(err, errlen, "the experiment did not end within %.0f s", timeout_s);
+	return NULL;
+}
+
 int cmd_stop(int argc, char **argv)
 {
-	return simple(argc, argv, "stop", "flexrig stop [--socket PATH]",
-		      "flexrig: stopping; the outputs go to 0 V");
+	static const struct option opts[] = {
+		{"socket", required_argument, NULL, 'S'},
+		{"no-wait", no_argument, NULL, 'n'},
+		{"help", no_argument, NULL, 'h'},
+		{0, 0, 0, 0},
+	};
+	const char *sock = NULL, *usage = "flexrig stop [--no-wait] [--socket PATH]";
+	bool wait = true;
+	char err[512];
+	json_t *rep, *st;
+	int opt, fd;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "S:nh", opts, NULL)) != -1) {
+		if (opt == 'S') {
+			sock = optarg;
+		} else if (opt == 'n') {
+			wait = false;
+		} else {
+			fprintf(opt == 'h' ? stdout : stderr, "usage: %s\n", usage);
+			return opt == 'h' ? 0 : EXIT_USAGE;
+		}
+	}
+	if (optind != argc) {
+		fprintf(stderr, "usage: %s\n", usage);
+		return EXIT_USAGE;
+	}
+	fd = client_connect(client_socket_path(sock), err, sizeof(err));
+	if (fd < 0) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		return 1;
+	}
+	rep = client_request(fd, json_pack("{s:s}", "cmd", "stop"), err, sizeof(err), NULL);
+	if (!rep) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		close(fd);
+		return 1;
+	}
+	double ramp = json_number_value(json_object_get(rep, "ramp_s"));
+	json_decref(rep);
+	if (!wait) {
+		printf("flexrig: stopping; the outputs go to 0 V\n");
+		close(fd);
+		return 0;
+	}
+	st = wait_idle(fd, ramp + 10, err, sizeof(err));
+	close(fd);
+	if (!st) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		return 1;
+	}
+	printf("flexrig: stopped; the rig is %s with its outputs at 0 V\n",
+	       json_string_value(json_object_get(st, "state")));
+	json_decref(st);
+	return 0;
 }
 
 int cmd_reset(int argc, char **argv)

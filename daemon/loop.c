@@ -279,7 +279,13 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 
 	if (e) {
 		double t_s = (double)e->tick * (double)l->period_ns * 1e-9;
-		/* the observer was stepped to this instant at the end of the last tick */
+		/* the observer starts where the rig is (at rest: rates and modes
+		 * unknown, taken as 0); then it was stepped to this instant at the
+		 * end of the last tick */
+		if (e->tick == 0) {
+			e->obs.x[0] = in.theta_rad[0];
+			e->obs.x[1] = in.theta_rad[1];
+		}
 		model_outputs(&e->obs, e->obs.x, &mo);
 		if (state == LOOP_STOPPING) {
 			double f = (double)(e->ramp_left - 1) / (double)e->ramp_ticks;

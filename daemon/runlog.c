@@ -30,7 +30,7 @@
 
 #include <jansson.h>
 
-#include "daemon/runcsv.h"
+#include "hal/runcsv.h"
 #include "daemon/runlog.h"
 #include "model/metrics.h"
 

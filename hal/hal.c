@@ -13,7 +13,6 @@
 /* Backends whose libraries this build lacks are weak and stay NULL. */
 extern const struct hal_ops hal_comedi_ops __attribute__((weak));
 extern const struct hal_ops hal_can_ops __attribute__((weak));
-extern const struct hal_ops hal_replay_ops __attribute__((weak));
 
 const struct hal_ops *hal_ops_for(enum cfg_backend b)
 {
@@ -66,9 +65,13 @@ int hal_read(struct hal *h, int64_t now_ns, struct hal_in *in)
 	int ret = h->ops->read(h->priv, now_ns, in);
 
 	for (int j = 0; j < HAL_JOINTS; j++) {
-		in->theta_rad[j] = hal_counts_to_rad(&h->bcfg->encoders[j], in->enc_counts[j]);
-		in->defl_m[j] = hal_volts_to_defl(&h->bcfg->bridges[j], in->bridge_V[j]);
-		if (!isfinite(in->bridge_V[j])) {
+		if (!in->converted) {
+			in->theta_rad[j] =
+				hal_counts_to_rad(&h->bcfg->encoders[j], in->enc_counts[j]);
+			in->defl_m[j] = hal_volts_to_defl(&h->bcfg->bridges[j], in->bridge_V[j]);
+		}
+		if (!isfinite(in->theta_rad[j]) || !isfinite(in->defl_m[j]) ||
+		    (in->have_cmd && !isfinite(in->cmd_V[j]))) {
 			in->faults |= HAL_FAULT_IO;
 			ret = ret ? ret : -EIO;
 		}

@@ -36,6 +36,7 @@ struct hal_in {
 	double theta_rad[HAL_JOINTS];      /* hub angles, from counts (hal.c) */
 	double defl_m[HAL_JOINTS];         /* deflection at the gauges, from volts (hal.c) */
 	uint32_t faults;                   /* HAL_FAULT_* */
+	bool converted;                    /* the backend filled theta_rad, defl_m itself */
 	bool have_cmd;                     /* a recording supplies the commanded volts */
 	double cmd_V[HAL_JOINTS];          /* ... and these are they */
 };
@@ -71,6 +72,7 @@ struct hal {
 };
 
 extern const struct hal_ops hal_sim_ops;
+extern const struct hal_ops hal_replay_ops;
 
 /*
  * hal_ops_for - the ops table of a backend, or NULL when this build

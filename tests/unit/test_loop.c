@@ -11,7 +11,7 @@
 #include <unistd.h>
 
 #include "daemon/loop.h"
-#include "daemon/runcsv.h"
+#include "hal/runcsv.h"
 #include "daemon/runlog.h"
 #include "hal/sim.h"
 #include "test.h"

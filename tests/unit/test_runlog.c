@@ -21,7 +21,7 @@
 
 #include "config/cfg.h"
 #include "daemon/ring.h"
-#include "daemon/runcsv.h"
+#include "hal/runcsv.h"
 #include "daemon/runlog.h"
 #include "test.h"
 

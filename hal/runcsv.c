@@ -13,7 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "daemon/runcsv.h"
+#include "hal/runcsv.h"
 
 #define RUNCSV_ROWS_INITIAL 1024
 
