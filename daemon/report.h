@@ -11,7 +11,7 @@
 
 #include "config/cfg.h"
 #include "daemon/paper.h"
-#include "daemon/runcsv.h"
+#include "hal/runcsv.h"
 #include "daemon/runmetrics.h"
 
 struct report_run {

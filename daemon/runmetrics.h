@@ -15,7 +15,7 @@
 
 #include <jansson.h>
 
-#include "daemon/runcsv.h"
+#include "hal/runcsv.h"
 #include "model/metrics.h"
 #include "model/spectrum.h"
 

@@ -11,7 +11,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "daemon/runcsv.h"
+#include "hal/runcsv.h"
 #include "daemon/runmetrics.h"
 #include "test.h"
 
