@@ -115,8 +115,9 @@ check: all $(B)/tests/unit-tests $(TOOL_BIN)
 demo: all
 	$(Q)sh tools/demo.sh
 
-bench: all $(BENCH_BIN)
+bench: all $(BENCH_BIN) $(TOOL_BIN)
 	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
+	$(Q)sh tests/bench/socket-load.sh $(B)
 	$(Q)sh tests/vm/bench.sh $(B)
 
 # tools/calibrate.c: the presets' drive gains and switching time, from the paper
