@@ -109,6 +109,7 @@ struct cfg_sim {
 	double excitation_V;
 	double amp_gain;              /* bridge amplifier gain */
 	double noise_V;               /* RMS noise at the ADC input */
+	double fault_stall_after_s;   /* test fault: reads block from then on; 0 = never */
 };
 
 /* Comedi backend (hal/comedi.c): where each signal is on the card. */

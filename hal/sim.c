@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "hal/hal.h"
 #include "hal/sim.h"
@@ -31,6 +32,7 @@ struct sim {
 	double frozen_V[HAL_JOINTS];
 	bool frozen_valid;
 	uint64_t reads;
+	uint64_t stall_at_read;    /* SIM_FAULT_STALL from this read on; 0 = never */
 	int plant_error;
 };
 
@@ -125,6 +127,9 @@ static int sim_open(const struct cfg *cfg, void **priv, char *err, size_t errlen
 	if (ret)
 		goto err_free;
 	rng_seed(s->rng, cs->seed);
+	if (cs->fault_stall_after_s > 0)
+		s->stall_at_read = (uint64_t)llround(cs->fault_stall_after_s * 1e3 /
+						     cfg->loop.period_ms);
 	*priv = s;
 	return 0;
 
@@ -140,6 +145,15 @@ static int sim_read(void *priv, int64_t now_ns, struct hal_in *in)
 	double rail = s->cs.adc_range_V;
 	int ret = 0;
 
+	if (s->stall_at_read && s->reads >= s->stall_at_read) {
+		s->stall_at_read = 0; /* once: switching it off un-sticks the loop */
+		__atomic_or_fetch(&s->faults, SIM_FAULT_STALL, __ATOMIC_RELEASE);
+	}
+	/* a deliberate hang, for watchdog tests: nothing else in a read sleeps */
+	while (__atomic_load_n(&s->faults, __ATOMIC_ACQUIRE) & SIM_FAULT_STALL) {
+		struct timespec ts = {.tv_sec = 0, .tv_nsec = 1000000};
+		nanosleep(&ts, NULL);
+	}
 	model_outputs(&s->plant, s->plant.x, &o);
 	in->t_ns = now_ns;
 	in->faults = 0;
@@ -222,7 +236,7 @@ const struct hal_ops hal_sim_ops = {
 
 void sim_set_faults(void *priv, uint32_t faults)
 {
-	((struct sim *)priv)->faults = faults;
+	__atomic_store_n(&((struct sim *)priv)->faults, faults, __ATOMIC_RELEASE);
 }
 
 void sim_dac_volts(const void *priv, double volts[2])

@@ -15,6 +15,7 @@ enum {
 	SIM_FAULT_ADC_SAT = 1u << 2,        /* bridge inputs at the ADC rail */
 	SIM_FAULT_DAC_ERROR = 1u << 3,      /* DAC writes fail */
 	SIM_FAULT_READ_TIMEOUT = 1u << 4,   /* reads time out */
+	SIM_FAULT_STALL = 1u << 5,          /* reads block until switched off: a stuck loop */
 };
 
 /* Switch faults on (a mask of SIM_FAULT_*; 0 = none).  Context: any. */
