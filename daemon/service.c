@@ -17,6 +17,7 @@
 #include "daemon/cmd.h"
 #include "daemon/control.h"
 #include "daemon/loop.h"
+#include "daemon/notify.h"
 #include "daemon/service.h"
 
 static volatile sig_atomic_t stop_flag; /* the one mutable file-scope state */
@@ -62,6 +63,7 @@ int service_main(int argc, char **argv)
 	static struct cfg cfg;
 	static struct loop loop;
 	static struct ctl ctl;
+	static struct notify nfy;
 	struct cfg_override over[64];
 	const char *file = NULL, *sock = NULL;
 	char err[CFG_ERR_MAX];
@@ -116,6 +118,8 @@ int service_main(int argc, char **argv)
 	sa.sa_handler = SIG_IGN;
 	sigaction(SIGPIPE, &sa, NULL);
 	sigaction(SIGHUP, &sa, NULL);
+	if (notify_open(&nfy, &loop, err, sizeof(err)))
+		fprintf(stderr, "flexrigd: warning: %s; not telling the service manager\n", err);
 
 	ret = loop_init(&loop, &cfg, err, sizeof(err));
 	if (ret) {
@@ -138,8 +142,11 @@ int service_main(int argc, char **argv)
 	}
 	fprintf(stderr, "flexrigd: %s on %s, %s backend, %.3g ms period, outputs at 0 V\n",
 		cfg.name, sock, loop.hal.ops->name, cfg.loop.period_ms);
+	if (notify_start(&nfy)) /* READY=1: config, HAL, model and socket up, outputs at 0 V */
+		fprintf(stderr, "flexrigd: warning: cannot start the notify thread\n");
 
 	loop_run(&loop, &stop_flag, false);
+	notify_stop(&nfy); /* STOPPING=1 */
 
 	hal_safe(&loop.hal);
 	ctl_close(&ctl);   /* joins the control thread */
