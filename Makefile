@@ -126,6 +126,12 @@ $(B)/repro/calibrate: $(B)/tools/calibrate.o $(LIB)
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
+# make reproduce: docs/reproduction.md's tables and figures, regenerated from
+# the presets (tools/reproduce.sh; the pages themselves go to $(B)/reproduce/)
+.PHONY: reproduce
+reproduce: all $(B)/repro/calibrate
+	$(Q)sh tools/reproduce.sh $(B)
+
 clean:
 	rm -rf $(B) flexrigd flexrig
 

@@ -68,6 +68,14 @@ static double theirs(const struct paper_case *p, int link, enum qty q, int which
 	return NAN;
 }
 
+/* The hub angle is still outside its band at the end of the record. */
+static bool unsettled(const struct runmetrics *m, int side, int link)
+{
+	const struct runmetrics_link *lk = &m->link[side][link];
+
+	return lk->step_ok && !lk->step.settled;
+}
+
 static void num(struct table *t, int r, int c, int decimals, double v)
 {
 	if (isfinite(v))
@@ -124,6 +132,11 @@ static void compare(struct table *t, const char *title, const struct tables_entr
 					table_set(t, r, 0, "%s", j == 0 && k == 0 ? e[i].label : "");
 				table_set(t, r, c0, "%s", k == 0 ? (j == 0 ? "link 1" : "link 2") : "");
 				table_set(t, r, c0 + 1, "%s", qtys[q[k]].name);
+				/* a response that never settles has no settling time to compare */
+				if (q[k] == Q_SETTLING && unsettled(e[i].m, RM_MODEL, j))
+					mo = NAN;
+				if (q[k] == Q_SETTLING && unsettled(e[i].m, RM_RIG, j))
+					ri = NAN;
 				if (has_paper) {
 					double ps = theirs(e[i].paper, j, q[k], 0);
 					double pe = theirs(e[i].paper, j, q[k], 1);
@@ -138,13 +151,20 @@ static void compare(struct table *t, const char *title, const struct tables_entr
 					num(t, r, c0 + 2, qtys[q[k]].fmt, mo);
 					num(t, r, c0 + 3, qtys[q[k]].fmt, ri);
 				}
+				if (q[k] == Q_SETTLING) {
+					if (unsettled(e[i].m, RM_MODEL, j))
+						table_set(t, r, c0 + 2, "not settled");
+					if (unsettled(e[i].m, RM_RIG, j))
+						table_set(t, r, c0 + (has_paper ? 5 : 3), "not settled");
+				}
 			}
 		}
 	}
 	if (has_paper)
 		snprintf(t->note, sizeof(t->note),
 			 "Δ = (flexrig - paper) / |paper|.  flexrig's model is compared with the "
-			 "paper's simulation, flexrig's rig with the paper's experiment.");
+			 "paper's simulation, flexrig's rig with the paper's experiment.  — : not "
+			 "found (a resonance) or not settled within the record.");
 }
 
 void tables_steady(struct table *t, const struct tables_entry *e, int n, const char *value_head)
