@@ -36,10 +36,10 @@
 #define FLEXRIG_VERSION "0.1"
 #endif
 
-#define SWEEP_VALUES_MAX 64
-#define SWEEP_RUNS_MAX	 256
-#define SWEEP_SETS_MAX	 32
-#define SWEEP_VALUE_LEN	 64
+#define SWEEP_VALUES_MAX	     64
+#define SWEEP_RUNS_MAX		     256
+#define SWEEP_SETS_MAX		     32
+#define SWEEP_VALUE_LEN		     64
 #define SWEEP_PAYLOAD_INERTIA_PER_KG 5e-3 /* kg m^2 per kg: Table 1's 0.5e-3 at 0.1 kg */
 
 extern char **environ;
@@ -54,13 +54,13 @@ struct axis {
 };
 
 struct run {
-	int pi, qi;                /* indices into the payload and param axes (-1: none) */
+	int pi, qi; /* indices into the payload and param axes (-1: none) */
 	char label[TABLE_CELL_MAX];
 	char dir[CFG_PATH_MAX];
 	pid_t pid;
-	int status;                /* exit code, or -1 not run, 128+sig killed */
+	int status; /* exit code, or -1 not run, 128+sig killed */
 	double wall_s;
-	struct report_run *rep;    /* loaded after the run; NULL if it failed */
+	struct report_run *rep; /* loaded after the run; NULL if it failed */
 };
 
 struct sweep {
@@ -88,14 +88,15 @@ static double now_s(void)
 
 static void usage(FILE *f)
 {
-	fprintf(f,
-		"usage: flexrig sweep FILE [--payload M1,M2,...] [--param KEY=V1,V2,...]\n"
-		"                    [--out DIR] [--jobs N] [--set KEY=VALUE]... [--figures] [--quiet]\n"
-		"  runs FILE once per value (both axes: every pair) on the simulated rig and the\n"
-		"  virtual clock, N at a time (default: online CPUs), and writes DIR/report.html,\n"
-		"  DIR/sweep.json, DIR/tables.md and each run's directory with its metrics.json.\n"
-		"  --payload M sets rig.payload.mass_kg = M and rig.payload.inertia_kgm2 = 5e-3 M.\n"
-		"  --figures also writes each figure as DIR/figure-NAME.svg.\n");
+	fprintf(
+	    f, "usage: flexrig sweep FILE [--payload M1,M2,...] [--param KEY=V1,V2,...]\n"
+	       "                    [--out DIR] [--jobs N] [--set KEY=VALUE]... [--figures] "
+	       "[--quiet]\n"
+	       "  runs FILE once per value (both axes: every pair) on the simulated rig and the\n"
+	       "  virtual clock, N at a time (default: online CPUs), and writes DIR/report.html,\n"
+	       "  DIR/sweep.json, DIR/tables.md and each run's directory with its metrics.json.\n"
+	       "  --payload M sets rig.payload.mass_kg = M and rig.payload.inertia_kgm2 = 5e-3 M.\n"
+	       "  --figures also writes each figure as DIR/figure-NAME.svg.\n");
 }
 
 /* "a,b,c" into @ax.  Return: 0 or -EINVAL with a message on stderr. */
@@ -112,8 +113,9 @@ static int parse_list(struct axis *ax, const char *key, const char *list)
 		char *end;
 
 		if (ax->n == SWEEP_VALUES_MAX || len == 0 || len >= SWEEP_VALUE_LEN) {
-			fprintf(stderr, "flexrig: sweep: %s: bad value list '%s' (at most %d values, "
-					"none empty)\n",
+			fprintf(stderr,
+				"flexrig: sweep: %s: bad value list '%s' (at most %d values, "
+				"none empty)\n",
 				key, list, SWEEP_VALUES_MAX);
 			return -EINVAL;
 		}
@@ -205,11 +207,12 @@ static int check_configs(struct sweep *s)
 			return EXIT_CONFIG;
 		}
 		if (i == 0 && s->has_pay && c.backend.sim.payload_mass_kg >= 0)
-			fprintf(stderr,
-				"flexrig: sweep: note: %s pins backend.sim.payload_mass_kg = %g kg; "
-				"the simulated plant keeps that payload while the rig's (the model's) "
-				"is swept\n",
-				s->file, c.backend.sim.payload_mass_kg);
+			fprintf(
+			    stderr,
+			    "flexrig: sweep: note: %s pins backend.sim.payload_mass_kg = %g kg; "
+			    "the simulated plant keeps that payload while the rig's (the model's) "
+			    "is swept\n",
+			    s->file, c.backend.sim.payload_mass_kg);
 	}
 	return 0;
 }
@@ -306,13 +309,15 @@ static int run_all(struct sweep *s)
 				continue;
 			r->pid = 0;
 			r->wall_s = now_s() - started[i];
-			r->status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+			r->status =
+			    WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 			running--;
 			done++;
 			if (r->status) {
 				failed++;
 				fprintf(stderr, "%sflexrig: sweep %s: exit %d; see %s/run.log\n",
-					s->tty && !s->quiet ? "\n" : "", r->label, r->status, r->dir);
+					s->tty && !s->quiet ? "\n" : "", r->label, r->status,
+					r->dir);
 			}
 			progress(s, done, running, failed, t0, r->label);
 			break;
@@ -388,7 +393,7 @@ static double pval(const struct paper_case *p, int j, int which, int q)
 
 /* pairs: rig, model of the same series and quantity */
 static const char *const series_colors[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd",
-					     "#17becf", "#ff7f0e", "#8c564b", "#e377c2"};
+					    "#17becf", "#ff7f0e", "#8c564b", "#e377c2"};
 
 /* $sK: one block per value of the second axis (or one block). $paper: the paper's points. */
 static bool sweep_data(FILE *gp, const struct sweep *s)
@@ -408,11 +413,12 @@ static bool sweep_data(FILE *gp, const struct sweep *s)
 				for (int side = 0; side < 2; side++)
 					for (int q = 0; q < Q_N; q++)
 						gp_num(gp,
-						       r->rep ? qval(&r->rep->m.link[side == 0
-											  ? RM_MODEL
-											  : RM_RIG][j],
-								     q)
-							      : NAN);
+						       r->rep
+							   ? qval(&r->rep->m
+								       .link[side == 0 ? RM_MODEL
+										       : RM_RIG][j],
+								  q)
+							   : NAN);
 			fputc('\n', gp);
 		}
 		fputs("EOD\n", gp);
@@ -458,9 +464,10 @@ static void sweep_figure(struct plot *p, const struct sweep *s, bool paper, cons
 		snprintf(xl, sizeof(xl), "payload (kg)");
 	else
 		snprintf(xl, sizeof(xl), "%s", ax->key);
-	fprintf(gp, "set multiplot layout 1,2\nset xlabel '%s' noenhanced\nset ylabel '%s'\n"
-		    "set key outside right center vertical\nset offsets graph 0.05, "
-		    "graph 0.05, graph 0.1, graph 0.1\n",
+	fprintf(gp,
+		"set multiplot layout 1,2\nset xlabel '%s' noenhanced\nset ylabel '%s'\n"
+		"set key outside right center vertical\nset offsets graph 0.05, "
+		"graph 0.05, graph 0.1, graph 0.1\n",
 		xl, ylabel);
 	if (!ax->numeric) {
 		fputs("set xtics (", gp);
@@ -489,17 +496,20 @@ static void sweep_figure(struct plot *p, const struct sweep *s, bool paper, cons
 				snprintf(what, sizeof(what), "rig%s%s", nq > 1 ? " " : "",
 					 nq > 1 ? qname[i] : "");
 				series_title(s, k, what, t, sizeof(t));
-				fprintf(gp, ", $s%d u 1:%d w lp lc rgb '%s' dt 1 pt 7 ps 1.0 lw 1.6 "
-					    "t '%s'",
+				fprintf(gp,
+					", $s%d u 1:%d w lp lc rgb '%s' dt 1 pt 7 ps 1.0 lw 1.6 "
+					"t '%s'",
 					k, qcol(j, 1, q[i]), rcol, t);
 			}
 		}
 		if (paper) {
 			for (int i = 0; i < nq; i++) {
 				fprintf(gp, ", $paper u 1:%d w p lt 3 t 'paper sim%s%s'",
-					qcol(j, 0, q[i]), nq > 1 ? " " : "", nq > 1 ? qname[i] : "");
+					qcol(j, 0, q[i]), nq > 1 ? " " : "",
+					nq > 1 ? qname[i] : "");
 				fprintf(gp, ", $paper u 1:%d w p lt 4 t 'paper exp%s%s'",
-					qcol(j, 1, q[i]), nq > 1 ? " " : "", nq > 1 ? qname[i] : "");
+					qcol(j, 1, q[i]), nq > 1 ? " " : "",
+					nq > 1 ? qname[i] : "");
 			}
 		}
 		fputc('\n', gp);
@@ -537,8 +547,8 @@ static int entries(const struct sweep *s, struct tables_entry *e)
 static void write_tables(const struct sweep *s, FILE *html, FILE *md)
 {
 	static struct tables_entry e[SWEEP_RUNS_MAX];
-	void (*fn[4])(struct table *, const struct tables_entry *, int, const char *) = {
-		tables_steady, tables_table2, tables_table3, tables_table4};
+	void (*fn[4])(struct table *, const struct tables_entry *, int,
+		      const char *) = {tables_steady, tables_table2, tables_table3, tables_table4};
 	char head[160];
 	int n = entries(s, e);
 
@@ -586,8 +596,8 @@ static void runs_table(const struct sweep *s, FILE *f)
 
 static int write_page(const struct sweep *s, char *err, size_t errlen)
 {
-	static const int q_res[] = {Q_F1, Q_F2}, q_ts[] = {Q_TS}, q_os[] = {Q_OS},
-			 q_d[] = {Q_MAXD}, q_ss[] = {Q_SS};
+	static const int q_res[] = {Q_F1, Q_F2}, q_ts[] = {Q_TS}, q_os[] = {Q_OS}, q_d[] = {Q_MAXD},
+			 q_ss[] = {Q_SS};
 	static const char *const res_names[] = {"mode 1", "mode 2"};
 	char path[CFG_PATH_MAX + 32], plot_err[1024] = "", title[CFG_PATH_MAX + 64];
 	struct plot p;
@@ -602,7 +612,8 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 		paper = sweep_data(p.gp, s);
 		sweep_figure(&p, s, paper, "resonances", "resonance frequency (Hz)", q_res, 2,
 			     res_names);
-		sweep_figure(&p, s, paper, "settling", "settling time, 2 % band (s)", q_ts, 1, NULL);
+		sweep_figure(&p, s, paper, "settling", "settling time, 2 % band (s)", q_ts, 1,
+			     NULL);
 		sweep_figure(&p, s, paper, "overshoot", "overshoot (%)", q_os, 1, NULL);
 		sweep_figure(&p, s, paper, "deflection", "maximum gauge deflection (mm)", q_d, 1,
 			     NULL);
@@ -638,8 +649,9 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 	fputs("</dd>\n", f);
 	fprintf(f, "<dt>runs</dt><dd>%d (%d with metrics), %d at a time, %.2f s wall</dd>\n",
 		s->n_runs, n_ok(s), s->jobs, s->wall_s);
-	fputs("<dt>backend</dt><dd>sim, virtual clock (a sweep never drives hardware)</dd>\n</dl>\n",
-	      f);
+	fputs(
+	    "<dt>backend</dt><dd>sim, virtual clock (a sweep never drives hardware)</dd>\n</dl>\n",
+	    f);
 	fputs("<h2>Tables</h2>\n", f);
 	write_tables(s, f, NULL);
 	fputs("<h2>Figures</h2>\n", f);
@@ -648,9 +660,10 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 		page_text(f, plot_err);
 		fputs("</p>\n", f);
 	} else {
-		page_figure(f, p.path[0], "resonance frequencies",
-			    "Resonance frequencies of the gauge deflections against the swept value "
-			    "(the paper's Table 3).");
+		page_figure(
+		    f, p.path[0], "resonance frequencies",
+		    "Resonance frequencies of the gauge deflections against the swept value "
+		    "(the paper's Table 3).");
 		page_figure(f, p.path[1], "settling time",
 			    "Settling time of the hub angles, 2 % band (the paper's Table 2).");
 		page_figure(f, p.path[2], "overshoot",
@@ -716,7 +729,8 @@ static int write_sweep_json(const struct sweep *s)
 	int ret;
 
 	json_object_set_new(o, "file", json_string(s->file));
-	json_object_set_new(o, "payload_inertia_kgm2_per_kg", json_real(SWEEP_PAYLOAD_INERTIA_PER_KG));
+	json_object_set_new(o, "payload_inertia_kgm2_per_kg",
+			    json_real(SWEEP_PAYLOAD_INERTIA_PER_KG));
 	json_object_set_new(o, "jobs", json_integer(s->jobs));
 	json_object_set_new(o, "wall_s", json_real(s->wall_s));
 	for (int i = 0; i < s->n_runs; i++) {
@@ -773,12 +787,13 @@ static int plan(struct sweep *s)
 				snprintf(r->label, sizeof(r->label), "%s",
 					 s->has_pay ? s->pay.val[i] : s->par.val[k]);
 			snprintf(tag, sizeof(tag), "%s%s%s", s->has_pay ? s->pay.val[i] : "",
-				 s->has_pay && s->has_par ? "-" : "", s->has_par ? s->par.val[k] : "");
+				 s->has_pay && s->has_par ? "-" : "",
+				 s->has_par ? s->par.val[k] : "");
 			for (char *c = tag; *c; c++)
 				if (*c == '/' || *c == ' ' || *c == ',')
 					*c = '_';
-			if (snprintf(r->dir, sizeof(r->dir), "%s/%02d-%s", s->out, s->n_runs, tag) >=
-			    (int)sizeof(r->dir)) {
+			if (snprintf(r->dir, sizeof(r->dir), "%s/%02d-%s", s->out, s->n_runs,
+				     tag) >= (int)sizeof(r->dir)) {
 				fprintf(stderr, "flexrig: sweep: directory name too long\n");
 				return EXIT_USAGE;
 			}
@@ -791,15 +806,15 @@ static int plan(struct sweep *s)
 int cmd_sweep(int argc, char **argv)
 {
 	static const struct option opts[] = {
-		{"payload", required_argument, NULL, 'p'},
-		{"param", required_argument, NULL, 'P'},
-		{"out", required_argument, NULL, 'o'},
-		{"jobs", required_argument, NULL, 'j'},
-		{"set", required_argument, NULL, 's'},
-		{"figures", no_argument, NULL, 'f'},
-		{"quiet", no_argument, NULL, 'q'},
-		{"help", no_argument, NULL, 'h'},
-		{0, 0, 0, 0},
+	    {"payload", required_argument, NULL, 'p'},
+	    {"param", required_argument, NULL, 'P'},
+	    {"out", required_argument, NULL, 'o'},
+	    {"jobs", required_argument, NULL, 'j'},
+	    {"set", required_argument, NULL, 's'},
+	    {"figures", no_argument, NULL, 'f'},
+	    {"quiet", no_argument, NULL, 'q'},
+	    {"help", no_argument, NULL, 'h'},
+	    {0, 0, 0, 0},
 	};
 	static struct sweep sw;
 	struct sweep *s = &sw;
@@ -816,8 +831,10 @@ int cmd_sweep(int argc, char **argv)
 				return EXIT_USAGE;
 			for (int i = 0; i < s->pay.n; i++) {
 				if (!isfinite(s->pay.num[i]) || s->pay.num[i] < 0) {
-					fprintf(stderr, "flexrig: sweep: payload '%s' is not a mass in kg\n",
-						s->pay.val[i]);
+					fprintf(
+					    stderr,
+					    "flexrig: sweep: payload '%s' is not a mass in kg\n",
+					    s->pay.val[i]);
 					return EXIT_USAGE;
 				}
 			}
@@ -827,7 +844,8 @@ int cmd_sweep(int argc, char **argv)
 			char *eq = strchr(optarg, '=');
 
 			if (s->has_par || !eq || eq == optarg) {
-				fprintf(stderr, "flexrig: sweep: one --param KEY=V1,V2,... at most\n");
+				fprintf(stderr,
+					"flexrig: sweep: one --param KEY=V1,V2,... at most\n");
 				return EXIT_USAGE;
 			}
 			*eq = '\0';
@@ -922,7 +940,8 @@ int cmd_sweep(int argc, char **argv)
 		r->rep = malloc(sizeof(*r->rep));
 		if (!r->rep || report_load(r->rep, r->dir, err, sizeof(err)) ||
 		    report_write_metrics(r->rep, err, sizeof(err))) {
-			fprintf(stderr, "flexrig: sweep %s: %s\n", r->label, r->rep ? err : "no memory");
+			fprintf(stderr, "flexrig: sweep %s: %s\n", r->label,
+				r->rep ? err : "no memory");
 			if (r->rep)
 				report_free(r->rep);
 			free(r->rep);
@@ -931,7 +950,8 @@ int cmd_sweep(int argc, char **argv)
 		}
 	}
 	if (write_sweep_json(s) || write_tables_md(s)) {
-		fprintf(stderr, "flexrig: sweep: cannot write %s/sweep.json or tables.md\n", s->out);
+		fprintf(stderr, "flexrig: sweep: cannot write %s/sweep.json or tables.md\n",
+			s->out);
 		code = 1;
 	}
 	if (write_page(s, err, sizeof(err))) {

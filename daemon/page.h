@@ -34,7 +34,7 @@ int table_row(struct table *t);
 
 /* table_set - cell (@r, @c) from a printf format; out-of-range cells are ignored. */
 void table_set(struct table *t, int r, int c, const char *fmt, ...)
-	__attribute__((format(printf, 4, 5)));
+    __attribute__((format(printf, 4, 5)));
 
 /* table_html / table_md - render @t.  Context: init. */
 void table_html(const struct table *t, FILE *f);

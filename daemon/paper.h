@@ -13,10 +13,10 @@
 /* One payload case; [link][0] = simulation, [link][1] = experiment. */
 struct paper_case {
 	double payload_kg;
-	double steady_state_rad[2][2]; /* §4.1 and §4.2 (the text gives one value for both) */
-	double settling_time_s[2][2];  /* Table 2 */
-	double overshoot_pct[2][2];    /* Table 2 */
-	double mode_hz[2][2][2];       /* Table 3: [link][mode][sim, exp] */
+	double steady_state_rad[2][2];	/* §4.1 and §4.2 (the text gives one value for both) */
+	double settling_time_s[2][2];	/* Table 2 */
+	double overshoot_pct[2][2];	/* Table 2 */
+	double mode_hz[2][2][2];	/* Table 3: [link][mode][sim, exp] */
 	double max_deflection_mm[2][2]; /* Table 4 */
 };
 

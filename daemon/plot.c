@@ -140,8 +140,8 @@ int plot_run(struct plot *p, char *err, size_t errlen)
 	posix_spawn_file_actions_init(&fa);
 	posix_spawn_file_actions_adddup2(&fa, fds[0], STDIN_FILENO);
 	posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
-	posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, errpath,
-					 O_WRONLY | O_CREAT | O_TRUNC, 0600);
+	posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, errpath, O_WRONLY | O_CREAT | O_TRUNC,
+					 0600);
 	ret = -posix_spawnp(&pid, "gnuplot", &fa, NULL, argv, environ);
 	posix_spawn_file_actions_destroy(&fa);
 	close(fds[0]);
@@ -161,7 +161,8 @@ int plot_run(struct plot *p, char *err, size_t errlen)
 	read_messages(errpath, msgs, sizeof(msgs));
 	if (ret || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
 		set_err(err, errlen, "gnuplot failed (%s): %s",
-			WIFEXITED(status) ? "exit status" : "killed", msgs[0] ? msgs : "no message");
+			WIFEXITED(status) ? "exit status" : "killed",
+			msgs[0] ? msgs : "no message");
 		return -EIO;
 	}
 	for (int i = 0; i < p->n; i++) {

@@ -14,18 +14,18 @@
 #define PLOT_MAX 32
 
 struct plot {
-	char dir[256];  /* the temporary directory, removed by plot_end */
-	FILE *gp;       /* the script being written (a memory stream) */
+	char dir[256]; /* the temporary directory, removed by plot_end */
+	FILE *gp;      /* the script being written (a memory stream) */
 	char *script;
 	size_t script_len;
-	int n;                       /* figures started */
-	char path[PLOT_MAX][320];    /* figure i's SVG file */
-	char name[PLOT_MAX][64];     /* and its name */
+	int n;			  /* figures started */
+	char path[PLOT_MAX][320]; /* figure i's SVG file */
+	char name[PLOT_MAX][64];  /* and its name */
 };
 
 /* Colours and styles shared by every figure: rig, model, paper sim, paper exp. */
-#define PLOT_RIG_COLOR "#1f77b4"
-#define PLOT_MODEL_COLOR "#d62728"
+#define PLOT_RIG_COLOR	     "#1f77b4"
+#define PLOT_MODEL_COLOR     "#d62728"
 #define PLOT_PAPER_SIM_COLOR "#2ca02c"
 #define PLOT_PAPER_EXP_COLOR "#000000"
 

@@ -106,15 +106,17 @@ static json_t *paper_side_json(const struct report_run *r, int side, int which)
 
 		json_object_set_new(o, "steady_state_rad",
 				    cmp_json(lk->step.steady_state, p->steady_state_rad[j][which]));
-		json_object_set_new(o, "settling_time_s",
-				    cmp_json(lk->step.settling_time_s, p->settling_time_s[j][which]));
+		json_object_set_new(
+		    o, "settling_time_s",
+		    cmp_json(lk->step.settling_time_s, p->settling_time_s[j][which]));
 		json_object_set_new(o, "overshoot_pct",
 				    cmp_json(lk->step.overshoot_pct, p->overshoot_pct[j][which]));
-		json_object_set_new(o, "max_deflection_mm",
-				    cmp_json(lk->max_deflection_mm, p->max_deflection_mm[j][which]));
+		json_object_set_new(
+		    o, "max_deflection_mm",
+		    cmp_json(lk->max_deflection_mm, p->max_deflection_mm[j][which]));
 		for (int k = 0; k < 2; k++)
-			json_array_append_new(res,
-					      cmp_json(lk->resonance_hz[k], p->mode_hz[j][k][which]));
+			json_array_append_new(
+			    res, cmp_json(lk->resonance_hz[k], p->mode_hz[j][k][which]));
 		json_object_set_new(o, "resonance_hz", res);
 		json_array_append_new(links, o);
 	}
@@ -136,12 +138,14 @@ json_t *report_json(const struct report_run *r)
 	json_object_set_new(run, "start_time", json_string(r->csv.start_time));
 	json_object_set_new(run, "rows", json_integer((json_int_t)r->m.rows));
 	json_object_set_new(run, "dt_s", jnum(r->m.dt_s));
-	json_object_set_new(run, "config", r->cfg_ok ? json_string("config.yaml")
-						     : json_string(r->cfg_err));
+	json_object_set_new(run, "config",
+			    r->cfg_ok ? json_string("config.yaml") : json_string(r->cfg_err));
 	if (r->cfg_ok) {
-		json_object_set_new(run, "backend", json_string(cfg_backend_name(r->cfg.backend.type)));
+		json_object_set_new(run, "backend",
+				    json_string(cfg_backend_name(r->cfg.backend.type)));
 		json_object_set_new(run, "payload_kg", jnum(r->cfg.rig.payload_mass_kg));
-		json_object_set_new(run, "payload_inertia_kgm2", jnum(r->cfg.rig.payload_inertia_kgm2));
+		json_object_set_new(run, "payload_inertia_kgm2",
+				    jnum(r->cfg.rig.payload_inertia_kgm2));
 	}
 	json_object_set_new(o, "run", run);
 	if (r->paper) {
@@ -222,9 +226,9 @@ static void gp_num(FILE *gp, double v)
 static void data_run(FILE *gp, const struct runcsv *c)
 {
 	static const char *const names[] = {
-		"t_s",		  "cmd1_V",	    "cmd2_V",	       "theta1_rad",
-		"theta2_rad",	  "model_theta1_rad", "model_theta2_rad", "defl1_m",
-		"defl2_m",	  "model_defl1_m",  "model_defl2_m",
+	    "t_s",	  "cmd1_V",	      "cmd2_V",		  "theta1_rad",
+	    "theta2_rad", "model_theta1_rad", "model_theta2_rad", "defl1_m",
+	    "defl2_m",	  "model_defl1_m",    "model_defl2_m",
 	};
 	int k[11];
 
@@ -306,16 +310,17 @@ static void figures(struct plot *p, const struct report_run *r, int idx[FIG_N])
 		tmax);
 
 	idx[FIG_ANGLES] = plot_figure(p, "angles", 1000, 400);
-	fprintf(gp, "set multiplot layout 1,2\nset xlabel 'time (s)'\nset ylabel 'hub angle (rad)'\n"
-		    "set xrange [0:%g]\n",
+	fprintf(gp,
+		"set multiplot layout 1,2\nset xlabel 'time (s)'\nset ylabel 'hub angle (rad)'\n"
+		"set xrange [0:%g]\n",
 		tmax);
 	for (int j = 0; j < 2; j++) {
 		double ss = m->link[RM_RIG][j].step.steady_state;
 
 		/* the move is over by mid-record: the right half is empty between 0 and ss */
 		fprintf(gp, "set title '(%c) link %d'\nset key right center\n", 'a' + j, j + 1);
-		fprintf(gp, "plot $run u 1:%d w l lt 1 t '%s', $run u 1:%d w l lt 2 t 'model'", 4 + j,
-			rig, 6 + j);
+		fprintf(gp, "plot $run u 1:%d w l lt 1 t '%s', $run u 1:%d w l lt 2 t 'model'",
+			4 + j, rig, 6 + j);
 		if (isfinite(ss) && fabs(ss) > 1e-9)
 			fprintf(gp, ", %.9g w l lt 7 t '±2 %% band (rig)', %.9g w l lt 7 notitle",
 				ss * (1 + METRICS_SETTLING_BAND), ss * (1 - METRICS_SETTLING_BAND));
@@ -324,8 +329,9 @@ static void figures(struct plot *p, const struct report_run *r, int idx[FIG_N])
 	fputs("unset multiplot\n", gp);
 
 	idx[FIG_DEFL] = plot_figure(p, "deflections", 1000, 400);
-	fprintf(gp, "set multiplot layout 1,2\nset xlabel 'time (s)'\n"
-		    "set ylabel 'deflection at the gauge (mm)'\nset xrange [0:%g]\nset key top right\n",
+	fprintf(gp,
+		"set multiplot layout 1,2\nset xlabel 'time (s)'\n"
+		"set ylabel 'deflection at the gauge (mm)'\nset xrange [0:%g]\nset key top right\n",
 		tmax);
 	for (int j = 0; j < 2; j++)
 		fprintf(gp,
@@ -335,9 +341,10 @@ static void figures(struct plot *p, const struct report_run *r, int idx[FIG_N])
 	fputs("unset multiplot\n", gp);
 
 	idx[FIG_SPECTRA] = plot_figure(p, "spectra", 1000, 400);
-	fprintf(gp, "set multiplot layout 1,2\nset xlabel 'frequency (Hz)'\n"
-		    "set ylabel 'amplitude (mm)'\nset logscale y\nset format y '10^{%%L}'\n"
-		    "set xrange [0:%g]\nset key top right\n",
+	fprintf(gp,
+		"set multiplot layout 1,2\nset xlabel 'frequency (Hz)'\n"
+		"set ylabel 'amplitude (mm)'\nset logscale y\nset format y '10^{%%L}'\n"
+		"set xrange [0:%g]\nset key top right\n",
 		0.5 / m->dt_s);
 	for (int j = 0; j < 2; j++) {
 		double top = spec_top_mm(m, j);
@@ -345,30 +352,34 @@ static void figures(struct plot *p, const struct report_run *r, int idx[FIG_N])
 		fprintf(gp, "set title '(%c) link %d'\n", 'a' + j, j + 1);
 		if (top > 0)
 			fprintf(gp, "set yrange [%g:%g]\n", top * 1e-4, top * 3);
-		fprintf(gp, "plot $sr%d u 1:2 w l lt 1 t '%s', $sm%d u 1:2 w l lt 2 t 'model'", j + 1,
-			rig, j + 1);
+		fprintf(gp, "plot $sr%d u 1:2 w l lt 1 t '%s', $sm%d u 1:2 w l lt 2 t 'model'",
+			j + 1, rig, j + 1);
 		if (m->link[RM_RIG][j].n_res)
-			fprintf(gp, ", $pr%d u 1:2 w p lt 1 pt 7 ps 1.2 notitle, "
-				    "$pr%d u 1:2:3 w labels left offset 1,0.7 tc rgb '" PLOT_RIG_COLOR
-				    "' notitle",
+			fprintf(gp,
+				", $pr%d u 1:2 w p lt 1 pt 7 ps 1.2 notitle, "
+				"$pr%d u 1:2:3 w labels left offset 1,0.7 tc rgb '" PLOT_RIG_COLOR
+				"' notitle",
 				j + 1, j + 1);
 		if (m->link[RM_MODEL][j].n_res)
-			fprintf(gp, ", $pm%d u 1:2 w p lt 2 pt 9 ps 1.3 notitle, "
-				    "$pm%d u 1:2:3 w labels left offset 1,-0.7 tc rgb '" PLOT_MODEL_COLOR
-				    "' notitle",
-				j + 1, j + 1);
+			fprintf(
+			    gp,
+			    ", $pm%d u 1:2 w p lt 2 pt 9 ps 1.3 notitle, "
+			    "$pm%d u 1:2:3 w labels left offset 1,-0.7 tc rgb '" PLOT_MODEL_COLOR
+			    "' notitle",
+			    j + 1, j + 1);
 		fputc('\n', gp);
 	}
 	fputs("unset multiplot\n", gp);
 
 	idx[FIG_ERROR] = plot_figure(p, "error", 1000, 400);
-	fprintf(gp, "set multiplot layout 1,2\nset xlabel 'time (s)'\nset xrange [0:%g]\n"
-		    "set key top right\n"
-		    "set title '(a) hub angles'\nset ylabel 'model - rig (mrad)'\n"
-		    "plot $run u 1:12 w l lt 1 t 'link 1', $run u 1:13 w l lt 6 t 'link 2'\n"
-		    "set title '(b) gauge deflections'\nset ylabel 'model - rig (mm)'\n"
-		    "plot $run u 1:14 w l lt 1 t 'link 1', $run u 1:15 w l lt 6 t 'link 2'\n"
-		    "unset multiplot\n",
+	fprintf(gp,
+		"set multiplot layout 1,2\nset xlabel 'time (s)'\nset xrange [0:%g]\n"
+		"set key top right\n"
+		"set title '(a) hub angles'\nset ylabel 'model - rig (mrad)'\n"
+		"plot $run u 1:12 w l lt 1 t 'link 1', $run u 1:13 w l lt 6 t 'link 2'\n"
+		"set title '(b) gauge deflections'\nset ylabel 'model - rig (mm)'\n"
+		"plot $run u 1:14 w l lt 1 t 'link 1', $run u 1:15 w l lt 6 t 'link 2'\n"
+		"unset multiplot\n",
 		tmax);
 }
 
@@ -376,7 +387,8 @@ static void figures(struct plot *p, const struct report_run *r, int idx[FIG_N])
 /* The page                                                               */
 /* ---------------------------------------------------------------------- */
 
-static void fact(FILE *f, const char *k, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static void fact(FILE *f, const char *k, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
 
 static void fact(FILE *f, const char *k, const char *fmt, ...)
 {
@@ -429,8 +441,8 @@ static void facts(FILE *f, const struct report_run *r)
 		     c->loop.clock == CFG_CLOCK_REAL ? "real" : "virtual");
 		fact(f, "payload", "%g kg, %g kg m^2", c->rig.payload_mass_kg,
 		     c->rig.payload_inertia_kgm2);
-		fact(f, "flexural rigidity EI", "%g, %g N m^2", c->rig.links[0].flexural_rigidity_Nm2,
-		     c->rig.links[1].flexural_rigidity_Nm2);
+		fact(f, "flexural rigidity EI", "%g, %g N m^2",
+		     c->rig.links[0].flexural_rigidity_Nm2, c->rig.links[1].flexural_rigidity_Nm2);
 		fact(f, "drive gain", "%g, %g N m/V (viscous %g, %g N m s/rad)",
 		     c->rig.drive[0].gain_Nm_per_V, c->rig.drive[1].gain_Nm_per_V,
 		     c->rig.drive[0].viscous_Nms_per_rad, c->rig.drive[1].viscous_Nms_per_rad);
@@ -457,32 +469,34 @@ static void spectrum_method(FILE *f, const struct runmetrics *m)
 		s = &m->link[RM_MODEL][0].spec;
 	fputs("<h2>Spectrum: how the resonances are read</h2>\n<p class=\"note\">", f);
 	if (m->free_decay)
-		page_printf(f,
-			    "Signal: the gauge deflection over the free decay, from t = %.2f s "
-			    "(the last change of either command) to the end: %zu samples at %g ms. "
-			    "A bang-bang move's own harmonics would dominate a whole-record spectrum; "
-			    "after the input stops the gauges ring at the system's resonances only. "
-			    "Window: rectangular (the decay ends inside the record, so it needs none). ",
-			    m->seg_t0_s, m->seg_n, m->dt_s * 1e3);
+		page_printf(
+		    f,
+		    "Signal: the gauge deflection over the free decay, from t = %.2f s "
+		    "(the last change of either command) to the end: %zu samples at %g ms. "
+		    "A bang-bang move's own harmonics would dominate a whole-record spectrum; "
+		    "after the input stops the gauges ring at the system's resonances only. "
+		    "Window: rectangular (the decay ends inside the record, so it needs none). ",
+		    m->seg_t0_s, m->seg_n, m->dt_s * 1e3);
 	else
 		page_printf(f,
 			    "Signal: the gauge deflection over the whole record (%zu samples at %g "
 			    "ms; the input never stays constant for %.1f s, so there is no free "
 			    "decay to take). Window: Hann. ",
 			    m->seg_n, m->dt_s * 1e3, RUNMETRICS_FREE_MIN_S);
-	page_printf(f,
-		    "Mean removed; zero-padded to %zu points (%d x the next power of two), a grid "
-		    "of %.4f Hz. The record's true resolution is 1 / (%zu x %g ms) = %.3f Hz: the "
-		    "padding interpolates, it does not resolve modes closer than that. "
-		    "Peaks: local maxima of the unpadded spectrum at or above %g Hz that reach "
-		    "%g %% of the largest and %g x the noise floor (the median amplitude), and stand "
-		    "%g x above the valley towards higher ground; each is placed on the padded grid "
-		    "by a parabola through the log amplitudes (Gaussian interpolation). The first "
-		    "two, by frequency, are reported. A damped mode's spectral peak lies slightly "
-		    "below its frequency (by 0.5 %% at a damping ratio of 0.1).",
-		    s->nfft, m->sopts.pad_factor, s->df_hz, m->seg_n, m->dt_s * 1e3, s->resolution_hz,
-		    m->sopts.fmin_hz, 100 * m->sopts.rel_threshold, m->sopts.min_snr,
-		    m->sopts.min_prominence);
+	page_printf(
+	    f,
+	    "Mean removed; zero-padded to %zu points (%d x the next power of two), a grid "
+	    "of %.4f Hz. The record's true resolution is 1 / (%zu x %g ms) = %.3f Hz: the "
+	    "padding interpolates, it does not resolve modes closer than that. "
+	    "Peaks: local maxima of the unpadded spectrum at or above %g Hz that reach "
+	    "%g %% of the largest and %g x the noise floor (the median amplitude), and stand "
+	    "%g x above the valley towards higher ground; each is placed on the padded grid "
+	    "by a parabola through the log amplitudes (Gaussian interpolation). The first "
+	    "two, by frequency, are reported. A damped mode's spectral peak lies slightly "
+	    "below its frequency (by 0.5 %% at a damping ratio of 0.1).",
+	    s->nfft, m->sopts.pad_factor, s->df_hz, m->seg_n, m->dt_s * 1e3, s->resolution_hz,
+	    m->sopts.fmin_hz, 100 * m->sopts.rel_threshold, m->sopts.min_snr,
+	    m->sopts.min_prominence);
 	fputs("</p>\n", f);
 }
 
@@ -629,7 +643,8 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 			    "Motor commands, as run (the paper's Fig. 4 is not in its text)");
 		caption(cap, sizeof(cap), figs, 0, "Hub angles, rig and model");
 		page_figure(f, p.path[idx[FIG_ANGLES]], "hub angles", cap);
-		caption(cap, sizeof(cap), figs, 1, "Deflections at the strain gauges, rig and model");
+		caption(cap, sizeof(cap), figs, 1,
+			"Deflections at the strain gauges, rig and model");
 		page_figure(f, p.path[idx[FIG_DEFL]], "gauge deflections", cap);
 		caption(cap, sizeof(cap), figs, 2,
 			"Amplitude spectra of the gauge deflections, resonances marked");

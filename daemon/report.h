@@ -11,14 +11,14 @@
 
 #include "config/cfg.h"
 #include "daemon/paper.h"
-#include "hal/runcsv.h"
 #include "daemon/runmetrics.h"
+#include "hal/runcsv.h"
 
 struct report_run {
 	char dir[CFG_PATH_MAX];
 	struct runcsv csv;
 	struct cfg cfg;
-	bool cfg_ok;                /* config.yaml loaded; else cfg_err says why */
+	bool cfg_ok; /* config.yaml loaded; else cfg_err says why */
 	char cfg_err[CFG_ERR_MAX];
 	struct runmetrics m;
 	const struct paper_case *paper; /* the paper case this run reproduces, or NULL */

@@ -14,10 +14,10 @@
 #include "daemon/runmetrics.h"
 
 static const char *const err_names[RM_ERRS] = {
-	"err_theta1_rad",
-	"err_theta2_rad",
-	"err_defl1_m",
-	"err_defl2_m",
+    "err_theta1_rad",
+    "err_theta2_rad",
+    "err_defl1_m",
+    "err_defl2_m",
 };
 
 const char *runmetrics_err_name(int k)
@@ -382,8 +382,9 @@ static json_t *method_json(struct jb *b, const struct runmetrics *m)
 	jset(b, o, "overshoot",
 	     json_string("largest excursion beyond the steady state, % of |steady state|"));
 	jset(b, sp, "signal", json_string("gauge deflection"));
-	jset(b, sp, "segment", json_string(m->free_decay ? "free decay after the last command change"
-							 : "whole record"));
+	jset(b, sp, "segment",
+	     json_string(m->free_decay ? "free decay after the last command change"
+				       : "whole record"));
 	jset(b, sp, "t0_s", jnum(m->seg_t0_s));
 	jset(b, sp, "samples", json_integer((json_int_t)m->seg_n));
 	jset(b, sp, "dt_s", jnum(m->dt_s));

@@ -19,28 +19,28 @@
 #include "model/metrics.h"
 #include "model/spectrum.h"
 
-#define RUNMETRICS_RES_MAX 2		 /* resonances reported per link */
-#define RUNMETRICS_FREE_MIN_S 1.0	 /* shortest free decay the spectrum is taken over */
-#define RUNMETRICS_ERR_WINDOW_S 0.5	 /* observer error RMS over time, per window */
-#define RUNMETRICS_WINDOWS_MAX 4096
+#define RUNMETRICS_RES_MAX	2   /* resonances reported per link */
+#define RUNMETRICS_FREE_MIN_S	1.0 /* shortest free decay the spectrum is taken over */
+#define RUNMETRICS_ERR_WINDOW_S 0.5 /* observer error RMS over time, per window */
+#define RUNMETRICS_WINDOWS_MAX	4096
 
 enum { RM_RIG, RM_MODEL, RM_SIDES };
 enum { RM_ERR_THETA1, RM_ERR_THETA2, RM_ERR_DEFL1, RM_ERR_DEFL2, RM_ERRS };
 
 struct runmetrics_link {
-	bool step_ok;               /* the hub-angle column was there */
-	struct step_metrics step;   /* rad, s, % */
-	double max_deflection_mm;   /* NAN without a deflection column */
-	int n_res;                  /* resonances found, 0..2 */
+	bool step_ok;		  /* the hub-angle column was there */
+	struct step_metrics step; /* rad, s, % */
+	double max_deflection_mm; /* NAN without a deflection column */
+	int n_res;		  /* resonances found, 0..2 */
 	double resonance_hz[RUNMETRICS_RES_MAX];
 	double resonance_amp_mm[RUNMETRICS_RES_MAX];
-	struct spectrum spec;       /* of the gauge deflection, in m; owned */
+	struct spectrum spec; /* of the gauge deflection, in m; owned */
 };
 
 struct runmetrics {
 	size_t rows;
-	double dt_s;                /* sample interval (median of t steps) */
-	double t_s[2];              /* first and last sample */
+	double dt_s;   /* sample interval (median of t steps) */
+	double t_s[2]; /* first and last sample */
 	/* the spectrum's segment: the free decay after the last command change,
 	 * or the whole record when that is shorter than RUNMETRICS_FREE_MIN_S */
 	bool free_decay;
@@ -53,8 +53,8 @@ struct runmetrics {
 	double err_rms[RM_ERRS], err_max[RM_ERRS];
 	int n_windows;
 	double window_s;
-	double *win_t_s;            /* window centres, n_windows */
-	double *win_rms[RM_ERRS];   /* RMS in each window */
+	double *win_t_s;	  /* window centres, n_windows */
+	double *win_rms[RM_ERRS]; /* RMS in each window */
 };
 
 /*

@@ -17,12 +17,9 @@ static const struct {
 	int fmt;  /* decimals of ours */
 	int pfmt; /* of the paper's, at its own precision */
 } qtys[] = {
-	[Q_STEADY] = {"steady state (rad)", 3, 2},
-	[Q_SETTLING] = {"settling time (s)", 3, 2},
-	[Q_OVERSHOOT] = {"overshoot (%)", 2, 2},
-	[Q_MODE1] = {"mode 1 (Hz)", 2, 1},
-	[Q_MODE2] = {"mode 2 (Hz)", 2, 1},
-	[Q_MAXDEFL] = {"max deflection (mm)", 2, 1},
+    [Q_STEADY] = {"steady state (rad)", 3, 2}, [Q_SETTLING] = {"settling time (s)", 3, 2},
+    [Q_OVERSHOOT] = {"overshoot (%)", 2, 2},   [Q_MODE1] = {"mode 1 (Hz)", 2, 1},
+    [Q_MODE2] = {"mode 2 (Hz)", 2, 1},	       [Q_MAXDEFL] = {"max deflection (mm)", 2, 1},
 };
 
 static double ours(const struct runmetrics *m, int side, int link, enum qty q)
@@ -129,8 +126,10 @@ static void compare(struct table *t, const char *title, const struct tables_entr
 				if (r < 0)
 					return;
 				if (value_head)
-					table_set(t, r, 0, "%s", j == 0 && k == 0 ? e[i].label : "");
-				table_set(t, r, c0, "%s", k == 0 ? (j == 0 ? "link 1" : "link 2") : "");
+					table_set(t, r, 0, "%s",
+						  j == 0 && k == 0 ? e[i].label : "");
+				table_set(t, r, c0, "%s",
+					  k == 0 ? (j == 0 ? "link 1" : "link 2") : "");
 				table_set(t, r, c0 + 1, "%s", qtys[q[k]].name);
 				/* a response that never settles has no settling time to compare */
 				if (q[k] == Q_SETTLING && unsettled(e[i].m, RM_MODEL, j))
@@ -155,7 +154,8 @@ static void compare(struct table *t, const char *title, const struct tables_entr
 					if (unsettled(e[i].m, RM_MODEL, j))
 						table_set(t, r, c0 + 2, "not settled");
 					if (unsettled(e[i].m, RM_RIG, j))
-						table_set(t, r, c0 + (has_paper ? 5 : 3), "not settled");
+						table_set(t, r, c0 + (has_paper ? 5 : 3),
+							  "not settled");
 				}
 			}
 		}
@@ -199,7 +199,8 @@ void tables_table4(struct table *t, const struct tables_entry *e, int n, const c
 
 void tables_characterisation(struct table *t, const struct runmetrics *m, const char *rig_label)
 {
-	static const enum qty q[] = {Q_STEADY, Q_SETTLING, Q_OVERSHOOT, Q_MAXDEFL, Q_MODE1, Q_MODE2};
+	static const enum qty q[] = {Q_STEADY,	Q_SETTLING, Q_OVERSHOOT,
+				     Q_MAXDEFL, Q_MODE1,    Q_MODE2};
 	char h[TABLE_CELL_MAX];
 
 	table_init(t, "Characterisation, rig and model side by side", 5);

@@ -16,12 +16,12 @@
 struct spectrum_opts spectrum_default_opts(void)
 {
 	return (struct spectrum_opts){
-		.window = SPECTRUM_RECT,
-		.pad_factor = 8,
-		.fmin_hz = 2.0,
-		.rel_threshold = 0.01,
-		.min_prominence = 2.0,
-		.min_snr = 5.0,
+	    .window = SPECTRUM_RECT,
+	    .pad_factor = 8,
+	    .fmin_hz = 2.0,
+	    .rel_threshold = 0.01,
+	    .min_prominence = 2.0,
+	    .min_snr = 5.0,
 	};
 }
 

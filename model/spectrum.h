@@ -14,25 +14,25 @@ enum spectrum_window { SPECTRUM_HANN, SPECTRUM_RECT };
 /* How a spectrum is taken and read; spectrum_default_opts() gives the report's. */
 struct spectrum_opts {
 	enum spectrum_window window;
-	int pad_factor;       /* nfft = (next power of two >= n) * pad_factor; >= 1 */
-	double fmin_hz;       /* peaks below this are not resonances (the commanded motion) */
+	int pad_factor;	      /* nfft = (next power of two >= n) * pad_factor; >= 1 */
+	double fmin_hz;	      /* peaks below this are not resonances (the commanded motion) */
 	double rel_threshold; /* a peak must reach this fraction of the largest one above fmin_hz */
 	double min_prominence; /* a peak must stand this many times above its key col: the
 				* higher of the two valley floors between it and higher
 				* ground (or the end of the spectrum) on either side */
-	double min_snr;       /* and this many times the noise floor: the median amplitude
-			       * from fmin_hz to the Nyquist frequency */
+	double min_snr;	       /* and this many times the noise floor: the median amplitude
+				* from fmin_hz to the Nyquist frequency */
 };
 
 /* A one-sided amplitude spectrum on the zero-padded grid. */
 struct spectrum {
-	size_t n;             /* samples used */
-	size_t nfft;          /* FFT length after zero-padding */
-	size_t nbins;         /* nfft / 2 + 1 */
-	double dt_s;          /* sample interval */
-	double df_hz;         /* grid spacing, 1 / (nfft dt) */
+	size_t n;	      /* samples used */
+	size_t nfft;	      /* FFT length after zero-padding */
+	size_t nbins;	      /* nfft / 2 + 1 */
+	double dt_s;	      /* sample interval */
+	double df_hz;	      /* grid spacing, 1 / (nfft dt) */
 	double resolution_hz; /* the record's true resolution, 1 / (n dt) */
-	double *amp;          /* nbins amplitudes, in the signal's unit (a sine of amplitude
+	double *amp;	      /* nbins amplitudes, in the signal's unit (a sine of amplitude
 			       * a shows a peak of a), window gain corrected */
 };
 

@@ -25,13 +25,13 @@
 
 /* One candidate: gains, and per joint the switch and stop times. */
 struct trial {
-	double k[2];       /* N m/V */
+	double k[2];	     /* N m/V */
 	double sw[2], st[2]; /* s */
 };
 
 struct outcome {
 	double ss[2], ts[2], os[2]; /* rad, s, % */
-	double rate[2];             /* mean hub rate over the last second, rad/s */
+	double rate[2];		    /* mean hub rate over the last second, rad/s */
 	double maxd_mm[2];
 	bool settled[2];
 };
@@ -103,8 +103,7 @@ static int simulate(const struct cfg *base, const struct trial *tr, struct outco
  * @tr's times; the Jacobian by forward differences (the coupling makes
  * each gain move both hubs).  Return: 0, or -1 if it does not converge.
  */
-static int solve_gains(const struct cfg *c, struct trial *tr, const double ss[2],
-		       struct outcome *o)
+static int solve_gains(const struct cfg *c, struct trial *tr, const double ss[2], struct outcome *o)
 {
 	for (int it = 0; it < 40; it++) {
 		double f[2], jac[2][2], det, d0, d1;
@@ -201,7 +200,8 @@ static void literal_modes(const struct cfg *c)
 				rig[v].links[j].mass_kg = rho_t1[j] * rig[v].links[j].length_m;
 		}
 	}
-	printf("| parameters | stiffness | link 1 clamped | link 2 clamped | coupled, hubs free |\n");
+	printf(
+	    "| parameters | stiffness | link 1 clamped | link 2 clamped | coupled, hubs free |\n");
 	printf("|---|---|--:|--:|--:|\n");
 	modes_row("flexrig: EI = E w t^3 / 12, rho = m / l", c, &rig[0], CFG_STIFFNESS_CONSISTENT);
 	modes_row("flexrig: EI = E w t^3 / 12, rho = m / l", c, &rig[0], CFG_STIFFNESS_PAPER);
@@ -272,10 +272,11 @@ int main(int argc, char **argv)
 	if (fabs(c.profile[0].switch_s - T) > 1e-9 || fabs(c.profile[1].switch_s - T) > 1e-9 ||
 	    fabs(c.rig.drive[0].gain_Nm_per_V - tr.k[0]) > 5e-4 ||
 	    fabs(c.rig.drive[1].gain_Nm_per_V - tr.k[1]) > 5e-4) {
-		printf("**%s is not at this calibration** (it has switch %.2f / %.2f s, gains %.4g / "
-		       "%.4g N m/V).\n\n",
-		       file, c.profile[0].switch_s, c.profile[1].switch_s,
-		       c.rig.drive[0].gain_Nm_per_V, c.rig.drive[1].gain_Nm_per_V);
+		printf(
+		    "**%s is not at this calibration** (it has switch %.2f / %.2f s, gains %.4g / "
+		    "%.4g N m/V).\n\n",
+		    file, c.profile[0].switch_s, c.profile[1].switch_s,
+		    c.rig.drive[0].gain_Nm_per_V, c.rig.drive[1].gain_Nm_per_V);
 		ret = 2;
 	} else {
 		printf("%s is at this calibration (gains to 3 decimals).\n\n", file);

@@ -37,7 +37,7 @@ static double one_sweep(void)
 {
 	char dir[] = "/tmp/flexrig-bench-sweep-XXXXXX", out[64], cmd[96];
 	char *argv[] = {"./flexrig", "sweep", "config/paper.yaml", "--payload", "0,0.05,0.1",
-			"--out", out, "--quiet", NULL};
+			"--out",     out,     "--quiet",	   NULL};
 	double t0, t;
 	int status;
 	pid_t pid;
@@ -66,13 +66,15 @@ int main(void)
 	for (int i = 0; i < SWEEPS; i++) {
 		t[i] = one_sweep();
 		if (t[i] < 0) {
-			fprintf(stderr, "bench: flexrig sweep failed (run it by hand to see why)\n");
+			fprintf(stderr,
+				"bench: flexrig sweep failed (run it by hand to see why)\n");
 			return 1;
 		}
 	}
 	qsort(t, SWEEPS, sizeof(t[0]), cmpd);
-	printf("bench sweep, 3 payloads of the paper run   median %.2f s wall  (min %.2f, max %.2f; "
-	       "%d sweeps, %ld CPUs; budget 2 s)\n",
-	       t[SWEEPS / 2], t[0], t[SWEEPS - 1], SWEEPS, cpus);
+	printf(
+	    "bench sweep, 3 payloads of the paper run   median %.2f s wall  (min %.2f, max %.2f; "
+	    "%d sweeps, %ld CPUs; budget 2 s)\n",
+	    t[SWEEPS / 2], t[0], t[SWEEPS - 1], SWEEPS, cpus);
 	return 0;
 }

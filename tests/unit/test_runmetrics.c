@@ -11,8 +11,8 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "hal/runcsv.h"
 #include "daemon/runmetrics.h"
+#include "hal/runcsv.h"
 #include "test.h"
 
 #define ROWS 500
@@ -44,19 +44,22 @@ static void write_csv(const char *path, bool with_cmd)
 	FILE *f = fopen(path, "w");
 
 	fprintf(f, "# name: synthetic\n");
-	fprintf(f, "t_s,%stheta1_rad,theta2_rad,defl1_m,defl2_m,model_theta1_rad,model_theta2_rad,"
-		   "model_defl1_m,model_defl2_m,err_theta1_rad,err_theta2_rad,err_defl1_m,"
-		   "err_defl2_m\n",
+	fprintf(f,
+		"t_s,%stheta1_rad,theta2_rad,defl1_m,defl2_m,model_theta1_rad,model_theta2_rad,"
+		"model_defl1_m,model_defl2_m,err_theta1_rad,err_theta2_rad,err_defl1_m,"
+		"err_defl2_m\n",
 		with_cmd ? "cmd1_V,cmd2_V," : "");
 	for (int i = 0; i < ROWS; i++) {
 		double t = i * DT, th = theta_of(t), d = defl_of(t);
 
 		fprintf(f, "%.9f,", t);
 		if (with_cmd)
-			fprintf(f, "%g,%g,", t < T_STOP - 1e-9 ? (t < T_STOP / 2 ? -0.15 : 0.15) : 0.0,
+			fprintf(f, "%g,%g,",
+				t < T_STOP - 1e-9 ? (t < T_STOP / 2 ? -0.15 : 0.15) : 0.0,
 				t < T_STOP - 1e-9 ? -0.03 : 0.0);
 		/* the model: the same, scaled; the error: a constant per window */
-		fprintf(f, "%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n",
+		fprintf(f,
+			"%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n",
 			th, -th, d, d, 0.9 * th, -0.9 * th, 0.5 * d, 0.5 * d,
 			1e-3 * (1 + floor(t / 0.5)), 0.0, 1e-5, -2e-5);
 	}
@@ -177,13 +180,13 @@ TEST(runmetrics_without_commands_uses_the_whole_record)
 		CHECK(j != NULL);
 		if (j) {
 			json_t *hz = json_object_get(
-				json_array_get(json_object_get(json_object_get(j, "rig"), "links"), 0),
-				"resonance_hz");
+			    json_array_get(json_object_get(json_object_get(j, "rig"), "links"), 0),
+			    "resonance_hz");
 
 			CHECK(json_array_size(hz) == 2);
 			CHECK(!strcmp(json_string_value(json_object_get(
-					      json_object_get(json_object_get(j, "method"), "spectrum"),
-					      "window")),
+					  json_object_get(json_object_get(j, "method"), "spectrum"),
+					  "window")),
 				      "Hann"));
 			json_decref(j);
 		}

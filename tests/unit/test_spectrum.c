@@ -100,10 +100,10 @@ TEST(spectrum_two_damped_sines_recovered_within_one_bin)
 		double f1, z1, a1, f2, z2, a2;
 		bool fine; /* light and well separated */
 	} cases[] = {
-		{11.37, 0.02, 1.0, 33.81, 0.02, 0.3, true},
-		{7.83, 0.01, 2e-3, 27.13, 0.015, 1e-3, true}, /* the paper's 0.1 kg simulation, in m */
-		{8.05, 0.05, 1.0, 16.24, 0.05, 0.9, false},    /* near flexrig's 0.1 kg model */
-		{13.70, 0.02, 1.0, 15.60, 0.02, 0.8, false},  /* 1.9 Hz apart */
+	    {11.37, 0.02, 1.0, 33.81, 0.02, 0.3, true},
+	    {7.83, 0.01, 2e-3, 27.13, 0.015, 1e-3, true}, /* the paper's 0.1 kg simulation, in m */
+	    {8.05, 0.05, 1.0, 16.24, 0.05, 0.9, false},	  /* near flexrig's 0.1 kg model */
+	    {13.70, 0.02, 1.0, 15.60, 0.02, 0.8, false},  /* 1.9 Hz apart */
 	};
 
 	for (size_t c = 0; c < sizeof(cases) / sizeof(cases[0]); c++) {
