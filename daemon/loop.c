@@ -512,9 +512,11 @@ int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *
 	st->period_ns = l->period_ns;
 	st->latency_p50_ns = hist_quantile(&e->lat, 0.5);
 	st->latency_p99_ns = hist_quantile(&e->lat, 0.99);
+	st->latency_p999_ns = hist_quantile(&e->lat, 0.999);
 	st->latency_max_ns = e->lat.max_ns;
 	st->compute_p50_ns = hist_quantile(&e->comp, 0.5);
 	st->compute_p99_ns = hist_quantile(&e->comp, 0.99);
+	st->compute_p999_ns = hist_quantile(&e->comp, 0.999);
 	st->compute_max_ns = e->comp.max_ns;
 	st->wall_s = (double)(e->wall_end_ns - e->wall_start_ns) * 1e-9;
 	st->clock = l->virtual_clock ? "virtual" : "real";

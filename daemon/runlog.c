@@ -557,26 +557,28 @@ static json_t *observer_json(struct jb *b, const struct runcsv *csv)
 	return o;
 }
 
-static json_t *pct_json(struct jb *b, int64_t p50, int64_t p99, int64_t max)
+static json_t *pct_json(struct jb *b, int64_t p50, int64_t p99, int64_t p999, int64_t max)
 {
 	json_t *o = json_object();
 
 	jset(b, o, "p50", jint(p50));
 	jset(b, o, "p99", jint(p99));
+	jset(b, o, "p999", jint(p999)); /* p99.9 */
 	jset(b, o, "max", jint(max));
 	return o;
 }
 
-/* p50/p99/max of a run.csv column, for a summary without run_stats. */
+/* p50/p99/p99.9/max of a run.csv column, for a summary without run_stats. */
 static json_t *pct_from_csv(struct jb *b, const struct runcsv *csv, const char *name)
 {
 	double *y = column(csv, name);
 	json_t *o;
 
 	if (!y)
-		return pct_json(b, 0, 0, 0);
+		return pct_json(b, 0, 0, 0, 0);
 	o = pct_json(b, llround(metrics_percentile(y, csv->rows, 50)),
 		     llround(metrics_percentile(y, csv->rows, 99)),
+		     llround(metrics_percentile(y, csv->rows, 99.9)),
 		     llround(metrics_percentile(y, csv->rows, 100)));
 	free(y);
 	return o;
@@ -616,9 +618,11 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 	     jint(st ? st->period_ns : (int64_t)llround(c->loop.period_ms * 1e6)));
 	if (st) {
 		jset(b, loop, "latency_ns",
-		     pct_json(b, st->latency_p50_ns, st->latency_p99_ns, st->latency_max_ns));
+		     pct_json(b, st->latency_p50_ns, st->latency_p99_ns, st->latency_p999_ns,
+			      st->latency_max_ns));
 		jset(b, loop, "compute_ns",
-		     pct_json(b, st->compute_p50_ns, st->compute_p99_ns, st->compute_max_ns));
+		     pct_json(b, st->compute_p50_ns, st->compute_p99_ns, st->compute_p999_ns,
+			      st->compute_max_ns));
 	} else {
 		jset(b, loop, "latency_ns", pct_from_csv(b, csv, "latency_ns"));
 		jset(b, loop, "compute_ns", pct_from_csv(b, csv, "compute_ns"));

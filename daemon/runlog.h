@@ -27,7 +27,9 @@ struct run_stats {
 	uint64_t dropped_records;
 	int64_t period_ns;
 	int64_t latency_p50_ns, latency_p99_ns, latency_max_ns;
+	int64_t latency_p999_ns; /* p99.9: one tick in a thousand wakes later */
 	int64_t compute_p50_ns, compute_p99_ns, compute_max_ns;
+	int64_t compute_p999_ns;
 	double wall_s;      /* wall time of the run */
 	const char *clock;  /* "virtual" or "real" */
 	const char *end_reason; /* "completed", "stopped", "fault: ..." */

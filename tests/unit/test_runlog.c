@@ -193,6 +193,7 @@ TEST(runlog_writes_run_csv_and_summary)
 	    .period_ns = PERIOD_NS,
 	    .latency_p50_ns = 2500,
 	    .latency_p99_ns = 4950,
+	    .latency_p999_ns = 4995,
 	    .latency_max_ns = 4999,
 	    .compute_p50_ns = 1003,
 	    .compute_p99_ns = 1006,
@@ -371,6 +372,7 @@ TEST(runlog_writes_run_csv_and_summary)
 		CHECK(jnum_at(sum, "loop.period_ns") == PERIOD_NS);
 		CHECK(jnum_at(sum, "loop.latency_ns.p50") == 2500);
 		CHECK(jnum_at(sum, "loop.latency_ns.p99") == 4950);
+		CHECK(jnum_at(sum, "loop.latency_ns.p999") == 4995);
 		CHECK(jnum_at(sum, "loop.latency_ns.max") == 4999);
 		CHECK(jnum_at(sum, "loop.compute_ns.p50") == 1003);
 		CHECK(jnum_at(sum, "loop.compute_ns.max") == 1006);
@@ -409,6 +411,7 @@ TEST(runlog_summary_without_stats_uses_run_csv)
 		CHECK(jnum_at(sum, "ticks") == 1000);
 		CHECK(jnum_at(sum, "loop.latency_ns.p50") == 500);
 		CHECK(jnum_at(sum, "loop.latency_ns.p99") == 990);
+		CHECK(jnum_at(sum, "loop.latency_ns.p999") == 999);
 		CHECK(jnum_at(sum, "loop.latency_ns.max") == 1000);
 		CHECK(jnum_at(sum, "loop.period_ns") == PERIOD_NS);
 		json_decref(sum);
