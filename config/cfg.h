@@ -218,6 +218,23 @@ struct cfg_output {
 	char dir[CFG_PATH_MAX]; /* run directory parent; "" = runs/ */
 };
 
+/*
+ * The safety supervisor's limits (daemon/loop.c, docs/safety.md).  A
+ * violation trips the rig: outputs to 0 V in the same tick, motion
+ * refused until reset.  It guards the rig, not a recording: the replay
+ * backend is not supervised.
+ */
+struct cfg_safety {
+	double theta_limit_rad[CFG_JOINTS];      /* |hub angle| at most */
+	double rate_limit_rad_per_s[CFG_JOINTS]; /* |hub rate| at most */
+	double deflection_limit_m[CFG_JOINTS];   /* |gauge deflection| at most */
+	double dac_limit_V[CFG_JOINTS];          /* |commanded volts| at most */
+	double encoder_jump_rad;                 /* one tick's step larger than this is implausible */
+	int max_consecutive_overruns;            /* more in a row trips; 0 = never */
+	double stale_s;                          /* a sensor frozen this long trips; 0 = never */
+	double stale_min_V;                      /* encoders count as frozen only under at least this command */
+};
+
 /* flexrigd in service mode. */
 struct cfg_daemon {
 	char socket_path[108]; /* sun_path's size */
@@ -234,6 +251,7 @@ struct cfg {
 	struct cfg_profile profile[CFG_JOINTS];
 	struct cfg_output output;
 	struct cfg_daemon daemon;
+	struct cfg_safety safety;
 };
 
 /* One override from the command line: dotted key = YAML scalar. */

@@ -64,6 +64,9 @@ int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen)
 	ret = hal_open(&l->hal, c, err, errlen);
 	if (ret)
 		goto err_telem;
+	/* a recording cannot be harmed: only a rig is supervised */
+	l->sv.enabled = c->backend.type != CFG_BACKEND_REPLAY;
+	l->sv.stale_ticks = (int)ceil(c->safety.stale_s * 1e9 / (double)l->period_ns);
 	return 0;
 
 err_telem:
@@ -127,20 +130,131 @@ static void end_exp(struct loop *l, int end)
 	atomic_store_explicit(&l->finished, e, memory_order_release);
 }
 
-/* Context: RT.  Outputs to 0 V and the tripped state. */
-static void trip(struct loop *l, const char *where, int code, uint32_t flags)
+static const char *fault_text(uint32_t f)
 {
+	if (f & HAL_FAULT_ENCODER)
+		return "implausible encoder reading";
+	if (f & HAL_FAULT_ADC_SAT)
+		return "bridge ADC saturated";
+	if (f & HAL_FAULT_STALE)
+		return "sensor stale";
+	if (f & HAL_FAULT_TIMEOUT)
+		return "read timed out";
+	if (f & HAL_FAULT_DAC)
+		return "DAC write failed";
+	if (f & HAL_FAULT_IO)
+		return "device error";
+	return NULL;
+}
+
+static void publish_names(struct loop *l, const char *name, const char *dir, const char *reason);
+
+/*
+ * Context: RT.  Outputs to 0 V and the tripped state.  @msg says why, in
+ * a person's words: a static string, or l->trip_msg filled by the caller.
+ */
+static void trip(struct loop *l, const char *where, int code, uint32_t flags, const char *msg)
+{
+	char reason[sizeof(l->trip_msg) + 32];
+
 	hal_safe(&l->hal);
+	if (!msg)
+		msg = fault_text(flags);
+	if (!msg)
+		msg = code ? strerror(-code) : "fault";
 	l->trip_where = where;
 	l->trip_code = code;
 	l->trip_flags = flags;
+	if (msg != l->trip_msg)
+		snprintf(l->trip_msg, sizeof(l->trip_msg), "%s", msg);
 	if (l->cur) {
 		l->cur->fault_where = where;
 		l->cur->fault_code = code;
 		l->cur->fault_flags = flags;
+		snprintf(l->cur->fault_msg, sizeof(l->cur->fault_msg), "%s", l->trip_msg);
 		end_exp(l, EXP_FAULT);
 	}
+	snprintf(reason, sizeof(reason), "%s: %s", where, l->trip_msg);
+	publish_names(l, NULL, NULL, reason);
 	atomic_store(&l->state, LOOP_TRIPPED);
+}
+
+/*
+ * The safety supervisor: the configured limits on what the rig reads and
+ * what it is told.  Context: RT.  Return: true if it tripped the rig.
+ */
+static bool supervise(struct loop *l, const struct hal_in *in, const double *cmd_V)
+{
+	const struct cfg_safety *sf = &l->cfg->safety;
+	struct supervisor *sv = &l->sv;
+	int h = sv->n % SV_HIST;
+
+	if (!sv->enabled)
+		return false;
+	for (int j = 0; j < 2; j++) {
+		double th = in->theta_rad[j], d = in->defl_m[j];
+
+		if (fabs(th) > sf->theta_limit_rad[j]) {
+			snprintf(l->trip_msg, sizeof(l->trip_msg),
+				 "hub %d at %.4g rad, beyond the limit of +/-%.4g rad", j + 1, th,
+				 sf->theta_limit_rad[j]);
+			return trip(l, "supervisor", 0, 0, l->trip_msg), true;
+		}
+		if (fabs(d) > sf->deflection_limit_m[j]) {
+			snprintf(l->trip_msg, sizeof(l->trip_msg),
+				 "link %d deflects %.4g mm at its gauge, beyond +/-%.4g mm", j + 1,
+				 d * 1e3, sf->deflection_limit_m[j] * 1e3);
+			return trip(l, "supervisor", 0, 0, l->trip_msg), true;
+		}
+		if (cmd_V && fabs(cmd_V[j]) > sf->dac_limit_V[j]) {
+			snprintf(l->trip_msg, sizeof(l->trip_msg),
+				 "joint %d commanded %.4g V, beyond the limit of +/-%.4g V", j + 1,
+				 cmd_V[j], sf->dac_limit_V[j]);
+			return trip(l, "supervisor", 0, 0, l->trip_msg), true;
+		}
+		if (sv->n > 0) {
+			double step = th - sv->theta[(sv->n - 1) % SV_HIST][j];
+			if (fabs(step) > sf->encoder_jump_rad) {
+				snprintf(l->trip_msg, sizeof(l->trip_msg),
+					 "encoder %d jumped %.4g rad in one tick (more than %.4g): "
+					 "implausible",
+					 j + 1, step, sf->encoder_jump_rad);
+				return trip(l, "supervisor", 0, HAL_FAULT_ENCODER, l->trip_msg), true;
+			}
+		}
+		if (sv->n >= SV_HIST) {
+			double rate = (th - sv->theta[h][j]) /
+				      ((double)SV_HIST * (double)l->period_ns * 1e-9);
+			if (fabs(rate) > sf->rate_limit_rad_per_s[j]) {
+				snprintf(l->trip_msg, sizeof(l->trip_msg),
+					 "hub %d turns at %.4g rad/s, beyond the limit of %.4g rad/s",
+					 j + 1, rate, sf->rate_limit_rad_per_s[j]);
+				return trip(l, "supervisor", 0, 0, l->trip_msg), true;
+			}
+		}
+		/* staleness: a bridge repeating its exact reading, or an encoder
+		 * not moving while its joint is driven */
+		sv->bridge_same[j] = sv->n && in->bridge_V[j] == sv->last_bridge[j]
+					     ? sv->bridge_same[j] + 1
+					     : 0;
+		sv->last_bridge[j] = in->bridge_V[j];
+		bool driven = cmd_V && fabs(cmd_V[j]) >= sf->stale_min_V;
+		sv->enc_same[j] = driven && sv->n && in->enc_counts[j] == sv->last_counts[j]
+					  ? sv->enc_same[j] + 1
+					  : 0;
+		sv->last_counts[j] = in->enc_counts[j];
+		if (sv->stale_ticks && (sv->bridge_same[j] >= sv->stale_ticks ||
+					sv->enc_same[j] >= sv->stale_ticks)) {
+			snprintf(l->trip_msg, sizeof(l->trip_msg),
+				 "%s %d has not changed for %.3g s: frozen",
+				 sv->bridge_same[j] >= sv->stale_ticks ? "bridge" : "encoder", j + 1,
+				 sf->stale_s);
+			return trip(l, "supervisor", 0, HAL_FAULT_STALE, l->trip_msg), true;
+		}
+		sv->theta[h][j] = th;
+	}
+	sv->n++;
+	return false;
 }
 
 static void take_command(struct loop *l)
@@ -177,6 +291,7 @@ static void take_command(struct loop *l)
 		break;
 	case LOOP_CMD_RESET:
 		if (state == LOOP_TRIPPED) {
+			l->sv.n = 0; /* fresh history: the rig may have been moved by hand */
 			l->trip_code = 0;
 			l->trip_flags = 0;
 			l->trip_where = NULL;
@@ -272,7 +387,7 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 		return;
 	}
 	if ((ret || in.faults) && state != LOOP_TRIPPED) {
-		trip(l, "read", ret, in.faults);
+		trip(l, "read", ret, in.faults, NULL);
 		state = LOOP_TRIPPED;
 		e = NULL;
 	}
@@ -299,9 +414,14 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 		if (in.have_cmd)
 			memcpy(out.dac_V, in.cmd_V, sizeof(out.dac_V));
 	}
+	if (state != LOOP_TRIPPED && supervise(l, &in, e ? out.dac_V : NULL)) {
+		state = LOOP_TRIPPED;
+		e = NULL;
+		out.dac_V[0] = out.dac_V[1] = 0;
+	}
 	ret = hal_write(&l->hal, &out); /* idle and tripped ticks hold 0 V */
 	if (ret && state != LOOP_TRIPPED) {
-		trip(l, "write", ret, HAL_FAULT_DAC);
+		trip(l, "write", ret, HAL_FAULT_DAC, NULL);
 		state = LOOP_TRIPPED;
 		e = NULL;
 	}
@@ -336,7 +456,7 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 		e->err.n++;
 		/* the observer follows the same commanded volts */
 		if (model_step(&e->obs, l->hal.last.dac_V)) {
-			trip(l, "observer", -EDOM, 0);
+			trip(l, "observer", -EDOM, 0, "the observer model diverged");
 			e = NULL;
 		}
 	}
@@ -392,6 +512,16 @@ int loop_run(struct loop *l, const volatile sig_atomic_t *stop, bool once)
 			l->overruns++;
 			if (l->cur)
 				l->cur->overruns++;
+			int lim = l->cfg->safety.max_consecutive_overruns;
+			if (++l->sv.overruns_in_a_row > lim && lim > 0 && l->sv.enabled &&
+			    atomic_load(&l->state) != LOOP_TRIPPED) {
+				snprintf(l->trip_msg, sizeof(l->trip_msg),
+					 "%d ticks in a row overran the %.3g ms period",
+					 l->sv.overruns_in_a_row, (double)l->period_ns * 1e-6);
+				trip(l, "supervisor", 0, 0, l->trip_msg);
+			}
+		} else {
+			l->sv.overruns_in_a_row = 0;
 		}
 		if (once) {
 			if (l->cur || atomic_load(&l->pending))
@@ -483,22 +613,6 @@ err_free:
 	return NULL;
 }
 
-static const char *fault_text(uint32_t f)
-{
-	if (f & HAL_FAULT_ENCODER)
-		return "implausible encoder reading";
-	if (f & HAL_FAULT_ADC_SAT)
-		return "bridge ADC saturated";
-	if (f & HAL_FAULT_STALE)
-		return "sensor stale";
-	if (f & HAL_FAULT_TIMEOUT)
-		return "read timed out";
-	if (f & HAL_FAULT_DAC)
-		return "DAC write failed";
-	if (f & HAL_FAULT_IO)
-		return "device error";
-	return NULL;
-}
 
 int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *reason,
 	       size_t reasonlen, char *err, size_t errlen)
@@ -521,10 +635,9 @@ int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *
 	st->wall_s = (double)(e->wall_end_ns - e->wall_start_ns) * 1e-9;
 	st->clock = l->virtual_clock ? "virtual" : "real";
 	if (e->end == EXP_FAULT) {
-		const char *what = fault_text(e->fault_flags);
 		snprintf(reason, reasonlen, "fault at tick %llu: %s: %s",
 			 (unsigned long long)e->tick, e->fault_where ? e->fault_where : "?",
-			 what ? what : strerror(-e->fault_code));
+			 e->fault_msg);
 	} else if (e->end == EXP_DONE) {
 		snprintf(reason, reasonlen, "completed");
 	} else {

@@ -81,8 +81,23 @@ struct exp {
 	int end;                   /* enum exp_end */
 	int fault_code;            /* -errno of what ended it, 0 if none */
 	uint32_t fault_flags;      /* HAL_FAULT_* */
-	const char *fault_where;   /* "read", "write", "observer" */
+	const char *fault_where;   /* "read", "write", "observer", "supervisor" */
+	char fault_msg[192];       /* why, in a person's words */
 	int64_t wall_start_ns, wall_end_ns;
+};
+
+#define SV_HIST 5 /* ticks over which the supervisor differentiates hub angles */
+
+/* The safety supervisor's memory (RT-owned). */
+struct supervisor {
+	bool enabled;
+	uint64_t n;                     /* ticks seen since start or reset */
+	double theta[SV_HIST][2];       /* recent hub angles */
+	int64_t last_counts[2];
+	double last_bridge[2];
+	int enc_same[2], bridge_same[2];
+	int stale_ticks;                /* safety.stale_s in ticks; 0 = never */
+	int overruns_in_a_row;
 };
 
 struct loop {
@@ -102,9 +117,11 @@ struct loop {
 	_Atomic int state;         /* enum loop_state */
 	struct telem telem;        /* every tick's record, for subscribers */
 	struct status_pub status;
+	struct supervisor sv;
 	int trip_code;
 	uint32_t trip_flags;
 	const char *trip_where;
+	char trip_msg[192];        /* why the rig tripped, in a person's words */
 };
 
 /*

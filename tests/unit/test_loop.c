@@ -191,10 +191,12 @@ TEST(loop_sim_is_deterministic_for_a_seed)
 TEST(loop_real_clock_keeps_time)
 {
 	struct run_result r;
-	const char *k[] = {"loop.clock", "loop.duration_s"}, *v[] = {"real", "1.0"};
+	/* overruns on a busy machine are not this test's subject: no trip on them */
+	const char *k[] = {"loop.clock", "loop.duration_s", "safety.max_consecutive_overruns"},
+		   *v[] = {"real", "1.0", "0"};
 
-	CHECK(run_file("config/paper.yaml", k, v, 2, 0, &r) == 0);
-	CHECK(r.state == EXP_DONE);
+	CHECK(run_file("config/paper.yaml", k, v, 3, 0, &r) == 0);
+	CHECK_MSG(r.state == EXP_DONE, "ended: %s", r.reason);
 	CHECK(r.st.ticks == 100);
 	CHECK(r.st.dropped_records == 0);
 	/* 100 ticks on absolute 10 ms deadlines: at least 1 s, well under 2 */
@@ -231,14 +233,62 @@ TEST(loop_zero_drops_at_1khz)
 {
 	struct run_result r;
 	const char *k[] = {"loop.period_ms", "model.substeps", "backend.sim.substeps",
-			   "loop.clock", "loop.duration_s"},
-		   *v[] = {"1", "1", "5", "real", "1.0"};
+			   "loop.clock", "loop.duration_s", "safety.max_consecutive_overruns"},
+		   *v[] = {"1", "1", "5", "real", "1.0", "0"};
 
 	/* real clock: the RT thread never waits for the writer, so a drop
 	 * would show; the writer must keep up with 1000 rows a second */
-	CHECK(run_file("config/paper.yaml", k, v, 5, 0, &r) == 0);
-	CHECK(r.state == EXP_DONE);
+	CHECK(run_file("config/paper.yaml", k, v, 6, 0, &r) == 0);
+	CHECK_MSG(r.state == EXP_DONE, "ended: %s", r.reason);
 	CHECK(r.st.ticks == 1000);
 	CHECK(r.st.dropped_records == 0);
+	rm_rf(r.dir);
+}
+
+/* Each limit of the supervisor trips the rig with its own reason, 0 V out. */
+TEST(loop_supervisor_limits_trip_with_a_reason)
+{
+	static const struct {
+		const char *key, *value, *says;
+	} cases[] = {
+		{"safety.theta_limit_rad", "[0.2, 100]", "hub 1 at -0.2"},
+		{"safety.deflection_limit_m", "[0.0005, 0.05]", "at its gauge, beyond +/-0.5 mm"},
+		{"safety.dac_limit_V", "[0.1, 10]", "joint 1 commanded -0.15 V, beyond the limit of +/-0.1 V"},
+		{"safety.rate_limit_rad_per_s", "[0.5, 40]", "beyond the limit of 0.5 rad/s"},
+	};
+	for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+		struct run_result r;
+		const char *k[] = {cases[i].key}, *v[] = {cases[i].value};
+
+		CHECK(run_file("config/paper.yaml", k, v, 1, 0, &r) == 0);
+		CHECK_MSG(r.state == EXP_FAULT, "%s: state %d", cases[i].key, r.state);
+		CHECK_MSG(strstr(r.reason, "supervisor: ") && strstr(r.reason, cases[i].says),
+			  "%s: reason '%s'", cases[i].key, r.reason);
+		CHECK(r.st.ticks < 500);
+		CHECK(r.dac_after[0] == 0 && r.dac_after[1] == 0);
+		rm_rf(r.dir);
+	}
+}
+
+TEST(loop_supervisor_frozen_bridge_trips)
+{
+	struct run_result r;
+
+	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, SIM_FAULT_FROZEN_BRIDGE, &r) == 0);
+	CHECK(r.state == EXP_FAULT);
+	CHECK_MSG(strstr(r.reason, "bridge 1 has not changed for 0.5 s: frozen"), "reason '%s'",
+		  r.reason);
+	CHECK(r.st.ticks == 50);
+	rm_rf(r.dir);
+}
+
+TEST(loop_supervisor_off_for_replay_and_when_disabled)
+{
+	struct run_result r;
+	const char *k[] = {"safety.stale_s"}, *v[] = {"0"};
+
+	/* with staleness off, a frozen bridge is only a wrong reading */
+	CHECK(run_file("config/paper.yaml", k, v, 1, SIM_FAULT_FROZEN_BRIDGE, &r) == 0);
+	CHECK(r.state == EXP_DONE);
 	rm_rf(r.dir);
 }

@@ -2,7 +2,9 @@
 # drivers (busybox sh, in the VM): `flexrig can-rig` serves the simulated
 # rig on vcan0, flexrigd drives it through hal/can.c.
 . tests/vm/guest/lib.sh
-K="--set backend.type=can --set backend.can.interface=vcan0 --set backend.can.rx_timeout_ms=500"
+# timing under QEMU is coarse (QEMU-NOTES.md): no trips on overruns here
+K="--set backend.type=can --set backend.can.interface=vcan0 --set backend.can.rx_timeout_ms=500
+--set safety.max_consecutive_overruns=0"
 # a small constant command (the sim's arm accelerates under it; 2 s stay within the bridges)
 HOLD="--set profile.joints.0.type=segments --set profile.joints.0.points=[[0,0.02],[100,0.02]]
 --set profile.joints.1.type=segments --set profile.joints.1.points=[[0,-0.01],[100,-0.01]]"
