@@ -358,8 +358,44 @@ int cmd_stop(int argc, char **argv)
 
 int cmd_reset(int argc, char **argv)
 {
-	return simple(argc, argv, "reset", "flexrig reset [--socket PATH]",
-		      "flexrig: reset; the rig is idle and may move again");
+	const char *sock = NULL;
+	int r = parse_socket_only(argc, argv, "flexrig reset [--socket PATH]", &sock), fd;
+	char err[512];
+	json_t *rep;
+
+	if (r >= 0)
+		return r;
+	fd = client_connect(client_socket_path(sock), err, sizeof(err));
+	if (fd < 0) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		return 1;
+	}
+	rep = client_request(fd, json_pack("{s:s}", "cmd", "reset"), err, sizeof(err), NULL);
+	if (!rep) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		close(fd);
+		return 1;
+	}
+	json_decref(rep);
+	/* a rig still beyond a limit trips again at its next tick: say so */
+	struct timespec ts = {0, 100 * 1000 * 1000};
+	nanosleep(&ts, NULL);
+	rep = client_request(fd, json_pack("{s:s}", "cmd", "status"), err, sizeof(err), NULL);
+	close(fd);
+	if (!rep) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		return 1;
+	}
+	const char *st = json_string_value(json_object_get(rep, "state"));
+	if (st && !strcmp(st, "tripped")) {
+		fprintf(stderr, "flexrig: reset, but the rig tripped again at once: %s\n",
+			json_string_value(json_object_get(rep, "trip_reason")));
+		json_decref(rep);
+		return 1;
+	}
+	json_decref(rep);
+	printf("flexrig: reset; the rig is idle and may move again\n");
+	return 0;
 }
 
 int cmd_shutdown(int argc, char **argv)

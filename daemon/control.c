@@ -379,6 +379,8 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 					       : "an experiment is running: `flexrig stop` it first");
 		return;
 	}
+	fprintf(stderr, "flexrigd: experiment %s started by uid %u: %s into %s\n", ecfg.name,
+		(unsigned)cl->uid, req->file, dir);
 	reply(cl, json_pack("{s:b, s:s, s:s, s:I, s:f}", "ok", 1, "experiment", ecfg.name, "dir",
 			    dir, "ticks", (json_int_t)e->n_ticks, "duration_s",
 			    ecfg.loop.duration_s));
@@ -577,6 +579,26 @@ void ctl_collect(struct ctl *c)
 		snprintf(c->last_reason + strlen(c->last_reason),
 			 sizeof(c->last_reason) - strlen(c->last_reason), "; run log: %s", err);
 	c->experiments++;
+	fprintf(stderr, "flexrigd: experiment %s: %s (%s)\n", c->last_name, c->last_reason,
+		c->last_dir);
+}
+
+/* The journal hears of every trip and reset, with the reason. */
+static void log_state(struct ctl *c)
+{
+	int st = atomic_load(&c->loop->state);
+
+	if (st == c->logged_state)
+		return;
+	if (st == LOOP_TRIPPED) {
+		struct loop_status s;
+		status_read(&c->loop->status, &s);
+		fprintf(stderr, "flexrigd: tripped: %s; outputs at 0 V until `flexrig reset`\n",
+			s.trip_reason);
+	} else if (c->logged_state == LOOP_TRIPPED && st == LOOP_IDLE) {
+		fprintf(stderr, "flexrigd: reset: the rig is idle and may move again\n");
+	}
+	c->logged_state = st;
 }
 
 static void *ctl_main(void *arg)
@@ -617,6 +639,7 @@ static void *ctl_main(void *arg)
 				read_client(c, cl);
 		}
 		pump(c);
+		log_state(c);
 		for (int i = 0; i < CTL_CLIENTS_MAX; i++) {
 			struct ctl_client *cl = &c->clients[i];
 			if (cl->fd < 0)

@@ -75,6 +75,7 @@ struct ctl {
 	uint64_t experiments;
 	uint64_t bad_requests; /* malformed, oversized or unknown lines */
 	uint64_t records_dropped; /* telemetry not sent to slow subscribers */
+	int logged_state;         /* the loop state last written to the log */
 };
 
 /*
