@@ -20,16 +20,17 @@
 #include <unistd.h>
 
 #include "daemon/control.h"
+#include "daemon/thread.h"
 
 struct ctl_client {
 	int fd; /* -1: free slot */
 	uid_t uid;
 	bool privileged;
-	char *in;
-	size_t in_len;
+	char *in;        /* grows as needed up to CTL_LINE_MAX; freed with the client */
+	size_t in_len, in_cap;
 	bool discarding; /* skipping the rest of an oversized line */
-	char *out;
-	size_t out_len;
+	char *out;       /* grows as needed up to CTL_OUT_MAX; freed with the client */
+	size_t out_len, out_cap;
 	bool subscribed;
 	int decimation;
 	uint64_t cursor, lost;
@@ -179,13 +180,40 @@ out:
 
 /* ---- output ---- */
 
-/* Queue @len bytes; false if they do not fit (nothing queued). */
-static bool queue(struct ctl_client *cl, const char *buf, size_t len)
+/*
+ * Room for @need bytes in *@buf, doubling from 4 KiB up to @max: buffers
+ * are sized by use, not by the worst case, so 64 idle client slots cost
+ * nothing and an idle daemon stays small under mlockall.
+ */
+static bool reserve(char **buf, size_t *cap, size_t need, size_t max)
 {
-	if (cl->out_len + len > CTL_OUT_MAX)
+	size_t c = *cap ? *cap : 4096;
+	char *p;
+
+	if (need <= *cap)
+		return true;
+	if (need > max)
+		return false;
+	while (c < need)
+		c *= 2;
+	if (c > max)
+		c = max;
+	p = realloc(*buf, c);
+	if (!p)
+		return false;
+	*buf = p;
+	*cap = c;
+	return true;
+}
+
+/* Queue @len bytes and a newline; false if they do not fit (nothing queued). */
+static bool queue_line(struct ctl_client *cl, const char *buf, size_t len)
+{
+	if (!reserve(&cl->out, &cl->out_cap, cl->out_len + len + 1, CTL_OUT_MAX))
 		return false;
 	memcpy(cl->out + cl->out_len, buf, len);
-	cl->out_len += len;
+	cl->out[cl->out_len + len] = '\n';
+	cl->out_len += len + 1;
 	return true;
 }
 
@@ -195,12 +223,9 @@ static void reply(struct ctl_client *cl, json_t *o)
 	char *s = json_dumps(o, JSON_COMPACT | JSON_REAL_PRECISION(10));
 
 	json_decref(o);
-	if (!s || cl->out_len + strlen(s) + 1 > CTL_OUT_MAX) {
+	if (!s || !queue_line(cl, s, strlen(s))) {
 		cl->closing = true; /* it has stopped reading its replies */
 		cl->out_len = 0;
-	} else {
-		queue(cl, s, strlen(s));
-		queue(cl, "\n", 1);
 	}
 	free(s);
 }
@@ -236,7 +261,10 @@ static void drop_client(struct ctl_client *cl)
 {
 	close(cl->fd);
 	cl->fd = -1;
-	cl->in_len = cl->out_len = 0;
+	free(cl->in);
+	free(cl->out);
+	cl->in = cl->out = NULL;
+	cl->in_len = cl->out_len = cl->in_cap = cl->out_cap = 0;
 	cl->subscribed = cl->discarding = cl->closing = false;
 }
 
@@ -473,6 +501,11 @@ static void read_client(struct ctl *c, struct ctl_client *cl)
 			cl->in_len = 0;
 			continue;
 		}
+		if (!reserve(&cl->in, &cl->in_cap, cl->in_len + 1, CTL_LINE_MAX)) {
+			cl->closing = true; /* out of memory: this client goes */
+			cl->out_len = 0;
+			return;
+		}
 		cl->in[cl->in_len++] = ch;
 	}
 }
@@ -505,13 +538,10 @@ static void pump(struct ctl *c)
 				line[len] = '\0';
 			}
 			/* a slow reader loses records, never blocks anyone */
-			if (cl->out_len + len + 1 > CTL_OUT_MAX) {
+			if (!queue_line(cl, line, len)) {
 				cl->lost++;
 				c->records_dropped++;
-				continue;
 			}
-			queue(cl, line, len);
-			queue(cl, "\n", 1);
 		}
 		free(line);
 	}
@@ -601,6 +631,44 @@ static void log_state(struct ctl *c)
 	c->logged_state = st;
 }
 
+/*
+ * SIGHUP: reload the rig's config when no experiment runs.  What a running
+ * loop can take is swapped in at its next idle tick (the rig section,
+ * safety limits, output directory); a change of backend or period needs
+ * a restart and is refused with a message.
+ */
+static void reload(struct ctl *c)
+{
+	struct cfg *n = c->spare[c->spare_next];
+	char err[CFG_ERR_MAX];
+	int st = atomic_load(&c->loop->state);
+
+	if ((st != LOOP_IDLE && st != LOOP_TRIPPED) || atomic_load(&c->loop->pending) ||
+	    atomic_load(&c->loop->cfg_next))
+		return; /* keep *hup set: try again when no experiment runs */
+	*c->hup = 0;
+	if (cfg_load(c->cfg_file, c->over, c->n_over, n, err, sizeof(err))) {
+		fprintf(stderr, "flexrigd: reload refused, keeping the running config: %s\n", err);
+		return;
+	}
+	n->loop.clock = CFG_CLOCK_REAL;
+	if (memcmp(&n->backend, &c->rig->backend, sizeof(n->backend)) ||
+	    n->loop.period_ms != c->rig->loop.period_ms) {
+		fprintf(stderr, "flexrigd: reload refused: %s changes the backend or the period, "
+				"which needs a restart (systemctl restart flexrigd)\n",
+			c->cfg_file);
+		return;
+	}
+	if (loop_reload(c->loop, n)) {
+		*c->hup = 1; /* an experiment started meanwhile */
+		return;
+	}
+	c->rig = n;
+	c->spare_next ^= 1;
+	fprintf(stderr, "flexrigd: reloaded %s (rig, safety limits, output directory)\n",
+		c->cfg_file);
+}
+
 static void *ctl_main(void *arg)
 {
 	struct ctl *c = arg;
@@ -640,6 +708,8 @@ static void *ctl_main(void *arg)
 		}
 		pump(c);
 		log_state(c);
+		if (c->hup && *c->hup)
+			reload(c);
 		for (int i = 0; i < CTL_CLIENTS_MAX; i++) {
 			struct ctl_client *cl = &c->clients[i];
 			if (cl->fd < 0)
@@ -675,13 +745,8 @@ int ctl_open(struct ctl *c, struct loop *l, const struct cfg *rig, const char *p
 	c->clients = calloc(CTL_CLIENTS_MAX, sizeof(*c->clients));
 	if (!c->clients)
 		goto err_nomem;
-	for (int i = 0; i < CTL_CLIENTS_MAX; i++) {
-		c->clients[i].fd = -1;
-		c->clients[i].in = malloc(CTL_LINE_MAX);
-		c->clients[i].out = malloc(CTL_OUT_MAX);
-		if (!c->clients[i].in || !c->clients[i].out)
-			goto err_nomem;
-	}
+	for (int i = 0; i < CTL_CLIENTS_MAX; i++)
+		c->clients[i].fd = -1; /* buffers come with a client (reserve) */
 	/* a socket file that somebody answers on belongs to a live daemon */
 	fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
 	if (fd >= 0 && connect(fd, (struct sockaddr *)&sa, sizeof(sa)) == 0) {
@@ -738,10 +803,11 @@ err_clients:
 
 int ctl_start(struct ctl *c)
 {
-	int ret = pthread_create(&c->thread, NULL, ctl_main, c);
+	/* SCHED_OTHER: it is started after loop_rt_setup and must not share the RT priority */
+	int ret = thread_start(&c->thread, "flexrig-ctl", THREAD_STACK_LARGE, ctl_main, c);
 
 	if (ret)
-		return -ret;
+		return ret;
 	c->thread_started = true;
 	return 0;
 }

@@ -16,6 +16,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <signal.h>
 #include <sys/types.h>
 
 #include "config/cfg.h"
@@ -76,6 +77,13 @@ struct ctl {
 	uint64_t bad_requests; /* malformed, oversized or unknown lines */
 	uint64_t records_dropped; /* telemetry not sent to slow subscribers */
 	int logged_state;         /* the loop state last written to the log */
+	/* SIGHUP: reload the rig's config from its file, when idle */
+	volatile sig_atomic_t *hup;
+	const char *cfg_file;
+	const struct cfg_override *over;
+	int n_over;
+	struct cfg *spare[2];     /* the two buffers a reload alternates between */
+	int spare_next;
 };
 
 /*

@@ -112,6 +112,19 @@ int loop_submit(struct loop *l, struct exp *e)
 	return 0;
 }
 
+int loop_reload(struct loop *l, const struct cfg *c)
+{
+	const struct cfg *none = NULL;
+
+	int st = atomic_load(&l->state);
+
+	if ((st != LOOP_IDLE && st != LOOP_TRIPPED) || atomic_load(&l->pending))
+		return -EBUSY;
+	if (!atomic_compare_exchange_strong(&l->cfg_next, &none, c))
+		return -EBUSY;
+	return 0;
+}
+
 struct exp *loop_collect(struct loop *l)
 {
 	return atomic_exchange(&l->finished, NULL);
@@ -364,6 +377,12 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 		atomic_store(&l->state, LOOP_IDLE);
 	}
 	state = atomic_load_explicit(&l->state, memory_order_relaxed);
+	if (!l->cur && (state == LOOP_IDLE || state == LOOP_TRIPPED) &&
+	    atomic_load_explicit(&l->cfg_next, memory_order_relaxed)) {
+		l->cfg = atomic_exchange_explicit(&l->cfg_next, NULL, memory_order_acquire);
+		l->sv.stale_ticks =
+			(int)ceil(l->cfg->safety.stale_s * 1e9 / (double)l->period_ns);
+	}
 	if (!l->cur && state == LOOP_IDLE) {
 		e = atomic_exchange_explicit(&l->pending, NULL, memory_order_acquire);
 		if (e) {

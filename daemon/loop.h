@@ -102,6 +102,7 @@ struct supervisor {
 
 struct loop {
 	const struct cfg *cfg;     /* the rig's config; outlives the loop */
+	_Atomic(const struct cfg *) cfg_next; /* a reloaded one, taken when idle */
 	struct hal hal;
 	int64_t period_ns;
 	bool virtual_clock;
@@ -153,6 +154,15 @@ void loop_command(struct loop *l, enum loop_cmd cmd);
  * collected), or -EPERM (tripped: reset first).
  */
 int loop_submit(struct loop *l, struct exp *e);
+
+/*
+ * loop_reload - have the RT thread take @c as the rig's config at its
+ * next tick with no experiment (the safety limits, for one).  @c must have the same
+ * backend and period, and stay valid until replaced again.
+ * Context: non-RT.  Return: 0, or -EBUSY (an experiment runs or waits, or a
+ * reload is pending).
+ */
+int loop_reload(struct loop *l, const struct cfg *c);
 
 /* loop_collect - an experiment that has ended, or NULL.  Context: non-RT. */
 struct exp *loop_collect(struct loop *l);

@@ -20,12 +20,15 @@
 #include "daemon/notify.h"
 #include "daemon/service.h"
 
-static volatile sig_atomic_t stop_flag; /* the one mutable file-scope state */
+/* The only mutable file-scope state: what the signals asked for. */
+static volatile sig_atomic_t stop_flag, hup_flag;
 
 static void on_signal(int sig)
 {
-	(void)sig;
-	stop_flag = 1;
+	if (sig == SIGHUP)
+		hup_flag = 1;
+	else
+		stop_flag = 1;
 }
 
 static void usage(FILE *f)
@@ -60,7 +63,7 @@ int service_main(int argc, char **argv)
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
-	static struct cfg cfg;
+	static struct cfg cfg, spare[2];
 	static struct loop loop;
 	static struct ctl ctl;
 	static struct notify nfy;
@@ -115,9 +118,9 @@ int service_main(int argc, char **argv)
 	sigemptyset(&sa.sa_mask);
 	sigaction(SIGINT, &sa, NULL);
 	sigaction(SIGTERM, &sa, NULL);
+	sigaction(SIGHUP, &sa, NULL);
 	sa.sa_handler = SIG_IGN;
 	sigaction(SIGPIPE, &sa, NULL);
-	sigaction(SIGHUP, &sa, NULL);
 	if (notify_open(&nfy, &loop, err, sizeof(err)))
 		fprintf(stderr, "flexrigd: warning: %s; not telling the service manager\n", err);
 
@@ -133,6 +136,12 @@ int service_main(int argc, char **argv)
 		loop_fini(&loop);
 		return EXIT_FAILURE;
 	}
+	ctl.hup = &hup_flag;
+	ctl.cfg_file = file;
+	ctl.over = over;
+	ctl.n_over = n_over;
+	ctl.spare[0] = &spare[0];
+	ctl.spare[1] = &spare[1];
 	loop_rt_setup(&loop, stderr);
 	if (ctl_start(&ctl)) {
 		fprintf(stderr, "flexrigd: cannot start the control thread\n");

@@ -1,0 +1,45 @@
+# SIGHUP reloads the rig's config when idle: new safety limits take effect
+# for the next experiment; a file with errors, or one that changes the
+# backend or period, is refused and the running config kept.
+. tests/cli-lib.sh
+
+S=$T/flexrigd.sock
+sed 's/^safety:.*//' config/paper.yaml >"$T/rig.yaml"
+printf 'safety:\n  deflection_limit_m: [0.001, 0.05]\n' >>"$T/rig.yaml"
+./flexrigd -c "$T/rig.yaml" --socket "$S" --set output.dir="$T/runs" --set loop.priority=80 \
+	>"$T/daemon.log" 2>&1 &
+dpid=$!
+trap 'kill $dpid 2>/dev/null; rm -rf "$T"' EXIT
+for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
+[ -S "$S" ] || fail "no socket: $(cat "$T/daemon.log")"
+
+# the tight limit trips the paper move
+expect_exit 1 ./flexrig start "$T/rig.yaml" --socket "$S" --wait
+expect_out 'supervisor: link 1 deflects'
+for i in $(seq 50); do ./flexrig reset --socket "$S" >/dev/null 2>&1 && break; sleep 0.2; done
+
+# a broken file is refused, the daemon keeps going
+printf 'safety:\n  deflection_limit_m: [oops]\n' >"$T/broken.yaml"
+cp "$T/rig.yaml" "$T/good.yaml"
+cp "$T/broken.yaml" "$T/rig.yaml"
+kill -HUP $dpid
+sleep 0.3
+grep -q 'reload refused, keeping the running config: .*rig.yaml:2:' "$T/daemon.log" ||
+	fail "broken reload: $(cat "$T/daemon.log")"
+
+# a period change needs a restart
+sed 's/period_ms: 10 /period_ms: 5 /' "$T/good.yaml" >"$T/rig.yaml"
+grep -q 'period_ms: 5 ' "$T/rig.yaml" || fail "test setup: no period line to change"
+kill -HUP $dpid
+sleep 0.3
+grep -q 'reload refused: .* changes the backend or the period' "$T/daemon.log" ||
+	fail "period reload: $(cat "$T/daemon.log")"
+
+# a looser limit: reloaded, and the same move now completes
+sed 's/deflection_limit_m: \[0.001, 0.05\]/deflection_limit_m: [0.05, 0.05]/' "$T/good.yaml" >"$T/rig.yaml"
+kill -HUP $dpid
+sleep 0.3
+grep -q 'reloaded .*rig.yaml' "$T/daemon.log" || fail "reload: $(cat "$T/daemon.log")"
+expect_exit 0 ./flexrig start "$T/rig.yaml" --socket "$S" --wait --set loop.duration_s=1.5
+expect_out 'paper: completed'
+expect_exit 0 ./flexrig shutdown --socket "$S"
