@@ -341,10 +341,13 @@ int model_deriv(const struct model *m, const double *x, const double volts[2], d
 	mass_of_pose(m, &p, mm);
 	bias_of_pose(m, &p, vel, c);
 	model_drive_forces(m, x, volts, rhs);
-	for (int i = 2; i < n; i++) {
+	/* K acts on the modes only; modal D also couples the hubs (linear.c) */
+	for (int i = 0; i < n; i++) {
 		double f = 0;
 		for (int j = 2; j < n; j++)
-			f += m->kmat[i][j] * pos[j] + m->dmat[i][j] * vel[j];
+			f += m->kmat[i][j] * pos[j];
+		for (int j = 0; j < n; j++)
+			f += m->dmat[i][j] * vel[j];
 		rhs[i] -= f;
 	}
 	for (int i = 0; i < n; i++)
@@ -516,16 +519,18 @@ int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_mode
 					m->kmat[o + a][o + b] = lk->kphi[a][b]; /* eq. (17) */
 			}
 		}
-		for (int a = 0; a < nm; a++) {
-			double kk = m->kmat[o + a][o + a];
-			if (mc->damping == CFG_DAMPING_PAPER)
-				m->dmat[o + a][o + a] = 0.1 * sqrt(kk); /* eq. (30) */
-			else
-				m->dmat[o + a][o + a] =
-					2 * mc->damping_ratio * sqrt(kk * lk->modal_mass_kg[a]);
-		}
+		if (mc->damping == CFG_DAMPING_PAPER)
+			for (int a = 0; a < nm; a++)
+				m->dmat[o + a][o + a] = 0.1 * sqrt(m->kmat[o + a][o + a]); /* eq. (30) */
 	}
 	mass_basis(m);
 	m->period_s = period_s;
+	if (mc->damping == CFG_DAMPING_MODAL) {
+		ret = model_modal_damping(m, mc->damping_ratio, mc->pose_theta2_rad);
+		if (ret) {
+			snprintf(err, errlen, "model: the coupled modes for damping could not be found");
+			return ret;
+		}
+	}
 	return model_choose_step(m, mc->substeps, err, errlen);
 }

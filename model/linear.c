@@ -57,6 +57,84 @@ int model_linearise(const struct model *m, double theta2_rad, double *a, double 
 	return 0;
 }
 
+/*
+ * The undamped coupled modes at rest at @theta2_rad: K v = w^2 M0 v.
+ * @lam gets the eigenvalues ascending, @vec (n x n, column k = mode k,
+ * scaled so that v' M0 v = 1), @mm0 the mass matrix.  Return 0 or -errno.
+ */
+static int coupled_modes(const struct model *m, double theta2_rad, double *lam, double *vec,
+			 double *mm0)
+{
+	int n = m->n, ret = 0;
+	double pos[MODEL_N_MAX] = {0};
+	gsl_matrix *km = gsl_matrix_alloc((size_t)n, (size_t)n);
+	gsl_matrix *mmat = gsl_matrix_alloc((size_t)n, (size_t)n);
+	gsl_matrix *ev = gsl_matrix_alloc((size_t)n, (size_t)n);
+	gsl_vector *eval = gsl_vector_alloc((size_t)n);
+	gsl_eigen_gensymmv_workspace *w = gsl_eigen_gensymmv_alloc((size_t)n);
+	gsl_error_handler_t *old = gsl_set_error_handler_off();
+
+	if (!km || !mmat || !ev || !eval || !w) {
+		ret = -ENOMEM;
+		goto out;
+	}
+	pos[1] = theta2_rad;
+	model_mass(m, pos, mm0);
+	for (int i = 0; i < n; i++)
+		for (int j = 0; j < n; j++) {
+			gsl_matrix_set(km, (size_t)i, (size_t)j, m->kmat[i][j]);
+			gsl_matrix_set(mmat, (size_t)i, (size_t)j, mm0[i * n + j]);
+		}
+	if (gsl_eigen_gensymmv(km, mmat, eval, ev, w) ||
+	    gsl_eigen_gensymmv_sort(eval, ev, GSL_EIGEN_SORT_VAL_ASC)) {
+		ret = -EDOM;
+		goto out;
+	}
+	for (int k = 0; k < n; k++) {
+		double vmv = 0;
+		lam[k] = gsl_vector_get(eval, (size_t)k);
+		for (int i = 0; i < n; i++)
+			for (int j = 0; j < n; j++)
+				vmv += gsl_matrix_get(ev, (size_t)i, (size_t)k) * mm0[i * n + j] *
+				       gsl_matrix_get(ev, (size_t)j, (size_t)k);
+		for (int i = 0; i < n; i++)
+			vec[i * n + k] = gsl_matrix_get(ev, (size_t)i, (size_t)k) / sqrt(vmv);
+	}
+out:
+	gsl_set_error_handler(old);
+	gsl_eigen_gensymmv_free(w);
+	gsl_vector_free(eval);
+	gsl_matrix_free(ev);
+	gsl_matrix_free(mmat);
+	gsl_matrix_free(km);
+	return ret;
+}
+
+int model_modal_damping(struct model *m, double zeta, double theta2_rad)
+{
+	int n = m->n, ret;
+	double lam[MODEL_N_MAX], vec[MODEL_N_MAX * MODEL_N_MAX], mm0[MODEL_N_MAX * MODEL_N_MAX];
+
+	ret = coupled_modes(m, theta2_rad, lam, vec, mm0);
+	if (ret)
+		return ret;
+	memset(m->dmat, 0, sizeof(m->dmat));
+	/* D = M0 (sum over the flexible modes of 2 zeta w v v') M0: each coupled
+	 * mode gets ratio zeta, and rigid motion (v_rigid' M0 v = 0) none */
+	for (int k = 2; k < n; k++) {
+		double w = sqrt(fmax(lam[k], 0)), mv[MODEL_N_MAX];
+		for (int i = 0; i < n; i++) {
+			mv[i] = 0;
+			for (int j = 0; j < n; j++)
+				mv[i] += mm0[i * n + j] * vec[j * n + k];
+		}
+		for (int i = 0; i < n; i++)
+			for (int j = 0; j < n; j++)
+				m->dmat[i][j] += 2 * zeta * w * mv[i] * mv[j];
+	}
+	return 0;
+}
+
 int model_coupled_hz(const struct model *m, double theta2_rad, double *hz)
 {
 	int n = m->n, ret = 0, k = 0;

@@ -57,7 +57,7 @@ struct model {
 	struct model_drive drive[2];
 	double coulomb_smoothing_rad_per_s;
 	double kmat[MODEL_N_MAX][MODEL_N_MAX]; /* K: stiffness, zero on theta rows */
-	double dmat[MODEL_N_MAX][MODEL_N_MAX]; /* D: structural damping on q */
+	double dmat[MODEL_N_MAX][MODEL_N_MAX]; /* D: structural damping (modal: all rows) */
 	/*
 	 * M(pos) = mc + a0 E00 + a1 gg + a2 s_eg + a3 s_pg + a4 s_ec + a5 s_pc,
 	 * constant matrices built at init, scalar weights per pose
@@ -155,6 +155,13 @@ int model_linearise(const struct model *m, double theta2_rad, double *a, double 
  * Context: init.  Return: count, or -errno.
  */
 int model_coupled_hz(const struct model *m, double theta2_rad, double *hz);
+
+/*
+ * model_modal_damping - D from the coupled modes at rest at @theta2_rad:
+ * every flexible mode gets damping ratio @zeta, the hubs' rigid motion
+ * none.  Context: init.  Return: 0 or -errno.
+ */
+int model_modal_damping(struct model *m, double zeta, double theta2_rad);
 
 /* Cholesky solve of an SPD n x n system in place: @a is destroyed, @b becomes x. */
 int model_spd_solve(int n, double *a, double *b);

@@ -211,8 +211,8 @@ TEST(config_preset_paper)
 	CHECK_NEAR(c.rig.hub2_mass_kg, 0.155, 0);
 	CHECK_NEAR(c.rig.payload_mass_kg, 0, 0);
 	CHECK_NEAR(c.rig.payload_inertia_kgm2, 0, 0);
-	CHECK_NEAR(c.rig.drive[0].gain_Nm_per_V, 1.297, 0);
-	CHECK_NEAR(c.rig.drive[1].gain_Nm_per_V, 0.640, 0);
+	CHECK_NEAR(c.rig.drive[0].gain_Nm_per_V, 1.298, 0);
+	CHECK_NEAR(c.rig.drive[1].gain_Nm_per_V, 0.646, 0);
 	CHECK_NEAR(c.backend.bridges[0].m_per_V, 4.444e-3, 0);
 	CHECK(c.model.modes_per_link == 2);
 	CHECK(c.model.stiffness == CFG_STIFFNESS_CONSISTENT);

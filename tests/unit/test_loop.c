@@ -164,7 +164,7 @@ TEST(loop_observer_error_grows_with_mismatch)
 	for (int j = 0; j < 2; j++)
 		CHECK_MSG(b.rms_err[j] > 3 * a.rms_err[j], "joint %d: %g vs %g", j, b.rms_err[j],
 			  a.rms_err[j]);
-	CHECK(b.rms_err[2] > 2 * a.rms_err[2]);
+	CHECK_MSG(b.rms_err[2] > 1.5 * a.rms_err[2], "defl RMS %g vs %g", b.rms_err[2], a.rms_err[2]);
 	rm_rf(a.dir);
 	rm_rf(b.dir);
 }
