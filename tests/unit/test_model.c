@@ -9,6 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <gsl/gsl_eigen.h>
+
 #include "model/model.h"
 #include "test.h"
 #include "tests/unit/rig_fixture.h"
@@ -466,4 +468,35 @@ TEST(model_refuses_unstable_step_and_chooses_one)
 	CHECK(m.substeps == (int)ceil(2 * M_PI * hz[7] * 0.01));
 	CHECK(2 * M_PI * hz[7] * m.h_s <= 1.0);
 	CHECK(2 * M_PI * hz[7] * 0.01 / (m.substeps - 1) > 1.0);
+}
+
+TEST(model_modal_damping_gives_each_coupled_mode_its_ratio)
+{
+	struct cfg_rig rig;
+	struct cfg_model mc;
+	struct model m;
+	char err[256];
+	double a[MODEL_X_MAX * MODEL_X_MAX], b[MODEL_X_MAX * 2];
+
+	fixture_paper_rig(&rig, &mc, 0.1);
+	mc.damping_ratio = 0.03;
+	mc.substeps = 0;
+	CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+	CHECK(model_linearise(&m, 0.0, a, b) == 0);
+	int nx = 2 * m.n, found = 0;
+	gsl_matrix_view av = gsl_matrix_view_array(a, (size_t)nx, (size_t)nx);
+	gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)nx);
+	gsl_eigen_nonsymm_workspace *w = gsl_eigen_nonsymm_alloc((size_t)nx);
+	CHECK(gsl_eigen_nonsymm(&av.matrix, ev, w) == 0);
+	for (int i = 0; i < nx; i++) {
+		gsl_complex z = gsl_vector_complex_get(ev, (size_t)i);
+		double re = GSL_REAL(z), im = GSL_IMAG(z), mag = sqrt(re * re + im * im);
+		if (im > 0 && mag > 2 * M_PI) { /* the flexible modes, not the hubs' */
+			CHECK_NEAR(-re / mag, 0.03, 1e-6);
+			found++;
+		}
+	}
+	CHECK(found == 2 * m.n_modes);
+	gsl_eigen_nonsymm_free(w);
+	gsl_vector_complex_free(ev);
 }
