@@ -29,6 +29,7 @@ expect_exit 64 ./flexrig run config/paper.yaml --clock sundial
 
 # SIGINT halfway through a 3 s real-clock run
 ./flexrig run config/paper.yaml --out "$T/d" --clock real --set loop.duration_s=3 --quiet \
+	--set loop.priority=80 --set safety.max_consecutive_overruns=0 \
 	>"$T/out" 2>&1 &
 pid=$!
 sleep 1
@@ -41,3 +42,24 @@ jq -e '.end_reason | startswith("stopped")' "$T/d/summary.json" >/dev/null ||
 	fail "summary after SIGINT: $(cat "$T/d/summary.json")"
 rows=$(grep -cv '^#' "$T/d/run.csv")
 [ "$rows" -gt 50 ] && [ "$rows" -lt 300 ] || fail "run.csv after SIGINT has $rows lines"
+
+# a bad CSV profile is a config error with its file and line, before any
+# hardware is touched
+printf 'time_s,volts\n0,0\n0.5,0.1\n0.4,0\n' >"$T/prof.csv"
+cat >"$T/csvprof.yaml" <<Y
+$(sed -n '/^profile:/q;p' config/paper.yaml)
+profile:
+  joints:
+    - { type: csv, file: prof.csv }
+    - { type: zero }
+Y
+expect_exit 78 ./flexrig run "$T/csvprof.yaml" --out "$T/e"
+expect_out "prof.csv:4: "
+expect_out "is not greater than the previous row"
+[ ! -e "$T/e" ] || fail "a bad profile created its run directory"
+printf 'time_s,volts\n0,0\n1,nan\n' >"$T/prof.csv"
+expect_exit 78 ./flexrig run "$T/csvprof.yaml" --out "$T/e"
+expect_out "prof.csv:3: "
+rm "$T/prof.csv"
+expect_exit 78 ./flexrig run "$T/csvprof.yaml" --out "$T/e"
+expect_out "prof.csv"
