@@ -57,6 +57,8 @@ static double mass_at_hub2(const struct model *m)
 
 enum { MB_CONST, MB_GG, MB_EG, MB_PG, MB_EC, MB_PC };
 
+static void block_setup(struct model *m);
+
 /*
  * The mass matrix is the sum over the arm's mass points of V^T V, V being
  * a point's velocity Jacobian in its link's frame (docs/model.md).  Written
@@ -136,6 +138,85 @@ static void mass_basis(struct model *m)
 				m->mb_val[m->mb_nnz] = m->mbasis[k][i];
 				m->mb_nnz++;
 			}
+	block_setup(m);
+}
+
+/*
+ * The block solve's constants (see struct model).  The structure is
+ * checked, not assumed: any pose term in M_bb, or one in M_ab other than
+ * (sin psi e1) E c_b' + (cos psi) p c_b', leaves blk false.
+ */
+static void block_setup(struct model *m)
+{
+	int n = m->n, na = 2 + m->n_modes, nb = m->n_modes;
+	double mbb[MODEL_MODES_MAX * MODEL_MODES_MAX];
+
+	m->blk = false;
+	m->na = na;
+	m->nb = nb;
+	for (int k = MB_GG; k <= MB_PC; k++)
+		for (int i = 0; i < n; i++)
+			for (int j = na; j < n; j++) {
+				double v = m->mbasis[k][i * n + j], want = 0;
+				if (i < na && k == MB_EC)
+					want = i == 0 ? m->mbasis[MB_EC][0 * n + j] : 0;
+				if (i < na && k == MB_PC)
+					want = m->p1[i] * m->mbasis[MB_EC][0 * n + j];
+				if (fabs(v - want) > 1e-12 * (1 + fabs(want)))
+					return;
+			}
+	for (int j = 0; j < nb; j++)
+		m->blk_cb[j] = m->mbasis[MB_EC][0 * n + na + j];
+	/* W = M_bb^-1, column by column */
+	for (int j = 0; j < nb; j++) {
+		double col[MODEL_MODES_MAX] = {0};
+		col[j] = 1;
+		for (int a = 0; a < nb; a++)
+			for (int b = 0; b < nb; b++)
+				mbb[a * nb + b] = m->mbasis[MB_CONST][(na + a) * n + na + b];
+		if (model_spd_solve(nb, mbb, col))
+			return;
+		for (int i = 0; i < nb; i++)
+			m->blk_wm[i][j] = col[i];
+	}
+	for (int i = 0; i < na; i++)
+		for (int j = 0; j < nb; j++)
+			m->blk_c[i][j] = m->mbasis[MB_CONST][i * n + na + j];
+	for (int i = 0; i < nb; i++) {
+		m->blk_gv[i] = 0;
+		for (int k = 0; k < nb; k++)
+			m->blk_gv[i] += m->blk_wm[i][k] * m->blk_cb[k];
+		for (int j = 0; j < na; j++) {
+			m->blk_gm[i][j] = 0;
+			for (int k = 0; k < nb; k++)
+				m->blk_gm[i][j] += m->blk_wm[i][k] * m->blk_c[j][k];
+		}
+	}
+	m->blk_gamma = 0;
+	for (int k = 0; k < nb; k++)
+		m->blk_gamma += m->blk_cb[k] * m->blk_gv[k];
+	for (int i = 0; i < na; i++) {
+		m->blk_y[i] = 0;
+		for (int k = 0; k < nb; k++)
+			m->blk_y[i] += m->blk_c[i][k] * m->blk_gv[k];
+		for (int j = 0; j < na; j++) {
+			double f = 0;
+			for (int k = 0; k < nb; k++)
+				f += m->blk_c[i][k] * m->blk_gm[k][j];
+			m->blk_s0[i * na + j] = m->mbasis[MB_CONST][i * n + j] - f;
+		}
+	}
+	m->blk_nnz = 0;
+	for (int k = MB_GG; k <= MB_PC; k++)
+		for (int i = 0; i < na; i++)
+			for (int j = 0; j <= i; j++)
+				if (m->mbasis[k][i * n + j] != 0.0) {
+					m->blk_idx[m->blk_nnz] = (unsigned short)(i * na + j);
+					m->blk_w[m->blk_nnz] = (unsigned char)k;
+					m->blk_val[m->blk_nnz] = m->mbasis[k][i * n + j];
+					m->blk_nnz++;
+				}
+	m->blk = true;
 }
 
 /* The pose's scalars: tip deflections and slopes, the joint-2 frame angle. */
@@ -172,16 +253,24 @@ static void pose_of(const struct model *m, const double *pos, struct pose *p)
  * M = constant part, then the sparse pose-dependent terms (mass_basis).
  * Only the lower triangle and diagonal are formed: all the solver reads.
  */
-static void mass_of_pose(const struct model *m, const struct pose *p, double *mm)
+/* The weights of mass_basis()'s matrices at pose @p. */
+static void pose_weights(const struct model *m, const struct pose *p, double *w)
 {
 	double sigma = m->link[1].rho_kg_m * p->a2 + m->payload_mass_kg * p->e2;
-	double w[6] = {1,
-		       m->link[1].rho_kg_m * p->qm2 + m->payload_mass_kg * p->e2 * p->e2,
-		       sigma * p->cs * p->e1,
-		       -sigma * p->sn,
-		       p->sn * p->e1,
-		       p->cs};
 
+	w[MB_CONST] = 1;
+	w[MB_GG] = m->link[1].rho_kg_m * p->qm2 + m->payload_mass_kg * p->e2 * p->e2;
+	w[MB_EG] = sigma * p->cs * p->e1;
+	w[MB_PG] = -sigma * p->sn;
+	w[MB_EC] = p->sn * p->e1;
+	w[MB_PC] = p->cs;
+}
+
+static void mass_of_pose(const struct model *m, const struct pose *p, double *mm)
+{
+	double w[6];
+
+	pose_weights(m, p, w);
 	memcpy(mm, m->mbasis[MB_CONST], sizeof(double) * (size_t)(m->n * m->n));
 	for (int i = 0; i < m->mb_nnz; i++)
 		mm[m->mb_idx[i]] += w[m->mb_w[i]] * m->mb_val[i];
@@ -329,6 +418,55 @@ int model_spd_solve(int n, double *a, double *b)
 	}
 }
 
+/*
+ * Solve M(pose) x = r in place by the Schur complement on the a-block:
+ * S = M_aa - M_ab W M_ba, S x_a = r_a - M_ab W r_b, x_b = W (r_b - M_ba x_a),
+ * with M_ab = C + u c_b' (struct model, block_setup).  Context: RT.
+ */
+static int block_solve(const struct model *m, const struct pose *p, double *r)
+{
+	int na = m->na, nb = m->nb;
+	double w[6], sm[MODEL_N_MAX * MODEL_N_MAX], u[MODEL_N_MAX] = {0}, z[MODEL_MODES_MAX], cz = 0,
+	       ux = 0;
+	const double *rb = r + na;
+
+	pose_weights(m, p, w);
+	memcpy(sm, m->blk_s0, sizeof(double) * (size_t)(na * na));
+	for (int i = 0; i < m->blk_nnz; i++)
+		sm[m->blk_idx[i]] += w[m->blk_w[i]] * m->blk_val[i];
+	sm[0] += m->link[0].rho_kg_m * p->qm1 + mass_at_hub2(m) * p->e1 * p->e1;
+	for (int i = 0; i < na; i++)
+		u[i] = w[MB_PC] * m->p1[i];
+	u[0] += w[MB_EC];
+	for (int i = 0; i < na; i++)
+		for (int j = 0; j <= i; j++)
+			sm[i * na + j] -= u[i] * m->blk_y[j] + m->blk_y[i] * u[j] +
+					  m->blk_gamma * u[i] * u[j];
+	for (int i = 0; i < nb; i++) {
+		z[i] = 0;
+		for (int k = 0; k < nb; k++)
+			z[i] += m->blk_wm[i][k] * rb[k];
+		cz += m->blk_cb[i] * z[i];
+	}
+	for (int i = 0; i < na; i++) {
+		double f = 0;
+		for (int k = 0; k < nb; k++)
+			f += m->blk_c[i][k] * z[k];
+		r[i] -= f + u[i] * cz;
+	}
+	if (model_spd_solve(na, sm, r))
+		return -EDOM;
+	for (int i = 0; i < na; i++)
+		ux += u[i] * r[i];
+	for (int i = 0; i < nb; i++) {
+		double f = 0;
+		for (int j = 0; j < na; j++)
+			f += m->blk_gm[i][j] * r[j];
+		r[na + i] = z[i] - f - m->blk_gv[i] * ux;
+	}
+	return 0;
+}
+
 int model_deriv(const struct model *m, const double *x, const double volts[2], double *xdot)
 {
 	int n = m->n;
@@ -338,7 +476,6 @@ int model_deriv(const struct model *m, const double *x, const double volts[2], d
 	struct pose p;
 
 	pose_of(m, pos, &p);
-	mass_of_pose(m, &p, mm);
 	bias_of_pose(m, &p, vel, c);
 	model_drive_forces(m, x, volts, rhs);
 	/* K acts on the modes only; modal D also couples the hubs (linear.c) */
@@ -352,8 +489,14 @@ int model_deriv(const struct model *m, const double *x, const double volts[2], d
 	}
 	for (int i = 0; i < n; i++)
 		rhs[i] -= c[i];
-	if (model_spd_solve(n, mm, rhs))
-		return -EDOM;
+	if (m->blk) {
+		if (block_solve(m, &p, rhs))
+			return -EDOM;
+	} else {
+		mass_of_pose(m, &p, mm);
+		if (model_spd_solve(n, mm, rhs))
+			return -EDOM;
+	}
 	memcpy(xdot, vel, sizeof(double) * (size_t)n);
 	memcpy(xdot + n, rhs, sizeof(double) * (size_t)n);
 	return 0;

@@ -13,6 +13,7 @@
 #ifndef FLEXRIG_MODEL_H
 #define FLEXRIG_MODEL_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "config/cfg.h"
@@ -69,6 +70,26 @@ struct model {
 	unsigned short mb_idx[5 * MODEL_N_MAX * MODEL_N_MAX];
 	unsigned char mb_w[5 * MODEL_N_MAX * MODEL_N_MAX];
 	double mb_val[5 * MODEL_N_MAX * MODEL_N_MAX];
+	/*
+	 * Block solve (dynamics.c): with a = (theta, q1) and b = q2, M_bb is
+	 * constant and M_ab = C + u c_b' varies by one rank, so each solve is
+	 * a Schur complement on the a-block.  blk is false if the structure
+	 * does not hold (then the full matrix is factorised).
+	 */
+	bool blk;
+	int na, nb;
+	double blk_s0[MODEL_N_MAX * MODEL_N_MAX]; /* M_aa(const) - C W C', na x na */
+	int blk_nnz;                              /* the pose terms inside the a-block */
+	unsigned short blk_idx[5 * MODEL_N_MAX * MODEL_N_MAX];
+	unsigned char blk_w[5 * MODEL_N_MAX * MODEL_N_MAX];
+	double blk_val[5 * MODEL_N_MAX * MODEL_N_MAX];
+	double blk_c[MODEL_N_MAX][MODEL_MODES_MAX];  /* C = M_ab(const), na x nb */
+	double blk_wm[MODEL_MODES_MAX][MODEL_MODES_MAX]; /* W = M_bb^-1 */
+	double blk_gm[MODEL_MODES_MAX][MODEL_N_MAX]; /* W C', nb x na */
+	double blk_cb[MODEL_MODES_MAX];              /* c_b */
+	double blk_gv[MODEL_MODES_MAX];              /* W c_b */
+	double blk_y[MODEL_N_MAX];                   /* C W c_b */
+	double blk_gamma;                            /* c_b' W c_b */
 	double g2[MODEL_N_MAX]; /* link 2's absolute rate: omega2 = g2 . vel */
 	double p1[MODEL_N_MAX]; /* hub 2's velocity along link 1's normal, / omega1 part */
 	double period_s, h_s;   /* loop period, RK4 substep */
