@@ -19,7 +19,9 @@ CFLAGS  += -fsanitize=address,undefined -fno-omit-frame-pointer
 LDFLAGS += -fsanitize=address,undefined
 endif
 CPPFLAGS += -I. -D_GNU_SOURCE -MMD -MP
-LDLIBS  := -lyaml -ljansson -lgsl -lgslcblas -lfftw3 -lm -lpthread
+# GSL is linked statically: flexrigd mlockall()s every page it maps, and
+# the whole shared libgsl would be 2.8 MB of it; the model needs ~0.4 MB.
+LDLIBS  := -lyaml -ljansson -Wl,-Bstatic -lgsl -lgslcblas -Wl,-Bdynamic -lfftw3 -lm -lpthread
 B       := build
 PREFIX  ?= /usr/local
 
@@ -118,6 +120,8 @@ demo: all
 bench: all $(BENCH_BIN) $(TOOL_BIN)
 	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
 	$(Q)sh tests/bench/socket-load.sh $(B)
+	$(Q)sh tests/bench/timing.sh $(B)
+	$(Q)sh tests/bench/footprint.sh $(B)
 	$(Q)sh tests/vm/bench.sh $(B)
 
 # tools/calibrate.c: the presets' drive gains and switching time, from the paper
@@ -135,4 +139,4 @@ reproduce: all $(B)/repro/calibrate
 clean:
 	rm -rf $(B) flexrigd flexrig
 
--include $(shell find $(B) -name '*.d' 2>/dev/null)
+-include $(shell find $(B) -path '$(B)/vm' -prune -o -name '*.d' -type f -print 2>/dev/null)

@@ -355,8 +355,10 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 	struct cfg_override over[CTL_SET_MAX];
 	char err[CFG_ERR_MAX + 64], msg[CFG_ERR_MAX + 128], dir[CFG_PATH_MAX];
 	struct exp *e;
-	int code, st = atomic_load(&c->loop->state);
+	int code, st;
 
+	ctl_collect(c); /* one that has just ended no longer holds the loop */
+	st = atomic_load(&c->loop->state);
 	if (st == LOOP_TRIPPED) {
 		struct loop_status s;
 		status_read(&c->loop->status, &s);
@@ -676,6 +678,7 @@ static void *ctl_main(void *arg)
 	int map[CTL_CLIENTS_MAX + 1];
 
 	while (!atomic_load(&c->quit)) {
+		bool subscribers = false;
 		int n = 0;
 
 		pfd[n].fd = c->listen_fd;
@@ -688,9 +691,12 @@ static void *ctl_main(void *arg)
 			pfd[n].fd = cl->fd;
 			pfd[n].events = (cl->closing ? 0 : POLLIN) | (cl->out_len ? POLLOUT : 0);
 			map[n++] = i;
+			subscribers |= cl->subscribed;
 		}
-		/* 5 ms: telemetry reaches subscribers within a tick or so */
-		if (poll(pfd, (nfds_t)n, 5) < 0 && errno != EINTR)
+		/* 5 ms: telemetry reaches subscribers within a tick or so; with
+		 * none, 25 ms is soon enough to collect an experiment that ended,
+		 * and an idle daemon wakes 40 times a second, not 200 */
+		if (poll(pfd, (nfds_t)n, subscribers ? 5 : 25) < 0 && errno != EINTR)
 			break;
 		for (int k = 0; k < n; k++) {
 			if (map[k] < 0) {

@@ -20,6 +20,7 @@
 #include "daemon/experiment.h"
 #include "daemon/loop.h"
 #include "daemon/runlog.h"
+#include "daemon/thread.h"
 
 #define OVERRIDES_MAX 64
 
@@ -256,7 +257,8 @@ int experiment_main(const char *prog, int argc, char **argv)
 	prog_thr.loop = &loop;
 	prog_thr.total = exp->n_ticks;
 	prog_thr.tty = !quiet && isatty(STDERR_FILENO);
-	if (pthread_create(&prog_thr.thread, NULL, progress_main, &prog_thr))
+	if (thread_start(&prog_thr.thread, "flexrig-prog", THREAD_STACK_SMALL, progress_main,
+			 &prog_thr))
 		prog_thr.thread = 0;
 
 	loop_run(&loop, &stop_flag, true);

@@ -4,12 +4,15 @@
  * Flush policy: the writer thread formats each popped record as one whole
  * row into its own buffer and hands the buffer to write(2) (no stdio for
  * rows) when the ring goes empty, when RUNLOG_FLUSH_MS has passed since
- * the last write, or when the buffer is nearly full.  A kill -9 therefore
- * loses at most the last RUNLOG_FLUSH_MS of rows (plus what is still in
- * the ring); since write(2) can be cut short only at its end, every
- * complete line in run.csv is a complete row and at most the last line is
- * torn, which runcsv_load drops.  run.csv is fsync()ed at close only, so
- * a power cut can lose what the kernel had not yet written back.
+ * the last write, or when the buffer is nearly full.  It drains the ring
+ * at least every RUNLOG_IDLE_NS (20 ms).  A kill -9 therefore loses at
+ * most the rows of the last 20 ms on a real clock (2 at 100 Hz, 20 at
+ * 1 kHz), and on a virtual clock at most RUNLOG_FLUSH_MS of the writer's
+ * work plus what is still in the ring.  Since write(2) can be cut short
+ * only at its end, every complete line in run.csv is a complete row and
+ * at most the last line is torn, which runcsv_load drops.  run.csv is
+ * fsync()ed at close only, so a power cut can lose what the kernel had
+ * not yet written back.
  *
  * After the first write error (ENOSPC, EFBIG, EIO) run.csv is cut back to
  * its last whole row and no more rows are written; records keep being
@@ -20,7 +23,6 @@
 #include <fcntl.h>
 #include <inttypes.h>
 #include <math.h>
-#include <signal.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
@@ -32,11 +34,14 @@
 
 #include "hal/runcsv.h"
 #include "daemon/runlog.h"
+#include "daemon/thread.h"
 #include "model/metrics.h"
 
 #define RUNLOG_BUF_BYTES (256 * 1024) /* rows between two write(2)s */
 #define RUNLOG_ROW_MAX	 1024	      /* one formatted row; the longest is ~460 bytes */
-#define RUNLOG_POLL_NS	 1000000      /* sleep when the ring is empty */
+#define RUNLOG_POLL_NS	 1000000      /* sleep after a drain that found many rows */
+#define RUNLOG_IDLE_NS	 20000000     /* sleep after one that found few or none */
+#define RUNLOG_MANY_ROWS 64           /* more than a real clock makes in 20 ms */
 #define NS_PER_MS	 1000000LL
 
 const char *const runlog_columns[] = {
@@ -204,32 +209,39 @@ static void append_row(struct runlog *w, const struct tick_record *rec)
 	w->buf_rows++;
 }
 
-/* Pop until the ring is empty, then write what is buffered. */
-static void drain(struct runlog *w)
+/* Pop until the ring is empty, then write what is buffered.  Return: rows popped. */
+static uint64_t drain(struct runlog *w)
 {
 	struct tick_record rec;
+	uint64_t n = 0;
 
 	while (ring_pop(w->ring, &rec)) {
 		append_row(w, &rec);
+		n++;
 		if (mono_ns() - w->last_flush_ns >= RUNLOG_FLUSH_MS * NS_PER_MS)
 			flush_rows(w);
 	}
 	flush_rows(w);
+	return n;
 }
 
 static void *writer_main(void *arg)
 {
 	struct runlog *w = arg;
-	const struct timespec poll = {0, RUNLOG_POLL_NS};
+	const struct timespec busy = {0, RUNLOG_POLL_NS}, idle = {0, RUNLOG_IDLE_NS};
+	int quiet = 0; /* drains in a row that found few rows */
 
 	for (;;) {
 		/* read before draining: what was pushed before stop is drained below */
 		bool stop = atomic_load_explicit(&w->stop, memory_order_acquire);
 
-		drain(w);
+		quiet = drain(w) >= RUNLOG_MANY_ROWS ? 0 : quiet + 1;
 		if (stop)
 			break;
-		nanosleep(&poll, NULL);
+		/* rows coming fast (a virtual clock): back soon, the loop may be
+		 * waiting for room; a real clock's few rows: back within 20 ms,
+		 * 50 wake-ups a second rather than 1000 */
+		nanosleep(quiet >= 2 ? &idle : &busy, NULL);
 	}
 	return NULL;
 }
@@ -358,7 +370,6 @@ static int write_header(struct runlog *w, const struct cfg *c)
 int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct ring *ring,
 		char *err, size_t errlen)
 {
-	sigset_t all, old;
 	int fd, ret;
 
 	memset(w, 0, sizeof(*w));
@@ -413,16 +424,12 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 	}
 	w->last_flush_ns = mono_ns();
 
-	/* the writer takes no signals: they belong to the main thread */
-	sigfillset(&all);
-	pthread_sigmask(SIG_SETMASK, &all, &old);
-	ret = -pthread_create(&w->thread, NULL, writer_main, w);
-	pthread_sigmask(SIG_SETMASK, &old, NULL);
+	/* no signals, and never the RT thread's policy (thread.h) */
+	ret = thread_start(&w->thread, "flexrig-log", THREAD_STACK_SMALL, writer_main, w);
 	if (ret) {
 		set_err(err, errlen, "runlog: writer thread: %s", strerror(-ret));
 		goto err_close_csv;
 	}
-	pthread_setname_np(w->thread, "flexrig-log");
 	w->thread_started = true;
 	return 0;
 
