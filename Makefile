@@ -3,6 +3,8 @@
 #   make check    every test (installs missing Debian packages first)
 #   make demo     the paper's experiment
 #   make bench    benchmarks (not tests)
+#   make install  binaries, systemd unit, configs, man pages (PREFIX, DESTDIR);
+#                 make uninstall removes them (docs/service.md)
 #   V=1           show the commands; CI=1 adds -Werror; SANITIZE=1 ASan+UBSan
 
 CC      ?= cc
@@ -123,6 +125,27 @@ bench: all $(BENCH_BIN) $(TOOL_BIN)
 	$(Q)sh tests/bench/timing.sh $(B)
 	$(Q)sh tests/bench/footprint.sh $(B)
 	$(Q)sh tests/vm/bench.sh $(B)
+
+# Install: every path below takes DESTDIR in front.  systemd's files go
+# under $(PREFIX)/lib, which systemd, sysusers, tmpfiles and udev all read
+# (/usr/local/lib/... for the default PREFIX); config stays in /etc.
+BINDIR       ?= $(PREFIX)/bin
+MANDIR       ?= $(PREFIX)/share/man
+DOCDIR       ?= $(PREFIX)/share/doc/flexrig
+SYSCONFDIR   ?= /etc
+SYSTEMDLIB   ?= $(PREFIX)/lib
+UNITDIR      ?= $(SYSTEMDLIB)/systemd/system
+SYSUSERSDIR  ?= $(SYSTEMDLIB)/sysusers.d
+TMPFILESDIR  ?= $(SYSTEMDLIB)/tmpfiles.d
+UDEVRULESDIR ?= $(SYSTEMDLIB)/udev/rules.d
+INSTALL_ENV = DESTDIR='$(DESTDIR)' PREFIX='$(PREFIX)' BINDIR='$(BINDIR)' MANDIR='$(MANDIR)' \
+	DOCDIR='$(DOCDIR)' SYSCONFDIR='$(SYSCONFDIR)' UNITDIR='$(UNITDIR)' \
+	SYSUSERSDIR='$(SYSUSERSDIR)' TMPFILESDIR='$(TMPFILESDIR)' UDEVRULESDIR='$(UDEVRULESDIR)'
+.PHONY: install uninstall
+install: all
+	$(Q)$(INSTALL_ENV) sh tools/install.sh install
+uninstall: all
+	$(Q)$(INSTALL_ENV) sh tools/install.sh uninstall
 
 # tools/calibrate.c: the presets' drive gains and switching time, from the paper
 $(B)/repro/calibrate: $(B)/tools/calibrate.o $(LIB)

@@ -1,0 +1,144 @@
+#!/bin/sh
+# install.sh - `make install` and `make uninstall`: binaries, the systemd
+# unit, sysusers.d / tmpfiles.d / udev files, /etc/flexrig/rig.yaml (the
+# paper preset set up for the service) with the presets as examples, man
+# pages and docs.  Directories come from the environment (the Makefile
+# passes them); every path is prefixed with $DESTDIR.  Config files an
+# administrator has changed are never overwritten or removed.
+# Usage: tools/install.sh install|uninstall|rig-yaml FILE
+set -eu
+cd "$(dirname "$0")/.."
+: "${DESTDIR:=}" "${PREFIX:=/usr/local}" "${SYSCONFDIR:=/etc}"
+: "${BINDIR:=$PREFIX/bin}" "${MANDIR:=$PREFIX/share/man}" "${DOCDIR:=$PREFIX/share/doc/flexrig}"
+: "${SYSTEMDLIB:=$PREFIX/lib}"
+: "${UNITDIR:=$SYSTEMDLIB/systemd/system}" "${SYSUSERSDIR:=$SYSTEMDLIB/sysusers.d}"
+: "${TMPFILESDIR:=$SYSTEMDLIB/tmpfiles.d}" "${UDEVRULESDIR:=$SYSTEMDLIB/udev/rules.d}"
+ETC=$SYSCONFDIR/flexrig
+D=$DESTDIR
+
+say() { echo "  $*"; }
+
+# rig_yaml OUT: config/paper.yaml set up for the service: runs under the
+# unit's StateDirectory, the socket in its RuntimeDirectory, the RT thread
+# at SCHED_FIFO 80 (within the unit's LimitRTPRIO=90).  Checked by loading it.
+rig_yaml() {
+	{
+		echo "# /etc/flexrig/rig.yaml - the rig flexrigd drives (flexrigd.service)."
+		echo "# Installed from config/paper.yaml with the service's settings added"
+		echo "# (loop.priority, output, daemon); edit the backend: section for the"
+		echo "# real rig (docs/hal.md).  'flexrig check' this file after every edit."
+		echo "#"
+		sed -e '/^loop:[[:space:]]*$/a\
+  priority: 80                        # SCHED_FIFO for the RT thread alone (LimitRTPRIO=90)' \
+			config/paper.yaml
+		cat <<-EOF
+
+		# The service: runs go to the unit's StateDirectory, the control socket
+		# into its RuntimeDirectory (docs/service.md).
+		output:
+		  dir: /var/lib/flexrig/runs
+		daemon:
+		  socket_path: /run/flexrig/flexrigd.sock
+		  group: flexrig                    # members may start, stop, reset
+		EOF
+	} >"$1"
+	./flexrig check "$1" >"$1.check" || {
+		cat "$1.check" >&2
+		echo "install: the generated rig.yaml does not load" >&2
+		exit 1
+	}
+	for want in 'dir: "*/var/lib/flexrig/runs' 'socket_path: "*/run/flexrig/flexrigd.sock' \
+		'priority: 80'; do
+		grep -q "$want" "$1.check" || {
+			echo "install: rig.yaml lost '$want' (has config/paper.yaml changed shape?)" >&2
+			exit 1
+		}
+	done
+	rm -f "$1.check"
+}
+
+unit() {
+	sed -e "s|@BINDIR@|$BINDIR|g" -e "s|@SYSCONFDIR@|$SYSCONFDIR|g" systemd/flexrigd.service.in
+}
+
+# A config file: installed if absent or unchanged; otherwise the new one
+# goes beside it as FILE.new.
+install_conf() {
+	if [ -e "$2" ] && ! cmp -s "$1" "$2"; then
+		install -m 644 "$1" "$2.new"
+		say "kept $2 (yours differs); the new one is $2.new"
+	else
+		install -m 644 "$1" "$2"
+	fi
+}
+
+do_install() {
+	tmp=$(mktemp -d)
+	trap 'rm -rf "$tmp"' EXIT
+	rig_yaml "$tmp/rig.yaml"
+	unit >"$tmp/flexrigd.service"
+	install -d "$D$BINDIR" "$D$UNITDIR" "$D$SYSUSERSDIR" "$D$TMPFILESDIR" "$D$UDEVRULESDIR" \
+		"$D$ETC/examples" "$D$MANDIR/man1" "$D$MANDIR/man5" "$D$MANDIR/man8" "$D$DOCDIR"
+	install -m 755 flexrigd flexrig "$D$BINDIR/"
+	install -m 644 "$tmp/flexrigd.service" "$D$UNITDIR/flexrigd.service"
+	install -m 644 systemd/flexrig.sysusers "$D$SYSUSERSDIR/flexrig.conf"
+	install -m 644 systemd/flexrig.tmpfiles "$D$TMPFILESDIR/flexrig.conf"
+	install -m 644 systemd/95-flexrig.rules "$D$UDEVRULESDIR/95-flexrig.rules"
+	install_conf "$tmp/rig.yaml" "$D$ETC/rig.yaml"
+	install -m 644 config/*.yaml "$D$ETC/examples/"
+	install -m 644 docs/man/flexrig.1 "$D$MANDIR/man1/"
+	install -m 644 docs/man/flexrig.yaml.5 "$D$MANDIR/man5/"
+	install -m 644 docs/man/flexrigd.8 "$D$MANDIR/man8/"
+	install -m 644 docs/*.md "$D$DOCDIR/"
+	say "installed into ${D:-/}: $BINDIR/flexrigd, $BINDIR/flexrig, $UNITDIR/flexrigd.service, $ETC/rig.yaml"
+	# on the live system, tell systemd and udev; into a DESTDIR, nothing runs
+	if [ -z "$D" ] && [ -d /run/systemd/system ]; then
+		systemd-sysusers "$SYSUSERSDIR/flexrig.conf"
+		systemd-tmpfiles --create "$TMPFILESDIR/flexrig.conf"
+		udevadm control --reload 2>/dev/null && udevadm trigger --subsystem-match=comedi || true
+		systemctl daemon-reload
+		say "user flexrig, tmpfiles and udev rules applied; 'systemctl enable --now flexrigd' starts it"
+	fi
+}
+
+# A file removed only if it is what install put there.
+remove_conf() {
+	if [ -e "$2" ] && ! cmp -s "$1" "$2"; then
+		say "kept $2 (changed since install)"
+	else
+		rm -f "$2"
+	fi
+	rm -f "$2.new"
+}
+
+do_uninstall() {
+	tmp=$(mktemp -d)
+	trap 'rm -rf "$tmp"' EXIT
+	rig_yaml "$tmp/rig.yaml"
+	rm -f "$D$BINDIR/flexrigd" "$D$BINDIR/flexrig" "$D$UNITDIR/flexrigd.service" \
+		"$D$SYSUSERSDIR/flexrig.conf" "$D$TMPFILESDIR/flexrig.conf" \
+		"$D$UDEVRULESDIR/95-flexrig.rules" "$D$MANDIR/man1/flexrig.1" \
+		"$D$MANDIR/man5/flexrig.yaml.5" "$D$MANDIR/man8/flexrigd.8"
+	for f in config/*.yaml; do
+		rm -f "$D$ETC/examples/$(basename "$f")"
+	done
+	for f in docs/*.md; do
+		rm -f "$D$DOCDIR/$(basename "$f")"
+	done
+	remove_conf "$tmp/rig.yaml" "$D$ETC/rig.yaml"
+	rmdir "$D$ETC/examples" "$D$ETC" "$D$DOCDIR" 2>/dev/null || true
+	say "removed flexrig from ${D:-/}; runs in /var/lib/flexrig and the user flexrig are left alone"
+	if [ -z "$D" ] && [ -d /run/systemd/system ]; then
+		systemctl daemon-reload
+	fi
+}
+
+case "${1:-}" in
+install) do_install ;;
+uninstall) do_uninstall ;;
+rig-yaml) rig_yaml "$2" ;;
+*)
+	echo "usage: tools/install.sh install|uninstall|rig-yaml FILE" >&2
+	exit 64
+	;;
+esac
