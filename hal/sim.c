@@ -20,6 +20,8 @@
 #include "hal/sim.h"
 #include "model/model.h"
 
+#define SIM_AUTO_WH 2.0 /* omega_max h of the automatic step */
+
 struct sim {
 	struct model plant;
 	struct cfg_sim cs;
@@ -33,6 +35,9 @@ struct sim {
 	bool frozen_valid;
 	uint64_t reads;
 	uint64_t stall_at_read;    /* SIM_FAULT_STALL from this read on; 0 = never */
+	uint64_t fault_at_read;    /* fault_at_mask from this read on; 0 = never */
+	uint32_t fault_at_mask;    /* backend.sim.fault as SIM_FAULT_* */
+	int64_t period_ns;
 	int plant_error;
 };
 
@@ -118,11 +123,27 @@ static int sim_open(const struct cfg *cfg, void **priv, char *err, size_t errlen
 	mc.substeps = cs->substeps;
 	mc.stiffness = CFG_STIFFNESS_CONSISTENT;
 	ret = model_init(&s->plant, &truth, &mc, cfg->loop.period_ms * 1e-3, err, errlen);
-	/* automatic step: also at most half the observer's, so the rig is
-	 * never integrated more coarsely than the model that watches it */
-	if (!ret && cs->substeps == 0 && s->plant.substeps < 2 * cfg->model.substeps) {
-		mc.substeps = 2 * cfg->model.substeps;
-		ret = model_init(&s->plant, &truth, &mc, cfg->loop.period_ms * 1e-3, err, errlen);
+	/*
+	 * Automatic step: omega_max h <= SIM_AUTO_WH for the plant's fastest
+	 * coupled mode (RK4 is stable to 2.78), and at most half the
+	 * observer's step, so the rig is never integrated more coarsely than
+	 * the model that watches it.  The plant's fastest modes are its
+	 * highest assumed modes, which no gauge resolves; on the paper run
+	 * (10 steps) the encoders read the same counts as with 80 steps and
+	 * the gauges differ by 9.5 um at most, inside the bridge noise's
+	 * +/-3 sigma of 13 um (docs/hal.md).
+	 */
+	if (!ret && cs->substeps == 0) {
+		double hz[2 * MODEL_MODES_MAX], period_s = cfg->loop.period_ms * 1e-3;
+		int k = model_coupled_hz(&s->plant, 0.0, hz);
+		int want = k > 0 ? (int)ceil(2 * M_PI * hz[k - 1] * period_s / SIM_AUTO_WH) : 0;
+
+		if (want < 2 * cfg->model.substeps)
+			want = 2 * cfg->model.substeps;
+		if (want != s->plant.substeps) {
+			mc.substeps = want;
+			ret = model_init(&s->plant, &truth, &mc, period_s, err, errlen);
+		}
 	}
 	if (ret)
 		goto err_free;
@@ -130,6 +151,21 @@ static int sim_open(const struct cfg *cfg, void **priv, char *err, size_t errlen
 	if (cs->fault_stall_after_s > 0)
 		s->stall_at_read = (uint64_t)llround(cs->fault_stall_after_s * 1e3 /
 						     cfg->loop.period_ms);
+	s->period_ns = llround(cfg->loop.period_ms * 1e6);
+	if (cs->fault != CFG_SIM_FAULT_NONE) {
+		static const uint32_t bit[] = {
+			[CFG_SIM_FAULT_ENCODER_GLITCH] = SIM_FAULT_ENCODER_GLITCH,
+			[CFG_SIM_FAULT_FROZEN_BRIDGE] = SIM_FAULT_FROZEN_BRIDGE,
+			[CFG_SIM_FAULT_ADC_SATURATION] = SIM_FAULT_ADC_SAT,
+			[CFG_SIM_FAULT_DAC_ERROR] = SIM_FAULT_DAC_ERROR,
+			[CFG_SIM_FAULT_READ_TIMEOUT] = SIM_FAULT_READ_TIMEOUT,
+			[CFG_SIM_FAULT_OVERRUN] = SIM_FAULT_OVERRUN,
+		};
+		s->fault_at_mask = bit[cs->fault];
+		/* read k happens at k periods: "after T" is the read at T, at least the first */
+		s->fault_at_read = 1 + (uint64_t)llround(cs->fault_after_s * 1e3 /
+							 cfg->loop.period_ms);
+	}
 	*priv = s;
 	return 0;
 
@@ -145,9 +181,26 @@ static int sim_read(void *priv, int64_t now_ns, struct hal_in *in)
 	double rail = s->cs.adc_range_V;
 	int ret = 0;
 
-	if (s->stall_at_read && s->reads >= s->stall_at_read) {
-		s->stall_at_read = 0; /* once: switching it off un-sticks the loop */
+	/* scheduled faults, once each; sim_set_faults may cancel them meanwhile */
+	uint64_t at = __atomic_load_n(&s->stall_at_read, __ATOMIC_ACQUIRE);
+	if (at && s->reads >= at &&
+	    __atomic_compare_exchange_n(&s->stall_at_read, &at, 0, false, __ATOMIC_ACQ_REL,
+					__ATOMIC_ACQUIRE)) /* once: switching it off un-sticks it */
 		__atomic_or_fetch(&s->faults, SIM_FAULT_STALL, __ATOMIC_RELEASE);
+	at = __atomic_load_n(&s->fault_at_read, __ATOMIC_ACQUIRE);
+	if (at && s->reads + 1 >= at &&
+	    __atomic_compare_exchange_n(&s->fault_at_read, &at, 0, false, __ATOMIC_ACQ_REL,
+					__ATOMIC_ACQUIRE))
+		__atomic_or_fetch(&s->faults, s->fault_at_mask, __ATOMIC_RELEASE);
+	/* a tick that overruns: this read alone takes 1.5 periods of CPU */
+	if (__atomic_fetch_and(&s->faults, ~SIM_FAULT_OVERRUN, __ATOMIC_ACQ_REL) &
+	    SIM_FAULT_OVERRUN) {
+		struct timespec t0, t;
+		clock_gettime(CLOCK_MONOTONIC, &t0);
+		do
+			clock_gettime(CLOCK_MONOTONIC, &t);
+		while ((t.tv_sec - t0.tv_sec) * 1000000000LL + (t.tv_nsec - t0.tv_nsec) <
+		       s->period_ns * 3 / 2);
 	}
 	/* a deliberate hang, for watchdog tests: nothing else in a read sleeps */
 	while (__atomic_load_n(&s->faults, __ATOMIC_ACQUIRE) & SIM_FAULT_STALL) {
@@ -236,7 +289,11 @@ const struct hal_ops hal_sim_ops = {
 
 void sim_set_faults(void *priv, uint32_t faults)
 {
-	__atomic_store_n(&((struct sim *)priv)->faults, faults, __ATOMIC_RELEASE);
+	struct sim *s = priv;
+
+	__atomic_store_n(&s->stall_at_read, 0, __ATOMIC_RELEASE);
+	__atomic_store_n(&s->fault_at_read, 0, __ATOMIC_RELEASE);
+	__atomic_store_n(&s->faults, faults, __ATOMIC_RELEASE);
 }
 
 void sim_dac_volts(const void *priv, double volts[2])

@@ -60,6 +60,6 @@ static void run(const char *what, int modes, int substeps, int steps)
 int main(void)
 {
 	run("observer (default)", 2, 4, STEPS);
-	run("sim plant (default)", 4, 20, STEPS / 10);
+	run("sim plant (default)", 4, 10, STEPS / 10);
 	return 0;
 }
