@@ -37,7 +37,7 @@ endif
 
 # The project's library: everything but the two mains and the HAL.
 LIB_SRC := $(wildcard config/*.c model/*.c) \
-           $(filter-out daemon/flexrigd.c daemon/flexrig.c,$(wildcard daemon/*.c))
+           $(filter-out daemon/flexrigd.c daemon/flexrig.c daemon/web.c,$(wildcard daemon/*.c))
 LIB_OBJ := $(LIB_SRC:%.c=$(B)/%.o)
 LIB     := $(B)/libflexrig.a
 # HAL backends are linked as objects, not from the archive: hal.c finds
@@ -63,13 +63,25 @@ ifneq ($(MAKECMDGOALS),clean)
 endif
 $(B)/backends.mk: $(DEPS_OK)
 	$(Q){ test -e /usr/include/comedilib.h && echo 'HAVE_COMEDI := 1'; \
-	      test -e /usr/include/linux/can/raw.h && echo 'HAVE_CAN := 1'; true; } >$@
+	      test -e /usr/include/linux/can/raw.h && echo 'HAVE_CAN := 1'; \
+	      test -e /usr/include/microhttpd.h && command -v npm >/dev/null && \
+	      command -v node >/dev/null && echo 'HAVE_WEB := 1'; true; } >$@
 ifneq ($(HAVE_COMEDI),)
 HAL_SRC += hal/comedi.c
 LDLIBS  += -lcomedi
 endif
 ifneq ($(HAVE_CAN),)
 HAL_SRC += hal/can.c
+endif
+
+# flexrig web (daemon/web.c, libmicrohttpd; flexrigd does not link it) and
+# its page: npm ci from web/package-lock.json into $(B)/npm, esbuild bundles
+# web/src, web/embed.js makes the bundle C arrays.  Without libmicrohttpd
+# or npm the command is left out (flexrig.c references it weakly).
+ifneq ($(HAVE_WEB),)
+NPM_DIR  := $(B)/npm
+WEB_OBJ  := $(B)/daemon/web.o $(B)/web/assets.o
+WEB_LIBS := -lmicrohttpd
 endif
 
 # Missing Debian packages are installed (as root) or named (otherwise).
@@ -92,9 +104,33 @@ flexrigd: $(B)/daemon/flexrigd.o $(HAL_OBJ) $(LIB)
 	$(E) LD $@
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-flexrig: $(B)/daemon/flexrig.o $(HAL_OBJ) $(LIB)
+flexrig: $(B)/daemon/flexrig.o $(HAL_OBJ) $(WEB_OBJ) $(LIB)
 	$(E) LD $@
-	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS) $(WEB_LIBS)
+
+ifneq ($(HAVE_WEB),)
+$(NPM_DIR)/.ok: web/package.json web/package-lock.json | $(DEPS_OK)
+	$(E) NPM "ci ($(NPM_DIR))"
+	$(Q)rm -rf $(NPM_DIR) && mkdir -p $(NPM_DIR)
+	$(Q)cp web/package.json web/package-lock.json $(NPM_DIR)/
+	$(Q)cd $(NPM_DIR) && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error >/dev/null
+	$(Q)touch $@
+
+$(B)/web/app.js: $(wildcard web/src/*.js web/src/*.css) $(NPM_DIR)/.ok
+	$(E) BUNDLE $@
+	$(Q)mkdir -p $(dir $@)
+	$(Q)NODE_PATH=$(NPM_DIR)/node_modules $(NPM_DIR)/node_modules/.bin/esbuild web/src/app.js \
+		--bundle --minify --target=es2020 --log-level=warning --outfile=$@
+
+$(B)/web/assets.c: web/embed.js web/src/index.html $(B)/web/app.js
+	$(E) EMBED $@
+	$(Q)node web/embed.js $@ /=web/src/index.html /app.js=$(B)/web/app.js \
+		/app.css=$(B)/web/app.css
+
+$(B)/web/assets.o: $(B)/web/assets.c
+	$(E) CC $<
+	$(Q)$(CC) $(CPPFLAGS) $(CFLAGS) $(WARN) -c -o $@ $<
+endif
 
 $(B)/tests/unit-tests: $(UNIT_OBJ) $(HAL_OBJ) $(LIB)
 	$(E) LD $@

@@ -24,5 +24,7 @@ int cmd_stop(int argc, char **argv);
 int cmd_reset(int argc, char **argv);
 int cmd_tail(int argc, char **argv);
 int cmd_shutdown(int argc, char **argv);
+/* live traces in a browser (daemon/web.c); weak: absent from a build without libmicrohttpd */
+int cmd_web(int argc, char **argv) __attribute__((weak));
 
 #endif

@@ -37,6 +37,7 @@ static const struct {
 	{"reset", cmd_reset, "                 leave the tripped state"},
 	{"tail", cmd_tail, "[--decimation N] the tick records as CSV lines"},
 	{"shutdown", cmd_shutdown, "                 shut the daemon down (outputs at 0 V)"},
+	{"web", cmd_web, "[--listen H:P]   live traces in a browser, read-only by default"},
 };
 
 static void usage(FILE *f)
@@ -62,8 +63,15 @@ int main(int argc, char **argv)
 		return 0;
 	}
 	for (size_t i = 0; i < sizeof(cmds) / sizeof(cmds[0]); i++)
-		if (!strcmp(argv[1], cmds[i].name))
+		if (!strcmp(argv[1], cmds[i].name)) {
+			if (!cmds[i].fn) { /* a weak command this build left out */
+				fprintf(stderr, "flexrig: '%s' is not in this build (see README.md, "
+						"Building)\n",
+					argv[1]);
+				return 1;
+			}
 			return cmds[i].fn(argc - 1, argv + 1);
+		}
 	fprintf(stderr, "flexrig: unknown command '%s'\n", argv[1]);
 	usage(stderr);
 	return EXIT_USAGE;

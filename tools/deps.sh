@@ -5,8 +5,13 @@
 set -eu
 list=${1:-$(dirname "$0")/apt-packages.txt}
 missing=""
+# names that installed packages provide (NodeSource's nodejs provides npm):
+# installing the real package of that name would conflict with its provider
+provided=$(dpkg-query -W -f='${db:Status-Abbrev}|${Provides}\n' 2>/dev/null |
+	sed -n 's/^ii *|//p' | tr ',' '\n' | sed -e 's/(.*//' -e 's/ //g')
 for p in $(sed -e 's/#.*//' "$list"); do
-	if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+	if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' &&
+		! printf '%s\n' "$provided" | grep -qx "$p"; then
 		missing="$missing $p"
 	fi
 done
