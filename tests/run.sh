@@ -50,5 +50,25 @@ else
 		fail=$((fail + f))
 	fi
 fi
+
+# The installed service on a whole Debian system with systemd as PID 1,
+# under QEMU (tests/vm/systemd.sh), one line per check.  It needs the
+# Debian mirror once, for debootstrap; a machine that cannot build the
+# image fails here, loudly, rather than skip the only test of the unit.
+if [ "${FLEXRIG_VM:-1}" = 0 ]; then
+	echo "skip vm-systemd (FLEXRIG_VM=0)"
+else
+	sh tests/vm/systemd.sh "$B" >"$out" 2>&1
+	grep -v '^vm-systemd: [0-9]* passed, [0-9]* failed$' "$out"
+	p=$(sed -n 's/^vm-systemd: \([0-9]*\) passed, \([0-9]*\) failed$/\1/p' "$out")
+	f=$(sed -n 's/^vm-systemd: \([0-9]*\) passed, \([0-9]*\) failed$/\2/p' "$out")
+	if [ -z "$p" ]; then
+		echo "FAIL vm-systemd (tests/vm/systemd.sh did not finish)"
+		fail=$((fail + 1))
+	else
+		pass=$((pass + p))
+		fail=$((fail + f))
+	fi
+fi
 echo "check: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]

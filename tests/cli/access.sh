@@ -17,7 +17,7 @@ useradd -M -N -g nogroup -s /usr/sbin/nologin "$OUT" || fail "useradd $OUT"
 chmod 755 "$T"
 S=$T/flexrigd.sock
 ./flexrigd -c config/paper.yaml --socket "$S" --set daemon.group="$G" \
-	--set output.dir="$T/runs" >"$T/daemon.log" 2>&1 &
+	--set output.dir="$T/runs" --set safety.max_consecutive_overruns=0 >"$T/daemon.log" 2>&1 &
 dpid=$!
 trap 'kill $dpid 2>/dev/null; userdel "$IN"; userdel "$OUT"; groupdel "$G"; rm -rf "$T"' EXIT
 for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done

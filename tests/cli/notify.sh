@@ -9,10 +9,12 @@
 L=$1/tools/notifylisten
 N=$T/notify.sock
 S=$T/flexrigd.sock
-# start flexrigd with WATCHDOG_PID = its own pid, as systemd sets it
+# start flexrigd with WATCHDOG_PID = its own pid, as systemd sets it; a
+# loaded test machine may overrun, which is not what this test is about
 daemon() {
 	NOTIFY_SOCKET=$N WATCHDOG_USEC=1000000 sh -c 'WATCHDOG_PID=$$ exec "$@"' sh \
-		./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" "$@" \
+		./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" \
+		--set safety.max_consecutive_overruns=0 "$@" \
 		>"$T/daemon.log" 2>&1 &
 	dpid=$!
 }
