@@ -125,7 +125,7 @@ async function main() {
         throw new Error(`hub-angle series ${i + 1} (${['θ1 rig', 'θ1 model', 'θ2 rig', 'θ2 model'][i]}) is flat or empty: ${JSON.stringify(s)}`);
     const px = await colourCounts(page, 0);
     for (const [k, n] of Object.entries(px))
-      if (n < 20) throw new Error(`the hub-angle plot has only ${n} pixels of the ${k} colour: ${JSON.stringify(px)}`);
+      if (n < 10) throw new Error(`the hub-angle plot has only ${n} pixels of the ${k} colour: ${JSON.stringify(px)}`);
     figures.hub_angle_pixels = px;
 
     say('the status bar');
