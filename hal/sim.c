@@ -136,10 +136,38 @@ static int sim_open(const struct cfg *cfg, void **priv, char *err, size_t errlen
 	if (!ret && cs->substeps == 0) {
 		double hz[2 * MODEL_MODES_MAX], period_s = cfg->loop.period_ms * 1e-3;
 		int k = model_coupled_hz(&s->plant, 0.0, hz);
-		int want = k > 0 ? (int)ceil(2 * M_PI * hz[k - 1] * period_s / SIM_AUTO_WH) : 0;
+		int want;
 
-		if (want < 2 * cfg->model.substeps)
-			want = 2 * cfg->model.substeps;
+		if (k <= 0) {
+			snprintf(err, errlen, "sim: the plant's eigenfrequencies: %s",
+				 k ? strerror(-k) : "none");
+			ret = k ? k : -EDOM;
+			goto err_free;
+		}
+		want = (int)ceil(2 * M_PI * hz[k - 1] * period_s / SIM_AUTO_WH);
+
+		if (k == -ENOMEM) {
+			snprintf(err, errlen, "sim: out of memory for the plant's modes");
+			ret = k;
+			goto err_free;
+		}
+
+		int obs = cfg->model.substeps;
+		if (obs == 0) { /* the observer chooses too: ask the model what it takes */
+			struct model *o = malloc(sizeof(*o));
+			char oerr[64];
+			if (!o || model_init(o, &cfg->rig, &cfg->model, period_s, oerr, sizeof(oerr))) {
+				free(o);
+				snprintf(err, errlen, "sim: out of memory, or the observer's step "
+						      "cannot be found");
+				ret = -ENOMEM;
+				goto err_free;
+			}
+			obs = o->substeps;
+			free(o);
+		}
+		if (want < 2 * obs)
+			want = 2 * obs;
 		if (want != s->plant.substeps) {
 			mc.substeps = want;
 			ret = model_init(&s->plant, &truth, &mc, period_s, err, errlen);
