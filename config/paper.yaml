@@ -59,7 +59,7 @@ rig:
     - gain_Nm_per_V: 0.646            # N m/V, joint 2
 
 # The observer model: every key at its default (2 modes per link, consistent
-# stiffness, 2 % modal damping, 4 RK4 substeps per period).
+# stiffness, 2 % modal damping, RK4 substeps chosen automatically: 3 at 10 ms).
 model: {}
 
 loop:

@@ -54,12 +54,12 @@ static void run(const char *what, int modes, int substeps, int steps)
 	qsort(t, (size_t)steps, sizeof(t[0]), cmp64);
 	printf("bench model_step %-28s modes=%d substeps=%-3d  median %6.0f ns  p99 %6.0f ns  "
 	       "(%d steps)\n",
-	       what, modes, substeps, (double)t[steps / 2], (double)t[steps * 99 / 100], steps);
+	       what, modes, m.substeps, (double)t[steps / 2], (double)t[steps * 99 / 100], steps);
 }
 
 int main(void)
 {
-	run("observer (default)", 2, 4, STEPS);
+	run("observer (default: auto)", 2, 0, STEPS);
 	run("sim plant (default)", 4, 10, STEPS / 10);
 	return 0;
 }

@@ -269,7 +269,7 @@ TEST(config_defaults)
 	CHECK(c.model.modes_per_link == 2);
 	CHECK(c.model.damping == CFG_DAMPING_MODAL);
 	CHECK_NEAR(c.model.damping_ratio, 0.02, 0);
-	CHECK(c.model.substeps == 4);
+	CHECK(c.model.substeps == 0);
 	CHECK_NEAR(c.model.coulomb_smoothing_rad_per_s, 0.01, 0);
 	CHECK_NEAR(c.loop.period_ms, 10, 0);
 	CHECK_NEAR(c.loop.duration_s, 5, 0);
