@@ -414,7 +414,7 @@ int client_safe(const char *sock, char *err, size_t errlen)
 	rep = client_request(fd, json_pack("{s:s}", "cmd", "safe"), err, errlen, NULL);
 	close(fd);
 	if (!rep)
-		return -EIO;
+		return strstr(err, "permission denied") ? -EPERM : -EIO;
 	json_decref(rep);
 	return 0;
 }

@@ -84,11 +84,16 @@ int cmd_safe(int argc, char **argv)
 	}
 	if (optind < argc)
 		file = argv[optind];
-	/* a live daemon owns the device: ask it */
-	if (client_safe(sock, err, sizeof(err)) == 0) {
+	/* a live daemon owns the device: ask it; one that refuses keeps it */
+	ret = client_safe(sock, err, sizeof(err));
+	if (ret == 0) {
 		printf("flexrig safe: flexrigd on %s cut the outputs to 0 V\n",
 		       client_socket_path(sock));
 		return 0;
+	}
+	if (ret == -EPERM || ret == -EACCES) {
+		fprintf(stderr, "flexrig safe: %s\n", err);
+		return EXIT_FAILURE;
 	}
 	ret = cfg_load(file, over, n_over, &c, err, sizeof(err));
 	if (ret) {

@@ -431,8 +431,8 @@ static void handle_line(struct ctl *c, struct ctl_client *cl, const char *line, 
 	if (ctl_op_privileged(req.op) && !cl->privileged) {
 		snprintf(msg, sizeof(msg),
 			 "permission denied: '%s' moves the arm or changes the daemon; only root "
-			 "and members of group 'flexrig' may (you may: status, subscribe)",
-			 ops[req.op].name);
+			 "and members of group '%s' may (you may: status, subscribe)",
+			 ops[req.op].name, c->rig->daemon.group);
 		reply_error(cl, msg);
 		return;
 	}
