@@ -81,6 +81,9 @@ static const char *const aref_names[] = {"diff", "ground", "common", "other", NU
 static const char *const counting_names[] = {"x4", "x2", "x1", "none", NULL};
 static const char *const can_format_names[] = {"u8", "s8", "u16", "s16", "u32", "s32", "s64", NULL};
 static const char *const byte_order_names[] = {"little", "big", NULL};
+static const char *const sim_fault_names[] = {"none",	     "encoder-glitch", "frozen-bridge",
+					      "adc-saturation", "dac-error",	  "read-timeout",
+					      "overrun",	     NULL};
 
 _Static_assert(sizeof(enum cfg_stiffness) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_damping) == sizeof(int), "enums are stored as int");
@@ -539,6 +542,20 @@ static const struct key keys[] = {
      .def = {0},
      .doc = "test fault: after this long every read blocks, a stuck loop for watchdog "
 	    "tests; 0 = never"},
+    {.path = "backend.sim.fault",
+     .type = K_ENUM,
+     SIM(fault),
+     .names = sim_fault_names,
+     .doc = "test fault switched on at fault_after_s and left on (overrun: one tick of 1.5 "
+	    "periods); docs/faults.md"},
+    {.path = "backend.sim.fault_after_s",
+     .type = K_NUM,
+     SIM(fault_after_s),
+     .unit = "s",
+     .lo = 0,
+     .hi = 86400,
+     .def = {0},
+     .doc = "when backend.sim.fault switches on, counted in periods from the backend's open"},
     {.path = "backend.comedi",
      .type = K_MAP,
      .doc = "a Comedi DAQ card (hal/comedi.c); defaults fit an NI PCI-6221 (ni_pcimio)"},

@@ -90,6 +90,17 @@ struct cfg_dac {
 	double max_V;
 };
 
+/* Test faults the sim backend can switch on by itself (hal/sim.h). */
+enum cfg_sim_fault {
+	CFG_SIM_FAULT_NONE,
+	CFG_SIM_FAULT_ENCODER_GLITCH,
+	CFG_SIM_FAULT_FROZEN_BRIDGE,
+	CFG_SIM_FAULT_ADC_SATURATION,
+	CFG_SIM_FAULT_DAC_ERROR,
+	CFG_SIM_FAULT_READ_TIMEOUT,
+	CFG_SIM_FAULT_OVERRUN,
+};
+
 /* The simulated rig's own plant and sensor models (hal/sim.c). */
 struct cfg_sim {
 	uint64_t seed;
@@ -110,6 +121,8 @@ struct cfg_sim {
 	double amp_gain;              /* bridge amplifier gain */
 	double noise_V;               /* RMS noise at the ADC input */
 	double fault_stall_after_s;   /* test fault: reads block from then on; 0 = never */
+	enum cfg_sim_fault fault;     /* test fault switched on at fault_after_s */
+	double fault_after_s;         /* since the backend opened */
 };
 
 /* Comedi backend (hal/comedi.c): where each signal is on the card. */

@@ -16,9 +16,14 @@ enum {
 	SIM_FAULT_DAC_ERROR = 1u << 3,      /* DAC writes fail */
 	SIM_FAULT_READ_TIMEOUT = 1u << 4,   /* reads time out */
 	SIM_FAULT_STALL = 1u << 5,          /* reads block until switched off: a stuck loop */
+	SIM_FAULT_OVERRUN = 1u << 6,        /* the next read takes 1.5 periods, once */
 };
 
-/* Switch faults on (a mask of SIM_FAULT_*; 0 = none).  Context: any. */
+/*
+ * Switch faults on (a mask of SIM_FAULT_*; 0 = none).  This replaces the
+ * faults on now and any the config (backend.sim.fault_stall_after_s,
+ * backend.sim.fault / fault_after_s) has still to switch on.  Context: any.
+ */
 void sim_set_faults(void *priv, uint32_t faults);
 
 /* The volts the simulated DACs hold now.  Context: any. */
