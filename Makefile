@@ -149,7 +149,17 @@ $(B)/tools/%: $(B)/tests/tools/%.o $(HAL_OBJ) $(LIB)
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-check: all $(B)/tests/unit-tests $(TOOL_BIN)
+# The tests' LD_PRELOAD library (tests/preload/): counts a thread's heap
+# calls, makes the Nth allocation, open or read fail.  Never sanitized: it
+# sits in front of ASan's allocator.
+PRELOAD := $(B)/preload/libinterpose.so
+$(PRELOAD): tests/preload/interpose.c tests/preload/interpose.h | $(DEPS_OK)
+	$(E) CC $@
+	$(Q)mkdir -p $(dir $@)
+	$(Q)$(CC) $(filter-out -MMD -MP,$(CPPFLAGS)) -O2 -g $(WARN) -fPIC -shared \
+		-fvisibility=hidden -Wl,-soname,libinterpose.so -o $@ $< -ldl
+
+check: all $(B)/tests/unit-tests $(TOOL_BIN) $(PRELOAD)
 	$(Q)sh tests/run.sh $(B)
 
 demo: all

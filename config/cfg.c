@@ -2051,9 +2051,18 @@ static int report_syntax(struct ctx *x, yaml_parser_t *p)
 	struct origin o = {.seen = true, .over = -1};
 	char path[KEYPATH_MAX];
 
-	if (p->error == YAML_MEMORY_ERROR) {
+	int read_errno = errno;
+
+	/* libyaml's loader fails some allocations without setting an error */
+	if (p->error == YAML_MEMORY_ERROR || p->error == YAML_NO_ERROR) {
 		report(x, NULL, "(root)", "out of memory while parsing");
 		return -ENOMEM;
+	}
+	/* its reader says "input error" when the read itself failed */
+	if (p->error == YAML_READER_ERROR && p->problem && !strcmp(p->problem, "input error")) {
+		report(x, NULL, "(root)", "cannot read: %s",
+		       strerror(read_errno ? read_errno : EIO));
+		return read_errno ? -read_errno : -EIO;
 	}
 	syntax_path(x->file, path, sizeof(path));
 	if (p->error == YAML_READER_ERROR) {

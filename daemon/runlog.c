@@ -698,37 +698,66 @@ err_unlink_tmp:
 	return ret;
 }
 
+/* json_dump_callback's sink: our own buffer, so that a failed append is known */
+struct dumpbuf {
+	char *p;
+	size_t len, cap;
+	bool oom;
+};
+
+static int dump_cb(const char *buf, size_t size, void *data)
+{
+	struct dumpbuf *d = data;
+
+	if (d->oom)
+		return -1;
+	if (d->len + size + 2 > d->cap) {
+		size_t c = d->cap ? d->cap : 8192;
+		char *q;
+
+		while (c < d->len + size + 2)
+			c *= 2;
+		q = realloc(d->p, c);
+		if (!q) {
+			d->oom = true;
+			return -1;
+		}
+		d->p = q;
+		d->cap = c;
+	}
+	memcpy(d->p + d->len, buf, size);
+	d->len += size;
+	return 0;
+}
+
 static int write_summary(const struct runlog *w, const struct run_stats *st,
 			 const struct runcsv *csv, char *err, size_t errlen)
 {
 	struct jb b = {.oom = false};
 	json_t *root = summary_json(&b, w, st, csv);
-	char *text = NULL;
+	struct dumpbuf d = {0};
 	int ret;
 
-	if (!b.oom)
-		text = json_dumps(root, JSON_INDENT(2) | JSON_REAL_PRECISION(12));
+	/*
+	 * Not json_dumps: jansson ignores a failed append of an object key,
+	 * so under memory pressure json_dumps can return invalid JSON (a key
+	 * missing its name, found by tests/cli/fault-init.sh).  Our sink
+	 * remembers any failure.
+	 */
+	if (!b.oom &&
+	    json_dump_callback(root, dump_cb, &d, JSON_INDENT(2) | JSON_REAL_PRECISION(12)))
+		d.oom = true;
 	json_decref(root);
-	if (!text) {
+	if (b.oom || d.oom || !d.p) {
+		free(d.p);
 		set_err(err, errlen, "%s/summary.json: out of memory", w->dir);
 		return -ENOMEM;
 	}
-	/* json_dumps gives no trailing newline; add one for cat and diff */
-	{
-		size_t n = strlen(text);
-		char *t2 = realloc(text, n + 2);
-
-		if (!t2) {
-			free(text);
-			set_err(err, errlen, "%s/summary.json: out of memory", w->dir);
-			return -ENOMEM;
-		}
-		text = t2;
-		text[n] = '\n';
-		text[n + 1] = '\0';
-	}
-	ret = write_atomic(w->dir, "summary.json", text, err, errlen);
-	free(text);
+	/* a trailing newline for cat and diff (dump_cb kept room for it) */
+	d.p[d.len] = '\n';
+	d.p[d.len + 1] = '\0';
+	ret = write_atomic(w->dir, "summary.json", d.p, err, errlen);
+	free(d.p);
 	return ret;
 }
 

@@ -195,7 +195,7 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 		set_err(err, errlen, "%s: %s", path, strerror(-ret));
 		return ret;
 	}
-	while ((len = getline(&line, &line_cap, f)) >= 0) {
+	while ((errno = 0, len = getline(&line, &line_cap, f)) >= 0) {
 		bool has_nl = len > 0 && line[len - 1] == '\n';
 		char *s = line;
 		enum row_status st;
@@ -253,6 +253,12 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 			goto err_free;
 		}
 		r->rows++;
+	}
+	/* getline's own allocation failing ends the loop like EOF, but for errno */
+	if (len < 0 && errno == ENOMEM) {
+		ret = -ENOMEM;
+		set_err(err, errlen, "%s:%zu: out of memory", path, lineno + 1);
+		goto err_free;
 	}
 	if (ferror(f)) {
 		ret = -EIO;

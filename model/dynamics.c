@@ -581,6 +581,10 @@ static int model_choose_step(struct model *m, int substeps, char *err, size_t er
 	double hz[2 * MODEL_MODES_MAX], wmax;
 	int k = model_coupled_hz(m, 0.0, hz);
 
+	if (k == -ENOMEM) {
+		snprintf(err, errlen, "model: out of memory for the eigenfrequencies");
+		return k;
+	}
 	if (k <= 0) {
 		snprintf(err, errlen, "model: eigenfrequencies could not be computed");
 		return -EDOM;
@@ -632,7 +636,11 @@ int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_mode
 				       c2->flexural_rigidity_Nm2, mp, jp, c2->gauge_position_m,
 				       c2->thickness_m);
 	if (ret) {
-		snprintf(err, errlen, "model: no %d roots of the frequency equation (22)", nm);
+		if (ret == -ENOMEM)
+			snprintf(err, errlen, "model: out of memory for the mode shapes");
+		else
+			snprintf(err, errlen, "model: no %d roots of the frequency equation (22)",
+				 nm);
 		return ret;
 	}
 	for (int j = 0; j < 2; j++) {
@@ -671,7 +679,10 @@ int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_mode
 	if (mc->damping == CFG_DAMPING_MODAL) {
 		ret = model_modal_damping(m, mc->damping_ratio, mc->pose_theta2_rad);
 		if (ret) {
-			snprintf(err, errlen, "model: the coupled modes for damping could not be found");
+			snprintf(err, errlen, "%s",
+				 ret == -ENOMEM
+					 ? "model: out of memory for the coupled modes"
+					 : "model: the coupled modes for damping could not be found");
 			return ret;
 		}
 	}

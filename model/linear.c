@@ -67,17 +67,27 @@ static int coupled_modes(const struct model *m, double theta2_rad, double *lam, 
 {
 	int n = m->n, ret = 0;
 	double pos[MODEL_N_MAX] = {0};
-	gsl_matrix *km = gsl_matrix_alloc((size_t)n, (size_t)n);
-	gsl_matrix *mmat = gsl_matrix_alloc((size_t)n, (size_t)n);
-	gsl_matrix *ev = gsl_matrix_alloc((size_t)n, (size_t)n);
-	gsl_vector *eval = gsl_vector_alloc((size_t)n);
-	gsl_eigen_gensymmv_workspace *w = gsl_eigen_gensymmv_alloc((size_t)n);
+	/*
+	 * Nothing here is allocated: the matrices are views of arrays on the
+	 * stack and the workspace is GSL's public struct over more of them.
+	 * gsl_matrix_alloc and gsl_eigen_symmv_alloc leak what they had got
+	 * when a later allocation of theirs fails (tests/cli/fault-init.sh
+	 * under LeakSanitizer found both), and GSL's default error handler
+	 * abort()s on any failure; it stays off here all the same.
+	 */
+	double kb[MODEL_N_MAX * MODEL_N_MAX], mb[MODEL_N_MAX * MODEL_N_MAX];
+	double vb[MODEL_N_MAX * MODEL_N_MAX], eb[MODEL_N_MAX];
+	gsl_matrix_view kv = gsl_matrix_view_array(kb, (size_t)n, (size_t)n);
+	gsl_matrix_view mv = gsl_matrix_view_array(mb, (size_t)n, (size_t)n);
+	gsl_matrix_view vv = gsl_matrix_view_array(vb, (size_t)n, (size_t)n);
+	gsl_vector_view evv = gsl_vector_view_array(eb, (size_t)n);
+	gsl_matrix *km = &kv.matrix, *mmat = &mv.matrix, *ev = &vv.matrix;
+	gsl_vector *eval = &evv.vector;
+	double wd[MODEL_N_MAX], wsd[MODEL_N_MAX], wgc[MODEL_N_MAX], wgs[MODEL_N_MAX];
+	gsl_eigen_symmv_workspace sw = {.size = (size_t)n, .d = wd, .sd = wsd, .gc = wgc, .gs = wgs};
+	gsl_eigen_gensymmv_workspace gw = {.size = (size_t)n, .symmv_workspace_p = &sw}, *w = &gw;
 	gsl_error_handler_t *old = gsl_set_error_handler_off();
 
-	if (!km || !mmat || !ev || !eval || !w) {
-		ret = -ENOMEM;
-		goto out;
-	}
 	pos[1] = theta2_rad;
 	model_mass(m, pos, mm0);
 	for (int i = 0; i < n; i++)
@@ -102,11 +112,6 @@ static int coupled_modes(const struct model *m, double theta2_rad, double *lam, 
 	}
 out:
 	gsl_set_error_handler(old);
-	gsl_eigen_gensymmv_free(w);
-	gsl_vector_free(eval);
-	gsl_matrix_free(ev);
-	gsl_matrix_free(mmat);
-	gsl_matrix_free(km);
 	return ret;
 }
 
@@ -139,16 +144,18 @@ int model_coupled_hz(const struct model *m, double theta2_rad, double *hz)
 {
 	int n = m->n, ret = 0, k = 0;
 	double pos[MODEL_N_MAX] = {0}, mm[MODEL_N_MAX * MODEL_N_MAX], lam[MODEL_N_MAX];
-	gsl_matrix *km = gsl_matrix_alloc((size_t)n, (size_t)n);
-	gsl_matrix *mmat = gsl_matrix_alloc((size_t)n, (size_t)n);
-	gsl_vector *ev = gsl_vector_alloc((size_t)n);
-	gsl_eigen_gensymm_workspace *w = gsl_eigen_gensymm_alloc((size_t)n);
+	/* nothing allocated, as in coupled_modes */
+	double kb[MODEL_N_MAX * MODEL_N_MAX], mb[MODEL_N_MAX * MODEL_N_MAX], eb[MODEL_N_MAX];
+	gsl_matrix_view kv = gsl_matrix_view_array(kb, (size_t)n, (size_t)n);
+	gsl_matrix_view mv = gsl_matrix_view_array(mb, (size_t)n, (size_t)n);
+	gsl_vector_view evv = gsl_vector_view_array(eb, (size_t)n);
+	gsl_matrix *km = &kv.matrix, *mmat = &mv.matrix;
+	gsl_vector *ev = &evv.vector;
+	double wd[MODEL_N_MAX], wsd[MODEL_N_MAX];
+	gsl_eigen_symm_workspace sw = {.size = (size_t)n, .d = wd, .sd = wsd};
+	gsl_eigen_gensymm_workspace gw = {.size = (size_t)n, .symm_workspace_p = &sw}, *w = &gw;
 	gsl_error_handler_t *old = gsl_set_error_handler_off();
 
-	if (!km || !mmat || !ev || !w) {
-		ret = -ENOMEM;
-		goto out;
-	}
 	pos[1] = theta2_rad;
 	model_mass(m, pos, mm);
 	for (int i = 0; i < n; i++)
@@ -171,9 +178,5 @@ int model_coupled_hz(const struct model *m, double theta2_rad, double *hz)
 	ret = k;
 out:
 	gsl_set_error_handler(old);
-	gsl_eigen_gensymm_free(w);
-	gsl_vector_free(ev);
-	gsl_matrix_free(mmat);
-	gsl_matrix_free(km);
 	return ret;
 }
