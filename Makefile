@@ -159,7 +159,36 @@ $(PRELOAD): tests/preload/interpose.c tests/preload/interpose.h | $(DEPS_OK)
 	$(Q)$(CC) $(filter-out -MMD -MP,$(CPPFLAGS)) -O2 -g $(WARN) -fPIC -shared \
 		-fvisibility=hidden -Wl,-soname,libinterpose.so -o $@ $< -ldl
 
-check: all $(B)/tests/unit-tests $(TOOL_BIN) $(PRELOAD)
+# libFuzzer harnesses (tests/fuzz/): clang with ASan and UBSan, with objects
+# of their own under $(B)/fuzz/.  make fuzz runs each for FUZZ_SECONDS;
+# make check runs each for a few seconds (tests/cli/fuzz.sh), except under
+# SANITIZE=1: they are sanitized builds already.
+FUZZ_CC      ?= clang
+FUZZ_FLAGS   := -g -O1 -fno-omit-frame-pointer -fsanitize=address,undefined
+FUZZ_SRC     := $(wildcard tests/fuzz/fuzz_*.c)
+FUZZ_BIN     := $(FUZZ_SRC:tests/fuzz/%.c=$(B)/fuzz/%)
+FUZZ_OBJ      = $(patsubst %.c,$(B)/fuzz/obj/%.o,$(LIB_SRC) \
+		$(filter-out hal/comedi.c hal/can.c,$(HAL_SRC)))
+FUZZ_SECONDS ?= 60
+$(B)/fuzz/obj/%.o: %.c | $(DEPS_OK)
+	$(E) FUZZCC $<
+	$(Q)mkdir -p $(dir $@)
+	$(Q)$(FUZZ_CC) $(CPPFLAGS) $(FUZZ_FLAGS) -fsanitize=fuzzer-no-link -c -o $@ $<
+.PRECIOUS: $(B)/fuzz/obj/%.o
+$(B)/fuzz/libflexrig.a: $(FUZZ_OBJ)
+	$(E) AR $@
+	$(Q)rm -f $@ && ar rcs $@ $^
+$(B)/fuzz/fuzz_%: $(B)/fuzz/obj/tests/fuzz/fuzz_%.o $(B)/fuzz/libflexrig.a
+	$(E) LD $@
+	$(Q)$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=fuzzer -o $@ $^ $(LDLIBS)
+.PHONY: fuzz
+fuzz: $(FUZZ_BIN)
+	$(Q)sh tests/fuzz/run.sh $(B) $(FUZZ_SECONDS)
+ifeq ($(SANITIZE),)
+CHECK_FUZZ := $(FUZZ_BIN)
+endif
+
+check: all $(B)/tests/unit-tests $(TOOL_BIN) $(PRELOAD) $(CHECK_FUZZ)
 	$(Q)sh tests/run.sh $(B)
 
 demo: all

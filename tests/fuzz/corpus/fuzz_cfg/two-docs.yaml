@@ -1,0 +1,3 @@
+loop: {period_ms: nan}
+---
+x: 1
