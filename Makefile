@@ -24,7 +24,16 @@ CPPFLAGS += -I. -D_GNU_SOURCE -MMD -MP
 # GSL is linked statically: flexrigd mlockall()s every page it maps, and
 # the whole shared libgsl would be 2.8 MB of it; the model needs ~0.4 MB.
 LDLIBS  := -lyaml -ljansson -Wl,-Bstatic -lgsl -lgslcblas -Wl,-Bdynamic -lfftw3 -lm -lpthread
+# SANITIZE=1 builds into build-san/, binaries included, so that its
+# objects never mix with the plain build's (tests/run.sh runs the suite
+# on whichever build it is given).
+ifneq ($(SANITIZE),)
+B       := build-san
+BIN     := $(B)
+else
 B       := build
+BIN     := .
+endif
 PREFIX  ?= /usr/local
 
 ifeq ($(V),)
@@ -53,7 +62,7 @@ BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(B)/bench/%)
 DEPS_OK := $(B)/.deps-ok
 
 .PHONY: all check demo bench deps clean
-all: flexrigd flexrig
+all: $(BIN)/flexrigd $(BIN)/flexrig
 
 # Backends whose library or headers are missing are left out (hal.c finds
 # them through weak symbols).  Decided once the packages are installed:
@@ -100,11 +109,11 @@ $(LIB): $(LIB_OBJ)
 	$(E) AR $@
 	$(Q)rm -f $@ && ar rcs $@ $^
 
-flexrigd: $(B)/daemon/flexrigd.o $(HAL_OBJ) $(LIB)
+$(BIN)/flexrigd: $(B)/daemon/flexrigd.o $(HAL_OBJ) $(LIB)
 	$(E) LD $@
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-flexrig: $(B)/daemon/flexrig.o $(HAL_OBJ) $(WEB_OBJ) $(LIB)
+$(BIN)/flexrig: $(B)/daemon/flexrig.o $(HAL_OBJ) $(WEB_OBJ) $(LIB)
 	$(E) LD $@
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS) $(WEB_LIBS)
 

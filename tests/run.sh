@@ -8,6 +8,29 @@ fail=0
 out=$(mktemp)
 trap 'rm -f "$out"' EXIT
 
+# A build with binaries of its own (SANITIZE=1: build-san/flexrig, ...) is
+# tested in a tree of links, B/tree: the sources as they are, ./flexrig and
+# ./flexrigd that build's, build/ that build's directory.  Every test then
+# runs unchanged, with ./flexrig and build/ as everywhere else.
+if [ "$B" != build ] && [ -x "$B/flexrig" ] && [ -x "$B/flexrigd" ]; then
+	top=$(pwd)
+	b=$(cd "$B" && pwd)
+	rm -rf "$b/tree"
+	mkdir -p "$b/tree"
+	for f in "$top"/* "$top"/.[!.]*; do
+		n=$(basename "$f")
+		case "$n" in
+		build | build-* | flexrig | flexrigd | .git) ;;
+		*) ln -s "$f" "$b/tree/$n" ;;
+		esac
+	done
+	ln -s "$b/flexrig" "$b/tree/flexrig"
+	ln -s "$b/flexrigd" "$b/tree/flexrigd"
+	ln -s "$b" "$b/tree/build"
+	cd "$b/tree" || exit 1
+	B=build
+fi
+
 "$B/tests/unit-tests" >"$out" 2>&1
 cat "$out"
 p=$(sed -n 's/^unit: \([0-9]*\) passed, \([0-9]*\) failed$/\1/p' "$out")
