@@ -224,7 +224,11 @@ static int one_loop(const char *label, const char *file, const struct cfg_overri
 int main(int argc, char **argv)
 {
 	char tmp[256], rec[CFG_PATH_MAX + 32], cmd[CFG_PATH_MAX + 32];
-	static const struct cfg_override virt[] = {{"loop.clock", "virtual"}};
+	/* on the virtual clock the idle ticks between experiments run flat out:
+	 * thousands of simulated seconds in which the frictionless sim arm,
+	 * left turning by the ramped stop, passes the default 100 rad limit */
+	static const struct cfg_override virt[] = {{"loop.clock", "virtual"},
+						   {"safety.theta_limit_rad", "[1e6, 1e6]"}};
 	/* counting heap calls, not timing: a late tick on a busy machine must not trip it */
 	static const struct cfg_override real[] = {{"loop.clock", "real"},
 						   {"loop.period_ms", "2"},
@@ -254,7 +258,7 @@ int main(int argc, char **argv)
 		perror("alloccount: mkdtemp");
 		return 2;
 	}
-	bad |= one_loop("sim, virtual clock", "config/paper.yaml", virt, 1, false, tmp);
+	bad |= one_loop("sim, virtual clock", "config/paper.yaml", virt, 2, false, tmp);
 	bad |= one_loop("sim, real clock, 2 ms", "config/paper.yaml", real, 3, false, tmp);
 	/* the replay backend plays back the first experiment's run.csv */
 	snprintf(rec, sizeof(rec), "%s/paper-0/run.csv", tmp);
