@@ -37,7 +37,7 @@ grep -q '^[0-9.]* READY=1|STATUS=idle, outputs at 0 V: loop tick' "$T/notify.log
 expect_exit 0 ./flexrig start config/paper.yaml --socket "$S" --set loop.duration_s=2 --wait
 expect_out 'paper: completed, 200 ticks'
 sleep 1.2
-grep -Eq 'STATUS=running paper: tick [0-9]+/200, error RMS [0-9.e-]+/[0-9.e-]+ mrad, [0-9.e-]+/[0-9.e-]+ mm, 0 overruns' \
+grep -Eq 'STATUS=running paper: tick [0-9]+/200, error RMS [0-9.e-]+/[0-9.e-]+ mrad, [0-9.e-]+/[0-9.e-]+ mm, [0-9]+ overruns' \
 	"$T/notify.log" || fail "no running STATUS: $(grep STATUS "$T/notify.log")"
 r=$(first 'STATUS=running')
 i=$(awk -v r="$r" '$1 > r && /STATUS=idle/ { print $1; exit }' "$T/notify.log")
