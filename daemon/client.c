@@ -140,6 +140,17 @@ json_t *client_request(int fd, json_t *req, char *err, size_t errlen, bool *conf
 	return rep;
 }
 
+/* Connect to the daemon, or say why not.  Return: the socket, or -1. */
+static int dial(const char *sock)
+{
+	char err[512];
+	int fd = client_connect(client_socket_path(sock), err, sizeof(err));
+
+	if (fd < 0)
+		fprintf(stderr, "flexrig: %s\n", err);
+	return fd;
+}
+
 /* --socket PATH, then nothing else, for the one-shot commands. */
 static int parse_socket_only(int argc, char **argv, const char *usage, const char **sock)
 {
@@ -326,11 +337,9 @@ int cmd_stop(int argc, char **argv)
 		fprintf(stderr, "usage: %s\n", usage);
 		return EXIT_USAGE;
 	}
-	fd = client_connect(client_socket_path(sock), err, sizeof(err));
-	if (fd < 0) {
-		fprintf(stderr, "flexrig: %s\n", err);
+	fd = dial(sock);
+	if (fd < 0)
 		return 1;
-	}
 	rep = client_request(fd, json_pack("{s:s}", "cmd", "stop"), err, sizeof(err), NULL);
 	if (!rep) {
 		fprintf(stderr, "flexrig: %s\n", err);
@@ -365,11 +374,9 @@ int cmd_reset(int argc, char **argv)
 
 	if (r >= 0)
 		return r;
-	fd = client_connect(client_socket_path(sock), err, sizeof(err));
-	if (fd < 0) {
-		fprintf(stderr, "flexrig: %s\n", err);
+	fd = dial(sock);
+	if (fd < 0)
 		return 1;
-	}
 	rep = client_request(fd, json_pack("{s:s}", "cmd", "reset"), err, sizeof(err), NULL);
 	if (!rep) {
 		fprintf(stderr, "flexrig: %s\n", err);
@@ -599,11 +606,9 @@ int cmd_tail(int argc, char **argv)
 		fprintf(stderr, "usage: %s\n", usage);
 		return EXIT_USAGE;
 	}
-	fd = client_connect(client_socket_path(sock), err, sizeof(err));
-	if (fd < 0) {
-		fprintf(stderr, "flexrig: %s\n", err);
+	fd = dial(sock);
+	if (fd < 0)
 		return 1;
-	}
 	json_t *rep = client_request(
 		fd, json_pack("{s:s, s:i}", "cmd", "subscribe", "decimation", (int)dec), err,
 		sizeof(err), NULL);
