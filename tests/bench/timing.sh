@@ -20,12 +20,15 @@
 #   BENCH_SECONDS  length of each of the 8 measurements (default 15)
 #   BENCH_CPU      the CPU both are pinned to (default: the last one)
 #   BENCH_PERIODS  periods in ms (default "10 1")
+#   BENCH_ROUNDS   slices each measurement is taken in, alternating (default 5)
+#   BENCH_TMP      where the runs are written (default /tmp)
 set -u
 S=${BENCH_SECONDS:-15}
 CPU=${BENCH_CPU:-$(($(nproc) - 1))}
 PERIODS=${BENCH_PERIODS:-10 1}
+ROUNDS=${BENCH_ROUNDS:-5}
 PRIO=80
-T=$(mktemp -d /tmp/flexrig-timing-XXXXXX)
+T=$(mktemp -d "${BENCH_TMP:-/tmp}/flexrig-timing-XXXXXX")
 spid=
 trap '[ -n "$spid" ] && kill $spid 2>/dev/null; rm -rf "$T"' EXIT
 
@@ -66,28 +69,40 @@ load_stop() {
 	spid=
 }
 
-# one_pair PERIOD_MS LOAD: cyclictest, then flexrig run, same settings
+# one_pair PERIOD_MS LOAD: cyclictest and flexrig run with the same
+# settings, in ROUNDS alternating slices (a shared or virtual machine
+# drifts: what both see in the same minute is what is compared)
 one_pair() {
 	p=$1
 	load=$2
 	tag=$p-$load
-	n=$((S * 1000 / p))
-	taskset -c "$CPU" cyclictest -m -p $PRIO -i $((p * 1000)) -l $n -t 1 -a "$CPU" -N -v -q \
-		>"$T/cyc-$tag.raw" 2>"$T/cyc-$tag.err"
-	awk -F: 'NF == 3 && $1 + 0 == 0 && $2 ~ /^ *[0-9]+ *$/ { print $3 + 0 }' "$T/cyc-$tag.raw" \
-		>"$T/cyc-$tag.ns"
-	taskset -c "$CPU" ./flexrig run config/paper.yaml --clock real --quiet \
-		--set loop.priority=$PRIO --set loop.period_ms="$p" --set loop.duration_s="$S" \
-		--set safety.max_consecutive_overruns=0 \
-		--out "$T/run-$tag" >"$T/run-$tag.log" 2>&1
-	awk -F, '/^#/ { next } !c { for (i = 1; i <= NF; i++) if ($i == "latency_ns") c = i; next }
-		{ print $c }' "$T/run-$tag/run.csv" >"$T/run-$tag.ns" 2>/dev/null
+	n=$((S * 1000 / p / ROUNDS))
+	: >"$T/cyc-$tag.ns"
+	: >"$T/run-$tag.ns"
+	over=0 ends=
+	for r in $(seq "$ROUNDS"); do
+		taskset -c "$CPU" cyclictest -m -p $PRIO -i $((p * 1000)) -l $n -t 1 -a "$CPU" -N -v -q \
+			>"$T/cyc.raw" 2>"$T/cyc.err"
+		awk -F: 'NF == 3 && $1 + 0 == 0 && $2 ~ /^ *[0-9]+ *$/ { print $3 + 0 }' "$T/cyc.raw" \
+			>>"$T/cyc-$tag.ns"
+		rm -rf "$T/run"
+		taskset -c "$CPU" ./flexrig run config/paper.yaml --clock real --quiet \
+			--set loop.priority=$PRIO --set loop.period_ms="$p" \
+			--set loop.duration_s="$(awk -v a="$n" -v p="$p" 'BEGIN { print a * p / 1000 }')" \
+			--set safety.max_consecutive_overruns=0 \
+			--out "$T/run" >"$T/run.log" 2>&1
+		awk -F, '/^#/ { next } !c { for (i = 1; i <= NF; i++) if ($i == "latency_ns") c = i; next }
+			{ print $c }' "$T/run/run.csv" >>"$T/run-$tag.ns" 2>/dev/null
+		over=$((over + $(jq -r '.overruns' "$T/run/summary.json" 2>/dev/null || echo 0)))
+		e=$(jq -r '.end_reason' "$T/run/summary.json" 2>/dev/null || echo 'no summary')
+		[ "$e" = completed ] || ends="$ends; round $r: $e"
+	done
+	end=${ends:+not all completed$ends}
+	end=${end:-all completed}
 	set -- $(pct "$T/cyc-$tag.ns")
 	c50=$1 c99=$2 c999=$3 cmax=$4 cn=$5
 	set -- $(pct "$T/run-$tag.ns")
 	f50=$1 f99=$2 f999=$3 fmax=$4 fn=$5
-	over=$(jq -r '.overruns' "$T/run-$tag/summary.json" 2>/dev/null || echo '?')
-	end=$(jq -r '.end_reason' "$T/run-$tag/summary.json" 2>/dev/null || echo 'no summary')
 	printf '  %5s ms %-6s cyclictest %8s %8s %8s %8s %7s\n' "$p" "$load" $c50 $c99 $c999 $cmax "$cn"
 	printf '  %5s    %-6s flexrigd   %8s %8s %8s %8s %7s   %s overruns, %s\n' "" "" \
 		$f50 $f99 $f999 $fmax "$fn" "$over" "$end"
@@ -98,8 +113,9 @@ one_pair() {
 		printf "\n" }'
 }
 
-echo "bench timing: wake-up latency (us), SCHED_FIFO $PRIO, CPU $CPU of $(nproc), $S s each;" \
-	"cpu_dma_latency $dma; kernel $(uname -r)"
+echo "bench timing: wake-up latency (us), SCHED_FIFO $PRIO, CPU $CPU of $(nproc)," \
+	"$S s each in $ROUNDS alternating slices; cpu_dma_latency $dma; run.csv on" \
+	"$(df --output=fstype "$T" | tail -1); kernel $(uname -r)"
 echo "  load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 printf '  %-16s %-10s %8s %8s %8s %8s %7s\n' period load p50 p99 p99.9 max samples
 for p in $PERIODS; do
