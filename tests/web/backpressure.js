@@ -17,6 +17,10 @@ const opt = (name, def) => {
   return i >= 0 ? Number(args[i + 1]) : def;
 };
 const nStalled = opt('--stalled', 8);
+// A sanitizer build of flexrig web is several times slower: there the
+// reading stream may itself fall behind, which says nothing about
+// backpressure; the daemon-side checks still hold it to account.
+const tolerateReaderLoss = args.includes('--tolerate-reader-loss');
 const seconds = opt('--seconds', 20);
 const fail = (msg) => {
   console.error(`backpressure: FAIL: ${msg}`);
@@ -82,11 +86,11 @@ function timeGet(path) {
   const perSecond = got.recs - recs0;
 
   if (ended) fail(`the reading stream ended: ${ended.message}`);
-  if (got.gaps) fail(`the reader saw ${got.gaps} gaps in loop_tick`);
-  if (got.lostEvents) fail('the reader itself was told it lost records');
+  if (got.gaps && !tolerateReaderLoss) fail(`the reader saw ${got.gaps} gaps in loop_tick`);
+  if (got.lostEvents && !tolerateReaderLoss) fail('the reader itself was told it lost records');
   if (page.status !== 200 || page.ms > 1000) fail(`GET / took ${page.ms} ms (HTTP ${page.status})`);
   if (stats.daemon.upstream_lost) fail(`flexrigd dropped ${stats.daemon.upstream_lost} records for flexrig web`);
-  if (perSecond < 80) fail(`the reader got ${perSecond} records in the last second`);
+  if (perSecond < (tolerateReaderLoss ? 20 : 80)) fail(`the reader got ${perSecond} records in the last second`);
   for (const s of stalled) s.destroy();
   console.log(JSON.stringify({
     stalled: nStalled,
