@@ -54,6 +54,8 @@ enum key_type {
 #define PK_BB  PK(CFG_PROFILE_BANGBANG)
 #define PK_SEG PK(CFG_PROFILE_SEGMENTS)
 #define PK_CSV PK(CFG_PROFILE_CSV)
+#define PK_SP  (PK(CFG_PROFILE_STEP) | PK(CFG_PROFILE_TRAPEZOID) | PK(CFG_PROFILE_MINJERK))
+#define PK_MOVE (PK(CFG_PROFILE_TRAPEZOID) | PK(CFG_PROFILE_MINJERK))
 
 struct key {
 	const char *path; /* pattern: "rig.links[].mass_kg"; "[]" = one per joint */
@@ -75,7 +77,10 @@ static const char *const stiffness_names[] = {"consistent", "paper", NULL};
 static const char *const damping_names[] = {"modal", "paper", NULL};
 static const char *const clock_names[] = {"virtual", "real", NULL};
 static const char *const backend_names[] = {"sim", "comedi", "can", "replay", NULL};
-static const char *const kind_names[] = {"zero", "bang-bang", "segments", "csv", NULL};
+static const char *const kind_names[] = {"zero", "bang-bang", "segments", "csv",
+					 "step", "trapezoid", "min-jerk", NULL};
+static const char *const control_names[] = {"open", "pid", NULL};
+static const char *const feedback_names[] = {"hub", "tip", NULL};
 static const char *const interp_names[] = {"linear", "hold", NULL};
 static const char *const aref_names[] = {"diff", "ground", "common", "other", NULL};
 static const char *const counting_names[] = {"x4", "x2", "x1", "none", NULL};
@@ -91,6 +96,8 @@ _Static_assert(sizeof(enum cfg_clock) == sizeof(int), "enums are stored as int")
 _Static_assert(sizeof(enum cfg_backend) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_profile_kind) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_interp) == sizeof(int), "enums are stored as int");
+_Static_assert(sizeof(enum cfg_control_type) == sizeof(int), "enums are stored as int");
+_Static_assert(sizeof(enum cfg_feedback) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_aref) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_counting) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_can_format) == sizeof(int), "enums are stored as int");
@@ -104,6 +111,7 @@ _Static_assert(CFG_JOINTS == 2, "the YAML layout and docs assume two joints");
 #define BRIDGE(f) OFF(backend.bridges[0].f), .stride = sizeof(struct cfg_bridge)
 #define DAC(f)	  OFF(backend.dac[0].f), .stride = sizeof(struct cfg_dac)
 #define PROF(f)	  OFF(profile[0].f), .stride = sizeof(struct cfg_profile)
+#define SERVO(f)  OFF(control.joints[0].f), .stride = sizeof(struct cfg_servo)
 #define SIM(f)	  OFF(backend.sim.f)
 #define CMD(f)	  OFF(backend.comedi.f)
 #define CAI(f)	  OFF(backend.comedi.ai[0].f), .stride = sizeof(struct cfg_comedi_ai)
@@ -930,8 +938,8 @@ static const struct key keys[] = {
      .unit = "s",
      .lo = 0,
      .hi = 86400,
-     .kinds = PK_BB,
-     .doc = "start of the +A pulse"},
+     .kinds = PK_BB | PK_SP,
+     .doc = "bang-bang: start of the +A pulse; setpoints: start of the move"},
     {.path = "profile.joints[].switch_s",
      .type = K_NUM,
      PROF(switch_s),
@@ -973,6 +981,96 @@ static const struct key keys[] = {
      .names = interp_names,
      .kinds = PK_SEG | PK_CSV,
      .doc = "between points: linear, or hold the last value"},
+    {.path = "profile.joints[].target_rad",
+     .type = K_NUM,
+     PROF(target_rad),
+     .unit = "rad",
+     .lo = -1e3,
+     .hi = 1e3,
+     .flags = KF_REQ,
+     .kinds = PK_SP,
+     .doc = "setpoint at the end of the move; within safety.theta_limit_rad"},
+    {.path = "profile.joints[].move_s",
+     .type = K_NUM,
+     PROF(move_s),
+     .unit = "s",
+     .lo = 0,
+     .hi = 86400,
+     .flags = KF_REQ | KF_LO_OPEN,
+     .kinds = PK_MOVE,
+     .doc = "duration of the move from start_s to target_rad"},
+    {.path = "profile.joints[].accel_fraction",
+     .type = K_NUM,
+     PROF(accel_fraction),
+     .unit = "-",
+     .lo = 0,
+     .hi = 0.5,
+     .flags = KF_LO_OPEN,
+     .def = {0.25, 0.25},
+     .kinds = PK(CFG_PROFILE_TRAPEZOID),
+     .doc = "share of move_s spent accelerating, and again braking; 0.5 = a triangle"},
+
+    {.path = "control",
+     .type = K_MAP,
+     .doc = "closed loop: a PID per joint inside the tick; absent = open loop"},
+    {.path = "control.type",
+     .type = K_ENUM,
+     OFF(control.type),
+     .names = control_names,
+     .doc = "open: profiles are volts; pid: profiles are hub-angle setpoints"},
+    {.path = "control.feedback",
+     .type = K_ENUM,
+     OFF(control.feedback),
+     .names = feedback_names,
+     .doc = "hub: the encoder angle; tip: it plus the observer's tip deflection / length"},
+    {.path = "control.joints",
+     .type = K_SEQ,
+     .doc = "one controller per joint, joint 1 first"},
+    {.path = "control.joints[].kp_V_per_rad",
+     .type = K_NUM,
+     SERVO(kp_V_per_rad),
+     .unit = "V/rad",
+     .lo = 0,
+     .hi = 1e4,
+     .doc = "proportional gain on setpoint - feedback; > 0 with control.type pid"},
+    {.path = "control.joints[].ki_V_per_rad_s",
+     .type = K_NUM,
+     SERVO(ki_V_per_rad_s),
+     .unit = "V/(rad s)",
+     .lo = 0,
+     .hi = 1e5,
+     .doc = "integral gain; the integral stops while the output is limited (anti-windup)"},
+    {.path = "control.joints[].kd_V_s_per_rad",
+     .type = K_NUM,
+     SERVO(kd_V_s_per_rad),
+     .unit = "V s/rad",
+     .lo = 0,
+     .hi = 1e3,
+     .doc = "derivative gain, on the feedback's rate (no kick on a setpoint step)"},
+    {.path = "control.joints[].derivative_filter_s",
+     .type = K_NUM,
+     SERVO(derivative_filter_s),
+     .unit = "s",
+     .lo = 0,
+     .hi = 10,
+     .def = {0.01, 0.01},
+     .doc = "time constant of the first-order filter on that rate; 0 = none"},
+    {.path = "control.joints[].limit_V",
+     .type = K_NUM,
+     SERVO(limit_V),
+     .unit = "V",
+     .lo = 0,
+     .hi = 10,
+     .flags = KF_LO_OPEN,
+     .def = {2, 2},
+     .doc = "largest |output|; also bounded by the DAC range and safety.dac_limit_V"},
+    {.path = "control.joints[].strain_gain_V_per_m",
+     .type = K_NUM,
+     SERVO(strain_gain_V_per_m),
+     .unit = "V/m",
+     .lo = -1e5,
+     .hi = 1e5,
+     .doc = "gauge deflection feedback for vibration damping: adds this * deflection; 0 = off"},
 
     {.path = "output", .type = K_MAP, .doc = "where runs are written"},
     {.path = "output.dir",
@@ -2450,6 +2548,43 @@ static int check_volts(struct ctx *x, const struct cfg *c, int j)
 	return 0;
 }
 
+static bool is_setpoint_kind(enum cfg_profile_kind k)
+{
+	return k == CFG_PROFILE_STEP || k == CFG_PROFILE_TRAPEZOID || k == CFG_PROFILE_MINJERK;
+}
+
+/* Open loop a profile is volts, closed loop a setpoint: the two must agree. */
+static int check_control(struct ctx *x, const struct cfg *c, int j)
+{
+	const struct cfg_profile *p = &c->profile[j];
+	const struct cfg_servo *sv = &c->control.joints[j];
+	char a[32], b[32];
+
+	if (c->control.type == CFG_CONTROL_OPEN) {
+		if (is_setpoint_kind(p->kind))
+			return vfail(x, "profile.joints[].type", j, NULL,
+				     "%s is a hub-angle setpoint: it needs control.type pid "
+				     "(open loop takes bang-bang, segments or csv volts)",
+				     kind_names[p->kind]);
+		return 0;
+	}
+	if (p->kind != CFG_PROFILE_ZERO && !is_setpoint_kind(p->kind))
+		return vfail(x, "profile.joints[].type", j, NULL,
+			     "%s commands volts, but with control.type pid a profile is the "
+			     "hub-angle setpoint: use step, trapezoid, min-jerk or zero (hold)",
+			     kind_names[p->kind]);
+	if (!(sv->kp_V_per_rad > 0))
+		return vfail(x, "control.joints[].kp_V_per_rad", j, NULL,
+			     "must be greater than 0 with control.type pid, got %s",
+			     fmt_num(sv->kp_V_per_rad, a, sizeof(a)));
+	if (is_setpoint_kind(p->kind) && !(fabs(p->target_rad) < c->safety.theta_limit_rad[j]))
+		return vfail(x, "profile.joints[].target_rad", j, NULL,
+			     "%s rad is not inside safety.theta_limit_rad[%d] = +/-%s rad",
+			     fmt_num(p->target_rad, a, sizeof(a)), j,
+			     fmt_num(c->safety.theta_limit_rad[j], b, sizeof(b)));
+	return 0;
+}
+
 static int check_cross(struct ctx *x, const struct cfg *c)
 {
 	char a[32], b[32];
@@ -2483,6 +2618,9 @@ static int check_cross(struct ctx *x, const struct cfg *c)
 					     fmt_num(p->stop_s, b, sizeof(b)));
 		}
 		ret = check_volts(x, c, j);
+		if (ret)
+			return ret;
+		ret = check_control(x, c, j);
 		if (ret)
 			return ret;
 		if (p->kind == CFG_PROFILE_CSV) {

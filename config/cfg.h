@@ -195,7 +195,13 @@ struct cfg_replay {
 	char col_cmd[CFG_JOINTS][64];   /* commanded volts; "" = the profile's */
 };
 
-enum cfg_profile_kind { CFG_PROFILE_ZERO, CFG_PROFILE_BANGBANG, CFG_PROFILE_SEGMENTS, CFG_PROFILE_CSV };
+/*
+ * Open loop, a profile is a joint's volts; with control.type pid it is the
+ * hub-angle setpoint, rad: step, trapezoid and min-jerk move from where the
+ * hub is when the experiment starts to target_rad, and zero holds it there.
+ */
+enum cfg_profile_kind { CFG_PROFILE_ZERO, CFG_PROFILE_BANGBANG, CFG_PROFILE_SEGMENTS, CFG_PROFILE_CSV,
+			CFG_PROFILE_STEP, CFG_PROFILE_TRAPEZOID, CFG_PROFILE_MINJERK };
 enum cfg_interp { CFG_INTERP_LINEAR, CFG_INTERP_HOLD };
 
 struct cfg_segment_point {
@@ -214,6 +220,10 @@ struct cfg_profile {
 	/* csv: file of `time_s,volts` lines, resolved relative to the YAML file */
 	char csv_path[CFG_PATH_MAX];
 	enum cfg_interp interp;
+	/* setpoints (control.type pid): from the start angle to target_rad */
+	double target_rad;
+	double move_s;         /* trapezoid, min-jerk: duration of the move from start_s */
+	double accel_fraction; /* trapezoid: share of move_s spent accelerating (and braking) */
 };
 
 struct cfg_backend_cfg {
@@ -248,6 +258,28 @@ struct cfg_safety {
 	double stale_min_V;                      /* encoders count as frozen only under at least this command */
 };
 
+/*
+ * Closed loop (daemon/servo.c, docs/control-loop.md): a PID per joint on
+ * the hub angle, or on the tip estimate, inside the tick.
+ */
+enum cfg_control_type { CFG_CONTROL_OPEN, CFG_CONTROL_PID };
+enum cfg_feedback { CFG_FEEDBACK_HUB, CFG_FEEDBACK_TIP };
+
+struct cfg_servo {
+	double kp_V_per_rad;
+	double ki_V_per_rad_s;
+	double kd_V_s_per_rad;
+	double derivative_filter_s;  /* first-order filter on the rate of the feedback */
+	double limit_V;              /* |output| at most; the integrator stops winding here */
+	double strain_gain_V_per_m;  /* volts per metre of gauge deflection, added to the output */
+};
+
+struct cfg_control {
+	enum cfg_control_type type;
+	enum cfg_feedback feedback;
+	struct cfg_servo joints[CFG_JOINTS];
+};
+
 /* flexrigd in service mode. */
 struct cfg_daemon {
 	char socket_path[108]; /* sun_path's size */
@@ -262,6 +294,7 @@ struct cfg {
 	struct cfg_loop loop;
 	struct cfg_backend_cfg backend;
 	struct cfg_profile profile[CFG_JOINTS];
+	struct cfg_control control;
 	struct cfg_output output;
 	struct cfg_daemon daemon;
 	struct cfg_safety safety;

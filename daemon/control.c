@@ -279,13 +279,15 @@ static json_t *record_json(const struct tick_record *r)
 {
 	double t = (double)r->t_ns * 1e-9;
 
-	return json_pack("{s:I, s:I, s:f, s:s, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:I, s:I, s:i}",
+	return json_pack("{s:I, s:I, s:f, s:s, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:I, s:I, "
+			 "s:i}",
 			 "tick", (json_int_t)r->tick, "loop_tick", (json_int_t)r->loop_tick, "t_s",
 			 t, "state", loop_state_name((int)r->state), "cmd_V", pair(r->cmd_V),
 			 "theta_rad", pair(r->theta_rad), "defl_m", pair(r->defl_m),
 			 "model_theta_rad", pair(r->model_theta_rad), "model_defl_m",
 			 pair(r->model_defl_m), "err_theta_rad", pair(r->err_theta_rad),
-			 "err_defl_m", pair(r->err_defl_m), "latency_ns", (json_int_t)r->latency_ns,
+			 "err_defl_m", pair(r->err_defl_m), "setpoint_rad", pair(r->setpoint_rad),
+			 "tip_rad", pair(r->tip_rad), "latency_ns", (json_int_t)r->latency_ns,
 			 "compute_ns", (json_int_t)r->compute_ns, "faults", (int)r->faults);
 }
 

@@ -367,6 +367,7 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 	struct hal_out out = {{0, 0}};
 	struct model_out mo;
 	struct exp *e;
+	double setpoint[2] = {0, 0}, tip[2] = {0, 0};
 	int ret, state;
 
 	take_command(l);
@@ -421,10 +422,29 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 			e->obs.x[1] = in.theta_rad[1];
 		}
 		model_outputs(&e->obs, e->obs.x, &mo);
+		/* the tip estimate: the measured hub angle plus the observer's
+		 * tip deflection over the link's length */
+		for (int j = 0; j < 2; j++)
+			tip[j] = in.theta_rad[j] + mo.tip_defl_m[j] * e->inv_len_per_m[j];
+		if (e->closed && e->tick == 0) {
+			for (int j = 0; j < 2; j++) {
+				servo_reset(&e->servo[j]);
+				profile_set_origin(&e->prof[j],
+						   e->tip_feedback ? tip[j] : in.theta_rad[j]);
+			}
+		}
 		if (state == LOOP_STOPPING) {
 			double f = (double)(e->ramp_left - 1) / (double)e->ramp_ticks;
 			out.dac_V[0] = e->ramp_from_V[0] * f;
 			out.dac_V[1] = e->ramp_from_V[1] * f;
+		} else if (e->closed) {
+			for (int j = 0; j < 2; j++) {
+				setpoint[j] = profile_volts(&e->prof[j], t_s);
+				out.dac_V[j] = servo_step(&e->servo[j], setpoint[j],
+							  profile_rate(&e->prof[j], t_s),
+							  e->tip_feedback ? tip[j] : in.theta_rad[j],
+							  in.theta_rad[j], in.defl_m[j]);
+			}
 		} else {
 			for (int j = 0; j < 2; j++)
 				out.dac_V[j] = profile_volts(&e->prof[j], t_s);
@@ -462,6 +482,8 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 		r.model_defl_m[j] = mo.gauge_defl_m[j];
 		r.err_theta_rad[j] = e ? in.theta_rad[j] - mo.theta_rad[j] : 0;
 		r.err_defl_m[j] = e ? in.defl_m[j] - mo.gauge_defl_m[j] : 0;
+		r.setpoint_rad[j] = setpoint[j];
+		r.tip_rad[j] = tip[j];
 	}
 
 	if (e) {
@@ -609,6 +631,12 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 		ret = profile_init(&e->prof[j], &e->cfg, j, err, errlen);
 		if (ret)
 			goto err_profiles;
+	}
+	e->closed = c->control.type == CFG_CONTROL_PID;
+	e->tip_feedback = c->control.feedback == CFG_FEEDBACK_TIP;
+	for (int j = 0; j < 2; j++) {
+		servo_init(&e->servo[j], &e->cfg, j, (double)l->period_ns * 1e-9);
+		e->inv_len_per_m[j] = 1.0 / c->rig.links[j].length_m;
 	}
 	ret = ring_init(&e->ring, (size_t)c->loop.ring_records);
 	if (ret) {

@@ -24,6 +24,7 @@
 #include "daemon/record.h"
 #include "daemon/ring.h"
 #include "daemon/runlog.h"
+#include "daemon/servo.h"
 #include "daemon/telem.h"
 #include "hal/hal.h"
 #include "model/model.h"
@@ -67,6 +68,10 @@ struct exp {
 	struct cfg cfg;            /* its own copy */
 	struct model obs;          /* the observer: the AMM model in lockstep */
 	struct profile prof[2];
+	bool closed;               /* control.type pid: profiles are setpoints */
+	bool tip_feedback;         /* control.feedback tip */
+	struct servo servo[2];
+	double inv_len_per_m[2];   /* 1 / link length: tip deflection -> angle */
 	struct ring ring;          /* records to the writer thread */
 	struct runlog log;
 	bool log_open;

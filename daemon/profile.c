@@ -379,6 +379,15 @@ int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, s
 	case CFG_PROFILE_CSV:
 		ret = read_csv(p, cp->csv_path, d, err, errlen);
 		break;
+	case CFG_PROFILE_STEP:
+	case CFG_PROFILE_TRAPEZOID:
+	case CFG_PROFILE_MINJERK:
+		p->start_s = cp->start_s;
+		p->target = cp->target_rad;
+		p->move_s = cp->kind == CFG_PROFILE_STEP ? 0 : cp->move_s;
+		p->accel_fraction = cp->accel_fraction;
+		ret = 0;
+		break;
 	default:
 		set_err(err, errlen, "joint %d: unknown profile kind %d", joint, (int)cp->kind);
 		ret = -EINVAL;
@@ -426,12 +435,52 @@ static int find_segment(const struct profile *p, double t, int i)
 	return lo;
 }
 
+/*
+ * Share of a setpoint move done at @tau seconds into it, 0..1.  Trapezoid:
+ * constant acceleration for a*T, constant speed, constant braking for a*T.
+ * Minimum jerk: 10u^3 - 15u^4 + 6u^5, u = tau/T (Flash and Hogan 1985),
+ * zero speed and acceleration at both ends.
+ */
+static double move_share(const struct profile *p, double tau)
+{
+	double T = p->move_s, u, ta, v;
+
+	if (!(tau > 0)) /* also NaN */
+		return 0.0;
+	if (p->kind == CFG_PROFILE_STEP || tau >= T)
+		return 1.0;
+	u = tau / T;
+	if (p->kind == CFG_PROFILE_MINJERK)
+		return u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
+	ta = p->accel_fraction * T;
+	v = 1.0 / (T - ta); /* peak speed for a unit move */
+	if (tau < ta)
+		return 0.5 * v * tau * tau / ta;
+	if (tau < T - ta)
+		return v * (tau - 0.5 * ta);
+	return 1.0 - 0.5 * v * (T - tau) * (T - tau) / ta;
+}
+
+void profile_set_origin(struct profile *p, double origin)
+{
+	p->origin = origin;
+}
+
 double profile_volts(struct profile *p, double t_s)
 {
 	double r;
 	int i;
 
 	switch (p->kind) {
+	case CFG_PROFILE_STEP:
+	case CFG_PROFILE_TRAPEZOID:
+	case CFG_PROFILE_MINJERK:
+		/* the step itself lands on the tick at start_s: >= there, hence tau + 0 */
+		if (!(t_s >= p->start_s))
+			return p->origin;
+		if (p->kind == CFG_PROFILE_STEP)
+			return p->target;
+		return p->origin + (p->target - p->origin) * move_share(p, t_s - p->start_s);
 	case CFG_PROFILE_BANGBANG:
 		if (t_s >= p->start_s && t_s < p->switch_s)
 			return p->amplitude_V;
@@ -453,8 +502,17 @@ double profile_volts(struct profile *p, double t_s)
 		return (1.0 - r) * p->volts[i] + r * p->volts[i + 1];
 	case CFG_PROFILE_ZERO:
 	default:
-		return 0.0;
+		return p->origin; /* 0 open loop; closed loop, hold the start angle */
 	}
+}
+
+double profile_rate(struct profile *p, double t_s)
+{
+	const double h = 1e-4;
+
+	if (p->kind != CFG_PROFILE_TRAPEZOID && p->kind != CFG_PROFILE_MINJERK)
+		return 0.0;
+	return (profile_volts(p, t_s + h) - profile_volts(p, t_s - h)) / (2.0 * h);
 }
 
 void profile_free(struct profile *p)

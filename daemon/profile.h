@@ -19,6 +19,9 @@ struct profile {
 	int n;                                          /* points (segments, csv) */
 	double *t_s, *volts;                            /* n points, ascending t */
 	int cursor;                                     /* last segment used: O(1) per tick */
+	/* setpoints (closed loop), rad: from origin at start_s to target */
+	double target, move_s, accel_fraction;
+	double origin; /* where the hub was at tick 0; 0 open loop */
 };
 
 /*
@@ -31,11 +34,27 @@ struct profile {
 int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, size_t errlen);
 
 /*
- * profile_volts - the command at experiment time @t_s.  Before the first
+ * profile_volts - the command at experiment time @t_s: volts open loop, the
+ * hub-angle setpoint in rad with control.type pid.  Before the first
  * point and after the last, the profile holds its end values; bang-bang
  * is 0 outside [start, stop).  Context: RT.
  */
 double profile_volts(struct profile *p, double t_s);
+
+/*
+ * profile_set_origin - where a setpoint move starts, and what `zero`
+ * holds: the hub angle read at the experiment's first tick (closed loop).
+ * Context: RT.
+ */
+void profile_set_origin(struct profile *p, double origin);
+
+/*
+ * profile_rate - the setpoint's rate at @t_s, rad/s, for the derivative
+ * term: by a central difference of profile_volts over +/-0.1 ms for the
+ * smooth moves (trapezoid, min-jerk); 0 for every other kind, a step
+ * included.  Context: RT.
+ */
+double profile_rate(struct profile *p, double t_s);
 
 /* profile_free - release what init allocated; safe on a zeroed struct.  Context: init. */
 void profile_free(struct profile *p);

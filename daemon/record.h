@@ -21,6 +21,8 @@ struct tick_record {
 	double model_defl_m[2];      /* observer's gauge deflections */
 	double err_theta_rad[2];     /* rig - model */
 	double err_defl_m[2];        /* rig - model */
+	double setpoint_rad[2];      /* closed loop: the hub-angle setpoint; 0 open loop */
+	double tip_rad[2];           /* tip estimate: hub angle + observer tip deflection / length */
 	int64_t latency_ns;          /* wake-up latency (real clock; 0 on virtual) */
 	int64_t compute_ns;          /* work of the tick */
 	uint32_t faults;             /* HAL_FAULT_* of the read and write */

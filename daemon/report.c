@@ -51,6 +51,8 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 	r->cfg_ok = cfg_load(path, NULL, 0, &r->cfg, r->cfg_err, sizeof(r->cfg_err)) == 0;
 	if (r->cfg_ok)
 		r->paper = paper_match(&r->cfg);
+	if (r->cfg_ok && r->cfg.control.type == CFG_CONTROL_PID)
+		tracking_compute(&r->csv, &r->trk); /* a run.csv without the columns: no section */
 	ret = runmetrics_compute(&r->csv, &r->m, err, errlen);
 	if (ret) {
 		char msg[CFG_ERR_MAX];
@@ -148,6 +150,8 @@ json_t *report_json(const struct report_run *r)
 				    jnum(r->cfg.rig.payload_inertia_kgm2));
 	}
 	json_object_set_new(o, "run", run);
+	if (r->trk.ok)
+		json_object_set_new(o, "tracking", tracking_json(&r->trk));
 	if (r->paper) {
 		json_t *p = json_object();
 
@@ -207,7 +211,7 @@ int report_write_metrics(const struct report_run *r, char *err, size_t errlen)
 /* Figures                                                                */
 /* ---------------------------------------------------------------------- */
 
-enum fig { FIG_INPUT, FIG_ANGLES, FIG_DEFL, FIG_SPECTRA, FIG_ERROR, FIG_N };
+enum fig { FIG_INPUT, FIG_ANGLES, FIG_DEFL, FIG_SPECTRA, FIG_ERROR, FIG_TRACK, FIG_N };
 
 static double col(const struct runcsv *c, size_t i, int k)
 {
@@ -283,6 +287,83 @@ static double spec_top_mm(const struct runmetrics *m, int j)
 				top = sp->amp[k];
 	}
 	return 1e3 * top;
+}
+
+/* Closed loop: setpoint, hub angle and tip estimate per joint. */
+static int figure_tracking(struct plot *p, const struct report_run *r)
+{
+	static const char *const names[] = {"t_s",	     "setpoint1_rad", "setpoint2_rad",
+					    "theta1_rad",    "theta2_rad",    "tip1_rad",
+					    "tip2_rad"};
+	FILE *gp = p->gp;
+	int k[7], fig;
+
+	for (int i = 0; i < 7; i++)
+		k[i] = runcsv_col(&r->csv, names[i]);
+	fputs("$trk << EOD\n", gp);
+	for (size_t i = 0; i < r->csv.rows; i++) {
+		for (int j = 0; j < 7; j++)
+			gp_num(gp, col(&r->csv, i, k[j]));
+		fputc('\n', gp);
+	}
+	fputs("EOD\n", gp);
+	fig = plot_figure(p, "tracking", 1000, 400);
+	fprintf(gp, "set multiplot layout 1,2\nset xlabel 'time (s)'\nset ylabel 'angle (rad)'\n"
+		    "set xrange [0:%g]\nset key right center\n",
+		r->m.t_s[1]);
+	for (int j = 0; j < 2; j++)
+		fprintf(gp,
+			"set title '(%c) joint %d'\n"
+			"plot $trk u 1:%d w steps lt 7 t 'setpoint', $trk u 1:%d w l lt 1 t 'hub', "
+			"$trk u 1:%d w l lt 2 t 'tip estimate'\n",
+			'a' + j, j + 1, 2 + j, 4 + j, 6 + j);
+	fputs("unset multiplot\n", gp);
+	return fig;
+}
+
+/* The closed loop's table: how each joint followed its setpoint. */
+static void tracking_section(FILE *f, const struct report_run *r, const char *fig)
+{
+	static const char *const heads[] = {"joint", "target (rad)", "overshoot (%)",
+					    "settling 2 % (s)", "final error (mrad)",
+					    "hub error RMS / max (mrad)",
+					    "tip error RMS / max (mrad)"};
+	struct table t;
+
+	fputs("<h2>Closed loop: setpoint tracking</h2>\n", f);
+	page_printf(f,
+		    "<p>Control: PID per joint on the %s, from control: in config.yaml. Errors are "
+		    "setpoint minus the hub angle, and minus the tip estimate (hub angle plus "
+		    "the observer's tip deflection over the link length). Settling: from the "
+		    "start of the setpoint's move to the last exit from &plusmn;2 %% of the move "
+		    "about the target.</p>\n",
+		    r->cfg.control.feedback == CFG_FEEDBACK_TIP ? "tip estimate" : "hub angle");
+	table_init(&t, "Setpoint tracking", 7);
+	for (int c = 0; c < 7; c++)
+		table_head(&t, c, heads[c]);
+	for (int j = 0; j < 2; j++) {
+		const struct tracking_joint *q = &r->trk.j[j];
+		int row = table_row(&t);
+
+		table_set(&t, row, 0, "%d", j + 1);
+		table_set(&t, row, 1, "%+.4f", q->target_rad);
+		if (q->moved) {
+			table_set(&t, row, 2, "%.2f", q->overshoot_pct);
+			table_set(&t, row, 3, q->settled ? "%.3f" : "not settled (%.3f)",
+				  q->settling_time_s);
+		} else {
+			table_set(&t, row, 2, "—");
+			table_set(&t, row, 3, "— (held)");
+		}
+		table_set(&t, row, 4, "%.2f", 1e3 * q->final_error_rad);
+		table_set(&t, row, 5, "%.2f / %.2f", 1e3 * q->hub_rms_rad, 1e3 * q->hub_max_rad);
+		table_set(&t, row, 6, "%.2f / %.2f", 1e3 * q->tip_rms_rad, 1e3 * q->tip_max_rad);
+	}
+	table_html(&t, f);
+	table_free(&t);
+	if (fig)
+		page_figure(f, fig, "setpoint tracking",
+			    "Setpoints, hub angles and tip estimates");
 }
 
 static void figures(struct plot *p, const struct report_run *r, int idx[FIG_N])
@@ -381,6 +462,8 @@ static void figures(struct plot *p, const struct report_run *r, int idx[FIG_N])
 		"plot $run u 1:14 w l lt 1 t 'link 1', $run u 1:15 w l lt 6 t 'link 2'\n"
 		"unset multiplot\n",
 		tmax);
+	if (r->trk.ok)
+		idx[FIG_TRACK] = figure_tracking(p, r);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -420,6 +503,17 @@ static void profile_text(const struct cfg_profile *p, char *out, size_t len)
 		break;
 	case CFG_PROFILE_CSV:
 		snprintf(out, len, "CSV %s", p->csv_path);
+		break;
+	case CFG_PROFILE_STEP:
+		snprintf(out, len, "setpoint step to %+g rad at %g s", p->target_rad, p->start_s);
+		break;
+	case CFG_PROFILE_TRAPEZOID:
+		snprintf(out, len, "setpoint trapezoid to %+g rad from %g s over %g s (%g accelerating)",
+			 p->target_rad, p->start_s, p->move_s, p->accel_fraction);
+		break;
+	case CFG_PROFILE_MINJERK:
+		snprintf(out, len, "setpoint minimum-jerk move to %+g rad from %g s over %g s",
+			 p->target_rad, p->start_s, p->move_s);
 		break;
 	}
 }
@@ -652,6 +746,8 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 		caption(cap, sizeof(cap), figs, 3, "Model minus rig");
 		page_figure(f, p.path[idx[FIG_ERROR]], "model minus rig", cap);
 	}
+	if (r->trk.ok)
+		tracking_section(f, r, plot_ret ? NULL : p.path[idx[FIG_TRACK]]);
 	spectrum_method(f, &r->m);
 	observer_tables(f, &r->m);
 	page_end(f, "Written by flexrig report " FLEXRIG_VERSION

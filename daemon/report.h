@@ -12,6 +12,7 @@
 #include "config/cfg.h"
 #include "daemon/paper.h"
 #include "daemon/runmetrics.h"
+#include "daemon/tracking.h"
 #include "hal/runcsv.h"
 
 struct report_run {
@@ -22,6 +23,7 @@ struct report_run {
 	char cfg_err[CFG_ERR_MAX];
 	struct runmetrics m;
 	const struct paper_case *paper; /* the paper case this run reproduces, or NULL */
+	struct tracking trk;            /* closed-loop runs: setpoint tracking (trk.ok) */
 };
 
 /*

@@ -69,6 +69,10 @@ const char *const runlog_columns[] = {
     "compute_ns",
     "faults",
     "state",
+    "setpoint1_rad",
+    "setpoint2_rad",
+    "tip1_rad",
+    "tip2_rad",
     NULL,
 };
 _Static_assert(sizeof(runlog_columns) / sizeof(runlog_columns[0]) == RUNLOG_NCOLS + 1,
@@ -137,12 +141,13 @@ static int format_row(char *p, size_t room, const struct tick_record *r)
 	n = snprintf(p, room,
 		     "%" PRIu64 ",%s,%s,%s,%" PRId64 ",%" PRId64 ",%s,%s,"
 		     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
-		     "%" PRId64 ",%" PRId64 ",%" PRIu32 ",%" PRIu32 "\n",
+		     "%" PRId64 ",%" PRId64 ",%" PRIu32 ",%" PRIu32 ",%.9g,%.9g,%.9g,%.9g\n",
 		     r->tick, t, cmd[0], cmd[1], r->enc_counts[0], r->enc_counts[1], br[0], br[1],
 		     r->theta_rad[0], r->theta_rad[1], r->defl_m[0], r->defl_m[1],
 		     r->model_theta_rad[0], r->model_theta_rad[1], r->model_defl_m[0],
 		     r->model_defl_m[1], r->err_theta_rad[0], r->err_theta_rad[1], r->err_defl_m[0],
-		     r->err_defl_m[1], r->latency_ns, r->compute_ns, r->faults, r->state);
+		     r->err_defl_m[1], r->latency_ns, r->compute_ns, r->faults, r->state,
+		     r->setpoint_rad[0], r->setpoint_rad[1], r->tip_rad[0], r->tip_rad[1]);
 	return n < 0 || (size_t)n >= room ? -1 : n;
 }
 

@@ -6,7 +6,8 @@
  * loop_run as the service does (taking experiments, idling between them)
  * while a second thread hands it experiments and collects them - the
  * allocating half, off the RT thread, not counted.  The experiments: the
- * paper's bang-bang, a segments and a CSV profile, a stop with a ramp, a
+ * paper's bang-bang, a segments and a CSV profile, a closed loop (PID on
+ * both joints, setpoint moves, tip feedback), a stop with a ramp, a
  * trip (DAC write error) and a reset; on the virtual and on the real
  * clock.  Then the replay backend the same way.
  *
@@ -128,6 +129,24 @@ static void *driver_main(void *arg)
 		{"profile.joints.0.file", csv},
 		{"profile.joints.0.interp", "hold"},
 	};
+	/* closed loop: gentle gains (stable at the rig's 10 ms), both setpoint moves, tip feedback */
+	static const struct cfg_override pid[] = {
+		{"loop.duration_s", "1"},
+		{"control.type", "pid"},
+		{"control.feedback", "tip"},
+		{"control.joints.0.kp_V_per_rad", "0.2"},
+		{"control.joints.0.ki_V_per_rad_s", "0.1"},
+		{"control.joints.0.kd_V_s_per_rad", "0.05"},
+		{"control.joints.1.kp_V_per_rad", "0.1"},
+		{"control.joints.1.ki_V_per_rad_s", "0.05"},
+		{"control.joints.1.kd_V_s_per_rad", "0.01"},
+		{"profile.joints.0.type", "min-jerk"},
+		{"profile.joints.0.target_rad", "-0.1"},
+		{"profile.joints.0.move_s", "0.5"},
+		{"profile.joints.1.type", "trapezoid"},
+		{"profile.joints.1.target_rad", "0.05"},
+		{"profile.joints.1.move_s", "0.5"},
+	};
 	static const struct cfg_override ramp[] = {{"loop.duration_s", "5"},
 						   {"loop.stop_ramp_s", "0.2"}};
 
@@ -146,6 +165,8 @@ static void *driver_main(void *arg)
 		d->failures += run_one(d, "replay", paper, 1) != 0;
 		goto out;
 	}
+	/* the closed loop first, from rest, as its gains were set for */
+	d->failures += run_one(d, "pid", pid, (int)(sizeof(pid) / sizeof(pid[0]))) != 0;
 	d->failures += run_one(d, "paper", paper, 1) != 0;
 	d->failures += run_one(d, "segments", segments, 3) != 0;
 	d->failures += run_one(d, "csv", csvprof, 4) != 0;
@@ -260,8 +281,9 @@ int main(int argc, char **argv)
 	}
 	bad |= one_loop("sim, virtual clock", "config/paper.yaml", virt, 2, false, tmp);
 	bad |= one_loop("sim, real clock, 2 ms", "config/paper.yaml", real, 3, false, tmp);
-	/* the replay backend plays back the first experiment's run.csv */
-	snprintf(rec, sizeof(rec), "%s/paper-0/run.csv", tmp);
+	/* the replay backend plays back the paper preset's run.csv: the sim
+	 * loop's second experiment (serial 1, after the closed loop) */
+	snprintf(rec, sizeof(rec), "%s/paper-1/run.csv", tmp);
 	bad |= one_loop("replay, virtual clock", "config/paper.yaml", replay, 3, true, tmp);
 	snprintf(cmd, sizeof(cmd), "rm -rf '%s'", tmp);
 	if (system(cmd))

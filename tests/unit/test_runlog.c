@@ -54,6 +54,10 @@ static const char *const expect_cols[] = {
     "compute_ns",
     "faults",
     "state",
+    "setpoint1_rad",
+    "setpoint2_rad",
+    "tip1_rad",
+    "tip2_rad",
 };
 
 /* ---------------------------------------------------------------------- */
@@ -117,6 +121,8 @@ static void make_rec(struct tick_record *r, uint64_t i)
 		r->model_defl_m[j] = 0.5 * r->defl_m[j];
 		r->err_theta_rad[j] = r->theta_rad[j] - r->model_theta_rad[j];
 		r->err_defl_m[j] = r->defl_m[j] - r->model_defl_m[j];
+		r->setpoint_rad[j] = (j ? -0.5 : 1.0) * (t > 0.1);
+		r->tip_rad[j] = r->theta_rad[j] + 0.2 * r->defl_m[j];
 	}
 	r->latency_ns = (int64_t)((i * 37) % 5000);
 	r->compute_ns = 1000 + (int64_t)(i % 7);
@@ -319,6 +325,9 @@ TEST(runlog_writes_run_csv_and_summary)
 
 		for (int k = 0; k < 12; k++)
 			ok = ok && near_rel(v[8 + k], *phys[k], 6e-9); /* %.9g */
+		for (int j = 0; j < 2; j++)
+			ok = ok && near_rel(v[24 + j], r->setpoint_rad[j], 6e-9) &&
+			     near_rel(v[26 + j], r->tip_rad[j], 6e-9);
 		CHECK_MSG(ok, "row %zu does not round-trip", i);
 		if (!ok)
 			break;
