@@ -9,6 +9,8 @@
 #include <math.h>
 #include <string.h>
 
+#include <gsl/gsl_complex.h>
+#include <gsl/gsl_complex_math.h>
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_sort.h>
@@ -176,6 +178,59 @@ int model_coupled_hz(const struct model *m, double theta2_rad, double *hz)
 	for (int i = 2; i < n; i++)
 		hz[k++] = sqrt(fmax(lam[i], 0.0)) / (2 * M_PI);
 	ret = k;
+out:
+	gsl_set_error_handler(old);
+	return ret;
+}
+
+int model_damped_modes(const struct model *m, double theta2_rad, struct model_mode *modes)
+{
+	int nx = 2 * m->n, k = 0, ret;
+	double a[MODEL_X_MAX * MODEL_X_MAX], b[MODEL_X_MAX * 2];
+	double evb[2 * MODEL_X_MAX], big = 0;
+	gsl_matrix_view av;
+	gsl_vector_complex_view evv;
+	gsl_eigen_nonsymm_workspace *w;
+	gsl_error_handler_t *old;
+
+	ret = model_linearise(m, theta2_rad, a, b);
+	if (ret)
+		return ret;
+	av = gsl_matrix_view_array(a, (size_t)nx, (size_t)nx);
+	evv = gsl_vector_complex_view_array(evb, (size_t)nx);
+	old = gsl_set_error_handler_off();
+	w = gsl_eigen_nonsymm_alloc((size_t)nx);
+	if (!w) {
+		ret = -ENOMEM;
+		goto out;
+	}
+	if (gsl_eigen_nonsymm(&av.matrix, &evv.vector, w)) {
+		ret = -EDOM;
+		goto err_free_ws;
+	}
+	for (int i = 0; i < nx; i++)
+		big = fmax(big, gsl_complex_abs(gsl_vector_complex_get(&evv.vector, (size_t)i)));
+	for (int i = 0; i < nx; i++) {
+		gsl_complex z = gsl_vector_complex_get(&evv.vector, (size_t)i);
+		double re = GSL_REAL(z), im = GSL_IMAG(z), mag = hypot(re, im);
+		int j;
+
+		/* one of each conjugate pair; a real pole (rigid or overdamped) has
+		 * none, and undamped hubs give a double pole at 0 that rounding can
+		 * split into a pair of about 1e-12 Hz */
+		if (!(im > 1e-9 * mag) || mag < 1e-6 * big || k == 2 * m->n_modes)
+			continue;
+		/* insertion by natural frequency */
+		for (j = k; j > 0 && modes[j - 1].natural_hz > mag / (2 * M_PI); j--)
+			modes[j] = modes[j - 1];
+		modes[j].natural_hz = mag / (2 * M_PI);
+		modes[j].damping_ratio = -re / mag;
+		modes[j].damped_hz = im / (2 * M_PI);
+		k++;
+	}
+	ret = k;
+err_free_ws:
+	gsl_eigen_nonsymm_free(w);
 out:
 	gsl_set_error_handler(old);
 	return ret;

@@ -177,6 +177,24 @@ int model_linearise(const struct model *m, double theta2_rad, double *a, double 
  */
 int model_coupled_hz(const struct model *m, double theta2_rad, double *hz);
 
+/* One flexible coupled mode of the linearised model: poles -zeta wn +/- i wd. */
+struct model_mode {
+	double natural_hz;    /* wn / 2 pi = |pole| / 2 pi */
+	double damping_ratio; /* zeta = -Re(pole) / |pole| */
+	double damped_hz;     /* wd / 2 pi = Im(pole) / 2 pi */
+};
+
+/*
+ * model_damped_modes - the flexible modes of the damped model linearised
+ * about rest at @theta2_rad (model_linearise, hub drives' damping
+ * included), from the eigenvalues of A: each complex pair is one mode;
+ * @modes gets them by natural frequency, ascending, at most 2*n_modes.
+ * Real eigenvalues (the hubs' rigid motion, or an overdamped mode) are
+ * left out.  Context: init (GSL's eigensolver allocates).
+ * Return: the count, or -ENOMEM / -EDOM.
+ */
+int model_damped_modes(const struct model *m, double theta2_rad, struct model_mode *modes);
+
 /*
  * model_modal_damping - D from the coupled modes at rest at @theta2_rad:
  * every flexible mode gets damping ratio @zeta, the hubs' rigid motion

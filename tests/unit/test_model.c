@@ -500,3 +500,49 @@ TEST(model_modal_damping_gives_each_coupled_mode_its_ratio)
 	gsl_eigen_nonsymm_free(w);
 	gsl_vector_complex_free(ev);
 }
+
+TEST(model_damped_modes_match_undamped_and_modal_ratio)
+{
+	struct cfg_rig rig;
+	struct cfg_model mc;
+	struct model m;
+	struct model_mode md[2 * MODEL_MODES_MAX];
+	char err[256];
+	double hz[2 * MODEL_MODES_MAX];
+
+	for (int n = 1; n <= 3; n++) {
+		fixture_paper_rig(&rig, &mc, 0.05);
+		mc.modes_per_link = n;
+		mc.damping_ratio = 0.02;
+		mc.substeps = 0;
+		CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+		CHECK(model_coupled_hz(&m, 0.3, hz) == 2 * n);
+		/* the same pose as the damping was built at, so each mode is exactly modal */
+		CHECK(model_damped_modes(&m, 0.0, md) == 2 * n);
+		CHECK(model_coupled_hz(&m, 0.0, hz) == 2 * n);
+		for (int k = 0; k < 2 * n; k++) {
+			CHECK_NEAR(md[k].natural_hz, hz[k], 1e-9 * hz[k]);
+			CHECK_NEAR(md[k].damping_ratio, 0.02, 1e-9);
+			CHECK_NEAR(md[k].damped_hz, hz[k] * sqrt(1 - 0.02 * 0.02), 1e-9 * hz[k]);
+			if (k)
+				CHECK(md[k].natural_hz >= md[k - 1].natural_hz);
+		}
+	}
+	/* hub friction couples into the flexible modes: they move by a few per
+	 * cent (towards the pinned-hub frequencies) and gain damping */
+	rig.drive[0].viscous_Nms_per_rad = 0.01;
+	rig.drive[1].viscous_Nms_per_rad = 0.01;
+	CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+	CHECK(model_damped_modes(&m, 0.0, md) == 2 * mc.modes_per_link);
+	CHECK_NEAR(md[0].natural_hz, hz[0], 0.03 * hz[0]);
+	CHECK(md[0].damping_ratio > 0.02);
+	/* paper damping, eq. (30): heavily damped, but still pairs */
+	fixture_paper_rig(&rig, &mc, 0.0);
+	mc.damping = CFG_DAMPING_PAPER;
+	mc.substeps = 0;
+	CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+	int n = model_damped_modes(&m, 0.0, md);
+	CHECK(n >= 1 && n <= 4);
+	for (int k = 0; k < n; k++)
+		CHECK(md[k].damping_ratio > 0.1 && md[k].damping_ratio < 1);
+}
