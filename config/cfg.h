@@ -216,6 +216,17 @@ struct cfg_profile {
 	enum cfg_interp interp;
 };
 
+/* Input shaping of both joints' profiles (model/shaper.h, docs/shaping.md). */
+enum cfg_shaper_type { CFG_SHAPER_NONE, CFG_SHAPER_ZV, CFG_SHAPER_ZVD, CFG_SHAPER_EI };
+
+struct cfg_shaper {
+	enum cfg_shaper_type type;
+	int mode;              /* coupled flexible mode targeted, 1 = lowest */
+	double vtol;           /* EI: residual vibration allowed at the design frequency */
+	double frequency_hz;   /* design natural frequency; 0 = the model's */
+	double damping_ratio;  /* design damping ratio; -1 = the model's */
+};
+
 struct cfg_backend_cfg {
 	enum cfg_backend type;
 	struct cfg_encoder encoders[CFG_JOINTS];
@@ -262,6 +273,7 @@ struct cfg {
 	struct cfg_loop loop;
 	struct cfg_backend_cfg backend;
 	struct cfg_profile profile[CFG_JOINTS];
+	struct cfg_shaper shaper; /* applies to both joints' profiles */
 	struct cfg_output output;
 	struct cfg_daemon daemon;
 	struct cfg_safety safety;
@@ -302,6 +314,7 @@ void cfg_print(const struct cfg *c, FILE *out);
 /* Names of enum values, as in the YAML. */
 const char *cfg_backend_name(enum cfg_backend b);
 const char *cfg_profile_kind_name(enum cfg_profile_kind k);
+const char *cfg_shaper_type_name(enum cfg_shaper_type t);
 
 /*
  * cfg_hash - a stable 64-bit FNV-1a hash of the resolved config, for run logs.
