@@ -77,6 +77,7 @@ static const char *const clock_names[] = {"virtual", "real", NULL};
 static const char *const backend_names[] = {"sim", "comedi", "can", "replay", NULL};
 static const char *const kind_names[] = {"zero", "bang-bang", "segments", "csv", NULL};
 static const char *const interp_names[] = {"linear", "hold", NULL};
+static const char *const shaper_names[] = {"none", "zv", "zvd", "ei", NULL};
 static const char *const aref_names[] = {"diff", "ground", "common", "other", NULL};
 static const char *const counting_names[] = {"x4", "x2", "x1", "none", NULL};
 static const char *const can_format_names[] = {"u8", "s8", "u16", "s16", "u32", "s32", "s64", NULL};
@@ -91,6 +92,7 @@ _Static_assert(sizeof(enum cfg_clock) == sizeof(int), "enums are stored as int")
 _Static_assert(sizeof(enum cfg_backend) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_profile_kind) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_interp) == sizeof(int), "enums are stored as int");
+_Static_assert(sizeof(enum cfg_shaper_type) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_aref) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_counting) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_can_format) == sizeof(int), "enums are stored as int");
@@ -905,6 +907,52 @@ static const struct key keys[] = {
      .doc = "physical = raw * scale + offset"},
 
     {.path = "profile", .type = K_MAP, .doc = "motor commands; absent = both joints zero"},
+    {.path = "profile.shaper",
+     .type = K_MAP,
+     .doc = "input shaping of both joints' profiles, designed at init from the observer "
+	    "model's coupled modes (docs/shaping.md)"},
+    {.path = "profile.shaper.type",
+     .type = K_ENUM,
+     OFF(shaper.type),
+     .names = shaper_names,
+     .doc = "none, or a ZV, ZVD or EI shaper rounded to the loop period; the move ends "
+	    "later by the shaper's duration"},
+    {.path = "profile.shaper.mode",
+     .type = K_INT,
+     OFF(shaper.mode),
+     .unit = "-",
+     .lo = 1,
+     .hi = 2 * CFG_MODES_MAX,
+     .def = {1},
+     .doc = "which coupled flexible mode (`flexrig modes`), 1 = the lowest; at most 2 * "
+	    "model.modes_per_link"},
+    {.path = "profile.shaper.vtol",
+     .type = K_NUM,
+     OFF(shaper.vtol),
+     .unit = "-",
+     .lo = 0,
+     .hi = 1,
+     .flags = KF_LO_OPEN | KF_HI_OPEN,
+     .def = {0.05},
+     .doc = "EI: the residual vibration allowed at the design frequency (0.05 = 5 %)"},
+    {.path = "profile.shaper.frequency_hz",
+     .type = K_NUM,
+     OFF(shaper.frequency_hz),
+     .unit = "Hz",
+     .lo = 0,
+     .hi = 1e4,
+     .def = {0},
+     .doc = "design natural frequency; 0 = the mode's, from the model at "
+	    "model.pose_theta2_rad"},
+    {.path = "profile.shaper.damping_ratio",
+     .type = K_NUM,
+     OFF(shaper.damping_ratio),
+     .unit = "-",
+     .lo = -1,
+     .hi = 1,
+     .flags = KF_HI_OPEN,
+     .def = {-1},
+     .doc = "design damping ratio in [0, 1); -1 = the mode's, from the model"},
     {.path = "profile.joints",
      .type = K_SEQ,
      .flags = KF_REQ,
@@ -2450,6 +2498,31 @@ static int check_volts(struct ctx *x, const struct cfg *c, int j)
 	return 0;
 }
 
+/* The shaper's fields that need no model (daemon/shaping.c checks the rest). */
+static int check_shaper(struct ctx *x, const struct cfg *c)
+{
+	const struct cfg_shaper *sh = &c->shaper;
+	char a[32];
+
+	if (sh->type == CFG_SHAPER_NONE)
+		return 0;
+	if (sh->mode > 2 * c->model.modes_per_link)
+		return vfail(x, "profile.shaper.mode", 0, NULL,
+			     "the model has %d coupled flexible modes (2 * model.modes_per_link = "
+			     "%d), got mode %d",
+			     2 * c->model.modes_per_link, c->model.modes_per_link, sh->mode);
+	if (sh->damping_ratio < 0 && sh->damping_ratio != -1)
+		return vfail(x, "profile.shaper.damping_ratio", 0, NULL,
+			     "must be in [0, 1), or -1 = the model's, got %s",
+			     fmt_num(sh->damping_ratio, a, sizeof(a)));
+	if (sh->frequency_hz > 0 && !(sh->frequency_hz * 2 * c->loop.period_ms * 1e-3 < 1))
+		return vfail(x, "profile.shaper.frequency_hz", 0, NULL,
+			     "must be below the loop's Nyquist frequency (%s Hz), got %s",
+			     fmt_num(500 / c->loop.period_ms, a, sizeof(a)),
+			     fmt_num(sh->frequency_hz, a, sizeof(a)));
+	return 0;
+}
+
 static int check_cross(struct ctx *x, const struct cfg *c)
 {
 	char a[32], b[32];
@@ -2496,6 +2569,9 @@ static int check_cross(struct ctx *x, const struct cfg *c)
 					     "'%s' is not a regular file", p->csv_path);
 		}
 	}
+	ret = check_shaper(x, c);
+	if (ret)
+		return ret;
 	if (c->loop.duration_s * 1e3 < c->loop.period_ms)
 		return vfail(x, "loop.duration_s", 0, NULL,
 			     "must be at least one loop period (%s ms), got %s",
@@ -2577,6 +2653,30 @@ static void dir_of(const char *path, char *out, size_t len)
 int cfg_load(const char *path, const struct cfg_override *over, int n_over, struct cfg *c,
 	     char *err, size_t errlen)
 {
+	return cfg_load_checked(path, over, n_over, NULL, c, err, errlen);
+}
+
+/* The model-level @check of cfg_load_checked, reported at its key's place. */
+static int deep_check(struct ctx *x, const struct cfg *c,
+		      int (*check)(const struct cfg *c, const char **key, char *msg, size_t len))
+{
+	char msg[CFG_ERR_MAX];
+	const char *key = NULL;
+	int k;
+
+	msg[0] = '\0';
+	if (!check || !check(c, &key, msg, sizeof(msg)))
+		return 0;
+	k = key ? key_find(key) : -1;
+	if (k < 0 || per_joint(&keys[k]))
+		return report(x, NULL, key ? key : "(root)", "%s", msg);
+	return report_key(x, NULL, k, 0, NULL, "%s", msg);
+}
+
+int cfg_load_checked(const char *path, const struct cfg_override *over, int n_over,
+		     int (*check)(const struct cfg *c, const char **key, char *msg, size_t len),
+		     struct cfg *c, char *err, size_t errlen)
+{
 	struct ctx *x;
 	yaml_parser_t parser;
 	yaml_document_t doc, extra;
@@ -2647,6 +2747,8 @@ int cfg_load(const char *path, const struct cfg_override *over, int n_over, stru
 	if (ret)
 		goto err_doc;
 	ret = validate(x, c);
+	if (!ret)
+		ret = deep_check(x, c, check);
 err_doc:
 	yaml_document_delete(&doc);
 err_parser:
@@ -2682,6 +2784,11 @@ const char *cfg_backend_name(enum cfg_backend b)
 const char *cfg_profile_kind_name(enum cfg_profile_kind k)
 {
 	return (unsigned)k < ARRAY_SIZE(kind_names) - 1 ? kind_names[k] : "?";
+}
+
+const char *cfg_shaper_type_name(enum cfg_shaper_type t)
+{
+	return (unsigned)t < ARRAY_SIZE(shaper_names) - 1 ? shaper_names[t] : "?";
 }
 
 /* ---------------------------------------------------------------------- */

@@ -300,6 +300,19 @@ int cfg_load(const char *path, const struct cfg_override *over, int n_over, stru
 	     char *err, size_t errlen);
 
 /*
+ * cfg_load_checked - cfg_load, then @check (if not NULL) on the valid
+ * config: a check that needs more than the config, such as the model's
+ * modes (config/ cannot call model/).  On failure @check returns nonzero,
+ * sets @key to the key at fault (as in docs/config.md, e.g.
+ * "profile.shaper.type") and writes why into @msg; the error then reads
+ * "file:line:col: key: msg" at that key, or its closest ancestor.
+ * Context: init.  Return: as cfg_load.
+ */
+int cfg_load_checked(const char *path, const struct cfg_override *over, int n_over,
+		     int (*check)(const struct cfg *c, const char **key, char *msg, size_t len),
+		     struct cfg *c, char *err, size_t errlen);
+
+/*
  * cfg_validate - bounds and cross-field checks on a filled struct.
  * Context: init.  Return: 0 or -EINVAL with a message in @err.
  */

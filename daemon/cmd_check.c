@@ -1,7 +1,8 @@
 /*
  * cmd_check.c - `flexrig check FILE [--set KEY=VALUE]...`: load and validate
  * an experiment file, print "FILE: ok" and the resolved values with units,
- * or the first error as "flexrig: FILE:LINE:COL: KEY: message".  It never
+ * or the first error as "flexrig: FILE:LINE:COL: KEY: message"; with a
+ * profile.shaper, the designed shaper's impulses as comments after them.  It never
  * touches hardware.  `--schema` prints the key tables of docs/config.md.
  */
 #include <errno.h>
@@ -11,6 +12,7 @@
 
 #include "config/cfg.h"
 #include "daemon/cmd.h"
+#include "daemon/shaping.h"
 
 static void usage(FILE *out)
 {
@@ -42,6 +44,7 @@ int cmd_check(int argc, char **argv)
 	char **bufs;
 	const char *file = NULL;
 	char err[CFG_ERR_MAX];
+	struct shaping sh;
 	struct cfg *c;
 	int n_over = 0, ret = EXIT_USAGE;
 
@@ -106,13 +109,15 @@ int cmd_check(int argc, char **argv)
 		usage(stderr);
 		goto err_free;
 	}
-	if (cfg_load(file, over, n_over, c, err, sizeof(err))) {
+	if (cfg_load_checked(file, over, n_over, shaping_check, c, err, sizeof(err))) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		ret = EXIT_CONFIG;
 		goto err_free;
 	}
 	printf("%s: ok\n", file);
 	cfg_print(c, stdout);
+	if (c->shaper.type != CFG_SHAPER_NONE && !shaping_design(&sh, c, NULL, err, sizeof(err)))
+		shaping_print(&sh, stdout);
 	ret = fflush(stdout) ? EXIT_FAILURE : 0;
 err_free:
 	for (int i = 0; bufs && i < n_over; i++)

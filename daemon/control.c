@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "daemon/control.h"
+#include "daemon/shaping.h"
 #include "daemon/thread.h"
 
 struct ctl_client {
@@ -375,7 +376,7 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 		over[i].key = req->set_key[i];
 		over[i].value = req->set_val[i];
 	}
-	if (cfg_load(req->file, over, req->n_set, &ecfg, err, sizeof(err))) {
+	if (cfg_load_checked(req->file, over, req->n_set, shaping_check, &ecfg, err, sizeof(err))) {
 		reply_config_error(cl, err);
 		return;
 	}

@@ -20,6 +20,7 @@
 #include "daemon/experiment.h"
 #include "daemon/loop.h"
 #include "daemon/runlog.h"
+#include "daemon/shaping.h"
 #include "daemon/thread.h"
 
 #define OVERRIDES_MAX 64
@@ -223,7 +224,7 @@ int experiment_main(const char *prog, int argc, char **argv)
 		n_over++;
 	}
 	/* config errors touch no hardware */
-	ret = cfg_load(argv[optind], over, n_over, &cfg, err, sizeof(err));
+	ret = cfg_load_checked(argv[optind], over, n_over, shaping_check, &cfg, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "%s: %s\n", prog, err);
 		return EXIT_CONFIG;

@@ -2,7 +2,9 @@
  * profile.c - per-joint command profiles (zero, bang-bang, segments, CSV).
  * profile_init copies or reads the whole profile into two arrays at init;
  * profile_volts only reads them, with a cursor, so a tick costs O(1) for
- * increasing time and never allocates, prints or blocks.
+ * increasing time and never allocates, prints or blocks.  Two layers: the
+ * raw profile (init_raw, raw_volts) and the input shaper over it
+ * (init_shaper, profile_volts), whatever the profile's kind.
  */
 #include <errno.h>
 #include <math.h>
@@ -13,6 +15,7 @@
 #include <string.h>
 
 #include "daemon/profile.h"
+#include "daemon/shaping.h"
 
 #define PROFILE_SCAN	  4    /* segments stepped forward before a binary search */
 #define PROFILE_CSV_CAP0  1024 /* rows allocated first; doubled as needed */
@@ -349,7 +352,8 @@ err_free_rows:
 	return ret;
 }
 
-int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, size_t errlen)
+/* The unshaped profile of joint @joint. */
+static int init_raw(struct profile *p, const struct cfg *c, int joint, char *err, size_t errlen)
 {
 	const struct cfg_profile *cp;
 	const struct cfg_dac *d;
@@ -393,6 +397,35 @@ int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, s
 	return 0;
 }
 
+/* profile.shaper, the same for both joints (daemon/shaping.c, docs/shaping.md). */
+static int init_shaper(struct profile *p, const struct cfg *c, char *err, size_t errlen)
+{
+	struct shaping sh;
+	int ret;
+
+	ret = shaping_design(&sh, c, NULL, err, errlen);
+	if (ret)
+		return ret;
+	p->shaper = sh.disc; /* n = 0 for none */
+	p->period_ns = (int64_t)llround(c->loop.period_ms * 1e6);
+	for (int i = 0; i < p->shaper.n; i++)
+		p->shaper_ticks[i] = llround(p->shaper.t_s[i] * 1e9 / (double)p->period_ns);
+	return 0;
+}
+
+int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, size_t errlen)
+{
+	int ret;
+
+	ret = init_raw(p, c, joint, err, errlen);
+	if (ret)
+		return ret;
+	ret = init_shaper(p, c, err, errlen);
+	if (ret)
+		profile_free(p);
+	return ret;
+}
+
 /*
  * The segment i, t_s[i] <= t < t_s[i + 1], given t_s[0] < t < t_s[n - 1]
  * and the last one used, @i.  Forward by a few steps (the usual tick),
@@ -426,7 +459,8 @@ static int find_segment(const struct profile *p, double t, int i)
 	return lo;
 }
 
-double profile_volts(struct profile *p, double t_s)
+/* The unshaped profile at @t_s, with its own segment @cursor. */
+static double raw_volts(const struct profile *p, int *cursor, double t_s)
 {
 	double r;
 	int i;
@@ -444,8 +478,8 @@ double profile_volts(struct profile *p, double t_s)
 			return p->volts[0];
 		if (t_s >= p->t_s[p->n - 1])
 			return p->volts[p->n - 1];
-		i = find_segment(p, t_s, p->cursor);
-		p->cursor = i;
+		i = find_segment(p, t_s, *cursor);
+		*cursor = i;
 		if (p->interp == CFG_INTERP_HOLD)
 			return p->volts[i];
 		/* r in [0, 1] (up to rounding): a convex combination stays within the two volts */
@@ -455,6 +489,35 @@ double profile_volts(struct profile *p, double t_s)
 	default:
 		return 0.0;
 	}
+}
+
+/*
+ * Shaped: sum_i A_i u(t - t_i), each delayed copy with its own cursor so
+ * that each stays O(1) per tick.  On the loop's tick grid a copy is
+ * evaluated at the time the loop gives tick n - k_i, computed as the loop
+ * computes it, so the shaped command at tick n is exactly
+ * sum_i A_i u[n - k_i]: an edge of u on a tick moves by whole ticks only.
+ */
+double profile_volts(struct profile *p, double t_s)
+{
+	double period_s, v = 0, x;
+	long long n;
+
+	if (!p->shaper.n)
+		return raw_volts(p, &p->cursor, t_s);
+	period_s = (double)p->period_ns * 1e-9;
+	x = t_s / period_s;
+	n = llround(x);
+	for (int i = 0; i < p->shaper.n; i++) {
+		double ti;
+
+		if (fabs(x - (double)n) < 1e-6) /* also false for NaN t */
+			ti = (double)(n - p->shaper_ticks[i]) * (double)p->period_ns * 1e-9;
+		else
+			ti = t_s - p->shaper.t_s[i];
+		v += p->shaper.amp[i] * raw_volts(p, &p->shaper_cursor[i], ti);
+	}
+	return v;
 }
 
 void profile_free(struct profile *p)

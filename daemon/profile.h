@@ -7,8 +7,10 @@
 #define FLEXRIG_PROFILE_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "config/cfg.h"
+#include "model/shaper.h"
 
 #define PROFILE_CSV_MAX 1000000 /* rows of a CSV profile, at most */
 
@@ -19,11 +21,17 @@ struct profile {
 	int n;                                          /* points (segments, csv) */
 	double *t_s, *volts;                            /* n points, ascending t */
 	int cursor;                                     /* last segment used: O(1) per tick */
+	/* profile.shaper: u(t) = sum A_i raw(t - t_i); n = 0 unshaped */
+	struct shaper shaper;                           /* on multiples of the period */
+	long long shaper_ticks[SHAPER_MAX];             /* t_i in periods */
+	int shaper_cursor[SHAPER_MAX];                  /* each delayed copy's cursor */
+	int64_t period_ns;                              /* the loop's */
 };
 
 /*
  * profile_init - build joint @joint's profile from @c.  A CSV profile is
- * read here, whole; every bad row is an error "FILE:LINE: message"
+ * read here, whole, and profile.shaper designed (from the model: both
+ * joints get the same shaper); every bad row is an error "FILE:LINE: message"
  * (non-numeric, NaN/inf, not two columns, times not strictly increasing,
  * fewer than two rows, volts outside the DAC range of the config).
  * Context: init.  Return: 0, or -EINVAL / -errno with @err set.
@@ -33,7 +41,9 @@ int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, s
 /*
  * profile_volts - the command at experiment time @t_s.  Before the first
  * point and after the last, the profile holds its end values; bang-bang
- * is 0 outside [start, stop).  Context: RT.
+ * is 0 outside [start, stop).  Shaped, it is the sum of the shaper's
+ * weights times the profile delayed by each impulse's time: a move ends
+ * later by the shaper's duration.  Context: RT.
  */
 double profile_volts(struct profile *p, double t_s);
 

@@ -34,6 +34,7 @@
 
 #include "hal/runcsv.h"
 #include "daemon/runlog.h"
+#include "daemon/shaping.h"
 #include "daemon/thread.h"
 #include "model/metrics.h"
 
@@ -591,6 +592,18 @@ static json_t *pct_from_csv(struct jb *b, const struct runcsv *csv, const char *
 	return o;
 }
 
+/* The designed shaper (it was designed the same way at start, so it succeeds). */
+static json_t *shaper_json(const struct cfg *c)
+{
+	struct shaping sh;
+	char err[CFG_ERR_MAX];
+
+	if (shaping_design(&sh, c, NULL, err, sizeof(err)))
+		return json_pack("{s:s, s:s}", "type", cfg_shaper_type_name(c->shaper.type),
+				 "error", err);
+	return shaping_json(&sh);
+}
+
 static json_t *summary_json(struct jb *b, const struct runlog *w, const struct run_stats *st,
 			    const struct runcsv *csv)
 {
@@ -620,6 +633,7 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 	jset(b, root, "rig", side_json(b, csv, t, ""));
 	jset(b, root, "model", side_json(b, csv, t, "model_"));
 	jset(b, root, "observer", observer_json(b, csv));
+	jset(b, root, "shaper", shaper_json(c));
 
 	jset(b, loop, "period_ns",
 	     jint(st ? st->period_ns : (int64_t)llround(c->loop.period_ms * 1e6)));
