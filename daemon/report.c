@@ -16,6 +16,7 @@
 #include "daemon/plot.h"
 #include "daemon/report.h"
 #include "daemon/tables.h"
+#include "model/model.h"
 
 #ifndef FLEXRIG_VERSION
 #define FLEXRIG_VERSION "0.1"
@@ -32,6 +33,8 @@ __attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errl
 	vsnprintf(err, errlen, fmt, ap);
 	va_end(ap);
 }
+
+static void residual(struct report_run *r, double t0_s);
 
 int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 {
@@ -58,6 +61,74 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 		snprintf(msg, sizeof(msg), "%s", err ? err : "");
 		set_err(err, errlen, "%s/run.csv: %s", dir, msg);
 		runcsv_free(&r->csv);
+		return ret;
+	}
+	residual(r, NAN);
+	return 0;
+}
+
+/*
+ * The coupled modes of @c's observer model at its pose (Hz, ascending), as
+ * the shaper is designed from them.  Return: the count, 0 if unknown.
+ */
+static int model_modes_hz(const struct cfg *c, double *hz)
+{
+	struct model_mode md[2 * MODEL_MODES_MAX];
+	struct model *m = malloc(sizeof(*m));
+	char err[CFG_ERR_MAX];
+	int n = 0;
+
+	if (!m)
+		return 0;
+	if (!model_init(m, &c->rig, &c->model, c->loop.period_ms * 1e-3, err, sizeof(err)))
+		n = model_damped_modes(m, c->model.pose_theta2_rad, md);
+	for (int k = 0; k < n; k++)
+		hz[k] = md[k].natural_hz;
+	free(m);
+	return n > 0 ? n : 0;
+}
+
+/* r->res from @t0_s (NAN: the run's own move end), in the bands of r's modes. */
+static void residual(struct report_run *r, double t0_s)
+{
+	double hz[2 * MODEL_MODES_MAX];
+	char err[CFG_ERR_MAX];
+	int n = 0;
+
+	if (r->cfg_ok) {
+		n = model_modes_hz(&r->cfg, hz);
+		if (shaping_design(&r->shaping, &r->cfg, NULL, err, sizeof(err)))
+			memset(&r->shaping, 0, sizeof(r->shaping));
+	}
+	if (!r->target_mode)
+		r->target_mode = r->shaping.type != CFG_SHAPER_NONE ? r->shaping.mode : 1;
+	if (runmetrics_residual(&r->csv, hz, n, t0_s, &r->res, err, sizeof(err)))
+		memset(&r->res, 0, sizeof(r->res));
+}
+
+int report_set_baseline(struct report_run *r, const struct report_run *b, char *err,
+			size_t errlen)
+{
+	double t0 = fmax(runmetrics_move_end_s(&r->csv), runmetrics_move_end_s(&b->csv));
+	int ret;
+
+	r->have_base = true;
+	snprintf(r->base_dir, sizeof(r->base_dir), "%s", b->dir);
+	r->base_shaping = b->shaping;
+	if (r->shaping.type == CFG_SHAPER_NONE && b->shaping.type != CFG_SHAPER_NONE)
+		r->target_mode = b->shaping.mode;
+	residual(r, t0);
+	if (!r->res.ok) {
+		set_err(err, errlen, "%s: no residual vibration after the move", r->dir);
+		return -EINVAL;
+	}
+	ret = runmetrics_residual(&b->csv, r->res.mode_hz, r->res.n_modes, r->res.t0_s,
+				  &r->base_res, err, errlen);
+	if (ret) {
+		char msg[CFG_ERR_MAX];
+
+		snprintf(msg, sizeof(msg), "%s", err ? err : "");
+		set_err(err, errlen, "%s: %s", b->dir, msg);
 		return ret;
 	}
 	return 0;
@@ -123,6 +194,52 @@ static json_t *paper_side_json(const struct report_run *r, int side, int which)
 	return links;
 }
 
+/* a / b, or null */
+static json_t *jratio(double a, double b)
+{
+	return jnum(b > 0 ? a / b : NAN);
+}
+
+/*
+ * "residual": the run's, its shaper and target, and with a baseline the
+ * baseline's over the same window and baseline / run per gauge.
+ */
+static json_t *residual_json(const struct report_run *r)
+{
+	json_t *o = json_object(), *ratio;
+
+	json_object_set_new(o, "definition",
+			    json_string("rig gauge deflection from the move's end (both commands "
+					"at their final values) to the record's end: RMS about "
+					"the mean, and RMS in each coupled mode's band (docs/shaping.md)"));
+	json_object_set_new(o, "shaper", shaping_json(&r->shaping));
+	json_object_set_new(o, "target_mode", json_integer(r->target_mode));
+	json_object_set_new(o, "run", runmetrics_residual_json(&r->res));
+	if (!r->have_base || !r->res.ok || !r->base_res.ok)
+		return o;
+	json_object_set_new(o, "baseline_dir", json_string(r->base_dir));
+	json_object_set_new(o, "baseline_shaper", shaping_json(&r->base_shaping));
+	json_object_set_new(o, "baseline", runmetrics_residual_json(&r->base_res));
+	ratio = json_array();
+	for (int j = 0; j < 2; j++) {
+		json_t *g = json_object(), *mr = json_array();
+		int t = r->target_mode - 1;
+
+		for (int k = 0; k < r->res.n_modes; k++)
+			json_array_append_new(mr, jratio(r->base_res.mode_rms_m[j][k],
+							 r->res.mode_rms_m[j][k]));
+		json_object_set_new(g, "rms", jratio(r->base_res.rms_m[j], r->res.rms_m[j]));
+		json_object_set_new(g, "mode_rms", mr);
+		json_object_set_new(g, "target_mode_rms",
+				    t >= 0 && t < r->res.n_modes
+					? jratio(r->base_res.mode_rms_m[j][t], r->res.mode_rms_m[j][t])
+					: json_null());
+		json_array_append_new(ratio, g);
+	}
+	json_object_set_new(o, "reduction", ratio);
+	return o;
+}
+
 json_t *report_json(const struct report_run *r)
 {
 	json_t *o = runmetrics_json(&r->m), *run;
@@ -148,6 +265,7 @@ json_t *report_json(const struct report_run *r)
 				    jnum(r->cfg.rig.payload_inertia_kgm2));
 	}
 	json_object_set_new(o, "run", run);
+	json_object_set_new(o, "residual", residual_json(r));
 	if (r->paper) {
 		json_t *p = json_object();
 
@@ -424,6 +542,21 @@ static void profile_text(const struct cfg_profile *p, char *out, size_t len)
 	}
 }
 
+static void shaper_text(const struct shaping *sh, char *out, size_t len)
+{
+	int n;
+
+	if (sh->type == CFG_SHAPER_NONE) {
+		snprintf(out, len, "none");
+		return;
+	}
+	n = snprintf(out, len, "%s on mode %d (%.3f Hz, damping ratio %.4f), impulses",
+		     cfg_shaper_type_name(sh->type), sh->mode, sh->hz, sh->zeta);
+	for (int i = 0; i < sh->disc.n && n > 0 && (size_t)n < len; i++)
+		n += snprintf(out + n, len - (size_t)n, " %.4f at %.3f s", sh->disc.amp[i],
+			      sh->disc.t_s[i]);
+}
+
 static void facts(FILE *f, const struct report_run *r)
 {
 	const struct cfg *c = &r->cfg;
@@ -450,6 +583,8 @@ static void facts(FILE *f, const struct report_run *r)
 		fact(f, "joint 1 command", "%s", buf);
 		profile_text(&c->profile[1], buf, sizeof(buf));
 		fact(f, "joint 2 command", "%s", buf);
+		shaper_text(&r->shaping, buf, sizeof(buf));
+		fact(f, "input shaper", "%s", buf);
 		fact(f, "model", "%d modes per link, %s stiffness, %s damping (zeta %g)",
 		     c->model.modes_per_link,
 		     c->model.stiffness == CFG_STIFFNESS_PAPER ? "paper (29)" : "consistent",
@@ -459,6 +594,77 @@ static void facts(FILE *f, const struct report_run *r)
 		fact(f, "config.yaml", "not read: %s", r->cfg_err);
 	}
 	fputs("</dl>\n", f);
+}
+
+/* One row of the residual table: @label, then total and per-mode values. */
+static void residual_row(FILE *f, const char *label, double total, const double *mode, int n,
+			 bool ratio, int target)
+{
+	double scale = ratio ? 1 : 1e6; /* ratios as they are, deflections in um */
+	char buf[64];
+
+	fputs("<tr><td>", f);
+	page_text(f, label);
+	fputs("</td>", f);
+	snprintf(buf, sizeof(buf), ratio ? "%.1fx" : "%.2f", total * scale);
+	fprintf(f, "<td>%s</td>", isfinite(total) ? buf : "-");
+	for (int k = 0; k < n; k++) {
+		snprintf(buf, sizeof(buf), ratio ? "%.1fx" : "%.2f", mode[k] * scale);
+		fprintf(f, k + 1 == target ? "<td><b>%s</b></td>" : "<td>%s</td>",
+			isfinite(mode[k]) ? buf : "-");
+	}
+	fputs("</tr>\n", f);
+}
+
+static void residual_section(FILE *f, const struct report_run *r)
+{
+	const struct runmetrics_residual *a = &r->res, *b = &r->base_res;
+	bool base = r->have_base && b->ok;
+	char buf[512];
+
+	if (!a->ok)
+		return;
+	fputs("<h2>Residual vibration after the move</h2>\n<p class=\"note\">", f);
+	shaper_text(&r->shaping, buf, sizeof(buf));
+	fprintf(f, "Rig gauge deflection from %.3f s (both commands at their final values) to "
+		   "%.3f s: RMS about the mean, and RMS in each coupled mode's band (Parseval "
+		   "on one unwindowed FFT; mode k's band runs half way to its neighbours, at "
+		   "most %.0f %% either side). Shaper: ",
+		a->t0_s, a->t1_s, RUNMETRICS_BAND_REL * 100);
+	page_text(f, buf);
+	if (base) {
+		shaper_text(&r->base_shaping, buf, sizeof(buf));
+		fputs(". Baseline ", f);
+		page_text(f, r->base_dir);
+		fputs(", over the same window, shaper: ", f);
+		page_text(f, buf);
+	}
+	fprintf(f, ". The targeted mode, %d, is in bold.</p>\n<table>\n<tr><th></th><th>all</th>",
+		r->target_mode);
+	for (int k = 0; k < a->n_modes; k++)
+		fprintf(f, "<th>mode %d, %.2f Hz<br>[%.2f, %.2f) Hz</th>", k + 1, a->mode_hz[k],
+			a->band_hz[k][0], a->band_hz[k][1]);
+	fputs("</tr>\n", f);
+	for (int j = 0; j < 2; j++) {
+		char label[64];
+		double ratio[RUNMETRICS_MODES_MAX];
+
+		snprintf(label, sizeof(label), "gauge %d, this run (um)", j + 1);
+		residual_row(f, label, a->rms_m[j], a->mode_rms_m[j], a->n_modes, false,
+			     r->target_mode);
+		if (!base)
+			continue;
+		snprintf(label, sizeof(label), "gauge %d, baseline (um)", j + 1);
+		residual_row(f, label, b->rms_m[j], b->mode_rms_m[j], a->n_modes, false,
+			     r->target_mode);
+		for (int k = 0; k < a->n_modes; k++)
+			ratio[k] = a->mode_rms_m[j][k] > 0 ? b->mode_rms_m[j][k] / a->mode_rms_m[j][k]
+							   : NAN;
+		snprintf(label, sizeof(label), "gauge %d, baseline / this run", j + 1);
+		residual_row(f, label, a->rms_m[j] > 0 ? b->rms_m[j] / a->rms_m[j] : NAN, ratio,
+			     a->n_modes, true, r->target_mode);
+	}
+	fputs("</table>\n", f);
 }
 
 static void spectrum_method(FILE *f, const struct runmetrics *m)
@@ -632,6 +838,7 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	table_free(&t);
 	if (r->paper)
 		paper_section(f, r);
+	residual_section(f, r);
 
 	fputs("<h2>Figures</h2>\n", f);
 	if (plot_ret) {

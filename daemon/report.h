@@ -11,6 +11,7 @@
 
 #include "config/cfg.h"
 #include "daemon/paper.h"
+#include "daemon/shaping.h"
 #include "daemon/runmetrics.h"
 #include "hal/runcsv.h"
 
@@ -22,6 +23,14 @@ struct report_run {
 	char cfg_err[CFG_ERR_MAX];
 	struct runmetrics m;
 	const struct paper_case *paper; /* the paper case this run reproduces, or NULL */
+	/* residual vibration after the move (docs/shaping.md) */
+	struct shaping shaping;          /* designed from config.yaml; type none without it */
+	int target_mode;                 /* 1-based: the shaper's, else the baseline's, else 1 */
+	struct runmetrics_residual res;  /* ok false if it could not be computed */
+	bool have_base;                  /* report_set_baseline was called */
+	char base_dir[CFG_PATH_MAX];
+	struct shaping base_shaping;
+	struct runmetrics_residual base_res; /* the baseline's, over the same window as res */
 };
 
 /*
@@ -30,6 +39,15 @@ struct report_run {
  * Context: init.  Return: 0, or -errno with @err set.
  */
 int report_load(struct report_run *r, const char *dir, char *err, size_t errlen);
+
+/*
+ * report_set_baseline - compare @r's residual vibration with run @b's
+ * (unshaped, say): both over the same window, from the later of the two
+ * moves' ends to the end of @r's record, in the bands of @r's model modes.
+ * Context: init.  Return: 0 or -errno with @err set.
+ */
+int report_set_baseline(struct report_run *r, const struct report_run *b, char *err,
+			size_t errlen);
 
 /* report_json - the whole metrics.json object.  Context: init.  Return: new ref or NULL. */
 json_t *report_json(const struct report_run *r);

@@ -417,3 +417,128 @@ json_t *runmetrics_json(const struct runmetrics *m)
 	}
 	return o;
 }
+
+double runmetrics_move_end_s(const struct runcsv *csv)
+{
+	int ct = runcsv_col(csv, "t_s"), c1 = runcsv_col(csv, "cmd1_V"),
+	    c2 = runcsv_col(csv, "cmd2_V");
+	size_t n = csv->rows, i0 = 0;
+
+	if (ct < 0 || c1 < 0 || c2 < 0 || !n)
+		return NAN;
+	for (size_t i = n; i-- > 1;)
+		if (runcsv_get(csv, i, c1) != runcsv_get(csv, i - 1, c1) ||
+		    runcsv_get(csv, i, c2) != runcsv_get(csv, i - 1, c2)) {
+			i0 = i;
+			break;
+		}
+	return runcsv_get(csv, i0, ct);
+}
+
+int runmetrics_residual(const struct runcsv *csv, const double *mode_hz, int n_modes, double t0_s,
+			struct runmetrics_residual *r, char *err, size_t errlen)
+{
+	int ct = runcsv_col(csv, "t_s");
+	double *t = NULL, *y = NULL, dt;
+	bool oom = false;
+	int ret = 0;
+
+	memset(r, 0, sizeof(*r));
+	if (n_modes > RUNMETRICS_MODES_MAX)
+		n_modes = RUNMETRICS_MODES_MAX;
+	if (ct < 0 || csv->rows < 16) {
+		set_err(err, errlen, "no t_s column, or fewer than 16 rows");
+		return -EINVAL;
+	}
+	if (isnan(t0_s))
+		t0_s = runmetrics_move_end_s(csv);
+	if (isnan(t0_s))
+		t0_s = runcsv_get(csv, 0, ct);
+	t = column(csv, "t_s", &oom);
+	if (!t) {
+		set_err(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
+	while (r->i0 < csv->rows && t[r->i0] < t0_s - 1e-9)
+		r->i0++;
+	r->n = csv->rows - r->i0;
+	if (r->n < 16) {
+		set_err(err, errlen, "fewer than 16 rows after the move's end at %.3f s", t0_s);
+		ret = -EINVAL;
+		goto out;
+	}
+	r->t0_s = t[r->i0];
+	r->t1_s = t[csv->rows - 1];
+	dt = median_dt(t + r->i0, r->n);
+	r->n_modes = n_modes;
+	for (int k = 0; k < n_modes; k++) {
+		double f = mode_hz[k], lo = f * RUNMETRICS_BAND_REL, hi = lo;
+
+		r->mode_hz[k] = f;
+		if (k > 0)
+			lo = fmin(lo, 0.5 * (f - mode_hz[k - 1]));
+		if (k + 1 < n_modes)
+			hi = fmin(hi, 0.5 * (mode_hz[k + 1] - f));
+		r->band_hz[k][0] = f - lo;
+		r->band_hz[k][1] = f + hi;
+	}
+	for (int j = 0; j < 2; j++) {
+		char name[16];
+
+		snprintf(name, sizeof(name), "defl%d_m", j + 1);
+		free(y);
+		y = column(csv, name, &oom);
+		if (!y) {
+			set_err(err, errlen, oom ? "out of memory" : "no %s column", name);
+			ret = oom ? -ENOMEM : -EINVAL;
+			goto out;
+		}
+		ret = spectrum_band_rms(y + r->i0, r->n, dt, (const double(*)[2])r->band_hz,
+					n_modes, &r->rms_m[j], r->mode_rms_m[j]);
+		if (ret) {
+			set_err(err, errlen, "residual of %s: %s", name, strerror(-ret));
+			goto out;
+		}
+	}
+	r->ok = true;
+out:
+	free(y);
+	free(t);
+	return ret;
+}
+
+static json_t *num_or_null(double v)
+{
+	return isfinite(v) ? json_real(v) : json_null();
+}
+
+json_t *runmetrics_residual_json(const struct runmetrics_residual *r)
+{
+	json_t *o, *modes, *bands, *gauges;
+
+	if (!r->ok)
+		return json_null();
+	o = json_object();
+	modes = json_array();
+	bands = json_array();
+	gauges = json_array();
+	for (int k = 0; k < r->n_modes; k++) {
+		json_array_append_new(modes, num_or_null(r->mode_hz[k]));
+		json_array_append_new(bands, json_pack("[f, f]", r->band_hz[k][0], r->band_hz[k][1]));
+	}
+	for (int j = 0; j < 2; j++) {
+		json_t *g = json_object(), *mr = json_array();
+
+		for (int k = 0; k < r->n_modes; k++)
+			json_array_append_new(mr, num_or_null(r->mode_rms_m[j][k]));
+		json_object_set_new(g, "rms_m", num_or_null(r->rms_m[j]));
+		json_object_set_new(g, "mode_rms_m", mr);
+		json_array_append_new(gauges, g);
+	}
+	json_object_set_new(o, "t0_s", num_or_null(r->t0_s));
+	json_object_set_new(o, "t1_s", num_or_null(r->t1_s));
+	json_object_set_new(o, "mode_hz", modes);
+	json_object_set_new(o, "band_hz", bands);
+	json_object_set_new(o, "gauges", gauges);
+	return o;
+}

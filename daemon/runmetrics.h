@@ -57,6 +57,50 @@ struct runmetrics {
 	double *win_rms[RM_ERRS]; /* RMS in each window */
 };
 
+#define RUNMETRICS_MODES_MAX 8 /* coupled modes whose residual bands are reported */
+#define RUNMETRICS_BAND_REL  0.15 /* a mode's band reaches at most this far from it, relative */
+
+/*
+ * The residual vibration after the move (docs/shaping.md): each rig
+ * gauge's deflection over [t0_s, t1_s], from the first sample at which
+ * both commands hold their final values (the end of the shaped move) to
+ * the end of the record; its RMS about its mean, and the RMS of its part
+ * in each coupled mode's band (spectrum_band_rms: Parseval on one
+ * unwindowed FFT of the window).  Mode k's band runs from half way to
+ * mode k-1 to half way to mode k+1, and at most RUNMETRICS_BAND_REL of
+ * f_k either side.
+ */
+struct runmetrics_residual {
+	bool ok;
+	double t0_s, t1_s;
+	size_t i0, n; /* rows of the window */
+	int n_modes;
+	double mode_hz[RUNMETRICS_MODES_MAX];
+	double band_hz[RUNMETRICS_MODES_MAX][2];
+	double rms_m[2];                          /* per gauge, link 1 first */
+	double mode_rms_m[2][RUNMETRICS_MODES_MAX];
+};
+
+/*
+ * runmetrics_move_end_s - the time of the first row from which both
+ * commands keep their last values; NAN without command columns.
+ * Context: init.
+ */
+double runmetrics_move_end_s(const struct runcsv *csv);
+
+/*
+ * runmetrics_residual - @r over the window from @t0_s (NAN = the run's own
+ * move end) to the end of @csv, in the bands of the @n_modes coupled modes
+ * @mode_hz (ascending).  Context: init (allocates).
+ * Return: 0, or -EINVAL (no gauge or time column, fewer than 16 rows in
+ * the window) / -ENOMEM, with @err set.
+ */
+int runmetrics_residual(const struct runcsv *csv, const double *mode_hz, int n_modes, double t0_s,
+			struct runmetrics_residual *r, char *err, size_t errlen);
+
+/* runmetrics_residual_json - the "residual" object of metrics.json.  Context: init. */
+json_t *runmetrics_residual_json(const struct runmetrics_residual *r);
+
 /*
  * runmetrics_compute - everything above from @csv (a loaded run.csv).
  * Columns that are missing leave their metrics NAN (step_ok false).

@@ -6,6 +6,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdbool.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -240,4 +241,57 @@ void spectrum_free(struct spectrum *s)
 {
 	free(s->amp);
 	memset(s, 0, sizeof(*s));
+}
+
+int spectrum_band_rms(const double *y, size_t n, double dt_s, const double (*band_hz)[2],
+		      int n_bands, double *rms, double *band_rms)
+{
+	double mean = 0, *in;
+	fftw_complex *out;
+	fftw_plan plan;
+
+	if (!y || n < 4 || !(dt_s > 0) || n_bands < 0 || n > (size_t)INT32_MAX)
+		return -EINVAL;
+	in = fftw_alloc_real(n);
+	out = fftw_alloc_complex(n / 2 + 1);
+	if (!in || !out) {
+		fftw_free(in);
+		fftw_free(out);
+		return -ENOMEM;
+	}
+	plan = fftw_plan_dft_r2c_1d((int)n, in, out, FFTW_ESTIMATE);
+	if (!plan) {
+		fftw_free(in);
+		fftw_free(out);
+		return -ENOMEM;
+	}
+	for (size_t i = 0; i < n; i++)
+		mean += y[i];
+	mean /= (double)n;
+	*rms = 0;
+	for (size_t i = 0; i < n; i++) {
+		in[i] = y[i] - mean;
+		*rms += in[i] * in[i];
+	}
+	*rms = sqrt(*rms / (double)n);
+	fftw_execute(plan);
+	/* Parseval: sum y^2 = (1/n) sum_k |X_k|^2 over all n bins; bins 1..n/2-1
+	 * stand for their mirror images too */
+	for (int b = 0; b < n_bands; b++) {
+		double e = 0;
+
+		for (size_t k = 1; k <= n / 2; k++) {
+			double f = (double)k / ((double)n * dt_s);
+			double p = out[k][0] * out[k][0] + out[k][1] * out[k][1];
+
+			if (f < band_hz[b][0] || f >= band_hz[b][1])
+				continue;
+			e += (2 * k == n) ? p : 2 * p;
+		}
+		band_rms[b] = sqrt(e) / (double)n;
+	}
+	fftw_destroy_plan(plan);
+	fftw_free(in);
+	fftw_free(out);
+	return 0;
 }

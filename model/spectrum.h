@@ -70,6 +70,16 @@ int spectrum_compute(const double *y, size_t n, double dt_s, const struct spectr
 int spectrum_peaks(const struct spectrum *s, const struct spectrum_opts *o,
 		   struct spectrum_peak *pk, int max);
 
+/*
+ * spectrum_band_rms - the RMS of @y (n samples at @dt_s, mean removed) in
+ * @rms, and in @band_rms[b] the RMS of its part in [band_hz[b][0],
+ * band_hz[b][1]) Hz: by Parseval from one unwindowed, unpadded FFT, so the
+ * bands' powers add up to the total's.  Context: init (allocates).
+ * Return: 0, -EINVAL or -ENOMEM.
+ */
+int spectrum_band_rms(const double *y, size_t n, double dt_s, const double (*band_hz)[2],
+		      int n_bands, double *rms, double *band_rms);
+
 /* spectrum_free - release s->amp; safe on a zeroed struct.  Context: init. */
 void spectrum_free(struct spectrum *s);
 
