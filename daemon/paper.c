@@ -63,6 +63,9 @@ const struct paper_case *paper_match(const struct cfg *c)
 		    !near(fabs(c->profile[j].amplitude_V), amp[j]))
 			return NULL;
 	}
+	/* a shaped command is not the paper's experiment */
+	if (c->shaper.type != CFG_SHAPER_NONE)
+		return NULL;
 	if (!near(r->hub2_mass_kg, 0.155) || !near(c->loop.period_ms, 10) ||
 	    !near(c->loop.duration_s, 5))
 		return NULL;

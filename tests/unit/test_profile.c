@@ -15,6 +15,7 @@
 
 #include "daemon/profile.h"
 #include "test.h"
+#include "tests/unit/rig_fixture.h"
 
 #define DAC_V 10.0 /* the test rig's DAC range: [-DAC_V, DAC_V] */
 
@@ -659,4 +660,113 @@ TEST(profile_free_zeroed_and_twice)
 	profile_free(&p);
 	profile_free(&p); /* free zeroes the struct: a second free is harmless */
 	CHECK(p.t_s == NULL && p.n == 0);
+}
+
+/* A shaped profile's config: the paper's rig and model, 10 ms, ZVD on mode 1. */
+static void cfg_shaped(struct cfg *c, enum cfg_shaper_type type)
+{
+	cfg_base(c);
+	fixture_paper_rig(&c->rig, &c->model, 0.0);
+	c->model.substeps = 0;
+	c->loop.period_ms = 10;
+	c->shaper.type = type;
+	c->shaper.mode = 1;
+	c->shaper.vtol = 0.05;
+	c->shaper.frequency_hz = 0;
+	c->shaper.damping_ratio = -1;
+}
+
+/* The loop's time of tick @n (daemon/loop.c), so edges land exactly as they do there. */
+static double tick_s(long long n)
+{
+	return (double)n * 1e7 * 1e-9;
+}
+
+TEST(profile_shaped_is_the_sum_of_delayed_copies)
+{
+	for (int type = CFG_SHAPER_ZV; type <= CFG_SHAPER_EI; type++) {
+		struct cfg c;
+		struct profile raw, sh;
+		double last_nonzero = -1, sum = 0;
+		char err[256];
+
+		cfg_shaped(&c, (enum cfg_shaper_type)type);
+		c.profile[0] = (struct cfg_profile){.kind = CFG_PROFILE_BANGBANG,
+						    .amplitude_V = -0.15,
+						    .start_s = 0,
+						    .switch_s = 0.42,
+						    .stop_s = 0.84};
+		CHECK(profile_init(&sh, &c, 0, err, sizeof(err)) == 0);
+		c.shaper.type = CFG_SHAPER_NONE;
+		CHECK(profile_init(&raw, &c, 0, err, sizeof(err)) == 0);
+		CHECK(raw.shaper.n == 0 && sh.shaper.n >= 3);
+		for (int i = 0; i < sh.shaper.n; i++) {
+			sum += sh.shaper.amp[i];
+			CHECK(sh.shaper.amp[i] > 0);
+			CHECK_NEAR(sh.shaper.t_s[i], sh.shaper_ticks[i] * 0.01, 1e-12);
+		}
+		CHECK_NEAR(sum, 1, 1e-9);
+		for (long long n = 0; n < 150; n++) {
+			double want = 0, got = profile_volts(&sh, tick_s(n));
+
+			for (int i = 0; i < sh.shaper.n; i++)
+				want += sh.shaper.amp[i] *
+					profile_volts(&raw, tick_s(n - sh.shaper_ticks[i]));
+			CHECK_MSG(got == want, "type %d tick %lld: %.17g != %.17g", type, n, got,
+				  want);
+			if (got != 0)
+				last_nonzero = tick_s(n);
+		}
+		/* the move ends later by the shaper's duration */
+		CHECK_NEAR(last_nonzero + 0.01, 0.84 + shaper_duration_s(&sh.shaper), 1e-9);
+		profile_free(&sh);
+		profile_free(&raw);
+	}
+}
+
+TEST(profile_shaped_segments_keep_their_cursors)
+{
+	struct cfg c;
+	struct profile raw, sh;
+	char err[256];
+
+	cfg_shaped(&c, CFG_SHAPER_ZVD);
+	c.profile[1].kind = CFG_PROFILE_SEGMENTS;
+	c.profile[1].interp = CFG_INTERP_LINEAR;
+	c.profile[1].n_points = CFG_SEGMENTS_MAX;
+	for (int i = 0; i < CFG_SEGMENTS_MAX; i++)
+		c.profile[1].points[i] = (struct cfg_segment_point){0.013 * i, sin(i) * 2};
+	CHECK(profile_init(&sh, &c, 1, err, sizeof(err)) == 0);
+	c.shaper.type = CFG_SHAPER_NONE;
+	CHECK(profile_init(&raw, &c, 1, err, sizeof(err)) == 0);
+	/* off the tick grid too: each copy is the profile at t - t_i */
+	for (int k = 0; k < 1000; k++) {
+		double t = 0.00093 * k, want = 0;
+
+		for (int i = 0; i < sh.shaper.n; i++)
+			want += sh.shaper.amp[i] * profile_volts(&raw, t - sh.shaper.t_s[i]);
+		CHECK_NEAR(profile_volts(&sh, t), want, 1e-12);
+	}
+	/* each copy moved its own cursor forward */
+	for (int i = 0; i + 1 < sh.shaper.n; i++)
+		CHECK(sh.shaper_cursor[i] >= sh.shaper_cursor[i + 1]);
+	CHECK(sh.shaper_cursor[0] == CFG_SEGMENTS_MAX - 2 || sh.shaper_cursor[0] > 50);
+	/* before the start every copy holds the first point: unity gain */
+	CHECK_NEAR(profile_volts(&sh, 0), c.profile[1].points[0].volts, 1e-12);
+	profile_free(&sh);
+	profile_free(&raw);
+}
+
+TEST(profile_shaper_that_cannot_be_built_is_an_error)
+{
+	struct cfg c;
+	struct profile p;
+	char err[256] = "";
+
+	cfg_shaped(&c, CFG_SHAPER_ZV);
+	c.loop.period_ms = 70;
+	c.profile[0].kind = CFG_PROFILE_ZERO;
+	CHECK(profile_init(&p, &c, 0, err, sizeof(err)) == -EINVAL);
+	CHECK_MSG(strstr(err, "negative impulse"), "err: %s", err);
+	CHECK(p.shaper.n == 0 && p.t_s == NULL);
 }
