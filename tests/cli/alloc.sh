@@ -1,6 +1,7 @@
 # The RT thread makes no heap call: build/tools/alloccount runs loop_run
 # on its main thread, as flexrigd does, through six experiments (bang-bang,
-# segments, CSV profile, a ramped stop, a trip and a reset) on the virtual
+# segments, the segments input-shaped, CSV profile, a ramped stop, a trip;
+# then a reset) on the virtual
 # and on the real clock and one on the replay backend, with the preloaded
 # interposer counting that thread's malloc/calloc/realloc/free/aligned
 # calls from before the first experiment is taken to after the last ends.

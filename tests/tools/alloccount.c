@@ -6,7 +6,8 @@
  * loop_run as the service does (taking experiments, idling between them)
  * while a second thread hands it experiments and collects them - the
  * allocating half, off the RT thread, not counted.  The experiments: the
- * paper's bang-bang, a segments and a CSV profile, a stop with a ramp, a
+ * paper's bang-bang, a segments profile plain and input-shaped, a CSV
+ * profile, a stop with a ramp, a
  * trip (DAC write error) and a reset; on the virtual and on the real
  * clock.  Then the replay backend the same way.
  *
@@ -122,6 +123,13 @@ static void *driver_main(void *arg)
 		{"profile.joints.1.type", "segments"},
 		{"profile.joints.1.points", "[[0, 0], [0.3, 0.02], [0.6, -0.02], [0.9, 0]]"},
 	};
+	/* shaped: every delayed copy of the segments evaluated in the tick */
+	static const struct cfg_override shaped[] = {
+		{"loop.duration_s", "1"},
+		{"profile.joints.1.type", "segments"},
+		{"profile.joints.1.points", "[[0, 0], [0.3, 0.02], [0.6, -0.02], [0.9, 0]]"},
+		{"profile.shaper.type", "zvd"},
+	};
 	struct cfg_override csvprof[] = {
 		{"loop.duration_s", "1"},
 		{"profile.joints.0.type", "csv"},
@@ -148,6 +156,7 @@ static void *driver_main(void *arg)
 	}
 	d->failures += run_one(d, "paper", paper, 1) != 0;
 	d->failures += run_one(d, "segments", segments, 3) != 0;
+	d->failures += run_one(d, "shaped", shaped, 4) != 0;
 	d->failures += run_one(d, "csv", csvprof, 4) != 0;
 	/* a stop half-way, ramped down over 0.2 s */
 	if (start(d, "ramp", ramp, 2) == 0) {
