@@ -226,6 +226,17 @@ struct cfg_profile {
 	double accel_fraction; /* trapezoid: share of move_s spent accelerating (and braking) */
 };
 
+/* Input shaping of both joints' profiles (model/shaper.h, docs/shaping.md). */
+enum cfg_shaper_type { CFG_SHAPER_NONE, CFG_SHAPER_ZV, CFG_SHAPER_ZVD, CFG_SHAPER_EI };
+
+struct cfg_shaper {
+	enum cfg_shaper_type type;
+	int mode;              /* coupled flexible mode targeted, 1 = lowest */
+	double vtol;           /* EI: residual vibration allowed at the design frequency */
+	double frequency_hz;   /* design natural frequency; 0 = the model's */
+	double damping_ratio;  /* design damping ratio; -1 = the model's */
+};
+
 struct cfg_backend_cfg {
 	enum cfg_backend type;
 	struct cfg_encoder encoders[CFG_JOINTS];
@@ -295,6 +306,7 @@ struct cfg {
 	struct cfg_backend_cfg backend;
 	struct cfg_profile profile[CFG_JOINTS];
 	struct cfg_control control;
+	struct cfg_shaper shaper; /* applies to both joints' profiles */
 	struct cfg_output output;
 	struct cfg_daemon daemon;
 	struct cfg_safety safety;
@@ -321,6 +333,19 @@ int cfg_load(const char *path, const struct cfg_override *over, int n_over, stru
 	     char *err, size_t errlen);
 
 /*
+ * cfg_load_checked - cfg_load, then @check (if not NULL) on the valid
+ * config: a check that needs more than the config, such as the model's
+ * modes (config/ cannot call model/).  On failure @check returns nonzero,
+ * sets @key to the key at fault (as in docs/config.md, e.g.
+ * "profile.shaper.type") and writes why into @msg; the error then reads
+ * "file:line:col: key: msg" at that key, or its closest ancestor.
+ * Context: init.  Return: as cfg_load.
+ */
+int cfg_load_checked(const char *path, const struct cfg_override *over, int n_over,
+		     int (*check)(const struct cfg *c, const char **key, char *msg, size_t len),
+		     struct cfg *c, char *err, size_t errlen);
+
+/*
  * cfg_validate - bounds and cross-field checks on a filled struct.
  * Context: init.  Return: 0 or -EINVAL with a message in @err.
  */
@@ -335,6 +360,7 @@ void cfg_print(const struct cfg *c, FILE *out);
 /* Names of enum values, as in the YAML. */
 const char *cfg_backend_name(enum cfg_backend b);
 const char *cfg_profile_kind_name(enum cfg_profile_kind k);
+const char *cfg_shaper_type_name(enum cfg_shaper_type t);
 
 /*
  * cfg_hash - a stable 64-bit FNV-1a hash of the resolved config, for run logs.

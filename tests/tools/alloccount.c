@@ -6,8 +6,9 @@
  * loop_run as the service does (taking experiments, idling between them)
  * while a second thread hands it experiments and collects them - the
  * allocating half, off the RT thread, not counted.  The experiments: the
- * paper's bang-bang, a segments and a CSV profile, a closed loop (PID on
- * both joints, setpoint moves, tip feedback), a stop with a ramp, a
+ * paper's bang-bang, a segments profile plain and input-shaped, a CSV
+ * profile, a closed loop (PID on both joints, setpoint moves, tip
+ * feedback), a stop with a ramp, a
  * trip (DAC write error) and a reset; on the virtual and on the real
  * clock.  Then the replay backend the same way.
  *
@@ -123,6 +124,13 @@ static void *driver_main(void *arg)
 		{"profile.joints.1.type", "segments"},
 		{"profile.joints.1.points", "[[0, 0], [0.3, 0.02], [0.6, -0.02], [0.9, 0]]"},
 	};
+	/* shaped: every delayed copy of the segments evaluated in the tick */
+	static const struct cfg_override shaped[] = {
+		{"loop.duration_s", "1"},
+		{"profile.joints.1.type", "segments"},
+		{"profile.joints.1.points", "[[0, 0], [0.3, 0.02], [0.6, -0.02], [0.9, 0]]"},
+		{"profile.shaper.type", "zvd"},
+	};
 	struct cfg_override csvprof[] = {
 		{"loop.duration_s", "1"},
 		{"profile.joints.0.type", "csv"},
@@ -169,6 +177,7 @@ static void *driver_main(void *arg)
 	d->failures += run_one(d, "pid", pid, (int)(sizeof(pid) / sizeof(pid[0]))) != 0;
 	d->failures += run_one(d, "paper", paper, 1) != 0;
 	d->failures += run_one(d, "segments", segments, 3) != 0;
+	d->failures += run_one(d, "shaped", shaped, 4) != 0;
 	d->failures += run_one(d, "csv", csvprof, 4) != 0;
 	/* a stop half-way, ramped down over 0.2 s */
 	if (start(d, "ramp", ramp, 2) == 0) {
