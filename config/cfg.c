@@ -2114,25 +2114,30 @@ err_parser:
 	return ret;
 }
 
-/* Apply --set number @i: "rig.links.1.mass_kg" or "rig.links[1].mass_kg". */
-static int apply_override(struct ctx *x, int i)
+/*
+ * Resolve a dotted key, "rig.links.1.mass_kg" or "rig.links[1].mass_kg",
+ * to table key *@k, joint *@idx and, for one element of a [j1, j2] key,
+ * *@elem (else -1); *@shown gets the path as typed, normalised.  Groups
+ * (mappings) are refused.  Return: 0, or -EINVAL with the reason in @msg.
+ */
+static int resolve_key(const char *key, int *kp, int *idxp, int *elemp, char *shown,
+		       size_t shownlen, char *msg, size_t msglen)
 {
-	const struct cfg_override *ov = &x->over[i];
-	struct origin o = {.seen = true, .over = i};
-	char norm[KEYPATH_MAX], pattern[KEYPATH_MAX] = "", shown[KEYPATH_MAX] = "";
+	char norm[KEYPATH_MAX], pattern[KEYPATH_MAX] = "";
 	char *save, *seg;
 	int k = -1, idx = 0, elem = -1;
 	bool want_index = false;
 
-	if (!ov->key || !ov->value)
-		return report(x, &o, NULL, "missing key or value");
-	if (strlen(ov->key) >= sizeof(norm))
-		return report(x, &o, NULL, "key too long");
+	shown[0] = '\0';
+	if (strlen(key) >= sizeof(norm)) {
+		snprintf(msg, msglen, "key too long");
+		return -EINVAL;
+	}
 	/* rig.links[1].mass_kg -> rig.links.1.mass_kg */
 	{
 		size_t n = 0;
 
-		for (const char *s = ov->key; *s; s++)
+		for (const char *s = key; *s; s++)
 			if (*s != ']')
 				norm[n++] = *s == '[' ? '.' : *s;
 		norm[n] = '\0';
@@ -2144,50 +2149,80 @@ static int apply_override(struct ctx *x, int i)
 			char *end;
 			long v = strtol(seg, &end, 10);
 
-			if (!*seg || *end || v < 0 || v >= CFG_JOINTS)
-				return report(x, &o, NULL,
-					      "expected a joint index 0 or 1 after %s, got '%s'",
-					      shown, seg);
+			if (!*seg || *end || v < 0 || v >= CFG_JOINTS) {
+				snprintf(msg, msglen,
+					 "expected a joint index 0 or 1 after %s, got '%s'", shown,
+					 seg);
+				return -EINVAL;
+			}
 			if (want_index) {
 				snprintf(pattern + pl, sizeof(pattern) - pl, "[]");
 				idx = (int)v;
 				want_index = false;
 			} else if (elem >= 0) {
-				return report(x, &o, NULL, "%s is a single number", shown);
+				snprintf(msg, msglen, "%s is a single number", shown);
+				return -EINVAL;
 			} else {
 				elem = (int)v;
 			}
-			snprintf(shown + sl, sizeof(shown) - sl, "[%ld]", v);
+			snprintf(shown + sl, shownlen - sl, "[%ld]", v);
 			continue;
 		}
-		if (k >= 0 && !is_group(&keys[k]))
-			return report(x, &o, NULL, "%s is a value, it has no key '%s'", shown, seg);
+		if (k >= 0 && !is_group(&keys[k])) {
+			snprintf(msg, msglen, "%s is a value, it has no key '%s'", shown, seg);
+			return -EINVAL;
+		}
 		{
 			char prefix[KEYPATH_MAX], before[KEYPATH_MAX];
 
 			snprintf(prefix, sizeof(prefix), "%s", pattern);
 			snprintf(before, sizeof(before), "%s", shown);
 			snprintf(pattern + pl, sizeof(pattern) - pl, "%s%s", pl ? "." : "", seg);
-			snprintf(shown + sl, sizeof(shown) - sl, "%s%s", sl ? "." : "", seg);
+			snprintf(shown + sl, shownlen - sl, "%s%s", sl ? "." : "", seg);
 			k = key_find(pattern);
 			if (k < 0) {
 				const char *near = suggest_key(prefix, seg);
 
 				if (near)
-					return report(x, &o, NULL,
-						      "unknown key %s (did you mean %s%s%s?)",
-						      shown, before, sl ? "." : "", near);
-				return report(x, &o, NULL, "unknown key %s", shown);
+					snprintf(msg, msglen, "unknown key %s (did you mean %s%s%s?)",
+						 shown, before, sl ? "." : "", near);
+				else
+					snprintf(msg, msglen, "unknown key %s", shown);
+				return -EINVAL;
 			}
 		}
 		want_index = keys[k].type == K_SEQ;
 	}
-	if (k < 0)
-		return report(x, &o, NULL, "empty key");
-	if (want_index)
-		return report(x, &o, NULL, "%s needs a joint index, e.g. %s.0.<key>", shown, shown);
-	if (keys[k].type == K_MAP)
-		return report(x, &o, NULL, "%s is a mapping; set one of its keys", shown);
+	if (k < 0) {
+		snprintf(msg, msglen, "empty key");
+		return -EINVAL;
+	}
+	if (want_index) {
+		snprintf(msg, msglen, "%s needs a joint index, e.g. %s.0.<key>", shown, shown);
+		return -EINVAL;
+	}
+	if (keys[k].type == K_MAP) {
+		snprintf(msg, msglen, "%s is a mapping; set one of its keys", shown);
+		return -EINVAL;
+	}
+	*kp = k;
+	*idxp = idx;
+	*elemp = elem;
+	return 0;
+}
+
+/* Apply --set number @i: "rig.links.1.mass_kg" or "rig.links[1].mass_kg". */
+static int apply_override(struct ctx *x, int i)
+{
+	const struct cfg_override *ov = &x->over[i];
+	struct origin o = {.seen = true, .over = i};
+	char shown[KEYPATH_MAX], msg[2 * KEYPATH_MAX + 64];
+	int k, idx, elem;
+
+	if (!ov->key || !ov->value)
+		return report(x, &o, NULL, "missing key or value");
+	if (resolve_key(ov->key, &k, &idx, &elem, shown, sizeof(shown), msg, sizeof(msg)))
+		return report(x, &o, NULL, "%s", msg);
 	o.key = k;
 	o.idx = idx;
 	if (keys[k].type == K_PAIR && elem >= 0) {
@@ -2693,6 +2728,11 @@ struct sink {
 	FILE *f;
 	bool comments;
 	uint64_t h;
+	/* cfg_print_params: only the branches holding these, each with its note */
+	const struct cfg_param *sel;
+	const char *const *notes;
+	int n_sel;
+	int whole; /* inside a sequence that holds one: print all of it */
 };
 
 #define FNV64_OFFSET 0xcbf29ce484222325ULL
@@ -2779,6 +2819,33 @@ static void quote(const char *s, char *out, size_t len)
 	out[n] = '\0';
 }
 
+/* The caller's note for key instance (@k, @idx), or NULL (cfg_print_params). */
+static const char *sel_note(const struct sink *s, int k, int idx)
+{
+	for (int i = 0; i < s->n_sel; i++)
+		if (s->sel[i].key == k && (!per_joint(&keys[k]) || s->sel[i].idx == idx))
+			return s->notes && s->notes[i] ? s->notes[i] : NULL;
+	return NULL;
+}
+
+/* Does key @k (instance @idx) hold, or is it, one of the selected keys? */
+static bool sel_holds(const struct sink *s, int k, int idx)
+{
+	size_t n = strlen(keys[k].path);
+
+	for (int i = 0; i < s->n_sel; i++) {
+		const struct key *sk = &keys[s->sel[i].key];
+
+		if (per_joint(&keys[k]) && keys[k].type != K_SEQ && s->sel[i].idx != idx)
+			continue;
+		if (s->sel[i].key == k ||
+		    (!strncmp(sk->path, keys[k].path, n) &&
+		     (sk->path[n] == '.' || sk->path[n] == '[')))
+			return true;
+	}
+	return false;
+}
+
 static void print_group(struct sink *s, const struct cfg *c, const char *prefix, int idx,
 			int indent, bool dash);
 
@@ -2787,6 +2854,7 @@ static void print_key(struct sink *s, const struct cfg *c, int k, int idx, int i
 	const struct key *kk = &keys[k];
 	const void *p = cfield(c, kk, idx);
 	char v[4 * CFG_PATH_MAX + 8], a[32], b[32], r[96];
+	const char *note;
 
 	switch (kk->type) {
 	case K_MAP:
@@ -2798,16 +2866,19 @@ static void print_key(struct sink *s, const struct cfg *c, int k, int idx, int i
 
 		put_line(s, indent, dash, leaf_name(kk), NULL, NULL);
 		snprintf(prefix, sizeof(prefix), "%s[]", kk->path);
+		s->whole++;
 		for (int i = 0; i < CFG_JOINTS; i++) {
 			snprintf(v, sizeof(v), "joint %d", i + 1);
 			put_comment(s, indent + 2, v);
 			print_group(s, c, prefix, i, indent + 4, true);
 		}
+		s->whole--;
 		return;
 	}
 	case K_NUM:
+		note = s->sel ? sel_note(s, k, idx) : NULL;
 		put_line(s, indent, dash, leaf_name(kk), fmt_num(*(const double *)p, v, sizeof(v)),
-			 kk->unit);
+			 note ? note : kk->unit);
 		return;
 	case K_INT:
 		snprintf(v, sizeof(v), "%d", *(const int *)p);
@@ -2833,8 +2904,9 @@ static void print_key(struct sink *s, const struct cfg *c, int k, int idx, int i
 	case K_PAIR:
 		snprintf(v, sizeof(v), "[%s, %s]", fmt_num(((const double *)p)[0], a, sizeof(a)),
 			 fmt_num(((const double *)p)[1], b, sizeof(b)));
+		note = s->sel ? sel_note(s, k, idx) : NULL;
 		snprintf(r, sizeof(r), "%s, [joint 1, joint 2]", kk->unit);
-		put_line(s, indent, dash, leaf_name(kk), v, r);
+		put_line(s, indent, dash, leaf_name(kk), v, note ? note : r);
 		return;
 	case K_POINTS: {
 		const struct cfg_profile *prof = &c->profile[idx];
@@ -2860,6 +2932,8 @@ static void print_group(struct sink *s, const struct cfg *c, const char *prefix,
 			continue;
 		if (is_profile_key(&keys[k]) && !applies(c, &keys[k], idx))
 			continue;
+		if (s->sel && !s->whole && !sel_holds(s, k, idx))
+			continue;
 		print_key(s, c, k, idx, indent, &dash);
 	}
 }
@@ -2884,6 +2958,71 @@ uint64_t cfg_hash(const struct cfg *c)
 
 	print_all(&s, c);
 	return s.h;
+}
+
+void cfg_print_params(const struct cfg *c, const struct cfg_param *p, const char *const *notes,
+		      int n, FILE *out)
+{
+	struct sink s = {.f = out, .comments = true, .sel = p, .notes = notes, .n_sel = n};
+
+	if (n > 0)
+		print_all(&s, c);
+}
+
+/* ---------------------------------------------------------------------- */
+/* Numeric keys as parameters (flexrig fit)                               */
+/* ---------------------------------------------------------------------- */
+
+int cfg_param_find(const char *key, struct cfg_param *p, char *err, size_t errlen)
+{
+	char shown[KEYPATH_MAX], msg[2 * KEYPATH_MAX + 64];
+	const struct key *kk;
+	int k, idx, elem;
+
+	memset(p, 0, sizeof(*p));
+	if (resolve_key(key, &k, &idx, &elem, shown, sizeof(shown), msg, sizeof(msg))) {
+		snprintf(err, errlen, "%s", msg);
+		return -EINVAL;
+	}
+	kk = &keys[k];
+	if (kk->type == K_PAIR && elem < 0) {
+		snprintf(err, errlen, "%s is a pair [joint 1, joint 2]; name one element, e.g. %s.0",
+			 shown, shown);
+		return -EINVAL;
+	}
+	if (kk->type != K_NUM && kk->type != K_PAIR) {
+		snprintf(err, errlen, "%s is not a real number (%s)", shown,
+			 kk->type == K_INT || kk->type == K_U64 ? "an integer"
+			 : kk->type == K_ENUM			? "a name"
+			 : kk->type == K_POINTS			? "a list of points"
+								: "a string");
+		return -EINVAL;
+	}
+	if (kk->flags & (KF_SIGN | KF_INTEGRAL)) {
+		snprintf(err, errlen, "%s takes whole values only", shown);
+		return -EINVAL;
+	}
+	p->key = k;
+	p->idx = per_joint(kk) ? idx : 0;
+	p->elem = elem;
+	inst_path(kk, p->idx, p->path, sizeof(p->path));
+	if (elem >= 0) {
+		size_t n = strlen(p->path);
+
+		snprintf(p->path + n, sizeof(p->path) - n, "[%d]", elem);
+	}
+	snprintf(p->unit, sizeof(p->unit), "%s", unit_of(kk));
+	p->lo = kk->lo;
+	p->hi = kk->hi;
+	p->lo_open = kk->flags & KF_LO_OPEN;
+	p->hi_open = kk->flags & KF_HI_OPEN;
+	p->off = kk->off + (size_t)p->idx * kk->stride + (elem > 0 ? sizeof(double) * (size_t)elem : 0);
+	return 0;
+}
+
+double *cfg_param_ptr(struct cfg *c, const struct cfg_param *p)
+{
+	return (double *)((char *)c + p->off);
 }
 
 /* ---------------------------------------------------------------------- */

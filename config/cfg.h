@@ -310,6 +310,40 @@ const char *cfg_profile_kind_name(enum cfg_profile_kind k);
 uint64_t cfg_hash(const struct cfg *c);
 
 /*
+ * One numeric key of the table as a parameter: a single double of struct
+ * cfg, with the table's bounds (what `flexrig fit` adjusts).
+ */
+struct cfg_param {
+	char path[256];        /* canonical: "rig.drive[0].gain_Nm_per_V", "backend.sim.amp_limit_V[1]" */
+	char unit[32];         /* "" when dimensionless */
+	double lo, hi;         /* the key table's range */
+	bool lo_open, hi_open; /* bound excluded */
+	size_t off;            /* of the double in struct cfg */
+	int key, idx, elem;    /* table entry, joint, element of a [j1, j2] key (-1: none) */
+};
+
+/*
+ * cfg_param_find - resolve @key, spelled as for --set ("rig.drive.1.gain_Nm_per_V"
+ * or "rig.drive[1].gain_Nm_per_V"), to a real-valued key.  Unknown keys
+ * get "did you mean"; integers, names, strings and groups are refused.
+ * Context: init.  Return: 0, or -EINVAL with the reason in @err.
+ */
+int cfg_param_find(const char *key, struct cfg_param *p, char *err, size_t errlen);
+
+/* cfg_param_ptr - the parameter's field in @c.  Context: any. */
+double *cfg_param_ptr(struct cfg *c, const struct cfg_param *p);
+
+/*
+ * cfg_print_params - YAML in the config's own nesting with only the
+ * branches that hold the @n parameters @p: a sequence of joints that holds
+ * one is printed whole (both entries, every key), so that it replaces the
+ * config's; a mapping only with the keys asked for.  Each parameter's line
+ * carries @notes[i] as its comment (NULL: the unit).  Context: init.
+ */
+void cfg_print_params(const struct cfg *c, const struct cfg_param *p, const char *const *notes,
+		      int n, FILE *out);
+
+/*
  * cfg_schema_print - every key with its type, unit, default and allowed
  * values, as the markdown tables of docs/config.md (`flexrig check --schema`).
  * Context: init.

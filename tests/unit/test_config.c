@@ -908,3 +908,83 @@ TEST(config_cmd_check)
 	CHECK(run_check(two_argv, 3, &out) == EXIT_USAGE);
 	free(out);
 }
+
+/* cfg_param_find: the --set spellings, bounds, fields, and refusals. */
+TEST(config_param_find)
+{
+	static struct cfg c;
+	struct cfg_param p;
+	char err[512];
+
+	CHECK(load_ok("config/paper.yaml", NULL, 0, &c) == 0);
+	CHECK(cfg_param_find("rig.drive.1.gain_Nm_per_V", &p, err, sizeof(err)) == 0);
+	CHECK(!strcmp(p.path, "rig.drive[1].gain_Nm_per_V"));
+	CHECK(cfg_param_ptr(&c, &p) == &c.rig.drive[1].gain_Nm_per_V);
+	CHECK(!strcmp(p.unit, "N m/V") && p.lo == 0 && p.hi == 1000 && p.lo_open && !p.hi_open);
+	CHECK(cfg_param_find("rig.drive[0].gain_Nm_per_V", &p, err, sizeof(err)) == 0);
+	CHECK(cfg_param_ptr(&c, &p) == &c.rig.drive[0].gain_Nm_per_V);
+	CHECK(cfg_param_find("rig.payload.mass_kg", &p, err, sizeof(err)) == 0);
+	CHECK(cfg_param_ptr(&c, &p) == &c.rig.payload_mass_kg && !p.lo_open);
+	CHECK(cfg_param_find("backend.sim.hub_viscous_Nms_per_rad.1", &p, err, sizeof(err)) == 0);
+	CHECK(cfg_param_ptr(&c, &p) == &c.backend.sim.hub_viscous_Nms_per_rad[1]);
+	CHECK(!strcmp(p.path, "backend.sim.hub_viscous_Nms_per_rad[1]"));
+	CHECK(cfg_param_find("model.damping_ratio", &p, err, sizeof(err)) == 0);
+	CHECK(p.hi_open && p.hi == 1 && !strcmp(p.unit, ""));
+
+	CHECK(cfg_param_find("rig.payload.mas_kg", &p, err, sizeof(err)) == -EINVAL);
+	CHECK_MSG(strstr(err, "did you mean rig.payload.mass_kg"), "%s", err);
+	CHECK(cfg_param_find("model.modes_per_link", &p, err, sizeof(err)) == -EINVAL);
+	CHECK_MSG(strstr(err, "not a real number (an integer)"), "%s", err);
+	CHECK(cfg_param_find("model.damping", &p, err, sizeof(err)) == -EINVAL);
+	CHECK_MSG(strstr(err, "(a name)"), "%s", err);
+	CHECK(cfg_param_find("rig.drive", &p, err, sizeof(err)) == -EINVAL);
+	CHECK_MSG(strstr(err, "needs a joint index"), "%s", err);
+	CHECK(cfg_param_find("rig.payload", &p, err, sizeof(err)) == -EINVAL);
+	CHECK(cfg_param_find("backend.sim.amp_limit_V", &p, err, sizeof(err)) == -EINVAL);
+	CHECK_MSG(strstr(err, "name one element"), "%s", err);
+	CHECK(cfg_param_find("backend.encoders.0.direction", &p, err, sizeof(err)) == -EINVAL);
+	CHECK(cfg_param_find("rig.drive.2.gain_Nm_per_V", &p, err, sizeof(err)) == -EINVAL);
+}
+
+/* cfg_print_params: only the branches asked for, sequences whole, and it loads back. */
+TEST(config_print_params)
+{
+	static struct cfg c, d;
+	struct cfg_param p[2];
+	const char *notes[2] = {"fitted: +- 1", NULL};
+	char err[512], *text = NULL, yaml[8192];
+	size_t len = 0;
+	FILE *f;
+
+	CHECK(load_ok("config/paper.yaml", NULL, 0, &c) == 0);
+	CHECK(cfg_param_find("rig.drive.1.gain_Nm_per_V", &p[0], err, sizeof(err)) == 0);
+	CHECK(cfg_param_find("rig.payload.mass_kg", &p[1], err, sizeof(err)) == 0);
+	c.rig.drive[1].gain_Nm_per_V = 0.7;
+	c.rig.payload_mass_kg = 0.05;
+	f = open_memstream(&text, &len);
+	cfg_print_params(&c, p, notes, 2, f);
+	fclose(f);
+	CHECK_MSG(strstr(text, "rig:\n") && strstr(text, "  drive:\n") &&
+		      strstr(text, "  payload:\n    mass_kg: 0.05"),
+		  "%s", text);
+	CHECK_MSG(strstr(text, "gain_Nm_per_V: 0.7") && strstr(text, "# fitted: +- 1"), "%s", text);
+	/* the sequence whole: joint 1's gain and both joints' friction too */
+	CHECK_MSG(strstr(text, "gain_Nm_per_V: 1.298") && strstr(text, "viscous_Nms_per_rad"),
+		  "%s", text);
+	CHECK_MSG(!strstr(text, "links:") && !strstr(text, "inertia_kgm2") && !strstr(text, "model:"),
+		  "%s", text);
+	/* a snippet is a valid config fragment: with the rest of a config it loads */
+	snprintf(yaml, sizeof(yaml),
+		 "%s  links:\n"
+		 "    - {length_m: 0.5, mass_kg: 0.08, flexural_rigidity_Nm2: 1.4,\n"
+		 "       hub_inertia_kgm2: 1.46e-3, gauge_position_m: 0.1}\n"
+		 "    - {length_m: 0.5, mass_kg: 0.05, flexural_rigidity_Nm2: 0.482,\n"
+		 "       hub_inertia_kgm2: 0.6e-3, gauge_position_m: 0.1}\n"
+		 "  hub2_mass_kg: 0.155\n",
+		 text);
+	CHECK_MSG(load_text(yaml, NULL, 0, &d, err, sizeof(err)) == 0, "%s\n%s", err, yaml);
+	CHECK_NEAR(d.rig.drive[1].gain_Nm_per_V, 0.7, 0);
+	CHECK_NEAR(d.rig.drive[0].gain_Nm_per_V, 1.298, 0);
+	CHECK_NEAR(d.rig.payload_mass_kg, 0.05, 0);
+	free(text);
+}
