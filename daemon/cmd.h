@@ -8,11 +8,14 @@
 
 #define EXIT_CONFIG 78 /* EX_CONFIG, sysexits.h */
 #define EXIT_USAGE 64  /* EX_USAGE */
+#define EXIT_DATAERR 65 /* EX_DATAERR: the input data cannot answer (flexrig fit) */
+#define EXIT_NOINPUT 66 /* EX_NOINPUT: no such run (flexrig fit) */
 
 int cmd_check(int argc, char **argv);
 int cmd_modes(int argc, char **argv);
 int cmd_report(int argc, char **argv);
 int cmd_sweep(int argc, char **argv);
+int cmd_fit(int argc, char **argv);
 int cmd_safe(int argc, char **argv);
 int cmd_probe(int argc, char **argv);
 int cmd_canrig(int argc, char **argv);

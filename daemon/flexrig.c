@@ -27,6 +27,7 @@ static const struct {
 	{"run", cmd_run, "FILE [--out DIR] run one experiment (same as flexrigd --once)"},
 	{"report", cmd_report, "RUNDIR           metrics.json and report.html of a run"},
 	{"sweep", cmd_sweep, "FILE --payload L runs in parallel over values, one combined page"},
+	{"fit", cmd_fit, "RUNDIR --params K fit model parameters to a recorded run"},
 	{"safe", cmd_safe, "[FILE]           motor outputs to 0 V without the daemon (after a crash)"},
 	{"probe", cmd_probe, "[DEVICE]         list a Comedi card, print a starting backend: section"},
 	{"can-rig", cmd_canrig, "FILE             serve the simulated rig over CAN (backend.can)"},
