@@ -93,18 +93,19 @@ static void summary(const struct fit *f, const char *outdir)
 		printf("  %-40s %13.4g %13.4g\n", names[s], f->rms_before[s], f->rms_after[s]);
 	printf("  %-40s %13.4g %13.4g\n", "weighted cost", f->cost_before, f->cost_after);
 	if (f->np > 1) {
-		double worst = 0;
+		double worst = -1;
 		int wi = 0, wj = 1;
 
 		for (int i = 0; i < f->np; i++)
 			for (int j = i + 1; j < f->np; j++)
-				if (fabs(f->corr[i][j]) >= worst) {
+				if (fabs(f->corr[i][j]) > worst) {
 					worst = fabs(f->corr[i][j]);
 					wi = i;
 					wj = j;
 				}
-		printf("\n  largest correlation: %.4f, %s and %s\n", f->corr[wi][wj],
-		       f->p[wi].key.path, f->p[wj].key.path);
+		if (worst >= 0)
+			printf("\n  largest correlation: %.4f, %s and %s\n", f->corr[wi][wj],
+			       f->p[wi].key.path, f->p[wj].key.path);
 	}
 	if (!f->replay_ok)
 		printf("\n  note: the replay at the run's values differs from run.csv's model "
