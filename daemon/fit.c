@@ -298,15 +298,19 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 }
 
 /*
- * The bounds: x = lo + (hi - lo) (1 + sin z) / 2 maps the real line onto
- * [lo, hi] (MINUIT's transform), so the solver works unbounded in z.  A
- * bound is reached at a finite z, where dx/dz = 0: a parameter whose best
- * value lies on its bound gets there (a logistic map would send z to
- * infinity and stall the trust region on the way).
+ * The bounds: x = lo + (hi - lo) / (1 + exp(-z)), a logistic map of the
+ * real line onto (lo, hi), so the solver works unbounded in z.  Near a
+ * bound of a wide range it is close to a log map (x - lo ~ e^z): the
+ * solver takes relative steps, as suits gains, masses and stiffnesses
+ * started far below the top of the key table's range.  A best value on a
+ * bound sends z far out, where x is within 1e-9 of the range from it.
+ * The solver's variable is z's offset from the start's, so that its
+ * first trust region (0.3 x the scaled norm of the start, GSL) is small:
+ * the search leaves the run's values by small steps and grows them.
  */
-static double z_to_x(const struct fit_param *p, double z)
+static double z_to_x(const struct fit_param *p, double u)
 {
-	double x = p->lo + (p->hi - p->lo) * (1 + sin(z)) / 2;
+	double x = p->lo + (p->hi - p->lo) / (1 + exp(-(p->z0 + u)));
 
 	x = fmin(fmax(x, p->lo), p->hi);
 	/* a bound the key table excludes is approached, never taken */
@@ -317,20 +321,24 @@ static double z_to_x(const struct fit_param *p, double z)
 	return x;
 }
 
-static double dx_dz(const struct fit_param *p, double z)
+static double dx_dz(const struct fit_param *p, double u)
 {
-	return fabs((p->hi - p->lo) * cos(z) / 2);
+	double s = 1 / (1 + exp(-(p->z0 + u)));
+
+	return (p->hi - p->lo) * s * (1 - s);
 }
 
 static double x_to_z(const struct fit_param *p, double x)
 {
-	return asin(fmin(fmax(2 * (x - p->lo) / (p->hi - p->lo) - 1, -1), 1));
+	return log((x - p->lo) / (p->hi - x)) - p->z0;
 }
 
 /* On a bound: within 1e-9 of the range from it. */
-static bool on_bound(const struct fit_param *p, double z)
+static bool on_bound(const struct fit_param *p, double u)
 {
-	return 1 - fabs(sin(z)) < 2e-9;
+	double s = 1 / (1 + exp(-(p->z0 + u)));
+
+	return s < 1e-9 || s > 1 - 1e-9;
 }
 
 /* The size a parameter's uncertainty and sensitivity are measured against. */
@@ -752,10 +760,15 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 		double m = 1e-6 * (p->hi - p->lo);
 
 		p->start = fmin(fmax(p->x0, p->lo + m), p->hi - m);
-		gsl_vector_set(z, (size_t)j, x_to_z(p, p->start));
+		p->z0 = 0;
+		p->z0 = x_to_z(p, p->start);
+		gsl_vector_set(z, (size_t)j, 0);
 	}
 	prm.trs = gsl_multifit_nlinear_trs_lm;
-	prm.scale = gsl_multifit_nlinear_scale_more;
+	/* D = I: the variables are offsets of logistic coordinates, alike in
+	 * size, and a start on a bound (where dx/dz is small) must not get a
+	 * trust region that reaches across the range in its first step */
+	prm.scale = gsl_multifit_nlinear_scale_levenberg;
 	prm.solver = gsl_multifit_nlinear_solver_qr;
 	prm.fdtype = GSL_MULTIFIT_NLINEAR_FWDIFF;
 	prm.h_df = 1e-6;

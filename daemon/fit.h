@@ -32,6 +32,7 @@ struct fit_param {
 	double lo, hi;	 /* bounds used: the key table's, or LO:HI */
 	double x0;	 /* the run's value */
 	double start;	 /* where the search starts: x0, moved inside the bounds */
+	double z0;	 /* the start's z (fit.c: the solver works on offsets from it) */
 	double x;	 /* fitted */
 	double sigma;	 /* 1 sigma, from the Jacobian at x; NaN on a bound */
 	double col_norm; /* |d residuals / d ln x| at the start, RMS-normalised */

@@ -106,8 +106,8 @@ json_t *fit_json(const struct fit *f)
 		json_t *m = json_object();
 
 		json_object_set_new(m, "solver", json_string("GSL multifit_nlinear, trust region "
-							     "Levenberg-Marquardt, More scaling, QR"));
-		json_object_set_new(m, "bounds", json_string("x = lo + (hi - lo) (1 + sin z) / 2"));
+							     "Levenberg-Marquardt, Levenberg scaling, QR"));
+		json_object_set_new(m, "bounds", json_string("x = lo + (hi - lo) / (1 + exp(-z))"));
 		json_object_set_new(m, "residual", json_string("(model - rig) / scale, per signal "
 							       "and tick; cost = mean square"));
 		json_object_set_new(m, "substeps", json_integer(f->base.model.substeps));
@@ -372,8 +372,9 @@ static void tables(FILE *h, const struct fit *f)
 		table_set(&t, r, 3, "%.4g", f->cost_after);
 	}
 	snprintf(t.note, sizeof(t.note),
-		 "Each signal's residual is divided by its weight scale (its RMS on the rig, at "
-		 "least one encoder count or 1 um); the cost is their mean square.");
+		 "Each signal's residual is divided by its weight scale, the RMS of its own "
+		 "misfit at the fit (at least one encoder count or 1 um; docs/fit.md); the cost "
+		 "is their mean square, before and after with the same weights.");
 	table_html(&t, h);
 	table_free(&t);
 
