@@ -754,10 +754,10 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 		set_err(err, errlen, "out of memory");
 		goto out;
 	}
-	/* start inside the bounds, away from them by 1e-6 of their width */
+	/* start inside the bounds, away from them by 1e-3 of their width */
 	for (int j = 0; j < f->np; j++) {
 		struct fit_param *p = &f->p[j];
-		double m = 1e-6 * (p->hi - p->lo);
+		double m = 1e-3 * (p->hi - p->lo);
 
 		p->start = fmin(fmax(p->x0, p->lo + m), p->hi - m);
 		p->z0 = 0;
