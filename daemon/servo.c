@@ -39,7 +39,7 @@ void servo_reset(struct servo *s)
 double servo_step(struct servo *s, double setpoint_rad, double setpoint_rate_rad_s, double fb_rad,
 		  double hub_rad, double defl_m)
 {
-	double e = setpoint_rad - fb_rad, u, di;
+	double e = setpoint_rad - fb_rad, base, u, di;
 
 	if (!isfinite(e) || !isfinite(defl_m) || !isfinite(setpoint_rate_rad_s) ||
 	    !isfinite(hub_rad))
@@ -50,12 +50,13 @@ double servo_step(struct servo *s, double setpoint_rad, double setpoint_rate_rad
 	s->primed = true;
 	s->prev_hub = hub_rad;
 
-	u = s->kp * e + s->integ_V + s->kd * (setpoint_rate_rad_s - s->rate) + s->ks * defl_m;
+	base = s->kp * e + s->kd * (setpoint_rate_rad_s - s->rate) + s->ks * defl_m;
+	u = base + s->integ_V;
 	/* conditional integration: not while the error would drive a clipped output deeper */
 	di = s->ki * e * s->dt_s;
 	if (!((u >= s->hi_V && di > 0) || (u <= s->lo_V && di < 0))) {
 		s->integ_V = clamp(s->integ_V + di, s->lo_V, s->hi_V);
-		u += di;
+		u = base + s->integ_V;
 	}
 	s->limited = u > s->hi_V || u < s->lo_V;
 	return clamp(u, s->lo_V, s->hi_V);
