@@ -9,7 +9,6 @@
  */
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,6 +19,7 @@
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_multifit_nlinear.h>
 
+#include "config/errmsg.h"
 #include "daemon/fit.h"
 #include "hal/hal.h"
 #include "hal/runcsv.h"
@@ -37,18 +37,6 @@ const char *const fit_signal_names[FIT_SIGNALS] = {"theta1_rad", "theta2_rad", "
 #define FIT_PASSES_MAX 5
 /* residual of a candidate the model refuses: a step there is rejected */
 #define FIT_REFUSED_RESIDUAL 1e3
-
-__attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errlen, const char *fmt,
-							  ...)
-{
-	va_list ap;
-
-	if (!err || !errlen)
-		return;
-	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
-	va_end(ap);
-}
 
 static double now_s(void)
 {
@@ -68,7 +56,7 @@ static int need_col(const struct runcsv *c, const char *name, const char *path, 
 	int k = runcsv_col(c, name);
 
 	if (k < 0)
-		set_err(err, errlen, "%s: no column %s (not a flexrig run.csv?)", path, name);
+		errmsg(err, errlen, "%s: no column %s (not a flexrig run.csv?)", path, name);
 	return k;
 }
 
@@ -87,22 +75,22 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 
 	memset(f, 0, sizeof(*f));
 	if (snprintf(f->dir, sizeof(f->dir), "%s", dir) >= (int)sizeof(f->dir)) {
-		set_err(err, errlen, "%s: path too long", dir);
+		errmsg(err, errlen, "%s: path too long", dir);
 		return -ENAMETOOLONG;
 	}
 	if (stat(dir, &st)) {
 		ret = -errno;
-		set_err(err, errlen, "%s: %s", dir, strerror(errno));
+		errmsg(err, errlen, "%s: %s", dir, strerror(errno));
 		return ret;
 	}
 	if (!S_ISDIR(st.st_mode)) {
-		set_err(err, errlen, "%s: not a run directory", dir);
+		errmsg(err, errlen, "%s: not a run directory", dir);
 		return -ENOTDIR;
 	}
 	snprintf(path, sizeof(path), "%s/config.yaml", dir);
 	ret = cfg_load(path, over, n_over, &f->base, cerr, sizeof(cerr));
 	if (ret) {
-		set_err(err, errlen, "%s", cerr);
+		errmsg(err, errlen, "%s", cerr);
 		return ret;
 	}
 	snprintf(path, sizeof(path), "%s/run.csv", dir);
@@ -125,7 +113,7 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 	}
 	n = csv.rows;
 	if (n < 2) {
-		set_err(err, errlen, "%s: %s", path,
+		errmsg(err, errlen, "%s: %s", path,
 			n ? "one tick is not a record to fit" : "no ticks recorded (an empty record)");
 		goto out;
 	}
@@ -139,13 +127,13 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 	f->trial = malloc(sizeof(*f->trial));
 	if (!f->rec.cmd_V || !f->rec.meas || !f->rec.model_csv || !f->out_before ||
 	    !f->out_after || !f->m || !f->trial) {
-		set_err(err, errlen, "out of memory for %zu ticks", n);
+		errmsg(err, errlen, "out of memory for %zu ticks", n);
 		ret = -ENOMEM;
 		goto out;
 	}
 	for (size_t k = 0; k < n; k++) {
 		if (runcsv_get(&csv, k, kt) != (double)k) {
-			set_err(err, errlen, "%s: row %zu is tick %.17g: the record skips ticks", path,
+			errmsg(err, errlen, "%s: row %zu is tick %.17g: the record skips ticks", path,
 				k + 1, runcsv_get(&csv, k, kt));
 			goto out;
 		}
@@ -158,13 +146,13 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 		}
 		for (int j = 0; j < 2; j++)
 			if (!isfinite(f->rec.cmd_V[k * 2 + j])) {
-				set_err(err, errlen, "%s: tick %zu: %s is not finite", path, k,
+				errmsg(err, errlen, "%s: tick %zu: %s is not finite", path, k,
 					cmd_cols[j]);
 				goto out;
 			}
 		for (int s = 0; s < FIT_SIGNALS; s++)
 			if (!isfinite(f->rec.meas[k * FIT_SIGNALS + s])) {
-				set_err(err, errlen, "%s: tick %zu: %s is not finite", path, k,
+				errmsg(err, errlen, "%s: tick %zu: %s is not finite", path, k,
 					fit_signal_names[s]);
 				goto out;
 			}
@@ -190,7 +178,7 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 	 */
 	ret = model_init(f->m, &f->base.rig, &f->base.model, f->rec.period_s, cerr, sizeof(cerr));
 	if (ret) {
-		set_err(err, errlen, "%s/config.yaml: %s", dir, cerr);
+		errmsg(err, errlen, "%s/config.yaml: %s", dir, cerr);
 		ret = -EINVAL;
 		goto out;
 	}
@@ -237,7 +225,7 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 	double *field;
 
 	if (f->np >= FIT_PARAMS_MAX) {
-		set_err(err, errlen, "at most %d parameters", FIT_PARAMS_MAX);
+		errmsg(err, errlen, "at most %d parameters", FIT_PARAMS_MAX);
 		return -EINVAL;
 	}
 	p = &f->p[f->np];
@@ -245,16 +233,16 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 	snprintf(p->given, sizeof(p->given), "%s", spec);
 	if (snprintf(key, sizeof(key), "%.*s", eq ? (int)(eq - spec) : (int)strlen(spec), spec) >=
 	    (int)sizeof(key)) {
-		set_err(err, errlen, "%s: key too long", spec);
+		errmsg(err, errlen, "%s: key too long", spec);
 		return -EINVAL;
 	}
 	if (cfg_param_find(key, &p->key, kerr, sizeof(kerr))) {
-		set_err(err, errlen, "--params %s: %s", spec, kerr);
+		errmsg(err, errlen, "--params %s: %s", spec, kerr);
 		return -EINVAL;
 	}
 	/* the observer is built from rig: and model: alone */
 	if (strncmp(p->key.path, "rig.", 4) && strncmp(p->key.path, "model.", 6)) {
-		set_err(err, errlen,
+		errmsg(err, errlen,
 			"--params %s: %s is not a parameter of the model (only rig.* and model.* "
 			"keys are)",
 			spec, p->key.path);
@@ -262,7 +250,7 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 	}
 	for (int i = 0; i < f->np; i++)
 		if (f->p[i].key.off == p->key.off) {
-			set_err(err, errlen, "--params %s: %s is given twice", spec, p->key.path);
+			errmsg(err, errlen, "--params %s: %s is given twice", spec, p->key.path);
 			return -EINVAL;
 		}
 	p->lo = p->key.lo;
@@ -273,13 +261,13 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 
 		if (!colon || parse_bound(eq + 1, colon, &lo) ||
 		    parse_bound(colon + 1, colon + 1 + strlen(colon + 1), &hi)) {
-			set_err(err, errlen, "--params %s: bounds must be KEY=LO:HI, two numbers",
+			errmsg(err, errlen, "--params %s: bounds must be KEY=LO:HI, two numbers",
 				spec);
 			return -EINVAL;
 		}
 		if (!(lo < hi) || lo < p->key.lo || hi > p->key.hi ||
 		    (p->key.lo_open && lo == p->key.lo) || (p->key.hi_open && hi == p->key.hi)) {
-			set_err(err, errlen,
+			errmsg(err, errlen,
 				"--params %s: bounds must satisfy LO < HI within %s's range %c%.17g, "
 				"%.17g%c",
 				spec, p->key.path, p->key.lo_open ? '(' : '[', p->key.lo, p->key.hi,
@@ -477,7 +465,7 @@ static int replay_before(struct fit *f, char *err, size_t errlen)
 		x0[j] = f->p[j].x0;
 	ret = fit_replay(f, f->np ? x0 : NULL, f->out_before);
 	if (ret) {
-		set_err(err, errlen, "%s: the model does not run with the run's own config", f->dir);
+		errmsg(err, errlen, "%s: the model does not run with the run's own config", f->dir);
 		return ret;
 	}
 	f->replay_ok = true;
@@ -730,12 +718,12 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 	snprintf(f->status, sizeof(f->status), "failed");
 	f->reason[0] = '\0';
 	if (!f->np) {
-		set_err(err, errlen, "no parameters to fit");
+		errmsg(err, errlen, "no parameters to fit");
 		gsl_set_error_handler(old_handler);
 		return -EINVAL;
 	}
 	if (n <= np) {
-		set_err(err, errlen, "%s: %zu ticks cannot determine %d parameters", f->dir,
+		errmsg(err, errlen, "%s: %zu ticks cannot determine %d parameters", f->dir,
 			f->rec.n, f->np);
 		gsl_set_error_handler(old_handler);
 		return -ENODATA;
@@ -751,7 +739,7 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 	z = gsl_vector_alloc(np);
 	if (!ctx.out || !z) {
 		ret = -ENOMEM;
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		goto out;
 	}
 	/* start inside the bounds, away from them by 1e-3 of their width */
@@ -781,7 +769,7 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 	w = gsl_multifit_nlinear_alloc(T, &prm, n, np);
 	if (!w) {
 		ret = -ENOMEM;
-		set_err(err, errlen, "out of memory for the solver");
+		errmsg(err, errlen, "out of memory for the solver");
 		goto out;
 	}
 	gsl_multifit_nlinear_init(z, &fdf, w);
@@ -789,7 +777,7 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 	ret = check_excited(f, gsl_multifit_nlinear_jac(w), z);
 	if (ret) {
 		snprintf(f->status, sizeof(f->status), "not identifiable");
-		set_err(err, errlen, "%s", f->reason);
+		errmsg(err, errlen, "%s", f->reason);
 		goto out;
 	}
 	/*
@@ -806,7 +794,7 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 
 		if (!za) {
 			ret = -ENOMEM;
-			set_err(err, errlen, "out of memory");
+			errmsg(err, errlen, "out of memory");
 			goto out;
 		}
 		memcpy(s0, f->scale, sizeof(s0));
@@ -835,16 +823,16 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 	}
 	if (st == GSL_EMAXITER) {
 		snprintf(f->status, sizeof(f->status), "no convergence");
-		set_err(err, errlen, "the fit did not converge within %d iterations (--max-iter)",
+		errmsg(err, errlen, "the fit did not converge within %d iterations (--max-iter)",
 			o->max_iter);
 		ret = -ETIMEDOUT;
 	} else if (st != GSL_SUCCESS && st != GSL_ENOPROG) {
 		snprintf(f->status, sizeof(f->status), "failed");
-		set_err(err, errlen, "the solver stopped: %s", gsl_strerror(st));
+		errmsg(err, errlen, "the solver stopped: %s", gsl_strerror(st));
 		ret = -EIO;
 	}
 	if (fit_replay(f, x, f->out_after)) {
-		set_err(err, errlen, "the model does not run at the fitted values");
+		errmsg(err, errlen, "the model does not run at the fitted values");
 		ret = ret ? ret : -EDOM;
 		goto out;
 	}
@@ -856,9 +844,9 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 	ret = judge(f, o, w);
 	if (ret == FIT_NOT_IDENTIFIABLE) {
 		snprintf(f->status, sizeof(f->status), "not identifiable");
-		set_err(err, errlen, "%s", f->reason);
+		errmsg(err, errlen, "%s", f->reason);
 	} else if (ret) {
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 	} else {
 		snprintf(f->status, sizeof(f->status), "converged");
 	}

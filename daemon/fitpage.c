@@ -6,11 +6,11 @@
  */
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "daemon/fit.h"
 #include "daemon/page.h"
 #include "daemon/plot.h"
@@ -22,18 +22,6 @@
 static const char *const signal_label[FIT_SIGNALS] = {"hub angle 1", "hub angle 2",
 						      "deflection 1", "deflection 2"};
 static const char *const signal_unit[FIT_SIGNALS] = {"rad", "rad", "m", "m"};
-
-__attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errlen, const char *fmt,
-							  ...)
-{
-	va_list ap;
-
-	if (!err || !errlen)
-		return;
-	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
-	va_end(ap);
-}
 
 static json_t *jnum(double v)
 {
@@ -125,7 +113,7 @@ static int write_text(const char *dir, const char *name, const char *text, size_
 	snprintf(path, sizeof(path), "%s/%s", dir, name);
 	ret = page_write_file(path, text, len);
 	if (ret)
-		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
 	return ret;
 }
 
@@ -137,7 +125,7 @@ static int write_json(const struct fit *f, const char *dir, char *err, size_t er
 
 	json_decref(o);
 	if (!text) {
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	{
@@ -146,7 +134,7 @@ static int write_json(const struct fit *f, const char *dir, char *err, size_t er
 
 		if (!t) {
 			free(text);
-			set_err(err, errlen, "out of memory");
+			errmsg(err, errlen, "out of memory");
 			return -ENOMEM;
 		}
 		text = t;
@@ -187,7 +175,7 @@ static int write_yaml(const struct fit *f, const char *dir, char *err, size_t er
 	out = open_memstream(&text, &len);
 	if (!out) {
 		free(c);
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	*c = f->base;
@@ -233,7 +221,7 @@ static int write_yaml(const struct fit *f, const char *dir, char *err, size_t er
 	free(c);
 	if (fclose(out)) {
 		free(text);
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	ret = write_text(dir, "fit.yaml", text, len, err, errlen);
@@ -413,7 +401,7 @@ static int write_page(const struct fit *f, const char *dir, char *err, size_t er
 	h = open_memstream(&html, &len);
 	if (!h) {
 		plot_end(&p);
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	snprintf(title, sizeof(title), "flexrig fit: %s", f->name);
@@ -451,13 +439,13 @@ static int write_page(const struct fit *f, const char *dir, char *err, size_t er
 	plot_end(&p);
 	if (fclose(h)) {
 		free(html);
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	ret = write_text(dir, "fit.html", html, len, err, errlen);
 	free(html);
 	if (!ret && plot_ret) {
-		set_err(err, errlen, "%s", plot_err);
+		errmsg(err, errlen, "%s", plot_err);
 		ret = plot_ret;
 	}
 	return ret;

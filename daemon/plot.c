@@ -7,30 +7,18 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
-#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "config/errmsg.h"
 #include "daemon/plot.h"
 
 #define PLOT_PATH_MAX 1024 /* a kept figure's path */
 
 extern char **environ;
-
-__attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errlen, const char *fmt,
-							  ...)
-{
-	va_list ap;
-
-	if (!err || !errlen)
-		return;
-	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
-	va_end(ap);
-}
 
 int plot_begin(struct plot *p, char *err, size_t errlen)
 {
@@ -41,13 +29,13 @@ int plot_begin(struct plot *p, char *err, size_t errlen)
 	if (!mkdtemp(p->dir)) {
 		int e = errno;
 
-		set_err(err, errlen, "%s: %s", p->dir, strerror(e));
+		errmsg(err, errlen, "%s: %s", p->dir, strerror(e));
 		p->dir[0] = '\0';
 		return -e;
 	}
 	p->gp = open_memstream(&p->script, &p->script_len);
 	if (!p->gp) {
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		rmdir(p->dir);
 		p->dir[0] = '\0';
 		return -ENOMEM;
@@ -134,7 +122,7 @@ int plot_run(struct plot *p, char *err, size_t errlen)
 	snprintf(errpath, sizeof(errpath), "%s/gnuplot.err", p->dir);
 	if (pipe2(fds, O_CLOEXEC)) {
 		ret = -errno;
-		set_err(err, errlen, "pipe: %s", strerror(-ret));
+		errmsg(err, errlen, "pipe: %s", strerror(-ret));
 		return ret;
 	}
 	posix_spawn_file_actions_init(&fa);
@@ -147,7 +135,7 @@ int plot_run(struct plot *p, char *err, size_t errlen)
 	close(fds[0]);
 	if (ret) {
 		close(fds[1]);
-		set_err(err, errlen, "cannot run gnuplot: %s (Debian: apt-get install gnuplot-nox)",
+		errmsg(err, errlen, "cannot run gnuplot: %s (Debian: apt-get install gnuplot-nox)",
 			strerror(-ret));
 		return ret == -ENOENT ? -ENOENT : ret;
 	}
@@ -160,7 +148,7 @@ int plot_run(struct plot *p, char *err, size_t errlen)
 		;
 	read_messages(errpath, msgs, sizeof(msgs));
 	if (ret || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-		set_err(err, errlen, "gnuplot failed (%s): %s",
+		errmsg(err, errlen, "gnuplot failed (%s): %s",
 			WIFEXITED(status) ? "exit status" : "killed",
 			msgs[0] ? msgs : "no message");
 		return -EIO;
@@ -169,7 +157,7 @@ int plot_run(struct plot *p, char *err, size_t errlen)
 		struct stat st;
 
 		if (stat(p->path[i], &st) || st.st_size == 0) {
-			set_err(err, errlen, "gnuplot wrote no %s: %s", p->path[i],
+			errmsg(err, errlen, "gnuplot wrote no %s: %s", p->path[i],
 				msgs[0] ? msgs : "no message");
 			return -EIO;
 		}
@@ -190,14 +178,14 @@ int plot_keep(const struct plot *p, const char *dir, char *err, size_t errlen)
 		in = fopen(p->path[i], "re");
 		if (!in) {
 			ret = -errno;
-			set_err(err, errlen, "%s: %s", p->path[i], strerror(-ret));
+			errmsg(err, errlen, "%s: %s", p->path[i], strerror(-ret));
 			return ret;
 		}
 		out = fopen(dest, "we");
 		if (!out) {
 			ret = -errno;
 			fclose(in);
-			set_err(err, errlen, "%s: %s", dest, strerror(-ret));
+			errmsg(err, errlen, "%s: %s", dest, strerror(-ret));
 			return ret;
 		}
 		while ((n = fread(buf, 1, sizeof(buf), in)) > 0)
@@ -205,7 +193,7 @@ int plot_keep(const struct plot *p, const char *dir, char *err, size_t errlen)
 				ret = -EIO;
 		fclose(in);
 		if (fclose(out) || ret) {
-			set_err(err, errlen, "%s: write error", dest);
+			errmsg(err, errlen, "%s: write error", dest);
 			return -EIO;
 		}
 	}

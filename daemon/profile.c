@@ -8,32 +8,18 @@
  */
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "daemon/profile.h"
 #include "daemon/shaping.h"
 
 #define PROFILE_SCAN	  4    /* segments stepped forward before a binary search */
 #define PROFILE_CSV_CAP0  1024 /* rows allocated first; doubled as needed */
 #define PROFILE_QUOTE_MAX 40   /* characters of a bad field quoted in an error */
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-	va_list ap;
-
-	if (!err || !errlen)
-		return;
-	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
-	va_end(ap);
-}
 
 /* The shortest of %.15g / %.17g that reads back as @x, so that two close times differ. */
 static const char *fmt_num(double x, char *buf, size_t len)
@@ -75,12 +61,12 @@ static int init_bangbang(struct profile *p, const struct cfg_profile *cp, const 
 
 	if (!isfinite(cp->amplitude_V) || !isfinite(cp->start_s) || !isfinite(cp->switch_s) ||
 	    !isfinite(cp->stop_s)) {
-		set_err(err, errlen, "joint %d: bang-bang: amplitude and times must be finite",
+		errmsg(err, errlen, "joint %d: bang-bang: amplitude and times must be finite",
 			joint);
 		return -EINVAL;
 	}
 	if (!(cp->start_s >= 0 && cp->start_s < cp->switch_s && cp->switch_s < cp->stop_s)) {
-		set_err(
+		errmsg(
 		    err, errlen,
 		    "joint %d: bang-bang: need 0 <= start_s < switch_s < stop_s, got %s, %s, %s s",
 		    joint, fmt_num(cp->start_s, a, sizeof(a)), fmt_num(cp->switch_s, b, sizeof(b)),
@@ -88,7 +74,7 @@ static int init_bangbang(struct profile *p, const struct cfg_profile *cp, const 
 		return -EINVAL;
 	}
 	if (!volts_ok(d, amp) || !volts_ok(d, -amp)) {
-		set_err(err, errlen,
+		errmsg(err, errlen,
 			"joint %d: bang-bang: +/-%s V is outside the DAC range [%s, %s] V", joint,
 			fmt_num(amp, a, sizeof(a)), fmt_num(d->min_V, b, sizeof(b)),
 			fmt_num(d->max_V, c, sizeof(c)));
@@ -108,7 +94,7 @@ static int init_segments(struct profile *p, const struct cfg_profile *cp, const 
 	int ret;
 
 	if (cp->n_points < 2 || cp->n_points > CFG_SEGMENTS_MAX) {
-		set_err(err, errlen, "joint %d: segments: need 2..%d points, got %d", joint,
+		errmsg(err, errlen, "joint %d: segments: need 2..%d points, got %d", joint,
 			CFG_SEGMENTS_MAX, cp->n_points);
 		return -EINVAL;
 	}
@@ -118,23 +104,23 @@ static int init_segments(struct profile *p, const struct cfg_profile *cp, const 
 
 		snprintf(at, sizeof(at), "joint %d: segments: point %d", joint, i);
 		if (!isfinite(t) || !isfinite(v)) {
-			set_err(err, errlen, "%s is not finite", at);
+			errmsg(err, errlen, "%s is not finite", at);
 			return -EINVAL;
 		}
 		if (t < 0) {
-			set_err(err, errlen, "%s: time must not be negative, got %s s", at,
+			errmsg(err, errlen, "%s: time must not be negative, got %s s", at,
 				fmt_num(t, a, sizeof(a)));
 			return -EINVAL;
 		}
 		if (i && !(t > cp->points[i - 1].t_s)) {
-			set_err(err, errlen,
+			errmsg(err, errlen,
 				"%s: time %s s is not greater than the previous point's %s s", at,
 				fmt_num(t, a, sizeof(a)),
 				fmt_num(cp->points[i - 1].t_s, b, sizeof(b)));
 			return -EINVAL;
 		}
 		if (!volts_ok(d, v)) {
-			set_err(err, errlen, "%s: %s V is outside the DAC range [%s, %s] V", at,
+			errmsg(err, errlen, "%s: %s V is outside the DAC range [%s, %s] V", at,
 				fmt_num(v, a, sizeof(a)), fmt_num(d->min_V, b, sizeof(b)),
 				fmt_num(d->max_V, c, sizeof(c)));
 			return -EINVAL;
@@ -142,7 +128,7 @@ static int init_segments(struct profile *p, const struct cfg_profile *cp, const 
 	}
 	ret = alloc_points(p, cp->n_points);
 	if (ret) {
-		set_err(err, errlen, "joint %d: segments: out of memory", joint);
+		errmsg(err, errlen, "joint %d: segments: out of memory", joint);
 		return ret;
 	}
 	for (int i = 0; i < cp->n_points; i++) {
@@ -229,7 +215,7 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 	f = fopen(path, "re");
 	if (!f) {
 		ret = -errno;
-		set_err(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+		errmsg(err, errlen, "%s: cannot open: %s", path, strerror(errno));
 		return ret;
 	}
 	while (errno = 0, (len = getline(&line, &line_cap, f)) >= 0) {
@@ -240,7 +226,7 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 
 		lineno++;
 		if ((size_t)len != strlen(line)) {
-			set_err(err, errlen, "%s:%d: NUL byte in line", path, lineno);
+			errmsg(err, errlen, "%s:%d: NUL byte in line", path, lineno);
 			ret = -EINVAL;
 			goto err_free_rows;
 		}
@@ -267,7 +253,7 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 				continue; /* the header */
 		}
 		if (n_fields != 2) {
-			set_err(err, errlen,
+			errmsg(err, errlen,
 				"%s:%d: expected 2 comma-separated fields (time_s,volts), got %d",
 				path, lineno, n_fields);
 			ret = -EINVAL;
@@ -275,7 +261,7 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 		}
 		f2 = trim(comma + 1, e);
 		if (!t_ok || !parse_num(f2, &v)) {
-			set_err(err, errlen, "%s:%d: %s is not a number: '%.*s'", path, lineno,
+			errmsg(err, errlen, "%s:%d: %s is not a number: '%.*s'", path, lineno,
 				t_ok ? "volts" : "time_s", PROFILE_QUOTE_MAX, t_ok ? f2 : f1);
 			ret = -EINVAL;
 			goto err_free_rows;
@@ -283,19 +269,19 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 		if (!isfinite(t) || !isfinite(v)) {
 			bool t_bad = !isfinite(t);
 
-			set_err(err, errlen, "%s:%d: %s is not finite: '%.*s'", path, lineno,
+			errmsg(err, errlen, "%s:%d: %s is not finite: '%.*s'", path, lineno,
 				t_bad ? "time_s" : "volts", PROFILE_QUOTE_MAX, t_bad ? f1 : f2);
 			ret = -EINVAL;
 			goto err_free_rows;
 		}
 		if (t < 0) {
-			set_err(err, errlen, "%s:%d: time must not be negative, got %s s", path,
+			errmsg(err, errlen, "%s:%d: time must not be negative, got %s s", path,
 				lineno, fmt_num(t, a, sizeof(a)));
 			ret = -EINVAL;
 			goto err_free_rows;
 		}
 		if (p->n && !(t > p->t_s[p->n - 1])) {
-			set_err(err, errlen,
+			errmsg(err, errlen,
 				"%s:%d: time %s s is not greater than the previous row's %s s",
 				path, lineno, fmt_num(t, a, sizeof(a)),
 				fmt_num(p->t_s[p->n - 1], b, sizeof(b)));
@@ -303,14 +289,14 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 			goto err_free_rows;
 		}
 		if (!volts_ok(d, v)) {
-			set_err(err, errlen, "%s:%d: %s V is outside the DAC range [%s, %s] V",
+			errmsg(err, errlen, "%s:%d: %s V is outside the DAC range [%s, %s] V",
 				path, lineno, fmt_num(v, a, sizeof(a)),
 				fmt_num(d->min_V, b, sizeof(b)), fmt_num(d->max_V, c, sizeof(c)));
 			ret = -EINVAL;
 			goto err_free_rows;
 		}
 		if (p->n == PROFILE_CSV_MAX) {
-			set_err(err, errlen, "%s:%d: more than %d data rows", path, lineno,
+			errmsg(err, errlen, "%s:%d: more than %d data rows", path, lineno,
 				PROFILE_CSV_MAX);
 			ret = -EINVAL;
 			goto err_free_rows;
@@ -318,7 +304,7 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 		if (p->n == cap) {
 			ret = grow_rows(p, &cap);
 			if (ret) {
-				set_err(err, errlen, "%s:%d: out of memory", path, lineno);
+				errmsg(err, errlen, "%s:%d: out of memory", path, lineno);
 				goto err_free_rows;
 			}
 		}
@@ -328,11 +314,11 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 	}
 	if (ferror(f)) {
 		ret = errno ? -errno : -EIO;
-		set_err(err, errlen, "%s:%d: read error: %s", path, lineno + 1, strerror(-ret));
+		errmsg(err, errlen, "%s:%d: read error: %s", path, lineno + 1, strerror(-ret));
 		goto err_free_rows;
 	}
 	if (p->n < 2) {
-		set_err(err, errlen, "%s:%d: need at least 2 data rows, got %d", path,
+		errmsg(err, errlen, "%s:%d: need at least 2 data rows, got %d", path,
 			lineno ? lineno : 1, p->n);
 		ret = -EINVAL;
 		goto err_free_rows;
@@ -361,13 +347,13 @@ static int init_raw(struct profile *p, const struct cfg *c, int joint, char *err
 
 	memset(p, 0, sizeof(*p));
 	if (joint < 0 || joint >= CFG_JOINTS) {
-		set_err(err, errlen, "joint %d: no such joint (0..%d)", joint, CFG_JOINTS - 1);
+		errmsg(err, errlen, "joint %d: no such joint (0..%d)", joint, CFG_JOINTS - 1);
 		return -EINVAL;
 	}
 	cp = &c->profile[joint];
 	d = &c->backend.dac[joint];
 	if (cp->interp != CFG_INTERP_LINEAR && cp->interp != CFG_INTERP_HOLD) {
-		set_err(err, errlen, "joint %d: unknown interp %d", joint, (int)cp->interp);
+		errmsg(err, errlen, "joint %d: unknown interp %d", joint, (int)cp->interp);
 		return -EINVAL;
 	}
 	switch (cp->kind) {
@@ -393,7 +379,7 @@ static int init_raw(struct profile *p, const struct cfg *c, int joint, char *err
 		ret = 0;
 		break;
 	default:
-		set_err(err, errlen, "joint %d: unknown profile kind %d", joint, (int)cp->kind);
+		errmsg(err, errlen, "joint %d: unknown profile kind %d", joint, (int)cp->kind);
 		ret = -EINVAL;
 		break;
 	}

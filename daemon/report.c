@@ -12,6 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "daemon/page.h"
 #include "daemon/plot.h"
 #include "daemon/report.h"
@@ -22,18 +23,6 @@
 #define FLEXRIG_VERSION "0.1"
 #endif
 
-__attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errlen, const char *fmt,
-							  ...)
-{
-	va_list ap;
-
-	if (!err || !errlen)
-		return;
-	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
-	va_end(ap);
-}
-
 static void residual(struct report_run *r, double t0_s);
 
 int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
@@ -43,7 +32,7 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 
 	memset(r, 0, sizeof(*r));
 	if (snprintf(r->dir, sizeof(r->dir), "%s", dir) >= (int)sizeof(r->dir)) {
-		set_err(err, errlen, "%s: path too long", dir);
+		errmsg(err, errlen, "%s: path too long", dir);
 		return -ENAMETOOLONG;
 	}
 	snprintf(path, sizeof(path), "%s/run.csv", dir);
@@ -61,7 +50,7 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 		char msg[CFG_ERR_MAX];
 
 		snprintf(msg, sizeof(msg), "%s", err ? err : "");
-		set_err(err, errlen, "%s/run.csv: %s", dir, msg);
+		errmsg(err, errlen, "%s/run.csv: %s", dir, msg);
 		runcsv_free(&r->csv);
 		return ret;
 	}
@@ -121,7 +110,7 @@ int report_set_baseline(struct report_run *r, const struct report_run *b, char *
 		r->target_mode = b->shaping.mode;
 	residual(r, t0);
 	if (!r->res.ok) {
-		set_err(err, errlen, "%s: no residual vibration after the move", r->dir);
+		errmsg(err, errlen, "%s: no residual vibration after the move", r->dir);
 		return -EINVAL;
 	}
 	ret = runmetrics_residual(&b->csv, r->res.mode_hz, r->res.n_modes, r->res.t0_s,
@@ -130,7 +119,7 @@ int report_set_baseline(struct report_run *r, const struct report_run *b, char *
 		char msg[CFG_ERR_MAX];
 
 		snprintf(msg, sizeof(msg), "%s", err ? err : "");
-		set_err(err, errlen, "%s: %s", b->dir, msg);
+		errmsg(err, errlen, "%s: %s", b->dir, msg);
 		return ret;
 	}
 	return 0;
@@ -293,7 +282,7 @@ static int write_json(const char *dir, const char *name, json_t *o, char *err, s
 	snprintf(path, sizeof(path), "%s/%s", dir, name);
 	text = o ? json_dumps(o, JSON_INDENT(2) | JSON_REAL_PRECISION(12)) : NULL;
 	if (!text) {
-		set_err(err, errlen, "%s: out of memory", path);
+		errmsg(err, errlen, "%s: out of memory", path);
 		return -ENOMEM;
 	}
 	{
@@ -302,7 +291,7 @@ static int write_json(const char *dir, const char *name, json_t *o, char *err, s
 
 		if (!t2) {
 			free(text);
-			set_err(err, errlen, "%s: out of memory", path);
+			errmsg(err, errlen, "%s: out of memory", path);
 			return -ENOMEM;
 		}
 		text = t2;
@@ -312,7 +301,7 @@ static int write_json(const char *dir, const char *name, json_t *o, char *err, s
 	ret = page_write_file(path, text, strlen(text));
 	free(text);
 	if (ret)
-		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
 	return ret;
 }
 
@@ -920,7 +909,7 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	f = open_memstream(&html, &html_len);
 	if (!f) {
 		plot_end(&p);
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	snprintf(title, sizeof(title), "flexrig report: %s", r->csv.name[0] ? r->csv.name : r->dir);
@@ -962,18 +951,18 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	plot_end(&p);
 	if (fclose(f)) {
 		free(html);
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	snprintf(path, sizeof(path), "%s/report.html", r->dir);
 	ret = page_write_file(path, html, html_len);
 	free(html);
 	if (ret) {
-		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
 		return ret;
 	}
 	if (plot_ret) {
-		set_err(err, errlen, "%s", plot_err);
+		errmsg(err, errlen, "%s", plot_err);
 		return plot_ret;
 	}
 	return 0;

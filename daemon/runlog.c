@@ -23,7 +23,6 @@
 #include <fcntl.h>
 #include <inttypes.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -32,6 +31,7 @@
 
 #include <jansson.h>
 
+#include "config/errmsg.h"
 #include "hal/runcsv.h"
 #include "daemon/runlog.h"
 #include "daemon/shaping.h"
@@ -79,18 +79,6 @@ const char *const runlog_columns[] = {
 _Static_assert(sizeof(runlog_columns) / sizeof(runlog_columns[0]) == RUNLOG_NCOLS + 1,
 	       "runlog_columns and RUNLOG_NCOLS disagree");
 _Static_assert(CFG_JOINTS == 2, "run.csv has two columns per joint");
-
-__attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errlen, const char *fmt,
-							  ...)
-{
-	va_list ap;
-
-	if (!err || !errlen)
-		return;
-	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
-	va_end(ap);
-}
 
 static int64_t mono_ns(void)
 {
@@ -270,23 +258,23 @@ static int mkdir_p(const char *dir, char *err, size_t errlen)
 		*p = '\0';
 		if (mkdir(path, 0755) && errno != EEXIST) {
 			ret = -errno;
-			set_err(err, errlen, "mkdir %s: %s", path, strerror(-ret));
+			errmsg(err, errlen, "mkdir %s: %s", path, strerror(-ret));
 			return ret;
 		}
 		*p = '/';
 	}
 	if (mkdir(path, 0755) && errno != EEXIST) {
 		ret = -errno;
-		set_err(err, errlen, "mkdir %s: %s", path, strerror(-ret));
+		errmsg(err, errlen, "mkdir %s: %s", path, strerror(-ret));
 		return ret;
 	}
 	if (stat(path, &sb)) {
 		ret = -errno;
-		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
 		return ret;
 	}
 	if (!S_ISDIR(sb.st_mode)) {
-		set_err(err, errlen, "%s: exists and is not a directory", path);
+		errmsg(err, errlen, "%s: exists and is not a directory", path);
 		return -ENOTDIR;
 	}
 	return 0;
@@ -302,7 +290,7 @@ static int write_config(const struct runlog *w, const struct cfg *c, char *err, 
 	f = fopen(path, "we");
 	if (!f) {
 		ret = -errno;
-		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
 		return ret;
 	}
 	cfg_print(c, f);
@@ -311,7 +299,7 @@ static int write_config(const struct runlog *w, const struct cfg *c, char *err, 
 	if (fclose(f) && !ret)
 		ret = -(errno ? errno : EIO);
 	if (ret)
-		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
 	return ret;
 }
 
@@ -380,11 +368,11 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 
 	memset(w, 0, sizeof(*w));
 	if (!c || !dir || !dir[0] || !ring || !ring->slots) {
-		set_err(err, errlen, "runlog: no config, directory or ring");
+		errmsg(err, errlen, "runlog: no config, directory or ring");
 		return -EINVAL;
 	}
 	if (strlen(dir) >= sizeof(w->dir)) {
-		set_err(err, errlen, "%s: path too long", dir);
+		errmsg(err, errlen, "%s: path too long", dir);
 		return -ENAMETOOLONG;
 	}
 	snprintf(w->dir, sizeof(w->dir), "%s", dir);
@@ -402,7 +390,7 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 	w->buf_cap = RUNLOG_BUF_BYTES;
 	w->buf = malloc(w->buf_cap);
 	if (!w->buf) {
-		set_err(err, errlen, "runlog: out of memory");
+		errmsg(err, errlen, "runlog: out of memory");
 		return -ENOMEM;
 	}
 
@@ -410,22 +398,22 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 	if (fd < 0) {
 		ret = -errno;
 		if (ret == -EEXIST)
-			set_err(err, errlen, "%s: exists; a run directory is used once",
+			errmsg(err, errlen, "%s: exists; a run directory is used once",
 				w->csv_path);
 		else
-			set_err(err, errlen, "%s: %s", w->csv_path, strerror(-ret));
+			errmsg(err, errlen, "%s: %s", w->csv_path, strerror(-ret));
 		goto err_free_buf;
 	}
 	w->csv = fdopen(fd, "w");
 	if (!w->csv) {
 		ret = -errno;
 		close(fd);
-		set_err(err, errlen, "%s: %s", w->csv_path, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", w->csv_path, strerror(-ret));
 		goto err_unlink_csv;
 	}
 	ret = write_header(w, c);
 	if (ret) {
-		set_err(err, errlen, "%s: %s", w->csv_path, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", w->csv_path, strerror(-ret));
 		goto err_close_csv;
 	}
 	w->last_flush_ns = mono_ns();
@@ -433,7 +421,7 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 	/* no signals, and never the RT thread's policy (thread.h) */
 	ret = thread_start(&w->thread, "flexrig-log", THREAD_STACK_SMALL, writer_main, w);
 	if (ret) {
-		set_err(err, errlen, "runlog: writer thread: %s", strerror(-ret));
+		errmsg(err, errlen, "runlog: writer thread: %s", strerror(-ret));
 		goto err_close_csv;
 	}
 	w->thread_started = true;
@@ -671,7 +659,7 @@ static int write_atomic(const char *dir, const char *name, const char *text, cha
 	fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
 	if (fd < 0) {
 		ret = -errno;
-		set_err(err, errlen, "%s: %s", tmp, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", tmp, strerror(-ret));
 		return ret;
 	}
 	while (left) {
@@ -681,7 +669,7 @@ static int write_atomic(const char *dir, const char *name, const char *text, cha
 			continue;
 		if (n <= 0) {
 			ret = n < 0 ? -errno : -EIO;
-			set_err(err, errlen, "%s: %s", tmp, strerror(-ret));
+			errmsg(err, errlen, "%s: %s", tmp, strerror(-ret));
 			goto err_close_tmp;
 		}
 		text += n;
@@ -689,17 +677,17 @@ static int write_atomic(const char *dir, const char *name, const char *text, cha
 	}
 	if (fsync(fd)) {
 		ret = -errno;
-		set_err(err, errlen, "%s: fsync: %s", tmp, strerror(-ret));
+		errmsg(err, errlen, "%s: fsync: %s", tmp, strerror(-ret));
 		goto err_close_tmp;
 	}
 	if (close(fd)) {
 		ret = -errno;
-		set_err(err, errlen, "%s: %s", tmp, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", tmp, strerror(-ret));
 		goto err_unlink_tmp;
 	}
 	if (rename(tmp, path)) {
 		ret = -errno;
-		set_err(err, errlen, "rename %s: %s", tmp, strerror(-ret));
+		errmsg(err, errlen, "rename %s: %s", tmp, strerror(-ret));
 		goto err_unlink_tmp;
 	}
 	/* the rename itself is durable once the directory is synced; best effort */
@@ -769,7 +757,7 @@ static int write_summary(const struct runlog *w, const struct run_stats *st,
 	json_decref(root);
 	if (b.oom || d.oom || !d.p) {
 		free(d.p);
-		set_err(err, errlen, "%s/summary.json: out of memory", w->dir);
+		errmsg(err, errlen, "%s/summary.json: out of memory", w->dir);
 		return -ENOMEM;
 	}
 	/* a trailing newline for cat and diff (dump_cb kept room for it) */
@@ -823,7 +811,7 @@ int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t
 	io = atomic_load(&w->io_error);
 	if (io) {
 		ret = io;
-		set_err(err, errlen, "%s: %s (%" PRIu64 " rows written, %" PRIu64 " lost)",
+		errmsg(err, errlen, "%s: %s (%" PRIu64 " rows written, %" PRIu64 " lost)",
 			w->csv_path, strerror(-io), (uint64_t)atomic_load(&w->rows),
 			(uint64_t)atomic_load(&w->rows_lost));
 	}
@@ -831,13 +819,13 @@ int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t
 	r = runcsv_load(w->csv_path, &csv, msg, sizeof(msg));
 	if (r && !ret) {
 		ret = r;
-		set_err(err, errlen, "%s", msg);
+		errmsg(err, errlen, "%s", msg);
 	}
 	/* on failure csv is empty: the summary then has nulls for the metrics */
 	r = write_summary(w, st, &csv, msg, sizeof(msg));
 	if (r && !ret) {
 		ret = r;
-		set_err(err, errlen, "%s", msg);
+		errmsg(err, errlen, "%s", msg);
 	}
 	runcsv_free(&csv);
 	return ret;

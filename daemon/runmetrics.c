@@ -6,11 +6,11 @@
  */
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "daemon/runmetrics.h"
 
 static const char *const err_names[RM_ERRS] = {
@@ -23,18 +23,6 @@ static const char *const err_names[RM_ERRS] = {
 const char *runmetrics_err_name(int k)
 {
 	return k >= 0 && k < RM_ERRS ? err_names[k] : "?";
-}
-
-__attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errlen, const char *fmt,
-							  ...)
-{
-	va_list ap;
-
-	if (!err || !errlen)
-		return;
-	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
-	va_end(ap);
 }
 
 /* Column @name as a new array, or NULL if absent (or no memory: *oom set). */
@@ -228,12 +216,12 @@ int runmetrics_compute(const struct runcsv *csv, struct runmetrics *m, char *err
 	memset(m, 0, sizeof(*m));
 	t = column(csv, "t_s", &oom);
 	if (!t) {
-		set_err(err, errlen, oom ? "out of memory" : "run.csv has no t_s column");
+		errmsg(err, errlen, oom ? "out of memory" : "run.csv has no t_s column");
 		return oom ? -ENOMEM : -EINVAL;
 	}
 	if (csv->rows < 8) {
 		free(t);
-		set_err(err, errlen, "run.csv has %zu rows; at least 8 are needed", csv->rows);
+		errmsg(err, errlen, "run.csv has %zu rows; at least 8 are needed", csv->rows);
 		return -EINVAL;
 	}
 	m->rows = csv->rows;
@@ -242,7 +230,7 @@ int runmetrics_compute(const struct runcsv *csv, struct runmetrics *m, char *err
 	m->dt_s = median_dt(t, csv->rows);
 	if (!(m->dt_s > 0)) {
 		free(t);
-		set_err(err, errlen, "run.csv: t_s does not increase");
+		errmsg(err, errlen, "run.csv: t_s does not increase");
 		return -EINVAL;
 	}
 	choose_segment(csv, t, m);
@@ -262,7 +250,7 @@ int runmetrics_compute(const struct runcsv *csv, struct runmetrics *m, char *err
 err_free:
 	free(t);
 	runmetrics_free(m);
-	set_err(err, errlen, "%s", strerror(-ret));
+	errmsg(err, errlen, "%s", strerror(-ret));
 	return ret;
 }
 
@@ -447,7 +435,7 @@ int runmetrics_residual(const struct runcsv *csv, const double *mode_hz, int n_m
 	if (n_modes > RUNMETRICS_MODES_MAX)
 		n_modes = RUNMETRICS_MODES_MAX;
 	if (ct < 0 || csv->rows < 16) {
-		set_err(err, errlen, "no t_s column, or fewer than 16 rows");
+		errmsg(err, errlen, "no t_s column, or fewer than 16 rows");
 		return -EINVAL;
 	}
 	if (isnan(t0_s))
@@ -456,14 +444,14 @@ int runmetrics_residual(const struct runcsv *csv, const double *mode_hz, int n_m
 		t0_s = runcsv_get(csv, 0, ct);
 	t = column(csv, "t_s", &oom);
 	if (!t) {
-		set_err(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	while (r->i0 < csv->rows && t[r->i0] < t0_s - 1e-9)
 		r->i0++;
 	r->n = csv->rows - r->i0;
 	if (r->n < 16) {
-		set_err(err, errlen, "fewer than 16 rows after the move's end at %.3f s", t0_s);
+		errmsg(err, errlen, "fewer than 16 rows after the move's end at %.3f s", t0_s);
 		ret = -EINVAL;
 		goto out;
 	}
@@ -489,14 +477,14 @@ int runmetrics_residual(const struct runcsv *csv, const double *mode_hz, int n_m
 		free(y);
 		y = column(csv, name, &oom);
 		if (!y) {
-			set_err(err, errlen, oom ? "out of memory" : "no %s column", name);
+			errmsg(err, errlen, oom ? "out of memory" : "no %s column", name);
 			ret = oom ? -ENOMEM : -EINVAL;
 			goto out;
 		}
 		ret = spectrum_band_rms(y + r->i0, r->n, dt, (const double(*)[2])r->band_hz,
 					n_modes, &r->rms_m[j], r->mode_rms_m[j]);
 		if (ret) {
-			set_err(err, errlen, "residual of %s: %s", name, strerror(-ret));
+			errmsg(err, errlen, "residual of %s: %s", name, strerror(-ret));
 			goto out;
 		}
 	}

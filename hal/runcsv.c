@@ -6,28 +6,16 @@
  * separated, optional double quotes, CRLF and a UTF-8 BOM tolerated).
  */
 #include <errno.h>
-#include <stdarg.h>
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "hal/runcsv.h"
 
 #define RUNCSV_ROWS_INITIAL 1024
-
-__attribute__((format(printf, 3, 4))) static void set_err(char *err, size_t errlen, const char *fmt,
-							  ...)
-{
-	va_list ap;
-
-	if (!err || !errlen)
-		return;
-	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
-	va_end(ap);
-}
 
 static bool is_blank(char c)
 {
@@ -192,7 +180,7 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 	f = fopen(path, "re");
 	if (!f) {
 		ret = -errno;
-		set_err(err, errlen, "%s: %s", path, strerror(-ret));
+		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
 		return ret;
 	}
 	while ((errno = 0, len = getline(&line, &line_cap, f)) >= 0) {
@@ -215,7 +203,7 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 		if (!have_header) {
 			ret = parse_header(r, s);
 			if (ret) {
-				set_err(err, errlen, "%s: out of memory", path);
+				errmsg(err, errlen, "%s: out of memory", path);
 				goto err_free;
 			}
 			have_header = true;
@@ -225,7 +213,7 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 			break; /* torn last line */
 		ret = grow(r, &cap_rows);
 		if (ret) {
-			set_err(err, errlen, "%s:%zu: out of memory", path, lineno);
+			errmsg(err, errlen, "%s:%zu: out of memory", path, lineno);
 			goto err_free;
 		}
 		st = parse_row(s, r->data + r->rows * r->cols, r->cols, &field);
@@ -236,19 +224,19 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 				break; /* torn last line */
 			ungetc(c, f);
 			ret = -EINVAL;
-			set_err(err, errlen, "%s:%zu: %zu fields, the header has %zu", path, lineno,
+			errmsg(err, errlen, "%s:%zu: %zu fields, the header has %zu", path, lineno,
 				field, r->cols);
 			goto err_free;
 		}
 		if (st == ROW_LONG) {
 			ret = -EINVAL;
-			set_err(err, errlen, "%s:%zu: more fields than the header's %zu", path,
+			errmsg(err, errlen, "%s:%zu: more fields than the header's %zu", path,
 				lineno, r->cols);
 			goto err_free;
 		}
 		if (st == ROW_NAN) {
 			ret = -EINVAL;
-			set_err(err, errlen, "%s:%zu: field %zu (%s) is not a number", path, lineno,
+			errmsg(err, errlen, "%s:%zu: field %zu (%s) is not a number", path, lineno,
 				field + 1, r->names[field]);
 			goto err_free;
 		}
@@ -257,17 +245,17 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 	/* getline's own allocation failing ends the loop like EOF, but for errno */
 	if (len < 0 && errno == ENOMEM) {
 		ret = -ENOMEM;
-		set_err(err, errlen, "%s:%zu: out of memory", path, lineno + 1);
+		errmsg(err, errlen, "%s:%zu: out of memory", path, lineno + 1);
 		goto err_free;
 	}
 	if (ferror(f)) {
 		ret = -EIO;
-		set_err(err, errlen, "%s: read error", path);
+		errmsg(err, errlen, "%s: read error", path);
 		goto err_free;
 	}
 	if (!have_header) {
 		ret = -EINVAL;
-		set_err(err, errlen, "%s: no column-name line", path);
+		errmsg(err, errlen, "%s: no column-name line", path);
 		goto err_free;
 	}
 	free(line);

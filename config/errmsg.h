@@ -1,0 +1,16 @@
+/*
+ * errmsg.h - the one way a message gets into a caller's error buffer.
+ * Every init-time function that can fail takes (char *err, size_t errlen)
+ * and fills it with this; a NULL or empty buffer is allowed.  The buffers
+ * are fixed on purpose (no allocation on error paths): a message too long
+ * is cut.
+ */
+#ifndef FLEXRIG_ERRMSG_H
+#define FLEXRIG_ERRMSG_H
+
+#include <stddef.h>
+
+/* errmsg - vsnprintf into @err.  Context: any (not async-signal-safe). */
+void errmsg(char *err, size_t errlen, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
+#endif
