@@ -15,6 +15,9 @@ groupadd "$G" || fail "groupadd $G"
 useradd -M -N -g nogroup -G "$G" -s /usr/sbin/nologin "$IN" || fail "useradd $IN"
 useradd -M -N -g nogroup -s /usr/sbin/nologin "$OUT" || fail "useradd $OUT"
 chmod 755 "$T"
+# the experiment file where the test users can read it, whatever the
+# checkout's own permissions (a clone under /root is 0700)
+cp config/paper.yaml "$T/paper.yaml" && chmod 644 "$T/paper.yaml"
 S=$T/flexrigd.sock
 ./flexrigd -c config/paper.yaml --socket "$S" --set daemon.group="$G" \
 	--set output.dir="$T/runs" --set safety.max_consecutive_overruns=0 >"$T/daemon.log" 2>&1 &
@@ -40,7 +43,7 @@ expect_out "permission denied on $S"
 # a member: everything
 expect_exit 0 as "$IN" ./flexrig status --socket "$S"
 expect_out '^flexrigd: idle'
-expect_exit 0 as "$IN" ./flexrig start "$PWD/config/paper.yaml" --socket "$S" \
+expect_exit 0 as "$IN" ./flexrig start "$T/paper.yaml" --socket "$S" \
 	--set loop.duration_s=0.5 --wait
 expect_out 'paper: completed, 50 ticks'
 expect_exit 1 as "$IN" ./flexrig reset --socket "$S"
@@ -57,7 +60,7 @@ for c in stop reset shutdown; do
 	expect_out "permission denied: '$c' moves the arm or changes the daemon; only root and members of group"
 	expect_out 'you may: status, subscribe'
 done
-expect_exit 1 as "$OUT" ./flexrig start "$PWD/config/paper.yaml" --socket "$S"
+expect_exit 1 as "$OUT" ./flexrig start "$T/paper.yaml" --socket "$S"
 expect_out "permission denied: 'start' moves the arm"
 # `safe`: refused by the daemon, it falls back to the rig's device, which
 # this user may not open either (here: not even the default rig file)

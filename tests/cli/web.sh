@@ -110,7 +110,9 @@ req POST "${CTL}api/stop" -H "$json" -H 'Origin: http://evil.example' -d '{}'
 expect_out '^403 .*another page'
 req POST "${CTL}api/stop" -H "$json" -H "Host: rebound.example:$port" -d '{}'
 expect_out '^403 .*rebound.example'
-setpriv --reuid=65534 --regid=65534 --clear-groups node tests/web/http.js POST "${CTL}api/stop" \
+# (the client script copied where nobody can read it, whatever the checkout's permissions)
+cp tests/web/http.js "$T/http.js" && chmod 755 "$T" && chmod 644 "$T/http.js"
+setpriv --reuid=65534 --regid=65534 --clear-groups node "$T/http.js" POST "${CTL}api/stop" \
 	-H "$json" -d '{}' >"$T/out" 2>&1
 expect_out '^403 .*permission denied: user nobody \(uid 65534'
 grep -q 'refused stop from 127.0.0.1:[0-9]*: permission denied' "$T/ctl.log" ||
