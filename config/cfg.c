@@ -2779,6 +2779,18 @@ static int validate(struct ctx *x, const struct cfg *c)
 /* Public: defaults, load, validate                                       */
 /* ---------------------------------------------------------------------- */
 
+int cfg_override_parse(char *arg, struct cfg_override *o)
+{
+	char *eq = strchr(arg, '=');
+
+	if (!eq || eq == arg)
+		return -EINVAL;
+	*eq = '\0';
+	o->key = arg;
+	o->value = eq + 1;
+	return 0;
+}
+
 void cfg_defaults(struct cfg *c)
 {
 	/* zero first: padding and unused string bytes too, so configs compare with memcmp */

@@ -319,6 +319,14 @@ struct cfg_override {
 };
 
 /*
+ * cfg_override_parse - a command line's "KEY=VALUE" into @o, split in
+ * place in @arg (the first '=' becomes '\0').  The key is checked when
+ * the config is loaded, not here.  Context: init.
+ * Return: 0, or -EINVAL (no '=', or nothing before it).
+ */
+int cfg_override_parse(char *arg, struct cfg_override *o);
+
+/*
  * cfg_defaults - fill @c with every default value.
  * Context: init.
  */

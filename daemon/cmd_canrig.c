@@ -190,18 +190,14 @@ int cmd_canrig(int argc, char **argv)
 	optind = 1;
 	while ((opt = getopt_long(argc, argv, "s:f:a:h", opts, NULL)) != -1) {
 		switch (opt) {
-		case 's': {
-			char *eq = strchr(optarg, '=');
-
-			if (!eq || eq == optarg || n_over == OVERRIDES_MAX) {
+		case 's':
+			if (n_over == OVERRIDES_MAX || cfg_override_parse(optarg, &over[n_over])) {
 				fprintf(stderr, "flexrig can-rig: --set wants KEY=VALUE, got '%s'\n",
 					optarg);
 				return EXIT_USAGE;
 			}
-			*eq = '\0';
-			over[n_over++] = (struct cfg_override){.key = optarg, .value = eq + 1};
+			n_over++;
 			break;
-		}
 		case 'f':
 			if (!strcmp(optarg, "silent"))
 				r.fault = RIG_FAULT_SILENT;

@@ -20,19 +20,6 @@ static void usage(FILE *out)
 		     "       flexrig check --schema\n");
 }
 
-/* "KEY=VALUE" -> split in place in @buf; Return: 0 or -EINVAL. */
-static int split_override(char *buf, struct cfg_override *o)
-{
-	char *eq = strchr(buf, '=');
-
-	if (!eq || eq == buf)
-		return -EINVAL;
-	*eq = '\0';
-	o->key = buf;
-	o->value = eq + 1;
-	return 0;
-}
-
 /*
  * cmd_check - the `check` subcommand; argv[0] is "check".
  * Context: init.  Return: 0, EXIT_CONFIG (78) if the file is bad,
@@ -95,7 +82,7 @@ int cmd_check(int argc, char **argv)
 			ret = EXIT_FAILURE;
 			goto err_free;
 		}
-		if (split_override(bufs[n_over], &over[n_over])) {
+		if (cfg_override_parse(bufs[n_over], &over[n_over])) {
 			fprintf(stderr, "flexrig: --set %s: expected KEY=VALUE\n", kv);
 			usage(stderr);
 			free(bufs[n_over]);

@@ -138,7 +138,7 @@ int cmd_fit(int argc, char **argv)
 	};
 	struct fit_opts fo = {.max_iter = 100, .max_corr = 0.99, .max_rel_sigma = 0.1};
 	struct cfg_override over[FIT_SETS_MAX];
-	char *params[FIT_PARAMS_MAX], err[CFG_ERR_MAX + 1024], *eq;
+	char *params[FIT_PARAMS_MAX], err[CFG_ERR_MAX + 1024];
 	int n_params = 0, n_over = 0, opt, ret, code;
 	const char *outdir = NULL;
 	struct progress prog = {0};
@@ -160,13 +160,11 @@ int cmd_fit(int argc, char **argv)
 			outdir = optarg;
 			break;
 		case 's':
-			eq = strchr(optarg, '=');
-			if (!eq || eq == optarg || n_over == FIT_SETS_MAX) {
+			if (n_over == FIT_SETS_MAX || cfg_override_parse(optarg, &over[n_over])) {
 				fprintf(stderr, "flexrig: fit: --set takes KEY=VALUE\n");
 				return EXIT_USAGE;
 			}
-			*eq = '\0';
-			over[n_over++] = (struct cfg_override){optarg, eq + 1};
+			n_over++;
 			break;
 		case 'i':
 			if (parse_double_arg(optarg, 1, 100000, &v) || v != floor(v)) {

@@ -58,18 +58,14 @@ int cmd_safe(int argc, char **argv)
 		case 'S':
 			sock = optarg;
 			break;
-		case 's': {
-			char *eq = strchr(optarg, '=');
-
-			if (!eq || eq == optarg || n_over == OVERRIDES_MAX) {
+		case 's':
+			if (n_over == OVERRIDES_MAX || cfg_override_parse(optarg, &over[n_over])) {
 				fprintf(stderr, "flexrig safe: --set wants KEY=VALUE, got '%s'\n",
 					optarg);
 				return EXIT_USAGE;
 			}
-			*eq = '\0';
-			over[n_over++] = (struct cfg_override){.key = optarg, .value = eq + 1};
+			n_over++;
 			break;
-		}
 		case 'h':
 			usage(stdout);
 			return 0;

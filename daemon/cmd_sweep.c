@@ -864,20 +864,15 @@ int cmd_sweep(int argc, char **argv)
 				return EXIT_USAGE;
 			}
 			break;
-		case 's': {
-			char *eq = strchr(optarg, '=');
-
-			if (!eq || s->n_sets == SWEEP_SETS_MAX) {
+		case 's':
+			if (s->n_sets == SWEEP_SETS_MAX ||
+			    cfg_override_parse(optarg, &s->sets[s->n_sets])) {
 				fprintf(stderr, "flexrig: sweep: --set wants KEY=VALUE, got '%s'\n",
 					optarg);
 				return EXIT_USAGE;
 			}
-			*eq = '\0';
-			s->sets[s->n_sets].key = optarg;
-			s->sets[s->n_sets].value = eq + 1;
 			s->n_sets++;
 			break;
-		}
 		case 'f':
 			s->keep_figures = true;
 			break;

@@ -181,18 +181,13 @@ int experiment_main(const char *prog, int argc, char **argv)
 		case 'o':
 			out = optarg;
 			break;
-		case 's': {
-			char *eq = strchr(optarg, '=');
-			if (!eq || n_over == OVERRIDES_MAX) {
+		case 's':
+			if (n_over == OVERRIDES_MAX || cfg_override_parse(optarg, &over[n_over])) {
 				fprintf(stderr, "%s: --set wants KEY=VALUE, got '%s'\n", prog, optarg);
 				return EXIT_USAGE;
 			}
-			*eq = '\0';
-			over[n_over].key = optarg;
-			over[n_over].value = eq + 1;
 			n_over++;
 			break;
-		}
 		case 'k':
 			clock_arg = optarg;
 			break;

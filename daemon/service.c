@@ -82,17 +82,13 @@ int service_main(int argc, char **argv)
 		case 'S':
 			sock = optarg;
 			break;
-		case 's': {
-			char *eq = strchr(optarg, '=');
-			if (!eq || n_over == 64) {
+		case 's':
+			if (n_over == 64 || cfg_override_parse(optarg, &over[n_over])) {
 				fprintf(stderr, "flexrigd: --set wants KEY=VALUE, got '%s'\n", optarg);
 				return EXIT_USAGE;
 			}
-			*eq = '\0';
-			over[n_over].key = optarg;
-			over[n_over++].value = eq + 1;
+			n_over++;
 			break;
-		}
 		case 'h':
 			usage(stdout);
 			return 0;
