@@ -543,7 +543,8 @@ int cmd_start(int argc, char **argv)
 		if (ld && !strcmp(ld, dir)) {
 			const char *why = json_string_value(json_object_get(le, "end_reason"));
 			experiment_print_summary(dir, stdout);
-			code = why && !strncmp(why, "completed", 9) ? 0 : 1;
+			/* "completed; run log: ..." ran but lost rows: not a success */
+			code = why && !strcmp(why, "completed") ? 0 : 1;
 			if (code)
 				fprintf(stderr, "flexrig: %s\n", why);
 			json_decref(rep);

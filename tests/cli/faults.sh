@@ -91,7 +91,9 @@ if [ -n "$limit" ]; then
 	dpid=$!
 	for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
 fi
-./flexrig start config/paper.yaml --socket "$S" --wait --set loop.duration_s=3 >"$T/out" 2>&1
+# the run completed but its log lost rows: --wait says so and exits 1
+expect_exit 1 ./flexrig start config/paper.yaml --socket "$S" --wait --set loop.duration_s=3
+expect_out 'completed; run log: .*(No space left on device|File too large)'
 expect_exit 0 ./flexrig status --socket "$S"
 expect_out '^flexrigd: idle'
 expect_out '^last experiment: paper: completed; run log: .*run.csv: (No space left on device|File too large) \([0-9]+ rows written, [0-9]+ lost\)'
