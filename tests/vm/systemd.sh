@@ -136,10 +136,23 @@ t1=$(date +%s.%N)
 log=$SD/console.log
 accel=tcg
 [ -w /dev/kvm ] && accel=kvm
-timeout 400 qemu-system-x86_64 -M pc -accel $accel -m 768 -smp 2 -nographic -nic none \
-	-no-reboot -kernel "$VM/kernel/vmlinuz" -initrd "$SD/initrd.gz" \
-	-append "console=ttyS0 quiet panic=-1 systemd.show_status=0" </dev/null >"$log" 2>&1
+boot() {
+	timeout 400 qemu-system-x86_64 -M pc -accel $accel -m 768 -smp 2 -nographic -nic none \
+		-no-reboot -kernel "$VM/kernel/vmlinuz" -initrd "$SD/initrd.gz" \
+		-append "console=ttyS0 quiet panic=-1 systemd.show_status=0" </dev/null >"$log" 2>&1
+}
+boot
 code=$?
+# Software emulation on a busy host can hang a guest in its own kernel
+# (soft lockups before any test ran): that is the emulator, not flexrig,
+# so such a boot is tried once more, and said so.  A guest that ran a
+# test and then failed is never retried.
+if ! tr -d '\r' <"$log" | grep -q '^VMTEST ' && tr -d '\r' <"$log" | grep -q 'soft lockup'; then
+	echo "vm-systemd: note: the guest hung in its kernel before any test (soft lockup," \
+		"QEMU exit $code); booting it once more"
+	boot
+	code=$?
+fi
 t2=$(date +%s.%N)
 
 pass=$(tr -d '\r' <"$log" | grep -c '^VMTEST ok ')
