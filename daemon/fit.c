@@ -186,6 +186,8 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 	ret = 0;
 out:
 	runcsv_free(&csv);
+	if (ret)
+		fit_free(f); /* what was allocated before the failure; @err survives */
 	return ret;
 }
 

@@ -85,6 +85,7 @@ struct fit {
  * Context: init.  Return: 0; -ENOENT / -errno: the run cannot be read;
  * -EINVAL: config.yaml does not load; -ENODATA: the record is empty,
  * lacks a column, skips ticks or holds a non-finite value.  @err says which.
+ * On failure nothing stays allocated.
  */
 int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, int n_over,
 	     char *err, size_t errlen);
