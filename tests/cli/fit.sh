@@ -3,7 +3,8 @@
 # tolerances (docs/fit.md) and lowers the error; with nothing changed the
 # replayed observer is run.csv's model to round-off; a parameter the record
 # does not determine is refused; fit.yaml merged into the config loads and
-# gives the fitted values; bad arguments and bad records fail cleanly.
+# gives the fitted values; a closed-loop record fits as an open-loop one;
+# bad arguments and bad records fail cleanly.
 . tests/cli-lib.sh
 
 P=config/paper.yaml
@@ -149,6 +150,14 @@ expect_exit 78 ./flexrig fit "$T/g" --params rig.payload.mass_kg=-1:1
 expect_exit 78 ./flexrig fit "$T/g" --params rig.payload.mass_kg=0:x
 expect_exit 78 ./flexrig fit "$T/g" --params rig.payload.mass_kg,rig.payload.mass_kg
 expect_out 'given twice'
+# --- a closed-loop record (config/paper-pid.yaml): the commanded volts are
+# the controller's, the fit replays them all the same ------------------------
+expect_exit 0 ./flexrig run config/paper-pid.yaml --out "$T/pid" --quiet \
+	--set backend.sim.drive_gain_scale=1.15
+expect_exit 0 ./flexrig fit "$T/pid" --params $G
+near "$(value "$T/pid" 0)" "$(awk 'BEGIN { print 1.298 * 1.15 }')" 0.01 "closed loop: joint 1 gain"
+near "$(value "$T/pid" 1)" "$(awk 'BEGIN { print 0.646 * 1.15 }')" 0.01 "closed loop: joint 2 gain"
+
 mkdir "$T/e"
 cp "$T/g/config.yaml" "$T/e/"
 grep '^#\|^tick' "$T/g/run.csv" >"$T/e/run.csv"
