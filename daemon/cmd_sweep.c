@@ -684,17 +684,10 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 	      f);
 	page_end(f, "Written by flexrig sweep " FLEXRIG_VERSION ".");
 	plot_end(&p);
-	if (fclose(f)) {
-		free(html);
-		return -ENOMEM;
-	}
 	snprintf(path, sizeof(path), "%s/report.html", s->out);
-	ret = page_write_file(path, html, len);
-	free(html);
-	if (ret) {
-		snprintf(err, errlen, "%s: %s", path, strerror(-ret));
+	ret = page_write_stream(f, &html, &len, path, err, errlen);
+	if (ret)
 		return ret;
-	}
 	if (plot_ret) {
 		snprintf(err, errlen, "%s", plot_err);
 		return plot_ret;
@@ -707,19 +700,12 @@ static int write_tables_md(const struct sweep *s)
 	char path[CFG_PATH_MAX + 32], *text = NULL;
 	size_t len = 0;
 	FILE *f = open_memstream(&text, &len);
-	int ret;
 
 	if (!f)
 		return -ENOMEM;
 	write_tables(s, NULL, f);
-	if (fclose(f)) {
-		free(text);
-		return -ENOMEM;
-	}
 	snprintf(path, sizeof(path), "%s/tables.md", s->out);
-	ret = page_write_file(path, text, len);
-	free(text);
-	return ret;
+	return page_write_stream(f, &text, &len, path, NULL, 0);
 }
 
 static int write_sweep_json(const struct sweep *s)

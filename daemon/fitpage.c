@@ -104,44 +104,20 @@ json_t *fit_json(const struct fit *f)
 	return o;
 }
 
-static int write_text(const char *dir, const char *name, const char *text, size_t len, char *err,
-		      size_t errlen)
+/* DIR/NAME into @path.  Return: @path. */
+static const char *out_path(char *path, size_t len, const char *dir, const char *name)
 {
-	char path[CFG_PATH_MAX + 32];
-	int ret;
-
-	snprintf(path, sizeof(path), "%s/%s", dir, name);
-	ret = page_write_file(path, text, len);
-	if (ret)
-		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
-	return ret;
+	snprintf(path, len, "%s/%s", dir, name);
+	return path;
 }
 
 static int write_json(const struct fit *f, const char *dir, char *err, size_t errlen)
 {
+	char path[CFG_PATH_MAX + 32];
 	json_t *o = fit_json(f);
-	char *text = json_dumps(o, JSON_INDENT(2) | JSON_REAL_PRECISION(17));
-	int ret;
+	int ret = page_write_json(out_path(path, sizeof(path), dir, "fit.json"), o, 17, err, errlen);
 
 	json_decref(o);
-	if (!text) {
-		errmsg(err, errlen, "out of memory");
-		return -ENOMEM;
-	}
-	{
-		size_t n = strlen(text);
-		char *t = realloc(text, n + 2);
-
-		if (!t) {
-			free(text);
-			errmsg(err, errlen, "out of memory");
-			return -ENOMEM;
-		}
-		text = t;
-		memcpy(text + n, "\n", 2);
-	}
-	ret = write_text(dir, "fit.json", text, strlen(text), err, errlen);
-	free(text);
 	return ret;
 }
 
@@ -162,13 +138,12 @@ static void shortest(double v, char *buf, size_t len)
 static int write_yaml(const struct fit *f, const char *dir, char *err, size_t errlen)
 {
 	struct cfg_param keys[FIT_PARAMS_MAX];
-	char notes[FIT_PARAMS_MAX][256];
+	char notes[FIT_PARAMS_MAX][256], path[CFG_PATH_MAX + 32];
 	const char *np[FIT_PARAMS_MAX];
 	struct cfg *c = malloc(sizeof(*c));
 	char *text = NULL;
 	size_t len = 0;
 	FILE *out;
-	int ret;
 
 	if (!c)
 		return -ENOMEM;
@@ -219,14 +194,8 @@ static int write_yaml(const struct fit *f, const char *dir, char *err, size_t er
 	fputc('\n', out);
 	cfg_print_params(c, keys, np, f->np, out);
 	free(c);
-	if (fclose(out)) {
-		free(text);
-		errmsg(err, errlen, "out of memory");
-		return -ENOMEM;
-	}
-	ret = write_text(dir, "fit.yaml", text, len, err, errlen);
-	free(text);
-	return ret;
+	return page_write_stream(out, &text, &len, out_path(path, sizeof(path), dir, "fit.yaml"),
+				 err, errlen);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -386,7 +355,7 @@ static void tables(FILE *h, const struct fit *f)
 static int write_page(const struct fit *f, const char *dir, char *err, size_t errlen)
 {
 	const char *rig = f->base.backend.type == CFG_BACKEND_SIM ? "rig (simulated)" : "rig";
-	char title[CFG_PATH_MAX + 32], plot_err[1024] = "";
+	char title[CFG_PATH_MAX + 32], plot_err[1024] = "", path[CFG_PATH_MAX + 32];
 	int idx[FIG_N] = {0}, ret, plot_ret;
 	char *html = NULL;
 	size_t len = 0;
@@ -437,13 +406,8 @@ static int write_page(const struct fit *f, const char *dir, char *err, size_t er
 	page_end(h, "Written by flexrig fit " FLEXRIG_VERSION
 		    " from run.csv and config.yaml; the numbers are also in fit.json.");
 	plot_end(&p);
-	if (fclose(h)) {
-		free(html);
-		errmsg(err, errlen, "out of memory");
-		return -ENOMEM;
-	}
-	ret = write_text(dir, "fit.html", html, len, err, errlen);
-	free(html);
+	ret = page_write_stream(h, &html, &len, out_path(path, sizeof(path), dir, "fit.html"), err,
+				errlen);
 	if (!ret && plot_ret) {
 		errmsg(err, errlen, "%s", plot_err);
 		ret = plot_ret;

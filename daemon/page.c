@@ -10,6 +10,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "config/errmsg.h"
 #include "daemon/page.h"
 
 void table_init(struct table *t, const char *title, int ncols)
@@ -282,4 +283,40 @@ int page_write_file(const char *path, const char *data, size_t len)
 	if (ret)
 		unlink(tmp);
 	return ret;
+}
+
+int page_write_stream(FILE *f, char **buf, size_t *len, const char *path, char *err,
+		      size_t errlen)
+{
+	int ret;
+
+	if (fclose(f)) {
+		free(*buf);
+		*buf = NULL;
+		errmsg(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
+	ret = page_write_file(path, *buf, *len);
+	free(*buf);
+	*buf = NULL;
+	if (ret)
+		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
+	return ret;
+}
+
+int page_write_json(const char *path, json_t *o, int precision, char *err, size_t errlen)
+{
+	char *text = NULL;
+	size_t len = 0;
+	FILE *f = open_memstream(&text, &len);
+
+	if (!f || !o || json_dumpf(o, f, JSON_INDENT(2) | JSON_REAL_PRECISION(precision)) ||
+	    fputc('\n', f) == EOF) {
+		if (f)
+			fclose(f);
+		free(text);
+		errmsg(err, errlen, "%s: out of memory", path);
+		return -ENOMEM;
+	}
+	return page_write_stream(f, &text, &len, path, err, errlen);
 }

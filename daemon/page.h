@@ -11,6 +11,8 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include <jansson.h>
+
 #define TABLE_COLS_MAX 16
 #define TABLE_CELL_MAX 48
 
@@ -68,5 +70,21 @@ int page_figure(FILE *f, const char *path, const char *alt, const char *caption)
  * Context: init.  Return: 0 or -errno.
  */
 int page_write_file(const char *path, const char *data, size_t len);
+
+/*
+ * page_write_stream - close @f, an open_memstream on *@buf / *@len, and
+ * write what it holds to @path as page_write_file does; *@buf is freed
+ * either way.  Context: init.  Return: 0 or -errno, with @err
+ * ("out of memory", or "PATH: reason") when it is not NULL.
+ */
+int page_write_stream(FILE *f, char **buf, size_t *len, const char *path, char *err,
+		      size_t errlen);
+
+/*
+ * page_write_json - @o indented, reals to @precision digits, with a final
+ * newline, to @path as page_write_file does.  Context: init.
+ * Return: 0 or -errno, with @err set.
+ */
+int page_write_json(const char *path, json_t *o, int precision, char *err, size_t errlen);
 
 #endif

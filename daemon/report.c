@@ -276,33 +276,10 @@ json_t *report_json(const struct report_run *r)
 /* @o as indented JSON with a final newline into DIR/@name. */
 static int write_json(const char *dir, const char *name, json_t *o, char *err, size_t errlen)
 {
-	char path[CFG_PATH_MAX + 32], *text;
-	int ret;
+	char path[CFG_PATH_MAX + 32];
 
 	snprintf(path, sizeof(path), "%s/%s", dir, name);
-	text = o ? json_dumps(o, JSON_INDENT(2) | JSON_REAL_PRECISION(12)) : NULL;
-	if (!text) {
-		errmsg(err, errlen, "%s: out of memory", path);
-		return -ENOMEM;
-	}
-	{
-		size_t n = strlen(text);
-		char *t2 = realloc(text, n + 2);
-
-		if (!t2) {
-			free(text);
-			errmsg(err, errlen, "%s: out of memory", path);
-			return -ENOMEM;
-		}
-		text = t2;
-		text[n] = '\n';
-		text[n + 1] = '\0';
-	}
-	ret = page_write_file(path, text, strlen(text));
-	free(text);
-	if (ret)
-		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
-	return ret;
+	return page_write_json(path, o, 12, err, errlen);
 }
 
 int report_write_metrics(const struct report_run *r, char *err, size_t errlen)
@@ -949,18 +926,10 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	page_end(f, "Written by flexrig report " FLEXRIG_VERSION
 		    " from run.csv and config.yaml; the numbers are also in metrics.json.");
 	plot_end(&p);
-	if (fclose(f)) {
-		free(html);
-		errmsg(err, errlen, "out of memory");
-		return -ENOMEM;
-	}
 	snprintf(path, sizeof(path), "%s/report.html", r->dir);
-	ret = page_write_file(path, html, html_len);
-	free(html);
-	if (ret) {
-		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
+	ret = page_write_stream(f, &html, &html_len, path, err, errlen);
+	if (ret)
 		return ret;
-	}
 	if (plot_ret) {
 		errmsg(err, errlen, "%s", plot_err);
 		return plot_ret;
