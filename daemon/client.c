@@ -177,22 +177,29 @@ static int parse_socket_only(int argc, char **argv, const char *usage, const cha
 	return -1;
 }
 
-/* One request, one reply; NULL after printing why. */
-static json_t *one_shot(const char *sock, json_t *req)
+/* One request on @fd (@req is taken), its reply; NULL after printing why. */
+static json_t *ask(int fd, json_t *req)
 {
 	char err[512];
-	int fd = client_connect(client_socket_path(sock), err, sizeof(err));
+	json_t *rep = client_request(fd, req, err, sizeof(err), NULL);
+
+	if (!rep)
+		fprintf(stderr, "flexrig: %s\n", err);
+	return rep;
+}
+
+/* One request, one reply on a connection of its own; NULL after printing why. */
+static json_t *one_shot(const char *sock, json_t *req)
+{
+	int fd = dial(sock);
 	json_t *rep;
 
 	if (fd < 0) {
-		fprintf(stderr, "flexrig: %s\n", err);
 		json_decref(req);
 		return NULL;
 	}
-	rep = client_request(fd, req, err, sizeof(err), NULL);
+	rep = ask(fd, req);
 	close(fd);
-	if (!rep)
-		fprintf(stderr, "flexrig: %s\n", err);
 	return rep;
 }
 
@@ -340,9 +347,8 @@ int cmd_stop(int argc, char **argv)
 	fd = dial(sock);
 	if (fd < 0)
 		return 1;
-	rep = client_request(fd, json_pack("{s:s}", "cmd", "stop"), err, sizeof(err), NULL);
+	rep = ask(fd, json_pack("{s:s}", "cmd", "stop"));
 	if (!rep) {
-		fprintf(stderr, "flexrig: %s\n", err);
 		close(fd);
 		return 1;
 	}
@@ -369,7 +375,6 @@ int cmd_reset(int argc, char **argv)
 {
 	const char *sock = NULL;
 	int r = parse_socket_only(argc, argv, "flexrig reset [--socket PATH]", &sock), fd;
-	char err[512];
 	json_t *rep;
 
 	if (r >= 0)
@@ -377,9 +382,8 @@ int cmd_reset(int argc, char **argv)
 	fd = dial(sock);
 	if (fd < 0)
 		return 1;
-	rep = client_request(fd, json_pack("{s:s}", "cmd", "reset"), err, sizeof(err), NULL);
+	rep = ask(fd, json_pack("{s:s}", "cmd", "reset"));
 	if (!rep) {
-		fprintf(stderr, "flexrig: %s\n", err);
 		close(fd);
 		return 1;
 	}
@@ -387,12 +391,10 @@ int cmd_reset(int argc, char **argv)
 	/* a rig still beyond a limit trips again at its next tick: say so */
 	struct timespec ts = {0, 100 * 1000 * 1000};
 	nanosleep(&ts, NULL);
-	rep = client_request(fd, json_pack("{s:s}", "cmd", "status"), err, sizeof(err), NULL);
+	rep = ask(fd, json_pack("{s:s}", "cmd", "status"));
 	close(fd);
-	if (!rep) {
-		fprintf(stderr, "flexrig: %s\n", err);
+	if (!rep)
 		return 1;
-	}
 	const char *st = json_string_value(json_object_get(rep, "state"));
 	if (st && !strcmp(st, "tripped")) {
 		fprintf(stderr, "flexrig: reset, but the rig tripped again at once: %s\n",
@@ -531,10 +533,8 @@ int cmd_start(int argc, char **argv)
 			code = 130;
 			break;
 		}
-		rep = client_request(fd, json_pack("{s:s}", "cmd", "status"), err, sizeof(err),
-				     NULL);
+		rep = ask(fd, json_pack("{s:s}", "cmd", "status"));
 		if (!rep) {
-			fprintf(stderr, "flexrig: %s\n", err);
 			code = 1;
 			break;
 		}
@@ -583,7 +583,7 @@ int cmd_tail(int argc, char **argv)
 	static char pend[CLIENT_BUF], line[CLIENT_BUF];
 	size_t pend_len = 0;
 	long dec = 1, count = -1;
-	char err[512], *end;
+	char *end;
 	int opt, fd;
 
 	optind = 1;
@@ -610,11 +610,8 @@ int cmd_tail(int argc, char **argv)
 	fd = dial(sock);
 	if (fd < 0)
 		return 1;
-	json_t *rep = client_request(
-		fd, json_pack("{s:s, s:i}", "cmd", "subscribe", "decimation", (int)dec), err,
-		sizeof(err), NULL);
+	json_t *rep = ask(fd, json_pack("{s:s, s:i}", "cmd", "subscribe", "decimation", (int)dec));
 	if (!rep) {
-		fprintf(stderr, "flexrig: %s\n", err);
 		close(fd);
 		return 1;
 	}
