@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "config/errmsg.h"
+#include "daemon/jnum.h"
 #include "daemon/fit.h"
 #include "daemon/page.h"
 #include "daemon/plot.h"
@@ -22,11 +23,6 @@
 static const char *const signal_label[FIT_SIGNALS] = {"hub angle 1", "hub angle 2",
 						      "deflection 1", "deflection 2"};
 static const char *const signal_unit[FIT_SIGNALS] = {"rad", "rad", "m", "m"};
-
-static json_t *jnum(double v)
-{
-	return isfinite(v) ? json_real(v) : json_null();
-}
 
 static json_t *jvec(const double *v, int n)
 {

@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "config/errmsg.h"
+#include "daemon/jnum.h"
 #include "daemon/page.h"
 #include "daemon/plot.h"
 #include "daemon/report.h"
@@ -139,11 +140,6 @@ const char *report_rig_label(const struct report_run *r)
 /* ---------------------------------------------------------------------- */
 /* metrics.json                                                           */
 /* ---------------------------------------------------------------------- */
-
-static json_t *jnum(double v)
-{
-	return isfinite(v) ? json_real(v) : json_null();
-}
 
 /* {"ours", "paper", "diff_pct"} */
 static json_t *cmp_json(double ours, double paper)

@@ -33,6 +33,7 @@
 
 #include "config/errmsg.h"
 #include "hal/runcsv.h"
+#include "daemon/jnum.h"
 #include "daemon/runlog.h"
 #include "daemon/shaping.h"
 #include "daemon/thread.h"
@@ -446,11 +447,6 @@ err_free_buf:
 struct jb {
 	bool oom;
 };
-
-static json_t *jnum(double v)
-{
-	return isfinite(v) ? json_real(v) : json_null();
-}
 
 static json_t *jint(int64_t v)
 {

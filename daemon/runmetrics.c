@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "config/errmsg.h"
+#include "daemon/jnum.h"
 #include "daemon/runmetrics.h"
 
 static const char *const err_names[RM_ERRS] = {
@@ -273,11 +274,6 @@ struct jb {
 	bool oom;
 };
 
-static json_t *jnum(double v)
-{
-	return isfinite(v) ? json_real(v) : json_null();
-}
-
 static void jset(struct jb *b, json_t *obj, const char *key, json_t *v)
 {
 	if (!v || json_object_set_new(obj, key, v))
@@ -495,11 +491,6 @@ out:
 	return ret;
 }
 
-static json_t *num_or_null(double v)
-{
-	return isfinite(v) ? json_real(v) : json_null();
-}
-
 json_t *runmetrics_residual_json(const struct runmetrics_residual *r)
 {
 	json_t *o, *modes, *bands, *gauges;
@@ -511,20 +502,20 @@ json_t *runmetrics_residual_json(const struct runmetrics_residual *r)
 	bands = json_array();
 	gauges = json_array();
 	for (int k = 0; k < r->n_modes; k++) {
-		json_array_append_new(modes, num_or_null(r->mode_hz[k]));
+		json_array_append_new(modes, jnum(r->mode_hz[k]));
 		json_array_append_new(bands, json_pack("[f, f]", r->band_hz[k][0], r->band_hz[k][1]));
 	}
 	for (int j = 0; j < 2; j++) {
 		json_t *g = json_object(), *mr = json_array();
 
 		for (int k = 0; k < r->n_modes; k++)
-			json_array_append_new(mr, num_or_null(r->mode_rms_m[j][k]));
-		json_object_set_new(g, "rms_m", num_or_null(r->rms_m[j]));
+			json_array_append_new(mr, jnum(r->mode_rms_m[j][k]));
+		json_object_set_new(g, "rms_m", jnum(r->rms_m[j]));
 		json_object_set_new(g, "mode_rms_m", mr);
 		json_array_append_new(gauges, g);
 	}
-	json_object_set_new(o, "t0_s", num_or_null(r->t0_s));
-	json_object_set_new(o, "t1_s", num_or_null(r->t1_s));
+	json_object_set_new(o, "t0_s", jnum(r->t0_s));
+	json_object_set_new(o, "t1_s", jnum(r->t1_s));
 	json_object_set_new(o, "mode_hz", modes);
 	json_object_set_new(o, "band_hz", bands);
 	json_object_set_new(o, "gauges", gauges);

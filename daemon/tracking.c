@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "daemon/jnum.h"
 #include "daemon/tracking.h"
 #include "model/metrics.h"
 
@@ -80,11 +81,6 @@ int tracking_compute(const struct runcsv *csv, struct tracking *t)
 	return 0;
 }
 
-static json_t *num(double v)
-{
-	return isfinite(v) ? json_real(v) : json_null();
-}
-
 json_t *tracking_json(const struct tracking *t)
 {
 	json_t *o = json_object(), *a = json_array();
@@ -94,13 +90,13 @@ json_t *tracking_json(const struct tracking *t)
 
 		json_array_append_new(
 		    a, json_pack("{s:b, s:o, s:o, s:o, s:o, s:o, s:b, s:o, s:o, s:o, s:o, s:o}",
-				 "moved", q->moved, "start_rad", num(q->start_rad), "target_rad",
-				 num(q->target_rad), "move_t_s", num(q->move_t_s), "overshoot_pct",
-				 num(q->overshoot_pct), "settling_time_s", num(q->settling_time_s),
-				 "settled", q->settled, "final_error_rad", num(q->final_error_rad),
-				 "hub_error_rms_rad", num(q->hub_rms_rad), "hub_error_max_rad",
-				 num(q->hub_max_rad), "tip_error_rms_rad", num(q->tip_rms_rad),
-				 "tip_error_max_rad", num(q->tip_max_rad)));
+				 "moved", q->moved, "start_rad", jnum(q->start_rad), "target_rad",
+				 jnum(q->target_rad), "move_t_s", jnum(q->move_t_s), "overshoot_pct",
+				 jnum(q->overshoot_pct), "settling_time_s", jnum(q->settling_time_s),
+				 "settled", q->settled, "final_error_rad", jnum(q->final_error_rad),
+				 "hub_error_rms_rad", jnum(q->hub_rms_rad), "hub_error_max_rad",
+				 jnum(q->hub_max_rad), "tip_error_rms_rad", jnum(q->tip_rms_rad),
+				 "tip_error_max_rad", jnum(q->tip_max_rad)));
 	}
 	json_object_set_new(o, "joints", a);
 	json_object_set_new(o, "band", json_real(METRICS_SETTLING_BAND));
