@@ -33,7 +33,6 @@ void servo_reset(struct servo *s)
 	s->prev_hub = 0;
 	s->rate = 0;
 	s->integ_V = 0;
-	s->limited = false;
 }
 
 double servo_step(struct servo *s, double setpoint_rad, double setpoint_rate_rad_s, double fb_rad,
@@ -58,6 +57,5 @@ double servo_step(struct servo *s, double setpoint_rad, double setpoint_rate_rad
 		s->integ_V = clamp(s->integ_V + di, s->lo_V, s->hi_V);
 		u = base + s->integ_V;
 	}
-	s->limited = u > s->hi_V || u < s->lo_V;
 	return clamp(u, s->lo_V, s->hi_V);
 }

@@ -24,7 +24,6 @@ struct servo {
 	double prev_hub;       /* rad */
 	double rate;           /* filtered hub rate, rad/s */
 	double integ_V;        /* ki * integral of the error, V */
-	bool limited;          /* the last output was clipped */
 };
 
 /*
