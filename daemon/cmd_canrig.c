@@ -25,6 +25,7 @@
 #include "config/cfg.h"
 #include "daemon/cmd.h"
 #include "hal/canframe.h"
+#include "hal/clock.h"
 #include "hal/hal.h"
 #include "hal/sim.h"
 
@@ -66,14 +67,6 @@ static void usage(FILE *f)
 	fprintf(f, "usage: flexrig can-rig FILE [--set KEY=VALUE]... [--fault silent|garbage "
 		   "[--after TICKS]]\n"
 		   "  serves the simulated rig of FILE on backend.can.interface\n");
-}
-
-static int64_t mono_ns(void)
-{
-	struct timespec t;
-
-	clock_gettime(CLOCK_MONOTONIC, &t);
-	return (int64_t)t.tv_sec * 1000000000 + t.tv_nsec;
 }
 
 /* One tick's sensor frames: from the sim, or broken as the fault switch says. */

@@ -31,6 +31,7 @@
 #include "daemon/plot.h"
 #include "daemon/report.h"
 #include "daemon/tables.h"
+#include "hal/clock.h"
 
 #ifndef FLEXRIG_VERSION
 #define FLEXRIG_VERSION "0.1"
@@ -77,14 +78,6 @@ struct sweep {
 	double wall_s;
 	struct cfg base; /* FILE with the user's --set, for the page's facts */
 };
-
-static double now_s(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static void usage(FILE *f)
 {
@@ -258,12 +251,12 @@ static void progress(const struct sweep *s, int done, int running, int failed, d
 		return;
 	if (s->tty) {
 		fprintf(stderr, "\r  sweep: %d/%d done, %d running, %d failed, %.1f s  ", done,
-			s->n_runs, running, failed, now_s() - t0);
+			s->n_runs, running, failed, mono_s() - t0);
 		if (done == s->n_runs)
 			fputc('\n', stderr);
 	} else if (last) {
 		fprintf(stderr, "sweep: %d/%d done (%s), %d running, %d failed, %.2f s\n", done,
-			s->n_runs, last, running, failed, now_s() - t0);
+			s->n_runs, last, running, failed, mono_s() - t0);
 	}
 }
 
@@ -271,7 +264,7 @@ static void progress(const struct sweep *s, int done, int running, int failed, d
 static int run_all(struct sweep *s)
 {
 	int next = 0, running = 0, done = 0, failed = 0;
-	double t0 = now_s(), started[SWEEP_RUNS_MAX];
+	double t0 = mono_s(), started[SWEEP_RUNS_MAX];
 
 	progress(s, 0, 0, 0, t0, NULL);
 	while (done < s->n_runs) {
@@ -282,7 +275,7 @@ static int run_all(struct sweep *s)
 			struct run *r = &s->runs[next];
 			int ret = spawn_run(s, r);
 
-			started[next] = now_s();
+			started[next] = mono_s();
 			next++;
 			if (ret) {
 				fprintf(stderr, "\nflexrig: sweep %s: cannot start: %s\n", r->label,
@@ -308,7 +301,7 @@ static int run_all(struct sweep *s)
 			if (r->pid != pid)
 				continue;
 			r->pid = 0;
-			r->wall_s = now_s() - started[i];
+			r->wall_s = mono_s() - started[i];
 			r->status =
 			    WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 			running--;
@@ -323,7 +316,7 @@ static int run_all(struct sweep *s)
 			break;
 		}
 	}
-	s->wall_s = now_s() - t0;
+	s->wall_s = mono_s() - t0;
 	return failed;
 }
 

@@ -21,6 +21,7 @@
 
 #include "config/errmsg.h"
 #include "daemon/fit.h"
+#include "hal/clock.h"
 #include "hal/hal.h"
 #include "hal/runcsv.h"
 
@@ -37,14 +38,6 @@ const char *const fit_signal_names[FIT_SIGNALS] = {"theta1_rad", "theta2_rad", "
 #define FIT_PASSES_MAX 5
 /* residual of a candidate the model refuses: a step there is rejected */
 #define FIT_REFUSED_RESIDUAL 1e3
-
-static double now_s(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /* ---------------------------------------------------------------------- */
 /* Loading the run                                                        */
@@ -713,7 +706,7 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 	gsl_error_handler_t *old_handler = gsl_set_error_handler_off();
 	struct fit_ctx ctx = {.f = f, .o = o};
 	size_t n = f->rec.n * FIT_SIGNALS, np = (size_t)f->np;
-	double t0 = now_s(), x[FIT_PARAMS_MAX];
+	double t0 = mono_s(), x[FIT_PARAMS_MAX];
 	gsl_vector *z = NULL;
 	int ret, st;
 
@@ -854,7 +847,7 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 	}
 out:
 	gsl_set_error_handler(old_handler);
-	f->wall_s = now_s() - t0;
+	f->wall_s = mono_s() - t0;
 	if (w)
 		gsl_multifit_nlinear_free(w);
 	gsl_vector_free(z);

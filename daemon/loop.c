@@ -15,16 +15,14 @@
 #include <time.h>
 
 #include "daemon/loop.h"
+#include "hal/clock.h"
 
 #define RT_STACK_PREFAULT (256 * 1024)
 #define STATUS_QUANTILE_EVERY 50 /* ticks between latency percentiles for status */
 
 int64_t loop_now_ns(void)
 {
-	struct timespec t;
-
-	clock_gettime(CLOCK_MONOTONIC, &t);
-	return (int64_t)t.tv_sec * 1000000000 + t.tv_nsec;
+	return mono_ns();
 }
 
 static struct timespec ts_of(int64_t ns)

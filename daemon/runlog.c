@@ -32,6 +32,7 @@
 #include <jansson.h>
 
 #include "config/errmsg.h"
+#include "hal/clock.h"
 #include "hal/runcsv.h"
 #include "daemon/jnum.h"
 #include "daemon/runlog.h"
@@ -80,14 +81,6 @@ const char *const runlog_columns[] = {
 _Static_assert(sizeof(runlog_columns) / sizeof(runlog_columns[0]) == RUNLOG_NCOLS + 1,
 	       "runlog_columns and RUNLOG_NCOLS disagree");
 _Static_assert(CFG_JOINTS == 2, "run.csv has two columns per joint");
-
-static int64_t mono_ns(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
 
 /* ---------------------------------------------------------------------- */
 /* Rows                                                                   */

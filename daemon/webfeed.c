@@ -17,17 +17,10 @@
 
 #include "daemon/client.h"
 #include "daemon/webfeed.h"
+#include "hal/clock.h"
 
 #define FEED_BUF  (1 << 20) /* longest line kept from the daemon */
 #define REDIAL_MS 500
-
-static int64_t now_ns(void)
-{
-	struct timespec ts;
-
-	clock_gettime(CLOCK_MONOTONIC, &ts);
-	return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
 
 /* "event: NAME\ndata: DATA\n\n" into @buf; 0 if it does not fit. */
 static size_t format_event(char *buf, size_t cap, const char *name, const char *data, size_t len)
@@ -165,7 +158,7 @@ static void follow(struct webfeed *f, int fd, char *buf, char *why, size_t whyle
 	struct ucred cr;
 	socklen_t crlen = sizeof(cr);
 	size_t len = 0;
-	int64_t now = now_ns(), next_status = now, last_rec = now;
+	int64_t now = mono_ns(), next_status = now, last_rec = now;
 	bool answering = true;
 
 	if (!say(fd, "{\"cmd\":\"subscribe\",\"decimation\":1}\n")) {
@@ -183,7 +176,7 @@ static void follow(struct webfeed *f, int fd, char *buf, char *why, size_t whyle
 		struct pollfd pfd = {.fd = fd, .events = POLLIN};
 		int64_t wait_ms;
 
-		now = now_ns();
+		now = mono_ns();
 		if (now >= next_status) {
 			if (!say(fd, "{\"cmd\":\"status\"}\n")) {
 				snprintf(why, whylen, "flexrigd closed the connection");
@@ -213,7 +206,7 @@ static void follow(struct webfeed *f, int fd, char *buf, char *why, size_t whyle
 			while ((nl = memchr(p, '\n', len - (size_t)(p - buf)))) {
 				if (webfeed_take_line(f, p, (size_t)(nl - p)) ==
 				    WEBFEED_LINE_RECORD)
-					last_rec = now_ns();
+					last_rec = mono_ns();
 				p = nl + 1;
 			}
 			len -= (size_t)(p - buf);
@@ -221,7 +214,7 @@ static void follow(struct webfeed *f, int fd, char *buf, char *why, size_t whyle
 			if (len == FEED_BUF) /* a line longer than we keep */
 				len = 0;
 		}
-		now = now_ns();
+		now = mono_ns();
 		if (answering && now - last_rec > (int64_t)WEBFEED_SILENT_MS * 1000000) {
 			answering = false;
 			set_daemon(f, true, false,
@@ -346,7 +339,7 @@ struct webfeed_cursor *webfeed_attach(struct webfeed *f, const char *peer)
 			memset(c, 0, sizeof(*c));
 			c->used = true;
 			c->next = oldest_locked(f);
-			c->since_ns = now_ns();
+			c->since_ns = mono_ns();
 			snprintf(c->peer, sizeof(c->peer), "%s", peer ? peer : "");
 			break;
 		}
@@ -449,7 +442,7 @@ bool webfeed_daemon_uid(struct webfeed *f, uid_t *uid)
 json_t *webfeed_stats(struct webfeed *f)
 {
 	json_t *o, *streams = json_array();
-	int64_t now = now_ns();
+	int64_t now = mono_ns();
 
 	pthread_mutex_lock(&f->lock);
 	uint64_t oldest = oldest_locked(f);

@@ -26,6 +26,7 @@
 
 #include "hal/can.h"
 #include "hal/canframe.h"
+#include "hal/clock.h"
 #include "hal/hal.h"
 #include "hal/unwrap.h"
 
@@ -42,14 +43,6 @@ struct cn {
 	bool primed;
 	struct canframe_tx cmd, zero;
 };
-
-static int64_t mono_ns(void)
-{
-	struct timespec t;
-
-	clock_gettime(CLOCK_MONOTONIC, &t);
-	return (int64_t)t.tv_sec * 1000000000 + t.tv_nsec;
-}
 
 static canid_t wire_id(uint32_t id)
 {
