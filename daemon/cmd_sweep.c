@@ -563,13 +563,11 @@ static void write_tables(const struct sweep *s, FILE *html, FILE *md)
 
 static void runs_table(const struct sweep *s, FILE *f)
 {
+	static const char *const heads[] = {"value", "directory", "exit", "wall (s)"};
 	struct table t;
 
 	table_init(&t, "Runs", 4);
-	table_head(&t, 0, "value");
-	table_head(&t, 1, "directory");
-	table_head(&t, 2, "exit");
-	table_head(&t, 3, "wall (s)");
+	table_heads(&t, heads);
 	for (int i = 0; i < s->n_runs; i++) {
 		const struct run *r = &s->runs[i];
 		int row = table_row(&t);

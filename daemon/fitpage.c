@@ -268,16 +268,14 @@ static void figures(struct plot *p, const struct fit *f, const char *rig, int id
 
 static void tables(FILE *h, const struct fit *f)
 {
+	static const char *const param_heads[] = {"key",    "unit",    "bounds",       "run's value",
+						  "fitted", "1 sigma", "sigma / value"};
+	static const char *const rms_heads[] = {"signal", "unit", "before", "fitted",
+						"weight scale"};
 	struct table t;
 
 	table_init(&t, "Fitted parameters", 7);
-	table_head(&t, 0, "key");
-	table_head(&t, 1, "unit");
-	table_head(&t, 2, "bounds");
-	table_head(&t, 3, "run's value");
-	table_head(&t, 4, "fitted");
-	table_head(&t, 5, "1 sigma");
-	table_head(&t, 6, "sigma / value");
+	table_heads(&t, param_heads);
 	for (int j = 0; j < f->np; j++) {
 		const struct fit_param *p = &f->p[j];
 		int r = table_row(&t);
@@ -302,11 +300,7 @@ static void tables(FILE *h, const struct fit *f)
 	table_free(&t);
 
 	table_init(&t, "Model - rig, RMS over the record", 5);
-	table_head(&t, 0, "signal");
-	table_head(&t, 1, "unit");
-	table_head(&t, 2, "before");
-	table_head(&t, 3, "fitted");
-	table_head(&t, 4, "weight scale");
+	table_heads(&t, rms_heads);
 	for (int s = 0; s < FIT_SIGNALS; s++) {
 		int r = table_row(&t);
 

@@ -26,6 +26,12 @@ void table_head(struct table *t, int c, const char *text)
 		snprintf(t->head[c], TABLE_CELL_MAX, "%s", text);
 }
 
+void table_heads(struct table *t, const char *const *heads)
+{
+	for (int c = 0; c < t->ncols; c++)
+		table_head(t, c, heads[c]);
+}
+
 int table_row(struct table *t)
 {
 	if (t->nrows == t->cap) {

@@ -31,6 +31,9 @@ void table_init(struct table *t, const char *title, int ncols);
 /* table_head - column @c's heading.  Context: init. */
 void table_head(struct table *t, int c, const char *text);
 
+/* table_heads - every column's heading, @heads[0 .. ncols - 1].  Context: init. */
+void table_heads(struct table *t, const char *const *heads);
+
 /* table_row - append an empty row.  Return: its index, or -1 (no memory).  Context: init. */
 int table_row(struct table *t);
 

@@ -419,8 +419,7 @@ static void tracking_section(FILE *f, const struct report_run *r, const char *fi
 		    "about the target.</p>\n",
 		    r->cfg.control.feedback == CFG_FEEDBACK_TIP ? "tip estimate" : "hub angle");
 	table_init(&t, "Setpoint tracking", 7);
-	for (int c = 0; c < 7; c++)
-		table_head(&t, c, heads[c]);
+	table_heads(&t, heads);
 	for (int j = 0; j < 2; j++) {
 		const struct tracking_joint *q = &r->trk.j[j];
 		int row = table_row(&t);
@@ -766,14 +765,18 @@ static void observer_tables(FILE *f, const struct runmetrics *m)
 {
 	struct table t;
 	static const double scale[RM_ERRS] = {1e3, 1e3, 1e3, 1e3};
+	static const char *const heads[] = {"",
+					    "hub angle 1 (mrad)",
+					    "hub angle 2 (mrad)",
+					    "deflection 1 (mm)",
+					    "deflection 2 (mm)"};
+	static const char *const win_heads[] = {"window (s)",	      "hub angle 1 (mrad)",
+						"hub angle 2 (mrad)", "deflection 1 (mm)",
+						"deflection 2 (mm)"};
 
 	fputs("<h2>Observer error</h2>\n", f);
 	table_init(&t, "Observer error, rig - model, over the whole record", 5);
-	table_head(&t, 0, "");
-	table_head(&t, 1, "hub angle 1 (mrad)");
-	table_head(&t, 2, "hub angle 2 (mrad)");
-	table_head(&t, 3, "deflection 1 (mm)");
-	table_head(&t, 4, "deflection 2 (mm)");
+	table_heads(&t, heads);
 	for (int row = 0; row < 2; row++) {
 		int r = table_row(&t);
 
@@ -793,11 +796,7 @@ static void observer_tables(FILE *f, const struct runmetrics *m)
 	table_init(&t, "", 5);
 	snprintf(t.title, sizeof(t.title), "Observer error over time: RMS in %g s windows",
 		 m->window_s);
-	table_head(&t, 0, "window (s)");
-	table_head(&t, 1, "hub angle 1 (mrad)");
-	table_head(&t, 2, "hub angle 2 (mrad)");
-	table_head(&t, 3, "deflection 1 (mm)");
-	table_head(&t, 4, "deflection 2 (mm)");
+	table_heads(&t, win_heads);
 	for (int w = 0; w < m->n_windows; w++) {
 		int r = table_row(&t);
 
