@@ -8,6 +8,7 @@
 #include <errno.h>
 #include <math.h>
 #include <sched.h>
+#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
@@ -23,6 +24,12 @@
 int64_t loop_now_ns(void)
 {
 	return mono_ns();
+}
+
+/* safety.stale_s in ticks of @period_ns; 0 = never. */
+static int stale_ticks(const struct cfg *c, int64_t period_ns)
+{
+	return (int)ceil(c->safety.stale_s * 1e9 / (double)period_ns);
 }
 
 static struct timespec ts_of(int64_t ns)
@@ -64,7 +71,7 @@ int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen)
 		goto err_telem;
 	/* a recording cannot be harmed: only a rig is supervised */
 	l->sv.enabled = c->backend.type != CFG_BACKEND_REPLAY;
-	l->sv.stale_ticks = (int)ceil(c->safety.stale_s * 1e9 / (double)l->period_ns);
+	l->sv.stale_ticks = stale_ticks(c, l->period_ns);
 	return 0;
 
 err_telem:
@@ -191,83 +198,130 @@ static void trip(struct loop *l, const char *where, int code, uint32_t flags, co
 }
 
 /*
- * The safety supervisor: the configured limits on what the rig reads and
- * what it is told.  Context: RT.  Return: true if it tripped the rig.
+ * Context: RT.  The supervisor's trip: the message from @fmt into
+ * l->trip_msg, then trip().  Return: true, so a check can `return sv_trip(...)`.
  */
-static bool supervise(struct loop *l, const struct hal_in *in, const double *cmd_V)
+static bool __attribute__((format(printf, 3, 4)))
+sv_trip(struct loop *l, uint32_t flags, const char *fmt, ...)
+{
+	va_list ap;
+
+	va_start(ap, fmt);
+	vsnprintf(l->trip_msg, sizeof(l->trip_msg), fmt, ap);
+	va_end(ap);
+	trip(l, "supervisor", 0, flags, l->trip_msg);
+	return true;
+}
+
+/* Joint @j's hub angle, gauge deflection and command against their limits.  Context: RT. */
+static bool sv_limits(struct loop *l, int j, const struct hal_in *in, const double *cmd_V)
+{
+	const struct cfg_safety *sf = &l->cfg->safety;
+	double th = in->theta_rad[j], d = in->defl_m[j];
+
+	if (fabs(th) > sf->theta_limit_rad[j])
+		return sv_trip(l, 0, "hub %d at %.4g rad, beyond the limit of +/-%.4g rad", j + 1, th,
+			       sf->theta_limit_rad[j]);
+	if (fabs(d) > sf->deflection_limit_m[j])
+		return sv_trip(l, 0, "link %d deflects %.4g mm at its gauge, beyond +/-%.4g mm",
+			       j + 1, d * 1e3, sf->deflection_limit_m[j] * 1e3);
+	if (cmd_V && fabs(cmd_V[j]) > sf->dac_limit_V[j])
+		return sv_trip(l, 0, "joint %d commanded %.4g V, beyond the limit of +/-%.4g V",
+			       j + 1, cmd_V[j], sf->dac_limit_V[j]);
+	return false;
+}
+
+/*
+ * Joint @j's encoder: a jump in one tick, and the hub rate over the last
+ * SV_HIST ticks.  Context: RT.
+ */
+static bool sv_motion(struct loop *l, int j, double th)
+{
+	const struct cfg_safety *sf = &l->cfg->safety;
+	const struct supervisor *sv = &l->sv;
+
+	if (sv->n > 0) {
+		double step = th - sv->theta[(sv->n - 1) % SV_HIST][j];
+		if (fabs(step) > sf->encoder_jump_rad)
+			return sv_trip(l, HAL_FAULT_ENCODER,
+				       "encoder %d jumped %.4g rad in one tick (more than %.4g): "
+				       "implausible",
+				       j + 1, step, sf->encoder_jump_rad);
+	}
+	if (sv->n >= SV_HIST) {
+		double rate = (th - sv->theta[sv->n % SV_HIST][j]) /
+			      ((double)SV_HIST * (double)l->period_ns * 1e-9);
+		if (fabs(rate) > sf->rate_limit_rad_per_s[j])
+			return sv_trip(l, 0, "hub %d turns at %.4g rad/s, beyond the limit of %.4g rad/s",
+				       j + 1, rate, sf->rate_limit_rad_per_s[j]);
+	}
+	return false;
+}
+
+/*
+ * Joint @j's sensors frozen: a bridge repeating its exact reading, or an
+ * encoder not moving while its joint is driven.  Context: RT.
+ */
+static bool sv_stale(struct loop *l, int j, const struct hal_in *in, const double *cmd_V)
 {
 	const struct cfg_safety *sf = &l->cfg->safety;
 	struct supervisor *sv = &l->sv;
-	int h = sv->n % SV_HIST;
+	bool driven = cmd_V && fabs(cmd_V[j]) >= sf->stale_min_V;
+
+	sv->bridge_same[j] =
+		sv->n && in->bridge_V[j] == sv->last_bridge[j] ? sv->bridge_same[j] + 1 : 0;
+	sv->last_bridge[j] = in->bridge_V[j];
+	sv->enc_same[j] =
+		driven && sv->n && in->enc_counts[j] == sv->last_counts[j] ? sv->enc_same[j] + 1 : 0;
+	sv->last_counts[j] = in->enc_counts[j];
+	if (!sv->stale_ticks ||
+	    (sv->bridge_same[j] < sv->stale_ticks && sv->enc_same[j] < sv->stale_ticks))
+		return false;
+	return sv_trip(l, HAL_FAULT_STALE, "%s %d has not changed for %.3g s: frozen",
+		       sv->bridge_same[j] >= sv->stale_ticks ? "bridge" : "encoder", j + 1,
+		       sf->stale_s);
+}
+
+/*
+ * Stage 5, supervise: the configured limits on what the rig reads (@in)
+ * and what it is about to be told (@cmd_V, NULL when no experiment drives
+ * it).  Context: RT.  Return: true if it tripped the rig.
+ */
+static bool supervise(struct loop *l, const struct hal_in *in, const double *cmd_V)
+{
+	struct supervisor *sv = &l->sv;
 
 	if (!sv->enabled)
 		return false;
 	for (int j = 0; j < 2; j++) {
-		double th = in->theta_rad[j], d = in->defl_m[j];
-
-		if (fabs(th) > sf->theta_limit_rad[j]) {
-			snprintf(l->trip_msg, sizeof(l->trip_msg),
-				 "hub %d at %.4g rad, beyond the limit of +/-%.4g rad", j + 1, th,
-				 sf->theta_limit_rad[j]);
-			return trip(l, "supervisor", 0, 0, l->trip_msg), true;
-		}
-		if (fabs(d) > sf->deflection_limit_m[j]) {
-			snprintf(l->trip_msg, sizeof(l->trip_msg),
-				 "link %d deflects %.4g mm at its gauge, beyond +/-%.4g mm", j + 1,
-				 d * 1e3, sf->deflection_limit_m[j] * 1e3);
-			return trip(l, "supervisor", 0, 0, l->trip_msg), true;
-		}
-		if (cmd_V && fabs(cmd_V[j]) > sf->dac_limit_V[j]) {
-			snprintf(l->trip_msg, sizeof(l->trip_msg),
-				 "joint %d commanded %.4g V, beyond the limit of +/-%.4g V", j + 1,
-				 cmd_V[j], sf->dac_limit_V[j]);
-			return trip(l, "supervisor", 0, 0, l->trip_msg), true;
-		}
-		if (sv->n > 0) {
-			double step = th - sv->theta[(sv->n - 1) % SV_HIST][j];
-			if (fabs(step) > sf->encoder_jump_rad) {
-				snprintf(l->trip_msg, sizeof(l->trip_msg),
-					 "encoder %d jumped %.4g rad in one tick (more than %.4g): "
-					 "implausible",
-					 j + 1, step, sf->encoder_jump_rad);
-				return trip(l, "supervisor", 0, HAL_FAULT_ENCODER, l->trip_msg), true;
-			}
-		}
-		if (sv->n >= SV_HIST) {
-			double rate = (th - sv->theta[h][j]) /
-				      ((double)SV_HIST * (double)l->period_ns * 1e-9);
-			if (fabs(rate) > sf->rate_limit_rad_per_s[j]) {
-				snprintf(l->trip_msg, sizeof(l->trip_msg),
-					 "hub %d turns at %.4g rad/s, beyond the limit of %.4g rad/s",
-					 j + 1, rate, sf->rate_limit_rad_per_s[j]);
-				return trip(l, "supervisor", 0, 0, l->trip_msg), true;
-			}
-		}
-		/* staleness: a bridge repeating its exact reading, or an encoder
-		 * not moving while its joint is driven */
-		sv->bridge_same[j] = sv->n && in->bridge_V[j] == sv->last_bridge[j]
-					     ? sv->bridge_same[j] + 1
-					     : 0;
-		sv->last_bridge[j] = in->bridge_V[j];
-		bool driven = cmd_V && fabs(cmd_V[j]) >= sf->stale_min_V;
-		sv->enc_same[j] = driven && sv->n && in->enc_counts[j] == sv->last_counts[j]
-					  ? sv->enc_same[j] + 1
-					  : 0;
-		sv->last_counts[j] = in->enc_counts[j];
-		if (sv->stale_ticks && (sv->bridge_same[j] >= sv->stale_ticks ||
-					sv->enc_same[j] >= sv->stale_ticks)) {
-			snprintf(l->trip_msg, sizeof(l->trip_msg),
-				 "%s %d has not changed for %.3g s: frozen",
-				 sv->bridge_same[j] >= sv->stale_ticks ? "bridge" : "encoder", j + 1,
-				 sf->stale_s);
-			return trip(l, "supervisor", 0, HAL_FAULT_STALE, l->trip_msg), true;
-		}
-		sv->theta[h][j] = th;
+		if (sv_limits(l, j, in, cmd_V) || sv_motion(l, j, in->theta_rad[j]) ||
+		    sv_stale(l, j, in, cmd_V))
+			return true;
+		sv->theta[sv->n % SV_HIST][j] = in->theta_rad[j];
 	}
 	sv->n++;
 	return false;
 }
 
+/* Context: RT.  The stop command: ramp the outputs down, or cut them now without a ramp. */
+static void stop_exp(struct loop *l)
+{
+	struct exp *e = l->cur;
+
+	e->ramp_ticks = (uint64_t)llround(l->stop_ramp_s * 1e9 / (double)l->period_ns);
+	if (!e->ramp_ticks) {
+		hal_safe(&l->hal);
+		end_exp(l, EXP_STOPPED);
+		atomic_store(&l->state, LOOP_IDLE);
+		return;
+	}
+	e->ramp_left = e->ramp_ticks;
+	e->ramp_from_V[0] = l->hal.last.dac_V[0];
+	e->ramp_from_V[1] = l->hal.last.dac_V[1];
+	atomic_store(&l->state, LOOP_STOPPING);
+}
+
+/* Context: RT.  The command the control thread left, if any. */
 static void take_command(struct loop *l)
 {
 	int cmd = atomic_exchange_explicit(&l->cmd, LOOP_CMD_NONE, memory_order_acquire);
@@ -275,20 +329,8 @@ static void take_command(struct loop *l)
 
 	switch (cmd) {
 	case LOOP_CMD_STOP:
-		if (l->cur && state == LOOP_RUNNING) {
-			struct exp *e = l->cur;
-			e->ramp_ticks = (uint64_t)llround(l->stop_ramp_s * 1e9 / (double)l->period_ns);
-			if (!e->ramp_ticks) {
-				hal_safe(&l->hal);
-				end_exp(l, EXP_STOPPED);
-				atomic_store(&l->state, LOOP_IDLE);
-				break;
-			}
-			e->ramp_left = e->ramp_ticks;
-			e->ramp_from_V[0] = l->hal.last.dac_V[0];
-			e->ramp_from_V[1] = l->hal.last.dac_V[1];
-			atomic_store(&l->state, LOOP_STOPPING);
-		}
+		if (l->cur && state == LOOP_RUNNING)
+			stop_exp(l);
 		break;
 	case LOOP_CMD_SAFE:
 		hal_safe(&l->hal);
@@ -354,152 +396,206 @@ static void publish_names(struct loop *l, const char *name, const char *dir, con
 	status_end(&l->status);
 }
 
+/* ---- the tick's stages, in the order tick() runs them ---- */
+
 /*
- * One tick at loop time @now (nominal deadline), woken at @wake.
- * Context: RT.
+ * Stage 1, command and life cycle: the command the control thread left;
+ * an experiment that has run all its ticks ends (at the deadline after
+ * its last period, so its last command is held a whole period like every
+ * other); with none running, a reloaded rig config is taken and a pending
+ * experiment starts.  Context: RT.  Return: the loop state for this tick.
  */
-static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
+static int lifecycle(struct loop *l, int64_t wake_ns)
 {
-	struct tick_record r;
-	struct hal_in in;
-	struct hal_out out = {{0, 0}};
-	struct model_out mo;
 	struct exp *e;
-	double setpoint[2] = {0, 0}, tip[2] = {0, 0};
-	int ret, state;
+	int state;
 
 	take_command(l);
-	/* an experiment ends at the deadline after its last period, so its
-	 * last command is held for a whole period like every other */
 	if (l->cur && l->cur->tick >= l->cur->n_ticks) {
 		end_exp(l, EXP_DONE);
 		atomic_store(&l->state, LOOP_IDLE);
 	}
 	state = atomic_load_explicit(&l->state, memory_order_relaxed);
-	if (!l->cur && (state == LOOP_IDLE || state == LOOP_TRIPPED) &&
-	    atomic_load_explicit(&l->cfg_next, memory_order_relaxed)) {
+	if (l->cur || (state != LOOP_IDLE && state != LOOP_TRIPPED))
+		return state;
+	if (atomic_load_explicit(&l->cfg_next, memory_order_relaxed)) {
 		l->cfg = atomic_exchange_explicit(&l->cfg_next, NULL, memory_order_acquire);
-		l->sv.stale_ticks =
-			(int)ceil(l->cfg->safety.stale_s * 1e9 / (double)l->period_ns);
+		l->sv.stale_ticks = stale_ticks(l->cfg, l->period_ns);
 	}
-	if (!l->cur && state == LOOP_IDLE) {
-		e = atomic_exchange_explicit(&l->pending, NULL, memory_order_acquire);
-		if (e) {
-			l->cur = e;
-			e->wall_start_ns = wake_ns;
-			atomic_store(&l->state, LOOP_RUNNING);
-			state = LOOP_RUNNING;
-			publish_names(l, e->cfg.name, e->log.dir, "");
-		}
-	}
-	e = l->cur;
+	if (state != LOOP_IDLE)
+		return state;
+	e = atomic_exchange_explicit(&l->pending, NULL, memory_order_acquire);
+	if (!e)
+		return state;
+	l->cur = e;
+	e->wall_start_ns = wake_ns;
+	atomic_store(&l->state, LOOP_RUNNING);
+	publish_names(l, e->cfg.name, e->log.dir, "");
+	return LOOP_RUNNING;
+}
 
-	memset(&mo, 0, sizeof(mo));
-	memset(&in, 0, sizeof(in));
-	ret = hal_read(&l->hal, e ? (int64_t)e->tick * l->period_ns : 0, &in);
-	if (in.faults & HAL_FAULT_END) {
-		/* a recording has run out: the experiment is complete */
+enum sense_result { SENSE_OK, SENSE_TRIPPED, SENSE_END };
+
+/*
+ * Stage 2, sense: both encoders and both bridges through the HAL into @in,
+ * at experiment @e's time (0 with none).  A read error or a sensor fault
+ * trips the rig; a recording that has run out completes the experiment.
+ * Context: RT.  Return: SENSE_OK, SENSE_TRIPPED, or SENSE_END (the tick
+ * ends there).
+ */
+static enum sense_result sense(struct loop *l, const struct exp *e, int state, struct hal_in *in)
+{
+	int ret;
+
+	memset(in, 0, sizeof(*in));
+	ret = hal_read(&l->hal, e ? (int64_t)e->tick * l->period_ns : 0, in);
+	if (in->faults & HAL_FAULT_END) {
 		hal_safe(&l->hal);
 		end_exp(l, EXP_DONE);
 		atomic_store(&l->state, LOOP_IDLE);
-		return;
+		return SENSE_END;
 	}
-	if ((ret || in.faults) && state != LOOP_TRIPPED) {
-		trip(l, "read", ret, in.faults, NULL);
-		state = LOOP_TRIPPED;
-		e = NULL;
+	if ((ret || in->faults) && state != LOOP_TRIPPED) {
+		trip(l, "read", ret, in->faults, NULL);
+		return SENSE_TRIPPED;
 	}
+	return SENSE_OK;
+}
 
-	if (e) {
-		double t_s = (double)e->tick * (double)l->period_ns * 1e-9;
-		/* the observer starts where the rig is (at rest: rates and modes
-		 * unknown, taken as 0); then it was stepped to this instant at the
-		 * end of the last tick */
-		if (e->tick == 0) {
-			e->obs.x[0] = in.theta_rad[0];
-			e->obs.x[1] = in.theta_rad[1];
+/*
+ * Stage 3, estimate: the observer's outputs @mo at this instant (it was
+ * stepped here at the end of the last tick; at tick 0 it starts where the
+ * rig is, at rest: rates and modes unknown, taken as 0) and the tip
+ * estimate, the measured hub angle plus the observer's tip deflection
+ * over the link's length.  Context: RT.
+ */
+static void estimate(struct exp *e, const struct hal_in *in, struct model_out *mo,
+		     double tip_rad[2])
+{
+	if (e->tick == 0) {
+		e->obs.x[0] = in->theta_rad[0];
+		e->obs.x[1] = in->theta_rad[1];
+	}
+	model_outputs(&e->obs, e->obs.x, mo);
+	for (int j = 0; j < 2; j++)
+		tip_rad[j] = in->theta_rad[j] + mo->tip_defl_m[j] * e->inv_len_per_m[j];
+}
+
+/*
+ * Stage 4, control: both joints' volts @out.  Open loop, the profiles;
+ * closed loop, each servo on its setpoint profile (@setpoint_rad out),
+ * fed back the hub angle or the tip estimate; while stopping, the ramp to
+ * 0 V.  A recording supplies the volts that were commanded then.
+ * Context: RT.
+ */
+static void control(const struct loop *l, struct exp *e, int state, const struct hal_in *in,
+		    const double tip_rad[2], double setpoint_rad[2], struct hal_out *out)
+{
+	double t_s = (double)e->tick * (double)l->period_ns * 1e-9;
+
+	if (e->closed && e->tick == 0) {
+		for (int j = 0; j < 2; j++) {
+			servo_reset(&e->servo[j]);
+			profile_set_origin(&e->prof[j], e->tip_feedback ? tip_rad[j] : in->theta_rad[j]);
 		}
-		model_outputs(&e->obs, e->obs.x, &mo);
-		/* the tip estimate: the measured hub angle plus the observer's
-		 * tip deflection over the link's length */
+	}
+	if (state == LOOP_STOPPING) {
+		double f = (double)(e->ramp_left - 1) / (double)e->ramp_ticks;
+		out->dac_V[0] = e->ramp_from_V[0] * f;
+		out->dac_V[1] = e->ramp_from_V[1] * f;
+	} else if (e->closed) {
+		for (int j = 0; j < 2; j++) {
+			setpoint_rad[j] = profile_volts(&e->prof[j], t_s);
+			out->dac_V[j] = servo_step(&e->servo[j], setpoint_rad[j],
+						   profile_rate(&e->prof[j], t_s),
+						   e->tip_feedback ? tip_rad[j] : in->theta_rad[j],
+						   in->theta_rad[j], in->defl_m[j]);
+		}
+	} else {
 		for (int j = 0; j < 2; j++)
-			tip[j] = in.theta_rad[j] + mo.tip_defl_m[j] * e->inv_len_per_m[j];
-		if (e->closed && e->tick == 0) {
-			for (int j = 0; j < 2; j++) {
-				servo_reset(&e->servo[j]);
-				profile_set_origin(&e->prof[j],
-						   e->tip_feedback ? tip[j] : in.theta_rad[j]);
-			}
-		}
-		if (state == LOOP_STOPPING) {
-			double f = (double)(e->ramp_left - 1) / (double)e->ramp_ticks;
-			out.dac_V[0] = e->ramp_from_V[0] * f;
-			out.dac_V[1] = e->ramp_from_V[1] * f;
-		} else if (e->closed) {
-			for (int j = 0; j < 2; j++) {
-				setpoint[j] = profile_volts(&e->prof[j], t_s);
-				out.dac_V[j] = servo_step(&e->servo[j], setpoint[j],
-							  profile_rate(&e->prof[j], t_s),
-							  e->tip_feedback ? tip[j] : in.theta_rad[j],
-							  in.theta_rad[j], in.defl_m[j]);
-			}
-		} else {
-			for (int j = 0; j < 2; j++)
-				out.dac_V[j] = profile_volts(&e->prof[j], t_s);
-		}
-		/* a recording supplies the volts that were commanded then */
-		if (in.have_cmd)
-			memcpy(out.dac_V, in.cmd_V, sizeof(out.dac_V));
+			out->dac_V[j] = profile_volts(&e->prof[j], t_s);
 	}
-	if (state != LOOP_TRIPPED && supervise(l, &in, e ? out.dac_V : NULL)) {
-		state = LOOP_TRIPPED;
-		e = NULL;
-		out.dac_V[0] = out.dac_V[1] = 0;
-	}
-	ret = hal_write(&l->hal, &out); /* idle and tripped ticks hold 0 V */
-	if (ret && state != LOOP_TRIPPED) {
-		trip(l, "write", ret, HAL_FAULT_DAC, NULL);
-		state = LOOP_TRIPPED;
-		e = NULL;
-	}
+	if (in->have_cmd)
+		memcpy(out->dac_V, in->cmd_V, sizeof(out->dac_V));
+}
 
-	memset(&r, 0, sizeof(r));
-	r.loop_tick = l->loop_tick;
-	r.faults = in.faults;
-	r.state = (uint32_t)state;
-	r.latency_ns = latency_ns;
-	r.t_ns = e ? (int64_t)e->tick * l->period_ns : 0;
-	r.tick = e ? e->tick : 0;
+/*
+ * Stage 6, actuate: @out to the DACs (idle and tripped ticks hold 0 V).
+ * A failed write trips the rig.  Context: RT.  Return: true if it tripped.
+ */
+static bool actuate(struct loop *l, int state, const struct hal_out *out)
+{
+	int ret = hal_write(&l->hal, out);
+
+	if (!ret || state == LOOP_TRIPPED)
+		return false;
+	trip(l, "write", ret, HAL_FAULT_DAC, NULL);
+	return true;
+}
+
+/*
+ * The tick's record @r from its signals: what the rig read (@in), what
+ * the DACs hold, what the observer predicted (@mo), rig minus model while
+ * experiment @e runs, the setpoints and the tip estimate.  Context: RT.
+ */
+static void make_record(const struct loop *l, const struct exp *e, int state,
+			const struct hal_in *in, const struct model_out *mo,
+			const double setpoint_rad[2], const double tip_rad[2], int64_t latency_ns,
+			struct tick_record *r)
+{
+	memset(r, 0, sizeof(*r));
+	r->loop_tick = l->loop_tick;
+	r->faults = in->faults;
+	r->state = (uint32_t)state;
+	r->latency_ns = latency_ns;
+	r->t_ns = e ? (int64_t)e->tick * l->period_ns : 0;
+	r->tick = e ? e->tick : 0;
 	for (int j = 0; j < 2; j++) {
-		r.cmd_V[j] = l->hal.last.dac_V[j];
-		r.enc_counts[j] = in.enc_counts[j];
-		r.bridge_V[j] = in.bridge_V[j];
-		r.theta_rad[j] = in.theta_rad[j];
-		r.defl_m[j] = in.defl_m[j];
-		r.model_theta_rad[j] = mo.theta_rad[j];
-		r.model_defl_m[j] = mo.gauge_defl_m[j];
-		r.err_theta_rad[j] = e ? in.theta_rad[j] - mo.theta_rad[j] : 0;
-		r.err_defl_m[j] = e ? in.defl_m[j] - mo.gauge_defl_m[j] : 0;
-		r.setpoint_rad[j] = setpoint[j];
-		r.tip_rad[j] = tip[j];
+		r->cmd_V[j] = l->hal.last.dac_V[j];
+		r->enc_counts[j] = in->enc_counts[j];
+		r->bridge_V[j] = in->bridge_V[j];
+		r->theta_rad[j] = in->theta_rad[j];
+		r->defl_m[j] = in->defl_m[j];
+		r->model_theta_rad[j] = mo->theta_rad[j];
+		r->model_defl_m[j] = mo->gauge_defl_m[j];
+		r->err_theta_rad[j] = e ? in->theta_rad[j] - mo->theta_rad[j] : 0;
+		r->err_defl_m[j] = e ? in->defl_m[j] - mo->gauge_defl_m[j] : 0;
+		r->setpoint_rad[j] = setpoint_rad[j];
+		r->tip_rad[j] = tip_rad[j];
 	}
+}
 
+/* Context: RT.  The observer error's running RMS and maximum, from record @r. */
+static void add_error(struct loop_err *err, const struct tick_record *r)
+{
+	double ev[4] = {r->err_theta_rad[0], r->err_theta_rad[1], r->err_defl_m[0],
+			r->err_defl_m[1]};
+
+	for (int k = 0; k < 4; k++) {
+		err->sum_sq[k] += ev[k] * ev[k];
+		if (fabs(ev[k]) > err->max_abs[k])
+			err->max_abs[k] = fabs(ev[k]);
+	}
+	err->n++;
+}
+
+/*
+ * Stage 7, record: the error statistics; the observer stepped with the
+ * volts just written; record @r to the writer's ring and the subscribers;
+ * the experiment's clock advanced (and a finished stop ramp ended).
+ * Context: RT.
+ */
+static void record(struct loop *l, struct exp *e, int state, struct tick_record *r,
+		   int64_t wake_ns)
+{
 	if (e) {
-		double ev[4] = {r.err_theta_rad[0], r.err_theta_rad[1], r.err_defl_m[0],
-				r.err_defl_m[1]};
-		for (int k = 0; k < 4; k++) {
-			e->err.sum_sq[k] += ev[k] * ev[k];
-			if (fabs(ev[k]) > e->err.max_abs[k])
-				e->err.max_abs[k] = fabs(ev[k]);
-		}
-		e->err.n++;
-		/* the observer follows the same commanded volts */
+		add_error(&e->err, r);
 		if (model_step(&e->obs, l->hal.last.dac_V)) {
 			trip(l, "observer", -EDOM, 0, "the observer model diverged");
 			e = NULL;
 		}
 	}
-	r.compute_ns = loop_now_ns() - wake_ns;
+	r->compute_ns = loop_now_ns() - wake_ns;
 	if (e) {
 		if (l->virtual_clock) {
 			/* simulated time has no deadline: wait for the writer, drop nothing */
@@ -508,9 +604,9 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 			while (!ring_free_slots(&e->ring))
 				sched_yield();
 		}
-		ring_push(&e->ring, &r); /* real clock: never blocks, a full ring counts */
-		hist_add(&e->comp, r.compute_ns);
-		hist_add(&e->lat, latency_ns);
+		ring_push(&e->ring, r); /* real clock: never blocks, a full ring counts */
+		hist_add(&e->comp, r->compute_ns);
+		hist_add(&e->lat, r->latency_ns);
 		e->tick++;
 		if (state == LOOP_STOPPING && --e->ramp_left == 0) {
 			hal_safe(&l->hal);
@@ -518,11 +614,50 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 			atomic_store(&l->state, LOOP_IDLE);
 		}
 	}
-	hist_add(&l->comp, r.compute_ns);
-	hist_add(&l->lat, latency_ns);
-	telem_publish(&l->telem, &r);
-	publish_status(l, &r, wake_ns);
+	hist_add(&l->comp, r->compute_ns);
+	hist_add(&l->lat, r->latency_ns);
+	telem_publish(&l->telem, r);
+	publish_status(l, r, wake_ns);
 	l->loop_tick++;
+}
+
+/*
+ * One tick, woken at @wake_ns, @latency_ns after its deadline: the control
+ * loop's block diagram, one stage a line.  A stage that trips the rig
+ * leaves the later ones idle (no experiment, 0 V).  Context: RT.
+ */
+static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
+{
+	struct hal_in in;
+	struct model_out mo;
+	struct hal_out out = {{0, 0}};
+	double setpoint_rad[2] = {0, 0}, tip_rad[2] = {0, 0};
+	struct tick_record r;
+	int state = lifecycle(l, wake_ns);
+	struct exp *e = l->cur;
+
+	memset(&mo, 0, sizeof(mo));
+	switch (sense(l, e, state, &in)) {
+	case SENSE_END:
+		return;
+	case SENSE_TRIPPED:
+		state = LOOP_TRIPPED, e = NULL;
+		break;
+	case SENSE_OK:
+		break;
+	}
+	if (e) {
+		estimate(e, &in, &mo, tip_rad);
+		control(l, e, state, &in, tip_rad, setpoint_rad, &out);
+	}
+	if (state != LOOP_TRIPPED && supervise(l, &in, e ? out.dac_V : NULL)) {
+		state = LOOP_TRIPPED, e = NULL;
+		out = (struct hal_out){{0, 0}};
+	}
+	if (actuate(l, state, &out))
+		state = LOOP_TRIPPED, e = NULL;
+	make_record(l, e, state, &in, &mo, setpoint_rad, tip_rad, latency_ns, &r);
+	record(l, e, state, &r, wake_ns);
 }
 
 int loop_run(struct loop *l, const volatile sig_atomic_t *stop, bool once)
@@ -554,10 +689,8 @@ int loop_run(struct loop *l, const volatile sig_atomic_t *stop, bool once)
 			int lim = l->cfg->safety.max_consecutive_overruns;
 			if (++l->sv.overruns_in_a_row > lim && lim > 0 && l->sv.enabled &&
 			    atomic_load(&l->state) != LOOP_TRIPPED) {
-				snprintf(l->trip_msg, sizeof(l->trip_msg),
-					 "%d ticks in a row overran the %.3g ms period",
-					 l->sv.overruns_in_a_row, (double)l->period_ns * 1e-6);
-				trip(l, "supervisor", 0, 0, l->trip_msg);
+				sv_trip(l, 0, "%d ticks in a row overran the %.3g ms period",
+					l->sv.overruns_in_a_row, (double)l->period_ns * 1e-6);
 			}
 		} else {
 			l->sv.overruns_in_a_row = 0;
