@@ -44,9 +44,13 @@ Q =
 E = @true
 endif
 
-# The project's library: everything but the two mains and the HAL.
-LIB_SRC := $(wildcard config/*.c model/*.c) \
-           $(filter-out daemon/flexrigd.c daemon/flexrig.c daemon/web.c,$(wildcard daemon/*.c))
+# The project's library: every room but the two mains, the HTTP server
+# and the HAL.  The rooms (README.md, "Source layout"): config, model, hal,
+# daemon (flexrigd), cli (flexrig), analysis (offline work on runs), web.
+LIB_SRC := $(wildcard config/*.c model/*.c analysis/*.c) \
+           $(filter-out daemon/flexrigd.c,$(wildcard daemon/*.c)) \
+           $(filter-out cli/flexrig.c,$(wildcard cli/*.c)) \
+           $(filter-out web/web.c,$(wildcard web/*.c))
 LIB_OBJ := $(LIB_SRC:%.c=$(B)/%.o)
 LIB     := $(B)/libflexrig.a
 # HAL backends are linked as objects, not from the archive: hal.c finds
@@ -83,13 +87,13 @@ ifneq ($(HAVE_CAN),)
 HAL_SRC += hal/can.c
 endif
 
-# flexrig web (daemon/web.c, libmicrohttpd; flexrigd does not link it) and
+# flexrig web (web/web.c, libmicrohttpd; flexrigd does not link it) and
 # its page: npm ci from web/package-lock.json into $(B)/npm, esbuild bundles
 # web/src, web/embed.js makes the bundle C arrays.  Without libmicrohttpd
 # or npm the command is left out (flexrig.c references it weakly).
 ifneq ($(HAVE_WEB),)
 NPM_DIR  := $(B)/npm
-WEB_OBJ  := $(B)/daemon/web.o $(B)/web/assets.o
+WEB_OBJ  := $(B)/web/web.o $(B)/web/assets.o
 WEB_LIBS := -lmicrohttpd
 endif
 
@@ -113,7 +117,7 @@ $(BIN)/flexrigd: $(B)/daemon/flexrigd.o $(HAL_OBJ) $(LIB)
 	$(E) LD $@
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-$(BIN)/flexrig: $(B)/daemon/flexrig.o $(HAL_OBJ) $(WEB_OBJ) $(LIB)
+$(BIN)/flexrig: $(B)/cli/flexrig.o $(HAL_OBJ) $(WEB_OBJ) $(LIB)
 	$(E) LD $@
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS) $(WEB_LIBS)
 

@@ -20,7 +20,7 @@
 #include <unistd.h>
 
 #include "daemon/control.h"
-#include "daemon/shaping.h"
+#include "model/shaping.h"
 #include "daemon/thread.h"
 
 struct ctl_client {

@@ -16,11 +16,11 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "daemon/cmd.h"
+#include "config/exitcode.h"
 #include "daemon/experiment.h"
 #include "daemon/loop.h"
 #include "daemon/runlog.h"
-#include "daemon/shaping.h"
+#include "model/shaping.h"
 #include "daemon/thread.h"
 
 #define OVERRIDES_MAX 64

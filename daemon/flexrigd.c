@@ -6,7 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "daemon/cmd.h"
+#include "config/exitcode.h"
 #include "daemon/experiment.h"
 #include "daemon/service.h"
 

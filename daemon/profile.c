@@ -15,7 +15,7 @@
 
 #include "config/errmsg.h"
 #include "daemon/profile.h"
-#include "daemon/shaping.h"
+#include "model/shaping.h"
 
 #define PROFILE_SCAN	  4    /* segments stepped forward before a binary search */
 #define PROFILE_CSV_CAP0  1024 /* rows allocated first; doubled as needed */
@@ -392,7 +392,7 @@ static int init_raw(struct profile *p, const struct cfg *c, int joint, char *err
 	return 0;
 }
 
-/* profile.shaper, the same for both joints (daemon/shaping.c, docs/shaping.md). */
+/* profile.shaper, the same for both joints (model/shaping.c, docs/shaping.md). */
 static int init_shaper(struct profile *p, const struct cfg *c, char *err, size_t errlen)
 {
 	struct shaping sh;

@@ -34,9 +34,9 @@
 #include "config/errmsg.h"
 #include "hal/clock.h"
 #include "hal/runcsv.h"
-#include "daemon/jnum.h"
+#include "config/jnum.h"
 #include "daemon/runlog.h"
-#include "daemon/shaping.h"
+#include "model/shaping.h"
 #include "daemon/thread.h"
 #include "model/metrics.h"
 

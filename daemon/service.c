@@ -14,7 +14,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
-#include "daemon/cmd.h"
+#include "config/exitcode.h"
 #include "daemon/control.h"
 #include "daemon/loop.h"
 #include "daemon/notify.h"

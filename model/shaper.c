@@ -1,7 +1,7 @@
 /*
  * shaper.c - ZV, ZVD and EI input shapers for one damped mode, their
  * rounding to the loop period, and their residual vibration.  Pure maths;
- * the daemon designs from the model's modes (daemon/shaping.c) at init and
+ * the daemon designs from the model's modes (model/shaping.c) at init and
  * profile.c convolves in the tick.  docs/shaping.md has the derivations.
  */
 #include <complex.h>

@@ -16,7 +16,7 @@
 #include <string.h>
 
 #include "config/cfg.h"
-#include "daemon/paper.h"
+#include "analysis/paper.h"
 #include "daemon/profile.h"
 #include "model/metrics.h"
 #include "model/model.h"

@@ -14,7 +14,7 @@
 #include <unistd.h>
 
 #include "config/cfg.h"
-#include "daemon/cmd.h"
+#include "cli/cmd.h"
 #include "test.h"
 
 /* Five lines every fixture starts with: a valid rig, everything else default. */

@@ -10,7 +10,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "daemon/fit.h"
+#include "analysis/fit.h"
 #include "test.h"
 
 /* A run directory: paper.yaml as config.yaml, and a run.csv of @n ticks

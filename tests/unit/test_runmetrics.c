@@ -11,7 +11,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "daemon/runmetrics.h"
+#include "analysis/runmetrics.h"
 #include "hal/runcsv.h"
 #include "test.h"
 

@@ -12,8 +12,8 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include "daemon/webauth.h"
-#include "daemon/webfeed.h"
+#include "web/webauth.h"
+#include "web/webfeed.h"
 #include "test.h"
 
 static int count(const char *hay, const char *needle)

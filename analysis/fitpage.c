@@ -1,0 +1,418 @@
+/*
+ * fitpage.c - what `flexrig fit` writes: fit.json (everything, machine
+ * readable), fit.yaml (the fitted values in the config's own nesting, to
+ * merge into a config) and fit.html (rig against the model before and
+ * after, gnuplot figures embedded, the tables).  No fitting here (fit.c).
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "config/errmsg.h"
+#include "config/jnum.h"
+#include "analysis/fit.h"
+#include "analysis/page.h"
+#include "analysis/plot.h"
+
+#ifndef FLEXRIG_VERSION
+#define FLEXRIG_VERSION "0.1"
+#endif
+
+static const char *const signal_label[FIT_SIGNALS] = {"hub angle 1", "hub angle 2",
+						      "deflection 1", "deflection 2"};
+static const char *const signal_unit[FIT_SIGNALS] = {"rad", "rad", "m", "m"};
+
+static json_t *jvec(const double *v, int n)
+{
+	json_t *a = json_array();
+
+	for (int i = 0; i < n; i++)
+		json_array_append_new(a, jnum(v[i]));
+	return a;
+}
+
+static bool fitted(const struct fit *f)
+{
+	return !strcmp(f->status, "converged");
+}
+
+json_t *fit_json(const struct fit *f)
+{
+	json_t *o = json_object(), *ps = json_array(), *corr = json_array(), *sig = json_array();
+
+	json_object_set_new(o, "run", json_string(f->dir));
+	json_object_set_new(o, "name", json_string(f->name));
+	json_object_set_new(o, "status", json_string(f->status));
+	json_object_set_new(o, "reason", json_string(f->reason));
+	for (int j = 0; j < f->np; j++) {
+		const struct fit_param *p = &f->p[j];
+		json_t *q = json_object();
+
+		json_object_set_new(q, "key", json_string(p->key.path));
+		json_object_set_new(q, "given", json_string(p->given));
+		json_object_set_new(q, "unit", json_string(p->key.unit));
+		json_object_set_new(q, "lo", jnum(p->lo));
+		json_object_set_new(q, "hi", jnum(p->hi));
+		json_object_set_new(q, "initial", jnum(p->x0));
+		json_object_set_new(q, "start", jnum(p->start));
+		json_object_set_new(q, "value", jnum(p->x));
+		json_object_set_new(q, "sigma", jnum(p->sigma));
+		json_object_set_new(q, "sensitivity", jnum(p->col_norm));
+		json_object_set_new(q, "at_bound", json_boolean(p->at_bound));
+		json_array_append_new(ps, q);
+		json_array_append_new(corr, jvec(f->corr[j], f->np));
+	}
+	json_object_set_new(o, "params", ps);
+	json_object_set_new(o, "correlation", corr);
+	for (int s = 0; s < FIT_SIGNALS; s++)
+		json_array_append_new(sig, json_string(fit_signal_names[s]));
+	json_object_set_new(o, "signals", sig);
+	json_object_set_new(o, "scale", jvec(f->scale, FIT_SIGNALS));
+	json_object_set_new(o, "rms_before", jvec(f->rms_before, FIT_SIGNALS));
+	json_object_set_new(o, "rms_after", jvec(f->rms_after, FIT_SIGNALS));
+	json_object_set_new(o, "cost_before", jnum(f->cost_before));
+	json_object_set_new(o, "cost_after", jnum(f->cost_after));
+	json_object_set_new(o, "ticks", json_integer((json_int_t)f->rec.n));
+	json_object_set_new(o, "iterations", json_integer(f->iterations));
+	json_object_set_new(o, "passes", json_integer(f->passes));
+	json_object_set_new(o, "evaluations", json_integer(f->evaluations));
+	json_object_set_new(o, "wall_s", jnum(f->wall_s));
+	{
+		json_t *r = json_object();
+
+		json_object_set_new(r, "max_abs_diff", jvec(f->replay_diff, FIT_SIGNALS));
+		json_object_set_new(r, "reproduces_run", json_boolean(f->replay_ok));
+		json_object_set_new(o, "replay", r);
+	}
+	{
+		json_t *m = json_object();
+
+		json_object_set_new(m, "solver", json_string("GSL multifit_nlinear, trust region "
+							     "Levenberg-Marquardt, Levenberg scaling, QR"));
+		json_object_set_new(m, "bounds", json_string("x = lo + (hi - lo) / (1 + exp(-z))"));
+		json_object_set_new(m, "residual", json_string("(model - rig) / scale, per signal "
+							       "and tick; cost = mean square"));
+		json_object_set_new(m, "substeps", json_integer(f->base.model.substeps));
+		json_object_set_new(o, "method", m);
+	}
+	return o;
+}
+
+/* DIR/NAME into @path.  Return: @path. */
+static const char *out_path(char *path, size_t len, const char *dir, const char *name)
+{
+	snprintf(path, len, "%s/%s", dir, name);
+	return path;
+}
+
+static int write_json(const struct fit *f, const char *dir, char *err, size_t errlen)
+{
+	char path[CFG_PATH_MAX + 32];
+	json_t *o = fit_json(f);
+	int ret = page_write_json(out_path(path, sizeof(path), dir, "fit.json"), o, 17, err, errlen);
+
+	json_decref(o);
+	return ret;
+}
+
+/* The shortest "%g" that reads back as exactly @v. */
+static void shortest(double v, char *buf, size_t len)
+{
+	for (int prec = 15; prec <= 17; prec++) {
+		snprintf(buf, len, "%.*g", prec, v);
+		if (strtod(buf, NULL) == v)
+			return;
+	}
+}
+
+/* ---------------------------------------------------------------------- */
+/* fit.yaml                                                               */
+/* ---------------------------------------------------------------------- */
+
+static int write_yaml(const struct fit *f, const char *dir, char *err, size_t errlen)
+{
+	struct cfg_param keys[FIT_PARAMS_MAX];
+	char notes[FIT_PARAMS_MAX][256], path[CFG_PATH_MAX + 32];
+	const char *np[FIT_PARAMS_MAX];
+	struct cfg *c = malloc(sizeof(*c));
+	char *text = NULL;
+	size_t len = 0;
+	FILE *out;
+
+	if (!c)
+		return -ENOMEM;
+	out = open_memstream(&text, &len);
+	if (!out) {
+		free(c);
+		errmsg(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
+	*c = f->base;
+	for (int j = 0; j < f->np; j++) {
+		const struct fit_param *p = &f->p[j];
+
+		*cfg_param_ptr(c, &p->key) = p->x;
+		keys[j] = p->key;
+		if (p->at_bound)
+			snprintf(notes[j], sizeof(notes[j]),
+				 "fitted: %.6g %s, on its bound (no sigma); was %.6g", p->x,
+				 p->key.unit, p->x0);
+		else
+			snprintf(notes[j], sizeof(notes[j]),
+				 "fitted: %.6g +- %.2g %s (1 sigma); was %.6g", p->x, p->sigma,
+				 p->key.unit, p->x0);
+		np[j] = notes[j];
+	}
+	fprintf(out, "# flexrig fit of %s ('%s', %zu ticks): %d parameter%s\n", f->dir, f->name,
+		f->rec.n, f->np, f->np == 1 ? "" : "s");
+	fprintf(out, "# RMS model - rig, before -> after:\n");
+	for (int s = 0; s < FIT_SIGNALS; s++)
+		fprintf(out, "#   %-12s %.4g -> %.4g %s\n", signal_label[s], f->rms_before[s],
+			f->rms_after[s], signal_unit[s]);
+	fprintf(out, "# weighted cost (mean square) %.4g -> %.4g\n", f->cost_before,
+		f->cost_after);
+	fprintf(out, "# Merge into the config: a sequence below (both joints) replaces the "
+		     "config's,\n# a mapping's keys replace its keys.  The same as:\n#  ");
+	for (int j = 0; j < f->np; j++) {
+		char key[sizeof(f->p[j].key.path)], v[32];
+		size_t n = 0;
+
+		/* rig.drive[1].gain_Nm_per_V -> rig.drive.1.gain_Nm_per_V: no shell quoting */
+		for (const char *q = f->p[j].key.path; *q && n + 1 < sizeof(key); q++)
+			if (*q != ']')
+				key[n++] = *q == '[' ? '.' : *q;
+		key[n] = '\0';
+		shortest(f->p[j].x, v, sizeof(v));
+		fprintf(out, " --set %s=%s", key, v);
+	}
+	fputc('\n', out);
+	cfg_print_params(c, keys, np, f->np, out);
+	free(c);
+	return page_write_stream(out, &text, &len, out_path(path, sizeof(path), dir, "fit.yaml"),
+				 err, errlen);
+}
+
+/* ---------------------------------------------------------------------- */
+/* fit.html                                                               */
+/* ---------------------------------------------------------------------- */
+
+static void gp_num(FILE *gp, double v)
+{
+	if (isfinite(v))
+		fprintf(gp, " %.9g", v);
+	else
+		fputs(" NaN", gp);
+}
+
+/* $fit: t, then per signal rig, before, after (angles rad, deflections mm). */
+static void data_fit(FILE *gp, const struct fit *f)
+{
+	fputs("$fit << EOD\n", gp);
+	for (size_t k = 0; k < f->rec.n; k++) {
+		gp_num(gp, (double)k * f->rec.period_s);
+		for (int s = 0; s < FIT_SIGNALS; s++) {
+			double u = s < 2 ? 1 : 1e3;
+			size_t i = k * FIT_SIGNALS + (size_t)s;
+
+			gp_num(gp, u * f->rec.meas[i]);
+			gp_num(gp, u * f->out_before[i]);
+			gp_num(gp, u * f->out_after[i]);
+		}
+		fputc('\n', gp);
+	}
+	fputs("EOD\n", gp);
+}
+
+enum { FIG_ANGLES, FIG_DEFL, FIG_ERR, FIG_N };
+
+static void figures(struct plot *p, const struct fit *f, const char *rig, int idx[FIG_N])
+{
+	FILE *gp = p->gp;
+	double tmax = (double)(f->rec.n - 1) * f->rec.period_s;
+
+	data_fit(gp, f);
+	for (int fig = 0; fig < 2; fig++) {
+		idx[fig] = plot_figure(p, fig ? "fit-deflections" : "fit-angles", 1000, 400);
+		fprintf(gp, "set multiplot layout 1,2\nset xlabel 'time (s)'\nset ylabel '%s'\n"
+			    "set xrange [0:%g]\nset key top right\n",
+			fig ? "deflection at the gauge (mm)" : "hub angle (rad)", tmax);
+		for (int j = 0; j < 2; j++) {
+			int c = 2 + 3 * (2 * fig + j);
+
+			fprintf(gp,
+				"set title '(%c) link %d'\n"
+				"plot $fit u 1:%d w l lt 1 t '%s', $fit u 1:%d w l lt 7 dt 2 t "
+				"'model before', $fit u 1:%d w l lt 2 t 'model fitted'\n",
+				'a' + j, j + 1, c, rig, c + 1, c + 2);
+		}
+		fputs("unset multiplot\n", gp);
+	}
+	idx[FIG_ERR] = plot_figure(p, "fit-error", 1000, 400);
+	fprintf(gp, "set multiplot layout 1,2\nset xlabel 'time (s)'\nset xrange [0:%g]\n"
+		    "set key top right\n",
+		tmax);
+	fprintf(gp, "set title '(a) hub angles'\nset ylabel 'model - rig (mrad)'\n"
+		    "plot $fit u 1:(1e3*($3-$2)) w l lt 7 dt 2 t 'link 1 before', "
+		    "$fit u 1:(1e3*($4-$2)) w l lt 1 t 'link 1 fitted', "
+		    "$fit u 1:(1e3*($6-$5)) w l lt 8 dt 2 t 'link 2 before', "
+		    "$fit u 1:(1e3*($7-$5)) w l lt 6 t 'link 2 fitted'\n");
+	fprintf(gp, "set title '(b) gauge deflections'\nset ylabel 'model - rig (mm)'\n"
+		    "plot $fit u 1:($9-$8) w l lt 7 dt 2 t 'link 1 before', "
+		    "$fit u 1:($10-$8) w l lt 1 t 'link 1 fitted', "
+		    "$fit u 1:($12-$11) w l lt 8 dt 2 t 'link 2 before', "
+		    "$fit u 1:($13-$11) w l lt 6 t 'link 2 fitted'\n"
+		    "unset multiplot\n");
+}
+
+static void tables(FILE *h, const struct fit *f)
+{
+	static const char *const param_heads[] = {"key",    "unit",    "bounds",       "run's value",
+						  "fitted", "1 sigma", "sigma / value"};
+	static const char *const rms_heads[] = {"signal", "unit", "before", "fitted",
+						"weight scale"};
+	struct table t;
+
+	table_init(&t, "Fitted parameters", 7);
+	table_heads(&t, param_heads);
+	for (int j = 0; j < f->np; j++) {
+		const struct fit_param *p = &f->p[j];
+		int r = table_row(&t);
+
+		table_set(&t, r, 0, "%s", p->key.path);
+		table_set(&t, r, 1, "%s", p->key.unit[0] ? p->key.unit : "-");
+		table_set(&t, r, 2, "%g .. %g", p->lo, p->hi);
+		table_set(&t, r, 3, "%.6g", p->x0);
+		table_set(&t, r, 4, "%.6g%s", p->x, p->at_bound ? " (at bound)" : "");
+		if (isfinite(p->sigma)) {
+			table_set(&t, r, 5, "%.2g", p->sigma);
+			table_set(&t, r, 6, "%.2g %%", 100 * p->sigma / fabs(p->x));
+		} else {
+			table_set(&t, r, 5, "-");
+			table_set(&t, r, 6, "-");
+		}
+	}
+	snprintf(t.note, sizeof(t.note),
+		 "1 sigma from the Jacobian at the solution, scaled by the residual variance "
+		 "(docs/fit.md: the residuals are correlated in time, so it is a lower bound).");
+	table_html(&t, h);
+	table_free(&t);
+
+	table_init(&t, "Model - rig, RMS over the record", 5);
+	table_heads(&t, rms_heads);
+	for (int s = 0; s < FIT_SIGNALS; s++) {
+		int r = table_row(&t);
+
+		table_set(&t, r, 0, "%s", signal_label[s]);
+		table_set(&t, r, 1, "%s", signal_unit[s]);
+		table_set(&t, r, 2, "%.4g", f->rms_before[s]);
+		table_set(&t, r, 3, "%.4g", f->rms_after[s]);
+		table_set(&t, r, 4, "%.4g", f->scale[s]);
+	}
+	{
+		int r = table_row(&t);
+
+		table_set(&t, r, 0, "weighted cost");
+		table_set(&t, r, 1, "-");
+		table_set(&t, r, 2, "%.4g", f->cost_before);
+		table_set(&t, r, 3, "%.4g", f->cost_after);
+	}
+	snprintf(t.note, sizeof(t.note),
+		 "Each signal's residual is divided by its weight scale, the RMS of its own "
+		 "misfit at the fit (at least one encoder count or 1 um; docs/fit.md); the cost "
+		 "is their mean square, before and after with the same weights.");
+	table_html(&t, h);
+	table_free(&t);
+
+	if (f->np > 1 && f->np < TABLE_COLS_MAX) {
+		table_init(&t, "Correlation of the estimates", f->np + 1);
+		table_head(&t, 0, "");
+		for (int j = 0; j < f->np; j++)
+			table_head(&t, j + 1, f->p[j].key.path);
+		for (int i = 0; i < f->np; i++) {
+			int r = table_row(&t);
+
+			table_set(&t, r, 0, "%s", f->p[i].key.path);
+			for (int j = 0; j < f->np; j++)
+				table_set(&t, r, j + 1, "%.4f", f->corr[i][j]);
+		}
+		table_html(&t, h);
+		table_free(&t);
+	}
+}
+
+static int write_page(const struct fit *f, const char *dir, char *err, size_t errlen)
+{
+	const char *rig = f->base.backend.type == CFG_BACKEND_SIM ? "rig (simulated)" : "rig";
+	char title[CFG_PATH_MAX + 32], plot_err[1024] = "", path[CFG_PATH_MAX + 32];
+	int idx[FIG_N] = {0}, ret, plot_ret;
+	char *html = NULL;
+	size_t len = 0;
+	struct plot p;
+	FILE *h;
+
+	plot_ret = plot_begin(&p, plot_err, sizeof(plot_err));
+	if (!plot_ret) {
+		figures(&p, f, rig, idx);
+		plot_ret = plot_run(&p, plot_err, sizeof(plot_err));
+	}
+	h = open_memstream(&html, &len);
+	if (!h) {
+		plot_end(&p);
+		errmsg(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
+	snprintf(title, sizeof(title), "flexrig fit: %s", f->name);
+	page_begin(h, title);
+	fputs("<dl class=\"facts\">\n<dt>run directory</dt><dd>", h);
+	page_text(h, f->dir);
+	fputs("</dd>\n<dt>record</dt><dd>", h);
+	page_printf(h, "%zu ticks every %g ms", f->rec.n, f->rec.period_s * 1e3);
+	fputs("</dd>\n<dt>fit</dt><dd>", h);
+	page_printf(h, "%s: %d iterations, %d model replays, %.3f s", f->status, f->iterations,
+		    f->evaluations, f->wall_s);
+	fputs("</dd>\n<dt>replay of the run's observer</dt><dd>", h);
+	page_printf(h, "%s (largest difference %.2g rad, %.2g m)",
+		    f->replay_ok ? "reproduces run.csv's model columns"
+				 : "differs from run.csv's model columns",
+		    fmax(f->replay_diff[0], f->replay_diff[1]),
+		    fmax(f->replay_diff[2], f->replay_diff[3]));
+	fputs("</dd>\n</dl>\n", h);
+	tables(h, f);
+	fputs("<h2>Figures</h2>\n", h);
+	if (plot_ret) {
+		fputs("<p class=\"note\">No figures: ", h);
+		page_text(h, plot_err);
+		fputs("</p>\n", h);
+	} else {
+		page_figure(h, p.path[idx[FIG_ANGLES]], "hub angles",
+			    "Hub angles: rig, the model with the run's values and fitted");
+		page_figure(h, p.path[idx[FIG_DEFL]], "gauge deflections",
+			    "Deflections at the strain gauges: rig, the model before and fitted");
+		page_figure(h, p.path[idx[FIG_ERR]], "model minus rig",
+			    "Model minus rig, before and fitted");
+	}
+	page_end(h, "Written by flexrig fit " FLEXRIG_VERSION
+		    " from run.csv and config.yaml; the numbers are also in fit.json.");
+	plot_end(&p);
+	ret = page_write_stream(h, &html, &len, out_path(path, sizeof(path), dir, "fit.html"), err,
+				errlen);
+	if (!ret && plot_ret) {
+		errmsg(err, errlen, "%s", plot_err);
+		ret = plot_ret;
+	}
+	return ret;
+}
+
+int fit_write(const struct fit *f, const char *outdir, char *err, size_t errlen)
+{
+	int ret = write_json(f, outdir, err, errlen);
+
+	if (ret || !fitted(f))
+		return ret;
+	ret = write_yaml(f, outdir, err, errlen);
+	if (ret)
+		return ret;
+	return write_page(f, outdir, err, errlen);
+}

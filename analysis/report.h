@@ -1,0 +1,73 @@
+/*
+ * report.h - one run directory read back and characterised: run.csv and
+ * config.yaml in, metrics.json and a self-contained report.html out.
+ * `flexrig report` is a thin command around it; `flexrig sweep` uses it
+ * for each of its runs.
+ */
+#ifndef FLEXRIG_REPORT_H
+#define FLEXRIG_REPORT_H
+
+#include <stdbool.h>
+
+#include "config/cfg.h"
+#include "analysis/paper.h"
+#include "model/shaping.h"
+#include "analysis/runmetrics.h"
+#include "analysis/tracking.h"
+#include "hal/runcsv.h"
+
+struct report_run {
+	char dir[CFG_PATH_MAX];
+	struct runcsv csv;
+	struct cfg cfg;
+	bool cfg_ok; /* config.yaml loaded; else cfg_err says why */
+	char cfg_err[CFG_ERR_MAX];
+	struct runmetrics m;
+	const struct paper_case *paper; /* the paper case this run reproduces, or NULL */
+	struct tracking trk;            /* closed-loop runs: setpoint tracking (trk.ok) */
+	/* residual vibration after the move (docs/shaping.md) */
+	struct shaping shaping;          /* designed from config.yaml; type none without it */
+	int target_mode;                 /* 1-based: the shaper's, else the baseline's, else 1 */
+	struct runmetrics_residual res;  /* ok false if it could not be computed */
+	bool have_base;                  /* report_set_baseline was called */
+	char base_dir[CFG_PATH_MAX];
+	struct shaping base_shaping;
+	struct runmetrics_residual base_res; /* the baseline's, over the same window as res */
+};
+
+/*
+ * report_load - read DIR/run.csv (required) and DIR/config.yaml (without
+ * it the page says so and has no paper tables), and compute the metrics.
+ * Context: init.  Return: 0, or -errno with @err set.
+ */
+int report_load(struct report_run *r, const char *dir, char *err, size_t errlen);
+
+/*
+ * report_set_baseline - compare @r's residual vibration with run @b's
+ * (unshaped, say): both over the same window, from the later of the two
+ * moves' ends to the end of @r's record, in the bands of @r's model modes.
+ * Context: init.  Return: 0 or -errno with @err set.
+ */
+int report_set_baseline(struct report_run *r, const struct report_run *b, char *err,
+			size_t errlen);
+
+/* report_json - the whole metrics.json object.  Context: init.  Return: new ref or NULL. */
+json_t *report_json(const struct report_run *r);
+
+/* report_write_metrics - DIR/metrics.json, atomically.  Context: init.  Return: 0 or -errno. */
+int report_write_metrics(const struct report_run *r, char *err, size_t errlen);
+
+/*
+ * report_write_page - DIR/report.html with its figures (gnuplot); with
+ * @keep_figures also each figure as DIR/figure-NAME.svg.  If gnuplot
+ * cannot run, the page is still written, without figures, and the error
+ * is returned.  Context: init.  Return: 0 or -errno.
+ */
+int report_write_page(const struct report_run *r, bool keep_figures, char *err, size_t errlen);
+
+/* report_rig_label - "rig (simulated)" for the sim backend, else "rig".  Context: any. */
+const char *report_rig_label(const struct report_run *r);
+
+void report_free(struct report_run *r);
+
+#endif

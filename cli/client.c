@@ -1,0 +1,649 @@
+/*
+ * client.c - the `flexrig` commands that talk to a running flexrigd over
+ * its control socket: status, start, stop, reset, shutdown, tail, watch.
+ * Each sends one JSON request line and reads JSON lines back.
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <jansson.h>
+#include <limits.h>
+#include <math.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <sys/un.h>
+#include <termios.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "cli/client.h"
+#include "cli/cmd.h"
+#include "daemon/experiment.h"
+
+#define DEFAULT_SOCKET "/run/flexrig/flexrigd.sock"
+
+static volatile sig_atomic_t interrupted; /* the one mutable file-scope state */
+
+static void on_int(int sig)
+{
+	(void)sig;
+	interrupted = 1;
+}
+
+const char *client_socket_path(const char *opt)
+{
+	const char *env = getenv("FLEXRIG_SOCKET");
+	return opt ? opt : env && env[0] ? env : DEFAULT_SOCKET;
+}
+
+int client_connect(const char *path, char *err, size_t errlen)
+{
+	struct sockaddr_un sa = {.sun_family = AF_UNIX};
+	int fd;
+
+	if (strlen(path) >= sizeof(sa.sun_path)) {
+		snprintf(err, errlen, "socket path too long: %s", path);
+		return -ENAMETOOLONG;
+	}
+	memcpy(sa.sun_path, path, strlen(path) + 1);
+	fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+	if (fd < 0) {
+		snprintf(err, errlen, "socket: %s", strerror(errno));
+		return -errno;
+	}
+	if (connect(fd, (struct sockaddr *)&sa, sizeof(sa))) {
+		int e = errno;
+		if (e == ENOENT)
+			snprintf(err, errlen, "flexrigd is not running (no socket at %s)", path);
+		else if (e == EACCES)
+			snprintf(err, errlen,
+				 "permission denied on %s: ask to be added to group 'flexrig'", path);
+		else if (e == ECONNREFUSED)
+			snprintf(err, errlen, "no flexrigd answers on %s (a stale socket)", path);
+		else
+			snprintf(err, errlen, "cannot connect to %s: %s", path, strerror(e));
+		close(fd);
+		return -e;
+	}
+	/* a daemon that stopped answering must not hang its clients */
+	struct timeval tv = {.tv_sec = 5, .tv_usec = 0};
+	setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+	setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof(tv));
+	return fd;
+}
+
+/* Read one line into @buf (without the newline).  Return its length, -1 at EOF/error. */
+static ssize_t read_line(int fd, char *buf, size_t cap, char *pend, size_t *pend_len)
+{
+	for (;;) {
+		char *nl = memchr(pend, '\n', *pend_len);
+		if (nl) {
+			size_t n = (size_t)(nl - pend);
+			if (n >= cap)
+				n = cap - 1;
+			memcpy(buf, pend, n);
+			buf[n] = '\0';
+			size_t used = (size_t)(nl - pend) + 1;
+			memmove(pend, pend + used, *pend_len - used);
+			*pend_len -= used;
+			return (ssize_t)n;
+		}
+		if (*pend_len == CLIENT_BUF) /* a line longer than we keep: drop it */
+			*pend_len = 0;
+		ssize_t r = recv(fd, pend + *pend_len, CLIENT_BUF - *pend_len, 0);
+		if (r <= 0) {
+			if (r < 0 && errno == EINTR && !interrupted)
+				continue;
+			return -1;
+		}
+		*pend_len += (size_t)r;
+	}
+}
+
+json_t *client_request(int fd, json_t *req, char *err, size_t errlen, bool *config_error)
+{
+	static char pend[CLIENT_BUF], line[CLIENT_BUF];
+	static size_t pend_len;
+	char *s = json_dumps(req, JSON_COMPACT);
+	json_error_t je;
+	json_t *rep;
+
+	json_decref(req);
+	if (!s || send(fd, s, strlen(s), MSG_NOSIGNAL) < 0 || send(fd, "\n", 1, MSG_NOSIGNAL) < 0) {
+		snprintf(err, errlen, "lost the connection to flexrigd");
+		free(s);
+		return NULL;
+	}
+	free(s);
+	if (read_line(fd, line, sizeof(line), pend, &pend_len) < 0) {
+		snprintf(err, errlen, "flexrigd closed the connection");
+		return NULL;
+	}
+	rep = json_loads(line, 0, &je);
+	if (!rep) {
+		snprintf(err, errlen, "bad reply from flexrigd: %s", je.text);
+		return NULL;
+	}
+	if (!json_is_true(json_object_get(rep, "ok"))) {
+		const char *m = json_string_value(json_object_get(rep, "error"));
+		if (config_error)
+			*config_error = json_is_true(json_object_get(rep, "config_error"));
+		snprintf(err, errlen, "%s", m ? m : "flexrigd refused without saying why");
+		json_decref(rep);
+		return NULL;
+	}
+	return rep;
+}
+
+/* Connect to the daemon, or say why not.  Return: the socket, or -1. */
+static int dial(const char *sock)
+{
+	char err[512];
+	int fd = client_connect(client_socket_path(sock), err, sizeof(err));
+
+	if (fd < 0)
+		fprintf(stderr, "flexrig: %s\n", err);
+	return fd;
+}
+
+/* --socket PATH, then nothing else, for the one-shot commands. */
+static int parse_socket_only(int argc, char **argv, const char *usage, const char **sock)
+{
+	static const struct option opts[] = {
+		{"socket", required_argument, NULL, 'S'},
+		{"help", no_argument, NULL, 'h'},
+		{0, 0, 0, 0},
+	};
+	int opt;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "S:h", opts, NULL)) != -1) {
+		if (opt == 'S') {
+			*sock = optarg;
+		} else {
+			fprintf(opt == 'h' ? stdout : stderr, "usage: %s\n", usage);
+			return opt == 'h' ? 0 : EXIT_USAGE;
+		}
+	}
+	if (optind != argc) {
+		fprintf(stderr, "usage: %s\n", usage);
+		return EXIT_USAGE;
+	}
+	return -1;
+}
+
+/* One request on @fd (@req is taken), its reply; NULL after printing why. */
+static json_t *ask(int fd, json_t *req)
+{
+	char err[512];
+	json_t *rep = client_request(fd, req, err, sizeof(err), NULL);
+
+	if (!rep)
+		fprintf(stderr, "flexrig: %s\n", err);
+	return rep;
+}
+
+/* One request, one reply on a connection of its own; NULL after printing why. */
+static json_t *one_shot(const char *sock, json_t *req)
+{
+	int fd = dial(sock);
+	json_t *rep;
+
+	if (fd < 0) {
+		json_decref(req);
+		return NULL;
+	}
+	rep = ask(fd, req);
+	close(fd);
+	return rep;
+}
+
+double client_jget(json_t *o, const char *a, int i)
+{
+	json_t *v = json_object_get(o, a);
+	if (json_is_array(v))
+		v = json_array_get(v, (size_t)i);
+	return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+void client_print_status(FILE *f, json_t *s, const char *eol)
+{
+	const char *state = json_string_value(json_object_get(s, "state"));
+	json_t *exp = json_object_get(s, "experiment"), *last = json_object_get(s, "last");
+	json_t *lat = json_object_get(s, "latency_ns");
+	double period = json_number_value(json_object_get(s, "period_s"));
+
+	if (exp)
+		fprintf(f, "flexrigd: %s %s  (tick %lld of %lld, %.2f s)%s", state,
+			json_string_value(json_object_get(exp, "name")),
+			(long long)json_integer_value(json_object_get(exp, "tick")),
+			(long long)json_integer_value(json_object_get(exp, "ticks")),
+			(double)json_integer_value(json_object_get(exp, "tick")) * period, eol);
+	else if (state && !strcmp(state, "tripped"))
+		fprintf(f, "flexrigd: tripped: %s%s",
+			json_string_value(json_object_get(s, "trip_reason")), eol);
+	else
+		fprintf(f, "flexrigd: %s%s", state ? state : "?", eol);
+	fprintf(f, "loop: %s backend, %.1f ms period, tick %lld, latency p99 %.1f us, "
+		   "overruns %lld%s",
+		json_string_value(json_object_get(s, "backend")), period * 1e3,
+		(long long)json_integer_value(json_object_get(s, "loop_tick")),
+		(double)json_integer_value(json_object_get(lat, "p99")) * 1e-3,
+		(long long)json_integer_value(json_object_get(s, "overruns")), eol);
+	fprintf(f, "%s          angle (rad)               deflection (mm)             DAC%s", eol,
+		eol);
+	fprintf(f, "          rig      model    error    rig      model    error     (V)%s", eol);
+	for (int j = 0; j < 2; j++)
+		fprintf(f, "joint %d  %8.4f %8.4f %8.4f  %8.4f %8.4f %8.4f  %7.3f%s", j + 1,
+			client_jget(last, "theta_rad", j), client_jget(last, "model_theta_rad", j),
+			client_jget(last, "err_theta_rad", j), 1e3 * client_jget(last, "defl_m", j),
+			1e3 * client_jget(last, "model_defl_m", j), 1e3 * client_jget(last, "err_defl_m", j),
+			client_jget(last, "cmd_V", j), eol);
+	if (exp) {
+		fprintf(f, "%sobserver error   RMS              max%s", eol, eol);
+		for (int j = 0; j < 2; j++)
+			fprintf(f, "  joint %d  %8.2f mrad %7.4f mm  %8.2f mrad %7.4f mm%s", j + 1,
+				1e3 * client_jget(exp, "rms_angle_error_rad", j),
+				1e3 * client_jget(exp, "rms_deflection_error_m", j),
+				1e3 * client_jget(exp, "max_angle_error_rad", j),
+				1e3 * client_jget(exp, "max_deflection_error_m", j), eol);
+	}
+	json_t *le = json_object_get(s, "last_experiment");
+	if (le)
+		fprintf(f, "%slast experiment: %s: %s (%s)%s", eol,
+			json_string_value(json_object_get(le, "name")),
+			json_string_value(json_object_get(le, "end_reason")),
+			json_string_value(json_object_get(le, "dir")), eol);
+}
+
+int cmd_status(int argc, char **argv)
+{
+	const char *sock = NULL;
+	int r = parse_socket_only(argc, argv, "flexrig status [--socket PATH]", &sock);
+	json_t *rep;
+
+	if (r >= 0)
+		return r;
+	rep = one_shot(sock, json_pack("{s:s}", "cmd", "status"));
+	if (!rep)
+		return 1;
+	client_print_status(stdout, rep, "\n");
+	json_decref(rep);
+	return 0;
+}
+
+static int simple(int argc, char **argv, const char *cmd, const char *usage, const char *done)
+{
+	const char *sock = NULL;
+	int r = parse_socket_only(argc, argv, usage, &sock);
+	json_t *rep;
+
+	if (r >= 0)
+		return r;
+	rep = one_shot(sock, json_pack("{s:s}", "cmd", cmd));
+	if (!rep)
+		return 1;
+	printf("%s\n", done);
+	json_decref(rep);
+	return 0;
+}
+
+/*
+ * Poll status until the experiment has left the loop: state idle or
+ * tripped.  Return: the final status (caller frees) or NULL on error.
+ */
+static json_t *wait_idle(int fd, double timeout_s, char *err, size_t errlen)
+{
+	for (double waited = 0; waited <= timeout_s; waited += 0.02) {
+		struct timespec ts = {0, 20 * 1000 * 1000};
+		json_t *s = client_request(fd, json_pack("{s:s}", "cmd", "status"), err, errlen, NULL);
+		const char *st = s ? json_string_value(json_object_get(s, "state")) : NULL;
+
+		if (!s)
+			return NULL;
+		if (st && (!strcmp(st, "idle") || !strcmp(st, "tripped")))
+			return s;
+		json_decref(s);
+		nanosleep(&ts, NULL);
+	}
+	snprintf(err, errlen, "the experiment did not end within %.0f s", timeout_s);
+	return NULL;
+}
+
+int cmd_stop(int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{"socket", required_argument, NULL, 'S'},
+		{"no-wait", no_argument, NULL, 'n'},
+		{"help", no_argument, NULL, 'h'},
+		{0, 0, 0, 0},
+	};
+	const char *sock = NULL, *usage = "flexrig stop [--no-wait] [--socket PATH]";
+	bool wait = true;
+	char err[512];
+	json_t *rep, *st;
+	int opt, fd;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "S:nh", opts, NULL)) != -1) {
+		if (opt == 'S') {
+			sock = optarg;
+		} else if (opt == 'n') {
+			wait = false;
+		} else {
+			fprintf(opt == 'h' ? stdout : stderr, "usage: %s\n", usage);
+			return opt == 'h' ? 0 : EXIT_USAGE;
+		}
+	}
+	if (optind != argc) {
+		fprintf(stderr, "usage: %s\n", usage);
+		return EXIT_USAGE;
+	}
+	fd = dial(sock);
+	if (fd < 0)
+		return 1;
+	rep = ask(fd, json_pack("{s:s}", "cmd", "stop"));
+	if (!rep) {
+		close(fd);
+		return 1;
+	}
+	double ramp = json_number_value(json_object_get(rep, "ramp_s"));
+	json_decref(rep);
+	if (!wait) {
+		printf("flexrig: stopping; the outputs go to 0 V\n");
+		close(fd);
+		return 0;
+	}
+	st = wait_idle(fd, ramp + 10, err, sizeof(err));
+	close(fd);
+	if (!st) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		return 1;
+	}
+	printf("flexrig: stopped; the rig is %s with its outputs at 0 V\n",
+	       json_string_value(json_object_get(st, "state")));
+	json_decref(st);
+	return 0;
+}
+
+int cmd_reset(int argc, char **argv)
+{
+	const char *sock = NULL;
+	int r = parse_socket_only(argc, argv, "flexrig reset [--socket PATH]", &sock), fd;
+	json_t *rep;
+
+	if (r >= 0)
+		return r;
+	fd = dial(sock);
+	if (fd < 0)
+		return 1;
+	rep = ask(fd, json_pack("{s:s}", "cmd", "reset"));
+	if (!rep) {
+		close(fd);
+		return 1;
+	}
+	json_decref(rep);
+	/* a rig still beyond a limit trips again at its next tick: say so */
+	struct timespec ts = {0, 100 * 1000 * 1000};
+	nanosleep(&ts, NULL);
+	rep = ask(fd, json_pack("{s:s}", "cmd", "status"));
+	close(fd);
+	if (!rep)
+		return 1;
+	const char *st = json_string_value(json_object_get(rep, "state"));
+	if (st && !strcmp(st, "tripped")) {
+		fprintf(stderr, "flexrig: reset, but the rig tripped again at once: %s\n",
+			json_string_value(json_object_get(rep, "trip_reason")));
+		json_decref(rep);
+		return 1;
+	}
+	json_decref(rep);
+	printf("flexrig: reset; the rig is idle and may move again\n");
+	return 0;
+}
+
+int cmd_shutdown(int argc, char **argv)
+{
+	return simple(argc, argv, "shutdown", "flexrig shutdown [--socket PATH]",
+		      "flexrig: flexrigd is shutting down with its outputs at 0 V");
+}
+
+int client_safe(const char *sock, char *err, size_t errlen)
+{
+	int fd = client_connect(client_socket_path(sock), err, errlen);
+	json_t *rep;
+
+	if (fd < 0)
+		return fd;
+	rep = client_request(fd, json_pack("{s:s}", "cmd", "safe"), err, errlen, NULL);
+	close(fd);
+	if (!rep)
+		return strstr(err, "permission denied") ? -EPERM : -EIO;
+	json_decref(rep);
+	return 0;
+}
+
+int cmd_start(int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{"socket", required_argument, NULL, 'S'},
+		{"out", required_argument, NULL, 'o'},
+		{"set", required_argument, NULL, 's'},
+		{"wait", no_argument, NULL, 'w'},
+		{"help", no_argument, NULL, 'h'},
+		{0, 0, 0, 0},
+	};
+	const char *sock = NULL, *usage = "flexrig start FILE [--wait] [--out DIR] "
+					   "[--set KEY=VALUE]... [--socket PATH]";
+	char path[PATH_MAX], err[1024], outabs[PATH_MAX];
+	json_t *req, *set = json_object(), *rep;
+	bool wait = false;
+	int opt, fd, code = 0;
+
+	optind = 1;
+	req = json_pack("{s:s}", "cmd", "start");
+	while ((opt = getopt_long(argc, argv, "S:o:s:wh", opts, NULL)) != -1) {
+		switch (opt) {
+		case 'S':
+			sock = optarg;
+			break;
+		case 'o':
+			/* the daemon's working directory is not ours */
+			if (optarg[0] != '/' && getcwd(outabs, sizeof(outabs))) {
+				size_t n = strlen(outabs);
+				snprintf(outabs + n, sizeof(outabs) - n, "/%s", optarg);
+			} else {
+				snprintf(outabs, sizeof(outabs), "%s", optarg);
+			}
+			json_object_set_new(req, "out", json_string(outabs));
+			break;
+		case 's': {
+			char *eq = strchr(optarg, '=');
+			if (!eq) {
+				fprintf(stderr, "flexrig: --set wants KEY=VALUE, got '%s'\n", optarg);
+				goto usage_err;
+			}
+			*eq = '\0';
+			json_object_set_new(set, optarg, json_string(eq + 1));
+			break;
+		}
+		case 'w':
+			wait = true;
+			break;
+		case 'h':
+			printf("usage: %s\n", usage);
+			json_decref(req);
+			json_decref(set);
+			return 0;
+		default:
+			goto usage_err;
+		}
+	}
+	if (optind != argc - 1)
+		goto usage_err;
+	if (!realpath(argv[optind], path)) {
+		fprintf(stderr, "flexrig: %s: %s\n", argv[optind], strerror(errno));
+		json_decref(req);
+		json_decref(set);
+		return EXIT_CONFIG;
+	}
+	json_object_set_new(req, "file", json_string(path));
+	if (json_object_size(set))
+		json_object_set(req, "set", set);
+	json_decref(set);
+
+	fd = client_connect(client_socket_path(sock), err, sizeof(err));
+	if (fd < 0) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		json_decref(req);
+		return 1;
+	}
+	bool bad_config = false;
+	rep = client_request(fd, req, err, sizeof(err), &bad_config);
+	if (!rep) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		close(fd);
+		return bad_config ? EXIT_CONFIG : 1;
+	}
+	char dir[PATH_MAX];
+	snprintf(dir, sizeof(dir), "%s", json_string_value(json_object_get(rep, "dir")));
+	printf("flexrig: started %s (%lld ticks, %.3g s) into %s\n",
+	       json_string_value(json_object_get(rep, "experiment")),
+	       (long long)json_integer_value(json_object_get(rep, "ticks")),
+	       json_number_value(json_object_get(rep, "duration_s")), dir);
+	json_decref(rep);
+	if (!wait) {
+		close(fd);
+		return 0;
+	}
+	/* --wait: until the daemon reports this run's directory as its last */
+	struct sigaction sa = {.sa_handler = on_int};
+	sigaction(SIGINT, &sa, NULL);
+	for (;;) {
+		struct timespec ts = {0, 100 * 1000 * 1000};
+		nanosleep(&ts, NULL);
+		if (interrupted) {
+			fprintf(stderr, "flexrig: interrupted; the experiment goes on "
+					"(`flexrig stop` stops it)\n");
+			code = 130;
+			break;
+		}
+		rep = ask(fd, json_pack("{s:s}", "cmd", "status"));
+		if (!rep) {
+			code = 1;
+			break;
+		}
+		json_t *le = json_object_get(rep, "last_experiment");
+		const char *ld = le ? json_string_value(json_object_get(le, "dir")) : NULL;
+		if (ld && !strcmp(ld, dir)) {
+			const char *why = json_string_value(json_object_get(le, "end_reason"));
+			experiment_print_summary(dir, stdout);
+			/* "completed; run log: ..." ran but lost rows: not a success */
+			code = why && !strcmp(why, "completed") ? 0 : 1;
+			if (code)
+				fprintf(stderr, "flexrig: %s\n", why);
+			json_decref(rep);
+			break;
+		}
+		json_decref(rep);
+	}
+	close(fd);
+	return code;
+
+usage_err:
+	fprintf(stderr, "usage: %s\n", usage);
+	json_decref(req);
+	json_decref(set);
+	return EXIT_USAGE;
+}
+
+static const char *const tail_cols[] = {"loop_tick", "tick", "t_s", "state",
+					 "cmd1_V", "cmd2_V", "theta1_rad", "theta2_rad",
+					 "defl1_m", "defl2_m", "model_theta1_rad", "model_theta2_rad",
+					 "model_defl1_m", "model_defl2_m", "err_theta1_rad",
+					 "err_theta2_rad", "err_defl1_m", "err_defl2_m",
+					 "latency_ns", "faults"};
+
+int cmd_tail(int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{"socket", required_argument, NULL, 'S'},
+		{"decimation", required_argument, NULL, 'd'},
+		{"count", required_argument, NULL, 'n'},
+		{"help", no_argument, NULL, 'h'},
+		{0, 0, 0, 0},
+	};
+	const char *sock = NULL, *usage = "flexrig tail [--decimation N] [--count N] "
+					   "[--socket PATH]";
+	static char pend[CLIENT_BUF], line[CLIENT_BUF];
+	size_t pend_len = 0;
+	long dec = 1, count = -1;
+	char *end;
+	int opt, fd;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "S:d:n:h", opts, NULL)) != -1) {
+		if (opt == 'S') {
+			sock = optarg;
+		} else if (opt == 'd' || opt == 'n') {
+			long v = strtol(optarg, &end, 10);
+			if (*end || v < 1) {
+				fprintf(stderr, "flexrig: --%s wants a whole number >= 1\n",
+					opt == 'd' ? "decimation" : "count");
+				return EXIT_USAGE;
+			}
+			*(opt == 'd' ? &dec : &count) = v;
+		} else {
+			fprintf(opt == 'h' ? stdout : stderr, "usage: %s\n", usage);
+			return opt == 'h' ? 0 : EXIT_USAGE;
+		}
+	}
+	if (optind != argc) {
+		fprintf(stderr, "usage: %s\n", usage);
+		return EXIT_USAGE;
+	}
+	fd = dial(sock);
+	if (fd < 0)
+		return 1;
+	json_t *rep = ask(fd, json_pack("{s:s, s:i}", "cmd", "subscribe", "decimation", (int)dec));
+	if (!rep) {
+		close(fd);
+		return 1;
+	}
+	json_decref(rep);
+	struct sigaction sa = {.sa_handler = on_int};
+	sigaction(SIGINT, &sa, NULL);
+	sigaction(SIGTERM, &sa, NULL);
+	signal(SIGPIPE, SIG_IGN);
+	for (size_t i = 0; i < sizeof(tail_cols) / sizeof(tail_cols[0]); i++)
+		printf("%s%s", i ? "," : "", tail_cols[i]);
+	printf("\n");
+	while (!interrupted && count != 0 && read_line(fd, line, sizeof(line), pend, &pend_len) >= 0) {
+		json_t *r = json_loads(line, 0, NULL);
+		if (!r)
+			continue;
+		printf("%lld,%lld,%.6f,%s", (long long)json_integer_value(json_object_get(r, "loop_tick")),
+		       (long long)json_integer_value(json_object_get(r, "tick")),
+		       json_number_value(json_object_get(r, "t_s")),
+		       json_string_value(json_object_get(r, "state")));
+		static const char *const pairs[] = {"cmd_V",	      "theta_rad",   "defl_m",
+						    "model_theta_rad", "model_defl_m", "err_theta_rad",
+						    "err_defl_m"};
+		for (size_t k = 0; k < sizeof(pairs) / sizeof(pairs[0]); k++)
+			printf(",%.9g,%.9g", client_jget(r, pairs[k], 0), client_jget(r, pairs[k], 1));
+		printf(",%lld,%d\n", (long long)json_integer_value(json_object_get(r, "latency_ns")),
+		       (int)json_integer_value(json_object_get(r, "faults")));
+		json_decref(r);
+		if (fflush(stdout) == EOF)
+			break; /* the reader went away */
+		if (count > 0)
+			count--;
+	}
+	close(fd);
+	return 0;
+}

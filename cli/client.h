@@ -1,0 +1,40 @@
+/*
+ * client.h - talking to flexrigd's control socket from the `flexrig`
+ * commands (cli/client.c, cli/watch.c).
+ */
+#ifndef FLEXRIG_CLIENT_H
+#define FLEXRIG_CLIENT_H
+
+#include <jansson.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdio.h>
+
+#define CLIENT_BUF (1 << 20) /* longest reply line kept */
+
+/* --socket PATH, else $FLEXRIG_SOCKET, else /run/flexrig/flexrigd.sock.  Context: any. */
+const char *client_socket_path(const char *opt);
+
+/*
+ * client_connect - a connected socket, or -errno with a message a person
+ * can act on (daemon not running, permission, stale socket) in @err.
+ */
+int client_connect(const char *path, char *err, size_t errlen);
+
+/*
+ * client_request - send @req (consumed), read one reply.  Return: the
+ * reply if it says ok, else NULL with the daemon's error (or the
+ * transport's) in @err; *@config_error tells a bad experiment file.
+ */
+json_t *client_request(int fd, json_t *req, char *err, size_t errlen, bool *config_error);
+
+/* client_safe - ask a running daemon for the safe state.  Return: 0 or -errno, @err set. */
+int client_safe(const char *sock, char *err, size_t errlen);
+
+/* The status screen; @eol ends each line ("\n", or "\033[K\r\n" in raw mode). */
+void client_print_status(FILE *f, json_t *status, const char *eol);
+
+/* Element @i of array @key of @o (or the number @key when not an array), NaN if absent. */
+double client_jget(json_t *o, const char *key, int i);
+
+#endif

@@ -1,0 +1,30 @@
+/*
+ * cmd.h - the `flexrig` subcommands.  Each takes the arguments after its
+ * own name (argv[0] is the subcommand) and returns the process exit code.
+ * Context: init (these are whole programs).
+ */
+#ifndef FLEXRIG_CMD_H
+#define FLEXRIG_CMD_H
+
+#include "analysis/sweep.h" /* cmd_sweep: offline work, in analysis/ */
+#include "config/exitcode.h"
+
+int cmd_check(int argc, char **argv);
+int cmd_modes(int argc, char **argv);
+int cmd_report(int argc, char **argv);
+int cmd_fit(int argc, char **argv);
+int cmd_safe(int argc, char **argv);
+int cmd_probe(int argc, char **argv);
+int cmd_canrig(int argc, char **argv);
+/* talking to a running flexrigd (cli/client.c, cli/watch.c) */
+int cmd_status(int argc, char **argv);
+int cmd_watch(int argc, char **argv);
+int cmd_start(int argc, char **argv);
+int cmd_stop(int argc, char **argv);
+int cmd_reset(int argc, char **argv);
+int cmd_tail(int argc, char **argv);
+int cmd_shutdown(int argc, char **argv);
+/* live traces in a browser (web/web.c); weak: absent from a build without libmicrohttpd */
+int cmd_web(int argc, char **argv) __attribute__((weak));
+
+#endif

@@ -1,0 +1,254 @@
+/*
+ * cmd_fit.c - `flexrig fit RUNDIR --params KEY,...`: fits config keys of
+ * the model to a recorded run (analysis/fit.c) and writes fit.json,
+ * fit.yaml and fit.html into RUNDIR or --out DIR.  docs/fit.md.
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "cli/cmd.h"
+#include "analysis/fit.h"
+
+#define FIT_SETS_MAX 64
+
+static void usage(FILE *f)
+{
+	fprintf(f,
+		"usage: flexrig fit RUNDIR --params KEY[=LO:HI][,KEY...] [--out DIR]\n"
+		"                   [--set KEY=VALUE]... [--max-iter N] [--max-correlation R]\n"
+		"                   [--max-rel-sigma F] [--quiet]\n"
+		"  fits the model's KEYs (config keys under rig. and model., spelled as for\n"
+		"  --set, e.g. rig.drive.0.gain_Nm_per_V) to RUNDIR's run.csv by least squares\n"
+		"  over every tick, within the key's own range or LO:HI; writes fit.json,\n"
+		"  fit.yaml (the values in the config's nesting, with their 1-sigma) and\n"
+		"  fit.html into RUNDIR or DIR.  --set changes the run's config first.\n"
+		"  A parameter the record does not determine is refused: its 1 sigma above\n"
+		"  F of its value (default 0.1), or its estimate correlated with another's\n"
+		"  above R (default 0.99).  Exit: 0 fitted, 1 the fit failed, 64 usage,\n"
+		"  65 the record cannot determine the parameters (or is empty or not finite),\n"
+		"  66 no such run, 78 a bad key or config.  docs/fit.md.\n");
+}
+
+struct progress {
+	bool on;
+	int last;
+};
+
+static void show_progress(void *arg, int iter, double cost)
+{
+	struct progress *p = arg;
+
+	if (!p->on)
+		return;
+	fprintf(stderr, "\rfit: iteration %d, cost %.6g   ", iter, cost);
+	p->last = iter;
+}
+
+/* --params A,B=LO:HI,C: each into the fit.  Return: 0 or -EINVAL with @err set. */
+static int add_params(struct fit *f, char *list, char *err, size_t errlen)
+{
+	char *save, *tok;
+
+	for (tok = strtok_r(list, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+		int ret = fit_add_param(f, tok, err, errlen);
+
+		if (ret)
+			return ret;
+	}
+	return 0;
+}
+
+static void summary(const struct fit *f, const char *outdir)
+{
+	static const char *const names[FIT_SIGNALS] = {"hub angle 1 (rad)", "hub angle 2 (rad)",
+						       "deflection 1 (m)", "deflection 2 (m)"};
+
+	printf("%s: %d parameter%s fitted to %zu ticks: %s in %d iterations, %d model replays, "
+	       "%.2f s\n\n",
+	       f->dir, f->np, f->np == 1 ? "" : "s", f->rec.n, f->status, f->iterations,
+	       f->evaluations, f->wall_s);
+	printf("  %-40s %13s %13s %10s %8s\n", "parameter", "run's value", "fitted", "1 sigma",
+	       "sigma %");
+	for (int j = 0; j < f->np; j++) {
+		const struct fit_param *p = &f->p[j];
+		char name[64];
+
+		snprintf(name, sizeof(name), "%s%s%s%s", p->key.path, p->key.unit[0] ? " (" : "",
+			 p->key.unit, p->key.unit[0] ? ")" : "");
+		if (p->at_bound)
+			printf("  %-40s %13.6g %13.6g %10s %8s  on its bound\n", name, p->x0, p->x,
+			       "-", "-");
+		else
+			printf("  %-40s %13.6g %13.6g %10.2g %8.3f\n", name, p->x0, p->x, p->sigma,
+			       100 * p->sigma / fabs(p->x));
+	}
+	printf("\n  %-40s %13s %13s\n", "model - rig, RMS", "before", "fitted");
+	for (int s = 0; s < FIT_SIGNALS; s++)
+		printf("  %-40s %13.4g %13.4g\n", names[s], f->rms_before[s], f->rms_after[s]);
+	printf("  %-40s %13.4g %13.4g\n", "weighted cost", f->cost_before, f->cost_after);
+	if (f->np > 1) {
+		double worst = -1;
+		int wi = 0, wj = 1;
+
+		for (int i = 0; i < f->np; i++)
+			for (int j = i + 1; j < f->np; j++)
+				if (fabs(f->corr[i][j]) > worst) {
+					worst = fabs(f->corr[i][j]);
+					wi = i;
+					wj = j;
+				}
+		if (worst >= 0)
+			printf("\n  largest correlation: %.4f, %s and %s\n", f->corr[wi][wj],
+			       f->p[wi].key.path, f->p[wj].key.path);
+	}
+	if (!f->replay_ok)
+		printf("\n  note: the replay at the run's values differs from run.csv's model "
+		       "columns (by %.2g rad, %.2g m): the config is not the run's observer\n",
+		       fmax(f->replay_diff[0], f->replay_diff[1]),
+		       fmax(f->replay_diff[2], f->replay_diff[3]));
+	printf("\n%s/fit.yaml\n%s/fit.json\n%s/fit.html\n", outdir, outdir, outdir);
+}
+
+static int parse_double_arg(const char *s, double lo, double hi, double *v)
+{
+	char *end;
+
+	*v = strtod(s, &end);
+	return *s && !*end && *v >= lo && *v <= hi ? 0 : -EINVAL;
+}
+
+int cmd_fit(int argc, char **argv)
+{
+	static const struct option opts[] = {
+	    {"params", required_argument, NULL, 'p'},
+	    {"out", required_argument, NULL, 'o'},
+	    {"set", required_argument, NULL, 's'},
+	    {"max-iter", required_argument, NULL, 'i'},
+	    {"max-correlation", required_argument, NULL, 'c'},
+	    {"max-rel-sigma", required_argument, NULL, 'r'},
+	    {"quiet", no_argument, NULL, 'q'},
+	    {"help", no_argument, NULL, 'h'},
+	    {0, 0, 0, 0},
+	};
+	struct fit_opts fo = {.max_iter = 100, .max_corr = 0.99, .max_rel_sigma = 0.1};
+	struct cfg_override over[FIT_SETS_MAX];
+	char *params[FIT_PARAMS_MAX], err[CFG_ERR_MAX + 1024];
+	int n_params = 0, n_over = 0, opt, ret, code;
+	const char *outdir = NULL;
+	struct progress prog = {0};
+	bool quiet = false;
+	struct fit *f;
+	double v;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "p:o:s:qh", opts, NULL)) != -1) {
+		switch (opt) {
+		case 'p':
+			if (n_params == FIT_PARAMS_MAX) {
+				fprintf(stderr, "flexrig: fit: too many --params\n");
+				return EXIT_USAGE;
+			}
+			params[n_params++] = optarg;
+			break;
+		case 'o':
+			outdir = optarg;
+			break;
+		case 's':
+			if (n_over == FIT_SETS_MAX || cfg_override_parse(optarg, &over[n_over])) {
+				fprintf(stderr, "flexrig: fit: --set takes KEY=VALUE\n");
+				return EXIT_USAGE;
+			}
+			n_over++;
+			break;
+		case 'i':
+			if (parse_double_arg(optarg, 1, 100000, &v) || v != floor(v)) {
+				fprintf(stderr, "flexrig: fit: --max-iter takes 1..100000\n");
+				return EXIT_USAGE;
+			}
+			fo.max_iter = (int)v;
+			break;
+		case 'c':
+			if (parse_double_arg(optarg, 0, 1, &fo.max_corr)) {
+				fprintf(stderr, "flexrig: fit: --max-correlation takes 0..1\n");
+				return EXIT_USAGE;
+			}
+			break;
+		case 'r':
+			if (parse_double_arg(optarg, 0, 1e9, &fo.max_rel_sigma)) {
+				fprintf(stderr, "flexrig: fit: --max-rel-sigma takes a number >= 0\n");
+				return EXIT_USAGE;
+			}
+			break;
+		case 'q':
+			quiet = true;
+			break;
+		default:
+			usage(opt == 'h' ? stdout : stderr);
+			return opt == 'h' ? 0 : EXIT_USAGE;
+		}
+	}
+	if (optind != argc - 1 || !n_params) {
+		if (optind == argc - 1)
+			fprintf(stderr, "flexrig: fit: --params is required\n");
+		usage(stderr);
+		return EXIT_USAGE;
+	}
+	if (!outdir)
+		outdir = argv[optind];
+	f = malloc(sizeof(*f)); /* two struct cfg */
+	if (!f) {
+		fprintf(stderr, "flexrig: out of memory\n");
+		return 1;
+	}
+	ret = fit_load(f, argv[optind], over, n_over, err, sizeof(err));
+	if (ret) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		free(f);
+		return ret == -ENODATA ? EXIT_DATAERR : ret == -EINVAL ? EXIT_CONFIG : EXIT_NOINPUT;
+	}
+	for (int i = 0; i < n_params; i++) {
+		ret = add_params(f, params[i], err, sizeof(err));
+		if (ret) {
+			fprintf(stderr, "flexrig: %s\n", err);
+			code = EXIT_CONFIG;
+			goto out;
+		}
+	}
+	if (mkdir(outdir, 0755) && errno != EEXIST) {
+		fprintf(stderr, "flexrig: %s: %s\n", outdir, strerror(errno));
+		code = 1;
+		goto out;
+	}
+	prog.on = !quiet && isatty(STDERR_FILENO);
+	fo.progress = show_progress;
+	fo.arg = &prog;
+	ret = fit_run(f, &fo, err, sizeof(err));
+	if (prog.on)
+		fputc('\n', stderr);
+	if (ret == FIT_NOT_IDENTIFIABLE || ret == -ENODATA) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		code = EXIT_DATAERR;
+	} else if (ret) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		code = 1;
+	} else {
+		code = 0;
+	}
+	/* fit.json says how it ended, whatever the end */
+	if (f->evaluations && fit_write(f, outdir, err, sizeof(err))) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		code = code ? code : 1;
+	}
+	if (!code && !quiet)
+		summary(f, outdir);
+out:
+	fit_free(f);
+	free(f);
+	return code;
+}

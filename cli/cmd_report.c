@@ -1,0 +1,124 @@
+/*
+ * cmd_report.c - `flexrig report RUNDIR`: reads the run's run.csv and
+ * config.yaml and writes RUNDIR/metrics.json and RUNDIR/report.html
+ * (analysis/report.c).
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "cli/cmd.h"
+#include "analysis/report.h"
+
+static void usage(FILE *f)
+{
+	fprintf(f, "usage: flexrig report RUNDIR [--baseline OTHER_RUNDIR] [--figures] [--quiet]\n"
+		   "  reads RUNDIR/run.csv and RUNDIR/config.yaml, writes RUNDIR/metrics.json\n"
+		   "  and RUNDIR/report.html (figures by gnuplot, embedded); --figures also\n"
+		   "  writes each figure as RUNDIR/figure-NAME.svg; --baseline sets the residual\n"
+		   "  vibration after the move beside OTHER_RUNDIR's (an unshaped run, say)\n");
+}
+
+/* One line per gauge: residual RMS, baseline against this run, total and targeted mode. */
+static void print_reduction(const struct report_run *r)
+{
+	const struct runmetrics_residual *a = &r->res, *b = &r->base_res;
+	int t = r->target_mode - 1;
+
+	printf("residual vibration after the move, %.3f s to %.3f s, baseline / this run:\n",
+	       a->t0_s, a->t1_s);
+	for (int j = 0; j < 2; j++) {
+		printf("  gauge %d: RMS %.3g um / %.3g um = %.1fx", j + 1, b->rms_m[j] * 1e6,
+		       a->rms_m[j] * 1e6, b->rms_m[j] / a->rms_m[j]);
+		for (int k = 0; k < a->n_modes; k++)
+			printf(";%s mode %d (%.2f Hz) %.3g / %.3g um = %.1fx", k == t ? " target" : "",
+			       k + 1, a->mode_hz[k], b->mode_rms_m[j][k] * 1e6,
+			       a->mode_rms_m[j][k] * 1e6, b->mode_rms_m[j][k] / a->mode_rms_m[j][k]);
+		printf("\n");
+	}
+}
+
+int cmd_report(int argc, char **argv)
+{
+	static const struct option opts[] = {
+	    {"figures", no_argument, NULL, 'f'},
+	    {"baseline", required_argument, NULL, 'b'},
+	    {"quiet", no_argument, NULL, 'q'},
+	    {"help", no_argument, NULL, 'h'},
+	    {0, 0, 0, 0},
+	};
+	char err[CFG_ERR_MAX + 256];
+	struct report_run *r, *b = NULL;
+	const char *base_dir = NULL;
+	bool quiet = false, figures = false;
+	int opt, code = 0;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "fqhb:", opts, NULL)) != -1) {
+		if (opt == 'b') {
+			base_dir = optarg;
+		} else if (opt == 'q') {
+			quiet = true;
+		} else if (opt == 'f') {
+			figures = true;
+		} else {
+			usage(opt == 'h' ? stdout : stderr);
+			return opt == 'h' ? 0 : EXIT_USAGE;
+		}
+	}
+	if (optind != argc - 1) {
+		usage(stderr);
+		return EXIT_USAGE;
+	}
+	r = malloc(sizeof(*r)); /* a struct cfg is large */
+	if (!r) {
+		fprintf(stderr, "flexrig: out of memory\n");
+		return 1;
+	}
+	if (report_load(r, argv[optind], err, sizeof(err))) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		free(r);
+		return 1;
+	}
+	if (!r->cfg_ok)
+		fprintf(stderr, "flexrig: %s/config.yaml: %s; the report has no config facts\n",
+			r->dir, r->cfg_err);
+	if (base_dir) {
+		int bret = -ENOMEM;
+
+		b = malloc(sizeof(*b));
+		if (b)
+			bret = report_load(b, base_dir, err, sizeof(err));
+		if (!bret) {
+			bret = report_set_baseline(r, b, err, sizeof(err));
+			if (bret)
+				report_free(b);
+		}
+		if (bret) {
+			fprintf(stderr, "flexrig: --baseline: %s\n", b ? err : "out of memory");
+			free(b);
+			report_free(r);
+			free(r);
+			return 1;
+		}
+	}
+	if (report_write_metrics(r, err, sizeof(err))) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		code = 1;
+	}
+	if (report_write_page(r, figures, err, sizeof(err))) {
+		fprintf(stderr, "flexrig: report.html: %s\n", err);
+		code = 1;
+	}
+	if (!quiet && code == 0)
+		printf("%s/report.html\n%s/metrics.json\n", r->dir, r->dir);
+	if (!quiet && b)
+		print_reduction(r);
+	if (b)
+		report_free(b);
+	free(b);
+	report_free(r);
+	free(r);
+	return code;
+}

@@ -1,0 +1,129 @@
+/*
+ * cmd_safe.c - `flexrig safe [FILE] [--set KEY=VALUE]... [--socket PATH]`:
+ * put the rig's motor outputs at 0 V.  A running flexrigd is asked first
+ * (it cuts the outputs and ends its experiment); when none answers, the
+ * device is opened from the file's backend section and written directly.
+ * Meant also for after a crash (systemd runs it when flexrigd has died):
+ * a DAQ card holds its last output after the process that wrote it is
+ * gone.  Touches nothing but the outputs.
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "config/cfg.h"
+#include "cli/client.h"
+#include "cli/cmd.h"
+
+#define SAFE_DEFAULT_FILE "/etc/flexrig/rig.yaml"
+#define OVERRIDES_MAX 16
+
+/* Backends this build may lack: weak, NULL when absent. */
+extern int comedi_zero_outputs(const struct cfg *c, FILE *out, char *err, size_t errlen)
+	__attribute__((weak));
+extern int can_zero_outputs(const struct cfg *c, FILE *out, char *err, size_t errlen)
+	__attribute__((weak));
+
+static void usage(FILE *f)
+{
+	fprintf(f, "usage: flexrig safe [FILE] [--set KEY=VALUE]... [--socket PATH]\n"
+		   "  asks a running flexrigd for 0 V; without one, writes 0 V to both motor\n"
+		   "  outputs of FILE's backend (default " SAFE_DEFAULT_FILE ")\n");
+}
+
+/*
+ * cmd_safe - the `safe` subcommand.  Context: init.
+ * Return: 0 outputs at 0 V (or nothing to do), 1 it failed, 64 usage,
+ * 78 bad config.
+ */
+int cmd_safe(int argc, char **argv)
+{
+	static const struct option opts[] = {
+		{"set", required_argument, NULL, 's'},
+		{"socket", required_argument, NULL, 'S'},
+		{"help", no_argument, NULL, 'h'},
+		{0, 0, 0, 0},
+	};
+	struct cfg_override over[OVERRIDES_MAX];
+	int n_over = 0, opt, ret;
+	const char *file = SAFE_DEFAULT_FILE, *sock = NULL;
+	char err[CFG_ERR_MAX];
+	static struct cfg c;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "s:S:h", opts, NULL)) != -1) {
+		switch (opt) {
+		case 'S':
+			sock = optarg;
+			break;
+		case 's':
+			if (n_over == OVERRIDES_MAX || cfg_override_parse(optarg, &over[n_over])) {
+				fprintf(stderr, "flexrig safe: --set wants KEY=VALUE, got '%s'\n",
+					optarg);
+				return EXIT_USAGE;
+			}
+			n_over++;
+			break;
+		case 'h':
+			usage(stdout);
+			return 0;
+		default:
+			usage(stderr);
+			return EXIT_USAGE;
+		}
+	}
+	if (argc - optind > 1) {
+		usage(stderr);
+		return EXIT_USAGE;
+	}
+	if (optind < argc)
+		file = argv[optind];
+	/* a live daemon owns the device: ask it; one that refuses keeps it */
+	ret = client_safe(sock, err, sizeof(err));
+	if (ret == 0) {
+		printf("flexrig safe: flexrigd on %s cut the outputs to 0 V\n",
+		       client_socket_path(sock));
+		return 0;
+	}
+	if (ret == -EPERM || ret == -EACCES) {
+		fprintf(stderr, "flexrig safe: %s\n", err);
+		return EXIT_FAILURE;
+	}
+	ret = cfg_load(file, over, n_over, &c, err, sizeof(err));
+	if (ret) {
+		fprintf(stderr, "flexrig safe: %s\n", err);
+		return EXIT_CONFIG;
+	}
+	switch (c.backend.type) {
+	case CFG_BACKEND_SIM:
+	case CFG_BACKEND_REPLAY:
+		printf("flexrig safe: %s: backend %s drives no hardware; nothing to do\n", file,
+		       cfg_backend_name(c.backend.type));
+		return 0;
+	case CFG_BACKEND_COMEDI:
+		if (!comedi_zero_outputs) {
+			fprintf(stderr, "flexrig safe: this build has no Comedi support\n");
+			return EXIT_FAILURE;
+		}
+		ret = comedi_zero_outputs(&c, stdout, err, sizeof(err));
+		break;
+	case CFG_BACKEND_CAN:
+		if (!can_zero_outputs) {
+			fprintf(stderr, "flexrig safe: this build has no CAN support\n");
+			return EXIT_FAILURE;
+		}
+		ret = can_zero_outputs(&c, stdout, err, sizeof(err));
+		break;
+	default:
+		ret = -EINVAL;
+		snprintf(err, sizeof(err), "unknown backend");
+	}
+	if (ret) {
+		fprintf(stderr, "flexrig safe: %s\n", err);
+		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
+	}
+	printf("flexrig safe: outputs at 0 V\n");
+	return 0;
+}

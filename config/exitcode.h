@@ -1,0 +1,14 @@
+/*
+ * exitcode.h - the exit codes every flexrig program uses beyond 0 and 1
+ * (sysexits.h's numbers).  In config/ because the first of them is this
+ * room's: a bad config is 78 wherever it is found.
+ */
+#ifndef FLEXRIG_EXITCODE_H
+#define FLEXRIG_EXITCODE_H
+
+#define EXIT_CONFIG 78  /* EX_CONFIG: a bad experiment or rig file, no hardware touched */
+#define EXIT_USAGE 64   /* EX_USAGE: bad arguments */
+#define EXIT_DATAERR 65 /* EX_DATAERR: the input data cannot answer (flexrig fit) */
+#define EXIT_NOINPUT 66 /* EX_NOINPUT: no such run (flexrig fit) */
+
+#endif
