@@ -111,7 +111,7 @@ static void mass_basis(struct model *m)
 	/* all that rides on hub 2, its motion along link 1's normal */
 	rank1(mc, n, mass_at_hub2(m), p);
 	/* link 2 and the payload about hub 2, and the hub-2 rotor, which
-	 * turns at link 2's absolute rate (NOTES.md on J_h) */
+	 * turns at link 2's absolute rate (docs/paper-errata.md, on eq. 7) */
 	rank1(mc, n, r2 * L2 * L2 * L2 / 3 + mp * L2 * L2 + m->hub_inertia_kgm2[1], g);
 	rank2(mc, n, r2, g, b2);
 	rank2(mc, n, mp * L2, g, h2);
