@@ -178,7 +178,7 @@ int model_link_modes(struct model_link *lk, int n, double l_m, double mass_kg, d
 	for (int k = 0; k < n; k++) {
 		double s = lk->beta_per_m[k] * l_m, r1[2], r2[2], sq = 0;
 
-		/* gamma from the better-conditioned tip row (eq. 21 is its first) */
+		/* gamma from the better-conditioned tip row (eq. 21 is r2, the shear row) */
 		tip_rows(s, args.mu, args.j, r1, r2);
 		lk->gamma[k] = fabs(r1[1]) > fabs(r2[1]) ? -r1[0] / r1[1] : -r2[0] / r2[1];
 		lk->scale[k] = 1.0;
