@@ -6,7 +6,7 @@
 # Every key, unit, default and range: docs/config.md.
 #
 # Where the numbers come from (paper Table 1, corrected as in
-# /work/shared/paper/NOTES.md and docs/model.md):
+# docs/paper-errata.md, section "Table 1", and docs/model.md):
 #   - mass_kg, length_m, hub_inertia_kgm2, hub2_mass_kg and the thickness are
 #     Table 1's values.
 #   - Table 1's "rho, mass density, kg m^-1" (2666.67, 2684.56) is really the
