@@ -1,8 +1,8 @@
 # lib.sh - host side of the real-kernel tests: Debian's packaged kernel
 # under QEMU with a busybox initramfs.  Sourced, not run.  Everything is
 # built under $VM (BUILD_DIR/vm) and the kernel and base archive are cached
-# there between runs.  Facts behind the choices: /work/shared/QEMU-NOTES.md
-# and docs/hal.md.
+# there between runs.  Facts behind the choices: docs/hal.md, "What the
+# VM relies on".
 set -u
 VM=${VM:-${B:-build}/vm}
 # load order matters: insmod resolves no dependencies

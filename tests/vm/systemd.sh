@@ -10,7 +10,7 @@
 # Prints "ok   vm-systemd/NAME" / "FAIL vm-systemd/NAME" lines and closes
 # with "vm-systemd: N passed, N failed".  A machine that cannot build the
 # image fails loudly as vm-systemd/prepare.  Facts behind the choices:
-# /work/shared/QEMU-NOTES.md.
+# docs/service.md, "What the full-system guest relies on".
 # Usage: tests/vm/systemd.sh BUILD_DIR
 B=${1:-build}
 . tests/vm/lib.sh

@@ -48,7 +48,8 @@ else
 fi
 # under emulation the guest's ticks may overrun at boot, and the installed
 # rig.yaml's supervisor then trips the idle loop (0 V) on overruns: that
-# STATUS is right too (QEMU-NOTES.md: timing in the guest is coarse)
+# STATUS is right too (timing in an emulated guest is coarse: wake-ups up
+# to 3 ms late at a 10 ms period; docs/hal.md, "What the VM relies on")
 case "$(prop StatusText)" in
 "idle, outputs at 0 V: loop tick"*) ok service-status-idle ;;
 "tripped: supervisor: "*" ticks in a row overran the 10 ms period (outputs at 0 V; "*)

@@ -2,7 +2,8 @@
 # drivers (busybox sh, in the VM): `flexrig can-rig` serves the simulated
 # rig on vcan0, flexrigd drives it through hal/can.c.
 . tests/vm/guest/lib.sh
-# timing under QEMU is coarse (QEMU-NOTES.md): no trips on overruns here
+# timing under QEMU is coarse (wake-ups up to 3 ms late at a 10 ms period;
+# docs/hal.md, "What the VM relies on"): no trips on overruns here
 K="--set backend.type=can --set backend.can.interface=vcan0 --set backend.can.rx_timeout_ms=500
 --set safety.max_consecutive_overruns=0"
 # a small constant command (the sim's arm accelerates under it; 2 s stay within the bridges)

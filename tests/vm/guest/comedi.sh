@@ -7,7 +7,8 @@ PEEK=build/vm/bin/comedi-peek
 # comedi_test's AI is single-ended only: aref ground (the PCI-6221 default is diff)
 # comedi_test loops AO back to AI and has no counters: nothing moves, so
 # the supervisor's staleness checks cannot apply, and timing under QEMU is
-# coarse (QEMU-NOTES.md), so overrun trips are off too.
+# coarse (wake-ups up to 3 ms late at a 10 ms period; docs/hal.md, "What
+# the VM relies on"), so overrun trips are off too.
 A="--set backend.comedi.ai.0.aref=ground --set backend.comedi.ai.1.aref=ground
 --set safety.stale_s=0 --set safety.max_consecutive_overruns=0"
 C="--set backend.type=comedi $A --set backend.comedi.encoders.0.counting=none
