@@ -1,7 +1,8 @@
 # The repository stands alone: no file of it (code, configs, tests, docs)
 # names a file or an absolute path outside it, and every relative link in
 # README.md and docs/**/*.md leads to a file of the repository (and, for a
-# .md#anchor, to a heading of that file).  Prints each hit as FILE:LINE.
+# .md#anchor, to a heading of that file); every source file the docs name
+# exists.  Prints each hit as FILE:LINE.
 # Usage: tests/cli/standalone.sh [BUILD_DIR]   (the build is not used)
 . tests/cli-lib.sh
 
@@ -113,5 +114,17 @@ while read -r where target; do
 	fi
 done <"$T/links"
 
+# Source files the docs name (`room/file.c`, `room/file.h`) exist: a file
+# moved without its docs shows here.  Paths under build/ are generated.
+grep -HnoE '(^|[^/A-Za-z_.-])(config|model|hal|daemon|analysis|cli|web|tools|tests/[a-z]+)/[A-Za-z0-9_.-]+\.[ch]\b' \
+	README.md $(cat "$T/mdfiles") 2>/dev/null | sed -E 's#^([^:]*:[0-9]+:)[^a-z]?#\1 #' >"$T/named"
+named=0
+while read -r where path; do
+	named=$((named + 1))
+	[ -e "$path" ] && continue
+	echo "${where%:} names a source file that does not exist: $path"
+	bad=1
+done <"$T/named"
+
 [ "$bad" -eq 0 ] || fail "the repository does not stand alone (see above)"
-echo "standalone: $(tr -cd '\0' <"$T/files" | wc -c) files searched, $(wc -l <"$T/links") links checked"
+echo "standalone: $(tr -cd '\0' <"$T/files" | wc -c) files searched, $(wc -l <"$T/links") links and $named source paths checked"
