@@ -36,6 +36,13 @@ BIN     := .
 endif
 PREFIX  ?= /usr/local
 
+# The one version: the file VERSION.  $(B)/gen/version.h carries it into
+# the binaries (FLEXRIG_VERSION); tools/install.sh into the man pages, make
+# deb into the package (debian/changelog is written from NEWS.md).
+VERSION := $(shell cat VERSION)
+VERSION_H := $(B)/gen/version.h
+CPPFLAGS += -I$(B)/gen
+
 ifeq ($(V),)
 Q = @
 E = @printf '  %-6s %s\n'
@@ -100,7 +107,14 @@ $(DEPS_OK): tools/apt-packages.txt tools/deps.sh
 	$(Q)sh tools/deps.sh
 	$(Q)touch $@
 
-$(B)/%.o: %.c | $(DEPS_OK)
+# rewritten only when the version changes, so nothing rebuilds otherwise
+$(VERSION_H): VERSION
+	$(Q)mkdir -p $(dir $@)
+	$(Q)printf '/* generated from VERSION by the Makefile */\n#define FLEXRIG_VERSION "%s"\n' \
+		'$(VERSION)' >$@.tmp
+	$(Q)cmp -s $@.tmp $@ && rm -f $@.tmp || mv $@.tmp $@
+
+$(B)/%.o: %.c | $(DEPS_OK) $(VERSION_H)
 	$(E) CC $<
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(CC) $(CPPFLAGS) $(CFLAGS) $(WARN) -c -o $@ $<
@@ -179,7 +193,7 @@ FUZZ_BIN     := $(FUZZ_SRC:tests/fuzz/%.c=$(B)/fuzz/%)
 FUZZ_OBJ      = $(patsubst %.c,$(B)/fuzz/obj/%.o,$(LIB_SRC) \
 		$(filter-out hal/comedi.c hal/can.c,$(HAL_SRC)))
 FUZZ_SECONDS ?= 60
-$(B)/fuzz/obj/%.o: %.c | $(DEPS_OK)
+$(B)/fuzz/obj/%.o: %.c | $(DEPS_OK) $(VERSION_H)
 	$(E) FUZZCC $<
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(FUZZ_CC) $(CPPFLAGS) $(FUZZ_FLAGS) -fsanitize=fuzzer-no-link -c -o $@ $<
@@ -222,7 +236,7 @@ UNITDIR      ?= $(SYSTEMDLIB)/systemd/system
 SYSUSERSDIR  ?= $(SYSTEMDLIB)/sysusers.d
 TMPFILESDIR  ?= $(SYSTEMDLIB)/tmpfiles.d
 UDEVRULESDIR ?= $(SYSTEMDLIB)/udev/rules.d
-INSTALL_ENV = DESTDIR='$(DESTDIR)' PREFIX='$(PREFIX)' BINDIR='$(BINDIR)' MANDIR='$(MANDIR)' \
+INSTALL_ENV = DESTDIR='$(DESTDIR)' PREFIX='$(PREFIX)' BINSRC='$(BIN)' BINDIR='$(BINDIR)' MANDIR='$(MANDIR)' \
 	DOCDIR='$(DOCDIR)' SYSCONFDIR='$(SYSCONFDIR)' UNITDIR='$(UNITDIR)' \
 	SYSUSERSDIR='$(SYSUSERSDIR)' TMPFILESDIR='$(TMPFILESDIR)' UDEVRULESDIR='$(UDEVRULESDIR)'
 .PHONY: install uninstall

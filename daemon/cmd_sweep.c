@@ -33,9 +33,7 @@
 #include "daemon/tables.h"
 #include "hal/clock.h"
 
-#ifndef FLEXRIG_VERSION
-#define FLEXRIG_VERSION "0.1"
-#endif
+#include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
 #define SWEEP_VALUES_MAX	     64
 #define SWEEP_RUNS_MAX		     256

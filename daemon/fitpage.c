@@ -16,9 +16,7 @@
 #include "daemon/page.h"
 #include "daemon/plot.h"
 
-#ifndef FLEXRIG_VERSION
-#define FLEXRIG_VERSION "0.1"
-#endif
+#include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
 static const char *const signal_label[FIT_SIGNALS] = {"hub angle 1", "hub angle 2",
 						      "deflection 1", "deflection 2"};

@@ -8,9 +8,7 @@
 #include "daemon/cmd.h"
 #include "daemon/experiment.h"
 
-#ifndef FLEXRIG_VERSION
-#define FLEXRIG_VERSION "0.1"
-#endif
+#include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
 static int cmd_run(int argc, char **argv)
 {

@@ -1,7 +1,7 @@
 /*
  * flexrigd.c - the daemon.  `flexrigd -c RIG.yaml` serves the control
  * socket (daemon/service.c); `flexrigd --once FILE [--out DIR]` runs one
- * experiment and exits (daemon/experiment.c).
+ * experiment and exits (daemon/experiment.c); `flexrigd --version`.
  */
 #include <stdio.h>
 #include <string.h>
@@ -9,9 +9,14 @@
 #include "daemon/cmd.h"
 #include "daemon/experiment.h"
 #include "daemon/service.h"
+#include "version.h"
 
 int main(int argc, char **argv)
 {
+	if (argc == 2 && !strcmp(argv[1], "--version")) {
+		printf("flexrigd %s\n", FLEXRIG_VERSION);
+		return 0;
+	}
 	if (argc >= 2 && !strcmp(argv[1], "--once"))
 		return experiment_main("flexrigd", argc - 1, argv + 1);
 	return service_main(argc, argv);

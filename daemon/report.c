@@ -20,9 +20,7 @@
 #include "daemon/tables.h"
 #include "model/model.h"
 
-#ifndef FLEXRIG_VERSION
-#define FLEXRIG_VERSION "0.1"
-#endif
+#include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
 static void residual(struct report_run *r, double t0_s);
 

@@ -39,6 +39,7 @@
 #include "daemon/shaping.h"
 #include "daemon/thread.h"
 #include "model/metrics.h"
+#include "version.h"
 
 #define RUNLOG_BUF_BYTES (256 * 1024) /* rows between two write(2)s */
 #define RUNLOG_ROW_MAX	 1024	      /* one formatted row; the longest is ~460 bytes */
@@ -597,6 +598,7 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 
 	snprintf(hash, sizeof(hash), "%016" PRIx64, cfg_hash(c));
 	jset(b, root, "name", json_string(c->name));
+	jset(b, root, "version", json_string(FLEXRIG_VERSION));
 	jset(b, root, "config_hash", json_string(hash));
 	jset(b, root, "start_time", json_string(csv->start_time));
 	jset(b, root, "ticks", jint(st ? (int64_t)st->ticks : (int64_t)csv->rows));

@@ -35,7 +35,8 @@ static void usage(FILE *f)
 {
 	fprintf(f, "usage: flexrigd -c RIG.yaml [--socket PATH] [--set KEY=VALUE]...\n"
 		   "       flexrigd --once FILE [--out DIR] [--set KEY=VALUE]... "
-		   "[--clock virtual|real] [--quiet]\n");
+		   "[--clock virtual|real] [--quiet]\n"
+		   "       flexrigd --version\n");
 }
 
 /* mkdir -p of @path's parent, for a socket in a directory nobody made yet */

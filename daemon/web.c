@@ -30,9 +30,7 @@
 #include "daemon/webauth.h"
 #include "daemon/webfeed.h"
 
-#ifndef FLEXRIG_VERSION
-#define FLEXRIG_VERSION "0.1"
-#endif
+#include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
 #define WEB_EXP_MAX	 16    /* experiments --allow-control may start */
 #define WEB_CONNECTIONS	 64    /* HTTP connections at once (one thread each) */

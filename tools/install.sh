@@ -1,20 +1,23 @@
 #!/bin/sh
 # install.sh - `make install` and `make uninstall`: binaries, the systemd
-# unit, sysusers.d / tmpfiles.d / udev files, /etc/flexrig/rig.yaml (the
+# units (flexrigd, flexrig-web), sysusers.d / tmpfiles.d / udev files, /etc/flexrig/rig.yaml (the
 # paper preset set up for the service) with the presets as examples, man
 # pages and docs.  Directories come from the environment (the Makefile
-# passes them); every path is prefixed with $DESTDIR.  Config files an
+# passes them, and BINSRC, the directory of the built binaries); every
+# path is prefixed with $DESTDIR.  Config files an
 # administrator has changed are never overwritten or removed.
 # Usage: tools/install.sh install|uninstall|rig-yaml FILE
 set -eu
 cd "$(dirname "$0")/.."
 : "${DESTDIR:=}" "${PREFIX:=/usr/local}" "${SYSCONFDIR:=/etc}"
 : "${BINDIR:=$PREFIX/bin}" "${MANDIR:=$PREFIX/share/man}" "${DOCDIR:=$PREFIX/share/doc/flexrig}"
-: "${SYSTEMDLIB:=$PREFIX/lib}"
+: "${SYSTEMDLIB:=$PREFIX/lib}" "${BINSRC:=.}"
 : "${UNITDIR:=$SYSTEMDLIB/systemd/system}" "${SYSUSERSDIR:=$SYSTEMDLIB/sysusers.d}"
 : "${TMPFILESDIR:=$SYSTEMDLIB/tmpfiles.d}" "${UDEVRULESDIR:=$SYSTEMDLIB/udev/rules.d}"
 ETC=$SYSCONFDIR/flexrig
 D=$DESTDIR
+VERSION=$(cat VERSION)
+MANPAGES="man1/flexrig.1 man5/flexrig.yaml.5 man8/flexrigd.8"
 
 say() { echo "  $*"; }
 
@@ -42,7 +45,7 @@ rig_yaml() {
 		  group: flexrig                    # members may start, stop, reset
 		EOF
 	} >"$1"
-	./flexrig check "$1" >"$1.check" || {
+	"$BINSRC/flexrig" check "$1" >"$1.check" || {
 		cat "$1.check" >&2
 		echo "install: the generated rig.yaml does not load" >&2
 		exit 1
@@ -57,8 +60,9 @@ rig_yaml() {
 	rm -f "$1.check"
 }
 
+# unit NAME: systemd/NAME.in with the paths filled in
 unit() {
-	sed -e "s|@BINDIR@|$BINDIR|g" -e "s|@SYSCONFDIR@|$SYSCONFDIR|g" systemd/flexrigd.service.in
+	sed -e "s|@BINDIR@|$BINDIR|g" -e "s|@SYSCONFDIR@|$SYSCONFDIR|g" "systemd/$1.in"
 }
 
 # A config file: installed if absent or unchanged; otherwise the new one
@@ -76,19 +80,22 @@ do_install() {
 	tmp=$(mktemp -d)
 	trap 'rm -rf "$tmp"' EXIT
 	rig_yaml "$tmp/rig.yaml"
-	unit >"$tmp/flexrigd.service"
+	unit flexrigd.service >"$tmp/flexrigd.service"
+	unit flexrig-web.service >"$tmp/flexrig-web.service"
 	install -d "$D$BINDIR" "$D$UNITDIR" "$D$SYSUSERSDIR" "$D$TMPFILESDIR" "$D$UDEVRULESDIR" \
 		"$D$ETC/examples" "$D$MANDIR/man1" "$D$MANDIR/man5" "$D$MANDIR/man8" "$D$DOCDIR"
-	install -m 755 flexrigd flexrig "$D$BINDIR/"
-	install -m 644 "$tmp/flexrigd.service" "$D$UNITDIR/flexrigd.service"
+	install -m 755 "$BINSRC/flexrigd" "$BINSRC/flexrig" "$D$BINDIR/"
+	install -m 644 "$tmp/flexrigd.service" "$tmp/flexrig-web.service" "$D$UNITDIR/"
 	install -m 644 systemd/flexrig.sysusers "$D$SYSUSERSDIR/flexrig.conf"
 	install -m 644 systemd/flexrig.tmpfiles "$D$TMPFILESDIR/flexrig.conf"
 	install -m 644 systemd/95-flexrig.rules "$D$UDEVRULESDIR/95-flexrig.rules"
 	install_conf "$tmp/rig.yaml" "$D$ETC/rig.yaml"
 	install -m 644 config/*.yaml "$D$ETC/examples/"
-	install -m 644 docs/man/flexrig.1 "$D$MANDIR/man1/"
-	install -m 644 docs/man/flexrig.yaml.5 "$D$MANDIR/man5/"
-	install -m 644 docs/man/flexrigd.8 "$D$MANDIR/man8/"
+	# the .TH line carries the version
+	for m in $MANPAGES; do
+		sed "s/@VERSION@/$VERSION/g" "docs/man/${m#*/}" >"$tmp/${m#*/}"
+		install -m 644 "$tmp/${m#*/}" "$D$MANDIR/$m"
+	done
 	install -m 644 docs/*.md "$D$DOCDIR/"
 	say "installed into ${D:-/}: $BINDIR/flexrigd, $BINDIR/flexrig, $UNITDIR/flexrigd.service, $ETC/rig.yaml"
 	# on the live system, tell systemd and udev; into a DESTDIR, nothing runs
@@ -97,7 +104,8 @@ do_install() {
 		systemd-tmpfiles --create "$TMPFILESDIR/flexrig.conf"
 		udevadm control --reload 2>/dev/null && udevadm trigger --subsystem-match=comedi || true
 		systemctl daemon-reload
-		say "user flexrig, tmpfiles and udev rules applied; 'systemctl enable --now flexrigd' starts it"
+		say "user flexrig, tmpfiles and udev rules applied; 'systemctl enable --now flexrigd' starts it," \
+			"'systemctl enable --now flexrig-web' its page and metrics"
 	fi
 }
 
@@ -116,9 +124,11 @@ do_uninstall() {
 	trap 'rm -rf "$tmp"' EXIT
 	rig_yaml "$tmp/rig.yaml"
 	rm -f "$D$BINDIR/flexrigd" "$D$BINDIR/flexrig" "$D$UNITDIR/flexrigd.service" \
-		"$D$SYSUSERSDIR/flexrig.conf" "$D$TMPFILESDIR/flexrig.conf" \
-		"$D$UDEVRULESDIR/95-flexrig.rules" "$D$MANDIR/man1/flexrig.1" \
-		"$D$MANDIR/man5/flexrig.yaml.5" "$D$MANDIR/man8/flexrigd.8"
+		"$D$UNITDIR/flexrig-web.service" "$D$SYSUSERSDIR/flexrig.conf" \
+		"$D$TMPFILESDIR/flexrig.conf" "$D$UDEVRULESDIR/95-flexrig.rules"
+	for m in $MANPAGES; do
+		rm -f "$D$MANDIR/$m"
+	done
 	for f in config/*.yaml; do
 		rm -f "$D$ETC/examples/$(basename "$f")"
 	done

@@ -8,8 +8,8 @@ expect_exit 0 ./flexrig run config/paper.yaml --out "$T/a" --quiet
 	fail "run directory incomplete: $(ls "$T/a")"
 rows=$(grep -cv '^#' "$T/a/run.csv")
 [ "$rows" -eq 501 ] || fail "run.csv has $rows lines after the comments, expected header + 500"
-jq -e '.ticks == 500 and .overruns == 0 and .dropped_records == 0
-	and .end_reason == "completed"
+jq -e --arg v "$(cat VERSION)" '.ticks == 500 and .overruns == 0 and .dropped_records == 0
+	and .end_reason == "completed" and .version == $v
 	and (.rig.links[0].steady_state_rad | . < -0.45 and . > -0.55)' "$T/a/summary.json" \
 	>/dev/null || fail "summary.json: $(cat "$T/a/summary.json")"
 # the run's own config.yaml reproduces the run
