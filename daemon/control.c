@@ -22,6 +22,7 @@
 #include "daemon/control.h"
 #include "daemon/shaping.h"
 #include "daemon/thread.h"
+#include "version.h"
 
 struct ctl_client {
 	int fd; /* -1: free slot */
@@ -292,10 +293,28 @@ static json_t *record_json(const struct tick_record *r)
 			 "compute_ns", (json_int_t)r->compute_ns, "faults", (int)r->faults);
 }
 
+/* Resident set size from /proc/self/statm (its second field, in pages); -1 if unknown. */
+static int64_t rss_bytes(const struct ctl *c)
+{
+	char buf[128];
+	unsigned long long size, resident;
+	ssize_t n = c->statm_fd >= 0 ? pread(c->statm_fd, buf, sizeof(buf) - 1, 0) : -1;
+
+	if (n <= 0)
+		return -1;
+	buf[n] = '\0';
+	if (sscanf(buf, "%llu %llu", &size, &resident) != 2)
+		return -1;
+	return (int64_t)resident * sysconf(_SC_PAGESIZE);
+}
+
 static json_t *status_json(struct ctl *c)
 {
 	struct loop_status s;
-	json_t *o;
+	json_t *o, *ended;
+	int64_t rss;
+	uint64_t runlog_dropped;
+	int clients = 0, subscribers = 0;
 
 	status_read(&c->loop->status, &s);
 	o = json_pack("{s:b, s:s, s:I, s:f, s:I, s:{s:I, s:I, s:I}, s:o}", "ok", 1, "state",
@@ -304,18 +323,34 @@ static json_t *status_json(struct ctl *c)
 		      "latency_ns", "p50", (json_int_t)s.latency_p50_ns, "p99",
 		      (json_int_t)s.latency_p99_ns, "max", (json_int_t)s.latency_max_ns, "last",
 		      record_json(&s.last));
+	json_object_set_new(o, "version", json_string(FLEXRIG_VERSION));
 	json_object_set_new(o, "backend", json_string(c->loop->hal.ops->name));
+	/* the tick's work (read, profile, write, observer), as latency_ns is its wake-up */
+	json_object_set_new(o, "compute_ns",
+			    json_pack("{s:I, s:I, s:I}", "p50", (json_int_t)s.compute_p50_ns,
+				      "p99", (json_int_t)s.compute_p99_ns, "max",
+				      (json_int_t)s.compute_max_ns));
+	/* sums over the loop's life, for rates and means (Prometheus summaries) */
+	json_object_set_new(o, "histograms",
+			    json_pack("{s:I, s:I, s:I}", "count", (json_int_t)s.hist_count,
+				      "latency_sum_ns", (json_int_t)s.latency_sum_ns,
+				      "compute_sum_ns", (json_int_t)s.compute_sum_ns));
+	runlog_dropped = c->runlog_dropped;
 	if (s.state == LOOP_RUNNING || s.state == LOOP_STOPPING) {
 		json_object_set_new(o, "experiment",
 				    json_pack("{s:s, s:s, s:I, s:I, s:[f,f], s:[f,f], s:[f,f], "
-					      "s:[f,f]}",
+					      "s:[f,f], s:I}",
 					      "name", s.exp_name, "dir", s.exp_dir, "tick",
 					      (json_int_t)s.exp_tick, "ticks",
 					      (json_int_t)s.exp_ticks, "rms_angle_error_rad",
 					      s.err_rms[0], s.err_rms[1], "max_angle_error_rad",
 					      s.err_max[0], s.err_max[1], "rms_deflection_error_m",
 					      s.err_rms[2], s.err_rms[3], "max_deflection_error_m",
-					      s.err_max[2], s.err_max[3]));
+					      s.err_max[2], s.err_max[3], "dropped_records",
+					      (json_int_t)s.exp_dropped));
+		/* not yet collected (a collected one is already in runlog_dropped) */
+		if (!c->experiments || strcmp(s.exp_dir, c->last_dir))
+			runlog_dropped += s.exp_dropped;
 	}
 	if (s.state == LOOP_TRIPPED)
 		json_object_set_new(o, "trip_reason", json_string(s.trip_reason));
@@ -324,6 +359,22 @@ static json_t *status_json(struct ctl *c)
 				    json_pack("{s:s, s:s, s:s}", "name", c->last_name, "dir",
 					      c->last_dir, "end_reason", c->last_reason));
 	json_object_set_new(o, "experiments", json_integer((json_int_t)c->experiments));
+	json_object_set_new(o, "experiments_started", json_integer((json_int_t)c->started));
+	ended = json_object();
+	for (int k = EXP_DONE; k <= EXP_SHUTDOWN; k++)
+		json_object_set_new(ended, exp_end_name(k), json_integer((json_int_t)c->ended[k]));
+	json_object_set_new(o, "experiments_ended", ended);
+	json_object_set_new(o, "records_dropped",
+			    json_pack("{s:I, s:I}", "run_log", (json_int_t)runlog_dropped,
+				      "subscribers", (json_int_t)c->records_dropped));
+	for (int i = 0; i < CTL_CLIENTS_MAX; i++) {
+		clients += c->clients[i].fd >= 0;
+		subscribers += c->clients[i].fd >= 0 && c->clients[i].subscribed;
+	}
+	json_object_set_new(o, "clients",
+			    json_pack("{s:i, s:i}", "connected", clients, "subscribed", subscribers));
+	rss = rss_bytes(c);
+	json_object_set_new(o, "rss_bytes", rss >= 0 ? json_integer((json_int_t)rss) : json_null());
 	json_object_set_new(o, "bad_requests", json_integer((json_int_t)c->bad_requests));
 	return o;
 }
@@ -412,6 +463,7 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 					       : "an experiment is running: `flexrig stop` it first");
 		return;
 	}
+	c->started++;
 	fprintf(stderr, "flexrigd: experiment %s started by uid %u: %s into %s\n", ecfg.name,
 		(unsigned)cl->uid, req->file, dir);
 	reply(cl, json_pack("{s:b, s:s, s:s, s:I, s:f}", "ok", 1, "experiment", ecfg.name, "dir",
@@ -608,11 +660,15 @@ void ctl_collect(struct ctl *c)
 
 	if (!e)
 		return;
+	/* counted here, off the RT thread, as the experiment is handed back */
+	if (e->end >= EXP_DONE && e->end <= EXP_SHUTDOWN)
+		c->ended[e->end]++;
 	snprintf(c->last_name, sizeof(c->last_name), "%s", e->cfg.name);
 	snprintf(c->last_dir, sizeof(c->last_dir), "%s", e->log.dir);
 	if (exp_finish(e, c->loop, &st, c->last_reason, sizeof(c->last_reason), err, sizeof(err)))
 		snprintf(c->last_reason + strlen(c->last_reason),
 			 sizeof(c->last_reason) - strlen(c->last_reason), "; run log: %s", err);
+	c->runlog_dropped += st.dropped_records;
 	c->experiments++;
 	fprintf(stderr, "flexrigd: experiment %s: %s (%s)\n", c->last_name, c->last_reason,
 		c->last_dir);
@@ -743,6 +799,7 @@ int ctl_open(struct ctl *c, struct loop *l, const struct cfg *rig, const char *p
 	c->loop = l;
 	c->rig = rig;
 	c->listen_fd = -1;
+	c->statm_fd = -1;
 	c->group = (gid_t)-1;
 	if (strlen(path) >= sizeof(sa.sun_path)) {
 		snprintf(err, errlen, "socket path too long (%zu bytes; the limit is %zu): %s",
@@ -792,6 +849,8 @@ int ctl_open(struct ctl *c, struct loop *l, const struct cfg *rig, const char *p
 		fprintf(stderr, "flexrigd: warning: chmod 0660 %s: %s\n", path, strerror(errno));
 	c->listen_fd = fd;
 	c->pump_cursor = telem_head(&l->telem);
+	/* opened once: a status request reads it again, it opens nothing */
+	c->statm_fd = open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
 	return 0;
 
 err_close:
@@ -844,4 +903,7 @@ void ctl_close(struct ctl *c)
 		unlink(c->path);
 		c->listen_fd = -1;
 	}
+	if (c->statm_fd >= 0)
+		close(c->statm_fd);
+	c->statm_fd = -1;
 }

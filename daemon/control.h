@@ -74,8 +74,12 @@ struct ctl {
 	/* the last experiment that ended */
 	char last_name[CFG_NAME_MAX], last_dir[CFG_PATH_MAX], last_reason[256];
 	uint64_t experiments;
+	uint64_t started;         /* experiments handed to the loop */
+	uint64_t ended[EXP_SHUTDOWN + 1]; /* experiments collected, by enum exp_end */
+	uint64_t runlog_dropped;  /* records the collected experiments' run logs missed */
 	uint64_t bad_requests; /* malformed, oversized or unknown lines */
 	uint64_t records_dropped; /* telemetry not sent to slow subscribers */
+	int statm_fd;             /* /proc/self/statm, for the status's RSS; -1 if none */
 	int logged_state;         /* the loop state last written to the log */
 	/* SIGHUP: reload the rig's config from its file, when idle */
 	volatile sig_atomic_t *hup;

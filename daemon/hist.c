@@ -37,6 +37,7 @@ void hist_add(struct hist *h, int64_t ns)
 		ns = 0;
 	h->bucket[bucket_of((uint64_t)ns)]++;
 	h->count++;
+	h->sum_ns += (uint64_t)ns;
 	if (ns > h->max_ns)
 		h->max_ns = ns;
 	if (ns < h->min_ns)

@@ -14,6 +14,7 @@
 
 struct hist {
 	uint64_t count;
+	uint64_t sum_ns; /* of every value added (negatives as 0) */
 	int64_t max_ns, min_ns;
 	uint64_t bucket[HIST_BUCKETS];
 };

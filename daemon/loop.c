@@ -324,12 +324,21 @@ static void publish_status(struct loop *l, const struct tick_record *r, int64_t 
 	s->overruns = l->overruns;
 	s->last = *r;
 	s->heartbeat_ns = now_ns;
+	s->hist_count = l->lat.count;
+	s->latency_sum_ns = l->lat.sum_ns;
+	s->compute_sum_ns = l->comp.sum_ns;
+	/* the two histograms' scans on different ticks: no tick does both */
 	if (l->loop_tick % STATUS_QUANTILE_EVERY == 0) {
 		s->latency_p50_ns = hist_quantile(&l->lat, 0.5);
 		s->latency_p99_ns = hist_quantile(&l->lat, 0.99);
 		s->latency_max_ns = l->lat.max_ns;
+	} else if (l->loop_tick % STATUS_QUANTILE_EVERY == STATUS_QUANTILE_EVERY / 2) {
+		s->compute_p50_ns = hist_quantile(&l->comp, 0.5);
+		s->compute_p99_ns = hist_quantile(&l->comp, 0.99);
+		s->compute_max_ns = l->comp.max_ns;
 	}
 	if (e) {
+		s->exp_dropped = atomic_load_explicit(&e->ring.dropped, memory_order_relaxed);
 		s->exp_tick = e->tick;
 		s->exp_ticks = e->n_ticks;
 		for (int k = 0; k < 4; k++) {

@@ -56,6 +56,10 @@ struct loop_status {
 	char exp_dir[512];
 	uint64_t overruns;
 	int64_t latency_p50_ns, latency_p99_ns, latency_max_ns;
+	int64_t compute_p50_ns, compute_p99_ns, compute_max_ns; /* the tick's work */
+	uint64_t hist_count;       /* ticks in the two histograms below */
+	uint64_t latency_sum_ns, compute_sum_ns; /* over the loop's life */
+	uint64_t exp_dropped;      /* records the running experiment's run log missed */
 	double err_rms[4], err_max[4]; /* theta1, theta2, defl1, defl2 of the experiment */
 	struct tick_record last;   /* the latest tick */
 	char trip_reason[192];     /* why the loop tripped or the last experiment ended */

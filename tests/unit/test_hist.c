@@ -15,6 +15,7 @@ TEST(hist_quantiles_within_bucket_resolution)
 	CHECK(h.count == 100000);
 	CHECK(h.max_ns == 10000000);
 	CHECK(h.min_ns == 100);
+	CHECK(h.sum_ns == 100ull * 100000 * 100001 / 2); /* 100 * (1 + ... + 100000) */
 	/* exact p50 = 5 ms, p99 = 9.9 ms; buckets are 1/32 of an octave wide */
 	CHECK_NEAR((double)hist_quantile(&h, 0.5), 5e6, 5e6 / 32);
 	CHECK_NEAR((double)hist_quantile(&h, 0.99), 9.9e6, 9.9e6 / 32);
