@@ -96,7 +96,7 @@ endif
 # or npm the command is left out (flexrig.c references it weakly).
 ifneq ($(HAVE_WEB),)
 NPM_DIR  := $(B)/npm
-WEB_OBJ  := $(B)/daemon/web.o $(B)/web/assets.o
+WEB_OBJ  := $(B)/daemon/web.o $(B)/web/assets.o $(B)/web/metrics.o
 WEB_LIBS := -lmicrohttpd
 endif
 

@@ -375,6 +375,9 @@ static json_t *status_json(struct ctl *c)
 			    json_pack("{s:i, s:i}", "connected", clients, "subscribed", subscribers));
 	rss = rss_bytes(c);
 	json_object_set_new(o, "rss_bytes", rss >= 0 ? json_integer((json_int_t)rss) : json_null());
+	json_object_set_new(o, "trips", json_integer((json_int_t)c->trips));
+	if (c->trips)
+		json_object_set_new(o, "last_trip_reason", json_string(c->last_trip));
 	json_object_set_new(o, "bad_requests", json_integer((json_int_t)c->bad_requests));
 	return o;
 }
@@ -686,6 +689,8 @@ static void log_state(struct ctl *c)
 		status_read(&c->loop->status, &s);
 		fprintf(stderr, "flexrigd: tripped: %s; outputs at 0 V until `flexrig reset`\n",
 			s.trip_reason);
+		c->trips++;
+		snprintf(c->last_trip, sizeof(c->last_trip), "%s", s.trip_reason);
 	} else if (c->logged_state == LOOP_TRIPPED && st == LOOP_IDLE) {
 		fprintf(stderr, "flexrigd: reset: the rig is idle and may move again\n");
 	}

@@ -81,6 +81,8 @@ struct ctl {
 	uint64_t records_dropped; /* telemetry not sent to slow subscribers */
 	int statm_fd;             /* /proc/self/statm, for the status's RSS; -1 if none */
 	int logged_state;         /* the loop state last written to the log */
+	uint64_t trips;           /* times the loop was seen entering the tripped state */
+	char last_trip[192];      /* the reason of the latest of them */
 	/* SIGHUP: reload the rig's config from its file, when idle */
 	volatile sig_atomic_t *hup;
 	const char *cfg_file;

@@ -3,7 +3,8 @@
  * and its event stream, over HTTP (libmicrohttpd).  A process of its own,
  * a control-socket client like `flexrig watch`: the daemon does no HTTP.
  * Read-only unless started with --allow-control (daemon/webauth.h says
- * who may then start and stop).  The page is built in (daemon/webassets.h).
+ * who may then start and stop).  The page is built in (daemon/webassets.h);
+ * /metrics is web/metrics.c's.
  */
 #include <arpa/inet.h>
 #include <errno.h>
@@ -29,6 +30,7 @@
 #include "daemon/webassets.h"
 #include "daemon/webauth.h"
 #include "daemon/webfeed.h"
+#include "web/metrics.h"
 
 #include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
@@ -346,6 +348,27 @@ static enum MHD_Result do_command(struct web *w, struct MHD_Connection *c, const
 	return respond_json(c, MHD_HTTP_OK, rep);
 }
 
+/* ---- /metrics ---- */
+
+/* The daemon's latest status and this process's counters, for Prometheus. */
+static enum MHD_Result do_metrics(struct web *w, struct MHD_Connection *c)
+{
+	const char *accept = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Accept");
+	bool om = metrics_wants_openmetrics(accept);
+	char *raw = malloc(WEBFEED_STATUS_MAX), *text;
+	size_t n = raw ? webfeed_status(&w->feed, raw, WEBFEED_STATUS_MAX) : 0, len = 0;
+	json_t *status = n ? json_loadb(raw, n, 0, NULL) : NULL, *feed = webfeed_stats(&w->feed);
+
+	free(raw);
+	text = metrics_render(status, feed, om, &len);
+	json_decref(status);
+	json_decref(feed);
+	if (!text)
+		return respond_error(c, MHD_HTTP_INTERNAL_SERVER_ERROR, "out of memory");
+	return respond(c, MHD_HTTP_OK, om ? METRICS_TYPE_OPENMETRICS : METRICS_TYPE_TEXT, text, len,
+		       MHD_RESPMEM_MUST_FREE);
+}
+
 /* ---- dispatch ---- */
 
 static json_t *stats_json(struct web *w)
@@ -402,6 +425,8 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 		return do_stream(w, c);
 	if (!strcmp(url, "/api/stats"))
 		return respond_json(c, MHD_HTTP_OK, stats_json(w));
+	if (!strcmp(url, "/metrics"))
+		return do_metrics(w, c);
 	if (!strcmp(url, "/index.html"))
 		url = "/";
 	for (size_t i = 0; i < web_n_assets; i++)

@@ -88,7 +88,7 @@ static void set_daemon(struct webfeed *f, bool connected, bool answering, const 
 	pthread_mutex_lock(&f->lock);
 	f->connected = connected;
 	if (!connected)
-		f->status_len = 0; /* the last status was the old daemon's */
+		f->status_len = f->status_raw_len = 0; /* the last status was the old daemon's */
 	latest_locked(f, f->daemon, sizeof(f->daemon), &f->daemon_len, &f->daemon_seq, "daemon", s,
 		      strlen(s));
 	pthread_mutex_unlock(&f->lock);
@@ -117,9 +117,14 @@ enum webfeed_line webfeed_take_line(struct webfeed *f, const char *line, size_t 
 					      "upstream_lost", (json_int_t)f->upstream_lost,
 					      "records", (json_int_t)f->records));
 		char *s = json_dumps(o, JSON_COMPACT | JSON_REAL_PRECISION(10));
-		if (s)
+		if (s) {
 			latest_locked(f, f->status, sizeof(f->status), &f->status_len,
 				      &f->status_seq, "status", s, strlen(s));
+			size_t n = strlen(s);
+			f->status_raw_len = n < sizeof(f->status_raw) ? n : 0;
+			if (f->status_raw_len)
+				memcpy(f->status_raw, s, n);
+		}
 		pthread_mutex_unlock(&f->lock);
 		free(s);
 		kind = WEBFEED_LINE_STATUS;
@@ -437,6 +442,17 @@ bool webfeed_daemon_uid(struct webfeed *f, uid_t *uid)
 	*uid = f->daemon_uid;
 	pthread_mutex_unlock(&f->lock);
 	return ok;
+}
+
+size_t webfeed_status(struct webfeed *f, char *buf, size_t cap)
+{
+	size_t n;
+
+	pthread_mutex_lock(&f->lock);
+	n = f->connected && f->status_raw_len < cap ? f->status_raw_len : 0;
+	memcpy(buf, f->status_raw, n);
+	pthread_mutex_unlock(&f->lock);
+	return n;
 }
 
 json_t *webfeed_stats(struct webfeed *f)

@@ -58,6 +58,8 @@ struct webfeed {
 	char status[WEBFEED_STATUS_MAX];
 	size_t status_len;
 	uint64_t status_seq;
+	char status_raw[WEBFEED_STATUS_MAX]; /* the same reply as JSON, for /metrics */
+	size_t status_raw_len;		     /* 0: none from the daemon connected now */
 	char daemon[1024];
 	size_t daemon_len;
 	uint64_t daemon_seq;
@@ -127,6 +129,13 @@ ssize_t webfeed_read(struct webfeed *f, struct webfeed_cursor *c, char *buf, siz
  * Context: any.  Return: true if connected (*@uid set).
  */
 bool webfeed_daemon_uid(struct webfeed *f, uid_t *uid);
+
+/*
+ * webfeed_status - the latest status reply of the daemon connected now
+ * (with "web" added), as JSON text into @buf.  Context: any.  Return: its
+ * length, or 0 if there is none (not connected, no reply yet, @cap too small).
+ */
+size_t webfeed_status(struct webfeed *f, char *buf, size_t cap);
 
 /* webfeed_stats - the feed and every stream, as JSON (caller owns it).  Context: any. */
 json_t *webfeed_stats(struct webfeed *f);
