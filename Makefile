@@ -3,8 +3,10 @@
 #   make check    every test (installs missing Debian packages first)
 #   make demo     the paper's experiment
 #   make bench    benchmarks (not tests)
-#   make install  binaries, systemd unit, configs, man pages (PREFIX, DESTDIR);
+#   make install  binaries, systemd units, configs, man pages (PREFIX, DESTDIR);
 #                 make uninstall removes them (docs/service.md)
+#   make deb      the Debian package, build/deb/flexrig_VERSION_ARCH.deb
+#   NODEPS=1      install no Debian packages (a package build: Build-Depends)
 #   V=1           show the commands; CI=1 adds -Werror; SANITIZE=1 ASan+UBSan
 
 CC      ?= cc
@@ -104,7 +106,7 @@ endif
 deps: $(DEPS_OK)
 $(DEPS_OK): tools/apt-packages.txt tools/deps.sh
 	$(Q)mkdir -p $(B)
-	$(Q)sh tools/deps.sh
+	$(Q)$(if $(NODEPS),true,sh tools/deps.sh)
 	$(Q)touch $@
 
 # rewritten only when the version changes, so nothing rebuilds otherwise
@@ -245,6 +247,12 @@ install: all
 uninstall: all
 	$(Q)$(INSTALL_ENV) sh tools/install.sh uninstall
 
+# The Debian package (debian/, tools/deb.sh): dpkg-buildpackage in a copy
+# of the tree under $(B)/deb/src, whose own build/ is kept between runs.
+.PHONY: deb
+deb: $(DEPS_OK)
+	$(Q)sh tools/deb.sh $(B)
+
 # tools/calibrate.c: the presets' drive gains and switching time, from the paper
 $(B)/repro/calibrate: $(B)/tools/calibrate.o $(LIB)
 	$(E) LD $@
@@ -260,4 +268,4 @@ reproduce: all $(B)/repro/calibrate
 clean:
 	rm -rf $(B) flexrigd flexrig
 
--include $(shell find $(B) -path '$(B)/vm' -prune -o -name '*.d' -type f -print 2>/dev/null)
+-include $(shell find $(B) \( -path '$(B)/vm' -o -path '$(B)/deb' \) -prune -o -name '*.d' -type f -print 2>/dev/null)

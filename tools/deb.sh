@@ -1,0 +1,87 @@
+#!/bin/sh
+# deb.sh - `make deb`: flexrig_VERSION_ARCH.deb with Debian's own tooling.
+# The tree's files (as git lists them) are copied into BUILD_DIR/deb/src,
+# keeping that copy's build/ from the last time so that only what changed
+# is rebuilt; debian/changelog is written there from NEWS.md (whose newest
+# entry must be VERSION's); dpkg-buildpackage -b -us -uc builds the
+# package (debian/rules runs the Makefile), and lintian must find no error.
+# The package ends up as BUILD_DIR/deb/flexrig_VERSION_ARCH.deb.
+# Usage: tools/deb.sh BUILD_DIR
+set -eu
+cd "$(dirname "$0")/.."
+B=${1:-build}
+V=$(cat VERSION)
+OUT=$B/deb
+SRC=$OUT/src/flexrig
+
+# NEWS.md -> debian/changelog: "## VERSION (YYYY-MM-DD)" starts an entry,
+# "- " a line of it (indented lines continue it)
+changelog() {
+	maint=$(sed -n 's/^Maintainer: *//p' debian/control)
+	top=$(sed -n 's/^## \([^ ]*\) (.*/\1/p' NEWS.md | head -1)
+	[ "$top" = "$V" ] || {
+		echo "deb: NEWS.md's newest entry is '$top', VERSION says '$V': add an entry for $V" >&2
+		return 1
+	}
+	awk -v maint="$maint" '
+		function close_entry() {
+			if (ver == "") return
+			cmd = "date -u -R -d " date " 2>/dev/null"
+			cmd | getline rfc
+			close(cmd)
+			printf "\n -- %s  %s\n\n", maint, rfc
+		}
+		/^## / {
+			close_entry()
+			ver = $2
+			date = $3
+			gsub(/[()]/, "", date)
+			printf "flexrig (%s) unstable; urgency=medium\n\n", ver
+			next
+		}
+		ver != "" && /^- / { sub(/^- /, ""); printf "  * %s\n", $0; next }
+		ver != "" && /^  [^ ]/ { sub(/^ +/, ""); printf "    %s\n", $0; next }
+		END { close_entry() }' NEWS.md
+}
+
+# the tree's files
+files() {
+	if git rev-parse --is-inside-work-tree >/dev/null 2>&1; then
+		git ls-files -co --exclude-standard
+	else
+		find . \( -path ./build -o -path './build-*' -o -path ./.git \) -prune -o -type f -print
+	fi | while read -r f; do [ -f "$f" ] && echo "$f"; done
+}
+
+arch=$(dpkg-architecture -qDEB_HOST_ARCH)
+deb=flexrig_${V}_$arch.deb
+mkdir -p "$SRC"
+# nothing changed since the last package (names, sizes, times): keep it
+stamp=$(files | xargs stat -c '%n %s %Y' | md5sum | cut -d' ' -f1)
+if [ -s "$OUT/$deb" ] && [ "$(cat "$OUT/stamp" 2>/dev/null)" = "$stamp" ]; then
+	echo "deb: $OUT/$deb is up to date"
+	exit 0
+fi
+rm -f "$OUT/stamp" "$OUT/src/$deb" "$OUT/$deb"
+# the copy: every file but its build/, anew
+find "$SRC" -mindepth 1 -maxdepth 1 ! -name build -exec rm -rf {} +
+files | cpio -pdm --quiet "$SRC"
+changelog >"$SRC/debian/changelog"
+# a make above this one (make deb SANITIZE=1, -j) must not reach the package's
+unset MAKEFLAGS MFLAGS MAKELEVEL
+echo "deb: dpkg-buildpackage -b -us -uc in $SRC (log: $OUT/build.log)"
+(cd "$SRC" && dpkg-buildpackage -b -us -uc -J2) >"$OUT/build.log" 2>&1 || {
+	tail -30 "$OUT/build.log" >&2
+	echo "deb: dpkg-buildpackage failed (the whole log: $OUT/build.log)" >&2
+	exit 1
+}
+mv "$OUT/src/$deb" "$OUT/$deb"
+# lintian: no error; what it warns about is listed in debian/flexrig.lintian-overrides
+lintian --fail-on error --display-info "$OUT/$deb" >"$OUT/lintian.txt" 2>&1 || {
+	cat "$OUT/lintian.txt" >&2
+	echo "deb: lintian found errors in $OUT/$deb" >&2
+	exit 1
+}
+grep -v 'running with root privileges' "$OUT/lintian.txt" | sed 's/^/  lintian: /'
+echo "$stamp" >"$OUT/stamp"
+echo "deb: $OUT/$deb ($(dpkg-deb -f "$OUT/$deb" Version), Depends: $(dpkg-deb -f "$OUT/$deb" Depends))"
