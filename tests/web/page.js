@@ -7,7 +7,8 @@
 // RESTART       a shell command that starts flexrigd again on SOCK
 // ART           where the screenshots, the exports and figures.json go
 // TMP           scratch (the browser profile)
-// Checks: the traces grow, rig and model traces are both drawn, the status
+// Checks: the traces grow, rig and model traces are both drawn, the model
+// and the observer error are gaps (null) for idle records, the status
 // bar shows the running experiment, pause, the CSV and PNG exports, the
 // disconnected state when flexrigd stops and the reconnection when it is
 // back, and the page's own Start / Stop.  Nothing may be fetched from
@@ -123,6 +124,24 @@ async function main() {
     for (const [i, s] of spread.entries())
       if (s.n < 100 || !(s.range > 0.01))
         throw new Error(`hub-angle series ${i + 1} (${['θ1 rig', 'θ1 model', 'θ2 rig', 'θ2 model'][i]}) is flat or empty: ${JSON.stringify(s)}`);
+    say('no model while no experiment ran: a gap, not 0');
+    // the page opened on an idle daemon: the records before the start have
+    // the rig's angles and no model, neither in the angles nor in the error
+    const gap = await page.evaluate(() => {
+      const a = window.flexrig.plots[0].u.data, e = window.flexrig.plots[3].u.data;
+      let idle = 0, running = 0;
+      for (let i = 0; i < a[0].length; i++) {
+        if (a[2][i] === null && a[4][i] === null && e[1][i] === null && e[3][i] === null) {
+          if (Number.isFinite(a[1][i]) && Number.isFinite(a[3][i])) idle++;
+        } else if (Number.isFinite(a[2][i]) && Number.isFinite(e[1][i])) {
+          running++;
+        }
+      }
+      return { idle, running, n: a[0].length, first: [a[1][0], a[2][0], e[1][0]] };
+    });
+    if (gap.idle < 10 || gap.running < 100 || gap.idle + gap.running !== gap.n)
+      throw new Error(`the model and the observer error should be null (a gap) for idle records and numbers while running: ${JSON.stringify(gap)}`);
+    figures.model_gap = gap;
     const px = await colourCounts(page, 0);
     for (const [k, n] of Object.entries(px))
       if (n < 10) throw new Error(`the hub-angle plot has only ${n} pixels of the ${k} colour: ${JSON.stringify(px)}`);
@@ -165,7 +184,7 @@ async function main() {
     await dl.saveAs(path.join(ART, 'web-export.csv'));
     const csv = fs.readFileSync(path.join(ART, 'web-export.csv'), 'utf8').trim().split('\n');
     if (!csv[0].startsWith('loop_time_s,theta1_rad,model_theta1_rad,') || csv.length - 1 !== p2.n ||
-        csv[1].split(',').length !== 15)
+        csv[1].split(',').length !== 15 || !/^[-0-9.e]+,[-0-9.e]+,,/.test(csv[1]))
       throw new Error(`CSV export: ${csv.length - 1} rows for ${p2.n} on screen, header ${csv[0]}`);
     [dl] = await Promise.all([page.waitForEvent('download'), page.click('#png')]);
     await dl.saveAs(path.join(ART, 'web-export.png'));

@@ -9,7 +9,12 @@ import './app.css';
 const MAX_WINDOW_S = 60;
 const SILENT_MS = 2000; // no record for this long while connected: say so
 
-// Columns of the store: x first, then what the plots draw.
+// Columns of the store: x first, then what the plots draw.  The model's
+// columns and the observer error ('model') exist only while an experiment
+// runs: otherwise they are null, drawn as a gap, never as a 0 nobody computed.
+const MODEL = new Set(['model_theta1_rad', 'model_theta2_rad', 'model_defl1_mm', 'model_defl2_mm',
+  'err_theta1_mrad', 'err_theta2_mrad', 'err_defl1_mm', 'err_defl2_mm']);
+const hasModel = (r) => r.state === 'running' || r.state === 'stopping';
 const COLS = [
   ['loop_time_s', (r, T) => r.loop_tick * T],
   ['theta1_rad', (r) => r.theta_rad[0]],
@@ -69,12 +74,13 @@ const PLOTS = [
 ];
 
 // Column-wise ring that never wraps: capacity 2n, the newest n slid back
-// to the front when full, so every window is a zero-copy subarray.
+// to the front when full, so every window is a zero-copy subarray (the
+// model's columns are plain arrays, to hold null: a copy of the window).
 class Store {
   constructor(n) {
     this.n = n;
     this.cap = 2 * n;
-    this.cols = COLS.map(() => new Float64Array(this.cap));
+    this.cols = COLS.map(([name]) => (MODEL.has(name) ? new Array(this.cap).fill(null) : new Float64Array(this.cap)));
     this.len = 0;
   }
   push(vals) {
@@ -97,7 +103,7 @@ class Store {
     }
     return lo;
   }
-  view(i0, i1) { return this.cols.map((c) => c.subarray(i0, i1)); }
+  view(i0, i1) { return this.cols.map((c) => (c.subarray ? c.subarray(i0, i1) : c.slice(i0, i1))); }
   copy() {
     const s = new Store(this.n);
     s.cols = this.cols.map((c) => c.slice(0, this.len));
@@ -247,7 +253,9 @@ function onRecord(data) {
   state.lastTick = r.loop_tick;
   ensureStore();
   const vals = new Array(COLS.length);
-  for (let i = 0; i < COLS.length; i++) vals[i] = COLS[i][1](r, state.period);
+  const model = hasModel(r);
+  for (let i = 0; i < COLS.length; i++)
+    vals[i] = model || !MODEL.has(COLS[i][0]) ? COLS[i][1](r, state.period) : null;
   state.store.push(vals);
   state.records++;
   state.lastRecAt = performance.now();
@@ -436,7 +444,8 @@ function exportCsv() {
   const lines = [COLS.map(([n]) => n).join(',')];
   for (let i = 0; i < cols[0].length; i++) {
     const row = new Array(cols.length);
-    for (let k = 0; k < cols.length; k++) row[k] = k === 0 ? cols[0][i].toFixed(4) : String(cols[k][i]);
+    for (let k = 0; k < cols.length; k++)
+      row[k] = k === 0 ? cols[0][i].toFixed(4) : cols[k][i] == null ? '' : String(cols[k][i]);
     lines.push(row.join(','));
   }
   download(new Blob([lines.join('\n') + '\n'], { type: 'text/csv' }), `flexrig-${stamp()}.csv`);
