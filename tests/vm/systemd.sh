@@ -2,11 +2,15 @@
 # systemd.sh - the installed service on a whole Debian system: a root
 # file system made with debootstrap (cached under BUILD_DIR/vm/debian),
 # booted as the initramfs of Debian's packaged kernel under QEMU with
-# systemd as PID 1, `make install DESTDIR=` into it, comedi_test loaded at
-# boot.  The guest (tests/vm/guest-systemd/run.sh, run by a test unit)
-# checks that flexrigd.service reaches READY, runs experiments, leaves the
-# DACs at 0 V after kill -9 (ExecStopPost, read back through AO -> AI) and
-# is restarted, and that a stalled loop is killed by the watchdog.
+# systemd as PID 1, comedi_test loaded at boot, and the package of `make
+# deb` in it.  The guest (tests/vm/guest-systemd/run.sh, run by a test
+# unit) installs it with `apt-get install ./flexrig_*.deb` (no network:
+# the root file system holds the package's Depends already) and checks
+# that flexrigd.service is enabled and not started, reaches READY, runs
+# experiments, leaves the DACs at 0 V after kill -9 (ExecStopPost, read
+# back through AO -> AI) and is restarted, that a stalled loop is killed
+# by the watchdog, that flexrig-web.service serves the daemon's metrics,
+# and that remove keeps /var/lib/flexrig and purge removes it.
 # Prints "ok   vm-systemd/NAME" / "FAIL vm-systemd/NAME" lines and closes
 # with "vm-systemd: N passed, N failed".  A machine that cannot build the
 # image fails loudly as vm-systemd/prepare.  Facts behind the choices:
@@ -37,15 +41,23 @@ lib_packages() {
 	done | sed 's/:.*//' | sort -u | tr '\n' ',' | sed 's/,$//'
 }
 
-# $VM/debian.cpio.gz: a minimal bookworm with systemd, udev and flexrig's
-# libraries, trimmed, /init = systemd.  Rebuilt when its package list or
-# the number in its key changes.
+# The package's Depends as debootstrap's list: each first alternative,
+# without its version.
+deb_depends() {
+	dpkg-deb -f "$1" Depends | tr ',' '\n' | sed -e 's/|.*//' -e 's/(.*//' -e 's/ //g' |
+		grep . | sort -u | tr '\n' ',' | sed 's/,$//'
+}
+
+# $VM/debian.cpio.gz: a minimal bookworm with systemd, udev and what
+# flexrig's package depends on, trimmed, /init = systemd.  Rebuilt when
+# its package list (the package's Depends included) or the number in its
+# key changes.
 vm_debian() {
 	cc -O2 -o "$SD/bin/comedi-peek" tests/vm/comedi_peek.c -lcomedi || return 1
-	libs=$(lib_packages flexrigd flexrig "$SD/bin/comedi-peek")
+	libs=$(lib_packages "$SD/bin/comedi-peek")
 	# procps: /bin/kill, the unit's ExecReload (every real system has it)
-	pkgs="systemd,systemd-sysv,udev,dbus,kmod,procps,$libs"
-	key="rootfs 1: $pkgs" # bump the number when vm_debian changes
+	pkgs="systemd,systemd-sysv,udev,dbus,kmod,procps,$(deb_depends "$DEB"),$libs"
+	key="rootfs 2: $pkgs" # bump the number when vm_debian changes
 	if [ -s "$VM/debian.cpio.gz" ] && [ "$(cat "$VM/debian.key" 2>/dev/null)" = "$key" ]; then
 		return 0
 	fi
@@ -84,13 +96,12 @@ vm_debian() {
 	rm -rf "$ROOT"
 }
 
-# $SD/payload.cpio.gz: `make install` into a DESTDIR, the comedi modules
-# (depmod'ed, loaded at boot), the test unit and its script.
+# $SD/payload.cpio.gz: the package, the comedi modules (depmod'ed, loaded
+# at boot), the test unit and its script.
 vm_systemd_payload() {
 	P=$SD/payload
 	rm -rf "$P"
 	mkdir -p "$P"
-	make -s install DESTDIR="$P" >"$SD/install.log" 2>&1 || { cat "$SD/install.log" >&2; return 1; }
 	ver=$(sed 's/^linux-image-//' "$VM"/kernel/*.ok)
 	md=$P/usr/lib/modules/$ver/kernel/drivers/comedi
 	mkdir -p "$md/drivers"
@@ -101,9 +112,7 @@ vm_systemd_payload() {
 	mkdir -p "$P/etc/modules-load.d" "$P/etc/systemd/system/multi-user.target.wants" \
 		"$P/flexrig-test"
 	echo comedi_test >"$P/etc/modules-load.d/comedi_test.conf"
-	ln -s /usr/local/lib/systemd/system/flexrigd.service \
-		"$P/etc/systemd/system/multi-user.target.wants/flexrigd.service"
-	cp tests/vm/guest-systemd/run.sh "$SD/bin/comedi-peek" "$P/flexrig-test/"
+	cp tests/vm/guest-systemd/run.sh "$SD/bin/comedi-peek" "$DEB" "$P/flexrig-test/"
 	cat >"$P/etc/systemd/system/flexrig-vmtest.service" <<-'EOF'
 	[Unit]
 	Description=flexrig full-system test
@@ -116,7 +125,7 @@ vm_systemd_payload() {
 	StandardOutput=tty
 	StandardError=tty
 	TTYPath=/dev/ttyS0
-	RuntimeMaxSec=300
+	RuntimeMaxSec=360
 	[Install]
 	WantedBy=multi-user.target
 	EOF
@@ -130,14 +139,18 @@ t0=$(date +%s.%N)
 mkdir -p "$VM"
 vm_kernel || prep_fail "no kernel (see messages above)"
 command -v debootstrap >/dev/null || prep_fail "no debootstrap (tools/apt-packages.txt)"
+# the package (make deb reuses the last one when nothing changed)
+make -s deb >"$SD/deb.log" 2>&1 || { cat "$SD/deb.log"; prep_fail "make deb failed"; }
+DEB=$(ls "$B"/deb/flexrig_"$(cat VERSION)"_*.deb 2>/dev/null | head -1)
+[ -s "$DEB" ] || prep_fail "make deb made no $B/deb/flexrig_$(cat VERSION)_*.deb"
 vm_debian || prep_fail "debootstrap or packing the root file system failed ($VM/debootstrap.log)"
-vm_systemd_payload || prep_fail "make install DESTDIR= or the payload failed"
+vm_systemd_payload || prep_fail "the payload failed"
 t1=$(date +%s.%N)
 log=$SD/console.log
 accel=tcg
 [ -w /dev/kvm ] && accel=kvm
 boot() {
-	timeout 400 qemu-system-x86_64 -M pc -accel $accel -m 768 -smp 2 -nographic -nic none \
+	timeout 460 qemu-system-x86_64 -M pc -accel $accel -m 768 -smp 2 -nographic -nic none \
 		-no-reboot -kernel "$VM/kernel/vmlinuz" -initrd "$SD/initrd.gz" \
 		-append "console=ttyS0 quiet panic=-1 systemd.show_status=0" </dev/null >"$log" 2>&1
 }

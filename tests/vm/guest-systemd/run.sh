@@ -1,6 +1,7 @@
 # run.sh - inside the systemd guest of tests/vm/systemd.sh (as root, from
-# flexrig-vmtest.service, once multi-user.target is up): the installed
-# flexrigd.service from boot to watchdog.  One "VMTEST ok NAME" or
+# flexrig-vmtest.service, once multi-user.target is up): the Debian
+# package installed with apt, flexrigd.service from its first start to the
+# watchdog, flexrig-web.service's metrics, then remove and purge.  One "VMTEST ok NAME" or
 # "VMTEST FAIL NAME: why" line per check on the console, then DONE; the
 # unit's SuccessAction powers the machine off.
 PEEK=/flexrig-test/comedi-peek
@@ -33,13 +34,37 @@ ao() { $PEEK /dev/comedi0 0 1 | awk '{ printf "%s ", $3 }'; }
 at0V() { $PEEK /dev/comedi0 0 1 | awk '{ v = $3 < 0 ? -$3 : $3; if (v > 0.001) bad = 1 } END { exit bad }'; }
 echo "VMTEST BOOT $(now)"
 
-# what install + boot made: the user, the device group, the unit, READY
+# the package, as an operator installs it (no network: its Depends are in the image)
+cd /flexrig-test
+if DEBIAN_FRONTEND=noninteractive apt-get install -y ./flexrig_*.deb >/tmp/apt 2>&1 &&
+	dpkg-query -W -f='${Status} ${Version}' flexrig >/tmp/dpkg 2>&1 &&
+	grep -q '^install ok installed ' /tmp/dpkg; then
+	ok apt-install
+	echo "VMTEST NOTE installed $(cat /tmp/dpkg)"
+else
+	bad apt-install "apt-get install ./flexrig_*.deb" /tmp/apt
+fi
+cd /
+# enabled, as Debian's packages are, but not started: rig.yaml comes first
+[ "$(systemctl is-enabled $U 2>&1)" = enabled ] && [ "$(prop ActiveState)" = inactive ] &&
+	ok deb-enabled-not-started ||
+	bad deb-enabled-not-started "is-enabled $(systemctl is-enabled $U 2>&1), $(prop ActiveState)"
+[ "$(systemctl is-enabled flexrig-web.service 2>&1)" = disabled ] && ok deb-web-not-enabled ||
+	bad deb-web-not-enabled "flexrig-web.service is $(systemctl is-enabled flexrig-web.service 2>&1)"
+[ "$(flexrig --version)" = "flexrig $(dpkg-query -W -f='${Version}' flexrig)" ] &&
+	[ "$(flexrigd --version)" = "flexrigd $(dpkg-query -W -f='${Version}' flexrig)" ] &&
+	ok deb-version || bad deb-version "$(flexrig --version), $(flexrigd --version), package $(cat /tmp/dpkg)"
+systemctl start $U
+
+# what the package + start made: the user, the device group, the unit, READY
 id flexrig >/tmp/id 2>&1 && ok sysusers-user || bad sysusers-user "no user flexrig" /tmp/id
-[ "$(stat -c %G /dev/comedi0 2>&1)" = flexrig ] && ok udev-comedi-group ||
+# the postinst's udev trigger is handled asynchronously
+comedi_group() { [ "$(stat -c %G /dev/comedi0 2>&1)" = flexrig ]; }
+wait_for 10 comedi_group && ok udev-comedi-group ||
 	bad udev-comedi-group "/dev/comedi0 is $(stat -c '%a %U:%G' /dev/comedi0 2>&1)"
 [ "$(stat -c '%a %G' /var/lib/flexrig/experiments 2>&1)" = "2775 flexrig" ] && ok tmpfiles-experiments ||
 	bad tmpfiles-experiments "$(stat -c '%a %U:%G' /var/lib/flexrig/experiments 2>&1)"
-systemd-analyze verify --man=no /usr/local/lib/systemd/system/$U >/tmp/verify 2>&1 && [ ! -s /tmp/verify ] &&
+systemd-analyze verify --man=no /lib/systemd/system/$U >/tmp/verify 2>&1 && [ ! -s /tmp/verify ] &&
 	ok unit-verify || bad unit-verify "systemd-analyze verify" /tmp/verify
 if wait_for 60 active; then
 	ok service-ready
@@ -149,6 +174,33 @@ wait_for 10 sh -c "systemctl show -p StatusText --value $U | grep -q '^stalled: 
 	ok status-stalled || bad status-stalled "StatusText '$(prop StatusText)'"
 [ "$(prop NRestarts)" -gt "$n0" ] 2>/dev/null && ok watchdog-restarted ||
 	bad watchdog-restarted "NRestarts $n0 -> $(prop NRestarts)"
-systemctl stop $U
 cp /tmp/rig.sim.yaml $ETC/rig.yaml
+systemctl restart $U
+wait_for 60 active || bad web-metrics "the sim rig did not come up" /tmp/journal.txt
+
+# flexrig-web.service: its own user in group flexrig reaches the socket and
+# serves the daemon's metrics on 127.0.0.1:8080 (bash's /dev/tcp: no curl here)
+metrics() {
+	bash -c 'exec 3<>/dev/tcp/127.0.0.1/8080 && printf "GET /metrics HTTP/1.0\r\nHost: localhost\r\n\r\n" >&3 &&
+		cat <&3' >/tmp/metrics 2>&1 && grep -q '^flexrig_up 1' /tmp/metrics
+}
+systemctl start flexrig-web.service
+if wait_for 30 metrics && grep -q '^flexrig_daemon_state{state="idle"} 1' /tmp/metrics; then
+	ok web-metrics
+	echo "VMTEST NOTE $(grep '^flexrig_loop_ticks_total' /tmp/metrics), $(grep '^flexrig_build_info{component="flexrigd"' /tmp/metrics)"
+else
+	journalctl -b -q -o cat -u flexrig-web.service >/tmp/webjournal.txt 2>&1
+	bad web-metrics "no flexrig_up 1 from flexrig-web.service" /tmp/metrics /tmp/webjournal.txt
+fi
+[ "$(systemctl show -p ActiveState --value flexrig-web.service)" = active ] && ok web-active ||
+	bad web-active "flexrig-web.service $(systemctl show -p ActiveState --value flexrig-web.service)"
+systemctl stop flexrig-web.service $U
+
+# remove keeps the runs; purge removes the state, and the units are gone
+DEBIAN_FRONTEND=noninteractive apt-get remove -y flexrig >/tmp/apt 2>&1 && [ ! -e /usr/bin/flexrigd ] &&
+	[ -n "$(ls -d /var/lib/flexrig/runs/paper-* 2>/dev/null)" ] && ok deb-remove-keeps-runs ||
+	bad deb-remove-keeps-runs "after apt-get remove: $(ls /var/lib/flexrig/runs 2>&1)" /tmp/apt
+DEBIAN_FRONTEND=noninteractive apt-get purge -y flexrig >/tmp/apt 2>&1 && [ ! -e /var/lib/flexrig ] &&
+	[ ! -e $ETC/rig.yaml ] && [ ! -e /lib/systemd/system/$U ] && ok deb-purge ||
+	bad deb-purge "after apt-get purge: $(ls -la /var/lib/flexrig $ETC 2>&1)" /tmp/apt
 echo "VMTEST DONE $(now)"
