@@ -7,7 +7,9 @@
 # `flexrig status` shows; the observer error Prometheus stored equals the
 # RMS of the run's own run.csv over the same ticks; the observer series
 # are gone (not 0) once the experiment has ended, the completed counter
-# has moved, and flexrig_up turns 0 when flexrigd shuts down.  promtool
+# has moved; a daemon with a tight deflection limit trips, and the trip's
+# reason reaches FlexrigTripped's labels; flexrig_up turns 0 when flexrigd
+# shuts down.  promtool
 # accepts the exposition (idle and running), docs/service.md's scrape
 # config and alert rules, and the rules pass tests/prometheus/alerts-test.yml.
 . tests/cli-lib.sh
@@ -172,6 +174,33 @@ sleep 1.5
 # the rules are loaded and evaluate
 curl -sf "http://$P/api/v1/rules" | jq -e '[.data.groups[].rules[] | select(.health == "ok")] | length == 3' \
 	>/dev/null || fail "rules not loaded: $(curl -sf "http://$P/api/v1/rules")"
+
+# a trip: flexrigd again (flexrig web dials it by itself), link 1 limited
+# to 1 mm, which the paper's move exceeds
+expect_exit 0 ./flexrig shutdown --socket "$S"
+wait $dpid
+./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs2" \
+	--set loop.priority=80 --set safety.max_consecutive_overruns=0 \
+	--set 'safety.deflection_limit_m=[0.001, 0.05]' >"$T/daemon2.log" 2>&1 &
+dpid=$!
+for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
+expect_exit 1 ./flexrig start config/paper.yaml --socket "$S" --wait
+wait_q 10 'flexrig_daemon_state{state="tripped"} == 1' || fail "no tripped state in Prometheus"
+expr='(flexrig_daemon_state{job="flexrig", state="tripped"} == 1) * on(job, instance) group_left(reason) flexrig_last_trip_info'
+reason=$(curl -sf "http://$P/api/v1/query" --data-urlencode "query=$expr" | jq -r '.data.result[0].metric.reason // empty')
+./flexrig status --socket "$S" >"$T/out" 2>&1
+grep -qF "$reason" "$T/out" && echo "$reason" | grep -q '^supervisor: link 1 deflects' ||
+	fail "trip reason in Prometheus '$reason', flexrig status: $(cat "$T/out")"
+[ "$(q 'flexrig_trips_total')" = 1 ] && [ "$(q 'flexrig_experiments_ended_total{end="fault"}')" = 1 ] ||
+	fail "trips $(q 'flexrig_trips_total'), fault endings $(q 'flexrig_experiments_ended_total{end="fault"}')"
+check_metrics tripped
+for i in $(seq 20); do
+	curl -sf "http://$P/api/v1/alerts" | jq -e --arg r "$reason" '.data.alerts[] |
+		select(.labels.alertname == "FlexrigTripped" and .labels.reason == $r and .state == "firing")' \
+		>/dev/null && break
+	sleep 0.25
+done
+[ "$i" -lt 20 ] || fail "FlexrigTripped is not firing: $(curl -sf "http://$P/api/v1/alerts")"
 
 # the daemon goes: flexrig_up 0, and FlexrigDaemonDown's condition holds
 expect_exit 0 ./flexrig shutdown --socket "$S"
