@@ -193,10 +193,12 @@ static void daemon_metrics(struct mw *m, const json_t *st)
 		"Work of each tick (HAL read, profiles, write, observer), over the daemon's life; "
 		"quantiles from the loop's own histogram, refreshed every 50 ticks",
 		"Longest tick work since the daemon started");
-	counter(m, st, "flexrig_trips", "trips", "Times the rig tripped (outputs to 0 V until reset)");
+	counter(m, st, "flexrig_trips", "trips",
+		"Times the rig tripped (outputs to 0 V until reset)");
 	s = json_string_value(json_object_get(st, "last_trip_reason"));
 	if (s) {
-		family(m, "flexrig_last_trip", "info", "The reason of the latest trip, in its label");
+		family(m, "flexrig_last_trip", "info",
+		       "The reason of the latest trip, in its label");
 		sample(m, "flexrig_last_trip_info", "reason", s, 1);
 	}
 	counter(m, st, "flexrig_experiments_started", "experiments_started",
@@ -213,9 +215,10 @@ static void daemon_metrics(struct mw *m, const json_t *st)
 		}
 	}
 	if (json_is_object(json_object_get(st, "records_dropped"))) {
-		family(m, "flexrig_records_dropped", "counter",
-		       "Tick records dropped: run_log (the run's writer fell behind; summary.json's "
-		       "dropped_records), subscribers (clients that read too slowly)");
+		family(
+		    m, "flexrig_records_dropped", "counter",
+		    "Tick records dropped: run_log (the run's writer fell behind; summary.json's "
+		    "dropped_records), subscribers (clients that read too slowly)");
 		if (num(st, "records_dropped.run_log", &v))
 			sample(m, "flexrig_records_dropped_total", "where", "run_log", v);
 		if (num(st, "records_dropped.subscribers", &v))
@@ -236,7 +239,8 @@ static void daemon_metrics(struct mw *m, const json_t *st)
 		family(m, "flexrig_experiment", "info", "The running experiment, by name");
 		sample(m, "flexrig_experiment_info", "name", s, 1);
 	}
-	gauge(m, exp, "flexrig_experiment_tick", "tick", 1, "Ticks of the running experiment so far");
+	gauge(m, exp, "flexrig_experiment_tick", "tick", 1,
+	      "Ticks of the running experiment so far");
 	gauge(m, exp, "flexrig_experiment_ticks_planned", "ticks", 1,
 	      "Planned ticks of the running experiment");
 	pair(m, exp, "flexrig_observer_angle_error_rms_radians", "rms_angle_error_rad", "joint",
@@ -246,7 +250,8 @@ static void daemon_metrics(struct mw *m, const json_t *st)
 	pair(m, exp, "flexrig_observer_deflection_error_rms_meters", "rms_deflection_error_m",
 	     "link", "RMS of gauge deflection minus model, per link, over the running experiment");
 	pair(m, exp, "flexrig_observer_deflection_error_max_meters", "max_deflection_error_m",
-	     "link", "Largest |gauge deflection minus model|, per link, over the running experiment");
+	     "link",
+	     "Largest |gauge deflection minus model|, per link, over the running experiment");
 }
 
 static void web_metrics(struct mw *m, const json_t *feed)
@@ -282,7 +287,8 @@ char *metrics_render(const json_t *status, const json_t *feed, bool openmetrics,
 	       "1 if flexrig web is connected to flexrigd and has its status, else 0 (and no "
 	       "daemon series)");
 	sample(&m, "flexrig_up", NULL, NULL, status != NULL);
-	family(&m, "flexrig_build", "info", "Versions: of flexrig web, and of the daemon it watches");
+	family(&m, "flexrig_build", "info",
+	       "Versions: of flexrig web, and of the daemon it watches");
 	fputs("flexrig_build_info{component=\"web\",version=\"", m.f);
 	label_value(m.f, FLEXRIG_VERSION);
 	fputs("\"} 1\n", m.f);

@@ -12,7 +12,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 
-#define METRICS_TYPE_TEXT "text/plain; version=0.0.4; charset=utf-8"
+#define METRICS_TYPE_TEXT	 "text/plain; version=0.0.4; charset=utf-8"
 #define METRICS_TYPE_OPENMETRICS "application/openmetrics-text; version=1.0.0; charset=utf-8"
 
 /*
