@@ -194,13 +194,14 @@ grep -qF "$reason" "$T/out" && echo "$reason" | grep -q '^supervisor: link 1 def
 [ "$(q 'flexrig_trips_total')" = 1 ] && [ "$(q 'flexrig_experiments_ended_total{end="fault"}')" = 1 ] ||
 	fail "trips $(q 'flexrig_trips_total'), fault endings $(q 'flexrig_experiments_ended_total{end="fault"}')"
 check_metrics tripped
+found=0
 for i in $(seq 20); do
 	curl -sf "http://$P/api/v1/alerts" | jq -e --arg r "$reason" '.data.alerts[] |
 		select(.labels.alertname == "FlexrigTripped" and .labels.reason == $r and .state == "firing")' \
-		>/dev/null && break
+		>/dev/null && found=1 && break
 	sleep 0.25
 done
-[ "$i" -lt 20 ] || fail "FlexrigTripped is not firing: $(curl -sf "http://$P/api/v1/alerts")"
+[ $found = 1 ] || fail "FlexrigTripped is not firing: $(curl -sf "http://$P/api/v1/alerts")"
 
 # the daemon goes: flexrig_up 0, and FlexrigDaemonDown's condition holds
 expect_exit 0 ./flexrig shutdown --socket "$S"
@@ -208,6 +209,12 @@ wait $dpid
 wait_q 10 'flexrig_up == 0' || fail "flexrig_up did not turn 0 after shutdown"
 [ -n "$(q 'up{job="flexrig"} == 0 or flexrig_up{job="flexrig"} == 0')" ] || fail "FlexrigDaemonDown's expression is empty"
 [ -z "$(q 'flexrig_loop_ticks_total')" ] || fail "loop ticks still reported without a daemon"
-curl -sf "http://$P/api/v1/alerts" | jq -e '.data.alerts[] | select(.labels.alertname == "FlexrigDaemonDown")' \
-	>/dev/null || fail "FlexrigDaemonDown is not pending: $(curl -sf "http://$P/api/v1/alerts")"
+# pending (its for: is a minute), from the next rule evaluation on
+found=0
+for i in $(seq 20); do
+	curl -sf "http://$P/api/v1/alerts" | jq -e '.data.alerts[] |
+		select(.labels.alertname == "FlexrigDaemonDown")' >/dev/null && found=1 && break
+	sleep 0.25
+done
+[ $found = 1 ] || fail "FlexrigDaemonDown is not pending: $(curl -sf "http://$P/api/v1/alerts")"
 check_metrics "no daemon"
