@@ -3,8 +3,10 @@
 #   make check    every test (installs missing Debian packages first)
 #   make demo     the paper's experiment
 #   make bench    benchmarks (not tests)
-#   make install  binaries, systemd unit, configs, man pages (PREFIX, DESTDIR);
+#   make install  binaries, systemd units, configs, man pages (PREFIX, DESTDIR);
 #                 make uninstall removes them (docs/service.md)
+#   make deb      the Debian package, build/deb/flexrig_VERSION_ARCH.deb
+#   NODEPS=1      install no Debian packages (a package build: Build-Depends)
 #   V=1           show the commands; CI=1 adds -Werror; SANITIZE=1 ASan+UBSan
 
 CC      ?= cc
@@ -36,6 +38,13 @@ BIN     := .
 endif
 PREFIX  ?= /usr/local
 
+# The one version: the file VERSION.  $(B)/gen/version.h carries it into
+# the binaries (FLEXRIG_VERSION); tools/install.sh into the man pages, make
+# deb into the package (debian/changelog is written from NEWS.md).
+VERSION := $(shell cat VERSION)
+VERSION_H := $(B)/gen/version.h
+CPPFLAGS += -I$(B)/gen
+
 ifeq ($(V),)
 Q = @
 E = @printf '  %-6s %s\n'
@@ -50,7 +59,7 @@ endif
 LIB_SRC := $(wildcard config/*.c model/*.c analysis/*.c) \
            $(filter-out daemon/flexrigd.c,$(wildcard daemon/*.c)) \
            $(filter-out cli/flexrig.c,$(wildcard cli/*.c)) \
-           $(filter-out web/web.c,$(wildcard web/*.c))
+           $(filter-out web/web.c web/metrics.c,$(wildcard web/*.c))
 LIB_OBJ := $(LIB_SRC:%.c=$(B)/%.o)
 LIB     := $(B)/libflexrig.a
 # HAL backends are linked as objects, not from the archive: hal.c finds
@@ -93,7 +102,7 @@ endif
 # or npm the command is left out (flexrig.c references it weakly).
 ifneq ($(HAVE_WEB),)
 NPM_DIR  := $(B)/npm
-WEB_OBJ  := $(B)/web/web.o $(B)/web/assets.o
+WEB_OBJ  := $(B)/web/web.o $(B)/web/assets.o $(B)/web/metrics.o
 WEB_LIBS := -lmicrohttpd
 endif
 
@@ -101,10 +110,17 @@ endif
 deps: $(DEPS_OK)
 $(DEPS_OK): tools/apt-packages.txt tools/deps.sh
 	$(Q)mkdir -p $(B)
-	$(Q)sh tools/deps.sh
+	$(Q)$(if $(NODEPS),true,sh tools/deps.sh)
 	$(Q)touch $@
 
-$(B)/%.o: %.c | $(DEPS_OK)
+# rewritten only when the version changes, so nothing rebuilds otherwise
+$(VERSION_H): VERSION
+	$(Q)mkdir -p $(dir $@)
+	$(Q)printf '/* generated from VERSION by the Makefile */\n#define FLEXRIG_VERSION "%s"\n' \
+		'$(VERSION)' >$@.tmp
+	$(Q)cmp -s $@.tmp $@ && rm -f $@.tmp || mv $@.tmp $@
+
+$(B)/%.o: %.c | $(DEPS_OK) $(VERSION_H)
 	$(E) CC $<
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(CC) $(CPPFLAGS) $(CFLAGS) $(WARN) -c -o $@ $<
@@ -183,7 +199,7 @@ FUZZ_BIN     := $(FUZZ_SRC:tests/fuzz/%.c=$(B)/fuzz/%)
 FUZZ_OBJ      = $(patsubst %.c,$(B)/fuzz/obj/%.o,$(LIB_SRC) \
 		$(filter-out hal/comedi.c hal/can.c,$(HAL_SRC)))
 FUZZ_SECONDS ?= 60
-$(B)/fuzz/obj/%.o: %.c | $(DEPS_OK)
+$(B)/fuzz/obj/%.o: %.c | $(DEPS_OK) $(VERSION_H)
 	$(E) FUZZCC $<
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(FUZZ_CC) $(CPPFLAGS) $(FUZZ_FLAGS) -fsanitize=fuzzer-no-link -c -o $@ $<
@@ -226,7 +242,7 @@ UNITDIR      ?= $(SYSTEMDLIB)/systemd/system
 SYSUSERSDIR  ?= $(SYSTEMDLIB)/sysusers.d
 TMPFILESDIR  ?= $(SYSTEMDLIB)/tmpfiles.d
 UDEVRULESDIR ?= $(SYSTEMDLIB)/udev/rules.d
-INSTALL_ENV = DESTDIR='$(DESTDIR)' PREFIX='$(PREFIX)' BINDIR='$(BINDIR)' MANDIR='$(MANDIR)' \
+INSTALL_ENV = DESTDIR='$(DESTDIR)' PREFIX='$(PREFIX)' BINSRC='$(BIN)' BINDIR='$(BINDIR)' MANDIR='$(MANDIR)' \
 	DOCDIR='$(DOCDIR)' SYSCONFDIR='$(SYSCONFDIR)' UNITDIR='$(UNITDIR)' \
 	SYSUSERSDIR='$(SYSUSERSDIR)' TMPFILESDIR='$(TMPFILESDIR)' UDEVRULESDIR='$(UDEVRULESDIR)'
 .PHONY: install uninstall
@@ -234,6 +250,12 @@ install: all
 	$(Q)$(INSTALL_ENV) sh tools/install.sh install
 uninstall: all
 	$(Q)$(INSTALL_ENV) sh tools/install.sh uninstall
+
+# The Debian package (debian/, tools/deb.sh): dpkg-buildpackage in a copy
+# of the tree under $(B)/deb/src, whose own build/ is kept between runs.
+.PHONY: deb
+deb: $(DEPS_OK)
+	$(Q)sh tools/deb.sh $(B)
 
 # tools/calibrate.c: the presets' drive gains and switching time, from the paper
 $(B)/repro/calibrate: $(B)/tools/calibrate.o $(LIB)
@@ -250,4 +272,4 @@ reproduce: all $(B)/repro/calibrate
 clean:
 	rm -rf $(B) flexrigd flexrig
 
--include $(shell find $(B) -path '$(B)/vm' -prune -o -name '*.d' -type f -print 2>/dev/null)
+-include $(shell find $(B) \( -path '$(B)/vm' -o -path '$(B)/deb' \) -prune -o -name '*.d' -type f -print 2>/dev/null)

@@ -1,6 +1,6 @@
 /*
  * flexrig.c - the command-line tool: one binary, one subcommand per job.
- * Each subcommand is a small program of its own (daemon/cmd_*.c).
+ * Each subcommand is a small program of its own (cli/cmd_*.c).
  */
 #include <stdio.h>
 #include <string.h>
@@ -8,9 +8,7 @@
 #include "cli/cmd.h"
 #include "daemon/experiment.h"
 
-#ifndef FLEXRIG_VERSION
-#define FLEXRIG_VERSION "0.1"
-#endif
+#include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
 static int cmd_run(int argc, char **argv)
 {
