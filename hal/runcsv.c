@@ -160,7 +160,8 @@ static int grow(struct runcsv *r, size_t *cap_rows)
 /*
  * runcsv_load - read @path into @r (which need not be initialised).
  * A last line without its newline, or with fewer fields than the header,
- * is what a crash mid-write leaves: it is dropped silently.  Blank lines
+ * is what a crash mid-write leaves: it is dropped, and its line number
+ * kept in @r->torn_line (0 when the file ends on a whole row).  Blank lines
  * and '#' lines are skipped anywhere.  On error @r is left empty.
  * Context: init.
  * Return: 0; -errno on I/O errors ("PATH: reason"); -EINVAL for a bad
@@ -209,8 +210,10 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 			have_header = true;
 			continue;
 		}
-		if (!has_nl)
-			break; /* torn last line */
+		if (!has_nl) {
+			r->torn_line = lineno; /* torn last line */
+			break;
+		}
 		ret = grow(r, &cap_rows);
 		if (ret) {
 			errmsg(err, errlen, "%s:%zu: out of memory", path, lineno);
@@ -220,8 +223,10 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 		if (st == ROW_SHORT) {
 			int c = getc(f);
 
-			if (c == EOF)
-				break; /* torn last line */
+			if (c == EOF) {
+				r->torn_line = lineno; /* torn last line */
+				break;
+			}
 			ungetc(c, f);
 			ret = -EINVAL;
 			errmsg(err, errlen, "%s:%zu: %zu fields, the header has %zu", path, lineno,

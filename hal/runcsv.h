@@ -15,12 +15,14 @@ struct runcsv {
 	uint64_t config_hash;
 	char start_time[64];
 	char name[128];
+	size_t torn_line;  /* 1-based line of a torn last line that was dropped; 0: none */
 };
 
 /*
  * runcsv_load - read @path.  A torn last line (no newline, or fewer
- * fields: what a crash mid-write could leave) is dropped, not an error;
- * any other bad row is an error "PATH:LINE: message".
+ * fields: what a crash mid-write could leave) is dropped, not an error,
+ * and its line number kept in torn_line for readers that must refuse
+ * it; any other bad row is an error "PATH:LINE: message".
  * Context: init.  Return: 0 or -errno / -EINVAL with @err set.
  */
 int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen);

@@ -644,6 +644,7 @@ TEST(runcsv_torn_last_line_is_dropped)
 	CHECK_MSG(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == 0, "%s", err);
 	CHECK(csv.rows == 3);
 	CHECK(csv.cols == 3);
+	CHECK(csv.torn_line == 9); /* five header lines, three rows, then the torn one */
 	CHECK(csv.config_hash == 0xdeadbeefULL);
 	CHECK(!strcmp(csv.name, "hand"));
 	CHECK(!strcmp(csv.start_time, "2024-05-01T12:00:00.000Z"));
@@ -657,6 +658,14 @@ TEST(runcsv_torn_last_line_is_dropped)
 	snprintf(text, sizeof(text), "%s0,0.000,0.5\n1,0.001,0.25", csv_head);
 	CHECK(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == 0);
 	CHECK(csv.rows == 1);
+	CHECK(csv.torn_line == 7);
+	runcsv_free(&csv);
+
+	/* a file that ends on a whole row is not torn */
+	snprintf(text, sizeof(text), "%s0,0.000,0.5\n1,0.001,0.25\n", csv_head);
+	CHECK(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == 0);
+	CHECK(csv.rows == 2);
+	CHECK(csv.torn_line == 0);
 	runcsv_free(&csv);
 }
 
@@ -668,6 +677,7 @@ TEST(runcsv_short_last_line_is_dropped)
 	snprintf(text, sizeof(text), "%s0,0.000,0.5\n1,0.001,0.25\n2,0.002\n", csv_head);
 	CHECK_MSG(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == 0, "%s", err);
 	CHECK(csv.rows == 2);
+	CHECK(csv.torn_line == 8);
 	runcsv_free(&csv);
 }
 
