@@ -146,7 +146,8 @@ err_free:
 	return NULL;
 }
 
-/* A copy of libyaml node @id and everything under it.  Return: the node, or NULL with b->ret set. */
+/* A copy of libyaml node @id and everything under it.  Return: the node, or NULL with b->ret set.
+ */
 static struct cfg_node *copy(struct build *b, int id, int depth)
 {
 	yaml_node_t *yn = yaml_document_get_node(b->doc, id);

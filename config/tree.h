@@ -14,12 +14,12 @@ enum cfg_node_kind { CFG_NODE_MAP, CFG_NODE_SEQ, CFG_NODE_SCALAR };
 
 struct cfg_node {
 	enum cfg_node_kind kind;
-	char *key;      /* its key in the parent mapping; NULL in a sequence and at the root */
-	char *value;    /* CFG_NODE_SCALAR: the text, "" for an empty value */
-	bool quoted;    /* a scalar written in quotes (a string, whatever it reads like) */
-	bool null;      /* a plain empty scalar, `~` or `null`: no value */
-	int line, col;  /* where it starts, 1-based */
-	size_t n;       /* children */
+	char *key;     /* its key in the parent mapping; NULL in a sequence and at the root */
+	char *value;   /* CFG_NODE_SCALAR: the text, "" for an empty value */
+	bool quoted;   /* a scalar written in quotes (a string, whatever it reads like) */
+	bool null;     /* a plain empty scalar, `~` or `null`: no value */
+	int line, col; /* where it starts, 1-based */
+	size_t n;      /* children */
 	struct cfg_node *first, *next; /* children in file order; the next sibling */
 };
 

@@ -49,9 +49,9 @@ TEST(tree_reads_a_resolved_config)
 	FILE *f;
 
 	CHECK_MSG(cfg_load("config/paper.yaml",
-			   (const struct cfg_override[]){{"profile.joints.1.type", "segments"},
-							 {"profile.joints.1.points",
-							  "[[0, 0.5], [0.25, -0.5], [0.5, 0]]"}},
+			   (const struct cfg_override[]){
+			       {"profile.joints.1.type", "segments"},
+			       {"profile.joints.1.points", "[[0, 0.5], [0.25, -0.5], [0.5, 0]]"}},
 			   2, &c, err, sizeof(err)) == 0,
 		  "%s", err);
 	snprintf(path, sizeof(path), "/tmp/flexrig-test-tree-XXXXXX");
