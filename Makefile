@@ -44,9 +44,12 @@ Q =
 E = @true
 endif
 
-# The project's library: everything but the two mains and the HAL.
+# The project's library: everything but the two mains, the HAL and what
+# needs an optional library (flexrig web, flexrig export).
+EXPORT_SRC := analysis/export.c cli/cmd_export.c
 LIB_SRC := $(wildcard config/*.c model/*.c) \
-           $(filter-out daemon/flexrigd.c daemon/flexrig.c daemon/web.c,$(wildcard daemon/*.c))
+           $(filter-out daemon/flexrigd.c daemon/flexrig.c daemon/web.c,$(wildcard daemon/*.c)) \
+           $(filter-out $(EXPORT_SRC),$(wildcard analysis/*.c cli/*.c))
 LIB_OBJ := $(LIB_SRC:%.c=$(B)/%.o)
 LIB     := $(B)/libflexrig.a
 # HAL backends are linked as objects, not from the archive: hal.c finds
@@ -74,7 +77,8 @@ $(B)/backends.mk: $(DEPS_OK)
 	$(Q){ test -e /usr/include/comedilib.h && echo 'HAVE_COMEDI := 1'; \
 	      test -e /usr/include/linux/can/raw.h && echo 'HAVE_CAN := 1'; \
 	      test -e /usr/include/microhttpd.h && command -v npm >/dev/null && \
-	      command -v node >/dev/null && echo 'HAVE_WEB := 1'; true; } >$@
+	      command -v node >/dev/null && echo 'HAVE_WEB := 1'; \
+	      pkg-config --exists hdf5 2>/dev/null && echo 'HAVE_HDF5 := 1'; true; } >$@
 ifneq ($(HAVE_COMEDI),)
 HAL_SRC += hal/comedi.c
 LDLIBS  += -lcomedi
@@ -91,6 +95,22 @@ ifneq ($(HAVE_WEB),)
 NPM_DIR  := $(B)/npm
 WEB_OBJ  := $(B)/daemon/web.o $(B)/web/assets.o
 WEB_LIBS := -lmicrohttpd
+endif
+
+# flexrig export (analysis/export.c, cli/cmd_export.c): libhdf5, Debian's
+# serial build (headers under /usr/include/hdf5/serial, found by
+# pkg-config).  Linked into flexrig only: flexrigd mlockall()s every page
+# it maps, and needs no HDF5.  Statically, like GSL: the shared libhdf5
+# brings libcurl, OpenSSL and 22 more libraries into every flexrig
+# command (twice the CPU time of `flexrig status` to start); the archive
+# only what export calls (libsz, libz).  Without libhdf5 the command is
+# left out (flexrig.c references it weakly).
+ifneq ($(HAVE_HDF5),)
+HDF5_CFLAGS := $(shell pkg-config --cflags hdf5)
+HDF5_LIBS   := $(shell pkg-config --libs-only-L hdf5) -Wl,-Bstatic -lhdf5 -Wl,-Bdynamic \
+               -Wl,--as-needed -lsz -lz -lcurl -lcrypto -ldl -lm -Wl,--no-as-needed
+EXPORT_OBJ  := $(EXPORT_SRC:%.c=$(B)/%.o)
+$(EXPORT_OBJ): CPPFLAGS += $(HDF5_CFLAGS)
 endif
 
 # Missing Debian packages are installed (as root) or named (otherwise).
@@ -113,9 +133,9 @@ $(BIN)/flexrigd: $(B)/daemon/flexrigd.o $(HAL_OBJ) $(LIB)
 	$(E) LD $@
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-$(BIN)/flexrig: $(B)/daemon/flexrig.o $(HAL_OBJ) $(WEB_OBJ) $(LIB)
+$(BIN)/flexrig: $(B)/daemon/flexrig.o $(HAL_OBJ) $(WEB_OBJ) $(EXPORT_OBJ) $(LIB)
 	$(E) LD $@
-	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS) $(WEB_LIBS)
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS) $(WEB_LIBS) $(HDF5_LIBS)
 
 ifneq ($(HAVE_WEB),)
 $(NPM_DIR)/.ok: web/package.json web/package-lock.json | $(DEPS_OK)

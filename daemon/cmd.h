@@ -29,5 +29,7 @@ int cmd_tail(int argc, char **argv);
 int cmd_shutdown(int argc, char **argv);
 /* live traces in a browser (daemon/web.c); weak: absent from a build without libmicrohttpd */
 int cmd_web(int argc, char **argv) __attribute__((weak));
+/* a run as HDF5 (cli/cmd_export.c); weak: absent from a build without libhdf5 */
+int cmd_export(int argc, char **argv) __attribute__((weak));
 
 #endif

@@ -26,6 +26,7 @@ static const struct {
 	{"modes", cmd_modes, "FILE [--json]    model eigenfrequencies and assumed-mode roots"},
 	{"run", cmd_run, "FILE [--out DIR] run one experiment (same as flexrigd --once)"},
 	{"report", cmd_report, "RUNDIR           metrics.json and report.html of a run"},
+	{"export", cmd_export, "RUNDIR           the run as one HDF5 file, run.h5 (MATLAB, Python)"},
 	{"sweep", cmd_sweep, "FILE --payload L runs in parallel over values, one combined page"},
 	{"fit", cmd_fit, "RUNDIR --params K fit model parameters to a recorded run"},
 	{"safe", cmd_safe, "[FILE]           motor outputs to 0 V without the daemon (after a crash)"},

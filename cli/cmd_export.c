@@ -1,0 +1,116 @@
+/*
+ * cmd_export.c - `flexrig export RUNDIR [--format hdf5] [--out FILE]`:
+ * the run directory as one HDF5 file (analysis/export.c) for MATLAB and
+ * Python.  Built only where libhdf5 is (the Makefile leaves it out
+ * otherwise, and flexrig says the command is not in the build).
+ */
+#include <getopt.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "analysis/export.h"
+#include "config/cfg.h"
+#include "daemon/cmd.h"
+
+static void usage(FILE *f)
+{
+	fprintf(f, "usage: flexrig export RUNDIR [--format hdf5] [--out FILE] [--quiet]\n"
+		   "  writes RUNDIR/run.h5 (or FILE): every run.csv column as a dataset with\n"
+		   "  its unit and description, the resolved config, summary.json and\n"
+		   "  metrics.json (docs/hdf5.md).  Whole runs only: a torn run.csv is refused.\n"
+		   "  Exit: 0 written, 1 the file could not be written, 64 usage, 65 a torn\n"
+		   "  or unreadable run, 66 no such run directory.\n");
+}
+
+static int exit_code(enum export_fail why)
+{
+	switch (why) {
+	case EXPORT_OK:
+		return 0;
+	case EXPORT_NO_RUN:
+		return EXIT_NOINPUT;
+	case EXPORT_BAD_RUN:
+		return EXIT_DATAERR;
+	case EXPORT_WRITE:
+		break;
+	}
+	return 1;
+}
+
+/* Size of @path in KiB, for the one-line report; 0 if it cannot be read. */
+static double kib(const char *path)
+{
+	struct stat sb;
+
+	return stat(path, &sb) ? 0 : (double)sb.st_size / 1024.0;
+}
+
+int cmd_export(int argc, char **argv)
+{
+	static const struct option opts[] = {
+	    {"format", required_argument, NULL, 'f'},
+	    {"out", required_argument, NULL, 'o'},
+	    {"quiet", no_argument, NULL, 'q'},
+	    {"help", no_argument, NULL, 'h'},
+	    {0, 0, 0, 0},
+	};
+	const char *out = NULL;
+	char err[CFG_ERR_MAX + 512], csv[1100];
+	struct export_info info;
+	enum export_fail why;
+	bool quiet = false;
+	int opt;
+
+	optind = 1;
+	while ((opt = getopt_long(argc, argv, "f:o:qh", opts, NULL)) != -1) {
+		switch (opt) {
+		case 'f':
+			if (strcmp(optarg, "hdf5")) {
+				fprintf(stderr,
+					"flexrig export: --format is hdf5 (the only one), "
+					"not '%s'\n",
+					optarg);
+				return EXIT_USAGE;
+			}
+			break;
+		case 'o':
+			out = optarg;
+			break;
+		case 'q':
+			quiet = true;
+			break;
+		case 'h':
+			usage(stdout);
+			return 0;
+		default:
+			usage(stderr);
+			return EXIT_USAGE;
+		}
+	}
+	if (optind != argc - 1) {
+		if (optind == argc)
+			fprintf(stderr, "flexrig export: which run? give its directory (RUNDIR)\n");
+		usage(stderr);
+		return EXIT_USAGE;
+	}
+	if (export_run_h5(argv[optind], out, &info, &why, err, sizeof(err))) {
+		fprintf(stderr, "flexrig export: %s\n", err);
+		if (why == EXPORT_WRITE)
+			fprintf(stderr, "flexrig export: nothing was written (no run.h5, no "
+					"temporary file)\n");
+		return exit_code(why);
+	}
+	if (!info.summary)
+		fprintf(stderr,
+			"flexrig export: warning: %s has no summary.json (the run did "
+			"not finish?): run.h5 has no /summary\n",
+			argv[optind]);
+	if (!quiet) {
+		snprintf(csv, sizeof(csv), "%s/run.csv", argv[optind]);
+		printf("%s: %zu rows x %zu columns, config%s%s; %.1f KiB (run.csv %.1f KiB)\n",
+		       info.path, info.rows, info.cols, info.summary ? ", summary" : "",
+		       info.metrics ? ", metrics" : "", kib(info.path), kib(csv));
+	}
+	return 0;
+}
