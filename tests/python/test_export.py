@@ -13,7 +13,6 @@ import subprocess
 
 import h5py
 import numpy as np
-import pytest
 import yaml
 
 from conftest import FLEXRIG, flexrig, run_experiment

@@ -1,0 +1,349 @@
+"""Client: flexrigd's control socket from Python (docs/control.md).
+
+The protocol is line-delimited JSON on a Unix stream socket: one request
+object per line, one reply per line, every reply {"ok": true, ...} or
+{"ok": false, "error": "a sentence"}.  A Client keeps one connection for
+its requests and opens another for each subscription, whose records then
+stream one per line.
+"""
+
+import json
+import os
+import socket as _socket
+import time
+
+import numpy as np
+
+from .errors import ConfigError, DaemonGone, FlexrigError, PermissionDenied, RunFailed, Timeout
+
+DEFAULT_SOCKET = "/run/flexrig/flexrigd.sock"
+LINE_MAX = 1 << 20  # a reply or record longer than this is not flexrigd's
+
+
+def socket_path(socket=None):
+    """The socket a client talks to: socket, else $FLEXRIG_SOCKET, else the service's."""
+    return socket or os.environ.get("FLEXRIG_SOCKET") or DEFAULT_SOCKET
+
+
+class _Conn:
+    """One connection: requests out, lines in."""
+
+    def __init__(self, path, timeout):
+        self.path = path
+        s = _socket.socket(_socket.AF_UNIX, _socket.SOCK_STREAM)
+        s.settimeout(timeout)
+        try:
+            s.connect(path)
+        except FileNotFoundError:
+            s.close()
+            raise DaemonGone(f"flexrigd is not running (no socket at {path})") from None
+        except PermissionError:
+            s.close()
+            raise PermissionDenied(
+                f"permission denied on {path}: ask to be added to group 'flexrig'") from None
+        except ConnectionRefusedError:
+            s.close()
+            raise DaemonGone(f"no flexrigd answers on {path} (a stale socket)") from None
+        except OSError as e:
+            s.close()
+            raise DaemonGone(f"cannot connect to {path}: {e.strerror or e}") from None
+        self.sock = s
+        self.buf = b""
+
+    def close(self):
+        if self.sock is not None:
+            self.sock.close()
+            self.sock = None
+
+    def send(self, obj):
+        data = json.dumps(obj, separators=(",", ":")).encode() + b"\n"
+        try:
+            self.sock.sendall(data)
+        except _socket.timeout:
+            self.close()
+            raise Timeout(f"flexrigd on {self.path} did not take the request") from None
+        except OSError:
+            self.close()
+            raise DaemonGone("lost the connection to flexrigd") from None
+
+    def read_line(self):
+        """The next line without its newline, or None when the daemon closed the connection."""
+        while b"\n" not in self.buf:
+            if len(self.buf) > LINE_MAX:
+                self.close()
+                raise FlexrigError("a line from flexrigd longer than 1 MiB")
+            try:
+                chunk = self.sock.recv(65536)
+            except _socket.timeout:
+                self.close()
+                raise Timeout(f"flexrigd on {self.path} did not answer in time") from None
+            except OSError:
+                chunk = b""
+            if not chunk:
+                self.close()
+                return None
+            self.buf += chunk
+        line, _, self.buf = self.buf.partition(b"\n")
+        return line
+
+    def request(self, obj):
+        """Send obj; its reply as a dict, or the daemon's refusal raised."""
+        self.send(obj)
+        line = self.read_line()
+        if line is None:
+            raise DaemonGone("flexrigd closed the connection")
+        try:
+            rep = json.loads(line)
+        except ValueError as e:
+            self.close()
+            raise FlexrigError(f"bad reply from flexrigd: {e}") from None
+        if not rep.get("ok"):
+            raise _refusal(rep)
+        return rep
+
+
+def _refusal(rep):
+    """The exception for an {"ok": false} reply."""
+    msg = rep.get("error") or "flexrigd refused without saying why"
+    if rep.get("config_error"):
+        return ConfigError(msg)
+    if msg.startswith("permission denied"):
+        return PermissionDenied(msg)
+    return FlexrigError(msg)
+
+
+def _set_value(v):
+    """A --set VALUE as the daemon wants it: a YAML scalar as a string."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_set_value(x) for x in v) + "]"
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+class Client:
+    """A client of one flexrigd.
+
+    socket: the daemon's control socket (default $FLEXRIG_SOCKET, else
+    /run/flexrig/flexrigd.sock).  timeout: seconds to wait for any one
+    reply or record before raising Timeout.  The connection is opened at
+    the first request, and again after the daemon went away.  Use it as a
+    context manager, or call close().
+    """
+
+    def __init__(self, socket=None, timeout=5.0):
+        self.socket = socket_path(socket)
+        self.timeout = timeout
+        self._conn = None
+        self.last_start = None  # the reply to this client's last start()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+
+    def request(self, obj):
+        """One raw request (a dict) and its reply; refusals raised."""
+        if self._conn is None or self._conn.sock is None:
+            self._conn = _Conn(self.socket, self.timeout)
+        try:
+            return self._conn.request(obj)
+        except (DaemonGone, Timeout):
+            self.close()
+            raise
+
+    def status(self):
+        """The daemon's state as a dict: state, loop_tick, period_s, overruns,
+        latency_ns, last (the latest tick's record), experiment (while one
+        runs), trip_reason (when tripped), last_experiment, ..."""
+        return self.request({"cmd": "status"})
+
+    def start(self, file, out=None, set=None):
+        """Start the experiment in file (a path); out: its run directory
+        (default: the daemon's output.dir); set: {KEY: VALUE} overrides, as
+        --set.  Returns the reply: experiment, dir, ticks, duration_s.
+        Raises ConfigError for a file the daemon will not load."""
+        req = {"cmd": "start", "file": os.path.abspath(os.fspath(file))}
+        if out is not None:
+            req["out"] = os.path.abspath(os.fspath(out))
+        if set:
+            req["set"] = {str(k): _set_value(v) for k, v in set.items()}
+        rep = self.request(req)
+        self.last_start = rep
+        return rep
+
+    def wait(self, dir=None, timeout=None, poll_s=0.05, check=True):
+        """Wait until the experiment in run directory dir (default: this
+        client's last start) has ended; return how it ended, the daemon's
+        last_experiment: {"name", "dir", "end_reason"}.  check: raise
+        RunFailed when it ended other than "completed".  timeout: seconds,
+        None for as long as it takes."""
+        if dir is None:
+            if not self.last_start:
+                raise FlexrigError("wait: this client started nothing; give the run's dir=")
+            dir = self.last_start["dir"]
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            le = self.status().get("last_experiment")
+            if le and le.get("dir") == dir:
+                reason = le.get("end_reason", "")
+                if check and reason != "completed":
+                    raise RunFailed(f"{le.get('name')}: {reason} ({dir})", reason, dir)
+                return le
+            if deadline is not None and time.monotonic() > deadline:
+                raise Timeout(f"the experiment in {dir} did not end within {timeout:g} s")
+            time.sleep(poll_s)
+
+    def stop(self, wait=True, timeout=None):
+        """End the experiment (outputs to 0 V, or ramped down over
+        loop.stop_ramp_s); with wait, until the rig is idle or tripped.
+        Returns the status then (or the stop's reply without wait)."""
+        rep = self.request({"cmd": "stop"})
+        if not wait:
+            return rep
+        limit = timeout if timeout is not None else rep.get("ramp_s", 0) + 10
+        deadline = time.monotonic() + limit
+        while True:
+            st = self.status()
+            if st.get("state") in ("idle", "tripped"):
+                return st
+            if time.monotonic() > deadline:
+                raise Timeout(f"the experiment did not end within {limit:g} s")
+            time.sleep(0.02)
+
+    def safe(self):
+        """Outputs to 0 V at the next tick; any experiment ends ("safe").
+        This needs a running daemon: after a crash use `flexrig safe`,
+        which opens the device itself."""
+        return self.request({"cmd": "safe"})
+
+    def reset(self):
+        """Leave the tripped state.  A rig still beyond a limit trips again
+        at its next tick: that is raised too, with the reason."""
+        rep = self.request({"cmd": "reset"})
+        time.sleep(0.1)
+        st = self.status()
+        if st.get("state") == "tripped":
+            raise FlexrigError("reset, but the rig tripped again at once: "
+                               f"{st.get('trip_reason')}")
+        return rep
+
+    def shutdown(self):
+        """The daemon ends any experiment, puts the outputs at 0 V and exits."""
+        return self.request({"cmd": "shutdown"})
+
+    def subscribe(self, decimate=1, until="end"):
+        """A Subscription: an iterator of tick records (dicts, as in
+        docs/control.md) on a connection of its own, one per decimate
+        loop ticks.  until="end": the records of the running experiment,
+        or of the next one to start, ending when it ends; until=None: every
+        record, idle ticks too, for as long as the daemon runs.  Either
+        way the iteration ends, without an exception, when the daemon
+        goes away (end_reason says which)."""
+        return Subscription(self.socket, self.timeout, decimate, until)
+
+
+_RUNNING = ("running", "stopping")
+
+
+class Subscription:
+    """The records of a subscription; see Client.subscribe.
+
+    end_reason: None while it runs, then "experiment ended", "daemon went
+    away" or "closed".  gaps: loop ticks the daemon did not deliver
+    (dropped because this reader fell behind); 0 when every tick was seen.
+    """
+
+    def __init__(self, path, timeout, decimate, until):
+        if until not in ("end", None):
+            raise ValueError('until is "end" or None')
+        self.until = until
+        self.end_reason = None
+        self.gaps = 0
+        self._last_loop_tick = None
+        self._last_tick = None
+        self._seen_running = False
+        self._conn = _Conn(path, timeout)
+        try:
+            rep = self._conn.request({"cmd": "subscribe", "decimation": int(decimate)})
+        except Exception:
+            self._conn.close()
+            raise
+        self.decimation = rep["decimation"]
+        self.period_s = rep["period_s"]
+
+    def __iter__(self):
+        return self
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        if self.end_reason is None:
+            self.end_reason = "closed"
+        self._conn.close()
+
+    def _end(self, reason):
+        self.end_reason = reason
+        self._conn.close()
+        raise StopIteration
+
+    def __next__(self):
+        if self.end_reason is not None:
+            raise StopIteration
+        while True:
+            line = self._conn.read_line()
+            if line is None:
+                self._end("daemon went away")
+            try:
+                rec = json.loads(line)
+            except ValueError:
+                continue
+            lt = rec.get("loop_tick")
+            if self._last_loop_tick is not None and lt is not None:
+                self.gaps += max(0, (lt - self._last_loop_tick) // self.decimation - 1)
+            self._last_loop_tick = lt
+            if self.until is None:
+                return rec
+            running = rec.get("state") in _RUNNING
+            if running and self._seen_running and rec.get("tick", 0) < self._last_tick:
+                self._end("experiment ended")  # the next one began between two records
+            if running:
+                self._seen_running = True
+                self._last_tick = rec.get("tick", 0)
+                return rec
+            if self._seen_running:
+                self._end("experiment ended")
+
+
+# record field -> run.csv column names, joint 1 first
+_PAIRS = (("cmd_V", "cmd%d_V"), ("theta_rad", "theta%d_rad"), ("defl_m", "defl%d_m"),
+          ("model_theta_rad", "model_theta%d_rad"), ("model_defl_m", "model_defl%d_m"),
+          ("err_theta_rad", "err_theta%d_rad"), ("err_defl_m", "err_defl%d_m"),
+          ("setpoint_rad", "setpoint%d_rad"), ("tip_rad", "tip%d_rad"))
+_SCALARS = ("loop_tick", "tick", "t_s", "latency_ns", "compute_ns", "faults")
+
+
+def to_columns(records):
+    """Subscribed records as numpy arrays named as run.csv's columns
+    (tick, t_s, cmd1_V, ..., tip2_rad; plus loop_tick, and state as
+    strings).  A record without a field gives NaN there."""
+    records = list(records)
+    out = {}
+    for k in _SCALARS:
+        out[k] = np.array([r.get(k, np.nan) for r in records], dtype=np.float64)
+    for field, pattern in _PAIRS:
+        for j in (0, 1):
+            out[pattern % (j + 1)] = np.array(
+                [r[field][j] if field in r else np.nan for r in records], dtype=np.float64)
+    out["state"] = np.array([r.get("state", "") for r in records], dtype=object)
+    return out
