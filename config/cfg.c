@@ -76,6 +76,7 @@ struct key {
 static const char *const stiffness_names[] = {"consistent", "paper", NULL};
 static const char *const damping_names[] = {"modal", "paper", NULL};
 static const char *const clock_names[] = {"virtual", "real", NULL};
+static const char *const bool_names[] = {"false", "true", NULL};
 static const char *const backend_names[] = {"sim", "comedi", "can", "replay", NULL};
 static const char *const kind_names[] = {"zero", "bang-bang", "segments", "csv",
 					 "step", "trapezoid", "min-jerk", NULL};
@@ -1127,6 +1128,12 @@ static const struct key keys[] = {
      .size = CFG_PATH_MAX,
      .sdef = "runs",
      .doc = "parent directory of run directories"},
+    {.path = "output.hdf5",
+     .type = K_ENUM,
+     OFF(output.hdf5),
+     .names = bool_names,
+     .doc = "also write run.h5 when the run has ended (`flexrig run`, `flexrig start --wait`; "
+	    "not flexrigd itself): docs/hdf5.md"},
 
     {.path = "safety", .type = K_MAP, .doc = "the supervisor's limits: a violation trips the rig to 0 V"},
     {.path = "safety.theta_limit_rad",

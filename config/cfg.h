@@ -250,6 +250,7 @@ struct cfg_backend_cfg {
 
 struct cfg_output {
 	char dir[CFG_PATH_MAX]; /* run directory parent; "" = runs/ */
+	int hdf5;               /* 1: run.h5 after the run (the client's flexrig export) */
 };
 
 /*
