@@ -678,6 +678,9 @@ static int put_yaml(struct h5 *h, hid_t loc, const struct cfg_node *n, const cha
 	case CFG_NODE_SCALAR:
 		if (n->null)
 			return 0; /* no value: no attribute */
+		/* YAML's core schema: true and false are booleans, int8 1 and 0 as in the JSON */
+		if (!n->quoted && (!strcmp(n->value, "true") || !strcmp(n->value, "false")))
+			return attr_i8(h, loc, key, n->value[0] == 't');
 		switch (scalar_number(n, &d, &i64, &u64)) {
 		case NUM_F64:
 			return attr_f64(h, loc, key, d);

@@ -46,6 +46,32 @@ static double kib(const char *path)
 	return stat(path, &sb) ? 0 : (double)sb.st_size / 1024.0;
 }
 
+/* The one line that says what was written. */
+static void report(const struct export_info *info, const char *dir)
+{
+	char csv[1100];
+
+	snprintf(csv, sizeof(csv), "%s/run.csv", dir);
+	printf("%s: %zu rows x %zu columns, config%s%s; %.1f KiB (run.csv %.1f KiB)\n", info->path,
+	       info->rows, info->cols, info->summary ? ", summary" : "",
+	       info->metrics ? ", metrics" : "", kib(info->path), kib(csv));
+}
+
+int export_after_run(const char *prog, const char *dir, bool quiet)
+{
+	char err[CFG_ERR_MAX + 512];
+	struct export_info info;
+	enum export_fail why;
+
+	if (export_run_h5(dir, NULL, &info, &why, err, sizeof(err))) {
+		fprintf(stderr, "%s: output.hdf5: %s\n", prog, err);
+		return exit_code(why);
+	}
+	if (!quiet)
+		report(&info, dir);
+	return 0;
+}
+
 int cmd_export(int argc, char **argv)
 {
 	static const struct option opts[] = {
@@ -56,7 +82,7 @@ int cmd_export(int argc, char **argv)
 	    {0, 0, 0, 0},
 	};
 	const char *out = NULL;
-	char err[CFG_ERR_MAX + 512], csv[1100];
+	char err[CFG_ERR_MAX + 512];
 	struct export_info info;
 	enum export_fail why;
 	bool quiet = false;
@@ -106,11 +132,7 @@ int cmd_export(int argc, char **argv)
 			"flexrig export: warning: %s has no summary.json (the run did "
 			"not finish?): run.h5 has no /summary\n",
 			argv[optind]);
-	if (!quiet) {
-		snprintf(csv, sizeof(csv), "%s/run.csv", argv[optind]);
-		printf("%s: %zu rows x %zu columns, config%s%s; %.1f KiB (run.csv %.1f KiB)\n",
-		       info.path, info.rows, info.cols, info.summary ? ", summary" : "",
-		       info.metrics ? ", metrics" : "", kib(info.path), kib(csv));
-	}
+	if (!quiet)
+		report(&info, argv[optind]);
 	return 0;
 }

@@ -511,6 +511,7 @@ int cmd_start(int argc, char **argv)
 		return bad_config ? EXIT_CONFIG : 1;
 	}
 	char dir[PATH_MAX];
+	bool hdf5 = json_is_true(json_object_get(rep, "hdf5"));
 	snprintf(dir, sizeof(dir), "%s", json_string_value(json_object_get(rep, "dir")));
 	printf("flexrig: started %s (%lld ticks, %.3g s) into %s\n",
 	       json_string_value(json_object_get(rep, "experiment")),
@@ -547,6 +548,16 @@ int cmd_start(int argc, char **argv)
 			code = why && !strcmp(why, "completed") ? 0 : 1;
 			if (code)
 				fprintf(stderr, "flexrig: %s\n", why);
+			/* output.hdf5: this client writes run.h5, from a run log that is whole */
+			if (hdf5 && why && !strstr(why, "run log:")) {
+				int e = export_after_run ? export_after_run("flexrig", dir, false) : 1;
+
+				if (!export_after_run)
+					fprintf(stderr, "flexrig: output.hdf5: this flexrig was built "
+							"without libhdf5, so no run.h5\n");
+				if (e && !code)
+					code = e;
+			}
 			json_decref(rep);
 			break;
 		}

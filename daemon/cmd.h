@@ -6,6 +6,8 @@
 #ifndef FLEXRIG_CMD_H
 #define FLEXRIG_CMD_H
 
+#include <stdbool.h>
+
 #define EXIT_CONFIG 78 /* EX_CONFIG, sysexits.h */
 #define EXIT_USAGE 64  /* EX_USAGE */
 #define EXIT_DATAERR 65 /* EX_DATAERR: the input data cannot answer (flexrig fit) */
@@ -31,5 +33,11 @@ int cmd_shutdown(int argc, char **argv);
 int cmd_web(int argc, char **argv) __attribute__((weak));
 /* a run as HDF5 (cli/cmd_export.c); weak: absent from a build without libhdf5 */
 int cmd_export(int argc, char **argv) __attribute__((weak));
+/*
+ * export_after_run - output.hdf5 after `flexrig run` or `flexrig start
+ * --wait`: DIR/run.h5, with one line on stdout unless @quiet, or the
+ * reason on stderr.  Return: 0, or export's exit code.  Weak, as above.
+ */
+int export_after_run(const char *prog, const char *dir, bool quiet) __attribute__((weak));
 
 #endif

@@ -414,9 +414,10 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 	}
 	fprintf(stderr, "flexrigd: experiment %s started by uid %u: %s into %s\n", ecfg.name,
 		(unsigned)cl->uid, req->file, dir);
-	reply(cl, json_pack("{s:b, s:s, s:s, s:I, s:f}", "ok", 1, "experiment", ecfg.name, "dir",
-			    dir, "ticks", (json_int_t)e->n_ticks, "duration_s",
-			    ecfg.loop.duration_s));
+	/* hdf5: the client that waits for the run writes its run.h5 (flexrigd links no HDF5) */
+	reply(cl, json_pack("{s:b, s:s, s:s, s:I, s:f, s:b}", "ok", 1, "experiment", ecfg.name,
+			    "dir", dir, "ticks", (json_int_t)e->n_ticks, "duration_s",
+			    ecfg.loop.duration_s, "hdf5", ecfg.output.hdf5 != 0));
 }
 
 static void handle_line(struct ctl *c, struct ctl_client *cl, const char *line, size_t len)

@@ -155,6 +155,13 @@ void experiment_print_summary(const char *dir, FILE *f)
 
 int experiment_main(const char *prog, int argc, char **argv)
 {
+	return experiment_main_then(prog, argc, argv, NULL);
+}
+
+int experiment_main_then(const char *prog, int argc, char **argv,
+			 int (*after)(const char *prog, const struct cfg *c, const char *dir,
+				      bool quiet))
+{
 	static const struct option opts[] = {
 		{"out", required_argument, NULL, 'o'},
 		{"set", required_argument, NULL, 's'},
@@ -279,5 +286,15 @@ int experiment_main(const char *prog, int argc, char **argv)
 	}
 	if (!quiet && !ret)
 		experiment_print_summary(dir, stdout);
+	if (!ret && cfg.output.hdf5) {
+		int a = after ? after(prog, &cfg, dir, quiet) : 0;
+
+		if (!after)
+			fprintf(stderr, "%s: output.hdf5: run.h5 is written by flexrig run and "
+					"flexrig start --wait, not here: `flexrig export %s`\n",
+				prog, dir);
+		if (a && !code)
+			code = a;
+	}
 	return code;
 }

@@ -12,9 +12,21 @@
 #define FLEXRIG_VERSION "0.1"
 #endif
 
+/* output.hdf5: the run's run.h5, by this process once the run has ended. */
+static int run_then_export(const char *prog, const struct cfg *c, const char *dir, bool quiet)
+{
+	if (!export_after_run) {
+		fprintf(stderr, "%s: output.hdf5: this flexrig was built without libhdf5, so no "
+				"run.h5 (see README.md, Building)\n",
+			prog);
+		return 1;
+	}
+	return export_after_run(prog, dir, quiet);
+}
+
 static int cmd_run(int argc, char **argv)
 {
-	return experiment_main("flexrig run", argc, argv);
+	return experiment_main_then("flexrig run", argc, argv, run_then_export);
 }
 
 static const struct {

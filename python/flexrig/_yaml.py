@@ -8,8 +8,9 @@ ValueError, not a guess.  This is not a general YAML parser.
 
 Numbers follow flexrig export's rule: a plain scalar made only of digits,
 signs, dots and exponents that reads as a finite number is a number (an
-int when it is a whole-number literal, else a float); ``~``, ``null`` and
-an empty value are None; everything else is a string.
+int when it is a whole-number literal, else a float); ``true`` and
+``false`` are booleans; ``~``, ``null`` and an empty value are None;
+everything else is a string.
 """
 
 import math
@@ -102,6 +103,8 @@ def plain_scalar(s):
     """A plain (unquoted) scalar's value: None, an int, a float or a str."""
     if s in ("", "~", "null", "Null", "NULL"):
         return None
+    if s in ("true", "True", "TRUE", "false", "False", "FALSE"):
+        return s[0] in "tT"
     if _NUMBER_CHARS.match(s):
         try:
             v = float(s)

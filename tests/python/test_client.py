@@ -291,3 +291,21 @@ def test_unprivileged_user_is_refused(daemon, scratch, outsider):
         st = c.status()
         assert st["state"] == "idle" and st["experiments"] == 0
     assert daemon.proc.poll() is None
+
+
+def test_start_wait_writes_run_h5_when_the_experiment_asks(daemon):
+    from conftest import flexrig as run_flexrig
+    with flexrig.Client(daemon.socket) as c:
+        rep = c.start(PAPER, set={"loop.duration_s": 0.3})
+        assert rep["hdf5"] is False
+        c.wait(timeout=10)
+        assert not os.path.exists(os.path.join(rep["dir"], "run.h5"))
+    p = run_flexrig("start", PAPER, "--socket", daemon.socket, "--wait",
+                    "--set", "loop.duration_s=0.3", "--set", "output.hdf5=true")
+    assert p.returncode == 0, p.stderr
+    with flexrig.Client(daemon.socket) as c:
+        d = c.status()["last_experiment"]["dir"]
+    assert f"{d}/run.h5: 30 rows x 28 columns, config, summary;" in p.stdout
+    run = flexrig.load_run(d)
+    assert run.source == "run.h5" and len(run) == 30
+    assert run.config["output"]["hdf5"] is True

@@ -101,7 +101,9 @@ def check_yaml(group, value, path):
     assert [k for k in group if k != "yaml"] == list(want_groups), path
     for k, v in want_attrs.items():
         got = group.attrs[k]
-        if isinstance(v, list):
+        if isinstance(v, bool):
+            assert got.dtype == np.int8 and int(got) == int(v), (path, k)
+        elif isinstance(v, list):
             assert np.array_equal(np.asarray(got, dtype=float), np.asarray(v, dtype=float)), \
                 (path, k)
         elif isinstance(v, str) and isinstance(got, str):
@@ -313,3 +315,49 @@ def test_disk_full_leaves_the_old_file_and_no_temporary(paper_run, scratch):
     assert leftovers(run) == ["run.h5"]
     with open(old) as f:
         assert f.read() == "the previous export\n"
+
+
+# ---- output.hdf5: the client that ran the experiment writes run.h5 ----
+
+def same_file_content(a, b):
+    """Two run.h5 hold the same columns and texts."""
+    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
+        assert list(fa.attrs["columns"]) == list(fb.attrs["columns"])
+        for n in fa["data"]:
+            assert np.array_equal(fa["data"][n][...], fb["data"][n][...]), n
+        for t in ("config/yaml", "summary/json"):
+            assert fa[t].asstr()[()] == fb[t].asstr()[()], t
+
+
+def test_output_hdf5_after_flexrig_run(scratch):
+    out = os.path.join(scratch, "r")
+    p = flexrig("run", os.path.join(os.path.dirname(FLEXRIG), "config", "paper.yaml"),
+                "--out", out, "--set", "output.hdf5=true", "--set", "loop.duration_s=0.5")
+    assert p.returncode == 0, p.stderr
+    assert f"{out}/run.h5: 50 rows x 28 columns, config, summary;" in p.stdout
+    shutil.copy(os.path.join(out, "run.h5"), os.path.join(scratch, "by-run.h5"))
+    export(out)
+    same_file_content(os.path.join(scratch, "by-run.h5"), os.path.join(out, "run.h5"))
+    # off by default
+    out2 = run_experiment(os.path.join(scratch, "r2"), "loop.duration_s=0.1")
+    assert not os.path.exists(os.path.join(out2, "run.h5"))
+
+
+def test_output_hdf5_is_not_flexrigds(scratch):
+    flexrigd = os.path.join(os.path.dirname(FLEXRIG), "flexrigd")
+    out = os.path.join(scratch, "once")
+    p = subprocess.run([flexrigd, "--once", os.path.join(os.path.dirname(FLEXRIG), "config",
+                                                         "paper.yaml"),
+                        "--out", out, "--quiet", "--set", "output.hdf5=true",
+                        "--set", "loop.duration_s=0.1"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert ("flexrigd: output.hdf5: run.h5 is written by flexrig run and flexrig start --wait, "
+            f"not here: `flexrig export {out}`") in p.stderr
+    assert not os.path.exists(os.path.join(out, "run.h5"))
+    # flexrigd links no HDF5 at all (it mlockall()s what it maps); flexrig has it
+    syms = subprocess.run(["nm", flexrigd], capture_output=True, text=True).stdout
+    assert not re.search(r" [TtDdBb] H5", syms)
+    syms = subprocess.run(["nm", FLEXRIG], capture_output=True, text=True).stdout
+    assert re.search(r" T H5Fcreate$", syms, re.M)
+    libs = subprocess.run(["ldd", flexrigd], capture_output=True, text=True).stdout
+    assert "hdf5" not in libs
