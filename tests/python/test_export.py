@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 import yaml
 
-from conftest import FLEXRIG, flexrig, run_experiment
+from conftest import FLEXRIG, FLEXRIGD, PAPER, flexrig, run_experiment
 
 
 def read_csv(path):
@@ -331,8 +331,8 @@ def same_file_content(a, b):
 
 def test_output_hdf5_after_flexrig_run(scratch):
     out = os.path.join(scratch, "r")
-    p = flexrig("run", os.path.join(os.path.dirname(FLEXRIG), "config", "paper.yaml"),
-                "--out", out, "--set", "output.hdf5=true", "--set", "loop.duration_s=0.5")
+    p = flexrig("run", PAPER, "--out", out, "--set", "output.hdf5=true",
+                "--set", "loop.duration_s=0.5")
     assert p.returncode == 0, p.stderr
     assert f"{out}/run.h5: 50 rows x 28 columns, config, summary;" in p.stdout
     shutil.copy(os.path.join(out, "run.h5"), os.path.join(scratch, "by-run.h5"))
@@ -344,11 +344,10 @@ def test_output_hdf5_after_flexrig_run(scratch):
 
 
 def test_output_hdf5_is_not_flexrigds(scratch):
-    flexrigd = os.path.join(os.path.dirname(FLEXRIG), "flexrigd")
+    flexrigd = FLEXRIGD
     out = os.path.join(scratch, "once")
-    p = subprocess.run([flexrigd, "--once", os.path.join(os.path.dirname(FLEXRIG), "config",
-                                                         "paper.yaml"),
-                        "--out", out, "--quiet", "--set", "output.hdf5=true",
+    p = subprocess.run([flexrigd, "--once", PAPER, "--out", out, "--quiet",
+                        "--set", "output.hdf5=true",
                         "--set", "loop.duration_s=0.1"], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert ("flexrigd: output.hdf5: run.h5 is written by flexrig run and flexrig start --wait, "
