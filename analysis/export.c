@@ -234,6 +234,12 @@ static int check_names(const struct runcsv *csv, const char *path, char *err, si
 	return 0;
 }
 
+/* What a failure to read an input means: unreadable, not a run, or no memory. */
+static enum export_fail read_fail(int ret)
+{
+	return ret == -EINVAL ? EXPORT_BAD_RUN : ret == -ENOMEM ? EXPORT_WRITE : EXPORT_NO_RUN;
+}
+
 /* Everything of @dir into @in, checked.  Return: 0 or -errno with @err and @why set. */
 static int run_in_load(struct run_in *in, const char *dir, enum export_fail *why, char *err,
 		       size_t errlen)
@@ -264,11 +270,9 @@ static int run_in_load(struct run_in *in, const char *dir, enum export_fail *why
 	}
 	ret = runcsv_load(path, &in->csv, err, errlen);
 	if (ret) {
-		if (ret != -ENOENT && ret != -EACCES)
-			*why = EXPORT_BAD_RUN;
+		*why = read_fail(ret);
 		return ret;
 	}
-	*why = EXPORT_BAD_RUN;
 	if (in->csv.torn_line) {
 		errmsg(err, errlen,
 		       "%s:%zu: the last line is torn (the run did not end cleanly: a crash, or a "
@@ -278,7 +282,7 @@ static int run_in_load(struct run_in *in, const char *dir, enum export_fail *why
 		ret = -EINVAL;
 		goto err_free;
 	}
-	ret = check_names(&in->csv, path, err, errlen);
+	ret = check_names(&in->csv, path, err, errlen); /* -EINVAL */
 	if (ret)
 		goto err_free;
 
@@ -298,7 +302,7 @@ static int run_in_load(struct run_in *in, const char *dir, enum export_fail *why
 		ret = read_json(dir, "metrics.json", &in->metrics_text, &in->metrics, err, errlen);
 	if (ret)
 		goto err_free;
-	/* a run.csv cut at a line boundary after the run ended is torn too */
+	/* a run.csv cut at a line boundary after the run ended is as torn */
 	rw = in->summary ? json_object_get(in->summary, "rows_written") : NULL;
 	if (json_is_integer(rw) && (json_int_t)in->csv.rows != json_integer_value(rw)) {
 		errmsg(err, errlen,
@@ -312,6 +316,7 @@ static int run_in_load(struct run_in *in, const char *dir, enum export_fail *why
 	return 0;
 
 err_free:
+	*why = read_fail(ret);
 	run_in_free(in);
 	return ret;
 }

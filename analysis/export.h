@@ -26,9 +26,9 @@ struct export_info {
 /* Why an export failed, for the exit code. */
 enum export_fail {
 	EXPORT_OK,
-	EXPORT_NO_RUN,	/* no such directory, or no run.csv in it */
-	EXPORT_BAD_RUN, /* a torn run.csv, a config.yaml or JSON file that does not parse */
-	EXPORT_WRITE,	/* the output could not be written */
+	EXPORT_NO_RUN,	/* no such directory, or its run.csv or config.yaml cannot be read */
+	EXPORT_BAD_RUN, /* a torn or cut run.csv, a config.yaml or JSON file that does not parse */
+	EXPORT_WRITE,	/* the output could not be written (or memory ran out) */
 };
 
 /*

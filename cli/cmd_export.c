@@ -20,7 +20,8 @@ static void usage(FILE *f)
 		   "  its unit and description, the resolved config, summary.json and\n"
 		   "  metrics.json (docs/hdf5.md).  Whole runs only: a torn run.csv is refused.\n"
 		   "  Exit: 0 written, 1 the file could not be written, 64 usage, 65 a torn\n"
-		   "  or unreadable run, 66 no such run directory.\n");
+		   "  or cut run.csv, or a config.yaml or JSON file that does not parse, 66 no\n"
+		   "  such run directory, or its run.csv or config.yaml cannot be read.\n");
 }
 
 static int exit_code(enum export_fail why)
