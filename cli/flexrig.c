@@ -10,9 +10,21 @@
 
 #include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
+/* output.hdf5: the run's run.h5, by this process once the run has ended. */
+static int run_then_export(const char *prog, const struct cfg *c, const char *dir, bool quiet)
+{
+	if (!export_after_run) {
+		fprintf(stderr, "%s: output.hdf5: this flexrig was built without libhdf5, so no "
+				"run.h5 (see README.md, Building)\n",
+			prog);
+		return 1;
+	}
+	return export_after_run(prog, dir, quiet);
+}
+
 static int cmd_run(int argc, char **argv)
 {
-	return experiment_main("flexrig run", argc, argv);
+	return experiment_main_then("flexrig run", argc, argv, run_then_export);
 }
 
 static const struct {
@@ -24,6 +36,7 @@ static const struct {
 	{"modes", cmd_modes, "FILE [--json]    model eigenfrequencies and assumed-mode roots"},
 	{"run", cmd_run, "FILE [--out DIR] run one experiment (same as flexrigd --once)"},
 	{"report", cmd_report, "RUNDIR           metrics.json and report.html of a run"},
+	{"export", cmd_export, "RUNDIR           the run as one HDF5 file, run.h5 (MATLAB, Python)"},
 	{"sweep", cmd_sweep, "FILE --payload L runs in parallel over values, one combined page"},
 	{"fit", cmd_fit, "RUNDIR --params K fit model parameters to a recorded run"},
 	{"safe", cmd_safe, "[FILE]           motor outputs to 0 V without the daemon (after a crash)"},
