@@ -105,6 +105,7 @@ void loop_command(struct loop *l, enum loop_cmd cmd)
 int loop_submit(struct loop *l, struct exp *e)
 {
 	struct exp *none = NULL;
+	int stop = LOOP_CMD_STOP, safe = LOOP_CMD_SAFE;
 
 	if (atomic_load(&l->state) == LOOP_TRIPPED)
 		return -EPERM;
@@ -112,6 +113,10 @@ int loop_submit(struct loop *l, struct exp *e)
 		return -EBUSY;
 	if (atomic_load(&l->state) != LOOP_IDLE)
 		return -EBUSY;
+	/* a stop or safe not yet taken was for what ran before (nothing: the
+	 * loop is idle, at 0 V): it must not cancel this experiment */
+	atomic_compare_exchange_strong(&l->cmd, &stop, LOOP_CMD_NONE);
+	atomic_compare_exchange_strong(&l->cmd, &safe, LOOP_CMD_NONE);
 	if (!atomic_compare_exchange_strong(&l->pending, &none, e))
 		return -EBUSY;
 	return 0;
@@ -321,6 +326,23 @@ static void stop_exp(struct loop *l)
 	atomic_store(&l->state, LOOP_STOPPING);
 }
 
+/*
+ * Context: RT.  An experiment handed over but not yet started ends as
+ * @end without a tick: a stop or safe that reaches the loop before the
+ * experiment it follows is for that experiment (loop_submit has dropped
+ * any that came before it).
+ */
+static void cancel_pending(struct loop *l, int end)
+{
+	struct exp *e = atomic_exchange_explicit(&l->pending, NULL, memory_order_acquire);
+
+	if (!e)
+		return;
+	l->cur = e;
+	e->wall_start_ns = loop_now_ns();
+	end_exp(l, end);
+}
+
 /* Context: RT.  The command the control thread left, if any. */
 static void take_command(struct loop *l)
 {
@@ -331,12 +353,16 @@ static void take_command(struct loop *l)
 	case LOOP_CMD_STOP:
 		if (l->cur && state == LOOP_RUNNING)
 			stop_exp(l);
+		else if (!l->cur)
+			cancel_pending(l, EXP_STOPPED);
 		break;
 	case LOOP_CMD_SAFE:
 		hal_safe(&l->hal);
 		if (l->cur) {
 			end_exp(l, EXP_SAFE);
 			atomic_store(&l->state, LOOP_IDLE);
+		} else {
+			cancel_pending(l, EXP_SAFE);
 		}
 		break;
 	case LOOP_CMD_SHUTDOWN:
@@ -714,6 +740,7 @@ int loop_run(struct loop *l, const volatile sig_atomic_t *stop, bool once)
 	/* leaving: the running experiment ends here, the outputs at 0 V */
 	hal_safe(&l->hal);
 	end_exp(l, *stop ? EXP_STOPPED : EXP_SHUTDOWN);
+	cancel_pending(l, *stop ? EXP_STOPPED : EXP_SHUTDOWN); /* one handed over too late */
 	struct hal_out zero = {{0, 0}};
 	hal_write(&l->hal, &zero); /* also advances a simulated plant: harmless on hardware */
 	atomic_store(&l->state, LOOP_EXITED);
