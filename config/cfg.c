@@ -1,9 +1,10 @@
 /*
  * cfg.c - the experiment file loader: defaults -> YAML (libyaml document
  * API) -> `--set` overrides -> validation -> a struct the caller keeps const.
- * The key table below is the single source of truth for names, types, units,
- * defaults and bounds: parsing, validation, cfg_print and cfg_schema_print
- * (the tables of docs/config.md) all walk it.  No I/O after cfg_load returns.
+ * The key table (keys.c) is the single source of truth for names, types,
+ * units, defaults and bounds: parsing, validation, cfg_print and
+ * cfg_schema_print (the tables of docs/config.md) all walk it.  No I/O after
+ * cfg_load returns.
  */
 #include <ctype.h>
 #include <errno.h>
@@ -19,1202 +20,10 @@
 #include <yaml.h>
 
 #include "config/cfg.h"
+#include "config/keys.h"
 
 #define ARRAY_SIZE(a) (sizeof(a) / sizeof((a)[0]))
 #define KEYPATH_MAX   256 /* dotted instance path, e.g. profile.joints[1].points[63] */
-
-/* ---------------------------------------------------------------------- */
-/* The key table                                                          */
-/* ---------------------------------------------------------------------- */
-
-enum key_type {
-	K_MAP,	  /* a mapping of further keys */
-	K_SEQ,	  /* a sequence of CFG_JOINTS mappings, joint 1 first; children are "path[]." */
-	K_NUM,	  /* double */
-	K_INT,	  /* int */
-	K_U64,	  /* uint64_t, non-negative integer */
-	K_ENUM,	  /* int-sized enum, spelled as in .names */
-	K_STR,	  /* char[.size] */
-	K_PATH,	  /* char[.size], resolved against the YAML file's directory */
-	K_PAIR,	  /* double[CFG_JOINTS], written [joint 1, joint 2] */
-	K_POINTS, /* struct cfg_profile .points/.n_points, written [[t_s, V], ...] */
-};
-
-#define KF_REQ	    0x01 /* required when its parent is present (and the profile type fits) */
-#define KF_LO_OPEN  0x02 /* lower bound excluded */
-#define KF_HI_OPEN  0x04 /* upper bound excluded */
-#define KF_MINUS1   0x08 /* -1 is also allowed, meaning "same as the rig" */
-#define KF_SIGN	    0x10 /* exactly +1 or -1 */
-#define KF_INTEGRAL 0x20 /* a whole number, though stored as a double */
-#define KF_NONZERO  0x40 /* 0 excluded from the range */
-#define KF_NONEMPTY 0x80 /* strings: "" rejected */
-
-/* Profile types a key belongs to; 0 = every type. */
-#define PK(k)  (1u << (k))
-#define PK_BB  PK(CFG_PROFILE_BANGBANG)
-#define PK_SEG PK(CFG_PROFILE_SEGMENTS)
-#define PK_CSV PK(CFG_PROFILE_CSV)
-#define PK_SP  (PK(CFG_PROFILE_STEP) | PK(CFG_PROFILE_TRAPEZOID) | PK(CFG_PROFILE_MINJERK))
-#define PK_MOVE (PK(CFG_PROFILE_TRAPEZOID) | PK(CFG_PROFILE_MINJERK))
-
-struct key {
-	const char *path; /* pattern: "rig.links[].mass_kg"; "[]" = one per joint */
-	enum key_type type;
-	size_t off;	  /* of joint 1's field in struct cfg */
-	size_t stride;	  /* from joint 1's field to joint 2's, for keys under "[]" */
-	size_t size;	  /* K_STR, K_PATH: buffer size */
-	const char *unit; /* as printed after values; "-" = dimensionless */
-	double lo, hi;	  /* numeric bounds, closed unless KF_*_OPEN */
-	unsigned flags;
-	double def[CFG_JOINTS];	  /* default per joint (def[0] when not per joint) */
-	const char *sdef;	  /* string default */
-	const char *const *names; /* K_ENUM values, NULL-terminated */
-	unsigned kinds;		  /* profile types the key belongs to (PK_*), 0 = all */
-	const char *doc;	  /* one line for docs/config.md */
-};
-
-static const char *const stiffness_names[] = {"consistent", "paper", NULL};
-static const char *const damping_names[] = {"modal", "paper", NULL};
-static const char *const clock_names[] = {"virtual", "real", NULL};
-static const char *const backend_names[] = {"sim", "comedi", "can", "replay", NULL};
-static const char *const kind_names[] = {"zero", "bang-bang", "segments", "csv",
-					 "step", "trapezoid", "min-jerk", NULL};
-static const char *const control_names[] = {"open", "pid", NULL};
-static const char *const feedback_names[] = {"hub", "tip", NULL};
-static const char *const interp_names[] = {"linear", "hold", NULL};
-static const char *const shaper_names[] = {"none", "zv", "zvd", "ei", NULL};
-static const char *const aref_names[] = {"diff", "ground", "common", "other", NULL};
-static const char *const counting_names[] = {"x4", "x2", "x1", "none", NULL};
-static const char *const can_format_names[] = {"u8", "s8", "u16", "s16", "u32", "s32", "s64", NULL};
-static const char *const byte_order_names[] = {"little", "big", NULL};
-static const char *const sim_fault_names[] = {"none",	     "encoder-glitch", "frozen-bridge",
-					      "adc-saturation", "dac-error",	  "read-timeout",
-					      "overrun",	     NULL};
-
-_Static_assert(sizeof(enum cfg_stiffness) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_damping) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_clock) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_backend) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_profile_kind) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_interp) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_control_type) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_feedback) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_shaper_type) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_aref) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_counting) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_can_format) == sizeof(int), "enums are stored as int");
-_Static_assert(sizeof(enum cfg_byte_order) == sizeof(int), "enums are stored as int");
-_Static_assert(CFG_JOINTS == 2, "the YAML layout and docs assume two joints");
-
-#define OFF(f)	  .off = offsetof(struct cfg, f)
-#define LINK(f)	  OFF(rig.links[0].f), .stride = sizeof(struct cfg_link)
-#define DRIVE(f)  OFF(rig.drive[0].f), .stride = sizeof(struct cfg_drive)
-#define ENC(f)	  OFF(backend.encoders[0].f), .stride = sizeof(struct cfg_encoder)
-#define BRIDGE(f) OFF(backend.bridges[0].f), .stride = sizeof(struct cfg_bridge)
-#define DAC(f)	  OFF(backend.dac[0].f), .stride = sizeof(struct cfg_dac)
-#define PROF(f)	  OFF(profile[0].f), .stride = sizeof(struct cfg_profile)
-#define SERVO(f)  OFF(control.joints[0].f), .stride = sizeof(struct cfg_servo)
-#define SIM(f)	  OFF(backend.sim.f)
-#define CMD(f)	  OFF(backend.comedi.f)
-#define CAI(f)	  OFF(backend.comedi.ai[0].f), .stride = sizeof(struct cfg_comedi_ai)
-#define CAO(f)	  OFF(backend.comedi.ao[0].f), .stride = sizeof(struct cfg_comedi_ao)
-#define CENC(f)	  OFF(backend.comedi.encoders[0].f), .stride = sizeof(struct cfg_comedi_encoder)
-#define CAN(f)	  OFF(backend.can.f)
-#define REPLAY(f) OFF(backend.replay.f)
-#define CANSIG(g, f) OFF(backend.can.g[0].f), .stride = sizeof(struct cfg_can_signal)
-
-static const struct key keys[] = {
-    {.path = "name",
-     .type = K_STR,
-     OFF(name),
-     .size = CFG_NAME_MAX,
-     .flags = KF_NONEMPTY,
-     .doc = "experiment name, used for run directories; not empty, no `/`"},
-
-    {.path = "rig", .type = K_MAP, .flags = KF_REQ, .doc = "the physical rig (paper Table 1)"},
-    {.path = "rig.links", .type = K_SEQ, .flags = KF_REQ, .doc = "the two links, hub 1's first"},
-    {.path = "rig.links[].length_m",
-     .type = K_NUM,
-     LINK(length_m),
-     .unit = "m",
-     .lo = 0,
-     .hi = 10,
-     .flags = KF_REQ | KF_LO_OPEN,
-     .doc = "link length l"},
-    {.path = "rig.links[].mass_kg",
-     .type = K_NUM,
-     LINK(mass_kg),
-     .unit = "kg",
-     .lo = 0,
-     .hi = 100,
-     .flags = KF_REQ | KF_LO_OPEN,
-     .doc = "link mass, uniform along the link"},
-    {.path = "rig.links[].flexural_rigidity_Nm2",
-     .type = K_NUM,
-     LINK(flexural_rigidity_Nm2),
-     .unit = "N m^2",
-     .lo = 0,
-     .hi = 1e6,
-     .flags = KF_REQ | KF_LO_OPEN,
-     .doc = "flexural rigidity EI"},
-    {.path = "rig.links[].hub_inertia_kgm2",
-     .type = K_NUM,
-     LINK(hub_inertia_kgm2),
-     .unit = "kg m^2",
-     .lo = 0,
-     .hi = 10,
-     .flags = KF_REQ,
-     .doc = "motor and hub inertia J_h, reflected to the joint"},
-    {.path = "rig.links[].gauge_position_m",
-     .type = K_NUM,
-     LINK(gauge_position_m),
-     .unit = "m",
-     .lo = 0,
-     .hi = 10,
-     .flags = KF_REQ,
-     .doc = "strain gauge distance from the hub; must be < length_m"},
-    {.path = "rig.links[].thickness_m",
-     .type = K_NUM,
-     LINK(thickness_m),
-     .unit = "m",
-     .lo = 0,
-     .hi = 0.1,
-     .flags = KF_LO_OPEN,
-     .def = {2e-3, 1.49e-3},
-     .doc = "link thickness, for strain = (t/2) * curvature"},
-    {.path = "rig.hub2_mass_kg",
-     .type = K_NUM,
-     OFF(rig.hub2_mass_kg),
-     .unit = "kg",
-     .lo = 0,
-     .hi = 100,
-     .flags = KF_REQ,
-     .doc = "mass of hub 2 (motor 2) at link 1's tip, M_h2"},
-    {.path = "rig.payload", .type = K_MAP, .doc = "payload at link 2's tip"},
-    {.path = "rig.payload.mass_kg",
-     .type = K_NUM,
-     OFF(rig.payload_mass_kg),
-     .unit = "kg",
-     .lo = 0,
-     .hi = 100,
-     .doc = "payload mass M_p"},
-    {.path = "rig.payload.inertia_kgm2",
-     .type = K_NUM,
-     OFF(rig.payload_inertia_kgm2),
-     .unit = "kg m^2",
-     .lo = 0,
-     .hi = 10,
-     .doc = "payload inertia J_p"},
-    {.path = "rig.drive",
-     .type = K_SEQ,
-     .doc = "volts -> hub torque, per joint: tau = gain*V - viscous*w - coulomb*sgn(w) - "
-	    "gain*back_emf*w"},
-    {.path = "rig.drive[].gain_Nm_per_V",
-     .type = K_NUM,
-     DRIVE(gain_Nm_per_V),
-     .unit = "N m/V",
-     .lo = 0,
-     .hi = 1000,
-     .flags = KF_LO_OPEN,
-     .def = {1, 1},
-     .doc = "torque per amplifier volt (a calibration)"},
-    {.path = "rig.drive[].viscous_Nms_per_rad",
-     .type = K_NUM,
-     DRIVE(viscous_Nms_per_rad),
-     .unit = "N m s/rad",
-     .lo = 0,
-     .hi = 100,
-     .doc = "viscous friction"},
-    {.path = "rig.drive[].coulomb_Nm",
-     .type = K_NUM,
-     DRIVE(coulomb_Nm),
-     .unit = "N m",
-     .lo = 0,
-     .hi = 100,
-     .doc = "Coulomb friction"},
-    {.path = "rig.drive[].back_emf_Vs_per_rad",
-     .type = K_NUM,
-     DRIVE(back_emf_Vs_per_rad),
-     .unit = "V s/rad",
-     .lo = 0,
-     .hi = 100,
-     .doc = "back-EMF constant"},
-
-    {.path = "model", .type = K_MAP, .doc = "the observer model (model/)"},
-    {.path = "model.modes_per_link",
-     .type = K_INT,
-     OFF(model.modes_per_link),
-     .unit = "modes",
-     .lo = 1,
-     .hi = CFG_MODES_MAX,
-     .def = {2},
-     .doc = "assumed modes per link"},
-    {.path = "model.stiffness",
-     .type = K_ENUM,
-     OFF(model.stiffness),
-     .names = stiffness_names,
-     .doc = "modal stiffness: consistent = EI*int(phi''^2); paper = omega^2*m (eq. 29)"},
-    {.path = "model.damping",
-     .type = K_ENUM,
-     OFF(model.damping),
-     .names = damping_names,
-     .doc = "modal = damping_ratio; paper = 0.1*sqrt(K) (eq. 30)"},
-    {.path = "model.damping_ratio",
-     .type = K_NUM,
-     OFF(model.damping_ratio),
-     .unit = "-",
-     .lo = 0,
-     .hi = 1,
-     .flags = KF_HI_OPEN,
-     .def = {0.02},
-     .doc = "modal damping ratio zeta"},
-    {.path = "model.substeps",
-     .type = K_INT,
-     OFF(model.substeps),
-     .unit = "steps/period",
-     .lo = 0,
-     .hi = 1000,
-     .def = {0},
-     .doc = "RK4 steps per loop period; 0 = the fewest with omega_max h <= 1 (3 for the paper rig at 10 ms)"},
-    {.path = "model.pose_theta2_rad",
-     .type = K_NUM,
-     OFF(model.pose_theta2_rad),
-     .unit = "rad",
-     .lo = -M_PI,
-     .hi = M_PI,
-     .doc = "linearisation pose for `flexrig modes`"},
-    {.path = "model.coulomb_smoothing_rad_per_s",
-     .type = K_NUM,
-     OFF(model.coulomb_smoothing_rad_per_s),
-     .unit = "rad/s",
-     .lo = 0,
-     .hi = 10,
-     .flags = KF_LO_OPEN,
-     .def = {0.01},
-     .doc = "sgn(w) ~ tanh(w / this)"},
-
-    {.path = "loop", .type = K_MAP, .doc = "the real-time loop"},
-    {.path = "loop.period_ms",
-     .type = K_NUM,
-     OFF(loop.period_ms),
-     .unit = "ms",
-     .lo = 1,
-     .hi = 100,
-     .def = {10},
-     .doc = "control period"},
-    {.path = "loop.duration_s",
-     .type = K_NUM,
-     OFF(loop.duration_s),
-     .unit = "s",
-     .lo = 0,
-     .hi = 86400,
-     .flags = KF_LO_OPEN,
-     .def = {5},
-     .doc = "experiment length; at least one period"},
-    {.path = "loop.clock",
-     .type = K_ENUM,
-     OFF(loop.clock),
-     .names = clock_names,
-     .doc = "virtual = as fast as possible (sim, replay); real = absolute deadlines"},
-    {.path = "loop.priority",
-     .type = K_INT,
-     OFF(loop.priority),
-     .unit = "-",
-     .lo = 0,
-     .hi = 99,
-     .doc = "SCHED_FIFO priority; 0 = do not ask"},
-    {.path = "loop.ring_records",
-     .type = K_INT,
-     OFF(loop.ring_records),
-     .unit = "records",
-     .lo = 16,
-     .hi = 1048576,
-     .def = {4096},
-     .doc = "run-log ring capacity"},
-    {.path = "loop.stop_ramp_s",
-     .type = K_NUM,
-     OFF(loop.stop_ramp_s),
-     .unit = "s",
-     .lo = 0,
-     .hi = 60,
-     .def = {0},
-     .doc = "a stop ramps the outputs to 0 V over this time; 0 cuts them at once"},
-
-    {.path = "backend", .type = K_MAP, .doc = "the HAL backend and its calibration"},
-    {.path = "backend.type",
-     .type = K_ENUM,
-     OFF(backend.type),
-     .names = backend_names,
-     .doc = "which hal/ backend drives the loop"},
-    {.path = "backend.encoders", .type = K_SEQ, .doc = "hub encoders, joint 1 first"},
-    {.path = "backend.encoders[].counts_per_rev",
-     .type = K_NUM,
-     ENC(counts_per_rev),
-     .unit = "counts/rev",
-     .lo = 0,
-     .hi = 1e9,
-     .flags = KF_LO_OPEN,
-     .def = {2000, 2000},
-     .doc = "counts per revolution after quadrature decoding"},
-    {.path = "backend.encoders[].direction",
-     .type = K_INT,
-     ENC(direction),
-     .unit = "-",
-     .lo = -1,
-     .hi = 1,
-     .flags = KF_SIGN,
-     .def = {1, 1},
-     .doc = "sign of the count"},
-    {.path = "backend.bridges", .type = K_SEQ, .doc = "strain-gauge bridges, joint 1 first"},
-    {.path = "backend.bridges[].m_per_V",
-     .type = K_NUM,
-     BRIDGE(m_per_V),
-     .unit = "m/V",
-     .lo = -1,
-     .hi = 1,
-     .flags = KF_NONZERO,
-     .def = {1e-3, 1e-3},
-     .doc = "deflection at the gauge per bridge volt (after the amplifier)"},
-    {.path = "backend.bridges[].offset_V",
-     .type = K_NUM,
-     BRIDGE(offset_V),
-     .unit = "V",
-     .lo = -10,
-     .hi = 10,
-     .doc = "bridge output at zero deflection"},
-    {.path = "backend.dac", .type = K_SEQ, .doc = "motor command outputs, joint 1 first"},
-    {.path = "backend.dac[].min_V",
-     .type = K_NUM,
-     DAC(min_V),
-     .unit = "V",
-     .lo = -10,
-     .hi = 10,
-     .def = {-10, -10},
-     .doc = "lowest command; < max_V"},
-    {.path = "backend.dac[].max_V",
-     .type = K_NUM,
-     DAC(max_V),
-     .unit = "V",
-     .lo = -10,
-     .hi = 10,
-     .def = {10, 10},
-     .doc = "highest command"},
-    {.path = "backend.sim", .type = K_MAP, .doc = "the simulated rig's true plant (hal/sim.c)"},
-    {.path = "backend.sim.seed",
-     .type = K_U64,
-     SIM(seed),
-     .unit = "-",
-     .def = {1},
-     .doc = "noise seed; a run is deterministic for a seed"},
-    {.path = "backend.sim.modes_per_link",
-     .type = K_INT,
-     SIM(modes_per_link),
-     .unit = "modes",
-     .lo = 1,
-     .hi = CFG_MODES_MAX,
-     .def = {4},
-     .doc = "plant modes per link"},
-    {.path = "backend.sim.substeps",
-     .type = K_INT,
-     SIM(substeps),
-     .unit = "steps/period",
-     .lo = 0,
-     .hi = 10000,
-     .def = {0},
-     .doc = "plant RK4 steps per loop period; 0 = the fewest with omega_max h <= 1, and at least twice the observer's"},
-    {.path = "backend.sim.payload_mass_kg",
-     .type = K_NUM,
-     SIM(payload_mass_kg),
-     .unit = "kg",
-     .lo = 0,
-     .hi = 100,
-     .flags = KF_MINUS1,
-     .def = {-1},
-     .doc = "true payload mass"},
-    {.path = "backend.sim.payload_inertia_kgm2",
-     .type = K_NUM,
-     SIM(payload_inertia_kgm2),
-     .unit = "kg m^2",
-     .lo = 0,
-     .hi = 10,
-     .flags = KF_MINUS1,
-     .def = {-1},
-     .doc = "true payload inertia"},
-    {.path = "backend.sim.ei_scale",
-     .type = K_NUM,
-     SIM(ei_scale),
-     .unit = "-",
-     .lo = 0,
-     .hi = 100,
-     .flags = KF_LO_OPEN,
-     .def = {1},
-     .doc = "true EI = rig EI * this"},
-    {.path = "backend.sim.drive_gain_scale",
-     .type = K_NUM,
-     SIM(drive_gain_scale),
-     .unit = "-",
-     .lo = 0,
-     .hi = 100,
-     .flags = KF_LO_OPEN,
-     .def = {1},
-     .doc = "true drive gain = rig gain * this"},
-    {.path = "backend.sim.hub_viscous_Nms_per_rad",
-     .type = K_PAIR,
-     SIM(hub_viscous_Nms_per_rad),
-     .unit = "N m s/rad",
-     .lo = 0,
-     .hi = 100,
-     .doc = "the rig's own viscous hub friction, beyond the model's [joint 1, joint 2]"},
-    {.path = "backend.sim.hub_coulomb_Nm",
-     .type = K_PAIR,
-     SIM(hub_coulomb_Nm),
-     .unit = "N m",
-     .lo = 0,
-     .hi = 100,
-     .doc = "extra true Coulomb friction [joint 1, joint 2]"},
-    {.path = "backend.sim.amp_limit_V",
-     .type = K_PAIR,
-     SIM(amp_limit_V),
-     .unit = "V",
-     .lo = 0,
-     .hi = 100,
-     .flags = KF_LO_OPEN,
-     .def = {10, 10},
-     .doc = "amplifier saturation [joint 1, joint 2]"},
-    {.path = "backend.sim.dac_bits",
-     .type = K_NUM,
-     SIM(dac_bits),
-     .unit = "bits",
-     .lo = 1,
-     .hi = 24,
-     .flags = KF_INTEGRAL,
-     .def = {16},
-     .doc = "DAC resolution over the DAC range"},
-    {.path = "backend.sim.adc_bits",
-     .type = K_NUM,
-     SIM(adc_bits),
-     .unit = "bits",
-     .lo = 1,
-     .hi = 24,
-     .flags = KF_INTEGRAL,
-     .def = {16},
-     .doc = "ADC resolution over +/- adc_range_V"},
-    {.path = "backend.sim.adc_range_V",
-     .type = K_NUM,
-     SIM(adc_range_V),
-     .unit = "V",
-     .lo = 0,
-     .hi = 100,
-     .flags = KF_LO_OPEN,
-     .def = {10},
-     .doc = "ADC input range +/-"},
-    {.path = "backend.sim.gauge_factor",
-     .type = K_NUM,
-     SIM(gauge_factor),
-     .unit = "-",
-     .lo = 0,
-     .hi = 10,
-     .flags = KF_LO_OPEN,
-     .def = {2.1},
-     .doc = "strain gauge factor"},
-    {.path = "backend.sim.excitation_V",
-     .type = K_NUM,
-     SIM(excitation_V),
-     .unit = "V",
-     .lo = 0,
-     .hi = 100,
-     .flags = KF_LO_OPEN,
-     .def = {5},
-     .doc = "bridge excitation"},
-    {.path = "backend.sim.amp_gain",
-     .type = K_NUM,
-     SIM(amp_gain),
-     .unit = "V/V",
-     .lo = 0,
-     .hi = 1e6,
-     .flags = KF_LO_OPEN,
-     .def = {500},
-     .doc = "bridge amplifier gain"},
-    {.path = "backend.sim.noise_V",
-     .type = K_NUM,
-     SIM(noise_V),
-     .unit = "V",
-     .lo = 0,
-     .hi = 10,
-     .def = {1e-3},
-     .doc = "RMS noise at the ADC input"},
-    {.path = "backend.sim.fault_stall_after_s",
-     .type = K_NUM,
-     SIM(fault_stall_after_s),
-     .unit = "s",
-     .lo = 0,
-     .hi = 86400,
-     .def = {0},
-     .doc = "test fault: after this long every read blocks, a stuck loop for watchdog "
-	    "tests; 0 = never"},
-    {.path = "backend.sim.fault",
-     .type = K_ENUM,
-     SIM(fault),
-     .names = sim_fault_names,
-     .doc = "test fault switched on at fault_after_s and left on (overrun: one tick of 1.5 "
-	    "periods); docs/faults.md"},
-    {.path = "backend.sim.fault_after_s",
-     .type = K_NUM,
-     SIM(fault_after_s),
-     .unit = "s",
-     .lo = 0,
-     .hi = 86400,
-     .def = {0},
-     .doc = "when backend.sim.fault switches on, counted in periods from the backend's open"},
-    {.path = "backend.comedi",
-     .type = K_MAP,
-     .doc = "a Comedi DAQ card (hal/comedi.c); defaults fit an NI PCI-6221 (ni_pcimio)"},
-    {.path = "backend.comedi.device",
-     .type = K_STR,
-     CMD(device),
-     .size = CFG_PATH_MAX,
-     .flags = KF_NONEMPTY,
-     .sdef = "/dev/comedi0",
-     .doc = "the Comedi device file"},
-    {.path = "backend.comedi.ai_subdevice",
-     .type = K_INT,
-     CMD(ai_subdevice),
-     .unit = "-",
-     .lo = -1,
-     .hi = 255,
-     .def = {-1},
-     .doc = "bridge input subdevice; -1 = the first analogue-input subdevice"},
-    {.path = "backend.comedi.ao_subdevice",
-     .type = K_INT,
-     CMD(ao_subdevice),
-     .unit = "-",
-     .lo = -1,
-     .hi = 255,
-     .def = {-1},
-     .doc = "motor command subdevice; -1 = the first analogue-output subdevice"},
-    {.path = "backend.comedi.ai_samples",
-     .type = K_INT,
-     CMD(ai_samples),
-     .unit = "samples",
-     .lo = 1,
-     .hi = 16,
-     .def = {2},
-     .doc = "conversions per bridge per tick; above 1 the first (multiplexer settling) is "
-	    "discarded and the rest averaged"},
-    {.path = "backend.comedi.calibration",
-     .type = K_STR,
-     CMD(calibration),
-     .size = CFG_PATH_MAX,
-     .flags = KF_NONEMPTY,
-     .sdef = "auto",
-     .doc = "comedi_soft_calibrate file; `auto` = comedilib's default path for the board"},
-    {.path = "backend.comedi.max_speed_rad_per_s",
-     .type = K_NUM,
-     CMD(max_speed_rad_per_s),
-     .unit = "rad/s",
-     .lo = 0,
-     .hi = 1e5,
-     .flags = KF_LO_OPEN,
-     .def = {100},
-     .doc = "an encoder step faster than this within one period is a fault"},
-    {.path = "backend.comedi.ai", .type = K_SEQ, .doc = "bridge inputs, joint 1 first"},
-    {.path = "backend.comedi.ai[].channel",
-     .type = K_INT,
-     CAI(channel),
-     .unit = "-",
-     .lo = 0,
-     .hi = 255,
-     .def = {0, 1},
-     .doc = "analogue-input channel"},
-    {.path = "backend.comedi.ai[].range_V",
-     .type = K_NUM,
-     CAI(range_V),
-     .unit = "V",
-     .lo = 0,
-     .hi = 100,
-     .flags = KF_LO_OPEN,
-     .def = {10, 10},
-     .doc = "the smallest card range covering +/- this is used"},
-    {.path = "backend.comedi.ai[].aref",
-     .type = K_ENUM,
-     CAI(aref),
-     .names = aref_names,
-     .def = {CFG_AREF_DIFF, CFG_AREF_DIFF},
-     .doc = "analogue reference"},
-    {.path = "backend.comedi.ao", .type = K_SEQ, .doc = "motor command outputs, joint 1 first"},
-    {.path = "backend.comedi.ao[].channel",
-     .type = K_INT,
-     CAO(channel),
-     .unit = "-",
-     .lo = 0,
-     .hi = 255,
-     .def = {0, 1},
-     .doc = "analogue-output channel"},
-    {.path = "backend.comedi.ao[].range_V",
-     .type = K_NUM,
-     CAO(range_V),
-     .unit = "V",
-     .lo = 0,
-     .hi = 100,
-     .flags = KF_LO_OPEN,
-     .def = {10, 10},
-     .doc = "the smallest card range covering +/- this is used"},
-    {.path = "backend.comedi.ao[].aref",
-     .type = K_ENUM,
-     CAO(aref),
-     .names = aref_names,
-     .def = {CFG_AREF_GROUND, CFG_AREF_GROUND},
-     .doc = "analogue reference"},
-    {.path = "backend.comedi.encoders",
-     .type = K_SEQ,
-     .doc = "quadrature encoders on the card's counters, joint 1 first"},
-    {.path = "backend.comedi.encoders[].counting",
-     .type = K_ENUM,
-     CENC(counting),
-     .names = counting_names,
-     .doc = "quadrature decoding; `none` = no encoder, counts read 0 (cards without counters)"},
-    {.path = "backend.comedi.encoders[].subdevice",
-     .type = K_INT,
-     CENC(subdevice),
-     .unit = "-",
-     .lo = -1,
-     .hi = 255,
-     .def = {-1, -1},
-     .doc = "counter subdevice; -1 = the card's first counter for joint 1, second for joint 2"},
-    {.path = "backend.comedi.encoders[].pfi_a",
-     .type = K_INT,
-     CENC(pfi_a),
-     .unit = "-",
-     .lo = -1,
-     .hi = 63,
-     .def = {8, 3},
-     .doc = "PFI line of channel A (PCI-6221: CTR 0 SRC = PFI 8, CTR 1 SRC = PFI 3)"},
-    {.path = "backend.comedi.encoders[].pfi_b",
-     .type = K_INT,
-     CENC(pfi_b),
-     .unit = "-",
-     .lo = -1,
-     .hi = 63,
-     .def = {10, 11},
-     .doc = "PFI line of channel B (PCI-6221: CTR 0 AUX = PFI 10, CTR 1 AUX = PFI 11)"},
-    {.path = "backend.comedi.encoders[].pfi_z",
-     .type = K_INT,
-     CENC(pfi_z),
-     .unit = "-",
-     .lo = -1,
-     .hi = 63,
-     .def = {-1, -1},
-     .doc = "PFI line of the index Z (PCI-6221: CTR 0 GATE = PFI 9, CTR 1 GATE = PFI 4); "
-	    "-1 = not used"},
-
-    {.path = "backend.replay",
-     .type = K_MAP,
-     .doc = "a recording fed through the loop and the observer (hal/replay.c)"},
-    {.path = "backend.replay.file",
-     .type = K_PATH,
-     REPLAY(file),
-     .size = CFG_PATH_MAX,
-     .doc = "the recording: a flexrig run.csv, or a CSV with a header line"},
-    {.path = "backend.replay.theta1_column",
-     .type = K_STR,
-     REPLAY(col_theta[0]),
-     .size = 64,
-     .doc = "column of hub angle 1, rad; empty: a run.csv's own"},
-    {.path = "backend.replay.theta2_column",
-     .type = K_STR,
-     REPLAY(col_theta[1]),
-     .size = 64,
-     .doc = "column of hub angle 2, rad; empty: a run.csv's own"},
-    {.path = "backend.replay.deflection1_column",
-     .type = K_STR,
-     REPLAY(col_defl[0]),
-     .size = 64,
-     .doc = "column of gauge deflection of link 1, m; empty: a run.csv's own"},
-    {.path = "backend.replay.deflection2_column",
-     .type = K_STR,
-     REPLAY(col_defl[1]),
-     .size = 64,
-     .doc = "column of gauge deflection of link 2, m; empty: a run.csv's own"},
-    {.path = "backend.replay.command1_column",
-     .type = K_STR,
-     REPLAY(col_cmd[0]),
-     .size = 64,
-     .doc = "column of commanded volts of joint 1; empty: a run.csv's own, else the profile's"},
-    {.path = "backend.replay.command2_column",
-     .type = K_STR,
-     REPLAY(col_cmd[1]),
-     .size = 64,
-     .doc = "column of commanded volts of joint 2; empty: a run.csv's own, else the profile's"},
-    {.path = "backend.can",
-     .type = K_MAP,
-     .doc = "drives and sensors on a CAN bus (hal/can.c), SocketCAN"},
-    {.path = "backend.can.interface",
-     .type = K_STR,
-     CAN(interface),
-     .size = CFG_NAME_MAX,
-     .flags = KF_NONEMPTY,
-     .sdef = "can0",
-     .doc = "network interface, at most 15 characters"},
-    {.path = "backend.can.sync_id",
-     .type = K_INT,
-     CAN(sync_id),
-     .unit = "-",
-     .lo = -1,
-     .hi = 0x1fffffff,
-     .def = {128},
-     .doc = "SYNC frame (no data) sent at the start of each tick; 128 = CANopen 0x080; -1 = none"},
-    {.path = "backend.can.rx_timeout_ms",
-     .type = K_NUM,
-     CAN(rx_timeout_ms),
-     .unit = "ms",
-     .lo = 0,
-     .hi = 10000,
-     .flags = KF_LO_OPEN,
-     .def = {5},
-     .doc = "every sensor frame of a tick must arrive within this of the tick's start"},
-    {.path = "backend.can.max_speed_rad_per_s",
-     .type = K_NUM,
-     CAN(max_speed_rad_per_s),
-     .unit = "rad/s",
-     .lo = 0,
-     .hi = 1e5,
-     .flags = KF_LO_OPEN,
-     .def = {100},
-     .doc = "an encoder step faster than this within one period is a fault"},
-    {.path = "backend.can.encoders", .type = K_SEQ, .doc = "encoder frames, joint 1 first"},
-    {.path = "backend.can.encoders[].id",
-     .type = K_INT,
-     CANSIG(encoders, id),
-     .unit = "-",
-     .lo = 0,
-     .hi = 0x1fffffff,
-     .def = {385, 385},
-     .doc = "CAN ID (decimal); above 2047 a 29-bit extended frame"},
-    {.path = "backend.can.encoders[].byte",
-     .type = K_INT,
-     CANSIG(encoders, byte),
-     .unit = "-",
-     .lo = 0,
-     .hi = 7,
-     .def = {0, 4},
-     .doc = "first data byte of the value; it must fit in the 8 data bytes"},
-    {.path = "backend.can.encoders[].format",
-     .type = K_ENUM,
-     CANSIG(encoders, format),
-     .names = can_format_names,
-     .def = {CFG_CAN_S32, CFG_CAN_S32},
-     .doc = "raw integer type"},
-    {.path = "backend.can.encoders[].order",
-     .type = K_ENUM,
-     CANSIG(encoders, order),
-     .names = byte_order_names,
-     .doc = "byte order of the raw integer"},
-    {.path = "backend.can.encoders[].scale",
-     .type = K_NUM,
-     CANSIG(encoders, scale),
-     .unit = "counts/LSB",
-     .lo = -1e6,
-     .hi = 1e6,
-     .flags = KF_NONZERO,
-     .def = {1, 1},
-     .doc = "counts per raw LSB"},
-    {.path = "backend.can.encoders[].offset",
-     .type = K_NUM,
-     CANSIG(encoders, offset),
-     .unit = "counts",
-     .lo = -1e9,
-     .hi = 1e9,
-     .doc = "physical = raw * scale + offset"},
-    {.path = "backend.can.bridges", .type = K_SEQ, .doc = "strain-gauge frames, joint 1 first"},
-    {.path = "backend.can.bridges[].id",
-     .type = K_INT,
-     CANSIG(bridges, id),
-     .unit = "-",
-     .lo = 0,
-     .hi = 0x1fffffff,
-     .def = {641, 641},
-     .doc = "CAN ID (decimal); above 2047 a 29-bit extended frame"},
-    {.path = "backend.can.bridges[].byte",
-     .type = K_INT,
-     CANSIG(bridges, byte),
-     .unit = "-",
-     .lo = 0,
-     .hi = 7,
-     .def = {0, 2},
-     .doc = "first data byte of the value; it must fit in the 8 data bytes"},
-    {.path = "backend.can.bridges[].format",
-     .type = K_ENUM,
-     CANSIG(bridges, format),
-     .names = can_format_names,
-     .def = {CFG_CAN_S16, CFG_CAN_S16},
-     .doc = "raw integer type"},
-    {.path = "backend.can.bridges[].order",
-     .type = K_ENUM,
-     CANSIG(bridges, order),
-     .names = byte_order_names,
-     .doc = "byte order of the raw integer"},
-    {.path = "backend.can.bridges[].scale",
-     .type = K_NUM,
-     CANSIG(bridges, scale),
-     .unit = "V/LSB",
-     .lo = -1e6,
-     .hi = 1e6,
-     .flags = KF_NONZERO,
-     .def = {3.0517578125e-4, 3.0517578125e-4},
-     .doc = "volts per raw LSB (10 V / 32768)"},
-    {.path = "backend.can.bridges[].offset",
-     .type = K_NUM,
-     CANSIG(bridges, offset),
-     .unit = "V",
-     .lo = -1e9,
-     .hi = 1e9,
-     .doc = "physical = raw * scale + offset"},
-    {.path = "backend.can.dac", .type = K_SEQ, .doc = "motor command frames, joint 1 first"},
-    {.path = "backend.can.dac[].id",
-     .type = K_INT,
-     CANSIG(dac, id),
-     .unit = "-",
-     .lo = 0,
-     .hi = 0x1fffffff,
-     .def = {513, 513},
-     .doc = "CAN ID (decimal); above 2047 a 29-bit extended frame"},
-    {.path = "backend.can.dac[].byte",
-     .type = K_INT,
-     CANSIG(dac, byte),
-     .unit = "-",
-     .lo = 0,
-     .hi = 7,
-     .def = {0, 2},
-     .doc = "first data byte of the value; it must fit in the 8 data bytes"},
-    {.path = "backend.can.dac[].format",
-     .type = K_ENUM,
-     CANSIG(dac, format),
-     .names = can_format_names,
-     .def = {CFG_CAN_S16, CFG_CAN_S16},
-     .doc = "raw integer type"},
-    {.path = "backend.can.dac[].order",
-     .type = K_ENUM,
-     CANSIG(dac, order),
-     .names = byte_order_names,
-     .doc = "byte order of the raw integer"},
-    {.path = "backend.can.dac[].scale",
-     .type = K_NUM,
-     CANSIG(dac, scale),
-     .unit = "V/LSB",
-     .lo = -1e6,
-     .hi = 1e6,
-     .flags = KF_NONZERO,
-     .def = {3.0517578125e-4, 3.0517578125e-4},
-     .doc = "volts per raw LSB; commands saturate at the format's limits"},
-    {.path = "backend.can.dac[].offset",
-     .type = K_NUM,
-     CANSIG(dac, offset),
-     .unit = "V",
-     .lo = -1e9,
-     .hi = 1e9,
-     .doc = "physical = raw * scale + offset"},
-
-    {.path = "profile", .type = K_MAP, .doc = "motor commands; absent = both joints zero"},
-    {.path = "profile.shaper",
-     .type = K_MAP,
-     .doc = "input shaping of both joints' profiles, designed at init from the observer "
-	    "model's coupled modes (docs/shaping.md)"},
-    {.path = "profile.shaper.type",
-     .type = K_ENUM,
-     OFF(shaper.type),
-     .names = shaper_names,
-     .doc = "none, or a ZV, ZVD or EI shaper rounded to the loop period; the move ends "
-	    "later by the shaper's duration"},
-    {.path = "profile.shaper.mode",
-     .type = K_INT,
-     OFF(shaper.mode),
-     .unit = "-",
-     .lo = 1,
-     .hi = 2 * CFG_MODES_MAX,
-     .def = {1},
-     .doc = "which coupled flexible mode (`flexrig modes`), 1 = the lowest; at most 2 * "
-	    "model.modes_per_link"},
-    {.path = "profile.shaper.vtol",
-     .type = K_NUM,
-     OFF(shaper.vtol),
-     .unit = "-",
-     .lo = 0,
-     .hi = 1,
-     .flags = KF_LO_OPEN | KF_HI_OPEN,
-     .def = {0.05},
-     .doc = "EI: the residual vibration allowed at the design frequency (0.05 = 5 %)"},
-    {.path = "profile.shaper.frequency_hz",
-     .type = K_NUM,
-     OFF(shaper.frequency_hz),
-     .unit = "Hz",
-     .lo = 0,
-     .hi = 1e4,
-     .def = {0},
-     .doc = "design natural frequency; 0 = the mode's, from the model at "
-	    "model.pose_theta2_rad"},
-    {.path = "profile.shaper.damping_ratio",
-     .type = K_NUM,
-     OFF(shaper.damping_ratio),
-     .unit = "-",
-     .lo = -1,
-     .hi = 1,
-     .flags = KF_HI_OPEN,
-     .def = {-1},
-     .doc = "design damping ratio in [0, 1); -1 = the mode's, from the model"},
-    {.path = "profile.joints",
-     .type = K_SEQ,
-     .flags = KF_REQ,
-     .doc = "one profile per joint, joint 1 first"},
-    {.path = "profile.joints[].type",
-     .type = K_ENUM,
-     PROF(kind),
-     .names = kind_names,
-     .flags = KF_REQ,
-     .doc = "which keys below apply"},
-    {.path = "profile.joints[].amplitude_V",
-     .type = K_NUM,
-     PROF(amplitude_V),
-     .unit = "V",
-     .lo = -10,
-     .hi = 10,
-     .flags = KF_REQ,
-     .kinds = PK_BB,
-     .doc = "+A from start_s to switch_s, -A to stop_s, then 0; +/-A within the DAC range"},
-    {.path = "profile.joints[].start_s",
-     .type = K_NUM,
-     PROF(start_s),
-     .unit = "s",
-     .lo = 0,
-     .hi = 86400,
-     .kinds = PK_BB | PK_SP,
-     .doc = "bang-bang: start of the +A pulse; setpoints: start of the move"},
-    {.path = "profile.joints[].switch_s",
-     .type = K_NUM,
-     PROF(switch_s),
-     .unit = "s",
-     .lo = 0,
-     .hi = 86400,
-     .flags = KF_REQ,
-     .kinds = PK_BB,
-     .doc = "switch to -A; > start_s"},
-    {.path = "profile.joints[].stop_s",
-     .type = K_NUM,
-     PROF(stop_s),
-     .unit = "s",
-     .lo = 0,
-     .hi = 86400,
-     .flags = KF_REQ,
-     .kinds = PK_BB,
-     .doc = "back to 0 V; > switch_s"},
-    {.path = "profile.joints[].points",
-     .type = K_POINTS,
-     PROF(points),
-     .unit = "[s, V]",
-     .lo = 0,
-     .hi = 86400,
-     .flags = KF_REQ,
-     .kinds = PK_SEG,
-     .doc = "2..64 points [t_s, V]; t_s in [0, 86400] strictly increasing, V within the DAC "
-	    "range"},
-    {.path = "profile.joints[].file",
-     .type = K_PATH,
-     PROF(csv_path),
-     .size = CFG_PATH_MAX,
-     .flags = KF_REQ | KF_NONEMPTY,
-     .kinds = PK_CSV,
-     .doc = "`time_s,volts` lines, relative to the YAML file; must be readable"},
-    {.path = "profile.joints[].interp",
-     .type = K_ENUM,
-     PROF(interp),
-     .names = interp_names,
-     .kinds = PK_SEG | PK_CSV,
-     .doc = "between points: linear, or hold the last value"},
-    {.path = "profile.joints[].target_rad",
-     .type = K_NUM,
-     PROF(target_rad),
-     .unit = "rad",
-     .lo = -1e3,
-     .hi = 1e3,
-     .flags = KF_REQ,
-     .kinds = PK_SP,
-     .doc = "setpoint at the end of the move; within safety.theta_limit_rad"},
-    {.path = "profile.joints[].move_s",
-     .type = K_NUM,
-     PROF(move_s),
-     .unit = "s",
-     .lo = 0,
-     .hi = 86400,
-     .flags = KF_REQ | KF_LO_OPEN,
-     .kinds = PK_MOVE,
-     .doc = "duration of the move from start_s to target_rad"},
-    {.path = "profile.joints[].accel_fraction",
-     .type = K_NUM,
-     PROF(accel_fraction),
-     .unit = "-",
-     .lo = 0,
-     .hi = 0.5,
-     .flags = KF_LO_OPEN,
-     .def = {0.25, 0.25},
-     .kinds = PK(CFG_PROFILE_TRAPEZOID),
-     .doc = "share of move_s spent accelerating, and again braking; 0.5 = a triangle"},
-
-    {.path = "control",
-     .type = K_MAP,
-     .doc = "closed loop: a PID per joint inside the tick; absent = open loop"},
-    {.path = "control.type",
-     .type = K_ENUM,
-     OFF(control.type),
-     .names = control_names,
-     .doc = "open: profiles are volts; pid: profiles are hub-angle setpoints"},
-    {.path = "control.feedback",
-     .type = K_ENUM,
-     OFF(control.feedback),
-     .names = feedback_names,
-     .doc = "hub: the encoder angle; tip: it plus the observer's tip deflection / length"},
-    {.path = "control.joints",
-     .type = K_SEQ,
-     .doc = "one controller per joint, joint 1 first"},
-    {.path = "control.joints[].kp_V_per_rad",
-     .type = K_NUM,
-     SERVO(kp_V_per_rad),
-     .unit = "V/rad",
-     .lo = 0,
-     .hi = 1e4,
-     .doc = "proportional gain on setpoint - feedback; > 0 with control.type pid"},
-    {.path = "control.joints[].ki_V_per_rad_s",
-     .type = K_NUM,
-     SERVO(ki_V_per_rad_s),
-     .unit = "V/(rad s)",
-     .lo = 0,
-     .hi = 1e5,
-     .doc = "integral gain; the integral stops while the output is limited (anti-windup)"},
-    {.path = "control.joints[].kd_V_s_per_rad",
-     .type = K_NUM,
-     SERVO(kd_V_s_per_rad),
-     .unit = "V s/rad",
-     .lo = 0,
-     .hi = 1e3,
-     .doc = "derivative gain, on the feedback's rate (no kick on a setpoint step)"},
-    {.path = "control.joints[].derivative_filter_s",
-     .type = K_NUM,
-     SERVO(derivative_filter_s),
-     .unit = "s",
-     .lo = 0,
-     .hi = 10,
-     .def = {0.01, 0.01},
-     .doc = "time constant of the first-order filter on that rate; 0 = none"},
-    {.path = "control.joints[].limit_V",
-     .type = K_NUM,
-     SERVO(limit_V),
-     .unit = "V",
-     .lo = 0,
-     .hi = 10,
-     .flags = KF_LO_OPEN,
-     .def = {2, 2},
-     .doc = "largest |output|; also bounded by the DAC range and safety.dac_limit_V"},
-    {.path = "control.joints[].strain_gain_V_per_m",
-     .type = K_NUM,
-     SERVO(strain_gain_V_per_m),
-     .unit = "V/m",
-     .lo = -1e5,
-     .hi = 1e5,
-     .doc = "gauge deflection feedback for vibration damping: adds this * deflection; 0 = off"},
-
-    {.path = "output", .type = K_MAP, .doc = "where runs are written"},
-    {.path = "output.dir",
-     .type = K_STR,
-     OFF(output.dir),
-     .size = CFG_PATH_MAX,
-     .sdef = "runs",
-     .doc = "parent directory of run directories"},
-
-    {.path = "safety", .type = K_MAP, .doc = "the supervisor's limits: a violation trips the rig to 0 V"},
-    {.path = "safety.theta_limit_rad",
-     .type = K_PAIR,
-     OFF(safety.theta_limit_rad),
-     .unit = "rad",
-     .lo = 0,
-     .hi = 1e6,
-     .flags = KF_LO_OPEN,
-     .def = {100, 100},
-     .doc = "largest |hub angle| [joint 1, joint 2] (theta2 relative to link 1)"},
-    {.path = "safety.rate_limit_rad_per_s",
-     .type = K_PAIR,
-     OFF(safety.rate_limit_rad_per_s),
-     .unit = "rad/s",
-     .lo = 0,
-     .hi = 1e4,
-     .flags = KF_LO_OPEN,
-     .def = {20, 40},
-     .doc = "largest |hub rate| [joint 1, joint 2], from the encoders over 5 ticks"},
-    {.path = "safety.deflection_limit_m",
-     .type = K_PAIR,
-     OFF(safety.deflection_limit_m),
-     .unit = "m",
-     .lo = 0,
-     .hi = 10,
-     .flags = KF_LO_OPEN,
-     .def = {0.05, 0.05},
-     .doc = "largest |deflection at the gauge| [link 1, link 2]"},
-    {.path = "safety.dac_limit_V",
-     .type = K_PAIR,
-     OFF(safety.dac_limit_V),
-     .unit = "V",
-     .lo = 0,
-     .hi = 10,
-     .flags = KF_LO_OPEN,
-     .def = {10, 10},
-     .doc = "largest |command| a profile may ask for [joint 1, joint 2]"},
-    {.path = "safety.encoder_jump_rad",
-     .type = K_NUM,
-     OFF(safety.encoder_jump_rad),
-     .unit = "rad",
-     .lo = 0,
-     .hi = 1e3,
-     .flags = KF_LO_OPEN,
-     .def = {0.5},
-     .doc = "a hub angle that moves more than this in one tick is an encoder fault"},
-    {.path = "safety.max_consecutive_overruns",
-     .type = K_INT,
-     OFF(safety.max_consecutive_overruns),
-     .unit = "ticks",
-     .lo = 0,
-     .hi = 1000000,
-     .def = {3},
-     .doc = "this many overruns in a row trip the rig; 0 = never"},
-    {.path = "safety.stale_s",
-     .type = K_NUM,
-     OFF(safety.stale_s),
-     .unit = "s",
-     .lo = 0,
-     .hi = 3600,
-     .def = {0.5},
-     .doc = "a bridge reading the same code, or an encoder not moving under command, this long trips; 0 = never"},
-    {.path = "safety.stale_min_V",
-     .type = K_NUM,
-     OFF(safety.stale_min_V),
-     .unit = "V",
-     .lo = 0,
-     .hi = 10,
-     .def = {0.05},
-     .doc = "an encoder counts as frozen only while its joint is commanded at least this"},
-
-    {.path = "daemon", .type = K_MAP, .doc = "flexrigd in service mode"},
-    {.path = "daemon.socket_path",
-     .type = K_STR,
-     OFF(daemon.socket_path),
-     .size = sizeof(((struct cfg *)0)->daemon.socket_path),
-     .sdef = "/run/flexrig/flexrigd.sock",
-     .doc = "the control socket (flexrigd --socket overrides it)"},
-    {.path = "daemon.group",
-     .type = K_STR,
-     OFF(daemon.group),
-     .size = sizeof(((struct cfg *)0)->daemon.group),
-     .sdef = "flexrig",
-     .doc = "group whose members may start, stop and reset (others may only read)"},
-};
-
-#define N_KEYS ((int)ARRAY_SIZE(keys))
 
 /* ---------------------------------------------------------------------- */
 /* Table helpers                                                          */
@@ -1222,8 +31,8 @@ static const struct key keys[] = {
 
 static int key_find(const char *pattern)
 {
-	for (int k = 0; k < N_KEYS; k++)
-		if (!strcmp(keys[k].path, pattern))
+	for (int k = 0; k < cfg_n_keys; k++)
+		if (!strcmp(cfg_keys[k].path, pattern))
 			return k;
 	return -1;
 }
@@ -1269,12 +78,12 @@ static bool is_profile_key(const struct key *k)
 static int parent_key(int k, int idx, int *pidx)
 {
 	char p[KEYPATH_MAX];
-	size_t n = parent_len(keys[k].path);
+	size_t n = parent_len(cfg_keys[k].path);
 
 	*pidx = 0;
 	if (!n)
 		return -1;
-	memcpy(p, keys[k].path, n);
+	memcpy(p, cfg_keys[k].path, n);
 	p[n] = '\0';
 	if (n > 2 && !strcmp(p + n - 2, "[]")) {
 		p[n - 2] = '\0';
@@ -1441,15 +250,15 @@ static const char *suggest_key(const char *prefix, const char *typed)
 	const char *best = NULL;
 	int best_d = INT_MAX;
 
-	for (int k = 0; k < N_KEYS; k++) {
+	for (int k = 0; k < cfg_n_keys; k++) {
 		int d;
 
-		if (!is_child_of(&keys[k], prefix))
+		if (!is_child_of(&cfg_keys[k], prefix))
 			continue;
-		d = edit_distance(typed, leaf_name(&keys[k]));
-		if (d < best_d && close_enough(typed, leaf_name(&keys[k]), d)) {
+		d = edit_distance(typed, leaf_name(&cfg_keys[k]));
+		if (d < best_d && close_enough(typed, leaf_name(&cfg_keys[k]), d)) {
 			best_d = d;
-			best = leaf_name(&keys[k]);
+			best = leaf_name(&cfg_keys[k]);
 		}
 	}
 	return best;
@@ -1494,20 +303,26 @@ struct ctx {
 	char *err;
 	size_t errlen;
 	struct origin root;
-	struct origin org[ARRAY_SIZE(keys)][CFG_JOINTS];
 	yaml_mark_t pt[CFG_JOINTS][CFG_SEGMENTS_MAX]; /* each point of a `points` key in the file */
+	struct origin org[][CFG_JOINTS];	      /* per key of the table, per joint */
 };
+
+/* A struct ctx with room for every key's origins (the table is in keys.c). */
+static size_t ctx_size(void)
+{
+	return sizeof(struct ctx) + (size_t)cfg_n_keys * sizeof(((struct ctx *)0)->org[0]);
+}
 
 static void ctx_init(struct ctx *x, struct cfg *c, const char *file, char *err, size_t errlen)
 {
-	memset(x, 0, sizeof(*x));
+	memset(x, 0, ctx_size());
 	x->c = c;
 	x->file = file && *file ? file : "config";
 	x->err = err;
 	x->errlen = errlen;
 	x->root.over = -1;
 	x->root.key = -1;
-	for (int k = 0; k < N_KEYS; k++)
+	for (int k = 0; k < cfg_n_keys; k++)
 		for (int i = 0; i < CFG_JOINTS; i++)
 			x->org[k][i] = (struct origin){.over = -1, .key = k, .idx = i};
 	if (errlen)
@@ -1596,7 +411,7 @@ __attribute__((format(printf, 6, 7))) static int report_key(struct ctx *x, const
 
 	if (!o)
 		o = locate(x, k, idx);
-	inst_path(&keys[k], idx, path, sizeof(path));
+	inst_path(&cfg_keys[k], idx, path, sizeof(path));
 	if (sub)
 		strncat(path, sub, sizeof(path) - strlen(path) - 1);
 	own = o && o->over >= 0 && o->key == k && o->idx == idx && !sub;
@@ -1663,7 +478,7 @@ static const char *got(const char *s, bool plain, char *buf, size_t len)
 static int apply_number(struct ctx *x, int k, int idx, const char *sub, const char *s, bool plain,
 			const struct origin *o, double *dst)
 {
-	const struct key *kk = &keys[k];
+	const struct key *kk = &cfg_keys[k];
 	char g[64], msg[160];
 	double v;
 	int ret = plain ? parse_double(s, &v) : -EINVAL;
@@ -1688,7 +503,7 @@ static int apply_number(struct ctx *x, int k, int idx, const char *sub, const ch
 static int apply_scalar(struct ctx *x, int k, int idx, const char *s, bool plain,
 			const struct origin *o)
 {
-	const struct key *kk = &keys[k];
+	const struct key *kk = &cfg_keys[k];
 	void *dst = field(x->c, kk, idx);
 	char g[64], r[96], msg[160];
 
@@ -1903,7 +718,7 @@ static int apply_points(struct ctx *x, int k, int idx, yaml_node_t *n, const str
 			x->pt[idx][i] = pt->start_mark;
 	}
 	p->n_points = count;
-	bad = points_problem(&keys[k], p, msg, sizeof(msg));
+	bad = points_problem(&cfg_keys[k], p, msg, sizeof(msg));
 	if (bad >= 0) {
 		yaml_node_t *pt = seq_item(x, n, bad);
 		struct origin po = o->over >= 0 ? *o : mark_origin(pt->start_mark, k, idx);
@@ -1916,7 +731,7 @@ static int apply_points(struct ctx *x, int k, int idx, yaml_node_t *n, const str
 
 static int apply_pair(struct ctx *x, int k, yaml_node_t *n, const struct origin *o)
 {
-	double *dst = field(x->c, &keys[k], 0);
+	double *dst = field(x->c, &cfg_keys[k], 0);
 	char g[64], sub[16];
 	int ret;
 
@@ -1948,7 +763,7 @@ static int apply_pair(struct ctx *x, int k, yaml_node_t *n, const struct origin 
 /* The value node @n of leaf key @k, instance @idx; @o is where it came from. */
 static int apply_node(struct ctx *x, int k, int idx, yaml_node_t *n, const struct origin *o)
 {
-	const struct key *kk = &keys[k];
+	const struct key *kk = &cfg_keys[k];
 	char g[64];
 	int ret;
 
@@ -2021,8 +836,8 @@ static int walk_map(struct ctx *x, yaml_node_t *map, int gk, int idx, const char
 	if (gk < 0)
 		prefix[0] = '\0';
 	else
-		snprintf(prefix, sizeof(prefix), "%s%s", keys[gk].path,
-			 keys[gk].type == K_SEQ ? "[]" : "");
+		snprintf(prefix, sizeof(prefix), "%s%s", cfg_keys[gk].path,
+			 cfg_keys[gk].type == K_SEQ ? "[]" : "");
 
 	pairs = map->data.mapping.pairs.start;
 	for (p = pairs; p < map->data.mapping.pairs.top; p++) {
@@ -2065,14 +880,14 @@ static int walk_map(struct ctx *x, yaml_node_t *map, int gk, int idx, const char
 					      near);
 			return report(x, &ko, child, "unknown key");
 		}
-		if (keys[k].type == K_MAP)
+		if (cfg_keys[k].type == K_MAP)
 			ret = walk_map(x, vn, k, 0, child);
-		else if (keys[k].type == K_SEQ)
+		else if (cfg_keys[k].type == K_SEQ)
 			ret = walk_seq(x, vn, k, child);
 		else {
 			struct origin vo = mark_origin(vn->start_mark, k, idx);
 
-			ret = apply_node(x, k, per_joint(&keys[k]) ? idx : 0, vn, &vo);
+			ret = apply_node(x, k, per_joint(&cfg_keys[k]) ? idx : 0, vn, &vo);
 		}
 		if (ret)
 			return ret;
@@ -2291,7 +1106,7 @@ static int resolve_key(const char *key, int *kp, int *idxp, int *elemp, char *sh
 	for (seg = strtok_r(norm, ".", &save); seg; seg = strtok_r(NULL, ".", &save)) {
 		size_t pl = strlen(pattern), sl = strlen(shown);
 
-		if (want_index || (k >= 0 && keys[k].type == K_PAIR)) {
+		if (want_index || (k >= 0 && cfg_keys[k].type == K_PAIR)) {
 			char *end;
 			long v = strtol(seg, &end, 10);
 
@@ -2314,7 +1129,7 @@ static int resolve_key(const char *key, int *kp, int *idxp, int *elemp, char *sh
 			snprintf(shown + sl, shownlen - sl, "[%ld]", v);
 			continue;
 		}
-		if (k >= 0 && !is_group(&keys[k])) {
+		if (k >= 0 && !is_group(&cfg_keys[k])) {
 			snprintf(msg, msglen, "%s is a value, it has no key '%s'", shown, seg);
 			return -EINVAL;
 		}
@@ -2337,7 +1152,7 @@ static int resolve_key(const char *key, int *kp, int *idxp, int *elemp, char *sh
 				return -EINVAL;
 			}
 		}
-		want_index = keys[k].type == K_SEQ;
+		want_index = cfg_keys[k].type == K_SEQ;
 	}
 	if (k < 0) {
 		snprintf(msg, msglen, "empty key");
@@ -2347,7 +1162,7 @@ static int resolve_key(const char *key, int *kp, int *idxp, int *elemp, char *sh
 		snprintf(msg, msglen, "%s needs a joint index, e.g. %s.0.<key>", shown, shown);
 		return -EINVAL;
 	}
-	if (keys[k].type == K_MAP) {
+	if (cfg_keys[k].type == K_MAP) {
 		snprintf(msg, msglen, "%s is a mapping; set one of its keys", shown);
 		return -EINVAL;
 	}
@@ -2371,8 +1186,8 @@ static int apply_override(struct ctx *x, int i)
 		return report(x, &o, NULL, "%s", msg);
 	o.key = k;
 	o.idx = idx;
-	if (keys[k].type == K_PAIR && elem >= 0) {
-		double *dst = field(x->c, &keys[k], 0);
+	if (cfg_keys[k].type == K_PAIR && elem >= 0) {
+		double *dst = field(x->c, &cfg_keys[k], 0);
 		char sub[16];
 		int ret;
 
@@ -2382,7 +1197,7 @@ static int apply_override(struct ctx *x, int i)
 			mark_present(x, k, 0, &o);
 		return ret;
 	}
-	if (keys[k].type == K_PAIR || keys[k].type == K_POINTS)
+	if (cfg_keys[k].type == K_PAIR || cfg_keys[k].type == K_POINTS)
 		return apply_yaml_value(x, k, idx, ov->value, &o);
 	{
 		int ret = apply_scalar(x, k, idx, ov->value, true, &o);
@@ -2402,9 +1217,9 @@ static void kinds_str(unsigned kinds, char *buf, size_t len)
 	size_t n = 0;
 
 	buf[0] = '\0';
-	for (int i = 0; kind_names[i] && n < len; i++)
+	for (int i = 0; cfg_kind_names[i] && n < len; i++)
 		if (kinds & PK(i))
-			n += snprintf(buf + n, len - n, "%s%s", n ? ", " : "", kind_names[i]);
+			n += snprintf(buf + n, len - n, "%s%s", n ? ", " : "", cfg_kind_names[i]);
 }
 
 /* Key @k, instance @idx, back to its default (from the table). */
@@ -2447,8 +1262,8 @@ static int check_presence(struct ctx *x)
 	int type_k = key_find("profile.joints[].type");
 	char kinds[64];
 
-	for (int k = 0; k < N_KEYS; k++) {
-		const struct key *kk = &keys[k];
+	for (int k = 0; k < cfg_n_keys; k++) {
+		const struct key *kk = &cfg_keys[k];
 
 		for (int i = 0; i < (per_joint(kk) ? CFG_JOINTS : 1); i++) {
 			if (!x->org[k][i].seen || applies(x->c, kk, i))
@@ -2462,11 +1277,11 @@ static int check_presence(struct ctx *x)
 			kinds_str(kk->kinds, kinds, sizeof(kinds));
 			return report_key(x, &x->org[k][i], k, i, NULL,
 					  "not valid for type '%s' (only for %s)",
-					  kind_names[x->c->profile[i].kind], kinds);
+					  cfg_kind_names[x->c->profile[i].kind], kinds);
 		}
 	}
-	for (int k = 0; k < N_KEYS; k++) {
-		const struct key *kk = &keys[k];
+	for (int k = 0; k < cfg_n_keys; k++) {
+		const struct key *kk = &cfg_keys[k];
 
 		if (!(kk->flags & KF_REQ))
 			continue;
@@ -2488,7 +1303,7 @@ static int check_presence(struct ctx *x)
 			if (kk->kinds)
 				return report_key(x, po, k, i, NULL,
 						  "missing required key (for type '%s')",
-						  kind_names[x->c->profile[i].kind]);
+						  cfg_kind_names[x->c->profile[i].kind]);
 			return report_key(x, po, k, i, NULL, "missing required key");
 		}
 	}
@@ -2513,7 +1328,7 @@ static const struct origin *point_origin(const struct ctx *x, int k, int j, int 
 
 static int validate_key(struct ctx *x, const struct cfg *c, int k, int idx)
 {
-	const struct key *kk = &keys[k];
+	const struct key *kk = &cfg_keys[k];
 	const void *p = cfield(c, kk, idx);
 	char msg[192], sub[16];
 	double v;
@@ -2648,14 +1463,14 @@ static int check_control(struct ctx *x, const struct cfg *c, int j)
 			return vfail(x, "profile.joints[].type", j, NULL,
 				     "%s is a hub-angle setpoint: it needs control.type pid "
 				     "(open loop takes bang-bang, segments or csv volts)",
-				     kind_names[p->kind]);
+				     cfg_kind_names[p->kind]);
 		return 0;
 	}
 	if (p->kind != CFG_PROFILE_ZERO && !is_setpoint_kind(p->kind))
 		return vfail(x, "profile.joints[].type", j, NULL,
 			     "%s commands volts, but with control.type pid a profile is the "
 			     "hub-angle setpoint: use step, trapezoid, min-jerk or zero (hold)",
-			     kind_names[p->kind]);
+			     cfg_kind_names[p->kind]);
 	if (!(sv->kp_V_per_rad > 0))
 		return vfail(x, "control.joints[].kp_V_per_rad", j, NULL,
 			     "must be greater than 0 with control.type pid, got %s",
@@ -2759,8 +1574,8 @@ static int validate(struct ctx *x, const struct cfg *c)
 {
 	int ret;
 
-	for (int k = 0; k < N_KEYS; k++) {
-		const struct key *kk = &keys[k];
+	for (int k = 0; k < cfg_n_keys; k++) {
+		const struct key *kk = &cfg_keys[k];
 
 		if (is_group(kk))
 			continue;
@@ -2795,9 +1610,9 @@ void cfg_defaults(struct cfg *c)
 {
 	/* zero first: padding and unused string bytes too, so configs compare with memcmp */
 	memset(c, 0, sizeof(*c));
-	for (int k = 0; k < N_KEYS; k++)
-		for (int i = 0; i < (per_joint(&keys[k]) ? CFG_JOINTS : 1); i++)
-			set_default(c, &keys[k], i);
+	for (int k = 0; k < cfg_n_keys; k++)
+		for (int i = 0; i < (per_joint(&cfg_keys[k]) ? CFG_JOINTS : 1); i++)
+			set_default(c, &cfg_keys[k], i);
 	snprintf(c->name, sizeof(c->name), "unnamed");
 }
 
@@ -2853,7 +1668,7 @@ static int deep_check(struct ctx *x, const struct cfg *c,
 	if (!check || !check(c, &key, msg, sizeof(msg)))
 		return 0;
 	k = key ? key_find(key) : -1;
-	if (k < 0 || per_joint(&keys[k]))
+	if (k < 0 || per_joint(&cfg_keys[k]))
 		return report(x, NULL, key ? key : "(root)", "%s", msg);
 	return report_key(x, NULL, k, 0, NULL, "%s", msg);
 }
@@ -2870,7 +1685,7 @@ int cfg_load_checked(const char *path, const struct cfg_override *over, int n_ov
 	int ret;
 
 	cfg_defaults(c);
-	x = malloc(sizeof(*x));
+	x = malloc(ctx_size());
 	if (!x) {
 		snprintf(err, errlen, "%s: out of memory", path);
 		return -ENOMEM;
@@ -2947,7 +1762,7 @@ err_free:
 
 int cfg_validate(const struct cfg *c, char *err, size_t errlen)
 {
-	struct ctx *x = malloc(sizeof(*x));
+	struct ctx *x = malloc(ctx_size());
 	int ret;
 
 	if (!x) {
@@ -2959,21 +1774,6 @@ int cfg_validate(const struct cfg *c, char *err, size_t errlen)
 	ret = validate(x, c);
 	free(x);
 	return ret;
-}
-
-const char *cfg_backend_name(enum cfg_backend b)
-{
-	return (unsigned)b < ARRAY_SIZE(backend_names) - 1 ? backend_names[b] : "?";
-}
-
-const char *cfg_profile_kind_name(enum cfg_profile_kind k)
-{
-	return (unsigned)k < ARRAY_SIZE(kind_names) - 1 ? kind_names[k] : "?";
-}
-
-const char *cfg_shaper_type_name(enum cfg_shaper_type t)
-{
-	return (unsigned)t < ARRAY_SIZE(shaper_names) - 1 ? shaper_names[t] : "?";
 }
 
 /* ---------------------------------------------------------------------- */
@@ -3080,7 +1880,7 @@ static void quote(const char *s, char *out, size_t len)
 static const char *sel_note(const struct sink *s, int k, int idx)
 {
 	for (int i = 0; i < s->n_sel; i++)
-		if (s->sel[i].key == k && (!per_joint(&keys[k]) || s->sel[i].idx == idx))
+		if (s->sel[i].key == k && (!per_joint(&cfg_keys[k]) || s->sel[i].idx == idx))
 			return s->notes && s->notes[i] ? s->notes[i] : NULL;
 	return NULL;
 }
@@ -3088,15 +1888,15 @@ static const char *sel_note(const struct sink *s, int k, int idx)
 /* Does key @k (instance @idx) hold, or is it, one of the selected keys? */
 static bool sel_holds(const struct sink *s, int k, int idx)
 {
-	size_t n = strlen(keys[k].path);
+	size_t n = strlen(cfg_keys[k].path);
 
 	for (int i = 0; i < s->n_sel; i++) {
-		const struct key *sk = &keys[s->sel[i].key];
+		const struct key *sk = &cfg_keys[s->sel[i].key];
 
-		if (per_joint(&keys[k]) && keys[k].type != K_SEQ && s->sel[i].idx != idx)
+		if (per_joint(&cfg_keys[k]) && cfg_keys[k].type != K_SEQ && s->sel[i].idx != idx)
 			continue;
 		if (s->sel[i].key == k ||
-		    (!strncmp(sk->path, keys[k].path, n) &&
+		    (!strncmp(sk->path, cfg_keys[k].path, n) &&
 		     (sk->path[n] == '.' || sk->path[n] == '[')))
 			return true;
 	}
@@ -3108,7 +1908,7 @@ static void print_group(struct sink *s, const struct cfg *c, const char *prefix,
 
 static void print_key(struct sink *s, const struct cfg *c, int k, int idx, int indent, bool *dash)
 {
-	const struct key *kk = &keys[k];
+	const struct key *kk = &cfg_keys[k];
 	const void *p = cfield(c, kk, idx);
 	char v[4 * CFG_PATH_MAX + 8], a[32], b[32], r[96];
 	const char *note;
@@ -3184,10 +1984,10 @@ static void print_key(struct sink *s, const struct cfg *c, int k, int idx, int i
 static void print_group(struct sink *s, const struct cfg *c, const char *prefix, int idx,
 			int indent, bool dash)
 {
-	for (int k = 0; k < N_KEYS; k++) {
-		if (!is_child_of(&keys[k], prefix))
+	for (int k = 0; k < cfg_n_keys; k++) {
+		if (!is_child_of(&cfg_keys[k], prefix))
 			continue;
-		if (is_profile_key(&keys[k]) && !applies(c, &keys[k], idx))
+		if (is_profile_key(&cfg_keys[k]) && !applies(c, &cfg_keys[k], idx))
 			continue;
 		if (s->sel && !s->whole && !sel_holds(s, k, idx))
 			continue;
@@ -3241,7 +2041,7 @@ int cfg_param_find(const char *key, struct cfg_param *p, char *err, size_t errle
 		snprintf(err, errlen, "%s", msg);
 		return -EINVAL;
 	}
-	kk = &keys[k];
+	kk = &cfg_keys[k];
 	if (kk->type == K_PAIR && elem < 0) {
 		snprintf(err, errlen, "%s is a pair [joint 1, joint 2]; name one element, e.g. %s.0",
 			 shown, shown);
@@ -3357,8 +2157,8 @@ void cfg_schema_print(FILE *out)
 {
 	const char *section = NULL;
 
-	for (int k = 0; k < N_KEYS; k++) {
-		const struct key *kk = &keys[k];
+	for (int k = 0; k < cfg_n_keys; k++) {
+		const struct key *kk = &cfg_keys[k];
 		char shown[KEYPATH_MAX], def[96], r[128], kinds[64];
 		size_t n = 0;
 		const char *top = kk->path;
