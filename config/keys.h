@@ -37,6 +37,7 @@ enum key_type {
 #define PK_BB  PK(CFG_PROFILE_BANGBANG)
 #define PK_SEG PK(CFG_PROFILE_SEGMENTS)
 #define PK_CSV PK(CFG_PROFILE_CSV)
+#define PK_TRAP PK(CFG_PROFILE_TRAPEZOID)
 #define PK_SP  (PK(CFG_PROFILE_STEP) | PK(CFG_PROFILE_TRAPEZOID) | PK(CFG_PROFILE_MINJERK))
 #define PK_MOVE (PK(CFG_PROFILE_TRAPEZOID) | PK(CFG_PROFILE_MINJERK))
 
@@ -45,7 +46,7 @@ struct key {
 	enum key_type type;
 	size_t off;	  /* of joint 1's field in struct cfg */
 	size_t stride;	  /* from joint 1's field to joint 2's, for keys under "[]" */
-	size_t size;	  /* K_STR, K_PATH: buffer size */
+	size_t size;	  /* of the field; K_STR, K_PATH: the buffer's */
 	const char *unit; /* as printed after values; "-" = dimensionless */
 	double lo, hi;	  /* numeric bounds, closed unless KF_*_OPEN */
 	unsigned flags;
