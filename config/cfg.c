@@ -1,311 +1,25 @@
 /*
  * cfg.c - the experiment file loader: defaults -> YAML (libyaml document
- * API) -> `--set` overrides -> validation -> a struct the caller keeps const.
- * The key table (keys.c) is the single source of truth for names, types,
- * units, defaults and bounds: parsing, validation, cfg_print and
- * cfg_schema_print (the tables of docs/config.md) all walk it.  No I/O after
- * cfg_load returns.
+ * API) -> `--set` overrides -> validation (check.c) -> a struct the caller
+ * keeps const.  Every value is looked up in the key table (keys.c) and its
+ * origin kept, so that errors read FILE:LINE:COL: KEY: message, or name the
+ * --set.  No I/O after cfg_load returns.
  */
-#include <ctype.h>
 #include <errno.h>
 #include <inttypes.h>
-#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <yaml.h>
 
-#include "config/cfg.h"
-#include "config/keys.h"
-
-#define ARRAY_SIZE(a) (sizeof(a) / sizeof((a)[0]))
-#define KEYPATH_MAX   256 /* dotted instance path, e.g. profile.joints[1].points[63] */
-
-/* ---------------------------------------------------------------------- */
-/* Table helpers                                                          */
-/* ---------------------------------------------------------------------- */
-
-static int key_find(const char *pattern)
-{
-	for (int k = 0; k < cfg_n_keys; k++)
-		if (!strcmp(cfg_keys[k].path, pattern))
-			return k;
-	return -1;
-}
-
-/* Length of the pattern prefix of @path's parent: "rig.links[]" for "rig.links[].mass_kg". */
-static size_t parent_len(const char *path)
-{
-	const char *dot = strrchr(path, '.');
-
-	return dot ? (size_t)(dot - path) : 0;
-}
-
-static bool is_child_of(const struct key *k, const char *prefix)
-{
-	size_t n = parent_len(k->path);
-
-	return n == strlen(prefix) && !memcmp(k->path, prefix, n);
-}
-
-static const char *leaf_name(const struct key *k)
-{
-	const char *dot = strrchr(k->path, '.');
-
-	return dot ? dot + 1 : k->path;
-}
-
-static bool per_joint(const struct key *k)
-{
-	return strstr(k->path, "[]") != NULL;
-}
-
-static bool is_group(const struct key *k)
-{
-	return k->type == K_MAP || k->type == K_SEQ;
-}
-
-static bool is_profile_key(const struct key *k)
-{
-	return !strncmp(k->path, "profile.joints[].", 17);
-}
-
-/* The group holding key @k, and which of its instances holds instance @idx; -1 = root. */
-static int parent_key(int k, int idx, int *pidx)
-{
-	char p[KEYPATH_MAX];
-	size_t n = parent_len(cfg_keys[k].path);
-
-	*pidx = 0;
-	if (!n)
-		return -1;
-	memcpy(p, cfg_keys[k].path, n);
-	p[n] = '\0';
-	if (n > 2 && !strcmp(p + n - 2, "[]")) {
-		p[n - 2] = '\0';
-		*pidx = idx;
-	}
-	return key_find(p);
-}
-
-/* "rig.links[].mass_kg", 1 -> "rig.links[1].mass_kg" */
-static void inst_path(const struct key *k, int idx, char *buf, size_t len)
-{
-	const char *b = strstr(k->path, "[]");
-
-	if (!b || k->type == K_SEQ)
-		snprintf(buf, len, "%s", k->path);
-	else
-		snprintf(buf, len, "%.*s[%d]%s", (int)(b - k->path), k->path, idx, b + 2);
-}
-
-static void *field(struct cfg *c, const struct key *k, int idx)
-{
-	return (char *)c + k->off + (size_t)idx * k->stride;
-}
-
-static const void *cfield(const struct cfg *c, const struct key *k, int idx)
-{
-	return (const char *)c + k->off + (size_t)idx * k->stride;
-}
-
-static int n_names(const char *const *names)
-{
-	int n = 0;
-
-	while (names[n])
-		n++;
-	return n;
-}
-
-/* Does key @k apply to joint @idx of @c (profile keys depend on the type)? */
-static bool applies(const struct cfg *c, const struct key *k, int idx)
-{
-	return !k->kinds || (k->kinds & PK(c->profile[idx].kind));
-}
-
-/* Shortest "%g" that reads back to exactly @v, so cfg_print round-trips. */
-static const char *fmt_num(double v, char *buf, size_t len)
-{
-	for (int prec = 15; prec <= 17; prec++) {
-		snprintf(buf, len, "%.*g", prec, v);
-		if (strtod(buf, NULL) == v)
-			break;
-	}
-	return buf;
-}
-
-/*
- * The allowed values: "(0, 10] m", "+1 or -1", "[0, 100] kg, or -1 = same
- * as the rig", "consistent | paper".  @unit NULL leaves the unit out.
- */
-static const char *range_str(const struct key *k, const char *unit, char *buf, size_t len)
-{
-	char lo[32], hi[32];
-
-	if (k->type == K_ENUM) {
-		size_t n = 0;
-
-		buf[0] = '\0';
-		for (int i = 0; k->names[i] && n < len; i++)
-			n += snprintf(buf + n, len - n, "%s%s", i ? " | " : "", k->names[i]);
-		return buf;
-	}
-	if (k->type == K_U64) {
-		snprintf(buf, len, "integer >= 0");
-		return buf;
-	}
-	if (k->flags & KF_SIGN) {
-		snprintf(buf, len, "+1 or -1");
-		return buf;
-	}
-	if (k->type != K_NUM && k->type != K_INT && k->type != K_PAIR) {
-		buf[0] = '\0';
-		return buf;
-	}
-	snprintf(buf, len, "%c%s, %s%c%s%s%s%s", (k->flags & KF_LO_OPEN) ? '(' : '[',
-		 fmt_num(k->lo, lo, sizeof(lo)), fmt_num(k->hi, hi, sizeof(hi)),
-		 (k->flags & KF_HI_OPEN) ? ')' : ']', unit && *unit ? " " : "", unit ? unit : "",
-		 (k->flags & KF_NONZERO) ? ", not 0" : "",
-		 (k->flags & KF_MINUS1) ? ", or -1 = same as the rig" : "");
-	return buf;
-}
-
-static bool in_range(const struct key *k, double v)
-{
-	if (k->flags & KF_SIGN)
-		return v == 1 || v == -1;
-	if ((k->flags & KF_MINUS1) && v == -1)
-		return true;
-	if ((k->flags & KF_NONZERO) && v == 0)
-		return false;
-	if ((k->flags & KF_INTEGRAL) && v != floor(v))
-		return false;
-	if ((k->flags & KF_LO_OPEN) ? !(v > k->lo) : !(v >= k->lo))
-		return false;
-	if ((k->flags & KF_HI_OPEN) ? !(v < k->hi) : !(v <= k->hi))
-		return false;
-	return true;
-}
-
-static const char *unit_of(const struct key *k)
-{
-	return k->unit && strcmp(k->unit, "-") ? k->unit : "";
-}
-
-/* "must be in (0, 10] m, got -1"; @v NULL: got the text @s. */
-static void range_msg(const struct key *k, const double *v, const char *s, char *buf, size_t len)
-{
-	char r[128], g[32];
-
-	if (v)
-		s = fmt_num(*v, g, sizeof(g));
-	if (k->flags & KF_SIGN)
-		snprintf(buf, len, "must be +1 or -1, got %s", s);
-	else
-		snprintf(buf, len, "must be %sin %s, got %s",
-			 (k->flags & KF_INTEGRAL) ? "a whole number " : "",
-			 range_str(k, unit_of(k), r, sizeof(r)), s);
-}
-
-/* Levenshtein distance, case-insensitive, on the first 63 characters. */
-static int edit_distance(const char *a, const char *b)
-{
-	int d[64][64];
-	int la = (int)strnlen(a, 63), lb = (int)strnlen(b, 63);
-
-	for (int i = 0; i <= la; i++)
-		d[i][0] = i;
-	for (int j = 0; j <= lb; j++)
-		d[0][j] = j;
-	for (int i = 1; i <= la; i++) {
-		for (int j = 1; j <= lb; j++) {
-			int cost = (a[i - 1] | 0x20) != (b[j - 1] | 0x20);
-			int m = d[i - 1][j - 1] + cost;
-
-			if (d[i - 1][j] + 1 < m)
-				m = d[i - 1][j] + 1;
-			if (d[i][j - 1] + 1 < m)
-				m = d[i][j - 1] + 1;
-			d[i][j] = m;
-		}
-	}
-	return d[la][lb];
-}
-
-static bool close_enough(const char *typed, const char *known, int d)
-{
-	int len = (int)strlen(known);
-
-	return d <= 2 || d <= len / 3 || strstr(known, typed) == known;
-}
-
-/* The key under @prefix closest to @typed, or NULL if none is close. */
-static const char *suggest_key(const char *prefix, const char *typed)
-{
-	const char *best = NULL;
-	int best_d = INT_MAX;
-
-	for (int k = 0; k < cfg_n_keys; k++) {
-		int d;
-
-		if (!is_child_of(&cfg_keys[k], prefix))
-			continue;
-		d = edit_distance(typed, leaf_name(&cfg_keys[k]));
-		if (d < best_d && close_enough(typed, leaf_name(&cfg_keys[k]), d)) {
-			best_d = d;
-			best = leaf_name(&cfg_keys[k]);
-		}
-	}
-	return best;
-}
-
-static const char *suggest_name(const char *const *names, const char *typed)
-{
-	const char *best = NULL;
-	int best_d = INT_MAX;
-
-	for (int i = 0; names[i]; i++) {
-		int d = edit_distance(typed, names[i]);
-
-		if (d < best_d && close_enough(typed, names[i], d)) {
-			best_d = d;
-			best = names[i];
-		}
-	}
-	return best;
-}
+#include "config/internal.h"
 
 /* ---------------------------------------------------------------------- */
 /* Load context and error reports                                         */
 /* ---------------------------------------------------------------------- */
-
-/* Where a value came from: a place in the file, or a --set. */
-struct origin {
-	bool seen;
-	int line, col; /* 1-based; 0 = no place (cfg_validate) */
-	int over;      /* index into the overrides, or -1 */
-	int key, idx;  /* the key instance this origin belongs to */
-};
-
-struct ctx {
-	struct cfg *c;
-	const char *file;	/* as given, for messages */
-	char dir[CFG_PATH_MAX]; /* the file's directory, absolute if possible */
-	char cwd[CFG_PATH_MAX]; /* for --set file=... */
-	const struct cfg_override *over;
-	int n_over;
-	yaml_document_t *doc;
-	char *err;
-	size_t errlen;
-	struct origin root;
-	yaml_mark_t pt[CFG_JOINTS][CFG_SEGMENTS_MAX]; /* each point of a `points` key in the file */
-	struct origin org[][CFG_JOINTS];	      /* per key of the table, per joint */
-};
 
 /* A struct ctx with room for every key's origins (the table is in keys.c). */
 static size_t ctx_size(void)
@@ -329,14 +43,16 @@ static void ctx_init(struct ctx *x, struct cfg *c, const char *file, char *err, 
 		err[0] = '\0';
 }
 
-static struct origin mark_origin(yaml_mark_t m, int k, int idx)
+struct ctx *cfg_ctx_new(struct cfg *c, const char *file, char *err, size_t errlen)
 {
-	return (struct origin){.seen = true,
-			       .line = (int)m.line + 1,
-			       .col = (int)m.column + 1,
-			       .over = -1,
-			       .key = k,
-			       .idx = idx};
+	struct ctx *x = malloc(ctx_size());
+
+	if (!x) {
+		snprintf(err, errlen, "%s: out of memory", file);
+		return NULL;
+	}
+	ctx_init(x, c, file, err, errlen);
+	return x;
 }
 
 /*
@@ -389,7 +105,7 @@ static const struct origin *locate(const struct ctx *x, int k, int idx)
 
 		if (x->org[k][idx].seen)
 			return &x->org[k][idx];
-		k = parent_key(k, idx, &pidx);
+		k = cfg_parent_key(k, idx, &pidx);
 		idx = pidx;
 	}
 	return x->root.seen ? &x->root : NULL;
@@ -400,9 +116,9 @@ static const struct origin *locate(const struct ctx *x, int k, int idx)
  * NULL, where the key (or its closest ancestor) came from.  A --set about
  * its own key does not repeat the key.
  */
-__attribute__((format(printf, 6, 7))) static int report_key(struct ctx *x, const struct origin *o,
-							    int k, int idx, const char *sub,
-							    const char *fmt, ...)
+__attribute__((format(printf, 6, 7))) int cfg_report_key(struct ctx *x, const struct origin *o,
+							 int k, int idx, const char *sub,
+							 const char *fmt, ...)
 {
 	char path[KEYPATH_MAX];
 	bool own;
@@ -411,7 +127,7 @@ __attribute__((format(printf, 6, 7))) static int report_key(struct ctx *x, const
 
 	if (!o)
 		o = locate(x, k, idx);
-	inst_path(&cfg_keys[k], idx, path, sizeof(path));
+	cfg_inst_path(&cfg_keys[k], idx, path, sizeof(path));
 	if (sub)
 		strncat(path, sub, sizeof(path) - strlen(path) - 1);
 	own = o && o->over >= 0 && o->key == k && o->idx == idx && !sub;
@@ -430,7 +146,7 @@ static void mark_present(struct ctx *x, int k, int idx, const struct origin *o)
 	for (;;) {
 		int pidx;
 
-		k = parent_key(k, idx, &pidx);
+		k = cfg_parent_key(k, idx, &pidx);
 		idx = pidx;
 		if (k < 0)
 			break;
@@ -484,16 +200,16 @@ static int apply_number(struct ctx *x, int k, int idx, const char *sub, const ch
 	int ret = plain ? parse_double(s, &v) : -EINVAL;
 
 	if (ret == -ERANGE)
-		return report_key(x, o, k, idx, sub, "number out of the range of a double: '%.40s'",
-				  s);
+		return cfg_report_key(x, o, k, idx, sub,
+				      "number out of the range of a double: '%.40s'", s);
 	if (ret)
-		return report_key(x, o, k, idx, sub, "expected a number, got %s",
-				  got(s, plain, g, sizeof(g)));
+		return cfg_report_key(x, o, k, idx, sub, "expected a number, got %s",
+				      got(s, plain, g, sizeof(g)));
 	if (!isfinite(v))
-		return report_key(x, o, k, idx, sub, "must be a finite number, got '%.40s'", s);
-	if (!in_range(kk, v)) {
-		range_msg(kk, &v, NULL, msg, sizeof(msg));
-		return report_key(x, o, k, idx, sub, "%s", msg);
+		return cfg_report_key(x, o, k, idx, sub, "must be a finite number, got '%.40s'", s);
+	if (!cfg_in_range(kk, v)) {
+		cfg_range_msg(kk, &v, NULL, msg, sizeof(msg));
+		return cfg_report_key(x, o, k, idx, sub, "%s", msg);
 	}
 	*dst = v;
 	return 0;
@@ -520,12 +236,12 @@ static int apply_scalar(struct ctx *x, int k, int idx, const char *s, bool plain
 			v = strtol(s, &end, 10);
 		}
 		if (!end || *end)
-			return report_key(x, o, k, idx, NULL, "expected an integer, got %s",
-					  got(s, plain, g, sizeof(g)));
+			return cfg_report_key(x, o, k, idx, NULL, "expected an integer, got %s",
+					      got(s, plain, g, sizeof(g)));
 		dv = (double)v;
-		if (errno == ERANGE || !in_range(kk, dv)) {
-			range_msg(kk, errno == ERANGE ? NULL : &dv, s, msg, sizeof(msg));
-			return report_key(x, o, k, idx, NULL, "%s", msg);
+		if (errno == ERANGE || !cfg_in_range(kk, dv)) {
+			cfg_range_msg(kk, errno == ERANGE ? NULL : &dv, s, msg, sizeof(msg));
+			return cfg_report_key(x, o, k, idx, NULL, "%s", msg);
 		}
 		*(int *)dst = (int)v;
 		return 0;
@@ -535,18 +251,18 @@ static int apply_scalar(struct ctx *x, int k, int idx, const char *s, bool plain
 		unsigned long long v;
 
 		if (!plain || !*s || *s < '0' || *s > '9')
-			return report_key(x, o, k, idx, NULL,
-					  "expected a non-negative integer, got %s",
-					  got(s, plain, g, sizeof(g)));
+			return cfg_report_key(x, o, k, idx, NULL,
+					      "expected a non-negative integer, got %s",
+					      got(s, plain, g, sizeof(g)));
 		errno = 0;
 		v = strtoull(s, &end, 10);
 		if (*end)
-			return report_key(x, o, k, idx, NULL,
-					  "expected a non-negative integer, got %s",
-					  got(s, plain, g, sizeof(g)));
+			return cfg_report_key(x, o, k, idx, NULL,
+					      "expected a non-negative integer, got %s",
+					      got(s, plain, g, sizeof(g)));
 		if (errno == ERANGE)
-			return report_key(x, o, k, idx, NULL, "must be at most %" PRIu64 ", got %s",
-					  UINT64_MAX, s);
+			return cfg_report_key(x, o, k, idx, NULL,
+					      "must be at most %" PRIu64 ", got %s", UINT64_MAX, s);
 		*(uint64_t *)dst = (uint64_t)v;
 		return 0;
 	}
@@ -558,16 +274,17 @@ static int apply_scalar(struct ctx *x, int k, int idx, const char *s, bool plain
 			}
 		}
 		{
-			const char *near = suggest_name(kk->names, s);
+			const char *near = cfg_suggest_name(kk->names, s);
 
 			if (near)
-				return report_key(x, o, k, idx, NULL,
-						  "expected one of %s, got %s (did you mean %s?)",
-						  range_str(kk, NULL, r, sizeof(r)),
-						  got(s, plain, g, sizeof(g)), near);
-			return report_key(x, o, k, idx, NULL, "expected one of %s, got %s",
-					  range_str(kk, NULL, r, sizeof(r)),
-					  got(s, plain, g, sizeof(g)));
+				return cfg_report_key(
+				    x, o, k, idx, NULL,
+				    "expected one of %s, got %s (did you mean %s?)",
+				    cfg_range_str(kk, NULL, r, sizeof(r)),
+				    got(s, plain, g, sizeof(g)), near);
+			return cfg_report_key(x, o, k, idx, NULL, "expected one of %s, got %s",
+					      cfg_range_str(kk, NULL, r, sizeof(r)),
+					      got(s, plain, g, sizeof(g)));
 		}
 	case K_STR:
 	case K_PATH: {
@@ -575,26 +292,26 @@ static int apply_scalar(struct ctx *x, int k, int idx, const char *s, bool plain
 		const char *base = o->over >= 0 ? x->cwd : x->dir;
 
 		if ((kk->flags & KF_NONEMPTY) && !n)
-			return report_key(x, o, k, idx, NULL, "must not be empty");
+			return cfg_report_key(x, o, k, idx, NULL, "must not be empty");
 		/* whole buffer: equal configs are equal bytes (memcmp) */
 		memset(dst, 0, kk->size);
 		/* an empty path stays empty: "none given" */
 		if (kk->type == K_PATH && n && s[0] != '/' && base[0]) {
 			if (strlen(base) + 1 + n >= kk->size)
-				return report_key(x, o, k, idx, NULL,
-						  "path too long (at most %zu characters)",
-						  kk->size - 1);
+				return cfg_report_key(x, o, k, idx, NULL,
+						      "path too long (at most %zu characters)",
+						      kk->size - 1);
 			snprintf(dst, kk->size, "%s/%s", base, s);
 			return 0;
 		}
 		if (n >= kk->size)
-			return report_key(x, o, k, idx, NULL, "too long (at most %zu characters)",
-					  kk->size - 1);
+			return cfg_report_key(x, o, k, idx, NULL,
+					      "too long (at most %zu characters)", kk->size - 1);
 		memcpy(dst, s, n + 1);
 		return 0;
 	}
 	default:
-		return report_key(x, o, k, idx, NULL, "internal error: not a scalar key");
+		return cfg_report_key(x, o, k, idx, NULL, "internal error: not a scalar key");
 	}
 }
 
@@ -632,44 +349,6 @@ static int seq_len(const yaml_node_t *seq)
 	return (int)(seq->data.sequence.items.top - seq->data.sequence.items.start);
 }
 
-/*
- * Check a profile's points: at least 2, at most CFG_SEGMENTS_MAX, finite,
- * times in range and strictly increasing.  Return: the index of the bad
- * point (or -1 when it is about the count) and a message, or -2 if fine.
- */
-static int points_problem(const struct key *k, const struct cfg_profile *p, char *msg, size_t len)
-{
-	char a[32], b[32];
-
-	if (p->n_points < 2 || p->n_points > CFG_SEGMENTS_MAX) {
-		snprintf(msg, len, "expected 2..%d points [t_s, V], got %d", CFG_SEGMENTS_MAX,
-			 p->n_points);
-		return -1;
-	}
-	for (int i = 0; i < p->n_points; i++) {
-		double t = p->points[i].t_s, v = p->points[i].volts;
-
-		if (!isfinite(t) || !isfinite(v)) {
-			snprintf(msg, len, "must be finite numbers");
-			return i;
-		}
-		if (t < k->lo || t > k->hi) {
-			snprintf(msg, len, "t_s must be in [%s, %s] s, got %s",
-				 fmt_num(k->lo, a, sizeof(a)), fmt_num(k->hi, b, sizeof(b)),
-				 fmt_num(t, a, sizeof(a)));
-			return i;
-		}
-		if (i && !(t > p->points[i - 1].t_s)) {
-			snprintf(msg, len,
-				 "t_s must be greater than the previous point's (%s s), got %s",
-				 fmt_num(p->points[i - 1].t_s, a, sizeof(a)),
-				 fmt_num(t, b, sizeof(b)));
-			return i;
-		}
-	}
-	return -2;
-}
-
 static int apply_points(struct ctx *x, int k, int idx, yaml_node_t *n, const struct origin *o)
 {
 	struct cfg_profile *p = &x->c->profile[idx];
@@ -677,13 +356,13 @@ static int apply_points(struct ctx *x, int k, int idx, yaml_node_t *n, const str
 	int count, bad;
 
 	if (n->type != YAML_SEQUENCE_NODE)
-		return report_key(x, o, k, idx, NULL,
-				  "expected a sequence of [t_s, V] points, got %s",
-				  node_desc(n, g, sizeof(g)));
+		return cfg_report_key(x, o, k, idx, NULL,
+				      "expected a sequence of [t_s, V] points, got %s",
+				      node_desc(n, g, sizeof(g)));
 	count = seq_len(n);
 	if (count < 2 || count > CFG_SEGMENTS_MAX)
-		return report_key(x, o, k, idx, NULL, "expected 2..%d points [t_s, V], got %d",
-				  CFG_SEGMENTS_MAX, count);
+		return cfg_report_key(x, o, k, idx, NULL, "expected 2..%d points [t_s, V], got %d",
+				      CFG_SEGMENTS_MAX, count);
 	for (int i = 0; i < count; i++) {
 		yaml_node_t *pt = seq_item(x, n, i);
 		struct origin po = o->over >= 0 ? *o : mark_origin(pt->start_mark, k, idx);
@@ -691,26 +370,30 @@ static int apply_points(struct ctx *x, int k, int idx, yaml_node_t *n, const str
 
 		snprintf(sub, sizeof(sub), "[%d]", i);
 		if (pt->type != YAML_SEQUENCE_NODE)
-			return report_key(x, &po, k, idx, sub, "expected a point [t_s, V], got %s",
-					  node_desc(pt, g, sizeof(g)));
+			return cfg_report_key(x, &po, k, idx, sub,
+					      "expected a point [t_s, V], got %s",
+					      node_desc(pt, g, sizeof(g)));
 		if (seq_len(pt) != 2)
-			return report_key(x, &po, k, idx, sub,
-					  "expected a point [t_s, V], got %d entries", seq_len(pt));
+			return cfg_report_key(x, &po, k, idx, sub,
+					      "expected a point [t_s, V], got %d entries",
+					      seq_len(pt));
 		for (int j = 0; j < 2; j++) {
 			yaml_node_t *e = seq_item(x, pt, j);
 			struct origin eo = o->over >= 0 ? *o : mark_origin(e->start_mark, k, idx);
 
 			if (e->type != YAML_SCALAR_NODE)
-				return report_key(x, &eo, k, idx, sub, "expected a number, got %s",
-						  node_desc(e, g, sizeof(g)));
+				return cfg_report_key(x, &eo, k, idx, sub,
+						      "expected a number, got %s",
+						      node_desc(e, g, sizeof(g)));
 			if (!scalar_plain(e) ||
 			    parse_double((const char *)e->data.scalar.value, &tv[j]))
-				return report_key(x, &eo, k, idx, sub, "expected a number, got %s",
-						  node_desc(e, g, sizeof(g)));
+				return cfg_report_key(x, &eo, k, idx, sub,
+						      "expected a number, got %s",
+						      node_desc(e, g, sizeof(g)));
 			if (!isfinite(tv[j]))
-				return report_key(x, &eo, k, idx, sub,
-						  "must be a finite number, got '%s'",
-						  (const char *)e->data.scalar.value);
+				return cfg_report_key(x, &eo, k, idx, sub,
+						      "must be a finite number, got '%s'",
+						      (const char *)e->data.scalar.value);
 		}
 		p->points[i].t_s = tv[0];
 		p->points[i].volts = tv[1];
@@ -718,13 +401,13 @@ static int apply_points(struct ctx *x, int k, int idx, yaml_node_t *n, const str
 			x->pt[idx][i] = pt->start_mark;
 	}
 	p->n_points = count;
-	bad = points_problem(&cfg_keys[k], p, msg, sizeof(msg));
+	bad = cfg_points_problem(&cfg_keys[k], p, msg, sizeof(msg));
 	if (bad >= 0) {
 		yaml_node_t *pt = seq_item(x, n, bad);
 		struct origin po = o->over >= 0 ? *o : mark_origin(pt->start_mark, k, idx);
 
 		snprintf(sub, sizeof(sub), "[%d]", bad);
-		return report_key(x, &po, k, idx, sub, "%s", msg);
+		return cfg_report_key(x, &po, k, idx, sub, "%s", msg);
 	}
 	return 0;
 }
@@ -736,22 +419,24 @@ static int apply_pair(struct ctx *x, int k, yaml_node_t *n, const struct origin 
 	int ret;
 
 	if (n->type != YAML_SEQUENCE_NODE)
-		return report_key(x, o, k, 0, NULL,
-				  "expected [joint 1, joint 2], a sequence of 2 numbers, got %s",
-				  node_desc(n, g, sizeof(g)));
+		return cfg_report_key(
+		    x, o, k, 0, NULL,
+		    "expected [joint 1, joint 2], a sequence of 2 numbers, got %s",
+		    node_desc(n, g, sizeof(g)));
 	if (seq_len(n) != CFG_JOINTS)
-		return report_key(x, o, k, 0, NULL,
-				  "expected [joint 1, joint 2], a sequence of 2 numbers, got %d "
-				  "entries",
-				  seq_len(n));
+		return cfg_report_key(
+		    x, o, k, 0, NULL,
+		    "expected [joint 1, joint 2], a sequence of 2 numbers, got %d "
+		    "entries",
+		    seq_len(n));
 	for (int j = 0; j < CFG_JOINTS; j++) {
 		yaml_node_t *e = seq_item(x, n, j);
 		struct origin eo = o->over >= 0 ? *o : mark_origin(e->start_mark, k, 0);
 
 		snprintf(sub, sizeof(sub), "[%d]", j);
 		if (e->type != YAML_SCALAR_NODE)
-			return report_key(x, &eo, k, 0, sub, "expected a number, got %s",
-					  node_desc(e, g, sizeof(g)));
+			return cfg_report_key(x, &eo, k, 0, sub, "expected a number, got %s",
+					      node_desc(e, g, sizeof(g)));
 		ret = apply_number(x, k, 0, sub, (const char *)e->data.scalar.value,
 				   scalar_plain(e), &eo, &dst[j]);
 		if (ret)
@@ -772,13 +457,13 @@ static int apply_node(struct ctx *x, int k, int idx, yaml_node_t *n, const struc
 	else if (kk->type == K_POINTS)
 		ret = apply_points(x, k, idx, n, o);
 	else if (n->type != YAML_SCALAR_NODE)
-		ret = report_key(x, o, k, idx, NULL, "expected %s, got %s",
-				 kk->type == K_NUM    ? "a number"
-				 : kk->type == K_INT  ? "an integer"
-				 : kk->type == K_U64  ? "a non-negative integer"
-				 : kk->type == K_ENUM ? "a name"
-						      : "a string",
-				 node_desc(n, g, sizeof(g)));
+		ret = cfg_report_key(x, o, k, idx, NULL, "expected %s, got %s",
+				     kk->type == K_NUM	  ? "a number"
+				     : kk->type == K_INT  ? "an integer"
+				     : kk->type == K_U64  ? "a non-negative integer"
+				     : kk->type == K_ENUM ? "a name"
+							  : "a string",
+				     node_desc(n, g, sizeof(g)));
 	else
 		ret =
 		    apply_scalar(x, k, idx, (const char *)n->data.scalar.value, scalar_plain(n), o);
@@ -862,9 +547,9 @@ static int walk_map(struct ctx *x, yaml_node_t *map, int gk, int idx, const char
 					      (int)qn->start_mark.column + 1);
 		}
 		snprintf(pattern, sizeof(pattern), "%s%s%s", prefix, gk < 0 ? "" : ".", name);
-		k = key_find(pattern);
+		k = cfg_key_find(pattern);
 		if (k < 0 || strchr(name, '.') || strchr(name, '[')) {
-			const char *near = suggest_key(prefix, name);
+			const char *near = cfg_suggest_key(prefix, name);
 			bool odd =
 			    !*name || name[strspn(name, "abcdefghijklmnopqrstuvwxyz"
 							"ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")];
@@ -1065,7 +750,7 @@ static int apply_yaml_value(struct ctx *x, int k, int idx, const char *value,
 	x->doc = &doc;
 	root = yaml_document_get_root_node(&doc);
 	if (!root)
-		ret = report_key(x, o, k, idx, NULL, "expected a sequence, got an empty value");
+		ret = cfg_report_key(x, o, k, idx, NULL, "expected a sequence, got an empty value");
 	else
 		ret = apply_node(x, k, idx, root, o);
 	x->doc = saved;
@@ -1073,103 +758,6 @@ static int apply_yaml_value(struct ctx *x, int k, int idx, const char *value,
 err_parser:
 	yaml_parser_delete(&p);
 	return ret;
-}
-
-/*
- * Resolve a dotted key, "rig.links.1.mass_kg" or "rig.links[1].mass_kg",
- * to table key *@k, joint *@idx and, for one element of a [j1, j2] key,
- * *@elem (else -1); *@shown gets the path as typed, normalised.  Groups
- * (mappings) are refused.  Return: 0, or -EINVAL with the reason in @msg.
- */
-static int resolve_key(const char *key, int *kp, int *idxp, int *elemp, char *shown,
-		       size_t shownlen, char *msg, size_t msglen)
-{
-	char norm[KEYPATH_MAX], pattern[KEYPATH_MAX] = "";
-	char *save, *seg;
-	int k = -1, idx = 0, elem = -1;
-	bool want_index = false;
-
-	shown[0] = '\0';
-	if (strlen(key) >= sizeof(norm)) {
-		snprintf(msg, msglen, "key too long");
-		return -EINVAL;
-	}
-	/* rig.links[1].mass_kg -> rig.links.1.mass_kg */
-	{
-		size_t n = 0;
-
-		for (const char *s = key; *s; s++)
-			if (*s != ']')
-				norm[n++] = *s == '[' ? '.' : *s;
-		norm[n] = '\0';
-	}
-	for (seg = strtok_r(norm, ".", &save); seg; seg = strtok_r(NULL, ".", &save)) {
-		size_t pl = strlen(pattern), sl = strlen(shown);
-
-		if (want_index || (k >= 0 && cfg_keys[k].type == K_PAIR)) {
-			char *end;
-			long v = strtol(seg, &end, 10);
-
-			if (!*seg || *end || v < 0 || v >= CFG_JOINTS) {
-				snprintf(msg, msglen,
-					 "expected a joint index 0 or 1 after %s, got '%s'", shown,
-					 seg);
-				return -EINVAL;
-			}
-			if (want_index) {
-				snprintf(pattern + pl, sizeof(pattern) - pl, "[]");
-				idx = (int)v;
-				want_index = false;
-			} else if (elem >= 0) {
-				snprintf(msg, msglen, "%s is a single number", shown);
-				return -EINVAL;
-			} else {
-				elem = (int)v;
-			}
-			snprintf(shown + sl, shownlen - sl, "[%ld]", v);
-			continue;
-		}
-		if (k >= 0 && !is_group(&cfg_keys[k])) {
-			snprintf(msg, msglen, "%s is a value, it has no key '%s'", shown, seg);
-			return -EINVAL;
-		}
-		{
-			char prefix[KEYPATH_MAX], before[KEYPATH_MAX];
-
-			snprintf(prefix, sizeof(prefix), "%s", pattern);
-			snprintf(before, sizeof(before), "%s", shown);
-			snprintf(pattern + pl, sizeof(pattern) - pl, "%s%s", pl ? "." : "", seg);
-			snprintf(shown + sl, shownlen - sl, "%s%s", sl ? "." : "", seg);
-			k = key_find(pattern);
-			if (k < 0) {
-				const char *near = suggest_key(prefix, seg);
-
-				if (near)
-					snprintf(msg, msglen, "unknown key %s (did you mean %s%s%s?)",
-						 shown, before, sl ? "." : "", near);
-				else
-					snprintf(msg, msglen, "unknown key %s", shown);
-				return -EINVAL;
-			}
-		}
-		want_index = cfg_keys[k].type == K_SEQ;
-	}
-	if (k < 0) {
-		snprintf(msg, msglen, "empty key");
-		return -EINVAL;
-	}
-	if (want_index) {
-		snprintf(msg, msglen, "%s needs a joint index, e.g. %s.0.<key>", shown, shown);
-		return -EINVAL;
-	}
-	if (cfg_keys[k].type == K_MAP) {
-		snprintf(msg, msglen, "%s is a mapping; set one of its keys", shown);
-		return -EINVAL;
-	}
-	*kp = k;
-	*idxp = idx;
-	*elemp = elem;
-	return 0;
 }
 
 /* Apply --set number @i: "rig.links.1.mass_kg" or "rig.links[1].mass_kg". */
@@ -1182,7 +770,7 @@ static int apply_override(struct ctx *x, int i)
 
 	if (!ov->key || !ov->value)
 		return report(x, &o, NULL, "missing key or value");
-	if (resolve_key(ov->key, &k, &idx, &elem, shown, sizeof(shown), msg, sizeof(msg)))
+	if (cfg_resolve_key(ov->key, &k, &idx, &elem, shown, sizeof(shown), msg, sizeof(msg)))
 		return report(x, &o, NULL, "%s", msg);
 	o.key = k;
 	o.idx = idx;
@@ -1209,389 +797,7 @@ static int apply_override(struct ctx *x, int i)
 }
 
 /* ---------------------------------------------------------------------- */
-/* Presence checks: keys of the wrong profile type, missing required keys */
-/* ---------------------------------------------------------------------- */
-
-static void kinds_str(unsigned kinds, char *buf, size_t len)
-{
-	size_t n = 0;
-
-	buf[0] = '\0';
-	for (int i = 0; cfg_kind_names[i] && n < len; i++)
-		if (kinds & PK(i))
-			n += snprintf(buf + n, len - n, "%s%s", n ? ", " : "", cfg_kind_names[i]);
-}
-
-/* Key @k, instance @idx, back to its default (from the table). */
-static void set_default(struct cfg *c, const struct key *k, int idx)
-{
-	void *p = field(c, k, idx);
-
-	switch (k->type) {
-	case K_NUM:
-		*(double *)p = k->def[idx];
-		break;
-	case K_INT:
-	case K_ENUM:
-		*(int *)p = (int)k->def[idx];
-		break;
-	case K_U64:
-		*(uint64_t *)p = (uint64_t)k->def[idx];
-		break;
-	case K_PAIR:
-		for (int j = 0; j < CFG_JOINTS; j++)
-			((double *)p)[j] = k->def[j];
-		break;
-	case K_STR:
-	case K_PATH:
-		memset(p, 0, k->size);
-		if (k->sdef)
-			snprintf(p, k->size, "%s", k->sdef);
-		break;
-	case K_POINTS:
-		memset(c->profile[idx].points, 0, sizeof(c->profile[idx].points));
-		c->profile[idx].n_points = 0;
-		break;
-	default:
-		break;
-	}
-}
-
-static int check_presence(struct ctx *x)
-{
-	int type_k = key_find("profile.joints[].type");
-	char kinds[64];
-
-	for (int k = 0; k < cfg_n_keys; k++) {
-		const struct key *kk = &cfg_keys[k];
-
-		for (int i = 0; i < (per_joint(kk) ? CFG_JOINTS : 1); i++) {
-			if (!x->org[k][i].seen || applies(x->c, kk, i))
-				continue;
-			if (x->org[type_k][i].over >= 0 && x->org[k][i].over < 0) {
-				/* `--set ...type=` replaces the file's profile: drop its keys */
-				set_default(x->c, kk, i);
-				x->org[k][i].seen = false;
-				continue;
-			}
-			kinds_str(kk->kinds, kinds, sizeof(kinds));
-			return report_key(x, &x->org[k][i], k, i, NULL,
-					  "not valid for type '%s' (only for %s)",
-					  cfg_kind_names[x->c->profile[i].kind], kinds);
-		}
-	}
-	for (int k = 0; k < cfg_n_keys; k++) {
-		const struct key *kk = &cfg_keys[k];
-
-		if (!(kk->flags & KF_REQ))
-			continue;
-		for (int i = 0; i < (per_joint(kk) ? CFG_JOINTS : 1); i++) {
-			int pidx, pk = parent_key(k, i, &pidx);
-			const struct origin *po = pk < 0 ? &x->root : &x->org[pk][pidx];
-
-			/*
-			 * A file's sequence always has both entries; a --set may
-			 * bring in just one joint, the other keeps its defaults.
-			 */
-			if (x->org[k][i].seen || (kk->type == K_SEQ && x->org[k][1].seen) ||
-			    !applies(x->c, kk, i))
-				continue;
-			if (pk >= 0 && !po->seen)
-				continue; /* the parent is absent: checked as a key itself */
-			if (kk->kinds && x->org[type_k][i].over >= 0)
-				po = &x->org[type_k][i]; /* the --set that chose the type */
-			if (kk->kinds)
-				return report_key(x, po, k, i, NULL,
-						  "missing required key (for type '%s')",
-						  cfg_kind_names[x->c->profile[i].kind]);
-			return report_key(x, po, k, i, NULL, "missing required key");
-		}
-	}
-	return 0;
-}
-
-/* ---------------------------------------------------------------------- */
-/* Validation                                                             */
-/* ---------------------------------------------------------------------- */
-
-/* Where point @i of joint @j's `points` came from, if the file said so; else NULL. */
-static const struct origin *point_origin(const struct ctx *x, int k, int j, int i,
-					 struct origin *buf)
-{
-	const struct origin *o = &x->org[k][j];
-
-	if (!o->seen || o->over >= 0 || i < 0 || i >= CFG_SEGMENTS_MAX || !o->line)
-		return NULL;
-	*buf = mark_origin(x->pt[j][i], k, j);
-	return buf;
-}
-
-static int validate_key(struct ctx *x, const struct cfg *c, int k, int idx)
-{
-	const struct key *kk = &cfg_keys[k];
-	const void *p = cfield(c, kk, idx);
-	char msg[192], sub[16];
-	double v;
-
-	switch (kk->type) {
-	case K_NUM:
-	case K_INT:
-		v = kk->type == K_NUM ? *(const double *)p : *(const int *)p;
-		if (!in_range(kk, v)) {
-			range_msg(kk, &v, NULL, msg, sizeof(msg));
-			return report_key(x, NULL, k, idx, NULL, "%s", msg);
-		}
-		return 0;
-	case K_PAIR:
-		for (int j = 0; j < CFG_JOINTS; j++) {
-			v = ((const double *)p)[j];
-			if (!in_range(kk, v)) {
-				range_msg(kk, &v, NULL, msg, sizeof(msg));
-				snprintf(sub, sizeof(sub), "[%d]", j);
-				return report_key(x, NULL, k, idx, sub, "%s", msg);
-			}
-		}
-		return 0;
-	case K_ENUM: {
-		int e = *(const int *)p;
-
-		if (e < 0 || e >= n_names(kk->names))
-			return report_key(x, NULL, k, idx, NULL, "invalid value %d", e);
-		return 0;
-	}
-	case K_STR:
-	case K_PATH: {
-		const char *s = p;
-		size_t n = strnlen(s, kk->size);
-
-		if (n == kk->size)
-			return report_key(x, NULL, k, idx, NULL, "not terminated");
-		if ((kk->flags & KF_NONEMPTY) && !n)
-			return report_key(x, NULL, k, idx, NULL, "must not be empty");
-		for (size_t i = 0; i < n; i++)
-			if ((unsigned char)s[i] < 0x20)
-				return report_key(x, NULL, k, idx, NULL,
-						  "must not contain control characters");
-		return 0;
-	}
-	case K_POINTS: {
-		int bad = points_problem(kk, &c->profile[idx], msg, sizeof(msg));
-
-		if (bad == -1)
-			return report_key(x, NULL, k, idx, NULL, "%s", msg);
-		if (bad >= 0) {
-			struct origin po;
-
-			snprintf(sub, sizeof(sub), "[%d]", bad);
-			return report_key(x, point_origin(x, k, idx, bad, &po), k, idx, sub, "%s",
-					  msg);
-		}
-		return 0;
-	}
-	default:
-		return 0;
-	}
-}
-
-__attribute__((format(printf, 5, 6))) static int vfail(struct ctx *x, const char *pattern, int idx,
-						       const char *sub, const char *fmt, ...)
-{
-	int k = key_find(pattern);
-	char msg[CFG_ERR_MAX];
-	va_list ap;
-
-	va_start(ap, fmt);
-	vsnprintf(msg, sizeof(msg), fmt, ap);
-	va_end(ap);
-	return report_key(x, NULL, k, idx, sub, "%s", msg);
-}
-
-/* Volts a joint's profile commands must fit in its DAC range. */
-static int check_volts(struct ctx *x, const struct cfg *c, int j)
-{
-	const struct cfg_profile *p = &c->profile[j];
-	const struct cfg_dac *d = &c->backend.dac[j];
-	char a[32], b[32], v[32];
-
-	if (p->kind == CFG_PROFILE_BANGBANG) {
-		double amp = fabs(p->amplitude_V);
-
-		if (-amp < d->min_V || amp > d->max_V)
-			return vfail(x, "profile.joints[].amplitude_V", j, NULL,
-				     "+/-%s V must lie within backend.dac[%d] [min_V, max_V] = "
-				     "[%s, %s] V",
-				     fmt_num(amp, v, sizeof(v)), j, fmt_num(d->min_V, a, sizeof(a)),
-				     fmt_num(d->max_V, b, sizeof(b)));
-	}
-	if (p->kind == CFG_PROFILE_SEGMENTS) {
-		for (int i = 0; i < p->n_points; i++) {
-			double volts = p->points[i].volts;
-			char sub[16];
-
-			snprintf(sub, sizeof(sub), "[%d]", i);
-			if (volts < d->min_V || volts > d->max_V) {
-				int k = key_find("profile.joints[].points");
-				struct origin po;
-
-				return report_key(
-				    x, point_origin(x, k, j, i, &po), k, j, sub,
-				    "%s V is outside backend.dac[%d] [min_V, max_V] = "
-				    "[%s, %s] V",
-				    fmt_num(volts, v, sizeof(v)), j,
-				    fmt_num(d->min_V, a, sizeof(a)),
-				    fmt_num(d->max_V, b, sizeof(b)));
-			}
-		}
-	}
-	return 0;
-}
-
-static bool is_setpoint_kind(enum cfg_profile_kind k)
-{
-	return k == CFG_PROFILE_STEP || k == CFG_PROFILE_TRAPEZOID || k == CFG_PROFILE_MINJERK;
-}
-
-/* Open loop a profile is volts, closed loop a setpoint: the two must agree. */
-static int check_control(struct ctx *x, const struct cfg *c, int j)
-{
-	const struct cfg_profile *p = &c->profile[j];
-	const struct cfg_servo *sv = &c->control.joints[j];
-	char a[32], b[32];
-
-	if (c->control.type == CFG_CONTROL_OPEN) {
-		if (is_setpoint_kind(p->kind))
-			return vfail(x, "profile.joints[].type", j, NULL,
-				     "%s is a hub-angle setpoint: it needs control.type pid "
-				     "(open loop takes bang-bang, segments or csv volts)",
-				     cfg_kind_names[p->kind]);
-		return 0;
-	}
-	if (p->kind != CFG_PROFILE_ZERO && !is_setpoint_kind(p->kind))
-		return vfail(x, "profile.joints[].type", j, NULL,
-			     "%s commands volts, but with control.type pid a profile is the "
-			     "hub-angle setpoint: use step, trapezoid, min-jerk or zero (hold)",
-			     cfg_kind_names[p->kind]);
-	if (!(sv->kp_V_per_rad > 0))
-		return vfail(x, "control.joints[].kp_V_per_rad", j, NULL,
-			     "must be greater than 0 with control.type pid, got %s",
-			     fmt_num(sv->kp_V_per_rad, a, sizeof(a)));
-	if (is_setpoint_kind(p->kind) && !(fabs(p->target_rad) < c->safety.theta_limit_rad[j]))
-		return vfail(x, "profile.joints[].target_rad", j, NULL,
-			     "%s rad is not inside safety.theta_limit_rad[%d] = +/-%s rad",
-			     fmt_num(p->target_rad, a, sizeof(a)), j,
-			     fmt_num(c->safety.theta_limit_rad[j], b, sizeof(b)));
-	return 0;
-}
-
-/* The shaper's fields that need no model (daemon/shaping.c checks the rest). */
-static int check_shaper(struct ctx *x, const struct cfg *c)
-{
-	const struct cfg_shaper *sh = &c->shaper;
-	char a[32];
-
-	if (sh->type == CFG_SHAPER_NONE)
-		return 0;
-	if (sh->mode > 2 * c->model.modes_per_link)
-		return vfail(x, "profile.shaper.mode", 0, NULL,
-			     "the model has %d coupled flexible modes (2 * model.modes_per_link = "
-			     "%d), got mode %d",
-			     2 * c->model.modes_per_link, c->model.modes_per_link, sh->mode);
-	if (sh->damping_ratio < 0 && sh->damping_ratio != -1)
-		return vfail(x, "profile.shaper.damping_ratio", 0, NULL,
-			     "must be in [0, 1), or -1 = the model's, got %s",
-			     fmt_num(sh->damping_ratio, a, sizeof(a)));
-	if (sh->frequency_hz > 0 && !(sh->frequency_hz * 2 * c->loop.period_ms * 1e-3 < 1))
-		return vfail(x, "profile.shaper.frequency_hz", 0, NULL,
-			     "must be below the loop's Nyquist frequency (%s Hz), got %s",
-			     fmt_num(500 / c->loop.period_ms, a, sizeof(a)),
-			     fmt_num(sh->frequency_hz, a, sizeof(a)));
-	return 0;
-}
-
-static int check_cross(struct ctx *x, const struct cfg *c)
-{
-	char a[32], b[32];
-	int ret;
-
-	for (int j = 0; j < CFG_JOINTS; j++) {
-		const struct cfg_link *l = &c->rig.links[j];
-		const struct cfg_dac *d = &c->backend.dac[j];
-		const struct cfg_profile *p = &c->profile[j];
-
-		if (!(l->gauge_position_m < l->length_m))
-			return vfail(x, "rig.links[].gauge_position_m", j, NULL,
-				     "must be less than length_m (%s m), got %s",
-				     fmt_num(l->length_m, a, sizeof(a)),
-				     fmt_num(l->gauge_position_m, b, sizeof(b)));
-		if (!(d->min_V < d->max_V))
-			return vfail(x, "backend.dac[].max_V", j, NULL,
-				     "must be greater than min_V (%s V), got %s",
-				     fmt_num(d->min_V, a, sizeof(a)),
-				     fmt_num(d->max_V, b, sizeof(b)));
-		if (p->kind == CFG_PROFILE_BANGBANG) {
-			if (!(p->start_s < p->switch_s))
-				return vfail(x, "profile.joints[].switch_s", j, NULL,
-					     "must be greater than start_s (%s s), got %s",
-					     fmt_num(p->start_s, a, sizeof(a)),
-					     fmt_num(p->switch_s, b, sizeof(b)));
-			if (!(p->switch_s < p->stop_s))
-				return vfail(x, "profile.joints[].stop_s", j, NULL,
-					     "must be greater than switch_s (%s s), got %s",
-					     fmt_num(p->switch_s, a, sizeof(a)),
-					     fmt_num(p->stop_s, b, sizeof(b)));
-		}
-		ret = check_volts(x, c, j);
-		if (ret)
-			return ret;
-		ret = check_control(x, c, j);
-		if (ret)
-			return ret;
-		if (p->kind == CFG_PROFILE_CSV) {
-			struct stat st;
-
-			if (stat(p->csv_path, &st) || access(p->csv_path, R_OK))
-				return vfail(x, "profile.joints[].file", j, NULL,
-					     "cannot read '%s': %s", p->csv_path, strerror(errno));
-			if (!S_ISREG(st.st_mode))
-				return vfail(x, "profile.joints[].file", j, NULL,
-					     "'%s' is not a regular file", p->csv_path);
-		}
-	}
-	ret = check_shaper(x, c);
-	if (ret)
-		return ret;
-	if (c->loop.duration_s * 1e3 < c->loop.period_ms)
-		return vfail(x, "loop.duration_s", 0, NULL,
-			     "must be at least one loop period (%s ms), got %s",
-			     fmt_num(c->loop.period_ms, a, sizeof(a)),
-			     fmt_num(c->loop.duration_s, b, sizeof(b)));
-	if (strchr(c->name, '/'))
-		return vfail(x, "name", 0, NULL, "must not contain '/', got '%s'", c->name);
-	return 0;
-}
-
-static int validate(struct ctx *x, const struct cfg *c)
-{
-	int ret;
-
-	for (int k = 0; k < cfg_n_keys; k++) {
-		const struct key *kk = &cfg_keys[k];
-
-		if (is_group(kk))
-			continue;
-		for (int i = 0; i < (per_joint(kk) ? CFG_JOINTS : 1); i++) {
-			if (!applies(c, kk, i))
-				continue;
-			ret = validate_key(x, c, k, i);
-			if (ret)
-				return ret;
-		}
-	}
-	return check_cross(x, c);
-}
-
-/* ---------------------------------------------------------------------- */
-/* Public: defaults, load, validate                                       */
+/* Public: load                                                           */
 /* ---------------------------------------------------------------------- */
 
 int cfg_override_parse(char *arg, struct cfg_override *o)
@@ -1604,16 +810,6 @@ int cfg_override_parse(char *arg, struct cfg_override *o)
 	o->key = arg;
 	o->value = eq + 1;
 	return 0;
-}
-
-void cfg_defaults(struct cfg *c)
-{
-	/* zero first: padding and unused string bytes too, so configs compare with memcmp */
-	memset(c, 0, sizeof(*c));
-	for (int k = 0; k < cfg_n_keys; k++)
-		for (int i = 0; i < (per_joint(&cfg_keys[k]) ? CFG_JOINTS : 1); i++)
-			set_default(c, &cfg_keys[k], i);
-	snprintf(c->name, sizeof(c->name), "unnamed");
 }
 
 /* "config/paper-0.05.yaml" -> "paper-0.05" */
@@ -1667,10 +863,10 @@ static int deep_check(struct ctx *x, const struct cfg *c,
 	msg[0] = '\0';
 	if (!check || !check(c, &key, msg, sizeof(msg)))
 		return 0;
-	k = key ? key_find(key) : -1;
+	k = key ? cfg_key_find(key) : -1;
 	if (k < 0 || per_joint(&cfg_keys[k]))
 		return report(x, NULL, key ? key : "(root)", "%s", msg);
-	return report_key(x, NULL, k, 0, NULL, "%s", msg);
+	return cfg_report_key(x, NULL, k, 0, NULL, "%s", msg);
 }
 
 int cfg_load_checked(const char *path, const struct cfg_override *over, int n_over,
@@ -1685,12 +881,9 @@ int cfg_load_checked(const char *path, const struct cfg_override *over, int n_ov
 	int ret;
 
 	cfg_defaults(c);
-	x = malloc(ctx_size());
-	if (!x) {
-		snprintf(err, errlen, "%s: out of memory", path);
+	x = cfg_ctx_new(c, path, err, errlen);
+	if (!x)
 		return -ENOMEM;
-	}
-	ctx_init(x, c, path, err, errlen);
 	x->over = over;
 	x->n_over = n_over;
 	snprintf(c->source, sizeof(c->source), "%s", path);
@@ -1743,10 +936,10 @@ int cfg_load_checked(const char *path, const struct cfg_override *over, int n_ov
 		if (ret)
 			goto err_doc;
 	}
-	ret = check_presence(x);
+	ret = cfg_check_presence(x);
 	if (ret)
 		goto err_doc;
-	ret = validate(x, c);
+	ret = cfg_check(x, c);
 	if (!ret)
 		ret = deep_check(x, c, check);
 err_doc:
@@ -1758,455 +951,4 @@ err_close:
 err_free:
 	free(x);
 	return ret;
-}
-
-int cfg_validate(const struct cfg *c, char *err, size_t errlen)
-{
-	struct ctx *x = malloc(ctx_size());
-	int ret;
-
-	if (!x) {
-		snprintf(err, errlen, "%s: out of memory", c->source);
-		return -ENOMEM;
-	}
-	/* no places are known: messages read "SOURCE: KEY: message" */
-	ctx_init(x, (struct cfg *)c, c->source, err, errlen);
-	ret = validate(x, c);
-	free(x);
-	return ret;
-}
-
-/* ---------------------------------------------------------------------- */
-/* Printing and hashing                                                   */
-/* ---------------------------------------------------------------------- */
-
-/* Output goes to a FILE, or only into an FNV-1a hash (canonical text, no comments). */
-struct sink {
-	FILE *f;
-	bool comments;
-	uint64_t h;
-	/* cfg_print_params: only the branches holding these, each with its note */
-	const struct cfg_param *sel;
-	const char *const *notes;
-	int n_sel;
-	int whole; /* inside a sequence that holds one: print all of it */
-};
-
-#define FNV64_OFFSET 0xcbf29ce484222325ULL
-#define FNV64_PRIME  0x100000001b3ULL
-
-static void sink_put(struct sink *s, const char *p, size_t n)
-{
-	if (s->f) {
-		fwrite(p, 1, n, s->f);
-		return;
-	}
-	for (size_t i = 0; i < n; i++) {
-		s->h ^= (unsigned char)p[i];
-		s->h *= FNV64_PRIME;
-	}
-}
-
-#define COMMENT_COL 40
-
-/*
- * One "key: value" line at @indent; "- " in place of the last two indent
- * columns if *@dash; "# comment" after it when comments are on.
- */
-static void put_line(struct sink *s, int indent, bool *dash, const char *key, const char *value,
-		     const char *comment)
-{
-	char line[4 * CFG_PATH_MAX + 256];
-	int n;
-
-	if (*dash) {
-		n = snprintf(line, sizeof(line), "%*s- %s:", indent - 2, "", key);
-		*dash = false;
-	} else {
-		n = snprintf(line, sizeof(line), "%*s%s:", indent, "", key);
-	}
-	if (n < 0 || (size_t)n >= sizeof(line))
-		return;
-	if (value && *value)
-		n += snprintf(line + n, sizeof(line) - n, " %s", value);
-	if (s->comments && comment && *comment && (size_t)n < sizeof(line)) {
-		int pad = n < COMMENT_COL ? COMMENT_COL - n : 1;
-
-		n += snprintf(line + n, sizeof(line) - n, "%*s# %s", pad, "", comment);
-	}
-	if ((size_t)n >= sizeof(line) - 1)
-		n = (int)sizeof(line) - 2;
-	line[n++] = '\n';
-	sink_put(s, line, (size_t)n);
-}
-
-static void put_comment(struct sink *s, int indent, const char *text)
-{
-	char line[256];
-	int n;
-
-	if (!s->comments)
-		return;
-	n = snprintf(line, sizeof(line), "%*s# %s\n", indent, "", text);
-	if (n > 0 && (size_t)n < sizeof(line))
-		sink_put(s, line, (size_t)n);
-}
-
-/* A YAML double-quoted scalar. */
-static void quote(const char *s, char *out, size_t len)
-{
-	size_t n = 0;
-
-	if (len < 3)
-		return;
-	out[n++] = '"';
-	for (; *s && n + 5 < len; s++) {
-		unsigned char ch = (unsigned char)*s;
-
-		if (ch == '"' || ch == '\\') {
-			out[n++] = '\\';
-			out[n++] = (char)ch;
-		} else if (ch < 0x20 || ch == 0x7f) {
-			n += snprintf(out + n, len - n, "\\x%02x", ch);
-		} else {
-			out[n++] = (char)ch;
-		}
-	}
-	out[n++] = '"';
-	out[n] = '\0';
-}
-
-/* The caller's note for key instance (@k, @idx), or NULL (cfg_print_params). */
-static const char *sel_note(const struct sink *s, int k, int idx)
-{
-	for (int i = 0; i < s->n_sel; i++)
-		if (s->sel[i].key == k && (!per_joint(&cfg_keys[k]) || s->sel[i].idx == idx))
-			return s->notes && s->notes[i] ? s->notes[i] : NULL;
-	return NULL;
-}
-
-/* Does key @k (instance @idx) hold, or is it, one of the selected keys? */
-static bool sel_holds(const struct sink *s, int k, int idx)
-{
-	size_t n = strlen(cfg_keys[k].path);
-
-	for (int i = 0; i < s->n_sel; i++) {
-		const struct key *sk = &cfg_keys[s->sel[i].key];
-
-		if (per_joint(&cfg_keys[k]) && cfg_keys[k].type != K_SEQ && s->sel[i].idx != idx)
-			continue;
-		if (s->sel[i].key == k ||
-		    (!strncmp(sk->path, cfg_keys[k].path, n) &&
-		     (sk->path[n] == '.' || sk->path[n] == '[')))
-			return true;
-	}
-	return false;
-}
-
-static void print_group(struct sink *s, const struct cfg *c, const char *prefix, int idx,
-			int indent, bool dash);
-
-static void print_key(struct sink *s, const struct cfg *c, int k, int idx, int indent, bool *dash)
-{
-	const struct key *kk = &cfg_keys[k];
-	const void *p = cfield(c, kk, idx);
-	char v[4 * CFG_PATH_MAX + 8], a[32], b[32], r[96];
-	const char *note;
-
-	switch (kk->type) {
-	case K_MAP:
-		put_line(s, indent, dash, leaf_name(kk), NULL, NULL);
-		print_group(s, c, kk->path, 0, indent + 2, false);
-		return;
-	case K_SEQ: {
-		char prefix[KEYPATH_MAX];
-
-		put_line(s, indent, dash, leaf_name(kk), NULL, NULL);
-		snprintf(prefix, sizeof(prefix), "%s[]", kk->path);
-		s->whole++;
-		for (int i = 0; i < CFG_JOINTS; i++) {
-			snprintf(v, sizeof(v), "joint %d", i + 1);
-			put_comment(s, indent + 2, v);
-			print_group(s, c, prefix, i, indent + 4, true);
-		}
-		s->whole--;
-		return;
-	}
-	case K_NUM:
-		note = s->sel ? sel_note(s, k, idx) : NULL;
-		put_line(s, indent, dash, leaf_name(kk), fmt_num(*(const double *)p, v, sizeof(v)),
-			 note ? note : kk->unit);
-		return;
-	case K_INT:
-		snprintf(v, sizeof(v), "%d", *(const int *)p);
-		put_line(s, indent, dash, leaf_name(kk), v, kk->unit);
-		return;
-	case K_U64:
-		snprintf(v, sizeof(v), "%" PRIu64, *(const uint64_t *)p);
-		put_line(s, indent, dash, leaf_name(kk), v, kk->unit);
-		return;
-	case K_ENUM: {
-		int e = *(const int *)p;
-
-		put_line(s, indent, dash, leaf_name(kk),
-			 e >= 0 && e < n_names(kk->names) ? kk->names[e] : "?",
-			 range_str(kk, NULL, r, sizeof(r)));
-		return;
-	}
-	case K_STR:
-	case K_PATH:
-		quote(p, v, sizeof(v));
-		put_line(s, indent, dash, leaf_name(kk), v, NULL);
-		return;
-	case K_PAIR:
-		snprintf(v, sizeof(v), "[%s, %s]", fmt_num(((const double *)p)[0], a, sizeof(a)),
-			 fmt_num(((const double *)p)[1], b, sizeof(b)));
-		note = s->sel ? sel_note(s, k, idx) : NULL;
-		snprintf(r, sizeof(r), "%s, [joint 1, joint 2]", kk->unit);
-		put_line(s, indent, dash, leaf_name(kk), v, note ? note : r);
-		return;
-	case K_POINTS: {
-		const struct cfg_profile *prof = &c->profile[idx];
-
-		put_line(s, indent, dash, leaf_name(kk), NULL, kk->unit);
-		for (int i = 0; i < prof->n_points && i < CFG_SEGMENTS_MAX; i++) {
-			int n = snprintf(v, sizeof(v), "%*s- [%s, %s]\n", indent + 2, "",
-					 fmt_num(prof->points[i].t_s, a, sizeof(a)),
-					 fmt_num(prof->points[i].volts, b, sizeof(b)));
-
-			sink_put(s, v, (size_t)n);
-		}
-		return;
-	}
-	}
-}
-
-static void print_group(struct sink *s, const struct cfg *c, const char *prefix, int idx,
-			int indent, bool dash)
-{
-	for (int k = 0; k < cfg_n_keys; k++) {
-		if (!is_child_of(&cfg_keys[k], prefix))
-			continue;
-		if (is_profile_key(&cfg_keys[k]) && !applies(c, &cfg_keys[k], idx))
-			continue;
-		if (s->sel && !s->whole && !sel_holds(s, k, idx))
-			continue;
-		print_key(s, c, k, idx, indent, &dash);
-	}
-}
-
-static void print_all(struct sink *s, const struct cfg *c)
-{
-	print_group(s, c, "", 0, 0, false);
-}
-
-void cfg_print(const struct cfg *c, FILE *out)
-{
-	struct sink s = {.f = out, .comments = true};
-
-	fprintf(out, "# flexrig config '%s' from %s, hash %016" PRIx64 "\n", c->name,
-		c->source[0] ? c->source : "(none)", cfg_hash(c));
-	print_all(&s, c);
-}
-
-uint64_t cfg_hash(const struct cfg *c)
-{
-	struct sink s = {.f = NULL, .comments = false, .h = FNV64_OFFSET};
-
-	print_all(&s, c);
-	return s.h;
-}
-
-void cfg_print_params(const struct cfg *c, const struct cfg_param *p, const char *const *notes,
-		      int n, FILE *out)
-{
-	struct sink s = {.f = out, .comments = true, .sel = p, .notes = notes, .n_sel = n};
-
-	if (n > 0)
-		print_all(&s, c);
-}
-
-/* ---------------------------------------------------------------------- */
-/* Numeric keys as parameters (flexrig fit)                               */
-/* ---------------------------------------------------------------------- */
-
-int cfg_param_find(const char *key, struct cfg_param *p, char *err, size_t errlen)
-{
-	char shown[KEYPATH_MAX], msg[2 * KEYPATH_MAX + 64];
-	const struct key *kk;
-	int k, idx, elem;
-
-	memset(p, 0, sizeof(*p));
-	if (resolve_key(key, &k, &idx, &elem, shown, sizeof(shown), msg, sizeof(msg))) {
-		snprintf(err, errlen, "%s", msg);
-		return -EINVAL;
-	}
-	kk = &cfg_keys[k];
-	if (kk->type == K_PAIR && elem < 0) {
-		snprintf(err, errlen, "%s is a pair [joint 1, joint 2]; name one element, e.g. %s.0",
-			 shown, shown);
-		return -EINVAL;
-	}
-	if (kk->type != K_NUM && kk->type != K_PAIR) {
-		snprintf(err, errlen, "%s is not a real number (%s)", shown,
-			 kk->type == K_INT || kk->type == K_U64 ? "an integer"
-			 : kk->type == K_ENUM			? "a name"
-			 : kk->type == K_POINTS			? "a list of points"
-								: "a string");
-		return -EINVAL;
-	}
-	if (kk->flags & (KF_SIGN | KF_INTEGRAL)) {
-		snprintf(err, errlen, "%s takes whole values only", shown);
-		return -EINVAL;
-	}
-	p->key = k;
-	p->idx = per_joint(kk) ? idx : 0;
-	p->elem = elem;
-	inst_path(kk, p->idx, p->path, sizeof(p->path));
-	if (elem >= 0) {
-		size_t n = strlen(p->path);
-
-		snprintf(p->path + n, sizeof(p->path) - n, "[%d]", elem);
-	}
-	snprintf(p->unit, sizeof(p->unit), "%s", unit_of(kk));
-	p->lo = kk->lo;
-	p->hi = kk->hi;
-	p->lo_open = kk->flags & KF_LO_OPEN;
-	p->hi_open = kk->flags & KF_HI_OPEN;
-	p->off = kk->off + (size_t)p->idx * kk->stride + (elem > 0 ? sizeof(double) * (size_t)elem : 0);
-	return 0;
-}
-
-double *cfg_param_ptr(struct cfg *c, const struct cfg_param *p)
-{
-	return (double *)((char *)c + p->off);
-}
-
-/* ---------------------------------------------------------------------- */
-/* Schema, as the markdown tables of docs/config.md                       */
-/* ---------------------------------------------------------------------- */
-
-static const char *type_name(const struct key *k)
-{
-	switch (k->type) {
-	case K_MAP:
-		return "mapping";
-	case K_SEQ:
-		return "2 mappings";
-	case K_NUM:
-		return "number";
-	case K_INT:
-		return "integer";
-	case K_U64:
-		return "integer";
-	case K_ENUM:
-		return "name";
-	case K_STR:
-		return "string";
-	case K_PATH:
-		return "path";
-	case K_PAIR:
-		return "[j1, j2]";
-	case K_POINTS:
-		return "[[t, V], ...]";
-	}
-	return "?";
-}
-
-static void default_str(const struct key *k, char *buf, size_t len)
-{
-	char a[32], b[32];
-
-	if (k->flags & KF_REQ) {
-		snprintf(buf, len, "required");
-		return;
-	}
-	switch (k->type) {
-	case K_NUM:
-	case K_INT:
-	case K_U64:
-		if (per_joint(k) && k->def[0] != k->def[1])
-			snprintf(buf, len, "%s / %s", fmt_num(k->def[0], a, sizeof(a)),
-				 fmt_num(k->def[1], b, sizeof(b)));
-		else
-			snprintf(buf, len, "%s", fmt_num(k->def[0], a, sizeof(a)));
-		return;
-	case K_PAIR:
-		snprintf(buf, len, "[%s, %s]", fmt_num(k->def[0], a, sizeof(a)),
-			 fmt_num(k->def[1], b, sizeof(b)));
-		return;
-	case K_ENUM:
-		snprintf(buf, len, "`%s`", k->names[(int)k->def[0]]);
-		return;
-	case K_STR:
-	case K_PATH:
-		if (k->sdef)
-			snprintf(buf, len, "`%s`", k->sdef);
-		else if (!strcmp(k->path, "name"))
-			snprintf(buf, len, "file's base name");
-		else
-			snprintf(buf, len, "empty");
-		return;
-	default:
-		snprintf(buf, len, "-");
-		return;
-	}
-}
-
-void cfg_schema_print(FILE *out)
-{
-	const char *section = NULL;
-
-	for (int k = 0; k < cfg_n_keys; k++) {
-		const struct key *kk = &cfg_keys[k];
-		char shown[KEYPATH_MAX], def[96], r[128], kinds[64];
-		size_t n = 0;
-		const char *top = kk->path;
-		size_t top_len = strcspn(top, ".");
-
-		if (!section || strlen(section) != top_len || strncmp(section, top, top_len)) {
-			bool leafy = !is_group(kk) && !strchr(kk->path, '.');
-
-			if (section)
-				fprintf(out, "\n");
-			fprintf(out, "### %s\n\n", leafy ? "Top level" : kk->path);
-			if (is_group(kk) && kk->doc)
-				fprintf(out, "%c%s.\n\n", toupper((unsigned char)kk->doc[0]),
-					kk->doc + 1);
-			fprintf(out, "| key | type | unit | default | allowed | meaning |\n");
-			fprintf(out, "|---|---|---|---|---|---|\n");
-			section = kk->path;
-		}
-		/* rig.links[].mass_kg -> rig.links[i].mass_kg */
-		for (const char *p = kk->path; *p && n + 2 < sizeof(shown); p++) {
-			shown[n++] = *p;
-			if (p[0] == '[' && p[1] == ']')
-				shown[n++] = 'i';
-		}
-		shown[n] = '\0';
-		if (kk->type == K_MAP && !strchr(kk->path, '.'))
-			continue; /* the section heading says it */
-		default_str(kk, def, sizeof(def));
-		range_str(kk, NULL, r, sizeof(r));
-		if (kk->type == K_ENUM) {
-			/* "a | b" would split the markdown table's cell */
-			size_t m = 0;
-
-			for (int i = 0; kk->names[i] && m < sizeof(r); i++)
-				m += snprintf(r + m, sizeof(r) - m, "%s`%s`", i ? ", " : "",
-					      kk->names[i]);
-		}
-		if (kk->flags & KF_INTEGRAL)
-			strncat(r, ", whole", sizeof(r) - strlen(r) - 1);
-		kinds[0] = '\0';
-		if (kk->kinds) {
-			char ks[48];
-
-			kinds_str(kk->kinds, ks, sizeof(ks));
-			snprintf(kinds, sizeof(kinds), " (%s)", ks);
-		}
-		fprintf(out, "| `%s` | %s | %s | %s | %s | %s%s |\n", shown, type_name(kk),
-			kk->unit && strcmp(kk->unit, "-") ? kk->unit : "", def, r,
-			kk->doc ? kk->doc : "", kinds);
-	}
 }

@@ -10,8 +10,6 @@
 
 #include "config/keys.h"
 
-#define ARRAY_SIZE(a) (sizeof(a) / sizeof((a)[0]))
-
 static const char *const stiffness_names[] = {"consistent", "paper", NULL};
 static const char *const damping_names[] = {"modal", "paper", NULL};
 static const char *const clock_names[] = {"virtual", "real", NULL};

@@ -10,6 +10,8 @@
 
 #include "config/cfg.h"
 
+#define ARRAY_SIZE(a) (sizeof(a) / sizeof((a)[0]))
+
 enum key_type {
 	K_MAP,	  /* a mapping of further keys */
 	K_SEQ,	  /* a sequence of CFG_JOINTS mappings, joint 1 first; children are "path[]." */
@@ -33,12 +35,12 @@ enum key_type {
 #define KF_NONEMPTY 0x80 /* strings: "" rejected */
 
 /* Profile types a key belongs to; 0 = every type. */
-#define PK(k)  (1u << (k))
-#define PK_BB  PK(CFG_PROFILE_BANGBANG)
-#define PK_SEG PK(CFG_PROFILE_SEGMENTS)
-#define PK_CSV PK(CFG_PROFILE_CSV)
+#define PK(k)	(1u << (k))
+#define PK_BB	PK(CFG_PROFILE_BANGBANG)
+#define PK_SEG	PK(CFG_PROFILE_SEGMENTS)
+#define PK_CSV	PK(CFG_PROFILE_CSV)
 #define PK_TRAP PK(CFG_PROFILE_TRAPEZOID)
-#define PK_SP  (PK(CFG_PROFILE_STEP) | PK(CFG_PROFILE_TRAPEZOID) | PK(CFG_PROFILE_MINJERK))
+#define PK_SP	(PK(CFG_PROFILE_STEP) | PK(CFG_PROFILE_TRAPEZOID) | PK(CFG_PROFILE_MINJERK))
 #define PK_MOVE (PK(CFG_PROFILE_TRAPEZOID) | PK(CFG_PROFILE_MINJERK))
 
 struct key {
