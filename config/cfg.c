@@ -73,6 +73,7 @@ struct key {
 	const char *doc;	  /* one line for docs/config.md */
 };
 
+static const char *const bool_names[] = {"false", "true", NULL};
 static const char *const stiffness_names[] = {"consistent", "paper", NULL};
 static const char *const damping_names[] = {"modal", "paper", NULL};
 static const char *const clock_names[] = {"virtual", "real", NULL};
@@ -91,6 +92,7 @@ static const char *const sim_fault_names[] = {"none",	     "encoder-glitch", "fr
 					      "adc-saturation", "dac-error",	  "read-timeout",
 					      "overrun",	     NULL};
 
+_Static_assert(sizeof(enum cfg_bool) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_stiffness) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_damping) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_clock) == sizeof(int), "enums are stored as int");
@@ -292,6 +294,13 @@ static const struct key keys[] = {
      .flags = KF_LO_OPEN,
      .def = {0.01},
      .doc = "sgn(w) ~ tanh(w / this)"},
+    {.path = "model.foreshortening",
+     .type = K_ENUM,
+     OFF(model.foreshortening),
+     .names = bool_names,
+     .def = {CFG_TRUE},
+     .doc = "second-order kinematics: each link shortens along its axis as it bends, which "
+	    "brings the geometric stiffening of a spinning link (docs/model.md)"},
 
     {.path = "loop", .type = K_MAP, .doc = "the real-time loop"},
     {.path = "loop.period_ms",
@@ -422,6 +431,13 @@ static const struct key keys[] = {
      .hi = 10000,
      .def = {0},
      .doc = "plant RK4 steps per loop period; 0 = the fewest with omega_max h <= 1, and at least twice the observer's"},
+    {.path = "backend.sim.foreshortening",
+     .type = K_ENUM,
+     SIM(foreshortening),
+     .names = bool_names,
+     .def = {CFG_TRUE},
+     .doc = "the plant's kinematics, as model.foreshortening; the simulated rig stands for a "
+	    "real arm, whose links do shorten"},
     {.path = "backend.sim.payload_mass_kg",
      .type = K_NUM,
      SIM(payload_mass_kg),

@@ -39,6 +39,9 @@ struct cfg_drive {
 	double back_emf_Vs_per_rad;
 };
 
+/* A yes/no key, spelled false | true in the YAML. */
+enum cfg_bool { CFG_FALSE, CFG_TRUE };
+
 enum cfg_stiffness { CFG_STIFFNESS_CONSISTENT, CFG_STIFFNESS_PAPER };
 enum cfg_damping { CFG_DAMPING_MODAL, CFG_DAMPING_PAPER };
 
@@ -58,6 +61,7 @@ struct cfg_model {
 	int substeps;                       /* RK4 steps per loop period */
 	double pose_theta2_rad;             /* linearisation pose for `flexrig modes` */
 	double coulomb_smoothing_rad_per_s; /* sgn(w) ~ tanh(w / this) */
+	enum cfg_bool foreshortening;       /* second-order kinematics: links shorten as they bend */
 };
 
 enum cfg_clock { CFG_CLOCK_VIRTUAL, CFG_CLOCK_REAL };
@@ -106,6 +110,7 @@ struct cfg_sim {
 	uint64_t seed;
 	int modes_per_link;           /* plant modes, default 4 */
 	int substeps;                 /* plant steps per loop period */
+	enum cfg_bool foreshortening; /* plant kinematics, as model.foreshortening */
 	double payload_mass_kg;       /* true payload; < 0 = same as rig */
 	double payload_inertia_kgm2;  /* < 0 = same as rig */
 	double ei_scale;              /* true EI = rig EI * this */
