@@ -122,6 +122,7 @@ static int sim_open(const struct cfg *cfg, void **priv, char *err, size_t errlen
 	mc.modes_per_link = cs->modes_per_link;
 	mc.substeps = cs->substeps;
 	mc.stiffness = CFG_STIFFNESS_CONSISTENT;
+	mc.foreshortening = cs->foreshortening;
 	ret = model_init(&s->plant, &truth, &mc, cfg->loop.period_ms * 1e-3, err, errlen);
 	/*
 	 * Automatic step: omega_max h <= SIM_AUTO_WH for the plant's fastest

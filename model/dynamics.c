@@ -20,8 +20,14 @@
 #include "model/model.h"
 
 #define N_MAX MODEL_N_MAX
+/*
+ * The per-step functions take the number of modes per link as a
+ * parameter and are inlined into model_deriv once for each value it can
+ * have, so the compiler unrolls every loop over the modes.
+ */
+#define HOT static inline __attribute__((always_inline))
 
-static double dot(const double *a, const double *b, int n)
+HOT double dot(const double *a, const double *b, int n)
 {
 	double s = 0;
 	for (int i = 0; i < n; i++)
@@ -50,7 +56,7 @@ static void rank2(double *mm, int n, double alpha, const double *u, const double
 			mm[i * n + j] += alpha * (u[i] * v[j] + v[i] * u[j]);
 }
 
-static double mass_at_hub2(const struct model *m)
+HOT double mass_at_hub2(const struct model *m)
 {
 	return m->hub2_mass_kg + m->link[1].rho_kg_m * m->link[1].l_m + m->payload_mass_kg;
 }
@@ -129,6 +135,7 @@ static void mass_basis(struct model *m)
 	rank2(m->mbasis[MB_PC], n, 1, p, c);
 	memcpy(m->g2, g, sizeof(g));
 	memcpy(m->p1, p, sizeof(p));
+	memcpy(m->c2, c, sizeof(c));
 	m->mb_nnz = 0;
 	for (int k = MB_GG; k <= MB_PC; k++)
 		for (int i = 0; i < n * n; i++)
@@ -219,16 +226,87 @@ static void block_setup(struct model *m)
 	m->blk = true;
 }
 
+#define NM MODEL_MODES_MAX
+
+/*
+ * One link's foreshortening at the pose (docs/model.md, "Axial
+ * foreshortening"): h = H(x) q, u = -1/2 q'h, every integral over the
+ * link's mass dm (struct model_fs).
+ */
+struct pose_fs {
+	double a[NM][NM];      /* int w H */
+	double bm[NM][NM];     /* int phi h' */
+	double tq[NM][NM][NM]; /* int h_j H_kb */
+	double psi[NM][NM];    /* int h h' */
+	double psiq[NM];       /* psi q */
+	double gq[NM];	       /* G q, G = int x H */
+	double v[NM];	       /* int (w h + u phi) = a q - bm q / 2 */
+	double xu, uu;	       /* int x u, int u^2 */
+	double k[NM];	       /* link 1: H(l1) q1; link 2: int H q2 */
+	double u;	       /* link 1: u1(l1); link 2: int u2 */
+};
+
 /* The pose's scalars: tip deflections and slopes, the joint-2 frame angle. */
 struct pose {
 	double e1, cs, sn, a2, e2, qm1, qm2;
 	double mq1[MODEL_MODES_MAX], mq2[MODEL_MODES_MAX]; /* Mphi q */
+	/* m->foreshortening: fs[] is set */
+	bool has_fs;
+	struct pose_fs fs[2];
 };
 
-static void pose_of(const struct model *m, const double *pos, struct pose *p)
+HOT void pose_fs_of(const struct model_fs *f, int n, const double *q, bool at_tip,
+		    struct pose_fs *p)
+{
+	const double(*kk)[NM] = at_tip ? f->tip : f->bar;
+
+	p->xu = p->uu = p->u = 0;
+	/* q's index outermost, so the inner loops run along rows, summed
+	 * in locals (p may alias f as far as the compiler knows) */
+	for (int j = 0; j < n; j++) {
+		double a[NM] = {0}, t[NM][NM] = {{0}};
+
+		for (int i = 0; i < n; i++) {
+			double bm = 0;
+			for (int b = 0; b < n; b++) {
+				a[b] += q[i] * f->t3[i][j][b];
+				bm += f->t3[j][i][b] * q[b];
+				for (int k = 0; k < n; k++)
+					t[k][b] += q[i] * f->t4[j][i][k][b];
+			}
+			p->bm[j][i] = bm;
+		}
+		for (int b = 0; b < n; b++) {
+			p->a[j][b] = a[b];
+			for (int k = 0; k < n; k++)
+				p->tq[j][k][b] = t[k][b];
+		}
+	}
+	for (int j = 0; j < n; j++) {
+		double gq = 0, k = 0, v = 0, psiq = 0;
+		for (int b = 0; b < n; b++) {
+			double psi = 0;
+			for (int i = 0; i < n; i++)
+				psi += p->tq[j][b][i] * q[i];
+			p->psi[j][b] = psi;
+			psiq += psi * q[b];
+			gq += f->g[j][b] * q[b];
+			k += kk[j][b] * q[b];
+			v += (p->a[j][b] - 0.5 * p->bm[j][b]) * q[b];
+		}
+		p->psiq[j] = psiq;
+		p->gq[j] = gq;
+		p->k[j] = k;
+		p->v[j] = v;
+		p->xu -= 0.5 * q[j] * gq;
+		p->uu += 0.25 * q[j] * psiq;
+		p->u -= 0.5 * q[j] * k;
+	}
+}
+
+HOT void pose_of(const struct model *m, int nm, const double *pos, struct pose *p)
 {
 	const struct model_link *l1 = &m->link[0], *l2 = &m->link[1];
-	int nm = m->n_modes;
 	const double *q1 = pos + 2, *q2 = pos + 2 + nm;
 	double psi = pos[1] + dot(l1->dphi_tip, q1, nm); /* eq. (2): tip slope */
 
@@ -247,14 +325,15 @@ static void pose_of(const struct model *m, const double *pos, struct pose *p)
 		p->qm1 += p->mq1[i] * q1[i];
 		p->qm2 += p->mq2[i] * q2[i];
 	}
+	p->has_fs = m->foreshortening;
+	if (p->has_fs) {
+		pose_fs_of(&m->fs[0], nm, q1, true, &p->fs[0]);
+		pose_fs_of(&m->fs[1], nm, q2, false, &p->fs[1]);
+	}
 }
 
-/*
- * M = constant part, then the sparse pose-dependent terms (mass_basis).
- * Only the lower triangle and diagonal are formed: all the solver reads.
- */
 /* The weights of mass_basis()'s matrices at pose @p. */
-static void pose_weights(const struct model *m, const struct pose *p, double *w)
+HOT void pose_weights(const struct model *m, const struct pose *p, double *w)
 {
 	double sigma = m->link[1].rho_kg_m * p->a2 + m->payload_mass_kg * p->e2;
 
@@ -266,12 +345,95 @@ static void pose_weights(const struct model *m, const struct pose *p, double *w)
 	w[MB_PC] = p->cs;
 }
 
-static void mass_of_pose(const struct model *m, const struct pose *p, double *mm)
+/*
+ * M with foreshortening (docs/model.md, "Axial foreshortening"), lower
+ * triangle.  The first-order terms of mass_basis() are written as pairs
+ * S(u, v) = u v' + v u' on the same vectors E (unit theta1), g, p and c,
+ * and foreshortening adds its own, with k1 = H1(l1) q1 and k2 = int H2 q2
+ * in their links' slots:
+ *
+ *   M = Mc + S(E, Z) + S(g, Y) + S(p, cos(psi) c) - S(k1, FX) - S(k2, P2x)
+ *        + Psi1 + Psi2
+ *
+ * FX, FY: what hub 2's extra rows (-k1 along link 1, U1 E across it)
+ * pair with: its mass, and link 2's first moment turned into link 1's
+ * frame; P2x, P2y: hub 2's first-order rows turned into link 2's frame;
+ * Z = U1 FY + v1 + (xu1 + uu1/2) E + the first order's E terms,
+ * Y = Su2 P2y + v2 + (xu2 + uu2/2) g + the first order's g terms.
+ */
+HOT void fs_mass(const struct model *m, int nm, const struct pose *p, double *mm)
 {
-	double w[6];
+	const struct pose_fs *f1 = &p->fs[0], *f2 = &p->fs[1];
+	int n = 2 + 2 * nm, s1 = 2, s2 = 2 + nm;
+	const double *g = m->g2, *pv = m->p1, *cv = m->c2, *k1 = f1->k - s1, *k2 = f2->k - s2;
+	double mh = mass_at_hub2(m), cs = p->cs, sn = p->sn, e1 = p->e1;
+	double sigma = m->link[1].rho_kg_m * p->a2 + m->payload_mass_kg * p->e2;
+	double fx[N_MAX], z[N_MAX], y[N_MAX], p2x[N_MAX], w[6];
+	/* the first order's weights: E E' and g g' as S(E, E/2), S(g, g/2) */
+	double we = 0.5 * (m->link[0].rho_kg_m * p->qm1 + mh * e1 * e1);
 
 	pose_weights(m, p, w);
-	memcpy(mm, m->mbasis[MB_CONST], sizeof(double) * (size_t)(m->n * m->n));
+	memcpy(mm, m->mbasis[MB_CONST], sizeof(double) * (size_t)(n * n));
+	/* g and p are zero on link 2's modes, k1 lives on link 1's, k2 on link 2's */
+	for (int i = 0; i < n; i++) {
+		double mrx = -sigma * g[i] - (i >= s2 ? k2[i] : 0), mry = cv[i] + f2->u * g[i];
+		double e = i == 0, kk1 = i >= s1 && i < s2 ? k1[i] : 0;
+
+		fx[i] = mh * (-e1 * e - 0.5 * kk1) + cs * mrx - sn * mry;
+		/* FY = mh (p + U1 E / 2) + sn Mrx + cs Mry, only in Z */
+		z[i] = f1->u * (mh * (pv[i] + 0.5 * f1->u * e) + sn * mrx + cs * mry) +
+		       (f1->xu + 0.5 * f1->uu + we) * e + w[MB_EG] * g[i] + w[MB_EC] * cv[i];
+		p2x[i] = -cs * e1 * e + sn * pv[i];
+		y[i] = f2->u * (sn * e1 * e + cs * pv[i]) +
+		       (f2->xu + 0.5 * f2->uu + 0.5 * w[MB_GG]) * g[i] + w[MB_PG] * pv[i];
+	}
+	for (int j = 0; j < nm; j++) {
+		z[s1 + j] += f1->v[j];
+		y[s2 + j] += f2->v[j];
+	}
+	for (int i = 0; i < n; i++)
+		mm[i * n] += i ? z[i] : 2 * z[i];
+	/* hubs and link 1 */
+	for (int i = 0; i < s2; i++)
+		for (int j = 0; j <= i; j++)
+			mm[i * n + j] +=
+			    g[i] * y[j] + y[i] * g[j] + w[MB_PC] * (pv[i] * cv[j] + cv[i] * pv[j]);
+	for (int i = s1; i < s2; i++) {
+		for (int j = 0; j < s1; j++)
+			mm[i * n + j] -= k1[i] * fx[j];
+		for (int j = s1; j <= i; j++)
+			mm[i * n + j] -= k1[i] * fx[j] + fx[i] * k1[j];
+	}
+	/* link 2 against the rest */
+	for (int i = s2; i < n; i++) {
+		for (int j = 0; j < s1; j++)
+			mm[i * n + j] += y[i] * g[j] + w[MB_PC] * cv[i] * pv[j] - k2[i] * p2x[j];
+		for (int j = s1; j < s2; j++)
+			mm[i * n + j] +=
+			    y[i] * g[j] + w[MB_PC] * cv[i] * pv[j] - k2[i] * p2x[j] - fx[i] * k1[j];
+	}
+	for (int i = 0; i < nm; i++)
+		for (int j = 0; j <= i; j++) {
+			mm[(s1 + i) * n + s1 + j] += f1->psi[i][j];
+			mm[(s2 + i) * n + s2 + j] += f2->psi[i][j];
+		}
+}
+
+/*
+ * M = constant part, then the sparse pose-dependent terms (mass_basis).
+ * Only the lower triangle and diagonal are formed: all the solver reads.
+ */
+HOT void mass_of_pose(const struct model *m, int nm, const struct pose *p, double *mm)
+{
+	int n = 2 + 2 * nm;
+	double w[6];
+
+	if (p->has_fs) {
+		fs_mass(m, nm, p, mm);
+		return;
+	}
+	pose_weights(m, p, w);
+	memcpy(mm, m->mbasis[MB_CONST], sizeof(double) * (size_t)(n * n));
 	for (int i = 0; i < m->mb_nnz; i++)
 		mm[m->mb_idx[i]] += w[m->mb_w[i]] * m->mb_val[i];
 	mm[0] += m->link[0].rho_kg_m * p->qm1 + mass_at_hub2(m) * p->e1 * p->e1;
@@ -282,8 +444,8 @@ void model_mass(const struct model *m, const double *pos, double *mm)
 	struct pose p;
 	int n = m->n;
 
-	pose_of(m, pos, &p);
-	mass_of_pose(m, &p, mm);
+	pose_of(m, m->n_modes, pos, &p);
+	mass_of_pose(m, m->n_modes, &p, mm);
 	for (int i = 0; i < n; i++)
 		for (int j = i + 1; j < n; j++)
 			mm[i * n + j] = mm[j * n + i];
@@ -294,11 +456,11 @@ void model_mass(const struct model *m, const double *pos, double *mm)
  * being the part of the point's acceleration that is quadratic in the
  * rates (centripetal and Coriolis in the rotating link frames).
  */
-static void bias_of_pose(const struct model *m, const struct pose *p, const double *vel,
-			 double *c)
+HOT void bias_of_pose(const struct model *m, int nm, const struct pose *p, const double *vel,
+		      double *c)
 {
 	const struct model_link *l1 = &m->link[0], *l2 = &m->link[1];
-	int n = m->n, nm = m->n_modes;
+	int n = 2 + 2 * nm;
 	const double *v1 = vel + 2, *v2 = vel + 2 + nm;
 	double r1 = l1->rho_kg_m, r2 = l2->rho_kg_m, L1 = l1->l_m, L2 = l2->l_m;
 	double mp = m->payload_mass_kg, mh = mass_at_hub2(m);
@@ -306,20 +468,64 @@ static void bias_of_pose(const struct model *m, const struct pose *p, const doub
 	double e1d = dot(l1->phi_tip, v1, nm), a2d = dot(l2->int_phi, v2, nm);
 	double e2d = dot(l2->phi_tip, v2, nm), qmv1 = dot(p->mq1, v1, nm),
 	       qmv2 = dot(p->mq2, v2, nm);
-	/* hub 2's velocity-product acceleration, link 1's frame, then link 2's */
+	/* hub 2's velocity-product acceleration, link 1's frame */
 	double ap0 = -w1 * w1 * L1 - 2 * w1 * e1d, ap1 = -w1 * w1 * p->e1;
-	double qa0 = p->cs * ap0 + p->sn * ap1, qa1 = -p->sn * ap0 + p->cs * ap1;
 	/* link 2 and payload relative to hub 2, summed, in link 2's frame */
 	double l2x = r2 * (-w2 * w2 * L2 * L2 / 2 - 2 * w2 * a2d) +
 		     mp * (-w2 * w2 * L2 - 2 * w2 * e2d);
 	double l2y = -w2 * w2 * (r2 * p->a2 + mp * p->e2);
+	const struct pose_fs *f1 = &p->fs[0], *f2 = &p->fs[1];
+
+	if (p->has_fs) {
+		/* hub 2 moves in by u1(l1), link 2's mass by u2: their second
+		 * derivatives' velocity products (docs/model.md) */
+		double qkq = 0, qhq = 0, u1d = -dot(f1->k, v1, nm), su2d = -dot(f2->k, v2, nm);
+		for (int i = 0; i < nm; i++)
+			for (int j = 0; j < nm; j++) {
+				qkq += v1[i] * m->fs[0].tip[i][j] * v1[j];
+				qhq += v2[i] * m->fs[1].bar[i][j] * v2[j];
+			}
+		ap0 += -qkq - w1 * w1 * f1->u;
+		ap1 += 2 * w1 * u1d;
+		l2x += -qhq - w2 * w2 * f2->u;
+		l2y += 2 * w2 * su2d;
+	}
+	/* and hub 2's in link 2's frame */
+	double qa0 = p->cs * ap0 + p->sn * ap1, qa1 = -p->sn * ap0 + p->cs * ap1;
 	double gterm = r2 * (-qa0 * p->a2 + qa1 * L2 * L2 / 2 + 2 * w2 * qmv2) +
 		       mp * (-p->e2 * qa0 + L2 * qa1 + 2 * w2 * p->e2 * e2d);
 	/* coefficients of unit theta1 and of p: hub 2's Jacobian rows in
 	 * link 1's frame are (-e1 E) and p, in link 2's frame rotated by psi */
 	double ce = -mh * p->e1 * ap0 + p->e1 * (-p->cs * l2x + p->sn * l2y) + 2 * r1 * w1 * qmv1;
 	double cp = mh * ap1 + p->sn * l2x + p->cs * l2y;
+	double fx = 0;
 
+	if (p->has_fs) {
+		/* what acts along link 1 at hub 2: its mass's and link 2's */
+		fx = mh * ap0 + p->cs * l2x - p->sn * l2y;
+		/* the extra rows: hub 2's U1 E across link 1, link 2's first
+		 * moment Su2 g across itself (the -k1, -k2 rows along the links
+		 * follow below); then each link's own terms in its frame, at
+		 * its frame's rate */
+		ce += f1->u * cp;
+		gterm += f2->u * qa1;
+		for (int f = 0; f < 2; f++) {
+			const struct pose_fs *fl = &p->fs[f];
+			const double *v = f ? v2 : v1;
+			double w = f ? w2 : w1, s = 0;
+
+			for (int i = 0; i < nm; i++) {
+				double av = 0;
+				for (int j = 0; j < nm; j++)
+					av += fl->a[i][j] * v[j];
+				s += v[i] * av + 2 * w * (0.5 * fl->psiq[i] - fl->gq[i]) * v[i];
+			}
+			if (f)
+				gterm += s;
+			else
+				ce += s;
+		}
+	}
 	for (int i = 0; i < n; i++)
 		c[i] = cp * m->p1[i] + gterm * m->g2[i];
 	c[0] += ce;
@@ -328,22 +534,40 @@ static void bias_of_pose(const struct model *m, const struct pose *p, const doub
 		c[2 + nm + j] += r2 * (l2->int_phi[j] * qa1 - w2 * w2 * p->mq2[j]) +
 				 mp * l2->phi_tip[j] * (qa1 - w2 * w2 * p->e2);
 	}
+	if (p->has_fs) {
+		for (int f = 0; f < 2; f++) {
+			const struct pose_fs *fl = &p->fs[f];
+			const double *v = f ? v2 : v1;
+			double w = f ? w2 : w1, along = f ? qa0 : fx, *cq = c + 2 + f * nm;
+
+			for (int j = 0; j < nm; j++) {
+				double pd = 0, gy = 0;
+				for (int k = 0; k < nm; k++) {
+					for (int b = 0; b < nm; b++)
+						pd += fl->tq[j][k][b] * v[k] * v[b];
+					gy += (fl->bm[k][j] - fl->bm[j][k]) * v[k];
+				}
+				cq[j] += -fl->k[j] * along + pd + 2 * w * gy +
+					 w * w * (fl->gq[j] - 0.5 * fl->psiq[j]);
+			}
+		}
+	}
 }
 
 void model_bias(const struct model *m, const double *pos, const double *vel, double *c)
 {
 	struct pose p;
 
-	pose_of(m, pos, &p);
-	bias_of_pose(m, &p, vel, c);
+	pose_of(m, m->n_modes, pos, &p);
+	bias_of_pose(m, m->n_modes, &p, vel, c);
 }
 
-void model_drive_forces(const struct model *m, const double *x, const double volts[2],
-			double *tau)
+HOT void drive_forces(const struct model *m, int n, const double *x, const double volts[2],
+		      double *tau)
 {
-	const double *vel = x + m->n;
+	const double *vel = x + n;
 
-	for (int i = 0; i < m->n; i++)
+	for (int i = 0; i < n; i++)
 		tau[i] = 0;
 	for (int j = 0; j < 2; j++) {
 		const struct model_drive *d = &m->drive[j];
@@ -356,9 +580,17 @@ void model_drive_forces(const struct model *m, const double *x, const double vol
 	}
 }
 
+void model_drive_forces(const struct model *m, const double *x, const double volts[2], double *tau)
+{
+	drive_forces(m, m->n, x, volts, tau);
+}
+
 /*
  * The body is written once and inlined with a constant n for each size the
- * model can have, so the compiler unrolls it (about 3x faster at n = 6).
+ * model can have, and every loop is unrolled (N_MAX = 10 at most): at
+ * -O2 GCC peels only innermost loops by itself, and the factorisation is
+ * a chain of dependent rows, so the loop overhead is on its critical path
+ * (unrolled: 2.5 against 3.0 us per observer step with foreshortening).
  */
 static inline __attribute__((always_inline)) int ldlt_solve(int n, double *a, double *b)
 {
@@ -366,9 +598,11 @@ static inline __attribute__((always_inline)) int ldlt_solve(int n, double *a, do
 	 * roots and one division per row, which matters at 20 solves a tick. */
 	double d[N_MAX];
 
+#pragma GCC unroll 10
 	for (int j = 0; j < n; j++) {
 		double v[N_MAX], dj = a[j * n + j], inv;
 
+#pragma GCC unroll 10
 		for (int k = 0; k < j; k++) {
 			v[k] = a[j * n + k] * d[k]; /* L_jk d_k */
 			dj -= a[j * n + k] * v[k];
@@ -378,23 +612,30 @@ static inline __attribute__((always_inline)) int ldlt_solve(int n, double *a, do
 		d[j] = dj;
 		inv = 1.0 / dj;
 		a[j * n + j] = inv;
+#pragma GCC unroll 10
 		for (int i = j + 1; i < n; i++) {
 			double s = a[i * n + j];
+#pragma GCC unroll 10
 			for (int k = 0; k < j; k++)
 				s -= a[i * n + k] * v[k];
 			a[i * n + j] = s * inv;
 		}
 	}
+#pragma GCC unroll 10
 	for (int i = 0; i < n; i++) {
 		double s = b[i];
+#pragma GCC unroll 10
 		for (int k = 0; k < i; k++)
 			s -= a[i * n + k] * b[k];
 		b[i] = s;
 	}
+#pragma GCC unroll 10
 	for (int i = 0; i < n; i++)
 		b[i] *= a[i * n + i];
+#pragma GCC unroll 10
 	for (int i = n - 1; i >= 0; i--) {
 		double s = b[i];
+#pragma GCC unroll 10
 		for (int k = i + 1; k < n; k++)
 			s -= a[k * n + i] * b[k];
 		b[i] = s;
@@ -423,9 +664,9 @@ int model_spd_solve(int n, double *a, double *b)
  * S = M_aa - M_ab W M_ba, S x_a = r_a - M_ab W r_b, x_b = W (r_b - M_ba x_a),
  * with M_ab = C + u c_b' (struct model, block_setup).  Context: RT.
  */
-static int block_solve(const struct model *m, const struct pose *p, double *r)
+HOT int block_solve(const struct model *m, int nm, const struct pose *p, double *r)
 {
-	int na = m->na, nb = m->nb;
+	int na = 2 + nm, nb = nm;
 	double w[6], sm[MODEL_N_MAX * MODEL_N_MAX], u[MODEL_N_MAX] = {0}, z[MODEL_MODES_MAX], cz = 0,
 	       ux = 0;
 	const double *rb = r + na;
@@ -454,7 +695,7 @@ static int block_solve(const struct model *m, const struct pose *p, double *r)
 			f += m->blk_c[i][k] * z[k];
 		r[i] -= f + u[i] * cz;
 	}
-	if (model_spd_solve(na, sm, r))
+	if (ldlt_solve(na, sm, r))
 		return -EDOM;
 	for (int i = 0; i < na; i++)
 		ux += u[i] * r[i];
@@ -467,17 +708,18 @@ static int block_solve(const struct model *m, const struct pose *p, double *r)
 	return 0;
 }
 
-int model_deriv(const struct model *m, const double *x, const double volts[2], double *xdot)
+HOT int deriv_of(const struct model *m, int nm, const double *x, const double volts[2],
+		 double *xdot)
 {
-	int n = m->n;
+	int n = 2 + 2 * nm;
 	const double *pos = x, *vel = x + n;
 	double mm[N_MAX * N_MAX], c[N_MAX], rhs[N_MAX];
 
 	struct pose p;
 
-	pose_of(m, pos, &p);
-	bias_of_pose(m, &p, vel, c);
-	model_drive_forces(m, x, volts, rhs);
+	pose_of(m, nm, pos, &p);
+	bias_of_pose(m, nm, &p, vel, c);
+	drive_forces(m, n, x, volts, rhs);
 	/* K acts on the modes only; modal D also couples the hubs (linear.c) */
 	for (int i = 0; i < n; i++) {
 		double f = 0;
@@ -490,16 +732,32 @@ int model_deriv(const struct model *m, const double *x, const double volts[2], d
 	for (int i = 0; i < n; i++)
 		rhs[i] -= c[i];
 	if (m->blk) {
-		if (block_solve(m, &p, rhs))
+		if (block_solve(m, nm, &p, rhs))
 			return -EDOM;
 	} else {
-		mass_of_pose(m, &p, mm);
-		if (model_spd_solve(n, mm, rhs))
+		mass_of_pose(m, nm, &p, mm);
+		if (ldlt_solve(n, mm, rhs))
 			return -EDOM;
 	}
 	memcpy(xdot, vel, sizeof(double) * (size_t)n);
 	memcpy(xdot + n, rhs, sizeof(double) * (size_t)n);
 	return 0;
+}
+
+_Static_assert(MODEL_MODES_MAX == 4, "model_deriv has a case for each size");
+
+int model_deriv(const struct model *m, const double *x, const double volts[2], double *xdot)
+{
+	switch (m->n_modes) {
+	case 1:
+		return deriv_of(m, 1, x, volts, xdot);
+	case 2:
+		return deriv_of(m, 2, x, volts, xdot);
+	case 3:
+		return deriv_of(m, 3, x, volts, xdot);
+	default:
+		return deriv_of(m, MODEL_MODES_MAX, x, volts, xdot);
+	}
 }
 
 int model_step(struct model *m, const double volts[2])
@@ -674,7 +932,24 @@ int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_mode
 			for (int a = 0; a < nm; a++)
 				m->dmat[o + a][o + a] = 0.1 * sqrt(m->kmat[o + a][o + a]); /* eq. (30) */
 	}
+	if (mc->foreshortening == CFG_TRUE) {
+		/* link 1 carries its own mass (hub 2's rides on u1(l1), in the
+		 * dynamics); link 2 its own and the payload's */
+		m->foreshortening = true;
+		ret = model_link_foreshortening(&m->link[0], 0, &m->fs[0]);
+		if (!ret)
+			ret = model_link_foreshortening(&m->link[1], mp, &m->fs[1]);
+		if (ret) {
+			snprintf(err, errlen,
+				 "model: out of memory for the foreshortening integrals");
+			return ret;
+		}
+	}
 	mass_basis(m);
+	/* the block solve needs a constant M_bb, which foreshortening's
+	 * int dm2 h2 h2' (u2's own rate squared) breaks */
+	if (m->foreshortening)
+		m->blk = false;
 	m->period_s = period_s;
 	if (mc->damping == CFG_DAMPING_MODAL) {
 		ret = model_modal_damping(m, mc->damping_ratio, mc->pose_theta2_rad);

@@ -44,6 +44,22 @@ struct model_link {
 	double gauge_x_m, half_thickness_m;
 };
 
+/*
+ * Axial foreshortening of one link (docs/model.md): with
+ * H(x) = int_0^x phi' phi'^T dxi, the point at x moves inward along the
+ * link by u(x) = -1/2 q'H(x)q.  The constants integrate H over the mass
+ * dm the link carries along its length (link 2: the payload at its tip
+ * too): bar = int dm H, g = int dm x H, t3 = int dm phi_a H_bc,
+ * t4 = int dm H_ab H_cd.
+ */
+struct model_fs {
+	double tip[MODEL_MODES_MAX][MODEL_MODES_MAX];		      /* H(l), 1/m */
+	double bar[MODEL_MODES_MAX][MODEL_MODES_MAX];		      /* kg/m */
+	double g[MODEL_MODES_MAX][MODEL_MODES_MAX];		      /* kg */
+	double t3[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* kg/m */
+	double t4[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* kg/m^2 */
+};
+
 struct model_drive {
 	double gain_Nm_per_V, viscous_Nms_per_rad, coulomb_Nm, back_emf_Vs_per_rad;
 };
@@ -57,6 +73,10 @@ struct model {
 	double hub2_mass_kg, payload_mass_kg, payload_inertia_kgm2;
 	struct model_drive drive[2];
 	double coulomb_smoothing_rad_per_s;
+	/* second-order kinematics: each link shortens along its axis */
+	bool foreshortening;
+	struct model_fs fs[2];
+	double c2[MODEL_N_MAX]; /* link 2's and the payload's first moment about hub 2 */
 	double kmat[MODEL_N_MAX][MODEL_N_MAX]; /* K: stiffness, zero on theta rows */
 	double dmat[MODEL_N_MAX][MODEL_N_MAX]; /* D: structural damping (modal: all rows) */
 	/*
@@ -130,6 +150,13 @@ int model_link_modes(struct model_link *lk, int n, double l_m, double mass_kg, d
  * s = beta*l, with mu = M_L/(rho l), j = J_L/(rho l^3).  Context: any.
  */
 double model_freq_eq(double s, double mu, double j);
+
+/*
+ * model_link_foreshortening - the constants of struct model_fs for link
+ * @lk (shapes from model_link_modes) with a point mass @tip_mass_kg at its
+ * tip, by Gauss-Legendre quadrature.  Context: init.  Return: 0 or -ENOMEM.
+ */
+int model_link_foreshortening(const struct model_link *lk, double tip_mass_kg, struct model_fs *fs);
 
 /* Mode shape phi_k(x) and its derivatives (order 0..3).  Context: any. */
 double model_shape(const struct model_link *lk, int k, double x_m, int order);

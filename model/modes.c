@@ -227,3 +227,83 @@ out:
 	gsl_set_error_handler(old);
 	return ret;
 }
+
+/*
+ * H(x) = int_0^x phi' phi'^T at each of the outer rule's nodes, taken in
+ * increasing x, by an inner rule on each gap between two nodes (the
+ * integrand is smooth, so 8 points on a gap of l/96 or less are exact to
+ * rounding); the tip's H(l) closes the last gap.  Then every integral of
+ * struct model_fs by the outer rule, the tip mass as one more point.
+ */
+#define FS_GAP_POINTS 8
+
+int model_link_foreshortening(const struct model_link *lk, double tip_mass_kg, struct model_fs *fs)
+{
+	gsl_integration_glfixed_table *gl, *gap;
+	int n = lk->n, ord[GL_POINTS];
+	double xs[GL_POINTS], ws[GL_POINTS], h[MODEL_MODES_MAX][MODEL_MODES_MAX] = {{0}}, x0 = 0;
+	gsl_error_handler_t *old = gsl_set_error_handler_off();
+	int ret = 0;
+
+	memset(fs, 0, sizeof(*fs));
+	gl = gsl_integration_glfixed_table_alloc(GL_POINTS);
+	if (!gl) {
+		ret = -ENOMEM;
+		goto out;
+	}
+	gap = gsl_integration_glfixed_table_alloc(FS_GAP_POINTS);
+	if (!gap) {
+		ret = -ENOMEM;
+		goto free_gl;
+	}
+	for (int p = 0; p < GL_POINTS; p++) {
+		int i = p;
+
+		gsl_integration_glfixed_point(0, lk->l_m, (size_t)p, &xs[p], &ws[p], gl);
+		while (i > 0 && xs[ord[i - 1]] > xs[p]) {
+			ord[i] = ord[i - 1];
+			i--;
+		}
+		ord[i] = p;
+	}
+	for (int r = 0; r <= GL_POINTS; r++) {
+		double x1 = r < GL_POINTS ? xs[ord[r]] : lk->l_m, v[MODEL_MODES_MAX], wt;
+
+		for (int p = 0; p < FS_GAP_POINTS; p++) {
+			double xi, wi, d[MODEL_MODES_MAX];
+
+			gsl_integration_glfixed_point(x0, x1, (size_t)p, &xi, &wi, gap);
+			for (int k = 0; k < n; k++)
+				d[k] = model_shape(lk, k, xi, 1);
+			for (int a = 0; a < n; a++)
+				for (int b = 0; b < n; b++)
+					h[a][b] += wi * d[a] * d[b];
+		}
+		x0 = x1;
+		/* the node's mass: rho w at a quadrature node, the tip mass at the tip */
+		if (r < GL_POINTS) {
+			wt = lk->rho_kg_m * ws[ord[r]];
+		} else {
+			wt = tip_mass_kg;
+			memcpy(fs->tip, h, sizeof(h));
+		}
+		for (int k = 0; k < n; k++)
+			v[k] = model_shape(lk, k, x1, 0);
+		for (int a = 0; a < n; a++)
+			for (int b = 0; b < n; b++) {
+				fs->bar[a][b] += wt * h[a][b];
+				fs->g[a][b] += wt * x1 * h[a][b];
+				for (int c = 0; c < n; c++) {
+					fs->t3[c][a][b] += wt * v[c] * h[a][b];
+					for (int d = 0; d < n; d++)
+						fs->t4[a][b][c][d] += wt * h[a][b] * h[c][d];
+				}
+			}
+	}
+	gsl_integration_glfixed_table_free(gap);
+free_gl:
+	gsl_integration_glfixed_table_free(gl);
+out:
+	gsl_set_error_handler(old);
+	return ret;
+}

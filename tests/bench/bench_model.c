@@ -1,10 +1,12 @@
 /*
  * bench_model.c - cost of one loop-period model step (the observer's
- * default: 2 modes per link, default substeps), as median and p99 over
- * many steps, and the sim plant's step (4 modes) for comparison.
+ * default: 2 modes per link, default substeps, foreshortening), as median
+ * and p99 over many steps, with the first-order kinematics beside it, and
+ * the sim plant's step (4 modes) both ways for comparison.
  * A benchmark, not a test: it asserts nothing.
  */
 #include <math.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
@@ -27,7 +29,7 @@ static int cmp64(const void *a, const void *b)
 	return (x > y) - (x < y);
 }
 
-static void run(const char *what, int modes, int substeps, int steps)
+static void run(const char *what, int modes, int substeps, bool fs, int steps)
 {
 	static int64_t t[STEPS];
 	struct cfg_rig rig;
@@ -38,6 +40,7 @@ static void run(const char *what, int modes, int substeps, int steps)
 	fixture_paper_rig(&rig, &mc, 0.0);
 	mc.modes_per_link = modes;
 	mc.substeps = substeps;
+	mc.foreshortening = fs ? CFG_TRUE : CFG_FALSE;
 	if (model_init(&m, &rig, &mc, 0.01, err, sizeof(err))) {
 		fprintf(stderr, "bench: %s\n", err);
 		exit(1);
@@ -52,14 +55,16 @@ static void run(const char *what, int modes, int substeps, int steps)
 		t[i] = now_ns() - t0;
 	}
 	qsort(t, (size_t)steps, sizeof(t[0]), cmp64);
-	printf("bench model_step %-28s modes=%d substeps=%-3d  median %6.0f ns  p99 %6.0f ns  "
+	printf("bench model_step %-36s modes=%d substeps=%-3d  median %6.0f ns  p99 %6.0f ns  "
 	       "(%d steps)\n",
 	       what, modes, m.substeps, (double)t[steps / 2], (double)t[steps * 99 / 100], steps);
 }
 
 int main(void)
 {
-	run("observer (default: auto)", 2, 0, STEPS);
-	run("sim plant (default)", 4, 10, STEPS / 10);
+	run("observer (default: auto)", 2, 0, true, STEPS);
+	run("observer, first-order kinematics", 2, 0, false, STEPS);
+	run("sim plant (default)", 4, 10, true, STEPS / 10);
+	run("sim plant, first-order kinematics", 4, 10, false, STEPS / 10);
 	return 0;
 }

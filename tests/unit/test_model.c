@@ -4,12 +4,14 @@
  * mass-matrix properties, the rigid limit, energy, the linearisation and
  * the convergence of the coupled frequencies.
  */
+#include <complex.h>
 #include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include <gsl/gsl_eigen.h>
+#include <gsl/gsl_integration.h>
 
 #include "model/model.h"
 #include "test.h"
@@ -33,6 +35,21 @@ static int init_paper(struct model *m, int modes, double payload_kg, double peri
 	mc.modes_per_link = modes;
 	mc.substeps = substeps;
 	return model_init(m, &rig, &mc, period_s, err, sizeof(err));
+}
+
+/* The paper rig with the payload's inertia of the presets, automatic step. */
+static int init_paper_fs(struct model *m, int modes, double payload_kg, bool fs)
+{
+	struct cfg_rig rig;
+	struct cfg_model mc;
+	char err[256];
+
+	fixture_paper_rig(&rig, &mc, payload_kg);
+	rig.payload_inertia_kgm2 = payload_kg * 5e-3;
+	mc.modes_per_link = modes;
+	mc.substeps = 0;
+	mc.foreshortening = fs ? CFG_TRUE : CFG_FALSE;
+	return model_init(m, &rig, &mc, 0.01, err, sizeof(err));
 }
 
 TEST(model_freq_eq_clamped_free_roots)
@@ -106,11 +123,12 @@ TEST(model_shapes_meet_boundary_conditions)
 
 TEST(model_mass_matrix_symmetric_positive_definite)
 {
-	struct model m;
+	static struct model m;
 	unsigned long seed = 11;
 
-	for (int modes = 1; modes <= 4; modes++) {
-		CHECK(init_paper(&m, modes, 0.1, 0.01, 0) == 0);
+	for (int modes = 1; modes <= 8; modes++) {
+		/* 5..8: the same with foreshortening */
+		CHECK(init_paper_fs(&m, (modes - 1) % 4 + 1, 0.1, modes > 4) == 0);
 		for (int trial = 0; trial < 200; trial++) {
 			double pos[MODEL_N_MAX], mm[MODEL_N_MAX * MODEL_N_MAX], b[MODEL_N_MAX];
 			int n = m.n;
@@ -227,29 +245,47 @@ TEST(model_energy_conserved_without_damping)
 {
 	struct cfg_rig rig;
 	struct cfg_model mc;
-	struct model m;
+	static struct model m;
 	char err[256];
+	static double th2[2][2][500];
 	double zero[2] = {0, 0};
 
-	fixture_paper_rig(&rig, &mc, 0.1);
-	rig.payload_inertia_kgm2 = 0.5e-3;
-	mc.damping_ratio = 0;
-	mc.substeps = 40; /* 0.25 ms */
-	CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
-	model_reset(&m, 0.4);
-	m.x[m.n + 0] = 1.5; /* rad/s */
-	m.x[m.n + 1] = -2.0;
-	m.x[2] = 0.004;
-	m.x[2 + m.n_modes] = -0.003;
-	m.x[3] = 0.0005;
-	double e0 = model_energy(&m, m.x), emax = 0;
-	for (int step = 0; step < 500; step++) { /* 5 s */
-		CHECK(model_step(&m, zero) == 0);
-		emax = fmax(emax, fabs(model_energy(&m, m.x) - e0) / e0);
+	/* first-order and foreshortening kinematics; then the same arm spun
+	 * harder and bent to 6 % of its length at the tips */
+	for (int hard = 0; hard < 2; hard++)
+		for (int fs = 0; fs < 2; fs++) {
+			fixture_paper_rig(&rig, &mc, 0.1);
+			rig.payload_inertia_kgm2 = 0.5e-3;
+			mc.damping_ratio = 0;
+			mc.substeps = 40; /* 0.25 ms */
+			mc.foreshortening = fs ? CFG_TRUE : CFG_FALSE;
+			CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+			model_reset(&m, 0.4);
+			m.x[m.n + 0] = hard ? 6.0 : 1.5; /* rad/s */
+			m.x[m.n + 1] = hard ? -8.0 : -2.0;
+			m.x[2] = hard ? 0.015 : 0.004;
+			m.x[2 + m.n_modes] = hard ? -0.012 : -0.003;
+			m.x[3] = 0.0005;
+			double e0 = model_energy(&m, m.x), emax = 0;
+			for (int step = 0; step < 500; step++) { /* 5 s */
+				CHECK(model_step(&m, zero) == 0);
+				emax = fmax(emax, fabs(model_energy(&m, m.x) - e0) / e0);
+				th2[hard][fs][step] = m.x[1];
+			}
+			CHECK_MSG(emax < 1e-6,
+				  "foreshortening %d, hard %d: relative energy drift %.3g", fs,
+				  hard, emax);
+			/* and the motion is not trivial: the hubs turned, the links bent */
+			CHECK(fabs(m.x[0]) > 0.5);
+		}
+	/* foreshortening is not a rounding: it moves the hubs */
+	for (int hard = 0; hard < 2; hard++) {
+		double d = 0;
+		for (int step = 0; step < 500; step++)
+			d = fmax(d, fabs(th2[hard][1][step] - th2[hard][0][step]));
+		CHECK_MSG(d > (hard ? 0.1 : 0.01), "hard %d: theta2 moved by %.3g rad at most",
+			  hard, d);
 	}
-	CHECK_MSG(emax < 1e-6, "relative energy drift %.3g", emax);
-	/* and the motion is not trivial: the hubs turned, the links bent */
-	CHECK(fabs(m.x[0]) > 0.5);
 }
 
 TEST(model_energy_check_can_fail)
@@ -281,38 +317,68 @@ TEST(model_linearisation_matches_finite_differences)
 {
 	struct cfg_rig rig;
 	struct cfg_model mc;
-	struct model m;
+	static struct model m;
 	char err[256];
 	double a[MODEL_X_MAX * MODEL_X_MAX], b[MODEL_X_MAX * 2];
 
-	fixture_paper_rig(&rig, &mc, 0.05);
-	rig.drive[0].viscous_Nms_per_rad = 0.01;
-	rig.drive[1].back_emf_Vs_per_rad = 0.02;
-	CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
-	double th2 = 0.7;
-	CHECK(model_linearise(&m, th2, a, b) == 0);
-	int nx = 2 * m.n;
-	for (int j = 0; j < nx + 2; j++) {
-		double xp[MODEL_X_MAX] = {0}, xm[MODEL_X_MAX] = {0}, fp[MODEL_X_MAX],
-		       fm[MODEL_X_MAX], vp[2] = {0, 0}, vm[2] = {0, 0};
-		double h = j < nx ? 1e-6 : 1e-4;
+	/* with foreshortening too: its terms are second order in the state,
+	 * so the nonlinear model's slope at rest must still be model_linearise's */
+	for (int fs = 0; fs < 2; fs++) {
+		fixture_paper_rig(&rig, &mc, 0.05);
+		rig.drive[0].viscous_Nms_per_rad = 0.01;
+		rig.drive[1].back_emf_Vs_per_rad = 0.02;
+		mc.foreshortening = fs ? CFG_TRUE : CFG_FALSE;
+		CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+		double th2 = 0.7;
+		CHECK(model_linearise(&m, th2, a, b) == 0);
+		int nx = 2 * m.n;
+		for (int j = 0; j < nx + 2; j++) {
+			double xp[MODEL_X_MAX] = {0}, xm[MODEL_X_MAX] = {0}, fp[MODEL_X_MAX],
+			       fm[MODEL_X_MAX], vp[2] = {0, 0}, vm[2] = {0, 0};
+			double h = j < nx ? 1e-6 : 1e-4;
 
-		xp[1] = xm[1] = th2;
-		if (j < nx) {
-			xp[j] += h;
-			xm[j] -= h;
-		} else {
-			vp[j - nx] = h;
-			vm[j - nx] = -h;
-		}
-		CHECK(model_deriv(&m, xp, vp, fp) == 0);
-		CHECK(model_deriv(&m, xm, vm, fm) == 0);
-		for (int i = 0; i < nx; i++) {
-			double fd = (fp[i] - fm[i]) / (2 * h);
-			double an = j < nx ? a[i * nx + j] : b[i * 2 + j - nx];
-			CHECK_NEAR(fd, an, 1e-5 * (1 + fabs(an)));
+			xp[1] = xm[1] = th2;
+			if (j < nx) {
+				xp[j] += h;
+				xm[j] -= h;
+			} else {
+				vp[j - nx] = h;
+				vm[j - nx] = -h;
+			}
+			CHECK(model_deriv(&m, xp, vp, fp) == 0);
+			CHECK(model_deriv(&m, xm, vm, fm) == 0);
+			for (int i = 0; i < nx; i++) {
+				double fd = (fp[i] - fm[i]) / (2 * h);
+				double an = j < nx ? a[i * nx + j] : b[i * 2 + j - nx];
+				CHECK_NEAR(fd, an, 1e-5 * (1 + fabs(an)));
+			}
 		}
 	}
+}
+
+TEST(model_foreshortening_leaves_the_modes_at_rest)
+{
+	static struct model m0, m1;
+	double hz0[2 * MODEL_MODES_MAX], hz1[2 * MODEL_MODES_MAX];
+	struct model_mode d0[2 * MODEL_MODES_MAX], d1[2 * MODEL_MODES_MAX];
+
+	for (int modes = 1; modes <= 4; modes++)
+		for (int k = 0; k < 3; k++) {
+			double payload = 0.05 * k, th2 = -1.0 + k;
+
+			CHECK(init_paper_fs(&m0, modes, payload, false) == 0);
+			CHECK(init_paper_fs(&m1, modes, payload, true) == 0);
+			CHECK(m1.substeps == m0.substeps);
+			CHECK(model_coupled_hz(&m0, th2, hz0) == 2 * modes);
+			CHECK(model_coupled_hz(&m1, th2, hz1) == 2 * modes);
+			CHECK(model_damped_modes(&m0, th2, d0) == 2 * modes);
+			CHECK(model_damped_modes(&m1, th2, d1) == 2 * modes);
+			for (int i = 0; i < 2 * modes; i++) {
+				CHECK_NEAR(hz1[i], hz0[i], 1e-12 * hz0[i]);
+				CHECK_NEAR(d1[i].natural_hz, d0[i].natural_hz, 1e-9 * hz0[i]);
+				CHECK_NEAR(d1[i].damping_ratio, d0[i].damping_ratio, 1e-9);
+			}
+		}
 }
 
 TEST(model_coupled_frequencies_converge)
@@ -343,109 +409,464 @@ TEST(model_coupled_frequencies_converge)
 }
 
 /*
- * Kinetic energy by brute force: place every point of the arm in the
- * inertial frame from the kinematics of eqs. (1)-(5) (the elastic
- * rotation of eq. 2 taken as a rotation by the tip slope), difference the
- * positions along the velocity, and integrate 1/2 rho |v|^2 along both
- * links by Simpson's rule.  Independent of how model_mass is assembled.
+ * The arm by brute force: every point placed in the inertial frame from
+ * the kinematics of eqs. (1)-(5) (the elastic rotation of eq. 2 taken as a
+ * rotation by the tip slope), with or without each link's axial
+ * foreshortening u(x) = -1/2 int_0^x w'^2, integrated along the link as
+ * it stands.  Velocities and Jacobians by complex step (exact to
+ * rounding), the links by composite Gauss-Legendre quadrature.  Nothing
+ * here uses how dynamics.c assembles M or c, only the mode shapes.
  */
-struct pt {
-	double x, y;
+#define BF_SUB	 24 /* subintervals per link */
+#define BF_G	 6  /* Gauss points in each, and in each node's inner integral */
+#define BF_NODES (BF_SUB * BF_G)
+
+struct bf {
+	const struct model *m;
+	bool fs;
+	double x[2][BF_NODES], w[2][BF_NODES];
+	double phi[2][MODEL_MODES_MAX][BF_NODES], dphi[2][MODEL_MODES_MAX][BF_NODES];
+	/* u at node k: the whole subintervals before it, then its own part */
+	double win[2][BF_NODES][BF_G], dphi_in[2][MODEL_MODES_MAX][BF_NODES][BF_G];
 };
 
-static void arm_points(const struct model *m, const double *pos, int npts, struct pt *p1,
-		       struct pt *p2, struct pt *hub2, struct pt *tip, double *ang)
+static void bf_init(struct bf *b, const struct model *m, bool fs)
 {
-	const struct model_link *l1 = &m->link[0], *l2 = &m->link[1];
-	int nm = m->n_modes;
-	double th1 = pos[0], e1 = 0, s1 = 0, e2 = 0, s2 = 0;
+	gsl_integration_glfixed_table *gl = gsl_integration_glfixed_table_alloc(BF_G);
 
-	for (int k = 0; k < nm; k++) {
-		e1 += l1->phi_tip[k] * pos[2 + k];
-		s1 += l1->dphi_tip[k] * pos[2 + k];
-		e2 += l2->phi_tip[k] * pos[2 + nm + k];
-		s2 += l2->dphi_tip[k] * pos[2 + nm + k];
+	b->m = m;
+	b->fs = fs;
+	for (int j = 0; j < 2; j++) {
+		const struct model_link *lk = &m->link[j];
+		double h = lk->l_m / BF_SUB;
+
+		for (int s = 0; s < BF_SUB; s++)
+			for (int g = 0; g < BF_G; g++) {
+				int k = s * BF_G + g;
+				double xk, wk;
+
+				gsl_integration_glfixed_point(s * h, (s + 1) * h, (size_t)g, &xk,
+							      &wk, gl);
+				b->x[j][k] = xk;
+				b->w[j][k] = wk;
+				for (int i = 0; i < m->n_modes; i++) {
+					b->phi[j][i][k] = model_shape(lk, i, xk, 0);
+					b->dphi[j][i][k] = model_shape(lk, i, xk, 1);
+				}
+				for (int r = 0; r < BF_G; r++) {
+					double xi, wi;
+					gsl_integration_glfixed_point(s * h, xk, (size_t)r, &xi,
+								      &wi, gl);
+					b->win[j][k][r] = wi;
+					for (int i = 0; i < m->n_modes; i++)
+						b->dphi_in[j][i][k][r] = model_shape(lk, i, xi, 1);
+				}
+			}
 	}
-	for (int i = 0; i < npts; i++) {
-		double x = l1->l_m * i / (npts - 1), w = 0;
-		for (int k = 0; k < nm; k++)
-			w += model_shape(l1, k, x, 0) * pos[2 + k];
-		p1[i].x = cos(th1) * x - sin(th1) * w;
-		p1[i].y = sin(th1) * x + cos(th1) * w;
-	}
-	hub2->x = cos(th1) * l1->l_m - sin(th1) * e1;
-	hub2->y = sin(th1) * l1->l_m + cos(th1) * e1;
-	double al = th1 + pos[1] + s1;
-	for (int i = 0; i < npts; i++) {
-		double x = l2->l_m * i / (npts - 1), w = 0;
-		for (int k = 0; k < nm; k++)
-			w += model_shape(l2, k, x, 0) * pos[2 + nm + k];
-		p2[i].x = hub2->x + cos(al) * x - sin(al) * w;
-		p2[i].y = hub2->y + sin(al) * x + cos(al) * w;
-	}
-	tip->x = hub2->x + cos(al) * l2->l_m - sin(al) * e2;
-	tip->y = hub2->y + sin(al) * l2->l_m + cos(al) * e2;
-	ang[0] = th1;
-	ang[1] = al;      /* hub-2 rotor: link 2's absolute angle */
-	ang[2] = al + s2; /* payload */
+	gsl_integration_glfixed_table_free(gl);
 }
 
-#define KE_PTS 801
+/* Every mass of the arm at (complex) coordinates @pos: positions, and the rotors' angles. */
+struct bf_arm {
+	double complex p[2][BF_NODES][2]; /* link points */
+	double complex hub[2], tip[2];	  /* hub 2 (m_h2), the payload */
+	double complex ang[3];		  /* hub-1 rotor, hub-2 rotor, payload */
+};
 
-static double brute_kinetic(const struct model *m, const double *pos, const double *vel)
+static void bf_place(const struct bf *b, const double complex *pos, struct bf_arm *a)
 {
-	static struct pt a1[KE_PTS], a2[KE_PTS], b1[KE_PTS], b2[KE_PTS];
-	struct pt ha, hb, ta, tb;
-	double pa[MODEL_N_MAX], pb[MODEL_N_MAX], anga[3], angb[3], eps = 1e-6, ke = 0;
+	const struct model *m = b->m;
+	int nm = m->n_modes;
+	double complex tipu[2] = {0, 0}, tipw[2] = {0, 0}, tips[2] = {0, 0}, rel[2][BF_NODES][2];
 
-	for (int i = 0; i < m->n; i++) {
-		pa[i] = pos[i] + eps * vel[i];
-		pb[i] = pos[i] - eps * vel[i];
-	}
-	arm_points(m, pa, KE_PTS, a1, a2, &ha, &ta, anga);
-	arm_points(m, pb, KE_PTS, b1, b2, &hb, &tb, angb);
-#define V2(a, b) (pow(((a).x - (b).x) / (2 * eps), 2) + pow(((a).y - (b).y) / (2 * eps), 2))
 	for (int j = 0; j < 2; j++) {
-		const struct pt *pa_ = j ? a2 : a1, *pb_ = j ? b2 : b1;
-		double h = m->link[j].l_m / (KE_PTS - 1), s = 0;
-		for (int i = 0; i < KE_PTS; i++) {
-			double w = (i == 0 || i == KE_PTS - 1) ? 1 : (i % 2 ? 4 : 2);
-			s += w * V2(pa_[i], pb_[i]);
+		const double complex *q = pos + 2 + j * nm;
+		double complex before = 0;
+
+		for (int i = 0; i < nm; i++) {
+			tipw[j] += m->link[j].phi_tip[i] * q[i];
+			tips[j] += m->link[j].dphi_tip[i] * q[i];
 		}
-		ke += 0.5 * m->link[j].rho_kg_m * s * h / 3;
+		for (int s = 0; s < BF_SUB; s++) {
+			double complex whole = 0;
+			for (int g = 0; g < BF_G; g++) {
+				int k = s * BF_G + g;
+				double complex w = 0, d = 0, part = 0;
+
+				for (int i = 0; i < nm; i++) {
+					w += b->phi[j][i][k] * q[i];
+					d += b->dphi[j][i][k] * q[i];
+				}
+				whole += b->w[j][k] * d * d;
+				for (int r = 0; r < BF_G; r++) {
+					double complex dr = 0;
+					for (int i = 0; i < nm; i++)
+						dr += b->dphi_in[j][i][k][r] * q[i];
+					part += b->win[j][k][r] * dr * dr;
+				}
+				rel[j][k][0] = b->x[j][k] + (b->fs ? -0.5 * (before + part) : 0);
+				rel[j][k][1] = w;
+			}
+			before += whole;
+		}
+		tipu[j] = b->fs ? -0.5 * before : 0;
 	}
-	ke += 0.5 * m->hub2_mass_kg * V2(ha, hb) + 0.5 * m->payload_mass_kg * V2(ta, tb);
-	double w0 = (anga[0] - angb[0]) / (2 * eps), w1 = (anga[1] - angb[1]) / (2 * eps),
-	       w2 = (anga[2] - angb[2]) / (2 * eps);
-	ke += 0.5 * m->hub_inertia_kgm2[0] * w0 * w0 + 0.5 * m->hub_inertia_kgm2[1] * w1 * w1 +
-	      0.5 * m->payload_inertia_kgm2 * w2 * w2;
-#undef V2
-	return ke;
+	double complex c1 = ccos(pos[0]), s1 = csin(pos[0]);
+	double complex al = pos[0] + pos[1] + tips[0], c2 = ccos(al), s2 = csin(al);
+	double complex hx = m->link[0].l_m + tipu[0], hy = tipw[0];
+
+	for (int k = 0; k < BF_NODES; k++) {
+		a->p[0][k][0] = c1 * rel[0][k][0] - s1 * rel[0][k][1];
+		a->p[0][k][1] = s1 * rel[0][k][0] + c1 * rel[0][k][1];
+	}
+	a->hub[0] = c1 * hx - s1 * hy;
+	a->hub[1] = s1 * hx + c1 * hy;
+	for (int k = 0; k < BF_NODES; k++) {
+		a->p[1][k][0] = a->hub[0] + c2 * rel[1][k][0] - s2 * rel[1][k][1];
+		a->p[1][k][1] = a->hub[1] + s2 * rel[1][k][0] + c2 * rel[1][k][1];
+	}
+	hx = m->link[1].l_m + tipu[1];
+	hy = tipw[1];
+	a->tip[0] = a->hub[0] + c2 * hx - s2 * hy;
+	a->tip[1] = a->hub[1] + s2 * hx + c2 * hy;
+	a->ang[0] = pos[0];
+	a->ang[1] = al;
+	a->ang[2] = al + tips[1];
+}
+
+#define BF_H 1e-30 /* complex step */
+
+/* The derivative of every position along @dir at @pos: a complex step. */
+static void bf_rates(const struct bf *b, const double *pos, const double *dir, struct bf_arm *d)
+{
+	double complex z[MODEL_N_MAX];
+
+	for (int i = 0; i < b->m->n; i++)
+		z[i] = pos[i] + I * BF_H * dir[i];
+	bf_place(b, z, d);
+}
+
+/* sum of m u.v over the arm, u and v two bf_rates() results */
+static double bf_dot(const struct bf *b, const struct bf_arm *u, const struct bf_arm *v)
+{
+	const struct model *m = b->m;
+	double s = 0;
+#define IM(z) (cimag(z) / BF_H)
+	for (int j = 0; j < 2; j++) {
+		double t = 0;
+		for (int k = 0; k < BF_NODES; k++)
+			t += b->w[j][k] * (IM(u->p[j][k][0]) * IM(v->p[j][k][0]) +
+					   IM(u->p[j][k][1]) * IM(v->p[j][k][1]));
+		s += m->link[j].rho_kg_m * t;
+	}
+	s += m->hub2_mass_kg * (IM(u->hub[0]) * IM(v->hub[0]) + IM(u->hub[1]) * IM(v->hub[1]));
+	s += m->payload_mass_kg * (IM(u->tip[0]) * IM(v->tip[0]) + IM(u->tip[1]) * IM(v->tip[1]));
+	s += m->hub_inertia_kgm2[0] * IM(u->ang[0]) * IM(v->ang[0]) +
+	     m->hub_inertia_kgm2[1] * IM(u->ang[1]) * IM(v->ang[1]) +
+	     m->payload_inertia_kgm2 * IM(u->ang[2]) * IM(v->ang[2]);
+#undef IM
+	return s;
+}
+
+static struct bf_arm bf_col[MODEL_N_MAX], bf_v;
+
+/* M[i][j] = sum m (dr/dx_i).(dr/dx_j) */
+static void bf_mass(const struct bf *b, const double *pos, double *mm)
+{
+	int n = b->m->n;
+
+	for (int i = 0; i < n; i++) {
+		double e[MODEL_N_MAX] = {0};
+		e[i] = 1;
+		bf_rates(b, pos, e, &bf_col[i]);
+	}
+	for (int i = 0; i < n; i++)
+		for (int j = 0; j <= i; j++)
+			mm[i * n + j] = mm[j * n + i] = bf_dot(b, &bf_col[i], &bf_col[j]);
+}
+
+static double bf_kinetic(const struct bf *b, const double *pos, const double *vel)
+{
+	bf_rates(b, pos, vel, &bf_v);
+	return 0.5 * bf_dot(b, &bf_v, &bf_v);
+}
+
+/*
+ * The velocity-product forces from Lagrange's equations with the
+ * accelerations zero: c = (dM/dt) vel - dT/dpos, both by central
+ * differences of the brute-force M and T.
+ */
+static void bf_bias(const struct bf *b, const double *pos, const double *vel, double *c)
+{
+	int n = b->m->n;
+	double mp[MODEL_N_MAX * MODEL_N_MAX], mmn[MODEL_N_MAX * MODEL_N_MAX],
+	    xp[MODEL_N_MAX] = {0}, xm[MODEL_N_MAX] = {0}, h = 1e-5;
+
+	for (int i = 0; i < n; i++) {
+		xp[i] = pos[i] + h * vel[i];
+		xm[i] = pos[i] - h * vel[i];
+	}
+	bf_mass(b, xp, mp);
+	bf_mass(b, xm, mmn);
+	for (int i = 0; i < n; i++) {
+		double md = 0, hi = i < 2 ? 1e-5 : 1e-7;
+		for (int j = 0; j < n; j++)
+			md += (mp[i * n + j] - mmn[i * n + j]) / (2 * h) * vel[j];
+		memcpy(xp, pos, sizeof(double) * (size_t)n);
+		memcpy(xm, pos, sizeof(double) * (size_t)n);
+		xp[i] += hi;
+		xm[i] -= hi;
+		c[i] = md - (bf_kinetic(b, xp, vel) - bf_kinetic(b, xm, vel)) / (2 * hi);
+	}
+}
+
+/* A random state: hub angles anywhere, the links bent up to a tenth of their length. */
+static void random_state(const struct model *m, unsigned long *seed, double *pos, double *vel)
+{
+	for (int i = 0; i < m->n; i++) {
+		pos[i] = i < 2 ? urand(seed, -3, 3) : urand(seed, -0.025, 0.025);
+		vel[i] = i < 2 ? urand(seed, -5, 5) : urand(seed, -0.5, 0.5);
+	}
 }
 
 TEST(model_mass_matrix_matches_brute_force_kinetic_energy)
 {
-	struct model m;
+	static struct model m;
+	static struct bf b;
 	unsigned long seed = 19;
 
-	for (int modes = 1; modes <= 3; modes++) {
-		CHECK(init_paper(&m, modes, 0.1, 0.01, 0) == 0);
-		for (int trial = 0; trial < 20; trial++) {
-			double pos[MODEL_N_MAX], vel[MODEL_N_MAX], mm[MODEL_N_MAX * MODEL_N_MAX];
-			double ke = 0;
+	for (int fs = 0; fs < 2; fs++)
+		for (int modes = 1; modes <= 4; modes++) {
+			CHECK(init_paper_fs(&m, modes, 0.1, fs) == 0);
+			bf_init(&b, &m, fs);
+			for (int trial = 0; trial < 10; trial++) {
+				double pos[MODEL_N_MAX], vel[MODEL_N_MAX],
+				    mm[MODEL_N_MAX * MODEL_N_MAX], mb[MODEL_N_MAX * MODEL_N_MAX],
+				    ke = 0, big = 0;
+				int n = m.n;
+
+				random_state(&m, &seed, pos, vel);
+				model_mass(&m, pos, mm);
+				bf_mass(&b, pos, mb);
+				for (int i = 0; i < n * n; i++)
+					big = fmax(big, fabs(mb[i]));
+				for (int i = 0; i < n * n; i++)
+					CHECK_MSG(
+					    fabs(mm[i] - mb[i]) <= 1e-12 * big,
+					    "foreshortening %d, %d modes: M[%d][%d] = %.15g, brute "
+					    "force %.15g",
+					    fs, modes, i / n, i % n, mm[i], mb[i]);
+				for (int i = 0; i < n; i++)
+					for (int j = 0; j < n; j++)
+						ke += 0.5 * vel[i] * mm[i * n + j] * vel[j];
+				double bk = bf_kinetic(&b, pos, vel);
+				CHECK_NEAR(ke, bk, 1e-12 * bk);
+			}
+		}
+}
+
+TEST(model_velocity_terms_match_brute_force_lagrangian)
+{
+	static struct model m, m0;
+	static struct bf b, b0;
+	unsigned long seed = 23;
+	double worst = 0, worst_d = 0;
+
+	for (int modes = 1; modes <= 4; modes++) {
+		CHECK(init_paper_fs(&m, modes, 0.1, true) == 0);
+		CHECK(init_paper_fs(&m0, modes, 0.1, false) == 0);
+		bf_init(&b, &m, true);
+		bf_init(&b0, &m0, false);
+		for (int trial = 0; trial < 6; trial++) {
+			double pos[MODEL_N_MAX], vel[MODEL_N_MAX], c[MODEL_N_MAX], cb[MODEL_N_MAX],
+			    c0[MODEL_N_MAX], cb0[MODEL_N_MAX], big = 0, bigd = 0;
 			int n = m.n;
 
+			random_state(&m, &seed, pos, vel);
+			model_bias(&m, pos, vel, c);
+			model_bias(&m0, pos, vel, c0);
+			bf_bias(&b, pos, vel, cb);
+			bf_bias(&b0, pos, vel, cb0);
 			for (int i = 0; i < n; i++) {
-				pos[i] = i < 2 ? urand(&seed, -3, 3) : urand(&seed, -0.02, 0.02);
-				vel[i] = i < 2 ? urand(&seed, -4, 4) : urand(&seed, -0.5, 0.5);
+				big = fmax(big, fabs(cb[i]));
+				bigd = fmax(bigd, fabs(cb[i] - cb0[i]));
 			}
-			model_mass(&m, pos, mm);
-			for (int i = 0; i < n; i++)
-				for (int j = 0; j < n; j++)
-					ke += 0.5 * vel[i] * mm[i * n + j] * vel[j];
-			double bf = brute_kinetic(&m, pos, vel);
-			CHECK_NEAR(ke, bf, 1e-7 * bf);
+			for (int i = 0; i < n; i++) {
+				/* both models, and what foreshortening adds */
+				worst = fmax(worst, fabs(c[i] - cb[i]) / big);
+				worst = fmax(worst, fabs(c0[i] - cb0[i]) / big);
+				worst_d =
+				    fmax(worst_d, fabs((c[i] - c0[i]) - (cb[i] - cb0[i])) / bigd);
+				CHECK_MSG(fabs(c[i] - cb[i]) <= 1e-8 * big,
+					  "%d modes: c[%d] = %.12g, brute force %.12g", modes, i,
+					  c[i], cb[i]);
+				CHECK_MSG(fabs(c0[i] - cb0[i]) <= 1e-8 * big,
+					  "first order, %d modes: c[%d] = %.12g, brute force %.12g",
+					  modes, i, c0[i], cb0[i]);
+				CHECK_MSG(
+				    fabs((c[i] - c0[i]) - (cb[i] - cb0[i])) <= 1e-6 * bigd,
+				    "%d modes: foreshortening's c[%d] = %.12g, brute force %.12g",
+				    modes, i, c[i] - c0[i], cb[i] - cb0[i]);
+			}
 		}
+	}
+	printf("    worst |c - brute force| / max|c| = %.2g, of foreshortening's part %.2g\n",
+	       worst, worst_d);
+}
+
+/*
+ * A link spun about its hub at a constant rate: its modes' stiffness gains
+ * the rate squared times the tension of the mass outboard, int (rho/2)
+ * (l^2 - x^2) phi'^2 (geometric stiffening), and loses the rate squared
+ * times its modal mass (the rotating frame's centrifugal softening, which
+ * the first-order model keeps alone).  For a uniform cantilever the first's
+ * share is Southwell's coefficient, 1.1933 for the first mode and 6.4782
+ * for the second, so in the arm's plane the frequencies go as
+ * w^2 = w0^2 + (alpha - 1) W^2.  The arm is made a bare link 1: link 2
+ * weighs 1e-9 kg (its EI scaled with it), no hub-2 mass or payload.
+ */
+TEST(model_rotating_cantilever_stiffens_with_southwell_coefficient)
+{
+	static const double alpha[2] = {1.193336, 6.478225};
+	struct cfg_rig rig;
+	struct cfg_model mc;
+	static struct model m;
+	char err[256];
+
+	for (int fs = 0; fs < 2; fs++) {
+		fixture_paper_rig(&rig, &mc, 0.0);
+		rig.links[1].mass_kg = 1e-9;
+		rig.links[1].flexural_rigidity_Nm2 *= 1e-9 / 0.05;
+		rig.links[1].hub_inertia_kgm2 = 0;
+		rig.hub2_mass_kg = 0;
+		mc.modes_per_link = 4;
+		mc.substeps = 1000;
+		mc.foreshortening = fs ? CFG_TRUE : CFG_FALSE;
+		CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+		int n = m.n, nm = m.n_modes;
+		double w0 = 2 * M_PI * m.link[0].clamped_hz[0], rate[2] = {0.05 * w0, 0.1 * w0};
+		double keff[2][MODEL_MODES_MAX][MODEL_MODES_MAX], mm[MODEL_N_MAX * MODEL_N_MAX],
+		    zero[MODEL_N_MAX] = {0};
+
+		model_mass(&m, zero, mm);
+		for (int r = 0; r < 2; r++) {
+			double vel[MODEL_N_MAX] = {0};
+			vel[0] = rate[r];
+			/* K + d(c_q)/dq at q = 0: the stiffness the spinning link feels */
+			for (int k = 0; k < nm; k++) {
+				double pp[MODEL_N_MAX] = {0}, pm[MODEL_N_MAX] = {0},
+				       cp[MODEL_N_MAX], cm[MODEL_N_MAX], d = 1e-6;
+				pp[2 + k] = d;
+				pm[2 + k] = -d;
+				model_bias(&m, pp, vel, cp);
+				model_bias(&m, pm, vel, cm);
+				for (int j = 0; j < nm; j++)
+					keff[r][j][k] = m.kmat[2 + j][2 + k] +
+							(cp[2 + j] - cm[2 + j]) / (2 * d);
+			}
+		}
+		for (int mode = 0; mode < 2; mode++) {
+			double mq = mm[(2 + mode) * n + 2 + mode], k0 = m.kmat[2 + mode][2 + mode];
+			double d1 = keff[0][mode][mode] - k0, d2 = keff[1][mode][mode] - k0;
+			double south = d1 / (rate[0] * rate[0] * mq) + 1;
+
+			/* quadratic in the rate, rising with it or falling */
+			CHECK_NEAR(d2 / d1, 4.0, 1e-5);
+			CHECK(fs ? d1 > 0 : d1 < 0);
+			CHECK_MSG(fabs(south - (fs ? alpha[mode] : 0)) < 2e-4,
+				  "foreshortening %d, mode %d: coefficient %.6f", fs, mode + 1,
+				  south);
+		}
+		/* the spinning link's lowest frequency, all four modes coupled */
+		for (int r = 0; r < 2; r++) {
+			double kb[16], mb[16], evb[4];
+			gsl_matrix_view kv = gsl_matrix_view_array(kb, 4, 4),
+					mv = gsl_matrix_view_array(mb, 4, 4);
+			gsl_vector_view ev = gsl_vector_view_array(evb, 4);
+			gsl_eigen_gensymm_workspace *w = gsl_eigen_gensymm_alloc(4);
+
+			for (int i = 0; i < 4; i++)
+				for (int j = 0; j < 4; j++) {
+					kb[i * 4 + j] = 0.5 * (keff[r][i][j] + keff[r][j][i]);
+					mb[i * 4 + j] = mm[(2 + i) * n + 2 + j];
+				}
+			CHECK(gsl_eigen_gensymm(&kv.matrix, &mv.matrix, &ev.vector, w) == 0);
+			gsl_eigen_gensymm_free(w);
+			double lo = fmin(fmin(evb[0], evb[1]), fmin(evb[2], evb[3]));
+			double coef = (lo - w0 * w0) / (rate[r] * rate[r]);
+			CHECK_MSG(fabs(coef - (fs ? alpha[0] - 1 : -1)) < 5e-4,
+				  "foreshortening %d, rate %.3g: w^2 = w0^2 %+.4f W^2", fs, rate[r],
+				  coef);
+		}
+	}
+}
+
+/* The paper's bang-bang at @amp_V on joint 1 (a fifth of it on joint 2) for 2 s. */
+static void bang_bang(struct model *m, double amp_V, double *th, double *gd, double *peak)
+{
+	struct model_out o;
+
+	model_reset(m, 0);
+	peak[0] = peak[1] = peak[2] = 0;
+	for (int i = 0; i < 200; i++) {
+		double t = i * 0.01, s = t < 0.42 ? 1 : t < 0.84 ? -1 : 0;
+		double v[2] = {-amp_V * s, -0.2 * amp_V * s};
+
+		CHECK(model_step(m, v) == 0);
+		model_outputs(m, m->x, &o);
+		for (int j = 0; j < 2; j++) {
+			th[2 * i + j] = o.theta_rad[j];
+			gd[2 * i + j] = o.gauge_defl_m[j];
+			peak[j] = fmax(peak[j], fabs(o.gauge_defl_m[j]));
+		}
+		peak[2] = fmax(peak[2], fabs(o.omega_rad_s[0]));
+	}
+}
+
+/*
+ * The automatic step (model.substeps 0: omega_max h <= 1, 3 steps at
+ * 10 ms) with foreshortening, against 400 steps: on the paper's
+ * experiment (0.15 V, hub 1 at 4 rad/s) the hub angles within a tenth of
+ * an encoder count (3.1 mrad) and the gauges within 1 % of their peak,
+ * which 2 steps would not be; at the supervisor's rate limit (0.7 V, hub
+ * 1 past 20 rad/s, tips bent 8 % of the links) within one count and 2 %.
+ */
+TEST(model_step_converged_with_foreshortening)
+{
+	static struct model m;
+	static double th[2][400], gd[2][400];
+	static const double amp[2] = {0.15, 0.7}, hub_tol[2] = {3.1e-4, 3.1e-3},
+			    gauge_tol[2] = {0.01, 0.02};
+	struct cfg_rig rig;
+	struct cfg_model mc;
+	char err[256];
+
+	for (int k = 0; k < 2; k++) {
+		double peak[3], pk[3], eh[3] = {0}, eg[3] = {0};
+
+		fixture_paper_rig(&rig, &mc, 0.0);
+		rig.drive[0].gain_Nm_per_V = 1.296; /* config/paper.yaml */
+		rig.drive[1].gain_Nm_per_V = 0.652;
+		mc.foreshortening = CFG_TRUE;
+		mc.substeps = 400;
+		CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+		bang_bang(&m, amp[k], th[0], gd[0], peak);
+		CHECK(peak[2] > (k ? 20 : 4));
+		for (int sub = 0; sub <= 2; sub += 2) { /* 0 = automatic, then 2 */
+			mc.substeps = sub;
+			CHECK(model_init(&m, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+			CHECK(sub || m.substeps == 3);
+			bang_bang(&m, amp[k], th[1], gd[1], pk);
+			for (int i = 0; i < 400; i++) {
+				eh[sub] = fmax(eh[sub], fabs(th[1][i] - th[0][i]));
+				eg[sub] = fmax(eg[sub], fabs(gd[1][i] - gd[0][i]) / peak[i % 2]);
+			}
+		}
+		CHECK_MSG(eh[0] < hub_tol[k] && eg[0] < gauge_tol[k],
+			  "%.2f V: hub %.2g rad, gauge %.2g of its peak", amp[k], eh[0], eg[0]);
+		if (!k)
+			CHECK_MSG(eh[2] > hub_tol[k] && eg[2] > gauge_tol[k],
+				  "2 steps: hub %.2g rad, gauge %.2g of its peak", eh[2], eg[2]);
 	}
 }
 
