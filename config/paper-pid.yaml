@@ -9,7 +9,7 @@
 #       --set profile.joints.1.move_s=1
 #
 # The loop runs at 2 ms, not the paper's 10 ms.  The hubs are light
-# against their drives (J_h1 = 1.46e-3 kg m^2 behind 1.298 N m/V): in one
+# against their drives (J_h1 = 1.46e-3 kg m^2 behind 1.296 N m/V): in one
 # 10 ms period a hub reaches the rate a volt gives it before the link's
 # own inertia takes part, so a rate gain above about 0.05 V s/rad makes
 # the loop chatter, and that leaves the arm's rigid motion underdamped
@@ -38,8 +38,8 @@ rig:
     mass_kg: 0                        # kg; the gains hold for 0..0.1 kg
     inertia_kgm2: 0
   drive:
-    - gain_Nm_per_V: 1.298
-    - gain_Nm_per_V: 0.646
+    - gain_Nm_per_V: 1.296
+    - gain_Nm_per_V: 0.652
 
 model: {}
 

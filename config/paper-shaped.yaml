@@ -67,8 +67,8 @@ rig:
   # (section 4.1), on the model with no payload (docs/model.md, Drive;
   # tools/calibrate.c solves for them).
   drive:
-    - gain_Nm_per_V: 1.298            # N m/V, joint 1
-    - gain_Nm_per_V: 0.646            # N m/V, joint 2
+    - gain_Nm_per_V: 1.296            # N m/V, joint 1
+    - gain_Nm_per_V: 0.652            # N m/V, joint 2
 
 # The observer model: every key at its default (2 modes per link, consistent
 # stiffness, 2 % modal damping, RK4 substeps chosen automatically: 3 at 10 ms).

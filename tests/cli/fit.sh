@@ -24,8 +24,8 @@ expect_exit 0 ./flexrig fit "$T/g" --params $G
 expect_out 'converged'
 expect_out 'rig.drive\[1\].gain_Nm_per_V'
 for f in fit.yaml fit.json fit.html; do [ -s "$T/g/$f" ] || fail "no $f"; done
-near "$(value "$T/g" 0)" "$(awk 'BEGIN { print 1.298 * 1.15 }')" 0.01 "joint 1 gain"
-near "$(value "$T/g" 1)" "$(awk 'BEGIN { print 0.646 * 1.15 }')" 0.01 "joint 2 gain"
+near "$(value "$T/g" 0)" "$(awk 'BEGIN { print 1.296 * 1.15 }')" 0.01 "joint 1 gain"
+near "$(value "$T/g" 1)" "$(awk 'BEGIN { print 0.652 * 1.15 }')" 0.01 "joint 2 gain"
 j="$T/g/fit.json"
 jq -e '.status == "converged" and .ticks == 500 and (.params | length == 2)
 	and ([.params[].sigma | . > 0 and . < 0.01] | all)
@@ -86,8 +86,8 @@ expect_exit 0 ./flexrig run $P --out "$T/c" --quiet --set backend.sim.payload_ma
 	--set backend.sim.drive_gain_scale=1.15 --set backend.sim.seed=3
 expect_exit 0 ./flexrig fit "$T/c" --params rig.payload.mass_kg=0:0.2,$G --quiet
 near "$(value "$T/c" 0)" 0.05 0.1 "payload (with the gains)"
-near "$(value "$T/c" 1)" "$(awk 'BEGIN { print 1.298 * 1.15 }')" 0.05 "joint 1 gain (with the payload)"
-near "$(value "$T/c" 2)" "$(awk 'BEGIN { print 0.646 * 1.15 }')" 0.05 "joint 2 gain (with the payload)"
+near "$(value "$T/c" 1)" "$(awk 'BEGIN { print 1.296 * 1.15 }')" 0.05 "joint 1 gain (with the payload)"
+near "$(value "$T/c" 2)" "$(awk 'BEGIN { print 0.652 * 1.15 }')" 0.05 "joint 2 gain (with the payload)"
 jq -e '.params[0].lo == 0 and .params[0].hi == 0.2 and (.correlation | length == 3)' "$T/c/fit.json" \
 	>/dev/null || fail "bounds: $(jq -c .params[0] "$T/c/fit.json")"
 
@@ -95,7 +95,7 @@ jq -e '.params[0].lo == 0 and .params[0].hi == 0.2 and (.correlation | length ==
 expect_exit 0 ./flexrig fit "$T/g" --params $G,rig.drive.0.viscous_Nms_per_rad --out "$T/gb" --quiet
 jq -e '.params[2].at_bound and .params[2].sigma == null and .params[2].value < 1e-6' \
 	"$T/gb/fit.json" >/dev/null || fail "friction on its bound: $(jq -c .params[2] "$T/gb/fit.json")"
-near "$(value "$T/gb" 0)" "$(awk 'BEGIN { print 1.298 * 1.15 }')" 0.01 "joint 1 gain beside friction"
+near "$(value "$T/gb" 0)" "$(awk 'BEGIN { print 1.296 * 1.15 }')" 0.01 "joint 1 gain beside friction"
 
 # --- a replay-backend run fits as its recording does ------------------------
 expect_exit 0 ./flexrig run "$T/g/config.yaml" --out "$T/r" --quiet \
@@ -116,7 +116,7 @@ jq -e '.status == "not identifiable" and (.reason | test("never driven"))' "$T/z
 [ ! -e "$T/z/fit.yaml" ] || fail "a refused fit wrote fit.yaml"
 # joint 1's gain alone is determined by the same record
 expect_exit 0 ./flexrig fit "$T/z" --params rig.drive.0.gain_Nm_per_V --quiet
-near "$(value "$T/z" 0)" "$(awk 'BEGIN { print 1.298 * 1.15 }')" 0.01 "joint 1 gain, joint 2 idle"
+near "$(value "$T/z" 0)" "$(awk 'BEGIN { print 1.296 * 1.15 }')" 0.01 "joint 1 gain, joint 2 idle"
 # hub friction the model lacks is recovered; with back-EMF beside it, it is
 # refused: the two act only through their sum
 expect_exit 0 ./flexrig run $P --out "$T/v" --quiet --set backend.sim.hub_viscous_Nms_per_rad.0=0.005 \
@@ -155,8 +155,11 @@ expect_out 'given twice'
 expect_exit 0 ./flexrig run config/paper-pid.yaml --out "$T/pid" --quiet \
 	--set backend.sim.drive_gain_scale=1.15
 expect_exit 0 ./flexrig fit "$T/pid" --params $G
-near "$(value "$T/pid" 0)" "$(awk 'BEGIN { print 1.298 * 1.15 }')" 0.01 "closed loop: joint 1 gain"
-near "$(value "$T/pid" 1)" "$(awk 'BEGIN { print 0.646 * 1.15 }')" 0.01 "closed loop: joint 2 gain"
+near "$(value "$T/pid" 0)" "$(awk 'BEGIN { print 1.296 * 1.15 }')" 0.01 "closed loop: joint 1 gain"
+# joint 2 within 2 %: the chattering 2 ms loop drives the hubs to 17 rad/s and more,
+# where the plant's foreshortening with 4 modes and the observer's with 2 differ
+# most (+1.3 %; 0.4 % with a 4-mode observer, docs/fit.md)
+near "$(value "$T/pid" 1)" "$(awk 'BEGIN { print 0.652 * 1.15 }')" 0.02 "closed loop: joint 2 gain"
 
 mkdir "$T/e"
 cp "$T/g/config.yaml" "$T/e/"

@@ -211,8 +211,8 @@ TEST(config_preset_paper)
 	CHECK_NEAR(c.rig.hub2_mass_kg, 0.155, 0);
 	CHECK_NEAR(c.rig.payload_mass_kg, 0, 0);
 	CHECK_NEAR(c.rig.payload_inertia_kgm2, 0, 0);
-	CHECK_NEAR(c.rig.drive[0].gain_Nm_per_V, 1.298, 0);
-	CHECK_NEAR(c.rig.drive[1].gain_Nm_per_V, 0.646, 0);
+	CHECK_NEAR(c.rig.drive[0].gain_Nm_per_V, 1.296, 0);
+	CHECK_NEAR(c.rig.drive[1].gain_Nm_per_V, 0.652, 0);
 	CHECK_NEAR(c.backend.bridges[0].m_per_V, 4.444e-3, 0);
 	CHECK(c.model.modes_per_link == 2);
 	CHECK(c.model.stiffness == CFG_STIFFNESS_CONSISTENT);
@@ -969,7 +969,7 @@ TEST(config_print_params)
 		  "%s", text);
 	CHECK_MSG(strstr(text, "gain_Nm_per_V: 0.7") && strstr(text, "# fitted: +- 1"), "%s", text);
 	/* the sequence whole: joint 1's gain and both joints' friction too */
-	CHECK_MSG(strstr(text, "gain_Nm_per_V: 1.298") && strstr(text, "viscous_Nms_per_rad"),
+	CHECK_MSG(strstr(text, "gain_Nm_per_V: 1.296") && strstr(text, "viscous_Nms_per_rad"),
 		  "%s", text);
 	CHECK_MSG(!strstr(text, "links:") && !strstr(text, "inertia_kgm2") && !strstr(text, "model:"),
 		  "%s", text);
@@ -984,7 +984,7 @@ TEST(config_print_params)
 		 text);
 	CHECK_MSG(load_text(yaml, NULL, 0, &d, err, sizeof(err)) == 0, "%s\n%s", err, yaml);
 	CHECK_NEAR(d.rig.drive[1].gain_Nm_per_V, 0.7, 0);
-	CHECK_NEAR(d.rig.drive[0].gain_Nm_per_V, 1.298, 0);
+	CHECK_NEAR(d.rig.drive[0].gain_Nm_per_V, 1.296, 0);
 	CHECK_NEAR(d.rig.payload_mass_kg, 0.05, 0);
 	free(text);
 }
