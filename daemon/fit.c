@@ -32,8 +32,6 @@ const char *const fit_signal_names[FIT_SIGNALS] = {"theta1_rad", "theta2_rad", "
 #define FIT_DEFL_FLOOR_M 1e-6
 /* a parameter whose 100 % change moves the weighted residuals by less is not excited */
 #define FIT_MIN_SENSITIVITY 1e-6
-/* the replay is the run's observer if it agrees to this, relative to each signal's peak */
-#define FIT_REPLAY_REL_TOL 1e-8
 /* fits with reweighted signals, at most */
 #define FIT_PASSES_MAX 5
 /* residual of a candidate the model refuses: a step there is rejected */

@@ -19,6 +19,8 @@
 
 #define FIT_PARAMS_MAX 8
 #define FIT_SIGNALS    4 /* theta1, theta2 (rad), defl1, defl2 (m) */
+/* the replay is the run's observer if it agrees to this, relative to each signal's peak */
+#define FIT_REPLAY_REL_TOL 1e-8
 
 /* fit_run's answer when the record does not determine the parameters */
 #define FIT_NOT_IDENTIFIABLE 1

@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "config/errmsg.h"
+#include "daemon/fit.h"
 #include "daemon/jnum.h"
 #include "daemon/page.h"
 #include "daemon/plot.h"
@@ -25,6 +26,7 @@
 #endif
 
 static void residual(struct report_run *r, double t0_s);
+static void kinematics(struct report_run *r);
 
 int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 {
@@ -56,7 +58,74 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 		return ret;
 	}
 	residual(r, NAN);
+	kinematics(r);
 	return 0;
+}
+
+/*
+ * r->kin: the observer replayed as it ran and with the other kinematics,
+ * each against the rig.  Anything that stops a replay (no config.yaml, a
+ * record fit cannot read) leaves the section out.
+ */
+static void kinematics(struct report_run *r)
+{
+	struct report_kinematics *k = &r->kin;
+	struct fit *f;
+	double *out;
+	char err[CFG_ERR_MAX];
+	size_t n;
+
+	memset(k, 0, sizeof(*k));
+	if (!r->cfg_ok)
+		return;
+	f = malloc(sizeof(*f));
+	if (!f)
+		return;
+	if (fit_load(f, r->dir, NULL, 0, err, sizeof(err)))
+		goto free_fit;
+	n = f->rec.n;
+	out = malloc(2 * n * FIT_SIGNALS * sizeof(double));
+	if (!out)
+		goto err_fit;
+	k->obs_fs = f->base.model.foreshortening == CFG_TRUE;
+	k->plant_fs = f->base.backend.type != CFG_BACKEND_SIM	       ? -1
+		      : f->base.backend.sim.foreshortening == CFG_TRUE ? 1
+								       : 0;
+	if (fit_replay(f, NULL, out))
+		goto err_out;
+	f->base.model.foreshortening = k->obs_fs ? CFG_FALSE : CFG_TRUE;
+	if (fit_replay(f, NULL, out + n * FIT_SIGNALS))
+		goto err_out;
+	k->move_end_s = runmetrics_move_end_s(&r->csv);
+	k->replay_ok = true;
+	for (int s = 0; s < FIT_SIGNALS; s++) {
+		double ss[2] = {0, 0}, dev = 0, peak = 0;
+
+		for (size_t i = 0; i < n; i++) {
+			double meas = f->rec.meas[i * FIT_SIGNALS + s],
+			       a = out[i * FIT_SIGNALS + s], b = out[(n + i) * FIT_SIGNALS + s],
+			       obs = f->rec.model_csv[i * FIT_SIGNALS + s];
+
+			ss[0] += (meas - a) * (meas - a);
+			ss[1] += (meas - b) * (meas - b);
+			k->diff_all[s] = fmax(k->diff_all[s], fabs(a - b));
+			/* the row's time, as the loop ran it */
+			if ((double)i * f->rec.period_s <= k->move_end_s)
+				k->diff_move[s] = fmax(k->diff_move[s], fabs(a - b));
+			dev = isfinite(obs) ? fmax(dev, fabs(obs - a)) : NAN;
+			peak = fmax(peak, fabs(obs));
+		}
+		k->rms[0][s] = sqrt(ss[0] / (double)n);
+		k->rms[1][s] = sqrt(ss[1] / (double)n);
+		k->replay_ok &= dev <= FIT_REPLAY_REL_TOL * peak + 1e-15;
+	}
+	k->ok = true;
+err_out:
+	free(out);
+err_fit:
+	fit_free(f);
+free_fit:
+	free(f);
 }
 
 /*
@@ -227,6 +296,48 @@ static json_t *residual_json(const struct report_run *r)
 	return o;
 }
 
+/* [a, b] of two signals, scaled */
+static json_t *jpair(const double *v, double scale)
+{
+	json_t *a = json_array();
+
+	json_array_append_new(a, jnum(v[0] * scale));
+	json_array_append_new(a, jnum(v[1] * scale));
+	return a;
+}
+
+/* "kinematics": the observer with and without foreshortening against the rig. */
+static json_t *kinematics_json(const struct report_kinematics *k)
+{
+	json_t *o = json_object(), *d = json_object();
+
+	json_object_set_new(o, "definition",
+			    json_string("the observer replayed over the record with the run's "
+					"commands, as it ran and with model.foreshortening the "
+					"other way: rig - model RMS of each, and their largest "
+					"difference (docs/model.md)"));
+	json_object_set_new(o, "observer_foreshortening", json_boolean(k->obs_fs));
+	json_object_set_new(o, "plant_foreshortening",
+			    k->plant_fs < 0 ? json_null() : json_boolean(k->plant_fs));
+	json_object_set_new(o, "replay_matches_observer", json_boolean(k->replay_ok));
+	json_object_set_new(o, "move_end_s", jnum(k->move_end_s));
+	for (int w = 0; w < 2; w++) {
+		/* rms[0] is the run's own kinematics */
+		const double *e = k->rms[(w == 0) == k->obs_fs ? 0 : 1];
+		json_t *x = json_object();
+
+		json_object_set_new(x, "rms_angle_error_rad", jpair(e, 1));
+		json_object_set_new(x, "rms_deflection_error_mm", jpair(e + 2, 1e3));
+		json_object_set_new(o, w == 0 ? "foreshortening" : "first_order", x);
+	}
+	json_object_set_new(d, "max_angle_rad_move", jpair(k->diff_move, 1));
+	json_object_set_new(d, "max_deflection_mm_move", jpair(k->diff_move + 2, 1e3));
+	json_object_set_new(d, "max_angle_rad", jpair(k->diff_all, 1));
+	json_object_set_new(d, "max_deflection_mm", jpair(k->diff_all + 2, 1e3));
+	json_object_set_new(o, "difference", d);
+	return o;
+}
+
 json_t *report_json(const struct report_run *r)
 {
 	json_t *o = runmetrics_json(&r->m), *run;
@@ -255,6 +366,8 @@ json_t *report_json(const struct report_run *r)
 	if (r->trk.ok)
 		json_object_set_new(o, "tracking", tracking_json(&r->trk));
 	json_object_set_new(o, "residual", residual_json(r));
+	if (r->kin.ok)
+		json_object_set_new(o, "kinematics", kinematics_json(&r->kin));
 	if (r->paper) {
 		json_t *p = json_object();
 
@@ -640,11 +753,18 @@ static void facts(FILE *f, const struct report_run *r)
 		fact(f, "joint 2 command", "%s", buf);
 		shaper_text(&r->shaping, buf, sizeof(buf));
 		fact(f, "input shaper", "%s", buf);
-		fact(f, "model", "%d modes per link, %s stiffness, %s damping (zeta %g)",
+		fact(f, "model", "%d modes per link, %s stiffness, %s damping (zeta %g), %s",
 		     c->model.modes_per_link,
 		     c->model.stiffness == CFG_STIFFNESS_PAPER ? "paper (29)" : "consistent",
 		     c->model.damping == CFG_DAMPING_PAPER ? "paper (30)" : "modal",
-		     c->model.damping_ratio);
+		     c->model.damping_ratio,
+		     c->model.foreshortening == CFG_TRUE ? "foreshortening"
+							 : "first-order kinematics");
+		if (c->backend.type == CFG_BACKEND_SIM)
+			fact(f, "simulated plant", "%d modes per link, %s",
+			     c->backend.sim.modes_per_link,
+			     c->backend.sim.foreshortening == CFG_TRUE ? "foreshortening"
+								       : "first-order kinematics");
 	} else {
 		fact(f, "config.yaml", "not read: %s", r->cfg_err);
 	}
@@ -815,6 +935,52 @@ static void observer_tables(FILE *f, const struct runmetrics *m)
 	table_free(&t);
 }
 
+static void kinematics_section(FILE *f, const struct report_run *r)
+{
+	static const char *const heads[] = {"observer kinematics", "hub angle 1 (mrad)",
+					    "hub angle 2 (mrad)", "deflection 1 (mm)",
+					    "deflection 2 (mm)"};
+	const struct report_kinematics *k = &r->kin;
+	struct table t;
+
+	if (!k->ok)
+		return;
+	fputs("<h2>Kinematics: axial foreshortening</h2>\n<p class=\"note\">", f);
+	page_printf(f, "The observer ran with %s (model.foreshortening: %s)",
+		    k->obs_fs ? "each link shortening along its axis as it bends"
+			      : "first-order kinematics",
+		    k->obs_fs ? "true" : "false");
+	if (k->plant_fs >= 0)
+		page_printf(f, ", the simulated rig's plant %s (backend.sim.foreshortening: %s)",
+			    k->plant_fs ? "with it" : "without it", k->plant_fs ? "true" : "false");
+	page_printf(f,
+		    ". Replayed over the record with the run's commands%s, and again %s, the "
+		    "two observers' hub angles differ by up to %.2f and %.2f mrad during the "
+		    "move (to %.2f s) and %.2f and %.2f mrad over the record, their gauge "
+		    "deflections by up to %.3f and %.3f mm during the move. Rig - model, "
+		    "RMS over the record (docs/model.md):",
+		    k->replay_ok ? " (the replay as run is the run's observer)"
+				 : " (the replay as run differs from run.csv's observer)",
+		    k->obs_fs ? "without foreshortening" : "with it", k->diff_move[0] * 1e3,
+		    k->diff_move[1] * 1e3, k->move_end_s, k->diff_all[0] * 1e3,
+		    k->diff_all[1] * 1e3, k->diff_move[2] * 1e3, k->diff_move[3] * 1e3);
+	fputs("</p>\n", f);
+	table_init(&t, "Observer error, rig - model, RMS, with either kinematics", 5);
+	table_heads(&t, heads);
+	for (int w = 0; w < 2; w++) { /* with foreshortening, then without */
+		bool as_run = (w == 0) == k->obs_fs;
+		const double *e = k->rms[as_run ? 0 : 1]; /* rms[0]: the run's own */
+		int row = table_row(&t);
+
+		table_set(&t, row, 0, "%s%s", w == 0 ? "foreshortening" : "first order",
+			  as_run ? " (as run)" : "");
+		for (int s = 0; s < 4; s++)
+			table_set(&t, row, 1 + s, s < 2 ? "%.3f" : "%.4f", e[s] * 1e3);
+	}
+	table_html(&t, f);
+	table_free(&t);
+}
+
 static void paper_section(FILE *f, const struct report_run *r)
 {
 	struct tables_entry e = {.label = "", .m = &r->m, .paper = r->paper};
@@ -918,6 +1084,7 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 		tracking_section(f, r, plot_ret ? NULL : p.path[idx[FIG_TRACK]]);
 	spectrum_method(f, &r->m);
 	observer_tables(f, &r->m);
+	kinematics_section(f, r);
 	page_end(f, "Written by flexrig report " FLEXRIG_VERSION
 		    " from run.csv and config.yaml; the numbers are also in metrics.json.");
 	plot_end(&p);

@@ -16,6 +16,22 @@
 #include "daemon/tracking.h"
 #include "hal/runcsv.h"
 
+/*
+ * The observer replayed over the record with both kinematics (fit_replay):
+ * as it ran, and with model.foreshortening the other way (docs/model.md).
+ */
+struct report_kinematics {
+	bool ok;	   /* both replays ran; else the section is left out */
+	bool obs_fs;	   /* the run's observer had foreshortening */
+	int plant_fs;	   /* the sim plant's: 1, 0; -1 = not the sim backend */
+	bool replay_ok;	   /* the replay as run is run.csv's observer to round-off */
+	double move_end_s; /* the move: up to the last change of either command */
+	/* rig - model RMS: [as run, other][theta1, theta2 (rad), defl1, defl2 (m)] */
+	double rms[2][4];
+	/* max |as run - other|: during the move, and over the record */
+	double diff_move[4], diff_all[4];
+};
+
 struct report_run {
 	char dir[CFG_PATH_MAX];
 	struct runcsv csv;
@@ -33,6 +49,7 @@ struct report_run {
 	char base_dir[CFG_PATH_MAX];
 	struct shaping base_shaping;
 	struct runmetrics_residual base_res; /* the baseline's, over the same window as res */
+	struct report_kinematics kin;
 };
 
 /*

@@ -46,6 +46,20 @@ a=$(jq -c .observer.rms_angle_error_rad "$m")
 b=$(jq -c .observer.rms_angle_error_rad "$T/p0/summary.json")
 [ "$a" = "$b" ] || fail "observer rms: metrics.json $a, summary.json $b"
 
+# kinematics: the observer replayed as it ran (with foreshortening, the default) and
+# without, against a plant that foreshortens: the replay is the run's observer, the two
+# differ by more than an encoder count (3.1 mrad) during the move, and the matched
+# observer's hub-2 error is well under the first-order one's (7.6 against 18.8 mrad)
+jq -e '.kinematics | .observer_foreshortening and .plant_foreshortening
+	and .replay_matches_observer and .move_end_s == 0.84
+	and (.difference.max_angle_rad_move | .[0] > 0.0031 and .[1] > 0.0031)
+	and (.difference.max_deflection_mm_move[0] > 0.1)
+	and .foreshortening.rms_angle_error_rad[1] < 0.6 * .first_order.rms_angle_error_rad[1]' \
+	"$m" >/dev/null || fail "kinematics: $(jq -c .kinematics "$m")"
+jq -e '[.observer.rms_angle_error_rad, .kinematics.foreshortening.rms_angle_error_rad]
+	| [.[0][0] - .[1][0], .[0][1] - .[1][1]] | map(fabs < 1e-9) | all' "$m" >/dev/null ||
+	fail "kinematics as run is not the observer section: $(jq -c '[.observer.rms_angle_error_rad, .kinematics]' "$m")"
+
 # the paper's tables, with differences
 jq -e '.paper.payload_kg == 0 and (.paper.model_vs_simulation[0].settling_time_s.paper == 0.85)
 	and (.paper.rig_vs_experiment[1].resonance_hz[0].paper == 15.6)
@@ -53,7 +67,8 @@ jq -e '.paper.payload_kg == 0 and (.paper.model_vs_simulation[0].settling_time_s
 	>/dev/null || fail "paper section: $(jq -c .paper "$m")"
 h="$T/p0/report.html"
 for s in 'Table 2: settling time' 'Table 3: resonance' 'Table 4: maximum' 'paper sim' \
-	"the paper's Fig. 7" 'Observer error over time' 'true resolution'; do
+	"the paper's Fig. 7" 'Observer error over time' 'true resolution' \
+	'Kinematics: axial foreshortening' 'foreshortening (as run)'; do
 	grep -q "$s" "$h" || fail "report.html lacks '$s'"
 done
 n=$(grep -o '<img [^>]*src="data:image/svg+xml;base64,' "$h" | wc -l)
@@ -65,6 +80,17 @@ grep -o 'base64,[^"]*' "$h" | sed -n 2p | cut -c8- | base64 -d >"$T/angles.svg" 
 	fail "figure 2 is not base64"
 grep -q 'gnuplot' "$T/angles.svg" || fail "figure 2 was not drawn by gnuplot"
 grep -q 'hub angle (rad)' "$T/angles.svg" || fail "figure 2 has no y label with its unit"
+
+# a first-order observer: the other replay is the one with foreshortening
+expect_exit 0 ./flexrig run config/paper.yaml --out "$T/p1" --quiet --set model.foreshortening=false
+expect_exit 0 ./flexrig report "$T/p1" --quiet
+m1="$T/p1/metrics.json"
+jq -e '(.kinematics.observer_foreshortening | not) and .kinematics.replay_matches_observer
+	and ([.observer.rms_angle_error_rad, .kinematics.first_order.rms_angle_error_rad]
+		| [.[0][0] - .[1][0], .[0][1] - .[1][1]] | map(fabs < 1e-9) | all)
+	and ([.kinematics.foreshortening.rms_angle_error_rad[], .kinematics.first_order.rms_angle_error_rad[]]
+		| .[1] < .[3])' "$m1" >/dev/null || fail "first-order observer: $(jq -c .kinematics "$m1")"
+grep -q 'first order (as run)' "$T/p1/report.html" || fail "report.html: first order not as run"
 
 # a run that is not the paper's experiment: no paper section
 expect_exit 0 ./flexrig run config/paper.yaml --out "$T/p3" --quiet --set rig.payload.mass_kg=0.03
