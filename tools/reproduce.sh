@@ -1,7 +1,8 @@
 #!/bin/sh
 # reproduce.sh - regenerates the tables and figures of docs/reproduction.md
 # from the presets: the calibration, the paper's experiment at its three
-# payloads (run, report, sweep) and the paper-literal variants.  Run by
+# payloads (run, report, sweep), the paper-literal variants and the
+# kinematics each way.  Run by
 # `make reproduce`; everything else it writes is in BUILD/reproduce/.
 # Usage: tools/reproduce.sh [BUILD_DIR]
 set -eu
@@ -75,6 +76,67 @@ EOF
 } >"$out/variants.md"
 echo "  $out/variants.md"
 
+echo "== kinematics: the plant's and the observer's foreshortening, each way"
+kin() { # true/false -> words
+	[ "$1" = true ] && echo "foreshortening" || echo "first order"
+}
+{
+	echo "The paper's experiment on each preset with the simulated plant's and the observer's kinematics set each way (\`backend.sim.foreshortening\`, \`model.foreshortening\`; the defaults, both true, in bold).  Rig − model, RMS over the 5 s record (\`flexrig report\`, observer section):"
+	echo
+	echo "| preset | plant | observer | hub angle 1 (mrad) | hub angle 2 (mrad) | deflection 1 (mm) | deflection 2 (mm) |"
+	echo "|---|---|---|--:|--:|--:|--:|"
+	for p in paper paper-payload-0.05 paper-payload-0.1; do
+		first=1
+		for plant in true false; do
+			for obs in true false; do
+				d="$out/kinematics-$p-$plant-$obs"
+				./flexrig run "config/$p.yaml" --out "$d" --quiet \
+					--set backend.sim.foreshortening=$plant --set model.foreshortening=$obs
+				./flexrig report "$d" --quiet
+				b=""
+				[ $plant = true ] && [ $obs = true ] && b="**"
+				jq -r --arg p "$([ $first = 1 ] && echo "$p")" --arg pl "$(kin $plant)" \
+					--arg ob "$(kin $obs)" --arg b "$b" '
+					def f(s; d): (. * s * pow(10; d) | round / pow(10; d) | tostring);
+					.observer as $o
+					| "| \($p) | \($pl) | \($ob) | \($b)\($o.rms_angle_error_rad[0] | f(1e3; 2))\($b) | \($b)\($o.rms_angle_error_rad[1] | f(1e3; 2))\($b) | \($b)\($o.rms_deflection_error_mm[0] | f(1; 3))\($b) | \($b)\($o.rms_deflection_error_mm[1] | f(1; 3))\($b) |"' \
+					"$d/metrics.json"
+				first=0
+			done
+		done
+	done
+	echo
+	echo "The observer with and without foreshortening on the same volts (the default runs above, \`flexrig report\`'s kinematics section): the largest difference during the move (to 0.84 s) and over the record."
+	echo
+	echo "| preset | hub angles, move (mrad) | hub angles, record (mrad) | deflections, move (mm) |"
+	echo "|---|--:|--:|--:|"
+	for p in paper paper-payload-0.05 paper-payload-0.1; do
+		jq -r --arg p "$p" '
+			def f(s; d): (. * s * pow(10; d) | round / pow(10; d) | tostring);
+			.kinematics.difference as $d
+			| "| \($p) | \($d.max_angle_rad_move[0] | f(1e3; 1)), \($d.max_angle_rad_move[1] | f(1e3; 1)) | \($d.max_angle_rad[0] | f(1e3; 1)), \($d.max_angle_rad[1] | f(1e3; 1)) | \($d.max_deflection_mm_move[0] | f(1; 3)), \($d.max_deflection_mm_move[1] | f(1; 3)) |"' \
+			"$out/kinematics-$p-true-true/metrics.json"
+	done
+	echo
+	echo "And what the paper's measures become with the first-order kinematics in both (the rest of this page has the defaults): steady state, maximum gauge deflection and first resonance, model and rig."
+	echo
+	echo "| preset | kinematics | link | model steady (rad) | rig steady (rad) | model max defl. (mm) | rig max defl. (mm) | model mode 1 (Hz) | rig mode 1 (Hz) |"
+	echo "|---|---|--:|--:|--:|--:|--:|--:|--:|"
+	for p in paper paper-payload-0.05 paper-payload-0.1; do
+		for both in true false; do
+			for j in 0 1; do
+				jq -r --arg p "$([ $both = true ] && [ $j = 0 ] && echo "$p")" \
+					--arg k "$([ $j = 0 ] && kin $both)" --argjson j "$j" '
+					def f(d): if . == null then "—" else (. * pow(10; d) | round / pow(10; d) | tostring) end;
+					.model.links[$j] as $m | .rig.links[$j] as $r
+					| "| \($p) | \($k) | \($j + 1) | \($m.steady_state_rad | f(3)) | \($r.steady_state_rad | f(3)) | \($m.max_deflection_mm | f(2)) | \($r.max_deflection_mm | f(2)) | \($m.resonance_hz[0] | f(2)) | \($r.resonance_hz[0] | f(2)) |"' \
+					"$out/kinematics-$p-$both-$both/metrics.json"
+			done
+		done
+	done
+} >"$out/kinematics.md"
+echo "  $out/kinematics.md"
+
 echo "== figures into $figs/"
 for f in angles deflections spectra error; do
 	cp "$out/paper/figure-$f.svg" "$figs/payload-0-$f.svg"
@@ -99,5 +161,6 @@ splice calibration "$out/calibration.md"
 splice tables "$out/sweep/tables.md"
 splice literal "$out/literal.md"
 splice variants "$out/variants.md"
+splice kinematics "$out/kinematics.md"
 echo "== $doc: tables regenerated"
 echo "reproduce: pages in $out/ (sweep/report.html, paper*/report.html)"
