@@ -10,7 +10,9 @@
  * The bias c is the sum over the same points of V^T a_vp, where V is the
  * point's velocity Jacobian and a_vp the velocity-product part of its
  * acceleration: this is Lagrange's equation (26)-(27) without forming
- * derivatives of M.
+ * derivatives of M.  With m->foreshortening each link also shortens along
+ * its axis as it bends (docs/model.md, "Axial foreshortening"): the same
+ * sums with the extra rows and accelerations that brings.
  */
 #include <errno.h>
 #include <math.h>

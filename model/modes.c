@@ -2,7 +2,8 @@
  * modes.c - assumed mode shapes of one link: a beam clamped at its hub
  * with a tip mass and tip rotary inertia (paper eqs. 20-25, corrected as
  * docs/model.md says), and the integrals of the shapes that the
- * Lagrangian needs.  Everything here runs once, at init.
+ * Lagrangian needs, axial foreshortening's too.  Everything here runs
+ * once, at init.
  */
 #include <errno.h>
 #include <math.h>

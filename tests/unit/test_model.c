@@ -1,8 +1,9 @@
 /*
  * test_model.c - the AMM model against textbook values, closed forms and
  * its own invariants: roots of the frequency equation, tip conditions,
- * mass-matrix properties, the rigid limit, energy, the linearisation and
- * the convergence of the coupled frequencies.
+ * mass-matrix properties, the rigid limit, energy, the linearisation, the
+ * convergence of the coupled frequencies, a brute-force Lagrangian of
+ * both kinematics, the rotating cantilever and the step's convergence.
  */
 #include <complex.h>
 #include <errno.h>
