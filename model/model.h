@@ -94,7 +94,8 @@ struct model {
 	 * Block solve (dynamics.c): with a = (theta, q1) and b = q2, M_bb is
 	 * constant and M_ab = C + u c_b' varies by one rank, so each solve is
 	 * a Schur complement on the a-block.  blk is false if the structure
-	 * does not hold (then the full matrix is factorised).
+	 * does not hold, as with foreshortening (then the full matrix is
+	 * factorised).
 	 */
 	bool blk;
 	int na, nb;
