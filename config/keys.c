@@ -29,6 +29,7 @@ static const char *const sim_fault_names[] = {
     "none",	 "encoder-glitch", "frozen-bridge", "adc-saturation",
     "dac-error", "read-timeout",   "overrun",	    NULL};
 
+_Static_assert(sizeof(enum cfg_bool) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_stiffness) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_damping) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_clock) == sizeof(int), "enums are stored as int");
@@ -155,6 +156,8 @@ const struct key cfg_keys[] = {
 	     "linearisation pose for `flexrig modes`"),
 	NUM( "model.coulomb_smoothing_rad_per_s", OFF(model.coulomb_smoothing_rad_per_s), "rad/s",        0,     10,            KF_LO_OPEN, 0.01,
 	     "sgn(w) ~ tanh(w / this)"),
+	ENUM("model.foreshortening",              OFF(model.foreshortening),              bool_names,                           0,          CFG_TRUE,
+	     "second-order kinematics: each link shortens along its axis as it bends, which brings the geometric stiffening of a spinning link (docs/model.md)"),
 
 	MAP( "loop",              0, "the real-time loop"),
 	NUM( "loop.period_ms",    OFF(loop.period_ms),    "ms",      1,  100,     0,          10,
@@ -196,6 +199,8 @@ const struct key cfg_keys[] = {
 	     "plant modes per link"),
 	INT( "backend.sim.substeps",                SIM(substeps),                "steps/period", 0,    10000,         0,           0,
 	     "plant RK4 steps per loop period; 0 = the fewest with omega_max h <= 1, and at least twice the observer's"),
+	ENUM("backend.sim.foreshortening",          SIM(foreshortening),          bool_names,                                        0,           CFG_TRUE,
+	     "the plant's kinematics, as model.foreshortening; the simulated rig stands for a real arm, whose links do shorten"),
 	NUM( "backend.sim.payload_mass_kg",         SIM(payload_mass_kg),         "kg",           0,    100,           KF_MINUS1,   -1,
 	     "true payload mass"),
 	NUM( "backend.sim.payload_inertia_kgm2",    SIM(payload_inertia_kgm2),    "kg m^2",       0,    10,            KF_MINUS1,   -1,
