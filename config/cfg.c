@@ -79,7 +79,8 @@ static const char *const clock_names[] = {"virtual", "real", NULL};
 static const char *const backend_names[] = {"sim", "comedi", "can", "replay", NULL};
 static const char *const kind_names[] = {"zero", "bang-bang", "segments", "csv",
 					 "step", "trapezoid", "min-jerk", NULL};
-static const char *const control_names[] = {"open", "pid", NULL};
+static const char *const control_names[] = {"open", "pid", "lqr", NULL};
+static const char *const estimator_names[] = {"none", "kalman", NULL};
 static const char *const feedback_names[] = {"hub", "tip", NULL};
 static const char *const interp_names[] = {"linear", "hold", NULL};
 static const char *const shaper_names[] = {"none", "zv", "zvd", "ei", NULL};
@@ -99,6 +100,7 @@ _Static_assert(sizeof(enum cfg_profile_kind) == sizeof(int), "enums are stored a
 _Static_assert(sizeof(enum cfg_interp) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_control_type) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_feedback) == sizeof(int), "enums are stored as int");
+_Static_assert(sizeof(enum cfg_estimator_type) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_shaper_type) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_aref) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_counting) == sizeof(int), "enums are stored as int");
@@ -1060,17 +1062,105 @@ static const struct key keys[] = {
 
     {.path = "control",
      .type = K_MAP,
-     .doc = "closed loop: a PID per joint inside the tick; absent = open loop"},
+     .doc = "closed loop: a PID per joint, or an LQR, inside the tick; absent = open loop"},
     {.path = "control.type",
      .type = K_ENUM,
      OFF(control.type),
      .names = control_names,
-     .doc = "open: profiles are volts; pid: profiles are hub-angle setpoints"},
+     .doc = "open: profiles are volts; pid, lqr: profiles are hub-angle setpoints (lqr needs "
+	    "estimator.type kalman)"},
     {.path = "control.feedback",
      .type = K_ENUM,
      OFF(control.feedback),
      .names = feedback_names,
-     .doc = "hub: the encoder angle; tip: it plus the observer's tip deflection / length"},
+     .doc = "hub: the encoder angle; tip: it plus the observer's tip deflection / length (lqr: "
+	    "the estimate's tip angle)"},
+    {.path = "control.design_modes",
+     .type = K_INT,
+     OFF(control.design_modes),
+     .unit = "modes",
+     .lo = 0,
+     .hi = 2 * CFG_MODES_MAX,
+     .def = {0},
+     .doc = "lqr: coupled flexible modes, lowest first, the design keeps (modal truncation); 0 = "
+	    "all 2 * model.modes_per_link"},
+    {.path = "control.lqr",
+     .type = K_MAP,
+     .doc = "lqr weights, as sizes that cost alike (weight = 1 / size^2), [joint 1, joint 2]"},
+    {.path = "control.lqr.angle_rad",
+     .type = K_PAIR,
+     OFF(control.lqr.angle_rad),
+     .unit = "rad",
+     .lo = 0,
+     .hi = 100,
+     .flags = KF_LO_OPEN,
+     .def = {0.02, 0.02},
+     .doc = "hub angle error (tip angle error with control.feedback tip)"},
+    {.path = "control.lqr.hub_rate_rad_per_s",
+     .type = K_PAIR,
+     OFF(control.lqr.hub_rate_rad_per_s),
+     .unit = "rad/s",
+     .lo = 0,
+     .hi = 1e4,
+     .flags = KF_LO_OPEN,
+     .def = {0.05, 0.05},
+     .doc = "hub rate"},
+    {.path = "control.lqr.tip_deflection_m",
+     .type = K_PAIR,
+     OFF(control.lqr.tip_deflection_m),
+     .unit = "m",
+     .lo = 0,
+     .hi = 10,
+     .flags = KF_LO_OPEN,
+     .def = {0.002, 0.002},
+     .doc = "deflection of each link's tip"},
+    {.path = "control.lqr.tip_rate_m_per_s",
+     .type = K_PAIR,
+     OFF(control.lqr.tip_rate_m_per_s),
+     .unit = "m/s",
+     .lo = 0,
+     .hi = 1e4,
+     .flags = KF_LO_OPEN,
+     .def = {0.05, 0.05},
+     .doc = "rate of that deflection"},
+    {.path = "control.lqr.volts_V",
+     .type = K_PAIR,
+     OFF(control.lqr.volts_V),
+     .unit = "V",
+     .lo = 0,
+     .hi = 100,
+     .flags = KF_LO_OPEN,
+     .def = {0.3, 0.3},
+     .doc = "the command"},
+    {.path = "control.lqr.volts_rate_V_per_s",
+     .type = K_PAIR,
+     OFF(control.lqr.volts_rate_V_per_s),
+     .unit = "V/s",
+     .lo = 0,
+     .hi = 1e6,
+     .flags = KF_LO_OPEN,
+     .def = {0.3, 0.3},
+     .doc = "how fast the command changes, (V(k) - V(k-1)) / period"},
+    {.path = "control.lqr.max_pole_radius",
+     .type = K_NUM,
+     OFF(control.lqr.max_pole_radius),
+     .unit = "-",
+     .lo = 0,
+     .hi = 1,
+     .flags = KF_LO_OPEN | KF_HI_OPEN,
+     .def = {0.999},
+     .doc = "a design whose closed loop on the observer model has a pole per tick beyond this "
+	    "is refused"},
+    {.path = "control.lqr.payload_margin",
+     .type = K_NUM,
+     OFF(control.lqr.payload_margin),
+     .unit = "-",
+     .lo = 0,
+     .hi = 1,
+     .flags = KF_HI_OPEN,
+     .def = {0},
+     .doc = "the estimator and the design assume rig.payload.mass_kg * (1 - this): never more "
+	    "payload than is there"},
     {.path = "control.joints",
      .type = K_SEQ,
      .doc = "one controller per joint, joint 1 first"},
@@ -1119,6 +1209,63 @@ static const struct key keys[] = {
      .lo = -1e5,
      .hi = 1e5,
      .doc = "gauge deflection feedback for vibration damping: adds this * deflection; 0 = off"},
+
+    {.path = "estimator",
+     .type = K_MAP,
+     .doc = "a Kalman filter beside the open-loop observer; absent = none"},
+    {.path = "estimator.type",
+     .type = K_ENUM,
+     OFF(estimator.type),
+     .names = estimator_names,
+     .doc = "none, or kalman: steady-state, on the observer model linearised at rest"},
+    {.path = "estimator.encoder_noise_rad",
+     .type = K_PAIR,
+     OFF(estimator.encoder_noise_rad),
+     .unit = "rad",
+     .lo = 0,
+     .hi = 1,
+     .doc = "encoder angle noise, 1 sigma; 0 = one count / sqrt(12) (backend.encoders)"},
+    {.path = "estimator.gauge_noise_m",
+     .type = K_PAIR,
+     OFF(estimator.gauge_noise_m),
+     .unit = "m",
+     .lo = 0,
+     .hi = 0.1,
+     .doc = "gauge deflection noise, 1 sigma; 0 = backend.sim's bridge noise and ADC step "
+	    "times backend.bridges[].m_per_V"},
+    {.path = "estimator.torque_noise_Nm",
+     .type = K_PAIR,
+     OFF(estimator.torque_noise_Nm),
+     .unit = "N m",
+     .lo = 0,
+     .hi = 100,
+     .flags = KF_LO_OPEN,
+     .def = {0.1, 0.05},
+     .doc = "process noise: a white torque at each hub, 1 sigma over each period"},
+    {.path = "estimator.tip_force_noise_N",
+     .type = K_PAIR,
+     OFF(estimator.tip_force_noise_N),
+     .unit = "N",
+     .lo = 0,
+     .hi = 1000,
+     .def = {0.05, 0.05},
+     .doc = "process noise: a white force at each link's tip, on its own modes"},
+    {.path = "estimator.divergence_sigma",
+     .type = K_NUM,
+     OFF(estimator.divergence_sigma),
+     .unit = "sigma",
+     .lo = 1,
+     .hi = 1e9,
+     .def = {50},
+     .doc = "an innovation beyond this many of its own sigma ..."},
+    {.path = "estimator.divergence_s",
+     .type = K_NUM,
+     OFF(estimator.divergence_s),
+     .unit = "s",
+     .lo = 0,
+     .hi = 3600,
+     .def = {0.1},
+     .doc = "... on every tick for this long trips the rig (the estimate diverged); 0 = never"},
 
     {.path = "output", .type = K_MAP, .doc = "where runs are written"},
     {.path = "output.dir",
@@ -2646,17 +2793,26 @@ static int check_control(struct ctx *x, const struct cfg *c, int j)
 	if (c->control.type == CFG_CONTROL_OPEN) {
 		if (is_setpoint_kind(p->kind))
 			return vfail(x, "profile.joints[].type", j, NULL,
-				     "%s is a hub-angle setpoint: it needs control.type pid "
+				     "%s is a hub-angle setpoint: it needs control.type pid or lqr "
 				     "(open loop takes bang-bang, segments or csv volts)",
 				     kind_names[p->kind]);
 		return 0;
 	}
 	if (p->kind != CFG_PROFILE_ZERO && !is_setpoint_kind(p->kind))
 		return vfail(x, "profile.joints[].type", j, NULL,
-			     "%s commands volts, but with control.type pid a profile is the "
+			     "%s commands volts, but with control.type %s a profile is the "
 			     "hub-angle setpoint: use step, trapezoid, min-jerk or zero (hold)",
-			     kind_names[p->kind]);
-	if (!(sv->kp_V_per_rad > 0))
+			     kind_names[p->kind], control_names[c->control.type]);
+	if (c->control.type == CFG_CONTROL_LQR && c->estimator.type != CFG_ESTIMATOR_KALMAN)
+		return vfail(x, "control.type", 0, NULL,
+			     "lqr feeds back the Kalman estimate: it needs estimator.type kalman");
+	if (c->control.type == CFG_CONTROL_LQR &&
+	    c->control.design_modes > 2 * c->model.modes_per_link)
+		return vfail(x, "control.design_modes", 0, NULL,
+			     "the model has %d coupled flexible modes (2 * model.modes_per_link), "
+			     "got %d",
+			     2 * c->model.modes_per_link, c->control.design_modes);
+	if (c->control.type == CFG_CONTROL_PID && !(sv->kp_V_per_rad > 0))
 		return vfail(x, "control.joints[].kp_V_per_rad", j, NULL,
 			     "must be greater than 0 with control.type pid, got %s",
 			     fmt_num(sv->kp_V_per_rad, a, sizeof(a)));

@@ -270,10 +270,29 @@ struct cfg_safety {
 };
 
 /*
- * Closed loop (daemon/servo.c, docs/control-loop.md): a PID per joint on
- * the hub angle, or on the tip estimate, inside the tick.
+ * The state estimator (daemon/estimator.c, model/lqgdesign.c,
+ * docs/closed-loop.md): a steady-state Kalman filter on the observer
+ * model linearised at rest, beside the open-loop observer.  Noise is
+ * given in physical units, as one standard deviation per tick.
  */
-enum cfg_control_type { CFG_CONTROL_OPEN, CFG_CONTROL_PID };
+enum cfg_estimator_type { CFG_ESTIMATOR_NONE, CFG_ESTIMATOR_KALMAN };
+
+struct cfg_estimator {
+	enum cfg_estimator_type type;
+	double encoder_noise_rad[CFG_JOINTS]; /* measurement; 0 = resolution / sqrt(12) */
+	double gauge_noise_m[CFG_JOINTS];     /* measurement; 0 = the bridge noise and ADC step */
+	double torque_noise_Nm[CFG_JOINTS];   /* process: a white torque at each hub */
+	double tip_force_noise_N[CFG_JOINTS]; /* process: a white force at each link's tip */
+	double divergence_sigma;              /* an innovation beyond this many sigma ... */
+	double divergence_s;                  /* ... for this long trips the rig */
+};
+
+/*
+ * Closed loop (daemon/servo.c, daemon/lqr.c, docs/closed-loop.md): a PID
+ * per joint on the hub angle, or on the tip estimate, or full-state
+ * feedback (LQR) from the Kalman estimate, inside the tick.
+ */
+enum cfg_control_type { CFG_CONTROL_OPEN, CFG_CONTROL_PID, CFG_CONTROL_LQR };
 enum cfg_feedback { CFG_FEEDBACK_HUB, CFG_FEEDBACK_TIP };
 
 struct cfg_servo {
@@ -285,10 +304,27 @@ struct cfg_servo {
 	double strain_gain_V_per_m;  /* volts per metre of gauge deflection, added to the output */
 };
 
+/*
+ * The LQR's weights, as the size of each quantity that costs as much as
+ * each other one (Bryson's rule: weight = 1 / size^2), per joint.
+ */
+struct cfg_lqr {
+	double angle_rad[CFG_JOINTS];           /* hub (or tip) angle error */
+	double hub_rate_rad_per_s[CFG_JOINTS];
+	double tip_deflection_m[CFG_JOINTS];
+	double tip_rate_m_per_s[CFG_JOINTS];
+	double volts_V[CFG_JOINTS];
+	double volts_rate_V_per_s[CFG_JOINTS];  /* how fast the command changes */
+	double max_pole_radius;                 /* closed loop per tick, at most */
+	double payload_margin;                  /* design for the payload * (1 - this) */
+};
+
 struct cfg_control {
 	enum cfg_control_type type;
 	enum cfg_feedback feedback;
+	int design_modes;          /* coupled flexible modes the LQR is designed on; 0 = all */
 	struct cfg_servo joints[CFG_JOINTS];
+	struct cfg_lqr lqr;
 };
 
 /* flexrigd in service mode. */
@@ -306,6 +342,7 @@ struct cfg {
 	struct cfg_backend_cfg backend;
 	struct cfg_profile profile[CFG_JOINTS];
 	struct cfg_control control;
+	struct cfg_estimator estimator;
 	struct cfg_shaper shaper; /* applies to both joints' profiles */
 	struct cfg_output output;
 	struct cfg_daemon daemon;
