@@ -23,7 +23,8 @@ endif
 CPPFLAGS += -I. -D_GNU_SOURCE -MMD -MP
 # GSL is linked statically: flexrigd mlockall()s every page it maps, and
 # the whole shared libgsl would be 2.8 MB of it; the model needs ~0.4 MB.
-LDLIBS  := -lyaml -ljansson -Wl,-Bstatic -lgsl -lgslcblas -Wl,-Bdynamic -lfftw3 -lm -lpthread
+LDLIBS  := -lyaml -ljansson -Wl,-Bstatic -lgsl -lslicot -llapack -lblas -lgslcblas -lgfortran \
+           -lquadmath -Wl,-Bdynamic -lfftw3 -lm -lpthread
 # SANITIZE=1 builds into build-san/, binaries included, so that its
 # objects never mix with the plain build's (tests/run.sh runs the suite
 # on whichever build it is given).

@@ -59,13 +59,8 @@ int model_linearise(const struct model *m, double theta2_rad, double *a, double 
 	return 0;
 }
 
-/*
- * The undamped coupled modes at rest at @theta2_rad: K v = w^2 M0 v.
- * @lam gets the eigenvalues ascending, @vec (n x n, column k = mode k,
- * scaled so that v' M0 v = 1), @mm0 the mass matrix.  Return 0 or -errno.
- */
-static int coupled_modes(const struct model *m, double theta2_rad, double *lam, double *vec,
-			 double *mm0)
+int model_coupled_modes(const struct model *m, double theta2_rad, double *lam, double *vec,
+			double *mm0)
 {
 	int n = m->n, ret = 0;
 	double pos[MODEL_N_MAX] = {0};
@@ -122,7 +117,7 @@ int model_modal_damping(struct model *m, double zeta, double theta2_rad)
 	int n = m->n, ret;
 	double lam[MODEL_N_MAX], vec[MODEL_N_MAX * MODEL_N_MAX], mm0[MODEL_N_MAX * MODEL_N_MAX];
 
-	ret = coupled_modes(m, theta2_rad, lam, vec, mm0);
+	ret = model_coupled_modes(m, theta2_rad, lam, vec, mm0);
 	if (ret)
 		return ret;
 	memset(m->dmat, 0, sizeof(m->dmat));
@@ -146,7 +141,7 @@ int model_coupled_hz(const struct model *m, double theta2_rad, double *hz)
 {
 	int n = m->n, ret = 0, k = 0;
 	double pos[MODEL_N_MAX] = {0}, mm[MODEL_N_MAX * MODEL_N_MAX], lam[MODEL_N_MAX];
-	/* nothing allocated, as in coupled_modes */
+	/* nothing allocated, as in model_coupled_modes */
 	double kb[MODEL_N_MAX * MODEL_N_MAX], mb[MODEL_N_MAX * MODEL_N_MAX], eb[MODEL_N_MAX];
 	gsl_matrix_view kv = gsl_matrix_view_array(kb, (size_t)n, (size_t)n);
 	gsl_matrix_view mv = gsl_matrix_view_array(mb, (size_t)n, (size_t)n);

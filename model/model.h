@@ -196,6 +196,16 @@ struct model_mode {
 int model_damped_modes(const struct model *m, double theta2_rad, struct model_mode *modes);
 
 /*
+ * model_coupled_modes - the undamped coupled modes at rest at @theta2_rad,
+ * K v = w^2 M0 v: @lam gets the eigenvalues w^2 ascending (the two rigid
+ * ones, about 0, first), @vec (n x n, row-major, column k = mode k) the
+ * modes scaled so that v' M0 v = 1, @mm0 the mass matrix M0 (n x n).
+ * Context: init.  Return: 0 or -EDOM.
+ */
+int model_coupled_modes(const struct model *m, double theta2_rad, double *lam, double *vec,
+			double *mm0);
+
+/*
  * model_modal_damping - D from the coupled modes at rest at @theta2_rad:
  * every flexible mode gets damping ratio @zeta, the hubs' rigid motion
  * none.  Context: init.  Return: 0 or -errno.
