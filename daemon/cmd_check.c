@@ -2,7 +2,9 @@
  * cmd_check.c - `flexrig check FILE [--set KEY=VALUE]...`: load and validate
  * an experiment file, print "FILE: ok" and the resolved values with units,
  * or the first error as "flexrig: FILE:LINE:COL: KEY: message"; with a
- * profile.shaper, the designed shaper's impulses as comments after them.  It never
+ * profile.shaper, the designed shaper's impulses as comments after them, and
+ * with an estimator (and an LQR) their designs: gains, noise, closed-loop
+ * pole radii on the design and on the observer model.  It never
  * touches hardware.  `--schema` prints the key tables of docs/config.md.
  */
 #include <errno.h>
@@ -12,6 +14,7 @@
 
 #include "config/cfg.h"
 #include "daemon/cmd.h"
+#include "daemon/loop.h"
 #include "daemon/shaping.h"
 
 static void usage(FILE *out)
@@ -96,7 +99,7 @@ int cmd_check(int argc, char **argv)
 		usage(stderr);
 		goto err_free;
 	}
-	if (cfg_load_checked(file, over, n_over, shaping_check, c, err, sizeof(err))) {
+	if (cfg_load_checked(file, over, n_over, exp_check, c, err, sizeof(err))) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		ret = EXIT_CONFIG;
 		goto err_free;
@@ -105,6 +108,7 @@ int cmd_check(int argc, char **argv)
 	cfg_print(c, stdout);
 	if (c->shaper.type != CFG_SHAPER_NONE && !shaping_design(&sh, c, NULL, err, sizeof(err)))
 		shaping_print(&sh, stdout);
+	exp_print_design(c, stdout);
 	ret = fflush(stdout) ? EXIT_FAILURE : 0;
 err_free:
 	for (int i = 0; bufs && i < n_over; i++)

@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "daemon/control.h"
+#include "daemon/jnum.h"
 #include "daemon/shaping.h"
 #include "daemon/thread.h"
 
@@ -276,12 +277,18 @@ static json_t *pair(const double *v)
 	return json_pack("[f, f]", v[0], v[1]);
 }
 
+/* [a, b] with null for what is not known (NaN: no estimator, no truth). */
+static json_t *pair_or_null(double a, double b)
+{
+	return json_pack("[o, o]", jnum(a), jnum(b));
+}
+
 static json_t *record_json(const struct tick_record *r)
 {
 	double t = (double)r->t_ns * 1e-9;
 
 	return json_pack("{s:I, s:I, s:f, s:s, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:I, s:I, "
-			 "s:i}",
+			 "s:i, s:o, s:o, s:o, s:o, s:o, s:o}",
 			 "tick", (json_int_t)r->tick, "loop_tick", (json_int_t)r->loop_tick, "t_s",
 			 t, "state", loop_state_name((int)r->state), "cmd_V", pair(r->cmd_V),
 			 "theta_rad", pair(r->theta_rad), "defl_m", pair(r->defl_m),
@@ -289,7 +296,12 @@ static json_t *record_json(const struct tick_record *r)
 			 pair(r->model_defl_m), "err_theta_rad", pair(r->err_theta_rad),
 			 "err_defl_m", pair(r->err_defl_m), "setpoint_rad", pair(r->setpoint_rad),
 			 "tip_rad", pair(r->tip_rad), "latency_ns", (json_int_t)r->latency_ns,
-			 "compute_ns", (json_int_t)r->compute_ns, "faults", (int)r->faults);
+			 "compute_ns", (json_int_t)r->compute_ns, "faults", (int)r->faults,
+			 "est_tip_rad", pair_or_null(r->est_tip_rad[0], r->est_tip_rad[1]),
+			 "innov_theta_rad", pair_or_null(r->innov[0], r->innov[1]), "innov_defl_m",
+			 pair_or_null(r->innov[2], r->innov[3]), "nis", jnum(r->nis),
+			 "true_theta_rad", pair_or_null(r->true_theta_rad[0], r->true_theta_rad[1]),
+			 "true_tip_rad", pair_or_null(r->true_tip_rad[0], r->true_tip_rad[1]));
 }
 
 static json_t *status_json(struct ctl *c)
@@ -378,7 +390,7 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 		over[i].key = req->set_key[i];
 		over[i].value = req->set_val[i];
 	}
-	if (cfg_load_checked(req->file, over, req->n_set, shaping_check, &ecfg, err, sizeof(err))) {
+	if (cfg_load_checked(req->file, over, req->n_set, exp_check, &ecfg, err, sizeof(err))) {
 		reply_config_error(cl, err);
 		return;
 	}

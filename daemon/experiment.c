@@ -219,7 +219,7 @@ int experiment_main(const char *prog, int argc, char **argv)
 		n_over++;
 	}
 	/* config errors touch no hardware */
-	ret = cfg_load_checked(argv[optind], over, n_over, shaping_check, &cfg, err, sizeof(err));
+	ret = cfg_load_checked(argv[optind], over, n_over, exp_check, &cfg, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "%s: %s\n", prog, err);
 		return EXIT_CONFIG;

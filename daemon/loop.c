@@ -16,6 +16,7 @@
 #include <time.h>
 
 #include "daemon/loop.h"
+#include "daemon/shaping.h"
 #include "hal/clock.h"
 
 #define RT_STACK_PREFAULT (256 * 1024)
@@ -283,16 +284,35 @@ static bool sv_stale(struct loop *l, int j, const struct hal_in *in, const doubl
 }
 
 /*
+ * The Kalman estimate lost: an innovation beyond estimator.divergence_sigma
+ * of its own sigma on every tick for estimator.divergence_s.  Context: RT.
+ */
+static bool sv_estimate(struct loop *l, const struct estimator *est)
+{
+	if (!estimator_diverged(est))
+		return false;
+	return sv_trip(l, 0,
+		       "the estimate diverged: %s's innovation beyond %.3g sigma for %d ticks "
+		       "(%.3g sigma at worst)",
+		       estimator_signal_name(est->worst), est->diverge_sigma, est->over_ticks,
+		       est->worst_sigma);
+}
+
+/*
  * Stage 5, supervise: the configured limits on what the rig reads (@in)
  * and what it is about to be told (@cmd_V, NULL when no experiment drives
- * it).  Context: RT.  Return: true if it tripped the rig.
+ * it), and the estimate of experiment @e.  Context: RT.  Return: true if
+ * it tripped the rig.
  */
-static bool supervise(struct loop *l, const struct hal_in *in, const double *cmd_V)
+static bool supervise(struct loop *l, const struct exp *e, const struct hal_in *in,
+		      const double *cmd_V)
 {
 	struct supervisor *sv = &l->sv;
 
 	if (!sv->enabled)
 		return false;
+	if (e && e->kalman && sv_estimate(l, &e->est))
+		return true;
 	for (int j = 0; j < 2; j++) {
 		if (sv_limits(l, j, in, cmd_V) || sv_motion(l, j, in->theta_rad[j]) ||
 		    sv_stale(l, j, in, cmd_V))
@@ -467,10 +487,13 @@ static enum sense_result sense(struct loop *l, const struct exp *e, int state, s
  * stepped here at the end of the last tick; at tick 0 it starts where the
  * rig is, at rest: rates and modes unknown, taken as 0) and the tip
  * estimate, the measured hub angle plus the observer's tip deflection
- * over the link's length.  Context: RT.
+ * over the link's length.  With estimator.type kalman the filter takes
+ * this tick's measurements after predicting with the volts held since
+ * the last (daemon/estimator.c); the open-loop observer is untouched by
+ * it.  Context: RT.
  */
-static void estimate(struct exp *e, const struct hal_in *in, struct model_out *mo,
-		     double tip_rad[2])
+static void estimate(const struct loop *l, struct exp *e, const struct hal_in *in,
+		     struct model_out *mo, double tip_rad[2])
 {
 	if (e->tick == 0) {
 		e->obs.x[0] = in->theta_rad[0];
@@ -479,6 +502,33 @@ static void estimate(struct exp *e, const struct hal_in *in, struct model_out *m
 	model_outputs(&e->obs, e->obs.x, mo);
 	for (int j = 0; j < 2; j++)
 		tip_rad[j] = in->theta_rad[j] + mo->tip_defl_m[j] * e->inv_len_per_m[j];
+	if (e->kalman) {
+		double y[LQG_NY] = {in->theta_rad[0], in->theta_rad[1], in->defl_m[0],
+				    in->defl_m[1]};
+
+		if (e->tick == 0)
+			estimator_reset(&e->est);
+		estimator_step(&e->est, y, l->hal.last.dac_V);
+	}
+}
+
+/* The setpoint of joint @j at @t_s: angle, rate, acceleration, jerk.  Context: RT. */
+static void setpoint_derivs(struct profile *p, double t_s, double period_s, double sp[4])
+{
+	double h = 0.5 * period_s, a[3];
+
+	sp[0] = profile_volts(p, t_s);
+	sp[1] = profile_rate(p, t_s);
+	if (p->kind != CFG_PROFILE_TRAPEZOID && p->kind != CFG_PROFILE_MINJERK) {
+		sp[2] = sp[3] = 0;
+		return;
+	}
+	/* central differences of the planned curve, over half a period either side */
+	for (int i = 0; i < 3; i++)
+		a[i] = (profile_rate(p, t_s + (i - 1) * h + 1e-3) -
+			profile_rate(p, t_s + (i - 1) * h - 1e-3)) / 2e-3;
+	sp[2] = a[1];
+	sp[3] = (a[2] - a[0]) / (2 * h);
 }
 
 /*
@@ -495,14 +545,26 @@ static void control(const struct loop *l, struct exp *e, int state, const struct
 
 	if (e->closed && e->tick == 0) {
 		for (int j = 0; j < 2; j++) {
+			double tip = e->lqr ? e->est.tip_rad[j] : tip_rad[j];
+
 			servo_reset(&e->servo[j]);
-			profile_set_origin(&e->prof[j], e->tip_feedback ? tip_rad[j] : in->theta_rad[j]);
+			profile_set_origin(&e->prof[j], e->tip_feedback ? tip : in->theta_rad[j]);
 		}
+		if (e->lqr)
+			lqr_reset(&e->lqr_ctl);
 	}
 	if (state == LOOP_STOPPING) {
 		double f = (double)(e->ramp_left - 1) / (double)e->ramp_ticks;
 		out->dac_V[0] = e->ramp_from_V[0] * f;
 		out->dac_V[1] = e->ramp_from_V[1] * f;
+	} else if (e->lqr) {
+		double sp[2][4], period_s = (double)l->period_ns * 1e-9;
+
+		for (int j = 0; j < 2; j++) {
+			setpoint_derivs(&e->prof[j], t_s, period_s, sp[j]);
+			setpoint_rad[j] = sp[j][0];
+		}
+		lqr_step(&e->lqr_ctl, e->est.x, l->hal.last.dac_V, sp, out->dac_V);
 	} else if (e->closed) {
 		for (int j = 0; j < 2; j++) {
 			setpoint_rad[j] = profile_volts(&e->prof[j], t_s);
@@ -562,7 +624,13 @@ static void make_record(const struct loop *l, const struct exp *e, int state,
 		r->err_defl_m[j] = e ? in->defl_m[j] - mo->gauge_defl_m[j] : 0;
 		r->setpoint_rad[j] = setpoint_rad[j];
 		r->tip_rad[j] = tip_rad[j];
+		r->est_tip_rad[j] = e && e->kalman ? e->est.tip_rad[j] : NAN;
+		r->true_theta_rad[j] = in->have_truth ? in->true_theta_rad[j] : NAN;
+		r->true_tip_rad[j] = in->have_truth ? in->true_tip_rad[j] : NAN;
 	}
+	for (int k = 0; k < 4; k++)
+		r->innov[k] = e && e->kalman ? e->est.innov[k] : NAN;
+	r->nis = e && e->kalman ? e->est.nis : NAN;
 }
 
 /* Context: RT.  The observer error's running RMS and maximum, from record @r. */
@@ -647,10 +715,10 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 		break;
 	}
 	if (e) {
-		estimate(e, &in, &mo, tip_rad);
+		estimate(l, e, &in, &mo, tip_rad);
 		control(l, e, state, &in, tip_rad, setpoint_rad, &out);
 	}
-	if (state != LOOP_TRIPPED && supervise(l, &in, e ? out.dac_V : NULL)) {
+	if (state != LOOP_TRIPPED && supervise(l, e, &in, e ? out.dac_V : NULL)) {
 		state = LOOP_TRIPPED, e = NULL;
 		out = (struct hal_out){{0, 0}};
 	}
@@ -739,6 +807,93 @@ int exp_default_dir(const char *parent, const char *name, char *out, size_t len)
 	return -EEXIST;
 }
 
+/*
+ * The Kalman filter and the LQR of @e's config, on the design model
+ * (the observer's, with control.lqr.payload_margin taken off the
+ * payload); the LQR is checked on the observer itself.  Context: init.
+ */
+static int exp_design(struct exp *e, double period_s, char *err, size_t errlen)
+{
+	const struct cfg *c = &e->cfg;
+	struct model *dm;
+	int ret;
+
+	e->kalman = c->estimator.type == CFG_ESTIMATOR_KALMAN;
+	e->lqr = c->control.type == CFG_CONTROL_LQR;
+	if (!e->kalman)
+		return 0;
+	dm = malloc(sizeof(*dm));
+	if (!dm) {
+		snprintf(err, errlen, "out of memory for the design model");
+		return -ENOMEM;
+	}
+	ret = lqg_design_model_init(dm, c, period_s, err, errlen);
+	if (!ret)
+		ret = estimator_init(&e->est, dm, c, period_s, err, errlen);
+	if (!ret && e->lqr)
+		ret = lqr_init(&e->lqr_ctl, &e->est.k, dm, &e->obs, c, err, errlen);
+	free(dm);
+	/* a design refused is the config's problem */
+	return ret == -EDOM ? -EINVAL : ret;
+}
+
+/* The designs of @c in a scratch experiment @*ep (freed by the caller), at the config's period. */
+static int scratch_design(const struct cfg *c, struct exp **ep, const char **key, char *msg,
+			  size_t len)
+{
+	struct exp *e;
+	int ret;
+
+	*ep = e = calloc(1, sizeof(*e));
+	if (!e) {
+		snprintf(msg, len, "out of memory");
+		*key = "estimator";
+		return -ENOMEM;
+	}
+	e->cfg = *c;
+	ret = model_init(&e->obs, &e->cfg.rig, &e->cfg.model, c->loop.period_ms * 1e-3, msg, len);
+	if (ret) {
+		*key = "model";
+	} else {
+		ret = exp_design(e, c->loop.period_ms * 1e-3, msg, len);
+		if (ret)
+			*key = c->control.type == CFG_CONTROL_LQR ? "control.lqr" : "estimator";
+	}
+	*ep = e;
+	return ret;
+}
+
+int exp_check(const struct cfg *c, const char **key, char *msg, size_t len)
+{
+	struct exp *e = NULL;
+	int ret = shaping_check(c, key, msg, len);
+
+	if (ret || c->estimator.type != CFG_ESTIMATOR_KALMAN)
+		return ret;
+	ret = scratch_design(c, &e, key, msg, len);
+	free(e);
+	return ret;
+}
+
+int exp_print_design(const struct cfg *c, FILE *f)
+{
+	struct exp *e = NULL;
+	const char *key;
+	char msg[CFG_ERR_MAX];
+	int ret;
+
+	if (c->estimator.type != CFG_ESTIMATOR_KALMAN)
+		return 0;
+	ret = scratch_design(c, &e, &key, msg, sizeof(msg));
+	if (!ret) {
+		lqg_est_print(&e->est.k, f);
+		if (e->lqr)
+			lqg_ctl_print(&e->lqr_ctl.g, f);
+	}
+	free(e);
+	return ret;
+}
+
 struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
 			size_t errlen, int *code)
 {
@@ -763,8 +918,11 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 		if (ret)
 			goto err_profiles;
 	}
-	e->closed = c->control.type == CFG_CONTROL_PID;
+	e->closed = c->control.type == CFG_CONTROL_PID || c->control.type == CFG_CONTROL_LQR;
 	e->tip_feedback = c->control.feedback == CFG_FEEDBACK_TIP;
+	ret = exp_design(e, (double)l->period_ns * 1e-9, err, errlen);
+	if (ret)
+		goto err_profiles;
 	for (int j = 0; j < 2; j++) {
 		servo_init(&e->servo[j], &e->cfg, j, (double)l->period_ns * 1e-9);
 		e->inv_len_per_m[j] = 1.0 / c->rig.links[j].length_m;

@@ -19,7 +19,9 @@
 #include <stdio.h>
 
 #include "config/cfg.h"
+#include "daemon/estimator.h"
 #include "daemon/hist.h"
+#include "daemon/lqr.h"
 #include "daemon/profile.h"
 #include "daemon/record.h"
 #include "daemon/ring.h"
@@ -68,9 +70,13 @@ struct exp {
 	struct cfg cfg;            /* its own copy */
 	struct model obs;          /* the observer: the AMM model in lockstep */
 	struct profile prof[2];
-	bool closed;               /* control.type pid: profiles are setpoints */
+	bool closed;               /* control.type pid or lqr: profiles are setpoints */
 	bool tip_feedback;         /* control.feedback tip */
 	struct servo servo[2];
+	bool kalman;               /* estimator.type kalman: the filter runs beside the observer */
+	struct estimator est;
+	bool lqr;                  /* control.type lqr: state feedback from the filter's estimate */
+	struct lqr lqr_ctl;
 	double inv_len_per_m[2];   /* 1 / link length: tip deflection -> angle */
 	struct ring ring;          /* records to the writer thread */
 	struct runlog log;
@@ -183,6 +189,22 @@ void loop_fini(struct loop *l);
  */
 struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
 			size_t errlen, int *code);
+
+/*
+ * exp_check - the checks a config needs beyond config/'s own, as a
+ * cfg_load_checked check: the input shaper (shaping_check), and the
+ * Kalman filter and the LQR designed as exp_prepare designs them (an LQR
+ * unstable or too slow on the observer model is refused at control.lqr).
+ * Context: init.  Return: 0 or nonzero with @key and @msg set.
+ */
+int exp_check(const struct cfg *c, const char **key, char *msg, size_t len);
+
+/*
+ * exp_print_design - the Kalman filter's and the LQR's designs of @c as
+ * '#' lines (nothing without estimator.type kalman).  Context: init.
+ * Return: 0 or -errno (the design fails: exp_check says why).
+ */
+int exp_print_design(const struct cfg *c, FILE *f);
 
 /*
  * exp_finish - drain and close the run log (summary.json), fill @st and

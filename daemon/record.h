@@ -23,6 +23,11 @@ struct tick_record {
 	double err_defl_m[2];        /* rig - model */
 	double setpoint_rad[2];      /* closed loop: the hub-angle setpoint; 0 open loop */
 	double tip_rad[2];           /* tip estimate: hub angle + observer tip deflection / length */
+	double est_tip_rad[2];       /* the Kalman estimate's tip angles; NaN without one */
+	double innov[4];             /* its innovation y - C x(k|k-1): rad, rad, m, m; NaN without */
+	double nis;                  /* innov' S^-1 innov (expected 4); NaN without */
+	double true_theta_rad[2];    /* a simulated rig's true hub angles; NaN elsewhere */
+	double true_tip_rad[2];      /* ... and tip angles */
 	int64_t latency_ns;          /* wake-up latency (real clock; 0 on virtual) */
 	int64_t compute_ns;          /* work of the tick */
 	uint32_t faults;             /* HAL_FAULT_* of the read and write */

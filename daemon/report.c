@@ -44,7 +44,7 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 	r->cfg_ok = cfg_load(path, NULL, 0, &r->cfg, r->cfg_err, sizeof(r->cfg_err)) == 0;
 	if (r->cfg_ok)
 		r->paper = paper_match(&r->cfg);
-	if (r->cfg_ok && r->cfg.control.type == CFG_CONTROL_PID)
+	if (r->cfg_ok && r->cfg.control.type != CFG_CONTROL_OPEN)
 		tracking_compute(&r->csv, &r->trk); /* a run.csv without the columns: no section */
 	ret = runmetrics_compute(&r->csv, &r->m, err, errlen);
 	if (ret) {

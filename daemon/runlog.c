@@ -76,6 +76,17 @@ const char *const runlog_columns[] = {
     "setpoint2_rad",
     "tip1_rad",
     "tip2_rad",
+    "est_tip1_rad",
+    "est_tip2_rad",
+    "innov_theta1_rad",
+    "innov_theta2_rad",
+    "innov_defl1_m",
+    "innov_defl2_m",
+    "nis",
+    "true_theta1_rad",
+    "true_theta2_rad",
+    "true_tip1_rad",
+    "true_tip2_rad",
     NULL,
 };
 _Static_assert(sizeof(runlog_columns) / sizeof(runlog_columns[0]) == RUNLOG_NCOLS + 1,
@@ -124,13 +135,17 @@ static int format_row(char *p, size_t room, const struct tick_record *r)
 	n = snprintf(p, room,
 		     "%" PRIu64 ",%s,%s,%s,%" PRId64 ",%" PRId64 ",%s,%s,"
 		     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
-		     "%" PRId64 ",%" PRId64 ",%" PRIu32 ",%" PRIu32 ",%.9g,%.9g,%.9g,%.9g\n",
+		     "%" PRId64 ",%" PRId64 ",%" PRIu32 ",%" PRIu32 ",%.9g,%.9g,%.9g,%.9g,"
+		     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n",
 		     r->tick, t, cmd[0], cmd[1], r->enc_counts[0], r->enc_counts[1], br[0], br[1],
 		     r->theta_rad[0], r->theta_rad[1], r->defl_m[0], r->defl_m[1],
 		     r->model_theta_rad[0], r->model_theta_rad[1], r->model_defl_m[0],
 		     r->model_defl_m[1], r->err_theta_rad[0], r->err_theta_rad[1], r->err_defl_m[0],
 		     r->err_defl_m[1], r->latency_ns, r->compute_ns, r->faults, r->state,
-		     r->setpoint_rad[0], r->setpoint_rad[1], r->tip_rad[0], r->tip_rad[1]);
+		     r->setpoint_rad[0], r->setpoint_rad[1], r->tip_rad[0], r->tip_rad[1],
+		     r->est_tip_rad[0], r->est_tip_rad[1], r->innov[0], r->innov[1], r->innov[2],
+		     r->innov[3], r->nis, r->true_theta_rad[0], r->true_theta_rad[1],
+		     r->true_tip_rad[0], r->true_tip_rad[1]);
 	return n < 0 || (size_t)n >= room ? -1 : n;
 }
 

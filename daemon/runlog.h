@@ -18,7 +18,7 @@
 #include "daemon/ring.h"
 
 #define RUNLOG_FLUSH_MS 100 /* run.csv is flushed at least this often */
-#define RUNLOG_NCOLS 28     /* entries of runlog_columns, without the NULL */
+#define RUNLOG_NCOLS 39     /* entries of runlog_columns, without the NULL */
 
 /* What the loop knows at the end, for summary.json. */
 struct run_stats {

@@ -39,6 +39,9 @@ struct hal_in {
 	bool converted;                    /* the backend filled theta_rad, defl_m itself */
 	bool have_cmd;                     /* a recording supplies the commanded volts */
 	double cmd_V[HAL_JOINTS];          /* ... and these are they */
+	bool have_truth;                   /* a simulated rig knows its true state: */
+	double true_theta_rad[HAL_JOINTS]; /* ... hub angles (theta2 relative to link 1) */
+	double true_tip_rad[HAL_JOINTS];   /* ... tip angles, theta + w(l) / l of its own plant */
 };
 
 /* One tick's outputs. */

@@ -238,6 +238,12 @@ static int sim_read(void *priv, int64_t now_ns, struct hal_in *in)
 	model_outputs(&s->plant, s->plant.x, &o);
 	in->t_ns = now_ns;
 	in->faults = 0;
+	/* what no sensor sees: the plant's own angles, for estimate-versus-truth */
+	in->have_truth = true;
+	for (int j = 0; j < HAL_JOINTS; j++) {
+		in->true_theta_rad[j] = o.theta_rad[j];
+		in->true_tip_rad[j] = o.theta_rad[j] + o.tip_defl_m[j] / s->plant.link[j].l_m;
+	}
 	for (int j = 0; j < HAL_JOINTS; j++) {
 		const struct cfg_encoder *e = &s->bcfg.encoders[j];
 		/* the encoder counts whole quadrature edges */

@@ -101,7 +101,7 @@ stop_daemon
 grep -Eq 'experiment paper: completed; run log: .*(No space left|File too large)' "$T/daemon-full.log" ||
 	fail "disk full: not in the daemon's log: $(cat "$T/daemon-full.log")"
 csv=$(ls -d "$T/full/runs"/*/run.csv)
-# every line after the header is a whole row of 28 fields, ticks 0, 1, 2, ... in order
-awk -F, '/^#/ { next } !h { h = 1; next } NF != 28 || $1 != n++ { bad = 1 } END { exit bad || n < 10 }' \
+# every line after the header is a whole row of 39 fields, ticks 0, 1, 2, ... in order
+awk -F, '/^#/ { next } !h { h = 1; next } NF != 39 || $1 != n++ { bad = 1 } END { exit bad || n < 10 }' \
 	"$csv" || fail "disk full: run.csv has a torn or missing row"
 echo "disk full ($how): $(grep -o 'completed; run log: .*' "$T/daemon-full.log" | head -1)"

@@ -1,7 +1,7 @@
 # Durability: flexrigd (service mode, real clock, SCHED_FIFO 80) is killed
 # with SIGKILL at 20 random points of an experiment.  Each time run.csv
 # must read back (runcsv_load, through `flexrig report`) with whole rows
-# only - ticks 0, 1, 2, ... with all 28 fields, at most the very last line
+# only - ticks 0, 1, 2, ... with all 39 fields, at most the very last line
 # torn - and must hold every tick up to 5 periods before the last one the
 # daemon reported just before the kill: the flush policy of
 # daemon/runlog.c (rows reach the file within 20 ms of their tick, plus
@@ -29,7 +29,7 @@ for i in $(seq 20); do
 	dir=$(ls -d "$T/runs-$i"/*)
 	csv=$dir/run.csv
 	# whole rows, in order; the last line may be torn only if it has no newline
-	last=$(awk -F, '/^#/ { next } !h { h = 1; next } { if (NF != 28 || $1 != n) { print "bad " NR; exit } n++ }
+	last=$(awk -F, '/^#/ { next } !h { h = 1; next } { if (NF != 39 || $1 != n) { print "bad " NR; exit } n++ }
 		END { print n - 1 }' "$csv")
 	case $last in bad*) [ -n "$(tail -c1 "$csv")" ] && [ "$(grep -vc '^#' "$csv")" -gt 1 ] ||
 		fail "run $i: run.csv line ${last#bad } is not a whole row and not the torn end" ;;

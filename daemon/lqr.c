@@ -1,0 +1,74 @@
+/*
+ * lqr.c - the LQR's tick (lqr.h).
+ */
+#include <math.h>
+#include <string.h>
+
+#include "daemon/lqr.h"
+
+int lqr_init(struct lqr *s, const struct lqg_est *k, const struct model *dm,
+	     const struct model *om, const struct cfg *c, char *err, size_t errlen)
+{
+	int ret;
+
+	memset(s, 0, sizeof(*s));
+	ret = lqg_ctl_design(&s->g, k, dm, om, c, err, errlen);
+	if (ret)
+		return ret;
+	for (int j = 0; j < 2; j++) {
+		double lim = fmin(c->control.joints[j].limit_V, c->safety.dac_limit_V[j]);
+
+		s->lo_V[j] = fmax(-lim, c->backend.dac[j].min_V);
+		s->hi_V[j] = fmin(lim, c->backend.dac[j].max_V);
+	}
+	return 0;
+}
+
+void lqr_reset(struct lqr *s)
+{
+	s->uff_prev_V[0] = s->uff_prev_V[1] = 0;
+}
+
+void lqr_step(struct lqr *s, const double *xhat, const double u_prev_V[2], const double sp[2][4],
+	      double out_V[2])
+{
+	const struct lqg_ctl *g = &s->g;
+	const int n = g->n / 2;
+	double acc[2] = {sp[0][2], sp[1][2]}, jerk[2] = {sp[0][3], sp[1][3]};
+	bool ok = true;
+
+	/* the reference: the links bent as the planned acceleration bends them */
+	for (int q = 0; q < n; q++) {
+		s->xref[q] = g->fq[q][0] * acc[0] + g->fq[q][1] * acc[1];
+		s->xref[n + q] = g->fq[q][0] * jerk[0] + g->fq[q][1] * jerk[1];
+	}
+	for (int j = 0; j < 2; j++) {
+		double bend = 0, bend_rate = 0;
+
+		if (g->tip) /* the setpoint is the tip's: the hub lags it by the bending */
+			for (int q = 2; q < n; q++) {
+				bend += g->tip_q[j][q] * s->xref[q];
+				bend_rate += g->tip_q[j][q] * s->xref[n + q];
+			}
+		s->xref[j] = sp[j][0] - bend;
+		s->xref[n + j] = sp[j][1] - bend_rate;
+	}
+	for (int i = 0; i < 2; i++)
+		s->uff_V[i] = g->fu[i][0] * acc[0] + g->fu[i][1] * acc[1] + g->fv[i] * s->xref[n + i];
+	for (int i = 0; i < 2; i++) {
+		double u = s->uff_V[i];
+
+		for (int j = 0; j < g->n; j++)
+			u -= g->kx[i][j] * (xhat[j] - s->xref[j]);
+		for (int j = 0; j < 2; j++)
+			u -= g->ku[i][j] * (u_prev_V[j] - s->uff_prev_V[j]);
+		out_V[i] = u;
+		if (!isfinite(u))
+			ok = false;
+	}
+	for (int i = 0; i < 2; i++) {
+		double u = ok ? out_V[i] : 0;
+		out_V[i] = u < s->lo_V[i] ? s->lo_V[i] : u > s->hi_V[i] ? s->hi_V[i] : u;
+		s->uff_prev_V[i] = s->uff_V[i];
+	}
+}
