@@ -280,6 +280,7 @@ enum cfg_estimator_type { CFG_ESTIMATOR_NONE, CFG_ESTIMATOR_KALMAN };
 struct cfg_estimator {
 	enum cfg_estimator_type type;
 	double encoder_noise_rad[CFG_JOINTS]; /* measurement; 0 = resolution / sqrt(12) */
+	double encoder_offset_counts;         /* where in its count the angle is taken to be */
 	double gauge_noise_m[CFG_JOINTS];     /* measurement; 0 = the bridge noise and ADC step */
 	double torque_noise_Nm[CFG_JOINTS];   /* process: a white torque at each hub */
 	double tip_force_noise_N[CFG_JOINTS]; /* process: a white force at each link's tip */
