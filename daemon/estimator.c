@@ -15,6 +15,10 @@ int estimator_init(struct estimator *s, const struct model *m, const struct cfg 
 	ret = lqg_est_design(&s->k, m, c, err, errlen);
 	if (ret)
 		return ret;
+	for (int j = 0; j < 2; j++) /* the HAL's angle is direction * counts * 2 pi / counts_per_rev */
+		s->enc_offset_rad[j] = c->backend.encoders[j].direction *
+				       c->estimator.encoder_offset_counts * 2 * M_PI /
+				       c->backend.encoders[j].counts_per_rev;
 	s->diverge_sigma = c->estimator.divergence_sigma;
 	s->diverge_ticks = c->estimator.divergence_s > 0
 				   ? (int)ceil(c->estimator.divergence_s / period_s - 1e-9)
@@ -32,11 +36,13 @@ void estimator_reset(struct estimator *s)
 	memset(s->innov, 0, sizeof(s->innov));
 }
 
-void estimator_step(struct estimator *s, const double y[LQG_NY], const double u_prev_V[2])
+void estimator_step(struct estimator *s, const double y_in[LQG_NY], const double u_prev_V[2])
 {
 	const struct lqg_est *k = &s->k;
 	const int n = k->p.n;
 	double nu[LQG_NY], w[LQG_NY], worst = 0;
+	double y[LQG_NY] = {y_in[0] + s->enc_offset_rad[0], y_in[1] + s->enc_offset_rad[1], y_in[2],
+			    y_in[3]};
 	int wi = 0;
 	bool over = false;
 

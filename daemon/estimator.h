@@ -17,6 +17,7 @@
 
 struct estimator {
 	struct lqg_est k;          /* the design (init) */
+	double enc_offset_rad[2];  /* estimator.encoder_offset_counts, as an angle per joint */
 	int diverge_ticks;         /* estimator.divergence_s in ticks; 0 = never */
 	double diverge_sigma;
 	/* state (RT) */
@@ -43,7 +44,7 @@ int estimator_init(struct estimator *s, const struct model *m, const struct cfg 
  * estimator_step - one tick: x(k|k-1) from the last estimate and the volts
  * @u_prev_V held since (the first tick starts at rest at the measured
  * hub angles instead), then the update with @y (theta1, theta2, defl1,
- * defl2).  Non-finite measurements leave the estimate where it was
+ * defl2; the angles moved by estimator.encoder_offset_counts).  Non-finite measurements leave the estimate where it was
  * predicted (the supervisor trips on them).  Context: RT.
  */
 void estimator_step(struct estimator *s, const double y[LQG_NY], const double u_prev_V[2]);

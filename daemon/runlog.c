@@ -562,6 +562,52 @@ static json_t *observer_json(struct jb *b, const struct runcsv *csv)
 	return o;
 }
 
+static json_t *pair_json(struct jb *b, double x, double y)
+{
+	json_t *a = json_array();
+
+	jpush(b, a, jnum(x));
+	jpush(b, a, jnum(y));
+	return a;
+}
+
+/*
+ * The Kalman filter's innovation statistics, and on a rig that knows its
+ * truth (the sim) the tip-angle error of the estimate beside those of
+ * the open-loop observer (metrics_estimation).  null without either.
+ */
+static json_t *estimator_json(struct jb *b, const struct runcsv *csv)
+{
+	double *cols[METRICS_EST_COLS];
+	struct metrics_estimation m;
+	json_t *o;
+
+	for (int i = 0; i < METRICS_EST_COLS; i++)
+		cols[i] = column(csv, metrics_estimation_columns[i]);
+	metrics_estimation((const double *const *)cols, csv->rows, &m);
+	for (int i = 0; i < METRICS_EST_COLS; i++)
+		free(cols[i]);
+	if (!m.have_estimate && !m.have_truth)
+		return json_null();
+	o = json_object();
+	if (m.have_estimate) {
+		jset(b, o, "innovation_rms_theta_rad", pair_json(b, m.innov_rms[0], m.innov_rms[1]));
+		jset(b, o, "innovation_rms_defl_m", pair_json(b, m.innov_rms[2], m.innov_rms[3]));
+		jset(b, o, "nis_mean", jnum(m.nis_mean));
+		jset(b, o, "nis_expected", json_integer(4));
+	}
+	if (m.have_truth) {
+		jset(b, o, "tip_error_rms_rad",
+		     m.have_estimate ? pair_json(b, m.tip_rms_rad[0], m.tip_rms_rad[1])
+				     : json_null());
+		jset(b, o, "observer_tip_error_rms_rad",
+		     pair_json(b, m.obs_tip_rms_rad[0], m.obs_tip_rms_rad[1]));
+		jset(b, o, "observer_model_tip_error_rms_rad",
+		     pair_json(b, m.own_tip_rms_rad[0], m.own_tip_rms_rad[1]));
+	}
+	return o;
+}
+
 static json_t *pct_json(struct jb *b, int64_t p50, int64_t p99, int64_t p999, int64_t max)
 {
 	json_t *o = json_object();
@@ -630,6 +676,7 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 	jset(b, root, "rig", side_json(b, csv, t, ""));
 	jset(b, root, "model", side_json(b, csv, t, "model_"));
 	jset(b, root, "observer", observer_json(b, csv));
+	jset(b, root, "estimator", estimator_json(b, csv));
 	jset(b, root, "shaper", shaper_json(c));
 
 	jset(b, loop, "period_ns",

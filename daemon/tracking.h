@@ -4,7 +4,9 @@
  * (overshoot, 2 % settling time, final error) and the tracking error of
  * the hub angle and of the tip estimate (setpoint - tip, the tip being
  * the hub angle plus the observer's tip deflection over the link's
- * length).  Shared by `flexrig report` and the tests.
+ * length); where the sim recorded its true angles, the step measures of
+ * the true hub angle and the bending left after settling.  Shared by
+ * `flexrig report` and the tests.
  */
 #ifndef FLEXRIG_TRACKING_H
 #define FLEXRIG_TRACKING_H
@@ -26,6 +28,14 @@ struct tracking_joint {
 	double final_error_rad; /* target - hub angle, last sample */
 	double hub_rms_rad, hub_max_rad; /* setpoint - hub angle, whole record */
 	double tip_rms_rad, tip_max_rad; /* setpoint - tip estimate, whole record */
+	double peak_cmd_V;      /* largest |command| */
+	/* on a rig that records its true angles (the sim): the step measures of the true hub,
+	 * its final error the mean over the last 10 % of the record */
+	bool truth;
+	double true_overshoot_pct, true_settling_time_s, true_final_error_rad;
+	bool true_settled;
+	/* tip - hub angle once settled (the truth's, else the Kalman estimate's); NaN if neither */
+	double residual_bend_rms_rad;
 };
 
 struct tracking {

@@ -6,6 +6,7 @@
  */
 #include <errno.h>
 #include <math.h>
+#include <string.h>
 #include <stdlib.h>
 
 #include "model/metrics.h"
@@ -143,4 +144,55 @@ double metrics_percentile(double *y, size_t n, double p)
 	r = ceil(p * (double)n / 100.0); /* p * n first: exact for integer p, n */
 	rank = r < 1 ? 1 : r > (double)n ? n : (size_t)r;
 	return y[rank - 1];
+}
+
+const char *const metrics_estimation_columns[METRICS_EST_COLS] = {
+    "innov_theta1_rad", "innov_theta2_rad", "innov_defl1_m",    "innov_defl2_m",
+    "nis",              "true_tip1_rad",    "true_tip2_rad",    "est_tip1_rad",
+    "est_tip2_rad",     "tip1_rad",         "tip2_rad",         "theta1_rad",
+    "theta2_rad",       "model_theta1_rad", "model_theta2_rad",
+};
+
+/* RMS of a - b - c + d over the rows where it is a number (b, c, d may be NULL). */
+static double rms4(const double *a, const double *b, const double *c, const double *d, size_t n,
+		   size_t *used)
+{
+	double s = 0;
+	size_t k = 0;
+
+	for (size_t i = 0; a && i < n; i++) {
+		double v = a[i] - (b ? b[i] : 0) - (c ? c[i] : 0) + (d ? d[i] : 0);
+		if (isfinite(v))
+			s += v * v, k++;
+	}
+	*used = k;
+	return k ? sqrt(s / (double)k) : NAN;
+}
+
+void metrics_estimation(const double *const cols[METRICS_EST_COLS], size_t n,
+			struct metrics_estimation *o)
+{
+	size_t used, k = 0;
+	double nis = 0;
+
+	memset(o, 0, sizeof(*o));
+	for (int i = 0; i < 4; i++) {
+		o->innov_rms[i] = rms4(cols[i], NULL, NULL, NULL, n, &used);
+		o->have_estimate |= used > 0;
+	}
+	for (size_t i = 0; cols[4] && i < n; i++)
+		if (isfinite(cols[4][i]))
+			nis += cols[4][i], k++;
+	o->nis_mean = k ? nis / (double)k : NAN;
+	for (int j = 0; j < 2; j++) {
+		const double *truth = cols[5 + j], *est = cols[7 + j], *tip = cols[9 + j];
+		const double *hub = cols[11 + j], *mhub = cols[13 + j];
+
+		o->tip_rms_rad[j] = rms4(est, truth, NULL, NULL, n, &used);
+		o->obs_tip_rms_rad[j] = rms4(tip, truth, NULL, NULL, n, &used);
+		o->have_truth |= used > 0;
+		/* the copy's own tip: its hub angle plus its deflection, tip - hub */
+		o->own_tip_rms_rad[j] =
+		    tip && hub && mhub ? rms4(mhub, truth, hub, tip, n, &used) : NAN;
+	}
 }

@@ -36,6 +36,30 @@ double metrics_max_abs(const double *y, size_t n);
 double metrics_rms(const double *y, size_t n);
 
 /*
+ * The Kalman estimate's statistics from a run's columns, in the order of
+ * metrics_estimation_columns (run.csv's names): innovation RMS and mean
+ * NIS where the estimator ran, and where the rig knew its truth the tip
+ * angles' RMS error of the estimate, of the open-loop observer's tip
+ * estimate (measured hub + its deflection) and of the observer's own tip
+ * (its hub + its deflection).  NaN rows are skipped.
+ */
+#define METRICS_EST_COLS 15
+extern const char *const metrics_estimation_columns[METRICS_EST_COLS];
+
+struct metrics_estimation {
+	bool have_estimate, have_truth;
+	double innov_rms[4];       /* rad, rad, m, m */
+	double nis_mean;           /* expected: 4, the measurements */
+	double tip_rms_rad[2];     /* estimate - truth */
+	double obs_tip_rms_rad[2]; /* the observer's tip estimate - truth */
+	double own_tip_rms_rad[2]; /* the observer's own tip - truth */
+};
+
+/* metrics_estimation - the above from @cols (NULL = absent), n rows each.  Context: any. */
+void metrics_estimation(const double *const cols[METRICS_EST_COLS], size_t n,
+			struct metrics_estimation *o);
+
+/*
  * metrics_percentile - the nearest-rank @p-th percentile (0..100) of @y:
  * the smallest value with at least p % of the samples at or below it.
  * Sorts @y in place.  Context: any.  Return: the value, or 0 when n == 0.
