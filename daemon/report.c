@@ -26,6 +26,25 @@
 
 static void residual(struct report_run *r, double t0_s);
 
+/* The estimator's and the truth's statistics from run.csv's columns (none: have_* false). */
+static void estimation(struct report_run *r)
+{
+	const double *cols[METRICS_EST_COLS];
+	double *buf[METRICS_EST_COLS] = {0};
+
+	for (int i = 0; i < METRICS_EST_COLS; i++) {
+		int k = runcsv_col(&r->csv, metrics_estimation_columns[i]);
+
+		if (k >= 0 && r->csv.rows && (buf[i] = malloc(r->csv.rows * sizeof(double))))
+			for (size_t j = 0; j < r->csv.rows; j++)
+				buf[i][j] = runcsv_get(&r->csv, j, k);
+		cols[i] = buf[i];
+	}
+	metrics_estimation(cols, r->csv.rows, &r->est);
+	for (int i = 0; i < METRICS_EST_COLS; i++)
+		free(buf[i]);
+}
+
 int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 {
 	char path[CFG_PATH_MAX + 32];
@@ -46,6 +65,7 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 		r->paper = paper_match(&r->cfg);
 	if (r->cfg_ok && r->cfg.control.type != CFG_CONTROL_OPEN)
 		tracking_compute(&r->csv, &r->trk); /* a run.csv without the columns: no section */
+	estimation(r);
 	ret = runmetrics_compute(&r->csv, &r->m, err, errlen);
 	if (ret) {
 		char msg[CFG_ERR_MAX];
@@ -254,6 +274,26 @@ json_t *report_json(const struct report_run *r)
 	json_object_set_new(o, "run", run);
 	if (r->trk.ok)
 		json_object_set_new(o, "tracking", tracking_json(&r->trk));
+	if (r->est.have_estimate || r->est.have_truth) {
+		const struct metrics_estimation *e = &r->est;
+		json_t *x = json_object();
+
+		if (e->have_estimate)
+			json_object_update_new(
+			    x, json_pack("{s:[o, o], s:[o, o], s:o, s:i}", "innovation_rms_theta_rad",
+					 jnum(e->innov_rms[0]), jnum(e->innov_rms[1]),
+					 "innovation_rms_defl_m", jnum(e->innov_rms[2]),
+					 jnum(e->innov_rms[3]), "nis_mean", jnum(e->nis_mean),
+					 "nis_expected", 4));
+		if (e->have_truth)
+			json_object_update_new(
+			    x, json_pack("{s:[o, o], s:[o, o], s:[o, o]}", "tip_error_rms_rad",
+					 jnum(e->tip_rms_rad[0]), jnum(e->tip_rms_rad[1]),
+					 "observer_tip_error_rms_rad", jnum(e->obs_tip_rms_rad[0]),
+					 jnum(e->obs_tip_rms_rad[1]), "observer_model_tip_error_rms_rad",
+					 jnum(e->own_tip_rms_rad[0]), jnum(e->own_tip_rms_rad[1])));
+		json_object_set_new(o, "estimator", x);
+	}
 	json_object_set_new(o, "residual", residual_json(r));
 	if (r->paper) {
 		json_t *p = json_object();
@@ -411,13 +451,17 @@ static void tracking_section(FILE *f, const struct report_run *r, const char *fi
 	struct table t;
 
 	fputs("<h2>Closed loop: setpoint tracking</h2>\n", f);
+	fputs("<p>", f);
 	page_printf(f,
-		    "<p>Control: PID per joint on the %s, from control: in config.yaml. Errors are "
+		    "Control: %s on the %s, from control: in config.yaml. Errors are "
 		    "setpoint minus the hub angle, and minus the tip estimate (hub angle plus "
 		    "the observer's tip deflection over the link length). Settling: from the "
-		    "start of the setpoint's move to the last exit from &plusmn;2 %% of the move "
-		    "about the target.</p>\n",
+		    "start of the setpoint's move to the last exit from ±2 %% of the move "
+		    "about the target.",
+		    r->cfg.control.type == CFG_CONTROL_LQR ? "LQR on the Kalman estimate"
+							    : "PID per joint",
 		    r->cfg.control.feedback == CFG_FEEDBACK_TIP ? "tip estimate" : "hub angle");
+	fputs("</p>\n", f);
 	table_init(&t, "Setpoint tracking", 7);
 	table_heads(&t, heads);
 	for (int j = 0; j < 2; j++) {
@@ -443,6 +487,54 @@ static void tracking_section(FILE *f, const struct report_run *r, const char *fi
 	if (fig)
 		page_figure(f, fig, "setpoint tracking",
 			    "Setpoints, hub angles and tip estimates");
+}
+
+/* The Kalman filter: its innovation, and its tip angles against the sim's truth. */
+static void estimator_section(FILE *f, const struct report_run *r)
+{
+	static const char *const heads[] = {"joint",
+					    "innovation RMS, encoder (mrad)",
+					    "innovation RMS, gauge (um)",
+					    "tip angle error RMS: estimate (mrad)",
+					    "open-loop tip estimate (mrad)",
+					    "open-loop observer's own tip (mrad)"};
+	const struct metrics_estimation *e = &r->est;
+	struct table t;
+
+	fputs("<h2>Estimator</h2>\n", f);
+	if (e->have_estimate) {
+		fputs("<p>", f);
+		page_printf(f,
+			    "Steady-state Kalman filter on the observer model (estimator: in "
+			    "config.yaml). Its normalised innovation squared averages %.3g against "
+			    "an expected 4 (the measurements): below 4 the noise it assumes is larger "
+			    "than the innovations show, above it smaller.",
+			    e->nis_mean);
+		fputs("</p>\n", f);
+	}
+	if (e->have_truth) {
+		fputs("<p>", f);
+		page_printf(f, "Tip angles against the simulated rig's own (which no sensor "
+			       "sees): the estimate's, the open-loop tip estimate's (measured hub "
+			       "angle plus the observer's deflection) and the open-loop observer's "
+			       "own (its hub angle plus its deflection).");
+		fputs("</p>\n", f);
+	}
+	table_init(&t, "Estimator", 6);
+	table_heads(&t, heads);
+	for (int j = 0; j < 2; j++) {
+		int row = table_row(&t);
+
+		table_set(&t, row, 0, "%d", j + 1);
+		table_set(&t, row, 1, e->have_estimate ? "%.3f" : "—", 1e3 * e->innov_rms[j]);
+		table_set(&t, row, 2, e->have_estimate ? "%.1f" : "—", 1e6 * e->innov_rms[2 + j]);
+		table_set(&t, row, 3, e->have_estimate && e->have_truth ? "%.3f" : "—",
+			  1e3 * e->tip_rms_rad[j]);
+		table_set(&t, row, 4, e->have_truth ? "%.3f" : "—", 1e3 * e->obs_tip_rms_rad[j]);
+		table_set(&t, row, 5, e->have_truth ? "%.3f" : "—", 1e3 * e->own_tip_rms_rad[j]);
+	}
+	table_html(&t, f);
+	table_free(&t);
 }
 
 static void figures(struct plot *p, const struct report_run *r, int idx[FIG_N])
@@ -916,6 +1008,8 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	}
 	if (r->trk.ok)
 		tracking_section(f, r, plot_ret ? NULL : p.path[idx[FIG_TRACK]]);
+	if (r->est.have_estimate || r->est.have_truth)
+		estimator_section(f, r);
 	spectrum_method(f, &r->m);
 	observer_tables(f, &r->m);
 	page_end(f, "Written by flexrig report " FLEXRIG_VERSION

@@ -14,6 +14,7 @@
 #include "daemon/shaping.h"
 #include "daemon/runmetrics.h"
 #include "daemon/tracking.h"
+#include "model/metrics.h"
 #include "hal/runcsv.h"
 
 struct report_run {
@@ -25,6 +26,7 @@ struct report_run {
 	struct runmetrics m;
 	const struct paper_case *paper; /* the paper case this run reproduces, or NULL */
 	struct tracking trk;            /* closed-loop runs: setpoint tracking (trk.ok) */
+	struct metrics_estimation est;  /* the Kalman filter's statistics, the truth's (sim) */
 	/* residual vibration after the move (docs/shaping.md) */
 	struct shaping shaping;          /* designed from config.yaml; type none without it */
 	int target_mode;                 /* 1-based: the shaper's, else the baseline's, else 1 */
