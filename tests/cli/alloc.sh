@@ -1,7 +1,7 @@
 # The RT thread makes no heap call: build/tools/alloccount runs loop_run
-# on its main thread, as flexrigd does, through eight experiments (bang-bang,
-# segments, the segments input-shaped, CSV profile, a closed loop, a ramped
-# stop, a trip; then a reset) on the virtual
+# on its main thread, as flexrigd does, through nine experiments (bang-bang,
+# segments, the segments input-shaped, CSV profile, an LQR with the Kalman
+# filter, a PID, a ramped stop, a trip; then a reset) on the virtual
 # and on the real clock and one on the replay backend, with the preloaded
 # interposer counting that thread's malloc/calloc/realloc/free/aligned
 # calls from before the first experiment is taken to after the last ends.

@@ -7,8 +7,8 @@
  * while a second thread hands it experiments and collects them - the
  * allocating half, off the RT thread, not counted.  The experiments: the
  * paper's bang-bang, a segments profile plain and input-shaped, a CSV
- * profile, a closed loop (PID on both joints, setpoint moves, tip
- * feedback), a stop with a ramp, a
+ * profile, the closed loops (the Kalman filter and an LQR; PID on both
+ * joints; setpoint moves, tip feedback), a stop with a ramp, a
  * trip (DAC write error) and a reset; on the virtual and on the real
  * clock.  Then the replay backend the same way.
  *
@@ -155,6 +155,21 @@ static void *driver_main(void *arg)
 		{"profile.joints.1.target_rad", "0.05"},
 		{"profile.joints.1.move_s", "0.5"},
 	};
+	/* state feedback: the Kalman filter and the LQR, a step and a min-jerk move, tip feedback */
+	static const struct cfg_override lqr[] = {
+		{"loop.duration_s", "1"},
+		{"control.type", "lqr"},
+		{"control.design_modes", "2"},
+		{"control.feedback", "tip"},
+		{"estimator.type", "kalman"},
+		{"control.joints.0.limit_V", "0.5"},
+		{"control.joints.1.limit_V", "0.5"},
+		{"profile.joints.0.type", "min-jerk"},
+		{"profile.joints.0.target_rad", "-0.1"},
+		{"profile.joints.0.move_s", "0.5"},
+		{"profile.joints.1.type", "step"},
+		{"profile.joints.1.target_rad", "0.05"},
+	};
 	static const struct cfg_override ramp[] = {{"loop.duration_s", "5"},
 						   {"loop.stop_ramp_s", "0.2"}};
 
@@ -173,7 +188,8 @@ static void *driver_main(void *arg)
 		d->failures += run_one(d, "replay", paper, 1) != 0;
 		goto out;
 	}
-	/* the closed loop first, from rest, as its gains were set for */
+	/* the closed loops first, from rest, as their gains were set for */
+	d->failures += run_one(d, "lqr", lqr, (int)(sizeof(lqr) / sizeof(lqr[0]))) != 0;
 	d->failures += run_one(d, "pid", pid, (int)(sizeof(pid) / sizeof(pid[0]))) != 0;
 	d->failures += run_one(d, "paper", paper, 1) != 0;
 	d->failures += run_one(d, "segments", segments, 3) != 0;
@@ -291,8 +307,8 @@ int main(int argc, char **argv)
 	bad |= one_loop("sim, virtual clock", "config/paper.yaml", virt, 2, false, tmp);
 	bad |= one_loop("sim, real clock, 2 ms", "config/paper.yaml", real, 3, false, tmp);
 	/* the replay backend plays back the paper preset's run.csv: the sim
-	 * loop's second experiment (serial 1, after the closed loop) */
-	snprintf(rec, sizeof(rec), "%s/paper-1/run.csv", tmp);
+	 * loop's third experiment (serial 2, after the closed loops) */
+	snprintf(rec, sizeof(rec), "%s/paper-2/run.csv", tmp);
 	bad |= one_loop("replay, virtual clock", "config/paper.yaml", replay, 3, true, tmp);
 	snprintf(cmd, sizeof(cmd), "rm -rf '%s'", tmp);
 	if (system(cmd))
