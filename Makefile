@@ -23,6 +23,10 @@ endif
 CPPFLAGS += -I. -D_GNU_SOURCE -MMD -MP
 # GSL is linked statically: flexrigd mlockall()s every page it maps, and
 # the whole shared libgsl would be 2.8 MB of it; the model needs ~0.4 MB.
+# So are SLICOT, LAPACK, BLAS and gfortran's runtime (the Riccati solver of
+# model/lqg.c, init only): measured on flexrigd idle with the LQR preset,
+# locked RSS 7.7 MB static against 20.5 MB with them shared (6.4 MB before
+# they were linked at all); model/lqg.c's own XERBLA keeps Fortran's I/O out.
 LDLIBS  := -lyaml -ljansson -Wl,-Bstatic -lgsl -lslicot -llapack -lblas -lgslcblas -lgfortran \
            -lquadmath -Wl,-Bdynamic -lfftw3 -lm -lpthread
 # SANITIZE=1 builds into build-san/, binaries included, so that its
