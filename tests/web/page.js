@@ -137,7 +137,7 @@ async function main() {
       throw new Error(`status bar: ${JSON.stringify(bar)}`);
     figures.status_bar = bar;
 
-    say('frame rate at 100 Hz, 60 s window, 4 plots');
+    say('frame rate at 100 Hz, 60 s window, 5 plots');
     const cdp = await context.newCDPSession(page);
     await cdp.send('Performance.enable');
     const task = async () => (await cdp.send('Performance.getMetrics')).metrics.find((m) => m.name === 'TaskDuration').value;
@@ -165,7 +165,7 @@ async function main() {
     await dl.saveAs(path.join(ART, 'web-export.csv'));
     const csv = fs.readFileSync(path.join(ART, 'web-export.csv'), 'utf8').trim().split('\n');
     if (!csv[0].startsWith('loop_time_s,theta1_rad,model_theta1_rad,') || csv.length - 1 !== p2.n ||
-        csv[1].split(',').length !== 15)
+        csv[1].split(',').length !== 19)
       throw new Error(`CSV export: ${csv.length - 1} rows for ${p2.n} on screen, header ${csv[0]}`);
     [dl] = await Promise.all([page.waitForEvent('download'), page.click('#png')]);
     await dl.saveAs(path.join(ART, 'web-export.png'));

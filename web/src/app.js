@@ -1,5 +1,5 @@
 // app.js - the flexrig web page: an EventSource on api/stream, a sliding
-// store of the last 60 s of tick records, and four uPlot charts redrawn at
+// store of the last 60 s of tick records, and five uPlot charts redrawn at
 // most once per animation frame.  Bundled by esbuild at build time
 // (make), embedded in the flexrig binary; nothing is fetched at run time.
 import uPlot from 'uplot';
@@ -26,6 +26,11 @@ const COLS = [
   ['err_theta2_mrad', (r) => r.err_theta_rad[1] * 1e3],
   ['err_defl1_mm', (r) => r.err_defl_m[0] * 1e3],
   ['err_defl2_mm', (r) => r.err_defl_m[1] * 1e3],
+  // the Kalman filter's (null without estimator.type kalman)
+  ['est_tip1_rad', (r) => (r.est_tip_rad ? r.est_tip_rad[0] : null)],
+  ['est_tip2_rad', (r) => (r.est_tip_rad ? r.est_tip_rad[1] : null)],
+  ['innov_theta1_mrad', (r) => (r.innov_theta_rad ? r.innov_theta_rad[0] * 1e3 : null)],
+  ['innov_theta2_mrad', (r) => (r.innov_theta_rad ? r.innov_theta_rad[1] * 1e3 : null)],
 ];
 const col = Object.fromEntries(COLS.map(([name], i) => [name, i]));
 
@@ -64,6 +69,15 @@ const PLOTS = [
       { c: 'err_theta2_mrad', label: 'θ2 (mrad)', stroke: RIG2 },
       { c: 'err_defl1_mm', label: 'link 1 (mm)', stroke: MODEL1, dash: [7, 4], scale: 'y2' },
       { c: 'err_defl2_mm', label: 'link 2 (mm)', stroke: MODEL2, dash: [7, 4], scale: 'y2' },
+    ],
+  },
+  {
+    id: 'est', title: 'Kalman estimate: tip angles, innovation', unit: 'rad', unit2: 'mrad',
+    series: [
+      { c: 'est_tip1_rad', label: 'tip 1 (rad)', stroke: RIG1 },
+      { c: 'est_tip2_rad', label: 'tip 2 (rad)', stroke: RIG2 },
+      { c: 'innov_theta1_mrad', label: 'innovation θ1 (mrad)', stroke: MODEL1, dash: [7, 4], scale: 'y2' },
+      { c: 'innov_theta2_mrad', label: 'innovation θ2 (mrad)', stroke: MODEL2, dash: [7, 4], scale: 'y2' },
     ],
   },
 ];
@@ -138,7 +152,7 @@ function ensureStore() {
 
 const plots = [];
 
-// The four plots fill the window below the header, each at least 150 px.
+// The plots fill the window below the header, each at least 150 px.
 function plotSize() {
   const main = $('plots');
   const pad = parseFloat(getComputedStyle(main).paddingLeft) + parseFloat(getComputedStyle(main).paddingRight);
@@ -531,7 +545,7 @@ window.flexrig = {
     return {
       seconds: s, fps: perf.frames / s, renders_per_s: perf.renders / s,
       render_ms_mean: perf.renders ? perf.renderMs / perf.renders : 0, render_ms_max: perf.renderMsMax,
-      // one frame's drawing of all four plots, in ms
+      // one frame's drawing of all the plots, in ms
       draw_ms_per_frame: perf.renders ? perf.drawMs / perf.renders : 0, draws: perf.draws,
       records: state.records, lost: state.lost, web_lost: state.webLost,
     };
