@@ -58,6 +58,17 @@ static const char *const expect_cols[] = {
     "setpoint2_rad",
     "tip1_rad",
     "tip2_rad",
+    "est_tip1_rad",
+    "est_tip2_rad",
+    "innov_theta1_rad",
+    "innov_theta2_rad",
+    "innov_defl1_m",
+    "innov_defl2_m",
+    "nis",
+    "true_theta1_rad",
+    "true_theta2_rad",
+    "true_tip1_rad",
+    "true_tip2_rad",
 };
 
 /* ---------------------------------------------------------------------- */
@@ -124,6 +135,16 @@ static void make_rec(struct tick_record *r, uint64_t i)
 		r->setpoint_rad[j] = (j ? -0.5 : 1.0) * (t > 0.1);
 		r->tip_rad[j] = r->theta_rad[j] + 0.2 * r->defl_m[j];
 	}
+	/* the estimator's columns: numbers on odd ticks, NaN (no estimator) on even ones;
+	 * the truth always */
+	for (int j = 0; j < 2; j++) {
+		r->est_tip_rad[j] = i % 2 ? r->tip_rad[j] + 1e-4 : NAN;
+		r->innov[j] = i % 2 ? 1e-3 * (double)(j + 1) : NAN;
+		r->innov[2 + j] = i % 2 ? -1e-6 * (double)i : NAN;
+		r->true_theta_rad[j] = r->theta_rad[j] + 1e-3;
+		r->true_tip_rad[j] = r->tip_rad[j] - 1e-3;
+	}
+	r->nis = i % 2 ? 0.25 * (double)(i % 9) : NAN;
 	r->latency_ns = (int64_t)((i * 37) % 5000);
 	r->compute_ns = 1000 + (int64_t)(i % 7);
 	r->faults = i % 3 ? 1u << (i % 5) : 0;
@@ -327,7 +348,18 @@ TEST(runlog_writes_run_csv_and_summary)
 			ok = ok && near_rel(v[8 + k], *phys[k], 6e-9); /* %.9g */
 		for (int j = 0; j < 2; j++)
 			ok = ok && near_rel(v[24 + j], r->setpoint_rad[j], 6e-9) &&
-			     near_rel(v[26 + j], r->tip_rad[j], 6e-9);
+			     near_rel(v[26 + j], r->tip_rad[j], 6e-9) &&
+			     near_rel(v[35 + j], r->true_theta_rad[j], 6e-9) &&
+			     near_rel(v[37 + j], r->true_tip_rad[j], 6e-9);
+		/* NaN (no estimator) reads back as NaN, numbers as themselves */
+		{
+			const double *est[7] = {&r->est_tip_rad[0], &r->est_tip_rad[1], &r->innov[0],
+						&r->innov[1],	    &r->innov[2],	 &r->innov[3],
+						&r->nis};
+			for (int k = 0; k < 7; k++)
+				ok = ok && (isnan(*est[k]) ? isnan(v[28 + k])
+							   : near_rel(v[28 + k], *est[k], 6e-9));
+		}
 		CHECK_MSG(ok, "row %zu does not round-trip", i);
 		if (!ok)
 			break;
