@@ -69,11 +69,22 @@ static const struct {
 		 "the link length"},
     {"tip2_rad", "tip estimate of link 2: hub angle plus the observer's tip deflection over "
 		 "the link length"},
+    {"est_tip1_rad", "Kalman estimate of link 1's tip angle (nan without estimator.type kalman)"},
+    {"est_tip2_rad", "Kalman estimate of link 2's tip angle (nan without estimator.type kalman)"},
+    {"innov_theta1_rad", "Kalman innovation of hub angle 1: measured minus predicted"},
+    {"innov_theta2_rad", "Kalman innovation of hub angle 2: measured minus predicted"},
+    {"innov_defl1_m", "Kalman innovation of gauge deflection 1: measured minus predicted"},
+    {"innov_defl2_m", "Kalman innovation of gauge deflection 2: measured minus predicted"},
+    {"nis", "normalised innovation squared of the tick (expected value 4, the measurements)"},
+    {"true_theta1_rad", "the simulated rig's true hub angle 1 (nan on a real rig)"},
+    {"true_theta2_rad", "the simulated rig's true hub angle 2 (nan on a real rig)"},
+    {"true_tip1_rad", "the simulated rig's true tip angle of link 1 (nan on a real rig)"},
+    {"true_tip2_rad", "the simulated rig's true tip angle of link 2 (nan on a real rig)"},
 };
 
 /* The suffixes run.csv's "# units:" line explains, and the unitless columns. */
 static const char *const unit_suffixes[] = {"s", "V", "counts", "rad", "m", "ns"};
-static const char *const unitless[] = {"tick", "faults", "state"};
+static const char *const unitless[] = {"tick", "faults", "state", "nis"};
 
 void export_column_meta(const char *name, const char **unit, const char **description)
 {

@@ -271,17 +271,26 @@ static int check_control(struct ctx *x, const struct cfg *c, int j)
 	if (c->control.type == CFG_CONTROL_OPEN) {
 		if (is_setpoint_kind(p->kind))
 			return vfail(x, "profile.joints[].type", j, NULL,
-				     "%s is a hub-angle setpoint: it needs control.type pid "
+				     "%s is a hub-angle setpoint: it needs control.type pid or lqr "
 				     "(open loop takes bang-bang, segments or csv volts)",
 				     cfg_kind_names[p->kind]);
 		return 0;
 	}
 	if (p->kind != CFG_PROFILE_ZERO && !is_setpoint_kind(p->kind))
 		return vfail(x, "profile.joints[].type", j, NULL,
-			     "%s commands volts, but with control.type pid a profile is the "
+			     "%s commands volts, but with control.type %s a profile is the "
 			     "hub-angle setpoint: use step, trapezoid, min-jerk or zero (hold)",
-			     cfg_kind_names[p->kind]);
-	if (!(sv->kp_V_per_rad > 0))
+			     cfg_kind_names[p->kind], cfg_control_type_name(c->control.type));
+	if (c->control.type == CFG_CONTROL_LQR && c->estimator.type != CFG_ESTIMATOR_KALMAN)
+		return vfail(x, "control.type", 0, NULL,
+			     "lqr feeds back the Kalman estimate: it needs estimator.type kalman");
+	if (c->control.type == CFG_CONTROL_LQR &&
+	    c->control.design_modes > 2 * c->model.modes_per_link)
+		return vfail(x, "control.design_modes", 0, NULL,
+			     "the model has %d coupled flexible modes (2 * model.modes_per_link), "
+			     "got %d",
+			     2 * c->model.modes_per_link, c->control.design_modes);
+	if (c->control.type == CFG_CONTROL_PID && !(sv->kp_V_per_rad > 0))
 		return vfail(x, "control.joints[].kp_V_per_rad", j, NULL,
 			     "must be greater than 0 with control.type pid, got %s",
 			     cfg_fmt_num(sv->kp_V_per_rad, a, sizeof(a)));

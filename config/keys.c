@@ -17,7 +17,8 @@ static const char *const bool_names[] = {"false", "true", NULL};
 static const char *const backend_names[] = {"sim", "comedi", "can", "replay", NULL};
 const char *const cfg_kind_names[] = {"zero", "bang-bang", "segments", "csv",
 				      "step", "trapezoid", "min-jerk", NULL};
-static const char *const control_names[] = {"open", "pid", NULL};
+static const char *const control_names[] = {"open", "pid", "lqr", NULL};
+static const char *const estimator_names[] = {"none", "kalman", NULL};
 static const char *const feedback_names[] = {"hub", "tip", NULL};
 static const char *const interp_names[] = {"linear", "hold", NULL};
 static const char *const shaper_names[] = {"none", "zv", "zvd", "ei", NULL};
@@ -38,6 +39,7 @@ _Static_assert(sizeof(enum cfg_profile_kind) == sizeof(int), "enums are stored a
 _Static_assert(sizeof(enum cfg_interp) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_control_type) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_feedback) == sizeof(int), "enums are stored as int");
+_Static_assert(sizeof(enum cfg_estimator_type) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_shaper_type) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_aref) == sizeof(int), "enums are stored as int");
 _Static_assert(sizeof(enum cfg_counting) == sizeof(int), "enums are stored as int");
@@ -381,11 +383,31 @@ const struct key cfg_keys[] = {
 	       "share of move_s spent accelerating, and again braking; 0.5 = a triangle"),
 
 	MAP( "control",                              0,
-	     "closed loop: a PID per joint inside the tick; absent = open loop"),
+	     "closed loop: a PID per joint, or an LQR, inside the tick; absent = open loop"),
 	ENUM("control.type",                         OFF(control.type),          control_names,          0,          0,
-	     "open: profiles are volts; pid: profiles are hub-angle setpoints"),
+	     "open: profiles are volts; pid, lqr: profiles are hub-angle setpoints (lqr needs estimator.type kalman)"),
 	ENUM("control.feedback",                     OFF(control.feedback),      feedback_names,         0,          0,
-	     "hub: the encoder angle; tip: it plus the observer's tip deflection / length"),
+	     "hub: the encoder angle; tip: it plus the observer's tip deflection / length (lqr: the estimate's tip angle)"),
+	INT( "control.design_modes",                 OFF(control.design_modes),  "modes",     0,    2 * CFG_MODES_MAX, 0, 0,
+	     "lqr: coupled flexible modes, lowest first, the design keeps (modal truncation); 0 = all 2 * model.modes_per_link"),
+	MAP( "control.lqr",                          0,
+	     "lqr weights, as sizes that cost alike (weight = 1 / size^2), [joint 1, joint 2]"),
+	PAIR("control.lqr.angle_rad",                OFF(control.lqr.angle_rad),          "rad",   0, 100, KF_LO_OPEN, J(0.02, 0.02),
+	     "hub angle error (tip angle error with control.feedback tip)"),
+	PAIR("control.lqr.hub_rate_rad_per_s",       OFF(control.lqr.hub_rate_rad_per_s), "rad/s", 0, 1e4, KF_LO_OPEN, J(0.05, 0.05),
+	     "hub rate"),
+	PAIR("control.lqr.tip_deflection_m",         OFF(control.lqr.tip_deflection_m),   "m",     0, 10,  KF_LO_OPEN, J(0.002, 0.002),
+	     "deflection of each link's tip"),
+	PAIR("control.lqr.tip_rate_m_per_s",         OFF(control.lqr.tip_rate_m_per_s),   "m/s",   0, 1e4, KF_LO_OPEN, J(0.02, 0.02),
+	     "rate of that deflection"),
+	PAIR("control.lqr.volts_V",                  OFF(control.lqr.volts_V),            "V",     0, 100, KF_LO_OPEN, J(0.3, 0.3),
+	     "the command"),
+	PAIR("control.lqr.volts_rate_V_per_s",       OFF(control.lqr.volts_rate_V_per_s), "V/s",   0, 1e6, KF_LO_OPEN, J(0.3, 0.3),
+	     "how fast the command changes, (V(k) - V(k-1)) / period"),
+	NUM( "control.lqr.max_pole_radius",          OFF(control.lqr.max_pole_radius),    "-",     0, 1,   KF_LO_OPEN | KF_HI_OPEN, 0.999,
+	     "a design whose closed loop on the observer model has a pole per tick beyond this is refused"),
+	NUM( "control.lqr.payload_margin",           OFF(control.lqr.payload_margin),     "-",     0, 1,   KF_HI_OPEN, 0,
+	     "the estimator and the design assume rig.payload.mass_kg * (1 - this): never more payload than is there"),
 	SEQ( "control.joints",                       0, "one controller per joint, joint 1 first"),
 	NUM( "control.joints[].kp_V_per_rad",        SERVO(kp_V_per_rad),        "V/rad",     0,    1e4, 0,          0,
 	     "proportional gain on setpoint - feedback; > 0 with control.type pid"),
@@ -399,6 +421,24 @@ const struct key cfg_keys[] = {
 	     "largest |output|; also bounded by the DAC range and safety.dac_limit_V"),
 	NUM( "control.joints[].strain_gain_V_per_m", SERVO(strain_gain_V_per_m), "V/m",       -1e5, 1e5, 0,          0,
 	     "gauge deflection feedback for vibration damping: adds this * deflection; 0 = off"),
+
+	MAP( "estimator",                     0, "a Kalman filter beside the open-loop observer; absent = none"),
+	ENUM("estimator.type",                OFF(estimator.type),                  estimator_names,        0,          0,
+	     "none, or kalman: steady-state, on the observer model linearised at rest"),
+	PAIR("estimator.encoder_noise_rad",   OFF(estimator.encoder_noise_rad),     "rad",    0,  1,    0,          J(0, 0),
+	     "encoder angle noise, 1 sigma; 0 = one count / sqrt(12) (backend.encoders)"),
+	NUM( "estimator.encoder_offset_counts", OFF(estimator.encoder_offset_counts), "counts", -1, 1,   0,          0,
+	     "added to each count before the filter: 0.5 for an encoder whose zero is an edge (homed on its index; the sim's counts floor from one), 0 for an unknown offset"),
+	PAIR("estimator.gauge_noise_m",       OFF(estimator.gauge_noise_m),         "m",      0,  0.1,  0,          J(0, 0),
+	     "gauge deflection noise, 1 sigma; 0 = backend.sim's bridge noise and ADC step times backend.bridges[].m_per_V"),
+	PAIR("estimator.torque_noise_Nm",     OFF(estimator.torque_noise_Nm),       "N m",    0,  100,  KF_LO_OPEN, J(0.1, 0.05),
+	     "process noise: a white torque at each hub, 1 sigma over each period"),
+	PAIR("estimator.tip_force_noise_N",   OFF(estimator.tip_force_noise_N),     "N",      0,  1000, 0,          J(0.05, 0.05),
+	     "process noise: a white force at each link's tip, on its own modes"),
+	NUM( "estimator.divergence_sigma",    OFF(estimator.divergence_sigma),      "sigma",  1,  1e9,  0,          50,
+	     "an innovation beyond this many of its own sigma ..."),
+	NUM( "estimator.divergence_s",        OFF(estimator.divergence_s),          "s",      0,  3600, 0,          0.1,
+	     "... on every tick for this long trips the rig (the estimate diverged); 0 = never"),
 
 	MAP("output",     0, "where runs are written"),
 	STR("output.dir", OFF(output.dir),    0, "runs",
@@ -447,4 +487,9 @@ const char *cfg_profile_kind_name(enum cfg_profile_kind k)
 const char *cfg_shaper_type_name(enum cfg_shaper_type t)
 {
 	return (unsigned)t < ARRAY_SIZE(shaper_names) - 1 ? shaper_names[t] : "?";
+}
+
+const char *cfg_control_type_name(enum cfg_control_type t)
+{
+	return (unsigned)t < ARRAY_SIZE(control_names) - 1 ? control_names[t] : "?";
 }

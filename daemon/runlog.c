@@ -77,6 +77,17 @@ const char *const runlog_columns[] = {
     "setpoint2_rad",
     "tip1_rad",
     "tip2_rad",
+    "est_tip1_rad",
+    "est_tip2_rad",
+    "innov_theta1_rad",
+    "innov_theta2_rad",
+    "innov_defl1_m",
+    "innov_defl2_m",
+    "nis",
+    "true_theta1_rad",
+    "true_theta2_rad",
+    "true_tip1_rad",
+    "true_tip2_rad",
     NULL,
 };
 _Static_assert(sizeof(runlog_columns) / sizeof(runlog_columns[0]) == RUNLOG_NCOLS + 1,
@@ -125,13 +136,17 @@ static int format_row(char *p, size_t room, const struct tick_record *r)
 	n = snprintf(p, room,
 		     "%" PRIu64 ",%s,%s,%s,%" PRId64 ",%" PRId64 ",%s,%s,"
 		     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
-		     "%" PRId64 ",%" PRId64 ",%" PRIu32 ",%" PRIu32 ",%.9g,%.9g,%.9g,%.9g\n",
+		     "%" PRId64 ",%" PRId64 ",%" PRIu32 ",%" PRIu32 ",%.9g,%.9g,%.9g,%.9g,"
+		     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n",
 		     r->tick, t, cmd[0], cmd[1], r->enc_counts[0], r->enc_counts[1], br[0], br[1],
 		     r->theta_rad[0], r->theta_rad[1], r->defl_m[0], r->defl_m[1],
 		     r->model_theta_rad[0], r->model_theta_rad[1], r->model_defl_m[0],
 		     r->model_defl_m[1], r->err_theta_rad[0], r->err_theta_rad[1], r->err_defl_m[0],
 		     r->err_defl_m[1], r->latency_ns, r->compute_ns, r->faults, r->state,
-		     r->setpoint_rad[0], r->setpoint_rad[1], r->tip_rad[0], r->tip_rad[1]);
+		     r->setpoint_rad[0], r->setpoint_rad[1], r->tip_rad[0], r->tip_rad[1],
+		     r->est_tip_rad[0], r->est_tip_rad[1], r->innov[0], r->innov[1], r->innov[2],
+		     r->innov[3], r->nis, r->true_theta_rad[0], r->true_theta_rad[1],
+		     r->true_tip_rad[0], r->true_tip_rad[1]);
 	return n < 0 || (size_t)n >= room ? -1 : n;
 }
 
@@ -548,6 +563,52 @@ static json_t *observer_json(struct jb *b, const struct runcsv *csv)
 	return o;
 }
 
+static json_t *pair_json(struct jb *b, double x, double y)
+{
+	json_t *a = json_array();
+
+	jpush(b, a, jnum(x));
+	jpush(b, a, jnum(y));
+	return a;
+}
+
+/*
+ * The Kalman filter's innovation statistics, and on a rig that knows its
+ * truth (the sim) the tip-angle error of the estimate beside those of
+ * the open-loop observer (metrics_estimation).  null without either.
+ */
+static json_t *estimator_json(struct jb *b, const struct runcsv *csv)
+{
+	double *cols[METRICS_EST_COLS];
+	struct metrics_estimation m;
+	json_t *o;
+
+	for (int i = 0; i < METRICS_EST_COLS; i++)
+		cols[i] = column(csv, metrics_estimation_columns[i]);
+	metrics_estimation((const double *const *)cols, csv->rows, &m);
+	for (int i = 0; i < METRICS_EST_COLS; i++)
+		free(cols[i]);
+	if (!m.have_estimate && !m.have_truth)
+		return json_null();
+	o = json_object();
+	if (m.have_estimate) {
+		jset(b, o, "innovation_rms_theta_rad", pair_json(b, m.innov_rms[0], m.innov_rms[1]));
+		jset(b, o, "innovation_rms_defl_m", pair_json(b, m.innov_rms[2], m.innov_rms[3]));
+		jset(b, o, "nis_mean", jnum(m.nis_mean));
+		jset(b, o, "nis_expected", json_integer(4));
+	}
+	if (m.have_truth) {
+		jset(b, o, "tip_error_rms_rad",
+		     m.have_estimate ? pair_json(b, m.tip_rms_rad[0], m.tip_rms_rad[1])
+				     : json_null());
+		jset(b, o, "observer_tip_error_rms_rad",
+		     pair_json(b, m.obs_tip_rms_rad[0], m.obs_tip_rms_rad[1]));
+		jset(b, o, "observer_model_tip_error_rms_rad",
+		     pair_json(b, m.own_tip_rms_rad[0], m.own_tip_rms_rad[1]));
+	}
+	return o;
+}
+
 static json_t *pct_json(struct jb *b, int64_t p50, int64_t p99, int64_t p999, int64_t max)
 {
 	json_t *o = json_object();
@@ -617,6 +678,7 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 	jset(b, root, "rig", side_json(b, csv, t, ""));
 	jset(b, root, "model", side_json(b, csv, t, "model_"));
 	jset(b, root, "observer", observer_json(b, csv));
+	jset(b, root, "estimator", estimator_json(b, csv));
 	jset(b, root, "shaper", shaper_json(c));
 
 	jset(b, loop, "period_ns",

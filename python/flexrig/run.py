@@ -50,15 +50,26 @@ DESCRIPTIONS = {
                 "the link length",
     "tip2_rad": "tip estimate of link 2: hub angle plus the observer's tip deflection over "
                 "the link length",
+    "est_tip1_rad": "Kalman estimate of link 1's tip angle (nan without estimator.type kalman)",
+    "est_tip2_rad": "Kalman estimate of link 2's tip angle (nan without estimator.type kalman)",
+    "innov_theta1_rad": "Kalman innovation of hub angle 1: measured minus predicted",
+    "innov_theta2_rad": "Kalman innovation of hub angle 2: measured minus predicted",
+    "innov_defl1_m": "Kalman innovation of gauge deflection 1: measured minus predicted",
+    "innov_defl2_m": "Kalman innovation of gauge deflection 2: measured minus predicted",
+    "nis": "normalised innovation squared of the tick (expected value 4, the measurements)",
+    "true_theta1_rad": "the simulated rig's true hub angle 1 (nan on a real rig)",
+    "true_theta2_rad": "the simulated rig's true hub angle 2 (nan on a real rig)",
+    "true_tip1_rad": "the simulated rig's true tip angle of link 1 (nan on a real rig)",
+    "true_tip2_rad": "the simulated rig's true tip angle of link 2 (nan on a real rig)",
 }
 
 _UNIT_SUFFIXES = ("s", "V", "counts", "rad", "m", "ns")
-_UNITLESS = ("tick", "faults", "state")
+_UNITLESS = ("tick", "faults", "state", "nis")
 
 
 def column_unit(name):
     """The unit of run.csv column name: its suffix ("theta1_rad" -> "rad"),
-    "1" for tick, faults and state, "" when the name does not say."""
+    "1" for tick, faults, state and nis, "" when the name does not say."""
     if name in _UNITLESS:
         return "1"
     suffix = name.rpartition("_")[2] if "_" in name else ""

@@ -305,7 +305,7 @@ def test_start_wait_writes_run_h5_when_the_experiment_asks(daemon):
     assert p.returncode == 0, p.stderr
     with flexrig.Client(daemon.socket) as c:
         d = c.status()["last_experiment"]["dir"]
-    assert f"{d}/run.h5: 30 rows x 28 columns, config, summary;" in p.stdout
+    assert f"{d}/run.h5: 30 rows x 39 columns, config, summary;" in p.stdout
     run = flexrig.load_run(d)
     assert run.source == "run.h5" and len(run) == 30
     assert run.config["output"]["hdf5"] is True

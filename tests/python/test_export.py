@@ -63,7 +63,7 @@ def test_every_column_equals_run_csv_to_the_last_digit(paper_run):
         assert f.attrs["layout_version"] == 1
         assert list(f.attrs["sources"]) == ["run.csv", "config.yaml", "summary.json",
                                             "metrics.json"]
-        assert sorted(f["data"]) == sorted(names) and len(names) == 28
+        assert sorted(f["data"]) == sorted(names) and len(names) == 39
         for i, n in enumerate(names):
             d = f["data"][n]
             want = np.array([float(s) for s in cols[n]])
@@ -74,7 +74,7 @@ def test_every_column_equals_run_csv_to_the_last_digit(paper_run):
             assert d.attrs["column"] == i
             assert d.compression == "gzip" and d.shuffle and d.chunks == (500,), n
             unit = d.attrs["units"]
-            if n in ("tick", "faults", "state"):
+            if n in ("tick", "faults", "state", "nis"):
                 assert unit == "1", n
             else:
                 assert n.endswith("_" + unit) and unit in legend, (n, unit)
@@ -200,7 +200,7 @@ def test_out_elsewhere_and_again(paper_run, scratch):
     for _ in range(2):  # again: the file is replaced
         p = flexrig("export", paper_run, "--out", target, "--format", "hdf5")
         assert p.returncode == 0, p.stderr
-        assert p.stdout.startswith(f"{target}: 500 rows x 28 columns, config, summary, metrics")
+        assert p.stdout.startswith(f"{target}: 500 rows x 39 columns, config, summary, metrics")
     with h5py.File(target, "r") as f:
         assert f.attrs["rows"] == 500
     assert sorted(os.listdir(scratch)) == ["elsewhere.h5"]
@@ -324,7 +324,7 @@ def same_file_content(a, b):
     with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
         assert list(fa.attrs["columns"]) == list(fb.attrs["columns"])
         for n in fa["data"]:
-            assert np.array_equal(fa["data"][n][...], fb["data"][n][...]), n
+            assert np.array_equal(fa["data"][n][...], fb["data"][n][...], equal_nan=True), n
         for t in ("config/yaml", "summary/json"):
             assert fa[t].asstr()[()] == fb[t].asstr()[()], t
 
@@ -334,7 +334,7 @@ def test_output_hdf5_after_flexrig_run(scratch):
     p = flexrig("run", PAPER, "--out", out, "--set", "output.hdf5=true",
                 "--set", "loop.duration_s=0.5")
     assert p.returncode == 0, p.stderr
-    assert f"{out}/run.h5: 50 rows x 28 columns, config, summary;" in p.stdout
+    assert f"{out}/run.h5: 50 rows x 39 columns, config, summary;" in p.stdout
     shutil.copy(os.path.join(out, "run.h5"), os.path.join(scratch, "by-run.h5"))
     export(out)
     same_file_content(os.path.join(scratch, "by-run.h5"), os.path.join(out, "run.h5"))
