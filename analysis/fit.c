@@ -87,7 +87,7 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 		return ret;
 	}
 	snprintf(path, sizeof(path), "%s/run.csv", dir);
-	ret = runcsv_load(path, &csv, err, errlen);
+	ret = runrec_load(dir, &csv, &f->recinfo, err, errlen);
 	if (ret)
 		return ret == -EINVAL ? -ENODATA : ret;
 	snprintf(f->name, sizeof(f->name), "%s", csv.name[0] ? csv.name : f->base.name);

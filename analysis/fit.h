@@ -14,6 +14,7 @@
 
 #include <jansson.h>
 
+#include "analysis/runrec.h"
 #include "config/cfg.h"
 #include "model/model.h"
 
@@ -63,6 +64,7 @@ struct fit {
 	char name[CFG_NAME_MAX];
 	struct cfg base;     /* config.yaml (+ --set), with model.substeps fixed */
 	struct fit_record rec;
+	struct runrec recinfo; /* run.csv against summary.json: partial, and why */
 	int np;
 	struct fit_param p[FIT_PARAMS_MAX];
 	double scale[FIT_SIGNALS];    /* residual divisors: the final weights (fit.c, reweight) */
@@ -81,7 +83,9 @@ struct fit {
 };
 
 /*
- * fit_load - DIR/config.yaml (with @n_over overrides) and DIR/run.csv.
+ * fit_load - DIR/config.yaml (with @n_over overrides) and DIR/run.csv,
+ * checked against DIR/summary.json (runrec_load: a partial record is
+ * fitted over what it holds, and f->recinfo says so).
  * Context: init.  Return: 0; -ENOENT / -errno: the run cannot be read;
  * -EINVAL: config.yaml does not load; -ENODATA: the record is empty,
  * lacks a column, skips ticks or holds a non-finite value.  @err says which.

@@ -46,6 +46,7 @@ json_t *fit_json(const struct fit *f)
 	json_object_set_new(o, "name", json_string(f->name));
 	json_object_set_new(o, "status", json_string(f->status));
 	json_object_set_new(o, "reason", json_string(f->reason));
+	json_object_set_new(o, "record", runrec_json(&f->recinfo));
 	for (int j = 0; j < f->np; j++) {
 		const struct fit_param *p = &f->p[j];
 		json_t *q = json_object();
@@ -365,6 +366,7 @@ static int write_page(const struct fit *f, const char *dir, char *err, size_t er
 	}
 	snprintf(title, sizeof(title), "flexrig fit: %s", f->name);
 	page_begin(h, title);
+	runrec_page(h, &f->recinfo);
 	fputs("<dl class=\"facts\">\n<dt>run directory</dt><dd>", h);
 	page_text(h, f->dir);
 	fputs("</dd>\n<dt>record</dt><dd>", h);

@@ -191,6 +191,8 @@ void page_begin(FILE *f, const char *title)
 	      "figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }\n"
 	      "figcaption { font-size: 0.9em; color: #444; }\n"
 	      ".note { font-size: 0.88em; color: #444; max-width: 60em; }\n"
+	      ".warn { border: 2px solid #b00; background: #fff0f0; color: #700;"
+	      " padding: 0.5em 0.8em; font-weight: bold; max-width: 60em; }\n"
 	      "dl.facts { display: grid; grid-template-columns: max-content auto;"
 	      " gap: 0.1em 1em; font-size: 0.92em; }\n"
 	      "dl.facts dt { font-weight: bold; }\n"

@@ -36,8 +36,7 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 		errmsg(err, errlen, "%s: path too long", dir);
 		return -ENAMETOOLONG;
 	}
-	snprintf(path, sizeof(path), "%s/run.csv", dir);
-	ret = runcsv_load(path, &r->csv, err, errlen);
+	ret = runrec_load(dir, &r->csv, &r->rec, err, errlen);
 	if (ret)
 		return ret;
 	snprintf(path, sizeof(path), "%s/config.yaml", dir);
@@ -252,6 +251,7 @@ json_t *report_json(const struct report_run *r)
 				    jnum(r->cfg.rig.payload_inertia_kgm2));
 	}
 	json_object_set_new(o, "run", run);
+	json_object_set_new(o, "record", runrec_json(&r->rec));
 	if (r->trk.ok)
 		json_object_set_new(o, "tracking", tracking_json(&r->trk));
 	json_object_set_new(o, "residual", residual_json(r));
@@ -886,6 +886,7 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	}
 	snprintf(title, sizeof(title), "flexrig report: %s", r->csv.name[0] ? r->csv.name : r->dir);
 	page_begin(f, title);
+	runrec_page(f, &r->rec);
 	facts(f, r);
 	fputs("<h2>Results</h2>\n", f);
 	tables_characterisation(&t, &r->m, report_rig_label(r));

@@ -13,12 +13,14 @@
 #include "analysis/paper.h"
 #include "model/shaping.h"
 #include "analysis/runmetrics.h"
+#include "analysis/runrec.h"
 #include "analysis/tracking.h"
 #include "hal/runcsv.h"
 
 struct report_run {
 	char dir[CFG_PATH_MAX];
 	struct runcsv csv;
+	struct runrec rec; /* run.csv against summary.json: partial, and why */
 	struct cfg cfg;
 	bool cfg_ok; /* config.yaml loaded; else cfg_err says why */
 	char cfg_err[CFG_ERR_MAX];
@@ -36,8 +38,10 @@ struct report_run {
 };
 
 /*
- * report_load - read DIR/run.csv (required) and DIR/config.yaml (without
- * it the page says so and has no paper tables), and compute the metrics.
+ * report_load - read DIR/run.csv (required; checked against summary.json
+ * by runrec_load: a partial record is flagged in @r->rec, and said so on
+ * the page and in metrics.json) and DIR/config.yaml (without it the page
+ * says so and has no paper tables), and compute the metrics.
  * Context: init.  Return: 0, or -errno with @err set.
  */
 int report_load(struct report_run *r, const char *dir, char *err, size_t errlen);

@@ -920,6 +920,8 @@ int cmd_sweep(int argc, char **argv)
 			free(r->rep);
 			r->rep = NULL;
 			failed++;
+		} else {
+			runrec_warn(stderr, r->dir, &r->rep->rec);
 		}
 	}
 	if (write_sweep_json(s) || write_tables_md(s)) {

@@ -3,7 +3,9 @@
  * an experiment file, print "FILE: ok" and the resolved values with units,
  * or the first error as "flexrig: FILE:LINE:COL: KEY: message"; with a
  * profile.shaper, the designed shaper's impulses as comments after them.  It never
- * touches hardware.  `--schema` prints the key tables of docs/config.md.
+ * touches hardware.  A CSV profile is read as `run` reads it (profile_init),
+ * so a file that check passes is one that run takes.  `--schema` prints
+ * the key tables of docs/config.md.
  */
 #include <errno.h>
 #include <stdio.h>
@@ -12,6 +14,7 @@
 
 #include "config/cfg.h"
 #include "cli/cmd.h"
+#include "daemon/profile.h"
 #include "model/shaping.h"
 
 /* The designed shaper as '#' comment lines. */
@@ -124,6 +127,20 @@ int cmd_check(int argc, char **argv)
 		fprintf(stderr, "flexrig: %s\n", err);
 		ret = EXIT_CONFIG;
 		goto err_free;
+	}
+	for (int j = 0; j < CFG_JOINTS; j++) {
+		struct profile p;
+		int pr;
+
+		if (c->profile[j].kind != CFG_PROFILE_CSV)
+			continue;
+		pr = profile_init(&p, c, j, err, sizeof(err));
+		if (pr) {
+			fprintf(stderr, "flexrig: %s: profile.joints[%d].file: %s\n", file, j, err);
+			ret = pr == -ENOMEM ? EXIT_FAILURE : EXIT_CONFIG;
+			goto err_free;
+		}
+		profile_free(&p);
 	}
 	printf("%s: ok\n", file);
 	cfg_print(c, stdout);

@@ -212,6 +212,7 @@ int cmd_fit(int argc, char **argv)
 		free(f);
 		return ret == -ENODATA ? EXIT_DATAERR : ret == -EINVAL ? EXIT_CONFIG : EXIT_NOINPUT;
 	}
+	runrec_warn(stderr, f->dir, &f->recinfo);
 	for (int i = 0; i < n_params; i++) {
 		ret = add_params(f, params[i], err, sizeof(err));
 		if (ret) {

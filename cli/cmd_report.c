@@ -81,9 +81,9 @@ int cmd_report(int argc, char **argv)
 		free(r);
 		return 1;
 	}
-	if (!r->cfg_ok)
-		fprintf(stderr, "flexrig: %s/config.yaml: %s; the report has no config facts\n",
-			r->dir, r->cfg_err);
+	runrec_warn(stderr, r->dir, &r->rec);
+	if (!r->cfg_ok) /* cfg_err names the file already */
+		fprintf(stderr, "flexrig: %s; the report has no config facts\n", r->cfg_err);
 	if (base_dir) {
 		int bret = -ENOMEM;
 
@@ -91,6 +91,7 @@ int cmd_report(int argc, char **argv)
 		if (b)
 			bret = report_load(b, base_dir, err, sizeof(err));
 		if (!bret) {
+			runrec_warn(stderr, b->dir, &b->rec);
 			bret = report_set_baseline(r, b, err, sizeof(err));
 			if (bret)
 				report_free(b);

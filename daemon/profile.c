@@ -14,6 +14,7 @@
 #include <string.h>
 
 #include "config/errmsg.h"
+#include "config/openfile.h"
 #include "daemon/profile.h"
 #include "model/shaping.h"
 
@@ -212,13 +213,10 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 	bool seen_content = false; /* a header or a row: no header can follow */
 	FILE *f;
 
-	f = fopen(path, "re");
-	if (!f) {
-		ret = -errno;
-		errmsg(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+	ret = openfile_stream(path, OPENFILE_ANY_SIZE, &f, err, errlen);
+	if (ret)
 		return ret;
-	}
-	while (errno = 0, (len = getline(&line, &line_cap, f)) >= 0) {
+	while ((len = openfile_getline(f, &line, &line_cap, PROFILE_LINE_MAX)) > 0) {
 		char *s = line, *e = line + len, *comma, *f1, *f2;
 		double t, v = 0;
 		int n_fields;
@@ -312,8 +310,19 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 		p->volts[p->n] = v;
 		p->n++;
 	}
-	if (ferror(f)) {
-		ret = errno ? -errno : -EIO;
+	if (len == -E2BIG) {
+		errmsg(err, errlen, "%s:%d: line longer than %d bytes", path, lineno + 1,
+			PROFILE_LINE_MAX);
+		ret = -EINVAL;
+		goto err_free_rows;
+	}
+	if (len == -ENOMEM) {
+		errmsg(err, errlen, "%s:%d: out of memory", path, lineno + 1);
+		ret = -ENOMEM;
+		goto err_free_rows;
+	}
+	if (len < 0) {
+		ret = (int)len;
 		errmsg(err, errlen, "%s:%d: read error: %s", path, lineno + 1, strerror(-ret));
 		goto err_free_rows;
 	}

@@ -12,7 +12,8 @@
 #include "config/cfg.h"
 #include "model/shaper.h"
 
-#define PROFILE_CSV_MAX 1000000 /* rows of a CSV profile, at most */
+#define PROFILE_CSV_MAX	 1000000 /* rows of a CSV profile, at most */
+#define PROFILE_LINE_MAX 4096    /* bytes of one of its lines, newline included, at most */
 
 struct profile {
 	enum cfg_profile_kind kind;
@@ -36,7 +37,9 @@ struct profile {
  * read here, whole, and profile.shaper designed (from the model: both
  * joints get the same shaper); every bad row is an error "FILE:LINE: message"
  * (non-numeric, NaN/inf, not two columns, times not strictly increasing,
- * fewer than two rows, volts outside the DAC range of the config).
+ * fewer than two rows, more than PROFILE_CSV_MAX, a line longer than
+ * PROFILE_LINE_MAX, volts outside the DAC range of the config); a path
+ * that is not a regular file is refused without blocking (openfile_fd).
  * Context: init.  Return: 0, or -EINVAL / -errno with @err set.
  */
 int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, size_t errlen);

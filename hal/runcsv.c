@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "config/errmsg.h"
+#include "config/openfile.h"
 #include "hal/runcsv.h"
 
 #define RUNCSV_ROWS_INITIAL 1024
@@ -160,11 +161,14 @@ static int grow(struct runcsv *r, size_t *cap_rows)
 /*
  * runcsv_load - read @path into @r (which need not be initialised).
  * A last line without its newline, or with fewer fields than the header,
- * is what a crash mid-write leaves: it is dropped silently.  Blank lines
- * and '#' lines are skipped anywhere.  On error @r is left empty.
+ * is what a crash mid-write leaves: it is dropped and @r->torn set.
+ * Blank lines and '#' lines are skipped anywhere.  On error @r is left
+ * empty.  @path is opened with openfile_fd: a FIFO or a directory is
+ * refused, not waited on.
  * Context: init.
  * Return: 0; -errno on I/O errors ("PATH: reason"); -EINVAL for a bad
- * row ("PATH:LINE: message") or a file without a column-name line;
+ * row ("PATH:LINE: message"), a line longer than RUNCSV_LINE_MAX, a file
+ * without a column-name line, or a path that is not a regular file;
  * -ENOMEM.
  */
 int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
@@ -177,14 +181,11 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 	int ret = 0;
 
 	memset(r, 0, sizeof(*r));
-	f = fopen(path, "re");
-	if (!f) {
-		ret = -errno;
-		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
+	ret = openfile_stream(path, OPENFILE_ANY_SIZE, &f, err, errlen);
+	if (ret)
 		return ret;
-	}
-	while ((errno = 0, len = getline(&line, &line_cap, f)) >= 0) {
-		bool has_nl = len > 0 && line[len - 1] == '\n';
+	while ((len = openfile_getline(f, &line, &line_cap, RUNCSV_LINE_MAX)) > 0) {
+		bool has_nl = line[len - 1] == '\n';
 		char *s = line;
 		enum row_status st;
 
@@ -209,8 +210,10 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 			have_header = true;
 			continue;
 		}
-		if (!has_nl)
-			break; /* torn last line */
+		if (!has_nl) {
+			r->torn = true; /* torn last line */
+			break;
+		}
 		ret = grow(r, &cap_rows);
 		if (ret) {
 			errmsg(err, errlen, "%s:%zu: out of memory", path, lineno);
@@ -220,8 +223,10 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 		if (st == ROW_SHORT) {
 			int c = getc(f);
 
-			if (c == EOF)
-				break; /* torn last line */
+			if (c == EOF) {
+				r->torn = true; /* torn last line */
+				break;
+			}
 			ungetc(c, f);
 			ret = -EINVAL;
 			errmsg(err, errlen, "%s:%zu: %zu fields, the header has %zu", path, lineno,
@@ -242,13 +247,19 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 		}
 		r->rows++;
 	}
-	/* getline's own allocation failing ends the loop like EOF, but for errno */
-	if (len < 0 && errno == ENOMEM) {
+	if (len == -E2BIG) {
+		ret = -EINVAL;
+		errmsg(err, errlen, "%s:%zu: line longer than %d bytes", path, lineno + 1,
+			RUNCSV_LINE_MAX);
+		goto err_free;
+	}
+	/* openfile_getline's own allocation failing */
+	if (len == -ENOMEM) {
 		ret = -ENOMEM;
 		errmsg(err, errlen, "%s:%zu: out of memory", path, lineno + 1);
 		goto err_free;
 	}
-	if (ferror(f)) {
+	if (len < 0) {
 		ret = -EIO;
 		errmsg(err, errlen, "%s: read error", path);
 		goto err_free;

@@ -5,8 +5,11 @@
 #ifndef FLEXRIG_RUNCSV_H
 #define FLEXRIG_RUNCSV_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+
+#define RUNCSV_LINE_MAX 65536 /* bytes of one line, newline included, at most */
 
 struct runcsv {
 	size_t rows, cols;
@@ -15,12 +18,15 @@ struct runcsv {
 	uint64_t config_hash;
 	char start_time[64];
 	char name[128];
+	bool torn;         /* a torn last line was dropped: the record ends early */
 };
 
 /*
  * runcsv_load - read @path.  A torn last line (no newline, or fewer
- * fields: what a crash mid-write could leave) is dropped, not an error;
- * any other bad row is an error "PATH:LINE: message".
+ * fields: what a crash mid-write could leave) is dropped, not an error,
+ * and @r->torn says so; any other bad row, or a line longer than
+ * RUNCSV_LINE_MAX, is an error "PATH:LINE: message".  A path that is not
+ * a regular file is refused without blocking (config/openfile.h).
  * Context: init.  Return: 0 or -errno / -EINVAL with @err set.
  */
 int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen);

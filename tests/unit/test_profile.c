@@ -462,11 +462,19 @@ TEST(profile_csv_missing_or_unreadable_file)
 	CHECK_MSG(!strcmp(err, want), "want \"%s\", got \"%s\"", want, err);
 	CHECK(p.t_s == NULL && p.n == 0);
 
-	/* a directory opens, but reading it fails at line 1 */
-	CHECK(init_csv_path(&p, &c, 0, dir, CFG_INTERP_LINEAR, err, sizeof(err)) == -EISDIR);
-	snprintf(want, sizeof(want), "%s:1: read error: %s", dir, strerror(EISDIR));
+	/* a directory is refused at the open, saying what it is */
+	CHECK(init_csv_path(&p, &c, 0, dir, CFG_INTERP_LINEAR, err, sizeof(err)) == -EINVAL);
+	snprintf(want, sizeof(want), "%s: not a regular file (a directory)", dir);
 	CHECK_MSG(!strcmp(err, want), "want \"%s\", got \"%s\"", want, err);
 	CHECK(p.t_s == NULL && p.n == 0);
+
+	/* a FIFO with no writer: refused at once, not waited on forever */
+	snprintf(path, sizeof(path), "%s/fifo.csv", dir);
+	CHECK(mkfifo(path, 0600) == 0);
+	CHECK(init_csv_path(&p, &c, 0, path, CFG_INTERP_LINEAR, err, sizeof(err)) == -EINVAL);
+	snprintf(want, sizeof(want), "%s: not a regular file (a FIFO)", path);
+	CHECK_MSG(!strcmp(err, want), "want \"%s\", got \"%s\"", want, err);
+	unlink(path);
 	profile_free(&p);
 	rmdir(dir);
 }

@@ -1,0 +1,167 @@
+/*
+ * runrec.c - see runrec.h.  summary.json is written last, atomically, by
+ * the run log (daemon/runlog.c) with the count of rows it wrote: the
+ * record is whole when run.csv reads back exactly that many whole rows.
+ */
+#include <errno.h>
+#include <inttypes.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <jansson.h>
+
+#include "analysis/page.h"
+#include "analysis/runrec.h"
+#include "config/cfg.h"
+#include "config/openfile.h"
+
+/* One more reason the record is partial, after the others. */
+static void __attribute__((format(printf, 2, 3))) add_why(struct runrec *rec, const char *fmt, ...)
+{
+	size_t n = strlen(rec->why);
+	va_list ap;
+
+	rec->partial = true;
+	if (n && n + 2 < sizeof(rec->why)) {
+		memcpy(rec->why + n, "; ", 3);
+		n += 2;
+	}
+	va_start(ap, fmt);
+	vsnprintf(rec->why + n, sizeof(rec->why) - n, fmt, ap);
+	va_end(ap);
+}
+
+static int64_t jint(json_t *o, const char *key)
+{
+	json_t *v = json_object_get(o, key);
+
+	return json_is_integer(v) && json_integer_value(v) >= 0 ? (int64_t)json_integer_value(v)
+								  : -1;
+}
+
+/* summary.json into @rec.  Return: the loaded object (caller frees), or NULL with @why. */
+static json_t *read_summary(const char *path, char *why, size_t whylen, bool *missing)
+{
+	char err[CFG_PATH_MAX + 128];
+	json_error_t je;
+	json_t *o;
+	FILE *f;
+	int ret;
+
+	*missing = false;
+	ret = openfile_stream(path, RUNREC_SUMMARY_MAX, &f, err, sizeof(err));
+	if (ret) {
+		*missing = ret == -ENOENT;
+		snprintf(why, whylen, "%s", err);
+		return NULL;
+	}
+	o = json_loadf(f, JSON_REJECT_DUPLICATES, &je);
+	fclose(f);
+	if (!o) {
+		snprintf(why, whylen, "%s:%d: not JSON: %s", path, je.line, je.text);
+		return NULL;
+	}
+	if (!json_is_object(o)) {
+		json_decref(o);
+		snprintf(why, whylen, "%s: not a JSON object", path);
+		return NULL;
+	}
+	return o;
+}
+
+int runrec_load(const char *dir, struct runcsv *csv, struct runrec *rec, char *err,
+		size_t errlen)
+{
+	char path[CFG_PATH_MAX + 32], why[CFG_PATH_MAX + 192];
+	const char *s;
+	bool missing;
+	json_t *o;
+	int ret;
+
+	memset(rec, 0, sizeof(*rec));
+	rec->ticks = rec->rows_written = rec->rows_lost = -1;
+	snprintf(path, sizeof(path), "%s/run.csv", dir);
+	ret = runcsv_load(path, csv, err, errlen);
+	if (ret)
+		return ret;
+	rec->rows = csv->rows;
+	rec->torn = csv->torn;
+
+	snprintf(path, sizeof(path), "%s/summary.json", dir);
+	o = read_summary(path, why, sizeof(why), &missing);
+	if (!o) {
+		if (missing)
+			add_why(rec, "no summary.json: the run never ended (a crash or a kill?), "
+				     "so the record may stop short of it");
+		else
+			add_why(rec, "%s: the record cannot be checked", why);
+		if (rec->torn)
+			add_why(rec, "run.csv's last line is torn");
+		return 0;
+	}
+	rec->summary_ok = true;
+	rec->ticks = jint(o, "ticks");
+	rec->rows_written = jint(o, "rows_written");
+	rec->rows_lost = jint(o, "rows_lost");
+	s = json_string_value(json_object_get(o, "end_reason"));
+	snprintf(rec->end_reason, sizeof(rec->end_reason), "%s", s ? s : "");
+	s = json_string_value(json_object_get(o, "config_hash"));
+	if (s && csv->config_hash && strtoull(s, NULL, 16) != csv->config_hash)
+		add_why(rec, "summary.json is of another run (config_hash %s, run.csv's %016" PRIx64 ")",
+			s, csv->config_hash);
+	if (rec->rows_written < 0)
+		add_why(rec, "summary.json has no rows_written to check the record against");
+	else if ((int64_t)rec->rows < rec->rows_written)
+		add_why(rec, "run.csv holds %zu whole rows of the %" PRId64 " summary.json counts%s",
+			rec->rows, rec->rows_written,
+			rec->torn ? ", and its last line is torn" : "");
+	else if ((int64_t)rec->rows > rec->rows_written)
+		add_why(rec, "run.csv holds %zu rows, more than the %" PRId64
+			     " summary.json counts: the files are of different runs",
+			rec->rows, rec->rows_written);
+	else if (rec->torn)
+		add_why(rec, "run.csv's last line is torn");
+	if (rec->rows_lost > 0)
+		add_why(rec, "the run log lost %" PRId64 " rows (%s)", rec->rows_lost,
+			json_string_value(json_object_get(o, "io_error"))
+			    ? json_string_value(json_object_get(o, "io_error"))
+			    : "a write error");
+	json_decref(o);
+	return 0;
+}
+
+json_t *runrec_json(const struct runrec *rec)
+{
+	json_t *o = json_object();
+
+	if (!o)
+		return NULL;
+	json_object_set_new(o, "partial", json_boolean(rec->partial));
+	json_object_set_new(o, "rows", json_integer((json_int_t)rec->rows));
+	json_object_set_new(o, "ticks",
+			    rec->ticks >= 0 ? json_integer((json_int_t)rec->ticks) : json_null());
+	json_object_set_new(o, "rows_written", rec->rows_written >= 0
+						   ? json_integer((json_int_t)rec->rows_written)
+						   : json_null());
+	json_object_set_new(o, "torn", json_boolean(rec->torn));
+	json_object_set_new(o, "why", rec->partial ? json_string(rec->why) : json_null());
+	return o;
+}
+
+void runrec_page(FILE *f, const struct runrec *rec)
+{
+	if (!rec->partial)
+		return;
+	fputs("<p class=\"warn\">Partial record: ", f);
+	page_text(f, rec->why);
+	fputs(". Everything below is of the part recorded, not of the whole run.</p>\n", f);
+}
+
+void runrec_warn(FILE *f, const char *dir, const struct runrec *rec)
+{
+	if (rec->partial)
+		fprintf(f, "flexrig: warning: %s: partial record: %s; the results are of the part "
+			   "recorded\n",
+			dir, rec->why);
+}
