@@ -122,8 +122,9 @@ json_t *fit_json(const struct fit *f);
 
 /*
  * fit_write - fit.json always; fit.yaml and fit.html (gnuplot) once
- * fitted, into @outdir.  Context: init.  Return: 0 or -errno with @err set
- * (a missing gnuplot leaves fit.html without figures and is returned).
+ * fitted, into @outdir.  Context: init.  Return: 0, -errno with @err set
+ * when a file could not be written, or PAGE_NO_FIGURES (analysis/page.h:
+ * gnuplot failed, fit.html has no figures; its error in @err).
  */
 int fit_write(const struct fit *f, const char *outdir, char *err, size_t errlen);
 

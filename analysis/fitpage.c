@@ -402,7 +402,7 @@ static int write_page(const struct fit *f, const char *dir, char *err, size_t er
 				errlen);
 	if (!ret && plot_ret) {
 		errmsg(err, errlen, "%s", plot_err);
-		ret = plot_ret;
+		ret = PAGE_NO_FIGURES;
 	}
 	return ret;
 }

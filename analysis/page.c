@@ -4,14 +4,13 @@
  * are base64 data: URIs, so it opens anywhere without a network.
  */
 #include <errno.h>
-#include <fcntl.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #include "config/errmsg.h"
 #include "analysis/page.h"
+#include "config/outfile.h"
 
 void table_init(struct table *t, const char *title, int ncols)
 {
@@ -264,33 +263,7 @@ int page_figure(FILE *f, const char *path, const char *alt, const char *caption)
 
 int page_write_file(const char *path, const char *data, size_t len)
 {
-	char tmp[4096];
-	int fd, ret = 0;
-
-	if (snprintf(tmp, sizeof(tmp), "%s.tmp", path) >= (int)sizeof(tmp))
-		return -ENAMETOOLONG;
-	fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-	if (fd < 0)
-		return -errno;
-	while (len) {
-		ssize_t n = write(fd, data, len);
-
-		if (n < 0 && errno == EINTR)
-			continue;
-		if (n <= 0) {
-			ret = n < 0 ? -errno : -EIO;
-			break;
-		}
-		data += n;
-		len -= (size_t)n;
-	}
-	if (close(fd) && !ret)
-		ret = -errno;
-	if (!ret && rename(tmp, path))
-		ret = -errno;
-	if (ret)
-		unlink(tmp);
-	return ret;
+	return outfile_write(path, data, len, NULL, 0);
 }
 
 int page_write_stream(FILE *f, char **buf, size_t *len, const char *path, char *err,

@@ -13,6 +13,8 @@
 
 #include <jansson.h>
 
+#define PAGE_NO_FIGURES 1 /* a page written without its figures (gnuplot failed) */
+
 #define TABLE_COLS_MAX 16
 #define TABLE_CELL_MAX 48
 
@@ -68,8 +70,9 @@ void page_printf(FILE *f, const char *fmt, ...) __attribute__((format(printf, 2,
 int page_figure(FILE *f, const char *path, const char *alt, const char *caption);
 
 /*
- * page_write_file - @len bytes of @data to @path via PATH.tmp and
- * rename, so a reader sees the old file or the whole new one.
+ * page_write_file - @len bytes of @data to @path through outfile_write
+ * (config/outfile.h: a temporary file, fsync, rename), so a reader sees
+ * the old file or the whole new one, never a cut one.
  * Context: init.  Return: 0 or -errno.
  */
 int page_write_file(const char *path, const char *data, size_t len);

@@ -15,6 +15,7 @@
 
 #include "config/errmsg.h"
 #include "analysis/plot.h"
+#include "config/outfile.h"
 
 #define PLOT_PATH_MAX 1024 /* a kept figure's path */
 
@@ -168,8 +169,9 @@ int plot_run(struct plot *p, char *err, size_t errlen)
 int plot_keep(const struct plot *p, const char *dir, char *err, size_t errlen)
 {
 	for (int i = 0; i < p->n; i++) {
-		char dest[PLOT_PATH_MAX];
-		FILE *in, *out;
+		char dest[PLOT_PATH_MAX], *data = NULL;
+		size_t len = 0;
+		FILE *in, *mem;
 		char buf[8192];
 		size_t n;
 		int ret = 0;
@@ -181,21 +183,30 @@ int plot_keep(const struct plot *p, const char *dir, char *err, size_t errlen)
 			errmsg(err, errlen, "%s: %s", p->path[i], strerror(-ret));
 			return ret;
 		}
-		out = fopen(dest, "we");
-		if (!out) {
-			ret = -errno;
+		/* read whole, then written whole: a full disk leaves no cut figure */
+		mem = open_memstream(&data, &len);
+		if (!mem) {
 			fclose(in);
-			errmsg(err, errlen, "%s: %s", dest, strerror(-ret));
-			return ret;
+			errmsg(err, errlen, "%s: out of memory", dest);
+			return -ENOMEM;
 		}
 		while ((n = fread(buf, 1, sizeof(buf), in)) > 0)
-			if (fwrite(buf, 1, n, out) != n)
-				ret = -EIO;
+			if (fwrite(buf, 1, n, mem) != n)
+				ret = -ENOMEM;
+		if (ferror(in))
+			ret = -EIO;
 		fclose(in);
-		if (fclose(out) || ret) {
-			errmsg(err, errlen, "%s: write error", dest);
-			return -EIO;
+		if (fclose(mem) && !ret)
+			ret = -ENOMEM;
+		if (ret) {
+			free(data);
+			errmsg(err, errlen, "%s: %s", p->path[i], strerror(-ret));
+			return ret;
 		}
+		ret = outfile_write(dest, data, len, err, errlen);
+		free(data);
+		if (ret)
+			return ret;
 	}
 	return 0;
 }

@@ -862,8 +862,9 @@ static void caption(char *out, size_t len, const int *figs, int which, const cha
 int report_write_page(const struct report_run *r, bool keep_figures, char *err, size_t errlen)
 {
 	char path[CFG_PATH_MAX + 32], title[CFG_PATH_MAX + 32], cap[512], plot_err[1024] = "";
+	char keep_err[CFG_PATH_MAX + 128] = "";
 	const int *figs = paper_figs(r->paper);
-	int idx[FIG_N] = {0}, ret, plot_ret;
+	int idx[FIG_N] = {0}, ret, plot_ret, keep_ret = 0;
 	struct plot p;
 	struct table t;
 	char *html = NULL;
@@ -875,7 +876,7 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 		figures(&p, r, idx);
 		plot_ret = plot_run(&p, plot_err, sizeof(plot_err));
 		if (!plot_ret && keep_figures)
-			plot_ret = plot_keep(&p, r->dir, plot_err, sizeof(plot_err));
+			keep_ret = plot_keep(&p, r->dir, keep_err, sizeof(keep_err));
 	}
 
 	f = open_memstream(&html, &html_len);
@@ -926,9 +927,13 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	ret = page_write_stream(f, &html, &html_len, path, err, errlen);
 	if (ret)
 		return ret;
+	if (keep_ret) {
+		errmsg(err, errlen, "%s", keep_err);
+		return keep_ret;
+	}
 	if (plot_ret) {
 		errmsg(err, errlen, "%s", plot_err);
-		return plot_ret;
+		return PAGE_NO_FIGURES;
 	}
 	return 0;
 }

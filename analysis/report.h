@@ -64,8 +64,9 @@ int report_write_metrics(const struct report_run *r, char *err, size_t errlen);
 /*
  * report_write_page - DIR/report.html with its figures (gnuplot); with
  * @keep_figures also each figure as DIR/figure-NAME.svg.  If gnuplot
- * cannot run, the page is still written, without figures, and the error
- * is returned.  Context: init.  Return: 0 or -errno.
+ * cannot run, the page is still written, without figures, and
+ * PAGE_NO_FIGURES returned with gnuplot's error in @err.  Context: init.
+ * Return: 0, PAGE_NO_FIGURES, or -errno when a file could not be written.
  */
 int report_write_page(const struct report_run *r, bool keep_figures, char *err, size_t errlen);
 

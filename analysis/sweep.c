@@ -28,6 +28,7 @@
 
 #include "analysis/sweep.h"
 #include "config/exitcode.h"
+#include "config/outfile.h"
 #include "analysis/page.h"
 #include "analysis/plot.h"
 #include "analysis/report.h"
@@ -130,24 +131,6 @@ static int parse_list(struct axis *ax, const char *key, const char *list)
 	return 0;
 }
 
-static int mkdir_p(const char *dir)
-{
-	char path[CFG_PATH_MAX];
-
-	snprintf(path, sizeof(path), "%s", dir);
-	for (char *p = path + 1; *p; p++) {
-		if (*p != '/')
-			continue;
-		*p = '\0';
-		if (mkdir(path, 0755) && errno != EEXIST)
-			return -errno;
-		*p = '/';
-	}
-	if (mkdir(path, 0755) && errno != EEXIST)
-		return -errno;
-	return 0;
-}
-
 /* The overrides of run @r: the user's, then the axes, then sim + virtual clock. */
 static int run_overrides(const struct sweep *s, const struct run *r, char kv[][2][160])
 {
@@ -231,7 +214,7 @@ static int spawn_run(struct sweep *s, struct run *r)
 		argv[a++] = sets[k];
 	}
 	argv[a] = NULL;
-	ret = mkdir_p(r->dir);
+	ret = outfile_mkdir_p(r->dir, NULL, 0);
 	if (ret)
 		return ret;
 	snprintf(log, sizeof(log), "%s/run.log", r->dir);
@@ -882,25 +865,32 @@ int cmd_sweep(int argc, char **argv)
 	if (out) {
 		snprintf(s->out, sizeof(s->out), "%s", out);
 	} else {
+		/* a name of its own, even for sweeps started in the same second */
 		time_t now = time(NULL);
 		struct tm tm;
-		char stamp[32];
+		char stamp[32], base[CFG_NAME_MAX + 48];
 
 		gmtime_r(&now, &tm);
 		strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", &tm);
-		snprintf(s->out, sizeof(s->out), "%.300s/%.127s-sweep-%s",
-			 s->base.output.dir[0] ? s->base.output.dir : "runs", s->base.name, stamp);
+		snprintf(base, sizeof(base), "%.127s-sweep-%s", s->base.name, stamp);
+		ret = outfile_mkdir_new(s->base.output.dir[0] ? s->base.output.dir : "runs", base,
+					s->out, sizeof(s->out), err, sizeof(err));
+		if (ret) {
+			fprintf(stderr, "flexrig: sweep: %s\n", err);
+			return EXIT_IOERR;
+		}
 	}
 	ret = plan(s);
-	if (ret)
-		return ret;
-	ret = check_configs(s);
-	if (ret)
-		return ret;
-	ret = mkdir_p(s->out);
+	if (!ret)
+		ret = check_configs(s);
 	if (ret) {
-		fprintf(stderr, "flexrig: sweep: mkdir %s: %s\n", s->out, strerror(-ret));
-		return 1;
+		if (!out)
+			rmdir(s->out); /* made above, still empty */
+		return ret;
+	}
+	if (out && outfile_mkdir_p(s->out, err, sizeof(err))) {
+		fprintf(stderr, "flexrig: sweep: %s\n", err);
+		return EXIT_IOERR;
 	}
 	s->tty = isatty(STDERR_FILENO);
 
@@ -927,14 +917,14 @@ int cmd_sweep(int argc, char **argv)
 	if (write_sweep_json(s) || write_tables_md(s)) {
 		fprintf(stderr, "flexrig: sweep: cannot write %s/sweep.json or tables.md\n",
 			s->out);
-		code = 1;
+		code = EXIT_IOERR;
 	}
 	if (write_page(s, err, sizeof(err))) {
 		fprintf(stderr, "flexrig: sweep: report.html: %s\n", err);
 		code = 1;
 	}
 	if (failed)
-		code = 1;
+		code = 1; /* a run failed: that comes first */
 	if (!s->quiet)
 		printf("%s/report.html (%d runs, %d failed, %.2f s)\n", s->out, s->n_runs, failed,
 		       s->wall_s);

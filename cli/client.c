@@ -105,7 +105,7 @@ static ssize_t read_line(int fd, char *buf, size_t cap, char *pend, size_t *pend
 	}
 }
 
-json_t *client_request(int fd, json_t *req, char *err, size_t errlen, bool *config_error)
+json_t *client_request(int fd, json_t *req, char *err, size_t errlen, int *code)
 {
 	static char pend[CLIENT_BUF], line[CLIENT_BUF];
 	static size_t pend_len;
@@ -131,8 +131,10 @@ json_t *client_request(int fd, json_t *req, char *err, size_t errlen, bool *conf
 	}
 	if (!json_is_true(json_object_get(rep, "ok"))) {
 		const char *m = json_string_value(json_object_get(rep, "error"));
-		if (config_error)
-			*config_error = json_is_true(json_object_get(rep, "config_error"));
+		if (code)
+			*code = json_is_true(json_object_get(rep, "config_error"))   ? EXIT_CONFIG
+				: json_is_true(json_object_get(rep, "output_error")) ? EXIT_IOERR
+										     : 1;
 		snprintf(err, errlen, "%s", m ? m : "flexrigd refused without saying why");
 		json_decref(rep);
 		return NULL;
@@ -453,6 +455,10 @@ int cmd_start(int argc, char **argv)
 			sock = optarg;
 			break;
 		case 'o':
+			if (!optarg[0]) {
+				fprintf(stderr, "flexrig: --out needs a directory, got ''\n");
+				goto usage_err;
+			}
 			/* the daemon's working directory is not ours */
 			if (optarg[0] != '/' && getcwd(outabs, sizeof(outabs))) {
 				size_t n = strlen(outabs);
@@ -503,12 +509,12 @@ int cmd_start(int argc, char **argv)
 		json_decref(req);
 		return 1;
 	}
-	bool bad_config = false;
-	rep = client_request(fd, req, err, sizeof(err), &bad_config);
+	int refused = 1;
+	rep = client_request(fd, req, err, sizeof(err), &refused);
 	if (!rep) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		close(fd);
-		return bad_config ? EXIT_CONFIG : 1;
+		return refused;
 	}
 	char dir[PATH_MAX];
 	snprintf(dir, sizeof(dir), "%s", json_string_value(json_object_get(rep, "dir")));
@@ -543,8 +549,10 @@ int cmd_start(int argc, char **argv)
 		if (ld && !strcmp(ld, dir)) {
 			const char *why = json_string_value(json_object_get(le, "end_reason"));
 			experiment_print_summary(dir, stdout);
-			/* "completed; run log: ..." ran but lost rows: not a success */
-			code = why && !strcmp(why, "completed") ? 0 : 1;
+			/* "completed; run log: ..." ran but lost rows: an output error */
+			code = why && !strcmp(why, "completed")	     ? 0
+			       : why && !strncmp(why, "completed;", 10) ? EXIT_IOERR
+									: 1;
 			if (code)
 				fprintf(stderr, "flexrig: %s\n", why);
 			json_decref(rep);

@@ -24,9 +24,11 @@ int client_connect(const char *path, char *err, size_t errlen);
 /*
  * client_request - send @req (consumed), read one reply.  Return: the
  * reply if it says ok, else NULL with the daemon's error (or the
- * transport's) in @err; *@config_error tells a bad experiment file.
+ * transport's) in @err, and in *@code (if not NULL) the exit code that
+ * refusal means: EXIT_CONFIG a bad experiment file, EXIT_IOERR the run
+ * directory could not be made or written, 1 anything else.
  */
-json_t *client_request(int fd, json_t *req, char *err, size_t errlen, bool *config_error);
+json_t *client_request(int fd, json_t *req, char *err, size_t errlen, int *code);
 
 /* client_safe - ask a running daemon for the safe state.  Return: 0 or -errno, @err set. */
 int client_safe(const char *sock, char *err, size_t errlen);

@@ -14,6 +14,8 @@
 
 #include "cli/cmd.h"
 #include "analysis/fit.h"
+#include "analysis/page.h"
+#include "config/outfile.h"
 
 #define FIT_SETS_MAX 64
 
@@ -32,7 +34,8 @@ static void usage(FILE *f)
 		"  F of its value (default 0.1), or its estimate correlated with another's\n"
 		"  above R (default 0.99).  Exit: 0 fitted, 1 the fit failed, 64 usage,\n"
 		"  65 the record cannot determine the parameters (or is empty or not finite),\n"
-		"  66 no such run, 78 a bad key or config.  docs/fit.md.\n");
+		"  66 no such run, 74 an output file could not be written, 78 a bad key or\n"
+		"  config.  docs/fit.md.\n");
 }
 
 struct progress {
@@ -154,6 +157,11 @@ int cmd_fit(int argc, char **argv)
 				fprintf(stderr, "flexrig: fit: too many --params\n");
 				return EXIT_USAGE;
 			}
+			if (strspn(optarg, ",") == strlen(optarg)) {
+				fprintf(stderr, "flexrig: fit: --params needs KEY[,KEY...], got '%s'\n",
+					optarg);
+				return EXIT_USAGE;
+			}
 			params[n_params++] = optarg;
 			break;
 		case 'o':
@@ -221,9 +229,9 @@ int cmd_fit(int argc, char **argv)
 			goto out;
 		}
 	}
-	if (mkdir(outdir, 0755) && errno != EEXIST) {
-		fprintf(stderr, "flexrig: %s: %s\n", outdir, strerror(errno));
-		code = 1;
+	if (outfile_mkdir_p(outdir, err, sizeof(err))) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		code = EXIT_IOERR;
 		goto out;
 	}
 	prog.on = !quiet && isatty(STDERR_FILENO);
@@ -242,9 +250,10 @@ int cmd_fit(int argc, char **argv)
 		code = 0;
 	}
 	/* fit.json says how it ended, whatever the end */
-	if (f->evaluations && fit_write(f, outdir, err, sizeof(err))) {
+	ret = f->evaluations ? fit_write(f, outdir, err, sizeof(err)) : 0;
+	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
-		code = code ? code : 1;
+		code = code ? code : ret == PAGE_NO_FIGURES || ret == -ENOMEM ? 1 : EXIT_IOERR;
 	}
 	if (!code && !quiet)
 		summary(f, outdir);

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 
 #include "cli/cmd.h"
+#include "analysis/page.h"
 #include "analysis/report.h"
 
 static void usage(FILE *f)
@@ -52,7 +53,7 @@ int cmd_report(int argc, char **argv)
 	struct report_run *r, *b = NULL;
 	const char *base_dir = NULL;
 	bool quiet = false, figures = false;
-	int opt, code = 0;
+	int opt, ret, code = 0;
 
 	optind = 1;
 	while ((opt = getopt_long(argc, argv, "fqhb:", opts, NULL)) != -1) {
@@ -104,13 +105,16 @@ int cmd_report(int argc, char **argv)
 			return 1;
 		}
 	}
-	if (report_write_metrics(r, err, sizeof(err))) {
+	ret = report_write_metrics(r, err, sizeof(err));
+	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
-		code = 1;
+		code = ret == -ENOMEM ? 1 : EXIT_IOERR;
 	}
-	if (report_write_page(r, figures, err, sizeof(err))) {
+	ret = report_write_page(r, figures, err, sizeof(err));
+	if (ret) {
 		fprintf(stderr, "flexrig: report.html: %s\n", err);
-		code = 1;
+		if (!code)
+			code = ret == PAGE_NO_FIGURES || ret == -ENOMEM ? 1 : EXIT_IOERR;
 	}
 	if (!quiet && code == 0)
 		printf("%s/report.html\n%s/metrics.json\n", r->dir, r->dir);

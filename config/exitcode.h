@@ -10,5 +10,6 @@
 #define EXIT_USAGE 64   /* EX_USAGE: bad arguments */
 #define EXIT_DATAERR 65 /* EX_DATAERR: the input data cannot answer (flexrig fit) */
 #define EXIT_NOINPUT 66 /* EX_NOINPUT: no such run (flexrig fit) */
+#define EXIT_IOERR 74   /* EX_IOERR: an output file could not be written (full disk, ...) */
 
 #endif

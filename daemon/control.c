@@ -242,6 +242,12 @@ static void reply_config_error(struct ctl_client *cl, const char *msg)
 	reply(cl, json_pack("{s:b, s:s, s:b}", "ok", 0, "error", msg, "config_error", 1));
 }
 
+/* The run directory could not be made or written: the client exits 74. */
+static void reply_output_error(struct ctl_client *cl, const char *msg)
+{
+	reply(cl, json_pack("{s:b, s:s, s:b}", "ok", 0, "error", msg, "output_error", 1));
+}
+
 static void flush_out(struct ctl_client *cl)
 {
 	while (cl->out_len) {
@@ -390,16 +396,21 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 	ecfg.loop.clock = CFG_CLOCK_REAL; /* a daemon drives a rig in real time */
 	if (req->out[0]) {
 		snprintf(dir, sizeof(dir), "%s", req->out);
-	} else if (exp_default_dir(c->rig->output.dir, ecfg.name, dir, sizeof(dir))) {
-		reply_error(cl, "no free run directory name (too long, or 999 this second)");
+	} else if (exp_default_dir(c->rig->output.dir, ecfg.name, dir, sizeof(dir), err,
+				   sizeof(err))) {
+		reply_output_error(cl, err);
 		return;
 	}
 	e = exp_prepare(&ecfg, c->loop, dir, err, sizeof(err), &code);
 	if (!e) {
+		if (!req->out[0])
+			rmdir(dir); /* made above for this run: leave none behind */
 		if (code == -EINVAL)
 			reply_config_error(cl, err);
-		else
+		else if (code == -ENOMEM)
 			reply_error(cl, err);
+		else
+			reply_output_error(cl, err);
 		return;
 	}
 	code = loop_submit(c->loop, e);

@@ -179,6 +179,11 @@ int experiment_main(const char *prog, int argc, char **argv)
 	while ((opt = getopt_long(argc, argv, "o:s:qh", opts, NULL)) != -1) {
 		switch (opt) {
 		case 'o':
+			if (!optarg[0]) {
+				fprintf(stderr, "%s: --out needs a directory, got ''\n", prog);
+				usage(stderr, prog);
+				return EXIT_USAGE;
+			}
 			out = optarg;
 			break;
 		case 's':
@@ -224,11 +229,14 @@ int experiment_main(const char *prog, int argc, char **argv)
 		fprintf(stderr, "%s: %s\n", prog, err);
 		return EXIT_CONFIG;
 	}
-	if (out ? snprintf(dir, sizeof(dir), "%s", out) >= (int)sizeof(dir)
-		: exp_default_dir(cfg.output.dir[0] ? cfg.output.dir : "runs", cfg.name, dir,
-				  sizeof(dir)) != 0) {
+	if (out && snprintf(dir, sizeof(dir), "%s", out) >= (int)sizeof(dir)) {
 		fprintf(stderr, "%s: run directory name too long\n", prog);
 		return EXIT_USAGE;
+	}
+	if (!out && exp_default_dir(cfg.output.dir[0] ? cfg.output.dir : "runs", cfg.name, dir,
+				    sizeof(dir), err, sizeof(err))) {
+		fprintf(stderr, "%s: %s\n", prog, err);
+		return EXIT_IOERR;
 	}
 
 	memset(&sa, 0, sizeof(sa));
@@ -240,13 +248,17 @@ int experiment_main(const char *prog, int argc, char **argv)
 	ret = loop_init(&loop, &cfg, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "%s: %s\n", prog, err);
+		if (!out)
+			rmdir(dir);
 		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
 	}
 	exp = exp_prepare(&cfg, &loop, dir, err, sizeof(err), &ret);
 	if (!exp) {
 		fprintf(stderr, "%s: %s\n", prog, err);
 		loop_fini(&loop);
-		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
+		if (!out)
+			rmdir(dir); /* made above for this run: leave none behind */
+		return ret == -EINVAL ? EXIT_CONFIG : ret == -ENOMEM ? EXIT_FAILURE : EXIT_IOERR;
 	}
 	loop_submit(&loop, exp);
 	loop_rt_setup(&loop, stderr);
@@ -269,7 +281,7 @@ int experiment_main(const char *prog, int argc, char **argv)
 	loop_fini(&loop);
 	if (ret) {
 		fprintf(stderr, "%s: run log: %s\n", prog, err);
-		code = EXIT_FAILURE;
+		code = EXIT_IOERR; /* the outputs are incomplete; a fault below says more */
 	}
 	if (end == EXP_FAULT) {
 		fprintf(stderr, "%s: %s; outputs are at 0 V\n", prog, reason);

@@ -15,6 +15,7 @@
 #include <sys/stat.h>
 #include <time.h>
 
+#include "config/outfile.h"
 #include "daemon/loop.h"
 #include "hal/clock.h"
 
@@ -719,24 +720,18 @@ void loop_fini(struct loop *l)
 
 /* ---- experiments, off the RT thread ---- */
 
-int exp_default_dir(const char *parent, const char *name, char *out, size_t len)
+int exp_default_dir(const char *parent, const char *name, char *out, size_t len, char *err,
+		    size_t errlen)
 {
 	time_t now = time(NULL);
 	struct tm tm;
-	char stamp[32];
-	struct stat st;
+	char stamp[32], base[CFG_NAME_MAX + 32];
 
 	gmtime_r(&now, &tm);
 	strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", &tm);
-	for (int k = 1; k < 1000; k++) {
-		int n = k == 1 ? snprintf(out, len, "%s/%s-%s", parent, name, stamp)
-			       : snprintf(out, len, "%s/%s-%s-%d", parent, name, stamp, k);
-		if (n < 0 || (size_t)n >= len)
-			return -ENAMETOOLONG;
-		if (stat(out, &st) && errno == ENOENT)
-			return 0;
-	}
-	return -EEXIST;
+	snprintf(base, sizeof(base), "%s-%s", name, stamp);
+	/* made here, by mkdir: two experiments started at once never share one */
+	return outfile_mkdir_new(parent, base, out, len, err, errlen);
 }
 
 struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
@@ -754,14 +749,19 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 	e->n_ticks = (uint64_t)llround(c->loop.duration_s * 1e9 / (double)l->period_ns);
 	hist_reset(&e->lat);
 	hist_reset(&e->comp);
+	/* what fails before the run log is the config's (or memory): -EINVAL */
 	ret = model_init(&e->obs, &e->cfg.rig, &e->cfg.model, (double)l->period_ns * 1e-9, err,
 			 errlen);
-	if (ret)
+	if (ret) {
+		ret = ret == -ENOMEM ? ret : -EINVAL;
 		goto err_free;
+	}
 	for (int j = 0; j < 2; j++) {
 		ret = profile_init(&e->prof[j], &e->cfg, j, err, errlen);
-		if (ret)
+		if (ret) {
+			ret = ret == -ENOMEM ? ret : -EINVAL;
 			goto err_profiles;
+		}
 	}
 	e->closed = c->control.type == CFG_CONTROL_PID;
 	e->tip_feedback = c->control.feedback == CFG_FEEDBACK_TIP;
@@ -772,6 +772,7 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 	ret = ring_init(&e->ring, (size_t)c->loop.ring_records);
 	if (ret) {
 		snprintf(err, errlen, "out of memory for a ring of %d records", c->loop.ring_records);
+		ret = -ENOMEM;
 		goto err_profiles;
 	}
 	ret = runlog_open(&e->log, &e->cfg, dir, &e->ring, err, errlen);

@@ -179,7 +179,9 @@ void loop_fini(struct loop *l);
  * exp_prepare - an experiment from @c for a loop on rig @rig: observer,
  * profiles, ring, and the run directory @dir with its writer thread.
  * Context: init (non-RT).  Return: the experiment, or NULL with @err set
- * and *@code = -errno (-EINVAL for a config problem).
+ * and *@code = -errno: -EINVAL for a config problem (the observer, a
+ * profile), -ENOMEM, or any other -errno from the run directory (it
+ * could not be made or written: an output error).
  */
 struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
 			size_t errlen, int *code);
@@ -193,10 +195,14 @@ int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *
 	       size_t reasonlen, char *err, size_t errlen);
 
 /*
- * exp_default_dir - PARENT/NAME-YYYYmmdd-HHMMSS, with -2, -3, ... added
- * when that exists already.  Context: non-RT.  Return: 0 or -errno.
+ * exp_default_dir - make a new run directory PARENT/NAME-YYYYmmdd-HHMMSS,
+ * or with -2, -3, ... added when that exists already, and its name into
+ * @out.  Made with mkdir(2) (outfile_mkdir_new), so that experiments
+ * started at once never pick the same one.  Context: non-RT.
+ * Return: 0 or -errno with @err set.
  */
-int exp_default_dir(const char *parent, const char *name, char *out, size_t len);
+int exp_default_dir(const char *parent, const char *name, char *out, size_t len, char *err,
+		    size_t errlen);
 
 /* exp_end_name - "completed", "stopped", ...  Context: any. */
 const char *exp_end_name(int end);

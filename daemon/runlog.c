@@ -32,6 +32,7 @@
 #include <jansson.h>
 
 #include "config/errmsg.h"
+#include "config/outfile.h"
 #include "hal/clock.h"
 #include "hal/runcsv.h"
 #include "config/jnum.h"
@@ -238,62 +239,29 @@ static void *writer_main(void *arg)
 /* Opening                                                                */
 /* ---------------------------------------------------------------------- */
 
-/* mkdir -p @dir; an existing directory is fine, anything else there is not. */
-static int mkdir_p(const char *dir, char *err, size_t errlen)
-{
-	char path[CFG_PATH_MAX];
-	struct stat sb;
-	int ret;
-
-	snprintf(path, sizeof(path), "%s", dir);
-	for (char *p = path + 1; *p; p++) {
-		if (*p != '/')
-			continue;
-		*p = '\0';
-		if (mkdir(path, 0755) && errno != EEXIST) {
-			ret = -errno;
-			errmsg(err, errlen, "mkdir %s: %s", path, strerror(-ret));
-			return ret;
-		}
-		*p = '/';
-	}
-	if (mkdir(path, 0755) && errno != EEXIST) {
-		ret = -errno;
-		errmsg(err, errlen, "mkdir %s: %s", path, strerror(-ret));
-		return ret;
-	}
-	if (stat(path, &sb)) {
-		ret = -errno;
-		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
-		return ret;
-	}
-	if (!S_ISDIR(sb.st_mode)) {
-		errmsg(err, errlen, "%s: exists and is not a directory", path);
-		return -ENOTDIR;
-	}
-	return 0;
-}
-
+/* config.yaml, whole or not at all (outfile_write). */
 static int write_config(const struct runlog *w, const struct cfg *c, char *err, size_t errlen)
 {
-	char path[CFG_PATH_MAX + 16];
+	char path[CFG_PATH_MAX + 16], *text = NULL;
+	size_t len = 0;
 	FILE *f;
-	int ret = 0;
+	int ret;
 
 	snprintf(path, sizeof(path), "%s/config.yaml", w->dir);
-	f = fopen(path, "we");
+	f = open_memstream(&text, &len);
 	if (!f) {
-		ret = -errno;
-		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
-		return ret;
+		errmsg(err, errlen, "%s: out of memory", path);
+		return -ENOMEM;
 	}
 	cfg_print(c, f);
-	if (fflush(f) || ferror(f) || fsync(fileno(f)))
-		ret = -(errno ? errno : EIO);
-	if (fclose(f) && !ret)
-		ret = -(errno ? errno : EIO);
-	if (ret)
-		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
+	ret = ferror(f);
+	if (fclose(f) || ret) {
+		free(text);
+		errmsg(err, errlen, "%s: out of memory", path);
+		return -ENOMEM;
+	}
+	ret = outfile_write(path, text, len, err, errlen);
+	free(text);
 	return ret;
 }
 
@@ -374,7 +342,7 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 	w->cfg = c;
 	w->ring = ring;
 
-	ret = mkdir_p(w->dir, err, errlen);
+	ret = outfile_mkdir_p(w->dir, err, errlen);
 	if (ret)
 		return ret;
 	ret = write_config(w, c, err, errlen);
@@ -635,65 +603,6 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 	return root;
 }
 
-/* @text into DIR/NAME via NAME.tmp, fsync and rename, so readers see all or nothing. */
-static int write_atomic(const char *dir, const char *name, const char *text, char *err,
-			size_t errlen)
-{
-	char path[CFG_PATH_MAX + 32], tmp[CFG_PATH_MAX + 40];
-	size_t left = strlen(text);
-	int fd, dfd, ret = 0;
-
-	snprintf(path, sizeof(path), "%s/%s", dir, name);
-	snprintf(tmp, sizeof(tmp), "%s.tmp", path);
-	fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-	if (fd < 0) {
-		ret = -errno;
-		errmsg(err, errlen, "%s: %s", tmp, strerror(-ret));
-		return ret;
-	}
-	while (left) {
-		ssize_t n = write(fd, text, left);
-
-		if (n < 0 && errno == EINTR)
-			continue;
-		if (n <= 0) {
-			ret = n < 0 ? -errno : -EIO;
-			errmsg(err, errlen, "%s: %s", tmp, strerror(-ret));
-			goto err_close_tmp;
-		}
-		text += n;
-		left -= (size_t)n;
-	}
-	if (fsync(fd)) {
-		ret = -errno;
-		errmsg(err, errlen, "%s: fsync: %s", tmp, strerror(-ret));
-		goto err_close_tmp;
-	}
-	if (close(fd)) {
-		ret = -errno;
-		errmsg(err, errlen, "%s: %s", tmp, strerror(-ret));
-		goto err_unlink_tmp;
-	}
-	if (rename(tmp, path)) {
-		ret = -errno;
-		errmsg(err, errlen, "rename %s: %s", tmp, strerror(-ret));
-		goto err_unlink_tmp;
-	}
-	/* the rename itself is durable once the directory is synced; best effort */
-	dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-	if (dfd >= 0) {
-		fsync(dfd);
-		close(dfd);
-	}
-	return 0;
-
-err_close_tmp:
-	close(fd);
-err_unlink_tmp:
-	unlink(tmp);
-	return ret;
-}
-
 /* json_dump_callback's sink: our own buffer, so that a failed append is known */
 struct dumpbuf {
 	char *p;
@@ -732,6 +641,7 @@ static int write_summary(const struct runlog *w, const struct run_stats *st,
 	struct jb b = {.oom = false};
 	json_t *root = summary_json(&b, w, st, csv);
 	struct dumpbuf d = {0};
+	char path[CFG_PATH_MAX + 16];
 	int ret;
 
 	/*
@@ -752,7 +662,8 @@ static int write_summary(const struct runlog *w, const struct run_stats *st,
 	/* a trailing newline for cat and diff (dump_cb kept room for it) */
 	d.p[d.len] = '\n';
 	d.p[d.len + 1] = '\0';
-	ret = write_atomic(w->dir, "summary.json", d.p, err, errlen);
+	snprintf(path, sizeof(path), "%s/summary.json", w->dir);
+	ret = outfile_write(path, d.p, d.len + 1, err, errlen);
 	free(d.p);
 	return ret;
 }

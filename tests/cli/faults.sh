@@ -91,8 +91,8 @@ if [ -n "$limit" ]; then
 	dpid=$!
 	for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
 fi
-# the run completed but its log lost rows: --wait says so and exits 1
-expect_exit 1 ./flexrig start config/paper.yaml --socket "$S" --wait --set loop.duration_s=3
+# the run completed but its log lost rows: --wait says so and exits 74 (an output error)
+expect_exit 74 ./flexrig start config/paper.yaml --socket "$S" --wait --set loop.duration_s=3
 expect_out 'completed; run log: .*(No space left on device|File too large)'
 expect_exit 0 ./flexrig status --socket "$S"
 expect_out '^flexrigd: idle'

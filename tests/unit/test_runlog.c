@@ -493,10 +493,13 @@ TEST(runlog_kill9_leaves_only_whole_rows)
 		char tmp[64], path[128], err[CFG_ERR_MAX];
 		struct runcsv csv;
 		struct timespec wait = {0, (60 + 45 * round) * 1000000L};
+		int ready[2];
 		pid_t pid;
+		char byte;
 		int st;
 
 		make_tmpdir(tmp, sizeof(tmp));
+		CHECK(pipe(ready) == 0);
 		fflush(stdout);
 		pid = fork();
 		CHECK(pid >= 0);
@@ -511,6 +514,9 @@ TEST(runlog_kill9_leaves_only_whole_rows)
 			if (ring_init(&ring, 4096) ||
 			    runlog_open(&w, &c, tmp, &ring, err, sizeof(err)))
 				_exit(1);
+			/* open (fsyncs included) is not what this kills: the rows are */
+			if (write(ready[1], "r", 1) != 1)
+				_exit(1);
 			for (uint64_t i = 0;; i++) {
 				make_rec(&rec, i);
 				push_wait(&ring, &rec);
@@ -518,6 +524,9 @@ TEST(runlog_kill9_leaves_only_whole_rows)
 					nanosleep(&nap, NULL);
 			}
 		}
+		close(ready[1]);
+		CHECK(read(ready[0], &byte, 1) == 1);
+		close(ready[0]);
 		nanosleep(&wait, NULL);
 		kill(pid, SIGKILL);
 		waitpid(pid, &st, 0);

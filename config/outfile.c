@@ -1,0 +1,161 @@
+/*
+ * outfile.c - see outfile.h.  Writing through a renamed temporary file is
+ * what makes a file whole or absent: rename(2) replaces the name in one
+ * step, and the fsync before it puts the bytes on disk first.
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "config/errmsg.h"
+#include "config/outfile.h"
+
+/* The directory part of @path ("." for a bare name) into @dir. */
+static void dir_part(const char *path, char *dir, size_t len)
+{
+	const char *slash = strrchr(path, '/');
+
+	if (!slash)
+		snprintf(dir, len, ".");
+	else if (slash == path)
+		snprintf(dir, len, "/");
+	else
+		snprintf(dir, len, "%.*s", (int)(slash - path), path);
+}
+
+int outfile_write(const char *path, const void *data, size_t len, char *err, size_t errlen)
+{
+	static atomic_uint serial; /* temporary names of this process's threads differ */
+	char tmp[PATH_MAX + 32], dir[PATH_MAX];
+	const char *p = data;
+	int fd = -1, dfd, ret = 0;
+
+	for (int tries = 0; fd < 0; tries++) {
+		unsigned n = atomic_fetch_add(&serial, 1);
+
+		if (snprintf(tmp, sizeof(tmp), "%s.%ld-%u.tmp", path, (long)getpid(), n) >=
+		    (int)sizeof(tmp)) {
+			errmsg(err, errlen, "%s: path too long", path);
+			return -ENAMETOOLONG;
+		}
+		fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+		if (fd < 0 && (errno != EEXIST || tries == 100)) {
+			ret = -errno;
+			errmsg(err, errlen, "%s: %s", path, strerror(-ret));
+			return ret;
+		}
+	}
+	while (len) {
+		ssize_t n = write(fd, p, len);
+
+		if (n < 0 && errno == EINTR)
+			continue;
+		if (n <= 0) {
+			ret = n < 0 ? -errno : -EIO;
+			goto err_close_tmp;
+		}
+		p += n;
+		len -= (size_t)n;
+	}
+	if (fsync(fd)) {
+		ret = -errno;
+		goto err_close_tmp;
+	}
+	if (close(fd)) {
+		ret = -errno;
+		goto err_unlink_tmp;
+	}
+	if (rename(tmp, path)) {
+		ret = -errno;
+		goto err_unlink_tmp;
+	}
+	/* the rename itself is durable once the directory is synced; best effort */
+	dir_part(path, dir, sizeof(dir));
+	dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+	if (dfd >= 0) {
+		fsync(dfd);
+		close(dfd);
+	}
+	return 0;
+
+err_close_tmp:
+	close(fd);
+err_unlink_tmp:
+	unlink(tmp);
+	errmsg(err, errlen, "%s: %s", path, strerror(-ret));
+	return ret;
+}
+
+int outfile_mkdir_p(const char *dir, char *err, size_t errlen)
+{
+	char path[PATH_MAX];
+	struct stat sb;
+	int ret;
+
+	if (!dir[0]) {
+		errmsg(err, errlen, "an empty directory name");
+		return -EINVAL;
+	}
+	if (snprintf(path, sizeof(path), "%s", dir) >= (int)sizeof(path)) {
+		errmsg(err, errlen, "%s: path too long", dir);
+		return -ENAMETOOLONG;
+	}
+	for (char *q = path + 1; *q; q++) {
+		if (*q != '/')
+			continue;
+		*q = '\0';
+		if (mkdir(path, 0755) && errno != EEXIST) {
+			ret = -errno;
+			errmsg(err, errlen, "mkdir %s: %s", path, strerror(-ret));
+			return ret;
+		}
+		*q = '/';
+	}
+	if (mkdir(path, 0755) && errno != EEXIST) {
+		ret = -errno;
+		errmsg(err, errlen, "mkdir %s: %s", path, strerror(-ret));
+		return ret;
+	}
+	if (stat(path, &sb)) {
+		ret = -errno;
+		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
+		return ret;
+	}
+	if (!S_ISDIR(sb.st_mode)) {
+		errmsg(err, errlen, "%s: exists and is not a directory", path);
+		return -ENOTDIR;
+	}
+	return 0;
+}
+
+int outfile_mkdir_new(const char *parent, const char *base, char *out, size_t outlen, char *err,
+		      size_t errlen)
+{
+	int ret = outfile_mkdir_p(parent, err, errlen);
+
+	if (ret)
+		return ret;
+	for (int k = 1; k <= 999; k++) {
+		int n = k == 1 ? snprintf(out, outlen, "%s/%s", parent, base)
+			       : snprintf(out, outlen, "%s/%s-%d", parent, base, k);
+
+		if (n < 0 || (size_t)n >= outlen) {
+			errmsg(err, errlen, "%s/%s: path too long", parent, base);
+			return -ENAMETOOLONG;
+		}
+		if (!mkdir(out, 0755))
+			return 0;
+		if (errno != EEXIST) {
+			ret = -errno;
+			errmsg(err, errlen, "mkdir %s: %s", out, strerror(-ret));
+			return ret;
+		}
+	}
+	errmsg(err, errlen, "%s/%s: 999 directories of that name exist", parent, base);
+	return -EEXIST;
+}
