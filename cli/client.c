@@ -15,6 +15,7 @@
 #include <string.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/time.h>
 #include <sys/un.h>
 #include <termios.h>
@@ -41,6 +42,14 @@ const char *client_socket_path(const char *opt)
 	return opt ? opt : env && env[0] ? env : DEFAULT_SOCKET;
 }
 
+/* @path is a Unix socket (connect(2) says ECONNREFUSED for a plain file too). */
+static bool is_socket(const char *path)
+{
+	struct stat st;
+
+	return !lstat(path, &st) && S_ISSOCK(st.st_mode);
+}
+
 int client_connect(const char *path, char *err, size_t errlen)
 {
 	struct sockaddr_un sa = {.sun_family = AF_UNIX};
@@ -63,6 +72,8 @@ int client_connect(const char *path, char *err, size_t errlen)
 		else if (e == EACCES)
 			snprintf(err, errlen,
 				 "permission denied on %s: ask to be added to group 'flexrig'", path);
+		else if (e == ECONNREFUSED && !is_socket(path))
+			snprintf(err, errlen, "%s is not a socket: give flexrigd's (--socket)", path);
 		else if (e == ECONNREFUSED)
 			snprintf(err, errlen, "no flexrigd answers on %s (a stale socket)", path);
 		else

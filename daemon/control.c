@@ -8,6 +8,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <grp.h>
+#include <inttypes.h>
 #include <jansson.h>
 #include <poll.h>
 #include <stdio.h>
@@ -20,6 +21,7 @@
 #include <unistd.h>
 
 #include "daemon/control.h"
+#include "hal/clock.h"
 #include "model/shaping.h"
 #include "daemon/thread.h"
 
@@ -86,6 +88,14 @@ int ctl_parse(const char *line, size_t len, struct ctl_req *req, char *err, size
 
 	memset(req, 0, sizeof(*req));
 	req->decimation = 1;
+	size_t blank = 0;
+	while (blank < len && (line[blank] == ' ' || line[blank] == '\t' || line[blank] == '\r'))
+		blank++;
+	if (blank == len) {
+		snprintf(err, errlen, "an empty line: a request is a JSON object like "
+				      "{\"cmd\": \"status\"}");
+		return -EINVAL;
+	}
 	o = json_loadb(line, len, JSON_REJECT_DUPLICATES, &je);
 	if (!o) {
 		snprintf(err, errlen, "not JSON: %s at column %d", je.text, je.column);
@@ -136,6 +146,12 @@ int ctl_parse(const char *line, size_t len, struct ctl_req *req, char *err, size
 		v = json_object_get(o, "out");
 		if (v && copy_str(v, "out", req->out, sizeof(req->out), err, errlen))
 			goto out;
+		if (v && req->out[0] != '/') {
+			snprintf(err, errlen, "\"out\" must be an absolute path (the daemon's "
+					      "working directory is not yours); leave it out for "
+					      "output.dir");
+			goto out;
+		}
 		v = json_object_get(o, "set");
 		if (v) {
 			json_t *sv;
@@ -301,9 +317,25 @@ static json_t *record_json(const struct tick_record *r)
 static json_t *status_json(struct ctl *c)
 {
 	struct loop_status s;
+	struct exp *p;
 	json_t *o;
 
 	status_read(&c->loop->status, &s);
+	/*
+	 * Started but not yet taken by the RT thread (at its next tick): it
+	 * runs from the client's point of view.  @p stays valid while read:
+	 * only this thread frees an experiment (ctl_collect).
+	 */
+	p = atomic_load(&c->loop->pending);
+	if (s.state == LOOP_IDLE && p) {
+		s.state = LOOP_RUNNING;
+		snprintf(s.exp_name, sizeof(s.exp_name), "%s", p->cfg.name);
+		snprintf(s.exp_dir, sizeof(s.exp_dir), "%s", p->log.dir);
+		s.exp_tick = 0;
+		s.exp_ticks = p->n_ticks;
+		memset(s.err_rms, 0, sizeof(s.err_rms));
+		memset(s.err_max, 0, sizeof(s.err_max));
+	}
 	o = json_pack("{s:b, s:s, s:I, s:f, s:I, s:{s:I, s:I, s:I}, s:o}", "ok", 1, "state",
 		      loop_state_name(s.state), "loop_tick", (json_int_t)s.loop_tick, "period_s",
 		      (double)c->loop->period_ns * 1e-9, "overruns", (json_int_t)s.overruns,
@@ -329,6 +361,7 @@ static json_t *status_json(struct ctl *c)
 		json_object_set_new(o, "last_experiment",
 				    json_pack("{s:s, s:s, s:s}", "name", c->last_name, "dir",
 					      c->last_dir, "end_reason", c->last_reason));
+	json_object_set_new(o, "idle_overruns", json_integer((json_int_t)s.idle_overruns));
 	json_object_set_new(o, "experiments", json_integer((json_int_t)c->experiments));
 	json_object_set_new(o, "bad_requests", json_integer((json_int_t)c->bad_requests));
 	return o;
@@ -358,6 +391,8 @@ static bool same_rig(const struct cfg *a, const struct cfg *b, char *err, size_t
 	return true;
 }
 
+static void reload(struct ctl *c);
+
 static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req *req)
 {
 	static struct cfg ecfg; /* this thread only */
@@ -367,6 +402,8 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 	int code, st;
 
 	ctl_collect(c); /* one that has just ended no longer holds the loop */
+	if (c->hup && *c->hup)
+		reload(c); /* a SIGHUP that waited for the last experiment comes first */
 	st = atomic_load(&c->loop->state);
 	if (st == LOOP_TRIPPED) {
 		struct loop_status s;
@@ -435,8 +472,7 @@ static void handle_line(struct ctl *c, struct ctl_client *cl, const char *line, 
 	struct ctl_req req;
 	char err[256], msg[320];
 
-	if (len == 0)
-		return;
+	/* every line gets one reply: an empty one as a whitespace-only one does */
 	if (ctl_parse(line, len, &req, err, sizeof(err))) {
 		c->bad_requests++;
 		reply_error(cl, err);
@@ -651,7 +687,8 @@ static void log_state(struct ctl *c)
  * SIGHUP: reload the rig's config when no experiment runs.  What a running
  * loop can take is swapped in at its next idle tick (the rig section,
  * safety limits, output directory); a change of backend or period needs
- * a restart and is refused with a message.
+ * a restart and is refused with a message.  A SIGHUP during an experiment
+ * is logged at once and applied when it ends, before any other start.
  */
 static void reload(struct ctl *c)
 {
@@ -660,11 +697,18 @@ static void reload(struct ctl *c)
 	int st = atomic_load(&c->loop->state);
 
 	if ((st != LOOP_IDLE && st != LOOP_TRIPPED) || atomic_load(&c->loop->pending) ||
-	    atomic_load(&c->loop->cfg_next))
+	    atomic_load(&c->loop->finished) || atomic_load(&c->loop->cfg_next)) {
+		if (!c->hup_waiting)
+			fprintf(stderr, "flexrigd: SIGHUP during an experiment: %s is reloaded "
+					"when it ends\n",
+				c->cfg_file);
+		c->hup_waiting = true;
 		return; /* keep *hup set: try again when no experiment runs */
+	}
 	*c->hup = 0;
 	if (cfg_load(c->cfg_file, c->over, c->n_over, n, err, sizeof(err))) {
 		fprintf(stderr, "flexrigd: reload refused, keeping the running config: %s\n", err);
+		c->hup_waiting = false;
 		return;
 	}
 	n->loop.clock = CFG_CLOCK_REAL;
@@ -673,6 +717,7 @@ static void reload(struct ctl *c)
 		fprintf(stderr, "flexrigd: reload refused: %s changes the backend or the period, "
 				"which needs a restart (systemctl restart flexrigd)\n",
 			c->cfg_file);
+		c->hup_waiting = false;
 		return;
 	}
 	if (loop_reload(c->loop, n)) {
@@ -681,8 +726,30 @@ static void reload(struct ctl *c)
 	}
 	c->rig = n;
 	c->spare_next ^= 1;
-	fprintf(stderr, "flexrigd: reloaded %s (rig, safety limits, output directory)\n",
-		c->cfg_file);
+	fprintf(stderr, "flexrigd: reloaded %s (rig, safety limits, output directory)%s\n",
+		c->cfg_file, c->hup_waiting ? ", after the experiment that ran at the SIGHUP" : "");
+	c->hup_waiting = false;
+}
+
+/*
+ * Overruns with no experiment running are no trip (the outputs are at
+ * 0 V) but a sign of a loaded machine: logged, at most once a minute.
+ */
+static void log_idle_overruns(struct ctl *c)
+{
+	struct loop_status s;
+	int64_t now = mono_ns();
+
+	if (c->idle_log_ns && now - c->idle_log_ns < 60 * 1000000000LL)
+		return;
+	status_read(&c->loop->status, &s);
+	if (s.idle_overruns == c->logged_idle_overruns)
+		return;
+	fprintf(stderr, "flexrigd: %" PRIu64 " ticks overran while idle (%" PRIu64 " in all; "
+			"counted, no trip: nothing is driven)\n",
+		s.idle_overruns - c->logged_idle_overruns, s.idle_overruns);
+	c->logged_idle_overruns = s.idle_overruns;
+	c->idle_log_ns = now;
 }
 
 static void *ctl_main(void *arg)
@@ -728,6 +795,8 @@ static void *ctl_main(void *arg)
 		}
 		pump(c);
 		log_state(c);
+		log_idle_overruns(c);
+		ctl_collect(c); /* an experiment that ended frees the loop for a waiting reload */
 		if (c->hup && *c->hup)
 			reload(c);
 		for (int i = 0; i < CTL_CLIENTS_MAX; i++) {
@@ -783,7 +852,14 @@ int ctl_open(struct ctl *c, struct loop *l, const struct cfg *rig, const char *p
 		snprintf(err, errlen, "socket: %s", strerror(errno));
 		goto err_clients;
 	}
-	unlink(path); /* stale */
+	/* a stale socket is replaced; anything else of that name is not ours to remove */
+	struct stat st;
+	if (!lstat(path, &st) && !S_ISSOCK(st.st_mode)) {
+		snprintf(err, errlen, "%s exists and is not a socket: not replacing it", path);
+		ret = -EEXIST;
+		goto err_close;
+	}
+	unlink(path);
 	mode_t old = umask(0117); /* created 0660 */
 	ret = bind(fd, (struct sockaddr *)&sa, sizeof(sa));
 	umask(old);

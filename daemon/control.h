@@ -77,8 +77,11 @@ struct ctl {
 	uint64_t bad_requests; /* malformed, oversized or unknown lines */
 	uint64_t records_dropped; /* telemetry not sent to slow subscribers */
 	int logged_state;         /* the loop state last written to the log */
+	uint64_t logged_idle_overruns; /* idle overruns last written to the log */
+	int64_t idle_log_ns;      /* when: at most one such line a minute */
 	/* SIGHUP: reload the rig's config from its file, when idle */
 	volatile sig_atomic_t *hup;
+	bool hup_waiting;         /* a SIGHUP came during an experiment: logged, to apply */
 	const char *cfg_file;
 	const struct cfg_override *over;
 	int n_over;
@@ -88,7 +91,8 @@ struct ctl {
 
 /*
  * ctl_open - create the socket at @path (replacing a stale one; refusing
- * if a daemon answers there), mode 0660, group @group_name if it exists.
+ * if a daemon answers there, or if @path is anything but a socket), mode
+ * 0660, group @group_name if it exists.
  * Context: init.  Return: 0 or -errno with @err set.
  */
 int ctl_open(struct ctl *c, struct loop *l, const struct cfg *rig, const char *path,

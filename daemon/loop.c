@@ -365,6 +365,7 @@ static void publish_status(struct loop *l, const struct tick_record *r, int64_t 
 	s->state = atomic_load_explicit(&l->state, memory_order_relaxed);
 	s->loop_tick = l->loop_tick;
 	s->overruns = l->overruns;
+	s->idle_overruns = l->idle_overruns;
 	s->last = *r;
 	s->heartbeat_ns = now_ns;
 	if (l->loop_tick % STATUS_QUANTILE_EVERY == 0) {
@@ -394,6 +395,25 @@ static void publish_names(struct loop *l, const char *name, const char *dir, con
 	}
 	if (reason)
 		snprintf(s->trip_reason, sizeof(s->trip_reason), "%s", reason);
+	status_end(&l->status);
+}
+
+/*
+ * An experiment taken: published at once, state included, so that a
+ * status read between here and the tick's end already says running.
+ */
+static void publish_start(struct loop *l, const struct exp *e)
+{
+	struct loop_status *s = status_begin(&l->status);
+
+	s->state = LOOP_RUNNING;
+	snprintf(s->exp_name, sizeof(s->exp_name), "%s", e->cfg.name);
+	snprintf(s->exp_dir, sizeof(s->exp_dir), "%s", e->log.dir);
+	s->trip_reason[0] = '\0';
+	s->exp_tick = 0;
+	s->exp_ticks = e->n_ticks;
+	memset(s->err_rms, 0, sizeof(s->err_rms));
+	memset(s->err_max, 0, sizeof(s->err_max));
 	status_end(&l->status);
 }
 
@@ -431,7 +451,7 @@ static int lifecycle(struct loop *l, int64_t wake_ns)
 	l->cur = e;
 	e->wall_start_ns = wake_ns;
 	atomic_store(&l->state, LOOP_RUNNING);
-	publish_names(l, e->cfg.name, e->log.dir, "");
+	publish_start(l, e);
 	return LOOP_RUNNING;
 }
 
@@ -685,10 +705,15 @@ int loop_run(struct loop *l, const volatile sig_atomic_t *stop, bool once)
 		/* an overrun: this tick's work ended past the next deadline */
 		if (!l->virtual_clock && loop_now_ns() > next + l->period_ns) {
 			l->overruns++;
-			if (l->cur)
+			if (l->cur) {
 				l->cur->overruns++;
+			} else {
+				l->idle_overruns++; /* counted; the control thread logs them */
+				l->sv.overruns_in_a_row = 0;
+			}
 			int lim = l->cfg->safety.max_consecutive_overruns;
-			if (++l->sv.overruns_in_a_row > lim && lim > 0 && l->sv.enabled &&
+			/* late ticks endanger a driven arm only: an idle loop holds 0 V */
+			if (l->cur && ++l->sv.overruns_in_a_row > lim && lim > 0 && l->sv.enabled &&
 			    atomic_load(&l->state) != LOOP_TRIPPED) {
 				sv_trip(l, 0, "%d ticks in a row overran the %.3g ms period",
 					l->sv.overruns_in_a_row, (double)l->period_ns * 1e-6);

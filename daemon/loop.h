@@ -115,6 +115,7 @@ struct loop {
 	uint64_t loop_tick;
 	bool quit;                 /* RT-owned: a shutdown was asked for */
 	uint64_t overruns;
+	uint64_t idle_overruns;    /* of those, with no experiment: counted, never a trip */
 	struct hist lat, comp;     /* the whole life of the loop */
 	struct exp *cur;           /* RT-owned: the experiment running */
 	_Atomic(struct exp *) pending;  /* control -> RT: the next experiment */

@@ -55,6 +55,7 @@ struct loop_status {
 	char exp_name[128];
 	char exp_dir[512];
 	uint64_t overruns;
+	uint64_t idle_overruns;    /* of those, with no experiment running */
 	int64_t latency_p50_ns, latency_p99_ns, latency_max_ns;
 	double err_rms[4], err_max[4]; /* theta1, theta2, defl1, defl2 of the experiment */
 	struct tick_record last;   /* the latest tick */

@@ -43,7 +43,8 @@ TEST(control_parse_rejects_bad_lines_with_a_reason)
 	static const struct {
 		const char *line, *says;
 	} bad[] = {
-		{"", "not JSON"},
+		{"", "an empty line"},
+		{" \t\r", "an empty line"},
 		{"hello", "not JSON"},
 		{"{\"cmd\":\"status\"", "not JSON"},
 		{"[1,2]", "a JSON object"},
@@ -55,6 +56,8 @@ TEST(control_parse_rejects_bad_lines_with_a_reason)
 		{"{\"cmd\":\"start\"}", "needs \"file\""},
 		{"{\"cmd\":\"start\",\"file\":7}", "'file' must be a string"},
 		{"{\"cmd\":\"start\",\"file\":\"exp.yaml\"}", "absolute path"},
+		{"{\"cmd\":\"start\",\"file\":\"/a\",\"out\":\"runs/x\"}", "\"out\" must be an absolute"},
+		{"{\"cmd\":\"start\",\"file\":\"/a\",\"out\":\"\"}", "\"out\" must be an absolute"},
 		{"{\"cmd\":\"start\",\"file\":\"/a\\u0000b\"}", "NUL"},
 		{"{\"cmd\":\"start\",\"file\":\"/a\",\"set\":[1]}", "\"set\" is an object"},
 		{"{\"cmd\":\"start\",\"file\":\"/a\",\"set\":{\"k\":1}}", "'k' must be a string"},

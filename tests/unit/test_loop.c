@@ -4,10 +4,12 @@
  * the way a user would check a run.
  */
 #include <jansson.h>
+#include <pthread.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "daemon/loop.h"
@@ -291,4 +293,79 @@ TEST(loop_supervisor_off_for_replay_and_when_disabled)
 	CHECK(run_file("config/paper.yaml", k, v, 1, SIM_FAULT_FROZEN_BRIDGE, &r) == 0);
 	CHECK(r.state == EXP_DONE);
 	rm_rf(r.dir);
+}
+
+/* Sets the sim's one-tick overrun fault again and again until @until_ns, then stops the loop. */
+struct overrun_hammer {
+	void *sim;
+	int64_t until_ns;
+	volatile sig_atomic_t stop;
+};
+
+static void *hammer_main(void *arg)
+{
+	struct overrun_hammer *h = arg;
+	const struct timespec ms = {0, 1000000};
+
+	while (loop_now_ns() < h->until_ns) {
+		sim_set_faults(h->sim, SIM_FAULT_OVERRUN);
+		nanosleep(&ms, NULL);
+	}
+	h->stop = 1;
+	return NULL;
+}
+
+/*
+ * Every tick overruns for 0.4 s on the real clock: idle, that is counted
+ * and never a trip (nothing is driven); with an experiment running it
+ * trips after safety.max_consecutive_overruns (3) in a row.
+ */
+TEST(loop_idle_overruns_count_but_never_trip)
+{
+	static struct cfg cfg;
+	static struct loop loop;
+	struct cfg_override over[] = {{"loop.clock", "real"}, {"loop.duration_s", "5"}};
+	struct overrun_hammer h = {0};
+	char err[512], dir[] = "/tmp/flexrig-test-loop-XXXXXX";
+	pthread_t t;
+	int code;
+
+	CHECK(cfg_load("config/paper.yaml", over, 2, &cfg, err, sizeof(err)) == 0);
+	CHECK(loop_init(&loop, &cfg, err, sizeof(err)) == 0);
+	h.sim = loop.hal.priv;
+	h.until_ns = loop_now_ns() + 400000000LL;
+	CHECK(pthread_create(&t, NULL, hammer_main, &h) == 0);
+	loop_run(&loop, &h.stop, false);
+	pthread_join(t, NULL);
+	CHECK_MSG(loop.idle_overruns >= 6, "idle overruns %llu", (unsigned long long)loop.idle_overruns);
+	CHECK(loop.overruns == loop.idle_overruns);
+	CHECK_MSG(loop.trip_msg[0] == '\0', "tripped while idle: %s", loop.trip_msg);
+	loop_fini(&loop);
+
+	/* the same with an experiment running: a trip, 0 V */
+	CHECK(mkdtemp(dir) != NULL);
+	CHECK(loop_init(&loop, &cfg, err, sizeof(err)) == 0);
+	struct exp *e = exp_prepare(&cfg, &loop, dir, err, sizeof(err), &code);
+	CHECK_MSG(e != NULL, "%s", err);
+	if (!e) {
+		loop_fini(&loop);
+		return;
+	}
+	CHECK(loop_submit(&loop, e) == 0);
+	h.sim = loop.hal.priv;
+	h.stop = 0;
+	h.until_ns = loop_now_ns() + 400000000LL;
+	CHECK(pthread_create(&t, NULL, hammer_main, &h) == 0);
+	loop_run(&loop, &h.stop, true);
+	pthread_join(t, NULL);
+	e = loop_collect(&loop);
+	CHECK(e && e->end == EXP_FAULT);
+	CHECK_MSG(strstr(loop.trip_msg, "ticks in a row overran"), "trip: '%s'", loop.trip_msg);
+	if (e) {
+		struct run_stats st;
+		char reason[256];
+		exp_finish(e, &loop, &st, reason, sizeof(reason), err, sizeof(err));
+	}
+	loop_fini(&loop);
+	rm_rf(dir);
 }
