@@ -17,15 +17,19 @@
 #include <pthread.h>
 #include <pwd.h>
 #include <signal.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "config/cfg.h"
 #include "cli/client.h"
 #include "cli/cmd.h"
+#include "hal/clock.h"
 #include "web/webassets.h"
 #include "web/webauth.h"
 #include "web/webfeed.h"
@@ -36,15 +40,35 @@
 
 #define WEB_EXP_MAX	 16    /* experiments --allow-control may start */
 #define WEB_CONNECTIONS	 64    /* HTTP connections at once (one thread each) */
+#define WEB_PER_PEER	 16    /* of those, from one address */
 #define WEB_TIMEOUT_S	 60    /* a connection that takes nothing for this long is closed */
+#define WEB_REQUEST_S	 10    /* a request must arrive whole within this, from the connection
+				* (or the previous reply) on */
 #define WEB_SNDBUF	 32768 /* socket send buffer: how stale a stalled tab's bytes get */
 #define WEB_BLOCK	 32768 /* stream bytes handed to libmicrohttpd at once */
 #define WEB_KEEPALIVE_MS 5000  /* a stream with nothing to say says this often that it lives */
 #define WEB_BODY_MAX	 4096  /* longest command body */
 
+/*
+ * A connection's request clock: from its accept (or its previous reply)
+ * until its request has arrived whole.  The reaper shuts down a
+ * connection whose clock passes WEB_REQUEST_S: a client that sends a
+ * header line now and then holds a slot no longer than that.
+ */
+struct web_conn {
+	bool used;
+	int fd;
+	bool in;          /* the request is in (a handler runs, or a stream): no clock */
+	int64_t since_ns; /* CLOCK_MONOTONIC when the clock started */
+};
+
 struct web {
 	struct webfeed feed;
 	struct MHD_Daemon *mhd;
+	pthread_mutex_t conn_lock; /* conns: the connections' threads and the reaper */
+	struct web_conn conns[WEB_CONNECTIONS + 8];
+	pthread_t reaper;
+	_Atomic bool reaper_quit;
 	char listen[128]; /* as printed */
 	bool allow_control;
 	gid_t group;
@@ -350,6 +374,90 @@ static enum MHD_Result do_command(struct web *w, struct MHD_Connection *c, const
 
 /* ---- dispatch ---- */
 
+/* Counts the request's headers called @cls's name. */
+struct header_count {
+	const char *name;
+	int n;
+};
+
+static enum MHD_Result count_header(void *cls, enum MHD_ValueKind kind, const char *key,
+				    const char *value)
+{
+	struct header_count *hc = cls;
+
+	(void)kind;
+	(void)value;
+	if (key && !strcasecmp(key, hc->name))
+		hc->n++;
+	return MHD_YES;
+}
+
+static int header_count(struct MHD_Connection *c, const char *name)
+{
+	struct header_count hc = {name, 0};
+
+	MHD_get_connection_values(c, MHD_HEADER_KIND, count_header, &hc);
+	return hc.n;
+}
+
+/*
+ * What makes a request mean two things to two readers, so that a check
+ * on one reading lets the other through: more than one Host (webauth
+ * reads the first), Content-Length beside Transfer-Encoding (RFC 9112
+ * 6.3: a sign of request smuggling).  Return: why, or NULL.
+ */
+static const char *request_ambiguity(struct MHD_Connection *c)
+{
+	if (header_count(c, MHD_HTTP_HEADER_HOST) > 1)
+		return "more than one Host header";
+	if (header_count(c, MHD_HTTP_HEADER_CONTENT_LENGTH) > 1)
+		return "more than one Content-Length header";
+	if (header_count(c, MHD_HTTP_HEADER_CONTENT_LENGTH) &&
+	    header_count(c, MHD_HTTP_HEADER_TRANSFER_ENCODING))
+		return "both Content-Length and Transfer-Encoding";
+	return NULL;
+}
+
+/* 400, and the connection closed after it: what follows cannot be trusted. */
+static enum MHD_Result respond_bad_request(struct MHD_Connection *c, const char *why)
+{
+	char *s = NULL;
+	json_t *o = json_pack("{s:b, s:s}", "ok", 0, "error", why);
+	struct MHD_Response *r;
+	enum MHD_Result ret;
+
+	if (o)
+		s = json_dumps(o, JSON_COMPACT);
+	json_decref(o);
+	if (!s)
+		return MHD_NO;
+	r = MHD_create_response_from_buffer(strlen(s), s, MHD_RESPMEM_MUST_FREE);
+	if (!r) {
+		free(s);
+		return MHD_NO;
+	}
+	common_headers(r);
+	MHD_add_response_header(r, "Content-Type", "application/json");
+	MHD_add_response_header(r, MHD_HTTP_HEADER_CONNECTION, "close");
+	ret = MHD_queue_response(c, MHD_HTTP_BAD_REQUEST, r);
+	MHD_destroy_response(r);
+	return ret;
+}
+
+/* The request on @c has arrived whole: its clock stops until the reply is done. */
+static void request_in(struct web *w, struct MHD_Connection *c)
+{
+	const union MHD_ConnectionInfo *ci =
+	    MHD_get_connection_info(c, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+	struct web_conn *wc = ci ? ci->socket_context : NULL;
+
+	if (!wc)
+		return;
+	pthread_mutex_lock(&w->conn_lock);
+	wc->in = true;
+	pthread_mutex_unlock(&w->conn_lock);
+}
+
 static json_t *stats_json(struct web *w)
 {
 	json_t *o = webfeed_stats(&w->feed);
@@ -366,6 +474,11 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 	struct web *w = cls;
 
 	(void)version;
+	if (!*con_cls) {
+		const char *bad = request_ambiguity(c);
+		if (bad)
+			return respond_bad_request(c, bad);
+	}
 	if (!strcmp(method, "POST")) {
 		struct post *p = *con_cls;
 		if (!p) {
@@ -384,10 +497,12 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 			*upload_size = 0;
 			return MHD_YES;
 		}
+		request_in(w, c); /* the body is in: the request is whole */
 		if (strcmp(url, "/api/start") && strcmp(url, "/api/stop"))
 			return respond_error(c, MHD_HTTP_NOT_FOUND, "no such command");
 		return do_command(w, c, url, p);
 	}
+	request_in(w, c);
 	if (strcmp(method, "GET") && strcmp(method, "HEAD")) {
 		struct MHD_Response *r =
 		    MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
@@ -415,27 +530,82 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
 			 enum MHD_RequestTerminationCode toe)
 {
-	(void)cls;
-	(void)c;
+	struct web *w = cls;
+	const union MHD_ConnectionInfo *ci =
+	    MHD_get_connection_info(c, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+	struct web_conn *wc = ci ? ci->socket_context : NULL;
+
 	(void)toe;
 	free(*con_cls); /* a POST's body, or NULL */
 	*con_cls = NULL;
+	if (wc) { /* kept alive: the next request has WEB_REQUEST_S from here */
+		pthread_mutex_lock(&w->conn_lock);
+		wc->in = false;
+		wc->since_ns = mono_ns();
+		pthread_mutex_unlock(&w->conn_lock);
+	}
 }
 
 static void on_connection(void *cls, struct MHD_Connection *c, void **ctx,
 			  enum MHD_ConnectionNotificationCode toe)
 {
+	struct web *w = cls;
 	const union MHD_ConnectionInfo *fi;
+	struct web_conn *wc = *ctx;
 	int sz = WEB_SNDBUF;
 
-	(void)cls;
-	(void)ctx;
-	if (toe != MHD_CONNECTION_NOTIFY_STARTED)
+	if (toe == MHD_CONNECTION_NOTIFY_CLOSED) {
+		if (wc) {
+			pthread_mutex_lock(&w->conn_lock);
+			wc->used = false;
+			pthread_mutex_unlock(&w->conn_lock);
+		}
+		*ctx = NULL;
+		return;
+	}
+	fi = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+	if (!fi)
 		return;
 	/* a tab that stops reading holds at most this much, then loses records */
-	fi = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
-	if (fi)
-		setsockopt(fi->connect_fd, SOL_SOCKET, SO_SNDBUF, &sz, sizeof(sz));
+	setsockopt(fi->connect_fd, SOL_SOCKET, SO_SNDBUF, &sz, sizeof(sz));
+	/* its request clock starts now */
+	pthread_mutex_lock(&w->conn_lock);
+	for (size_t i = 0; i < sizeof(w->conns) / sizeof(w->conns[0]); i++)
+		if (!w->conns[i].used) {
+			w->conns[i] = (struct web_conn){true, fi->connect_fd, false, mono_ns()};
+			*ctx = &w->conns[i];
+			break;
+		}
+	pthread_mutex_unlock(&w->conn_lock);
+}
+
+/*
+ * Once a second: a connection whose request has not arrived whole within
+ * WEB_REQUEST_S is shut down; its own thread then sees the end of the
+ * stream and closes it as any other.
+ */
+static void *reaper_main(void *arg)
+{
+	struct web *w = arg;
+	const struct timespec second = {1, 0};
+
+	while (!atomic_load(&w->reaper_quit)) {
+		int64_t now = mono_ns();
+
+		pthread_mutex_lock(&w->conn_lock);
+		for (size_t i = 0; i < sizeof(w->conns) / sizeof(w->conns[0]); i++) {
+			struct web_conn *wc = &w->conns[i];
+
+			if (wc->used && !wc->in &&
+			    now - wc->since_ns > (int64_t)WEB_REQUEST_S * 1000000000) {
+				shutdown(wc->fd, SHUT_RDWR);
+				wc->in = true; /* once */
+			}
+		}
+		pthread_mutex_unlock(&w->conn_lock);
+		nanosleep(&second, NULL);
+	}
+	return NULL;
 }
 
 /* ---- set-up ---- */
@@ -601,6 +771,7 @@ int cmd_web(int argc, char **argv)
 	struct group *gr = getgrnam(group);
 	w.group = gr ? gr->gr_gid : (gid_t)-1;
 	pthread_mutex_init(&w.ctl_lock, NULL);
+	pthread_mutex_init(&w.conn_lock, NULL);
 
 	if (webfeed_init(&w.feed, client_socket_path(sock), (unsigned)backlog, err, sizeof(err))) {
 		fprintf(stderr, "flexrig web: %s\n", err);
@@ -633,11 +804,18 @@ int cmd_web(int argc, char **argv)
 		MHD_USE_ERROR_LOG | (ss.ss_family == AF_INET6 ? MHD_USE_IPv6 : 0),
 	    0, NULL, NULL, handle, &w, MHD_OPTION_EXTERNAL_LOGGER, mhd_log, &w,
 	    MHD_OPTION_LISTEN_SOCKET, fd, MHD_OPTION_CONNECTION_LIMIT, (unsigned)WEB_CONNECTIONS,
+	    MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)WEB_PER_PEER,
 	    MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)WEB_TIMEOUT_S, MHD_OPTION_NOTIFY_COMPLETED,
 	    on_completed, &w, MHD_OPTION_NOTIFY_CONNECTION, on_connection, &w, MHD_OPTION_END);
 	if (!w.mhd) {
 		fprintf(stderr, "flexrig web: libmicrohttpd would not start on %s\n", w.listen);
 		close(fd);
+		code = 1;
+		goto err_stop;
+	}
+	if (pthread_create(&w.reaper, NULL, reaper_main, &w)) {
+		fprintf(stderr, "flexrig web: cannot start the reaper thread\n");
+		MHD_stop_daemon(w.mhd);
 		code = 1;
 		goto err_stop;
 	}
@@ -653,6 +831,8 @@ int cmd_web(int argc, char **argv)
 	while (sigwait(&sigs, &sig) == 0 && sig != SIGINT && sig != SIGTERM)
 		;
 	code = 0;
+	atomic_store(&w.reaper_quit, true);
+	pthread_join(w.reaper, NULL);
 	webfeed_stop(&w.feed); /* every stream ends: its read returns -ESHUTDOWN */
 	MHD_stop_daemon(w.mhd);
 	webfeed_free(&w.feed);
