@@ -471,6 +471,7 @@ static const struct key keys[] = {
      .unit = "N m",
      .lo = 0,
      .hi = 100,
+     .def = {2e-4, 2e-5},
      .doc = "extra true Coulomb friction [joint 1, joint 2]"},
     {.path = "backend.sim.amp_limit_V",
      .type = K_PAIR,
