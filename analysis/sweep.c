@@ -877,7 +877,7 @@ int cmd_sweep(int argc, char **argv)
 					s->out, sizeof(s->out), err, sizeof(err));
 		if (ret) {
 			fprintf(stderr, "flexrig: sweep: %s\n", err);
-			return EXIT_IOERR;
+			return exit_for_output(ret);
 		}
 	}
 	ret = plan(s);
@@ -888,9 +888,10 @@ int cmd_sweep(int argc, char **argv)
 			rmdir(s->out); /* made above, still empty */
 		return ret;
 	}
-	if (out && outfile_mkdir_p(s->out, err, sizeof(err))) {
+	ret = out ? outfile_mkdir_p(s->out, err, sizeof(err)) : 0;
+	if (ret) {
 		fprintf(stderr, "flexrig: sweep: %s\n", err);
-		return EXIT_IOERR;
+		return exit_for_output(ret);
 	}
 	s->tty = isatty(STDERR_FILENO);
 

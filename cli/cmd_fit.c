@@ -229,9 +229,10 @@ int cmd_fit(int argc, char **argv)
 			goto out;
 		}
 	}
-	if (outfile_mkdir_p(outdir, err, sizeof(err))) {
+	ret = outfile_mkdir_p(outdir, err, sizeof(err));
+	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
-		code = EXIT_IOERR;
+		code = exit_for_output(ret);
 		goto out;
 	}
 	prog.on = !quiet && isatty(STDERR_FILENO);
@@ -253,7 +254,7 @@ int cmd_fit(int argc, char **argv)
 	ret = f->evaluations ? fit_write(f, outdir, err, sizeof(err)) : 0;
 	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
-		code = code ? code : ret == PAGE_NO_FIGURES || ret == -ENOMEM ? 1 : EXIT_IOERR;
+		code = code ? code : ret == PAGE_NO_FIGURES ? 1 : exit_for_output(ret);
 	}
 	if (!code && !quiet)
 		summary(f, outdir);

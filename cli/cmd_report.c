@@ -108,13 +108,13 @@ int cmd_report(int argc, char **argv)
 	ret = report_write_metrics(r, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
-		code = ret == -ENOMEM ? 1 : EXIT_IOERR;
+		code = exit_for_output(ret);
 	}
 	ret = report_write_page(r, figures, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "flexrig: report.html: %s\n", err);
 		if (!code)
-			code = ret == PAGE_NO_FIGURES || ret == -ENOMEM ? 1 : EXIT_IOERR;
+			code = ret == PAGE_NO_FIGURES ? 1 : exit_for_output(ret);
 	}
 	if (!quiet && code == 0)
 		printf("%s/report.html\n%s/metrics.json\n", r->dir, r->dir);

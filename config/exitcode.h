@@ -12,4 +12,19 @@
 #define EXIT_NOINPUT 66 /* EX_NOINPUT: no such run (flexrig fit) */
 #define EXIT_IOERR 74   /* EX_IOERR: an output file could not be written (full disk, ...) */
 
+#include <errno.h>
+#include <stdlib.h>
+
+/*
+ * exit_for_output - the exit code of a failure (-errno) to make or write
+ * an output file: EXIT_IOERR, but 1 (EXIT_FAILURE) when the process ran
+ * out of something of its own (memory, threads, file descriptors), which
+ * no other disk would help.  Context: any.
+ */
+static inline int exit_for_output(int err)
+{
+	return err == -ENOMEM || err == -EAGAIN || err == -EMFILE || err == -ENFILE ? EXIT_FAILURE
+										   : EXIT_IOERR;
+}
+
 #endif

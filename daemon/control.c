@@ -20,6 +20,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "config/exitcode.h"
 #include "daemon/control.h"
 #include "hal/clock.h"
 #include "model/shaping.h"
@@ -433,9 +434,12 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 	ecfg.loop.clock = CFG_CLOCK_REAL; /* a daemon drives a rig in real time */
 	if (req->out[0]) {
 		snprintf(dir, sizeof(dir), "%s", req->out);
-	} else if (exp_default_dir(c->rig->output.dir, ecfg.name, dir, sizeof(dir), err,
-				   sizeof(err))) {
-		reply_output_error(cl, err);
+	} else if ((code = exp_default_dir(c->rig->output.dir, ecfg.name, dir, sizeof(dir), err,
+					  sizeof(err)))) {
+		if (exit_for_output(code) == EXIT_IOERR)
+			reply_output_error(cl, err);
+		else
+			reply_error(cl, err);
 		return;
 	}
 	e = exp_prepare(&ecfg, c->loop, dir, err, sizeof(err), &code);
@@ -444,10 +448,10 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 			rmdir(dir); /* made above for this run: leave none behind */
 		if (code == -EINVAL)
 			reply_config_error(cl, err);
-		else if (code == -ENOMEM)
-			reply_error(cl, err);
-		else
+		else if (exit_for_output(code) == EXIT_IOERR)
 			reply_output_error(cl, err);
+		else
+			reply_error(cl, err); /* out of memory, threads or descriptors */
 		return;
 	}
 	code = loop_submit(c->loop, e);

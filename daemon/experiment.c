@@ -236,7 +236,7 @@ int experiment_main(const char *prog, int argc, char **argv)
 	if (!out && exp_default_dir(cfg.output.dir[0] ? cfg.output.dir : "runs", cfg.name, dir,
 				    sizeof(dir), err, sizeof(err))) {
 		fprintf(stderr, "%s: %s\n", prog, err);
-		return EXIT_IOERR;
+		return exit_for_output(ret);
 	}
 
 	memset(&sa, 0, sizeof(sa));
@@ -258,7 +258,7 @@ int experiment_main(const char *prog, int argc, char **argv)
 		loop_fini(&loop);
 		if (!out)
 			rmdir(dir); /* made above for this run: leave none behind */
-		return ret == -EINVAL ? EXIT_CONFIG : ret == -ENOMEM ? EXIT_FAILURE : EXIT_IOERR;
+		return ret == -EINVAL ? EXIT_CONFIG : exit_for_output(ret);
 	}
 	loop_submit(&loop, exp);
 	loop_rt_setup(&loop, stderr);
@@ -281,7 +281,7 @@ int experiment_main(const char *prog, int argc, char **argv)
 	loop_fini(&loop);
 	if (ret) {
 		fprintf(stderr, "%s: run log: %s\n", prog, err);
-		code = EXIT_IOERR; /* the outputs are incomplete; a fault below says more */
+		code = exit_for_output(ret); /* outputs incomplete; a fault below says more */
 	}
 	if (end == EXP_FAULT) {
 		fprintf(stderr, "%s: %s; outputs are at 0 V\n", prog, reason);
