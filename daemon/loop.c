@@ -345,6 +345,7 @@ static void take_command(struct loop *l)
 		break;
 	case LOOP_CMD_RESET:
 		if (state == LOOP_TRIPPED) {
+			hal_reset(&l->hal, l->cfg); /* the sim's stand-in for the hands */
 			l->sv.n = 0; /* fresh history: the rig may have been moved by hand */
 			l->trip_code = 0;
 			l->trip_flags = 0;

@@ -102,6 +102,12 @@ void hal_safe(struct hal *h)
 	h->ops->safe(h->priv);
 }
 
+void hal_reset(struct hal *h, const struct cfg *rig)
+{
+	if (h->ops && h->ops->reset)
+		h->ops->reset(h->priv, rig);
+}
+
 void hal_close(struct hal *h)
 {
 	if (!h->ops)

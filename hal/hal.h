@@ -53,6 +53,9 @@ struct hal_out {
  * open, may be called more than once, and drives every output to 0 V.
  * read/write return 0 or -errno and set fault flags.
  * @virt_ns is the tick's time for backends with no clock of their own.
+ * reset (RT, optional: NULL for hardware) is told that the loop leaves
+ * the tripped state (`flexrig reset`), with the rig's config: a
+ * simulated rig does there what an operator's hands do at a real one.
  */
 struct hal_ops {
 	const char *name;
@@ -61,6 +64,7 @@ struct hal_ops {
 	int (*write)(void *priv, const struct hal_out *out);                      /* RT */
 	void (*safe)(void *priv);                                                 /* RT */
 	void (*close)(void *priv);                                                /* init */
+	void (*reset)(void *priv, const struct cfg *rig);                         /* RT */
 };
 
 /* An open HAL: the backend, its state, and the calibration it uses. */
@@ -100,6 +104,9 @@ int hal_write(struct hal *h, const struct hal_out *out);
 
 /* hal_safe - every output to 0 V.  Context: RT, and every exit path. */
 void hal_safe(struct hal *h);
+
+/* hal_reset - the loop leaves the tripped state: the backend's reset op, if any.  Context: RT. */
+void hal_reset(struct hal *h, const struct cfg *rig);
 
 /* hal_close - safe, then release.  Safe to call on a zeroed struct.  Context: init. */
 void hal_close(struct hal *h);

@@ -10,6 +10,7 @@
  */
 #include <errno.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -129,9 +130,9 @@ static int sim_open(const struct cfg *cfg, void **priv, char *err, size_t errlen
 	 * observer's step, so the rig is never integrated more coarsely than
 	 * the model that watches it.  The plant's fastest modes are its
 	 * highest assumed modes, which no gauge resolves; on the paper run
-	 * (10 steps) the encoders read the same counts as with 80 steps and
-	 * the gauges differ by 9.5 um at most, inside the bridge noise's
-	 * +/-3 sigma of 13 um (docs/hal.md).
+	 * (10 steps) the encoders differ from 80 steps' by one count at 3 of
+	 * 1000 readings and the gauges by 9.5 um at most, inside the bridge
+	 * noise's +/-3 sigma of 13 um (docs/hal.md).
 	 */
 	if (!ret && cs->substeps == 0) {
 		double hz[2 * MODEL_MODES_MAX], period_s = cfg->loop.period_ms * 1e-3;
@@ -306,6 +307,31 @@ static void sim_close(void *priv)
 	free(priv);
 }
 
+/*
+ * A reset (the loop leaves the tripped state).  At a real rig a person
+ * first moves an arm that has gone beyond its angle limit back by hand;
+ * nobody can at this one, so that state (or a plant that failed) would
+ * last until a restart.  Here a hub beyond @rig's safety.theta_limit_rad,
+ * or a failed plant, puts the arm back at rest at home (0, 0), links
+ * straight, as the plant starts at open.  Anything else is left as it is:
+ * a link still ringing beyond a limit trips again, as at a real rig.
+ */
+static void sim_reset(void *priv, const struct cfg *rig)
+{
+	struct sim *s = priv;
+	struct model_out o;
+	bool home = s->plant_error != 0;
+
+	model_outputs(&s->plant, s->plant.x, &o);
+	for (int j = 0; j < HAL_JOINTS; j++)
+		if (!(fabs(o.theta_rad[j]) <= rig->safety.theta_limit_rad[j]))
+			home = true;
+	if (!home)
+		return;
+	model_reset(&s->plant, 0.0);
+	s->plant_error = 0;
+}
+
 const struct hal_ops hal_sim_ops = {
 	.name = "sim",
 	.open = sim_open,
@@ -313,6 +339,7 @@ const struct hal_ops hal_sim_ops = {
 	.write = sim_write,
 	.safe = sim_safe,
 	.close = sim_close,
+	.reset = sim_reset,
 };
 
 void sim_set_faults(void *priv, uint32_t faults)

@@ -92,7 +92,11 @@ jq -e '.params[0].lo == 0 and .params[0].hi == 0.2 and (.correlation | length ==
 	>/dev/null || fail "bounds: $(jq -c .params[0] "$T/c/fit.json")"
 
 # --- a parameter whose best value is its bound ------------------------------
-expect_exit 0 ./flexrig fit "$T/g" --params $G,rig.drive.0.viscous_Nms_per_rad --out "$T/gb" --quiet
+# (on a rig without friction: the sim's own bearing friction, which the
+# model lacks, would otherwise give viscous friction a small true value)
+expect_exit 0 ./flexrig run $P --out "$T/nf" --quiet --set backend.sim.drive_gain_scale=1.15 \
+	--set backend.sim.seed=7 --set 'backend.sim.hub_coulomb_Nm=[0, 0]'
+expect_exit 0 ./flexrig fit "$T/nf" --params $G,rig.drive.0.viscous_Nms_per_rad --out "$T/gb" --quiet
 jq -e '.params[2].at_bound and .params[2].sigma == null and .params[2].value < 1e-6' \
 	"$T/gb/fit.json" >/dev/null || fail "friction on its bound: $(jq -c .params[2] "$T/gb/fit.json")"
 near "$(value "$T/gb" 0)" "$(awk 'BEGIN { print 1.298 * 1.15 }')" 0.01 "joint 1 gain beside friction"
@@ -117,10 +121,11 @@ jq -e '.status == "not identifiable" and (.reason | test("never driven"))' "$T/z
 # joint 1's gain alone is determined by the same record
 expect_exit 0 ./flexrig fit "$T/z" --params rig.drive.0.gain_Nm_per_V --quiet
 near "$(value "$T/z" 0)" "$(awk 'BEGIN { print 1.298 * 1.15 }')" 0.01 "joint 1 gain, joint 2 idle"
-# hub friction the model lacks is recovered; with back-EMF beside it, it is
-# refused: the two act only through their sum
+# hub friction the model lacks is recovered (the sim's own Coulomb bearing
+# friction off, so that the viscous friction is the rig's only one); with
+# back-EMF beside it, it is refused: the two act only through their sum
 expect_exit 0 ./flexrig run $P --out "$T/v" --quiet --set backend.sim.hub_viscous_Nms_per_rad.0=0.005 \
-	--set backend.sim.seed=5
+	--set backend.sim.seed=5 --set 'backend.sim.hub_coulomb_Nm=[0, 0]'
 expect_exit 0 ./flexrig fit "$T/v" --params rig.drive.0.viscous_Nms_per_rad --quiet
 near "$(value "$T/v" 0)" 0.005 0.05 "hub 1 viscous friction"
 expect_exit 65 ./flexrig fit "$T/v" --params rig.drive.0.viscous_Nms_per_rad,rig.drive.0.back_emf_Vs_per_rad
@@ -152,8 +157,10 @@ expect_exit 78 ./flexrig fit "$T/g" --params rig.payload.mass_kg,rig.payload.mas
 expect_out 'given twice'
 # --- a closed-loop record (config/paper-pid.yaml): the commanded volts are
 # the controller's, the fit replays them all the same ------------------------
+# (the sim's bearing friction off: the controller holds the hubs where it
+# acts, and the gains would take up some of it, 1.4 % on joint 2)
 expect_exit 0 ./flexrig run config/paper-pid.yaml --out "$T/pid" --quiet \
-	--set backend.sim.drive_gain_scale=1.15
+	--set backend.sim.drive_gain_scale=1.15 --set 'backend.sim.hub_coulomb_Nm=[0, 0]'
 expect_exit 0 ./flexrig fit "$T/pid" --params $G
 near "$(value "$T/pid" 0)" "$(awk 'BEGIN { print 1.298 * 1.15 }')" 0.01 "closed loop: joint 1 gain"
 near "$(value "$T/pid" 1)" "$(awk 'BEGIN { print 0.646 * 1.15 }')" 0.01 "closed loop: joint 2 gain"
