@@ -2,8 +2,8 @@
  * fuzz_ctl.c - libFuzzer harness of the control socket's request parser:
  * any bytes as one request line through ctl_parse.  A request that parses
  * must satisfy what the daemon then relies on: a known op, terminated
- * strings, an absolute start file, a decimation of 1..100000, at most
- * CTL_SET_MAX overrides.
+ * strings, an absolute start file (and out, if given), a decimation of
+ * 1..100000, at most CTL_SET_MAX overrides.
  */
 #include <string.h>
 
@@ -27,6 +27,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 		abort();
 	if (req.op == CTL_START && req.file[0] != '/')
 		abort();
+	if (req.op == CTL_START && req.out[0] && req.out[0] != '/')
+		abort(); /* an out, when given, is absolute too */
 	for (int i = 0; i < req.n_set; i++)
 		if (!memchr(req.set_key[i], '\0', sizeof(req.set_key[i])) ||
 		    !memchr(req.set_val[i], '\0', sizeof(req.set_val[i])))
