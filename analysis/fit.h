@@ -14,6 +14,7 @@
 
 #include <jansson.h>
 
+#include "analysis/runrec.h"
 #include "config/cfg.h"
 #include "model/model.h"
 
@@ -65,6 +66,7 @@ struct fit {
 	char name[CFG_NAME_MAX];
 	struct cfg base;     /* config.yaml (+ --set), with model.substeps fixed */
 	struct fit_record rec;
+	struct runrec recinfo; /* run.csv against summary.json: partial, and why */
 	int np;
 	struct fit_param p[FIT_PARAMS_MAX];
 	double scale[FIT_SIGNALS];    /* residual divisors: the final weights (fit.c, reweight) */
@@ -83,7 +85,9 @@ struct fit {
 };
 
 /*
- * fit_load - DIR/config.yaml (with @n_over overrides) and DIR/run.csv.
+ * fit_load - DIR/config.yaml (with @n_over overrides) and DIR/run.csv,
+ * checked against DIR/summary.json (runrec_load: a partial record is
+ * fitted over what it holds, and f->recinfo says so).
  * Context: init.  Return: 0; -ENOENT / -errno: the run cannot be read;
  * -EINVAL: config.yaml does not load; -ENODATA: the record is empty,
  * lacks a column, skips ticks or holds a non-finite value.  @err says which.
@@ -120,8 +124,9 @@ json_t *fit_json(const struct fit *f);
 
 /*
  * fit_write - fit.json always; fit.yaml and fit.html (gnuplot) once
- * fitted, into @outdir.  Context: init.  Return: 0 or -errno with @err set
- * (a missing gnuplot leaves fit.html without figures and is returned).
+ * fitted, into @outdir.  Context: init.  Return: 0, -errno with @err set
+ * when a file could not be written, or PAGE_NO_FIGURES (analysis/page.h:
+ * gnuplot failed, fit.html has no figures; its error in @err).
  */
 int fit_write(const struct fit *f, const char *outdir, char *err, size_t errlen);
 

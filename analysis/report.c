@@ -55,8 +55,7 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 		errmsg(err, errlen, "%s: path too long", dir);
 		return -ENAMETOOLONG;
 	}
-	snprintf(path, sizeof(path), "%s/run.csv", dir);
-	ret = runcsv_load(path, &r->csv, err, errlen);
+	ret = runrec_load(dir, &r->csv, &r->rec, err, errlen);
 	if (ret)
 		return ret;
 	snprintf(path, sizeof(path), "%s/config.yaml", dir);
@@ -381,6 +380,7 @@ json_t *report_json(const struct report_run *r)
 				    jnum(r->cfg.rig.payload_inertia_kgm2));
 	}
 	json_object_set_new(o, "run", run);
+	json_object_set_new(o, "record", runrec_json(&r->rec));
 	if (r->trk.ok)
 		json_object_set_new(o, "tracking", tracking_json(&r->trk));
 	if (r->est.have_estimate || r->est.have_truth) {
@@ -1118,8 +1118,9 @@ static void caption(char *out, size_t len, const int *figs, int which, const cha
 int report_write_page(const struct report_run *r, bool keep_figures, char *err, size_t errlen)
 {
 	char path[CFG_PATH_MAX + 32], title[CFG_PATH_MAX + 32], cap[512], plot_err[1024] = "";
+	char keep_err[CFG_PATH_MAX + 128] = "";
 	const int *figs = paper_figs(r->paper);
-	int idx[FIG_N] = {0}, ret, plot_ret;
+	int idx[FIG_N] = {0}, ret, plot_ret, keep_ret = 0;
 	struct plot p;
 	struct table t;
 	char *html = NULL;
@@ -1131,7 +1132,7 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 		figures(&p, r, idx);
 		plot_ret = plot_run(&p, plot_err, sizeof(plot_err));
 		if (!plot_ret && keep_figures)
-			plot_ret = plot_keep(&p, r->dir, plot_err, sizeof(plot_err));
+			keep_ret = plot_keep(&p, r->dir, keep_err, sizeof(keep_err));
 	}
 
 	f = open_memstream(&html, &html_len);
@@ -1142,6 +1143,7 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	}
 	snprintf(title, sizeof(title), "flexrig report: %s", r->csv.name[0] ? r->csv.name : r->dir);
 	page_begin(f, title);
+	runrec_page(f, &r->rec);
 	facts(f, r);
 	fputs("<h2>Results</h2>\n", f);
 	tables_characterisation(&t, &r->m, report_rig_label(r));
@@ -1184,9 +1186,13 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	ret = page_write_stream(f, &html, &html_len, path, err, errlen);
 	if (ret)
 		return ret;
+	if (keep_ret) {
+		errmsg(err, errlen, "%s", keep_err);
+		return keep_ret;
+	}
 	if (plot_ret) {
 		errmsg(err, errlen, "%s", plot_err);
-		return plot_ret;
+		return PAGE_NO_FIGURES;
 	}
 	return 0;
 }

@@ -13,6 +13,7 @@
 #include "analysis/paper.h"
 #include "model/shaping.h"
 #include "analysis/runmetrics.h"
+#include "analysis/runrec.h"
 #include "analysis/tracking.h"
 #include "model/metrics.h"
 #include "hal/runcsv.h"
@@ -36,6 +37,7 @@ struct report_kinematics {
 struct report_run {
 	char dir[CFG_PATH_MAX];
 	struct runcsv csv;
+	struct runrec rec; /* run.csv against summary.json: partial, and why */
 	struct cfg cfg;
 	bool cfg_ok; /* config.yaml loaded; else cfg_err says why */
 	char cfg_err[CFG_ERR_MAX];
@@ -55,8 +57,10 @@ struct report_run {
 };
 
 /*
- * report_load - read DIR/run.csv (required) and DIR/config.yaml (without
- * it the page says so and has no paper tables), and compute the metrics.
+ * report_load - read DIR/run.csv (required; checked against summary.json
+ * by runrec_load: a partial record is flagged in @r->rec, and said so on
+ * the page and in metrics.json) and DIR/config.yaml (without it the page
+ * says so and has no paper tables), and compute the metrics.
  * Context: init.  Return: 0, or -errno with @err set.
  */
 int report_load(struct report_run *r, const char *dir, char *err, size_t errlen);
@@ -79,8 +83,9 @@ int report_write_metrics(const struct report_run *r, char *err, size_t errlen);
 /*
  * report_write_page - DIR/report.html with its figures (gnuplot); with
  * @keep_figures also each figure as DIR/figure-NAME.svg.  If gnuplot
- * cannot run, the page is still written, without figures, and the error
- * is returned.  Context: init.  Return: 0 or -errno.
+ * cannot run, the page is still written, without figures, and
+ * PAGE_NO_FIGURES returned with gnuplot's error in @err.  Context: init.
+ * Return: 0, PAGE_NO_FIGURES, or -errno when a file could not be written.
  */
 int report_write_page(const struct report_run *r, bool keep_figures, char *err, size_t errlen);
 

@@ -5,7 +5,9 @@
  * profile.shaper, the designed shaper's impulses as comments after them, and
  * with an estimator (and an LQR) their designs: gains, noise, closed-loop
  * pole radii on the design and on the observer model.  It never
- * touches hardware.  `--schema` prints the key tables of docs/config.md.
+ * touches hardware.  A CSV profile is read as `run` reads it (profile_init),
+ * so a file that check passes is one that run takes.  `--schema` prints
+ * the key tables of docs/config.md.
  */
 #include <errno.h>
 #include <stdio.h>
@@ -15,6 +17,7 @@
 #include "config/cfg.h"
 #include "cli/cmd.h"
 #include "daemon/loop.h"
+#include "daemon/profile.h"
 #include "model/shaping.h"
 
 /* The designed shaper as '#' comment lines. */
@@ -127,6 +130,20 @@ int cmd_check(int argc, char **argv)
 		fprintf(stderr, "flexrig: %s\n", err);
 		ret = EXIT_CONFIG;
 		goto err_free;
+	}
+	for (int j = 0; j < CFG_JOINTS; j++) {
+		struct profile p;
+		int pr;
+
+		if (c->profile[j].kind != CFG_PROFILE_CSV)
+			continue;
+		pr = profile_init(&p, c, j, err, sizeof(err));
+		if (pr) {
+			fprintf(stderr, "flexrig: %s: profile.joints[%d].file: %s\n", file, j, err);
+			ret = pr == -ENOMEM ? EXIT_FAILURE : EXIT_CONFIG;
+			goto err_free;
+		}
+		profile_free(&p);
 	}
 	printf("%s: ok\n", file);
 	cfg_print(c, stdout);

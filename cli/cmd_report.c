@@ -9,6 +9,7 @@
 #include <stdlib.h>
 
 #include "cli/cmd.h"
+#include "analysis/page.h"
 #include "analysis/report.h"
 
 static void usage(FILE *f)
@@ -52,7 +53,7 @@ int cmd_report(int argc, char **argv)
 	struct report_run *r, *b = NULL;
 	const char *base_dir = NULL;
 	bool quiet = false, figures = false;
-	int opt, code = 0;
+	int opt, ret, code = 0;
 
 	optind = 1;
 	while ((opt = getopt_long(argc, argv, "fqhb:", opts, NULL)) != -1) {
@@ -81,9 +82,9 @@ int cmd_report(int argc, char **argv)
 		free(r);
 		return 1;
 	}
-	if (!r->cfg_ok)
-		fprintf(stderr, "flexrig: %s/config.yaml: %s; the report has no config facts\n",
-			r->dir, r->cfg_err);
+	runrec_warn(stderr, r->dir, &r->rec);
+	if (!r->cfg_ok) /* cfg_err names the file already */
+		fprintf(stderr, "flexrig: %s; the report has no config facts\n", r->cfg_err);
 	if (base_dir) {
 		int bret = -ENOMEM;
 
@@ -91,6 +92,7 @@ int cmd_report(int argc, char **argv)
 		if (b)
 			bret = report_load(b, base_dir, err, sizeof(err));
 		if (!bret) {
+			runrec_warn(stderr, b->dir, &b->rec);
 			bret = report_set_baseline(r, b, err, sizeof(err));
 			if (bret)
 				report_free(b);
@@ -103,13 +105,16 @@ int cmd_report(int argc, char **argv)
 			return 1;
 		}
 	}
-	if (report_write_metrics(r, err, sizeof(err))) {
+	ret = report_write_metrics(r, err, sizeof(err));
+	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
-		code = 1;
+		code = exit_for_output(ret);
 	}
-	if (report_write_page(r, figures, err, sizeof(err))) {
+	ret = report_write_page(r, figures, err, sizeof(err));
+	if (ret) {
 		fprintf(stderr, "flexrig: report.html: %s\n", err);
-		code = 1;
+		if (!code)
+			code = ret == PAGE_NO_FIGURES ? 1 : exit_for_output(ret);
 	}
 	if (!quiet && code == 0)
 		printf("%s/report.html\n%s/metrics.json\n", r->dir, r->dir);

@@ -83,8 +83,11 @@ struct ctl {
 	int logged_state;         /* the loop state last written to the log */
 	uint64_t trips;           /* times the loop was seen entering the tripped state */
 	char last_trip[192];      /* the reason of the latest of them */
+	uint64_t logged_idle_overruns; /* idle overruns last written to the log */
+	int64_t idle_log_ns;      /* when: at most one such line a minute */
 	/* SIGHUP: reload the rig's config from its file, when idle */
 	volatile sig_atomic_t *hup;
+	bool hup_waiting;         /* a SIGHUP came during an experiment: logged, to apply */
 	const char *cfg_file;
 	const struct cfg_override *over;
 	int n_over;
@@ -94,7 +97,8 @@ struct ctl {
 
 /*
  * ctl_open - create the socket at @path (replacing a stale one; refusing
- * if a daemon answers there), mode 0660, group @group_name if it exists.
+ * if a daemon answers there, or if @path is anything but a socket), mode
+ * 0660, group @group_name if it exists.
  * Context: init.  Return: 0 or -errno with @err set.
  */
 int ctl_open(struct ctl *c, struct loop *l, const struct cfg *rig, const char *path,

@@ -15,6 +15,7 @@
 #include <sys/stat.h>
 #include <time.h>
 
+#include "config/outfile.h"
 #include "daemon/loop.h"
 #include "model/shaping.h"
 #include "hal/clock.h"
@@ -390,6 +391,7 @@ static void take_command(struct loop *l)
 		break;
 	case LOOP_CMD_RESET:
 		if (state == LOOP_TRIPPED) {
+			hal_reset(&l->hal, l->cfg); /* the sim's stand-in for the hands */
 			l->sv.n = 0; /* fresh history: the rig may have been moved by hand */
 			l->trip_code = 0;
 			l->trip_flags = 0;
@@ -410,6 +412,7 @@ static void publish_status(struct loop *l, const struct tick_record *r, int64_t 
 	s->state = atomic_load_explicit(&l->state, memory_order_relaxed);
 	s->loop_tick = l->loop_tick;
 	s->overruns = l->overruns;
+	s->idle_overruns = l->idle_overruns;
 	s->last = *r;
 	s->heartbeat_ns = now_ns;
 	s->hist_count = l->lat.count;
@@ -451,6 +454,25 @@ static void publish_names(struct loop *l, const char *name, const char *dir, con
 	status_end(&l->status);
 }
 
+/*
+ * An experiment taken: published at once, state included, so that a
+ * status read between here and the tick's end already says running.
+ */
+static void publish_start(struct loop *l, const struct exp *e)
+{
+	struct loop_status *s = status_begin(&l->status);
+
+	s->state = LOOP_RUNNING;
+	snprintf(s->exp_name, sizeof(s->exp_name), "%s", e->cfg.name);
+	snprintf(s->exp_dir, sizeof(s->exp_dir), "%s", e->log.dir);
+	s->trip_reason[0] = '\0';
+	s->exp_tick = 0;
+	s->exp_ticks = e->n_ticks;
+	memset(s->err_rms, 0, sizeof(s->err_rms));
+	memset(s->err_max, 0, sizeof(s->err_max));
+	status_end(&l->status);
+}
+
 /* ---- the tick's stages, in the order tick() runs them ---- */
 
 /*
@@ -485,7 +507,7 @@ static int lifecycle(struct loop *l, int64_t wake_ns)
 	l->cur = e;
 	e->wall_start_ns = wake_ns;
 	atomic_store(&l->state, LOOP_RUNNING);
-	publish_names(l, e->cfg.name, e->log.dir, "");
+	publish_start(l, e);
 	return LOOP_RUNNING;
 }
 
@@ -787,10 +809,15 @@ int loop_run(struct loop *l, const volatile sig_atomic_t *stop, bool once)
 		/* an overrun: this tick's work ended past the next deadline */
 		if (!l->virtual_clock && loop_now_ns() > next + l->period_ns) {
 			l->overruns++;
-			if (l->cur)
+			if (l->cur) {
 				l->cur->overruns++;
+			} else {
+				l->idle_overruns++; /* counted; the control thread logs them */
+				l->sv.overruns_in_a_row = 0;
+			}
 			int lim = l->cfg->safety.max_consecutive_overruns;
-			if (++l->sv.overruns_in_a_row > lim && lim > 0 && l->sv.enabled &&
+			/* late ticks endanger a driven arm only: an idle loop holds 0 V */
+			if (l->cur && ++l->sv.overruns_in_a_row > lim && lim > 0 && l->sv.enabled &&
 			    atomic_load(&l->state) != LOOP_TRIPPED) {
 				sv_trip(l, 0, "%d ticks in a row overran the %.3g ms period",
 					l->sv.overruns_in_a_row, (double)l->period_ns * 1e-6);
@@ -823,24 +850,18 @@ void loop_fini(struct loop *l)
 
 /* ---- experiments, off the RT thread ---- */
 
-int exp_default_dir(const char *parent, const char *name, char *out, size_t len)
+int exp_default_dir(const char *parent, const char *name, char *out, size_t len, char *err,
+		    size_t errlen)
 {
 	time_t now = time(NULL);
 	struct tm tm;
-	char stamp[32];
-	struct stat st;
+	char stamp[32], base[CFG_NAME_MAX + 32];
 
 	gmtime_r(&now, &tm);
 	strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", &tm);
-	for (int k = 1; k < 1000; k++) {
-		int n = k == 1 ? snprintf(out, len, "%s/%s-%s", parent, name, stamp)
-			       : snprintf(out, len, "%s/%s-%s-%d", parent, name, stamp, k);
-		if (n < 0 || (size_t)n >= len)
-			return -ENAMETOOLONG;
-		if (stat(out, &st) && errno == ENOENT)
-			return 0;
-	}
-	return -EEXIST;
+	snprintf(base, sizeof(base), "%s-%s", name, stamp);
+	/* made here, by mkdir: two experiments started at once never share one */
+	return outfile_mkdir_new(parent, base, out, len, err, errlen);
 }
 
 /*
@@ -945,14 +966,19 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 	e->n_ticks = (uint64_t)llround(c->loop.duration_s * 1e9 / (double)l->period_ns);
 	hist_reset(&e->lat);
 	hist_reset(&e->comp);
+	/* what fails before the run log is the config's (or memory): -EINVAL */
 	ret = model_init(&e->obs, &e->cfg.rig, &e->cfg.model, (double)l->period_ns * 1e-9, err,
 			 errlen);
-	if (ret)
+	if (ret) {
+		ret = ret == -ENOMEM ? ret : -EINVAL;
 		goto err_free;
+	}
 	for (int j = 0; j < 2; j++) {
 		ret = profile_init(&e->prof[j], &e->cfg, j, err, errlen);
-		if (ret)
+		if (ret) {
+			ret = ret == -ENOMEM ? ret : -EINVAL;
 			goto err_profiles;
+		}
 	}
 	e->closed = c->control.type == CFG_CONTROL_PID || c->control.type == CFG_CONTROL_LQR;
 	e->tip_feedback = c->control.feedback == CFG_FEEDBACK_TIP;
@@ -966,6 +992,7 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 	ret = ring_init(&e->ring, (size_t)c->loop.ring_records);
 	if (ret) {
 		snprintf(err, errlen, "out of memory for a ring of %d records", c->loop.ring_records);
+		ret = -ENOMEM;
 		goto err_profiles;
 	}
 	ret = runlog_open(&e->log, &e->cfg, dir, &e->ring, err, errlen);

@@ -55,6 +55,7 @@ struct loop_status {
 	char exp_name[128];
 	char exp_dir[512];
 	uint64_t overruns;
+	uint64_t idle_overruns;    /* of those, with no experiment running */
 	int64_t latency_p50_ns, latency_p99_ns, latency_max_ns;
 	int64_t compute_p50_ns, compute_p99_ns, compute_max_ns; /* the tick's work */
 	uint64_t hist_count;       /* ticks in the two histograms below */

@@ -5,8 +5,11 @@
 #ifndef FLEXRIG_RUNCSV_H
 #define FLEXRIG_RUNCSV_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+
+#define RUNCSV_LINE_MAX 65536 /* bytes of one line, newline included, at most */
 
 struct runcsv {
 	size_t rows, cols;
@@ -22,7 +25,9 @@ struct runcsv {
  * runcsv_load - read @path.  A torn last line (no newline, or fewer
  * fields: what a crash mid-write could leave) is dropped, not an error,
  * and its line number kept in torn_line for readers that must refuse
- * it; any other bad row is an error "PATH:LINE: message".
+ * it; any other bad row, or a line longer than RUNCSV_LINE_MAX, is an
+ * error "PATH:LINE: message".  A path that is not a regular file is
+ * refused without blocking (config/openfile.h).
  * Context: init.  Return: 0 or -errno / -EINVAL with @err set.
  */
 int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen);
