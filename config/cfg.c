@@ -12,10 +12,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <yaml.h>
 
 #include "config/internal.h"
+#include "config/openfile.h"
 
 /* ---------------------------------------------------------------------- */
 /* Load context and error reports                                         */
@@ -588,7 +590,7 @@ static int walk_map(struct ctx *x, yaml_node_t *map, int gk, int idx, const char
  * The dotted path at which @file stops parsing, found by replaying it
  * through the event API: "rig.links[1]", or "(root)".
  */
-static void syntax_path(const char *file, char *out, size_t len)
+static void syntax_path(const struct ctx *x, char *out, size_t len)
 {
 	struct frame {
 		bool map, in_value;
@@ -598,15 +600,12 @@ static void syntax_path(const char *file, char *out, size_t len)
 	int depth = 0;
 	yaml_parser_t p;
 	yaml_event_t ev;
-	FILE *f = fopen(file, "rb");
 	size_t n = 0;
 
 	snprintf(out, len, "(root)");
-	if (!f)
-		return;
 	if (!yaml_parser_initialize(&p))
-		goto err_close;
-	yaml_parser_set_input_file(&p, f);
+		return;
+	yaml_parser_set_input_string(&p, x->text, x->text_len);
 	for (;;) {
 		yaml_event_type_t t;
 
@@ -667,29 +666,21 @@ static void syntax_path(const char *file, char *out, size_t len)
 		snprintf(out, len, "(root)%.*s", (int)(len > 7 ? len - 7 : 0), tail);
 	}
 	yaml_parser_delete(&p);
-err_close:
-	fclose(f);
 }
 
-/* Line and column (1-based) of byte @offset of @file. */
-static void offset_mark(const char *file, size_t offset, int *line, int *col)
+/* Line and column (1-based) of byte @offset of the file. */
+static void offset_mark(const struct ctx *x, size_t offset, int *line, int *col)
 {
-	FILE *f = fopen(file, "rb");
-	int ch;
-
 	*line = 1;
 	*col = 1;
-	if (!f)
-		return;
-	for (size_t i = 0; i < offset && (ch = fgetc(f)) != EOF; i++) {
-		if (ch == '\n') {
+	for (size_t i = 0; i < offset && i < x->text_len; i++) {
+		if (x->text[i] == '\n') {
 			(*line)++;
 			*col = 1;
 		} else {
 			(*col)++;
 		}
 	}
-	fclose(f);
 }
 
 static int report_syntax(struct ctx *x, yaml_parser_t *p)
@@ -710,9 +701,9 @@ static int report_syntax(struct ctx *x, yaml_parser_t *p)
 		       strerror(read_errno ? read_errno : EIO));
 		return read_errno ? -read_errno : -EIO;
 	}
-	syntax_path(x->file, path, sizeof(path));
+	syntax_path(x, path, sizeof(path));
 	if (p->error == YAML_READER_ERROR) {
-		offset_mark(x->file, p->problem_offset, &o.line, &o.col);
+		offset_mark(x, p->problem_offset, &o.line, &o.col);
 		return report(x, &o, path, "syntax error: %s",
 			      p->problem ? p->problem : "bad input");
 	}
@@ -869,6 +860,91 @@ static int deep_check(struct ctx *x, const struct cfg *c,
 	return cfg_report_key(x, NULL, k, 0, NULL, "%s", msg);
 }
 
+/*
+ * The whole file into @buf (at most CFG_FILE_MAX bytes, read through the
+ * one opener of user-named files: a FIFO or a device is refused at once,
+ * never waited on).  Return: 0 or -errno with the message in @x's buffer.
+ */
+static int read_text(struct ctx *x, const char *path, unsigned char **buf, size_t *len)
+{
+	int fd = openfile_fd(path, CFG_FILE_MAX, x->err, x->errlen), ret = 0;
+	size_t n = 0;
+
+	if (fd < 0)
+		return fd;
+	*buf = malloc(CFG_FILE_MAX + 1);
+	if (!*buf) {
+		close(fd);
+		snprintf(x->err, x->errlen, "%s: out of memory", path);
+		return -ENOMEM;
+	}
+	for (;;) {
+		ssize_t r = read(fd, *buf + n, CFG_FILE_MAX + 1 - n);
+
+		if (r < 0 && errno == EINTR)
+			continue;
+		if (r < 0) {
+			ret = -errno;
+			snprintf(x->err, x->errlen, "%s: cannot read: %s", path, strerror(errno));
+			break;
+		}
+		if (r == 0)
+			break;
+		n += (size_t)r;
+		if (n > CFG_FILE_MAX) { /* a file that grew, or one of /proc that says 0 bytes */
+			ret = -EFBIG;
+			snprintf(x->err, x->errlen, "%s: more than the %d bytes an experiment file may have",
+				 path, CFG_FILE_MAX);
+			break;
+		}
+	}
+	close(fd);
+	if (ret) {
+		free(*buf);
+		*buf = NULL;
+		return ret;
+	}
+	*len = n;
+	return 0;
+}
+
+/*
+ * Nesting deeper than CFG_DEPTH_MAX is refused from the event stream,
+ * before a document is built: the loader and the walk go a level at a time,
+ * and no key of the schema is deeper than 5.  A syntax error stops this
+ * pass quietly; the load reports it.  Return: 0 or the report's code.
+ */
+static int check_depth(struct ctx *x)
+{
+	yaml_parser_t p;
+	yaml_event_t ev;
+	int depth = 0, ret = 0;
+
+	if (!yaml_parser_initialize(&p))
+		return report(x, NULL, "(root)", "out of memory");
+	yaml_parser_set_input_string(&p, x->text, x->text_len);
+	while (!ret && yaml_parser_parse(&p, &ev)) {
+		yaml_event_type_t t = ev.type;
+
+		if (t == YAML_MAPPING_START_EVENT || t == YAML_SEQUENCE_START_EVENT) {
+			if (++depth > CFG_DEPTH_MAX) {
+				struct origin o = mark_origin(ev.start_mark, -1, 0);
+
+				ret = report(x, &o, "(root)",
+						 "nested more than %d mappings and sequences deep",
+						 CFG_DEPTH_MAX);
+			}
+		} else if (t == YAML_MAPPING_END_EVENT || t == YAML_SEQUENCE_END_EVENT) {
+			depth--;
+		}
+		yaml_event_delete(&ev);
+		if (t == YAML_STREAM_END_EVENT)
+			break;
+	}
+	yaml_parser_delete(&p);
+	return ret;
+}
+
 int cfg_load_checked(const char *path, const struct cfg_override *over, int n_over,
 		     int (*check)(const struct cfg *c, const char **key, char *msg, size_t len),
 		     struct cfg *c, char *err, size_t errlen)
@@ -877,7 +953,7 @@ int cfg_load_checked(const char *path, const struct cfg_override *over, int n_ov
 	yaml_parser_t parser;
 	yaml_document_t doc, extra;
 	yaml_node_t *root;
-	FILE *f;
+	unsigned char *text = NULL;
 	int ret;
 
 	cfg_defaults(c);
@@ -891,17 +967,18 @@ int cfg_load_checked(const char *path, const struct cfg_override *over, int n_ov
 	dir_of(path, x->dir, sizeof(x->dir));
 	dir_of("./x", x->cwd, sizeof(x->cwd)); /* the current directory, for --set file= */
 
-	f = fopen(path, "rb");
-	if (!f) {
-		ret = -errno;
-		snprintf(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+	ret = read_text(x, path, &text, &x->text_len);
+	if (ret)
 		goto err_free;
-	}
+	x->text = text;
+	ret = check_depth(x);
+	if (ret)
+		goto err_text;
 	if (!yaml_parser_initialize(&parser)) {
 		ret = report(x, NULL, "(root)", "out of memory");
-		goto err_close;
+		goto err_text;
 	}
-	yaml_parser_set_input_file(&parser, f);
+	yaml_parser_set_input_string(&parser, text, x->text_len);
 	if (!yaml_parser_load(&parser, &doc)) {
 		ret = report_syntax(x, &parser);
 		goto err_parser;
@@ -946,8 +1023,8 @@ err_doc:
 	yaml_document_delete(&doc);
 err_parser:
 	yaml_parser_delete(&parser);
-err_close:
-	fclose(f);
+err_text:
+	free(text);
 err_free:
 	free(x);
 	return ret;

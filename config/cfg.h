@@ -20,6 +20,8 @@
 #define CFG_PATH_MAX 512
 #define CFG_NAME_MAX 128
 #define CFG_ERR_MAX 512
+#define CFG_FILE_MAX (1 << 20) /* bytes of an experiment or rig file (docs/config.md) */
+#define CFG_DEPTH_MAX 16       /* nesting of mappings and sequences in one */
 
 /* One flexible link with its hub (paper Table 1). */
 struct cfg_link {

@@ -145,6 +145,8 @@ struct ctx {
 	const struct cfg_override *over;
 	int n_over;
 	yaml_document_t *doc;
+	const unsigned char *text; /* the whole file, read once (at most CFG_FILE_MAX bytes) */
+	size_t text_len;
 	char *err;
 	size_t errlen;
 	struct origin root;

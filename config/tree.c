@@ -11,6 +11,8 @@
 #include <yaml.h>
 
 #include "config/errmsg.h"
+#include "config/cfg.h"
+#include "config/openfile.h"
 #include "config/tree.h"
 
 #define TREE_DEPTH_MAX 32
@@ -187,12 +189,10 @@ int cfg_tree_load(const char *path, struct cfg_node **root, char *err, size_t er
 	int ret = 0;
 
 	*root = NULL;
-	f = fopen(path, "re");
-	if (!f) {
-		ret = -errno;
-		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
+	/* as the loader reads: a regular file of at most CFG_FILE_MAX bytes */
+	ret = openfile_stream(path, CFG_FILE_MAX, &f, err, errlen);
+	if (ret)
 		return ret;
-	}
 	if (!yaml_parser_initialize(&parser)) {
 		errmsg(err, errlen, "%s: out of memory", path);
 		ret = -ENOMEM;

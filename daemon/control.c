@@ -6,6 +6,7 @@
  * thread never makes the RT thread wait.
  */
 #include <errno.h>
+#include <malloc.h>
 #include <fcntl.h>
 #include <grp.h>
 #include <inttypes.h>
@@ -28,9 +29,13 @@
 #include "daemon/thread.h"
 #include "version.h"
 
+#define PEER_GROUPS_MAX 64
+
 struct ctl_client {
 	int fd; /* -1: free slot */
 	uid_t uid;
+	gid_t gid, groups[PEER_GROUPS_MAX]; /* the peer's, from SO_PEERCRED / SO_PEERGROUPS */
+	int n_groups;
 	bool privileged;
 	char *in;        /* grows as needed up to CTL_LINE_MAX; freed with the client */
 	size_t in_len, in_cap;
@@ -436,6 +441,77 @@ static json_t *status_json(struct ctl *c)
 
 /* ---- requests ---- */
 
+/* The peer's uid, gid and groups into @cl; false if they cannot be had. */
+static bool peer_cred(struct ctl_client *cl, int fd)
+{
+	struct ucred cr;
+	socklen_t len = sizeof(cr), glen = sizeof(cl->groups);
+
+	cl->n_groups = 0;
+	if (getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &cr, &len))
+		return false;
+	cl->uid = cr.uid;
+	cl->gid = cr.gid;
+	/* more groups than fit: the test below sees only these, which errs
+	 * on the side of refusing */
+	if (!getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, cl->groups, &glen))
+		cl->n_groups = (int)(glen / sizeof(gid_t));
+	return true;
+}
+
+static bool peer_in_group(const struct ctl_client *cl, gid_t g)
+{
+	if (cl->gid == g)
+		return true;
+	for (int i = 0; i < cl->n_groups; i++)
+		if (cl->groups[i] == g)
+			return true;
+	return false;
+}
+
+static bool peer_privileged(struct ctl *c, const struct ctl_client *cl)
+{
+	if (cl->uid == 0 || cl->uid == geteuid())
+		return true;
+	return c->group != (gid_t)-1 && peer_in_group(cl, c->group);
+}
+
+/* The mode bits @st grants the peer (owner, group or other): rwx as 4, 2, 1. */
+static unsigned peer_bits(const struct ctl_client *cl, const struct stat *st)
+{
+	if (st->st_uid == cl->uid)
+		return (st->st_mode >> 6) & 7;
+	if (peer_in_group(cl, st->st_gid))
+		return (st->st_mode >> 3) & 7;
+	return st->st_mode & 7;
+}
+
+/*
+ * Could the peer read @path itself?  The daemon reads a started file with
+ * its own rights; it parses one only for a peer that could (root, or the
+ * mode bits of the file and the search bits of every directory above it),
+ * so that no reply ever quotes a byte its requester could not read.  ACLs
+ * are not consulted: a file readable only through one is refused, never
+ * leaked.  @path is absolute (ctl_parse).
+ */
+static bool peer_may_read(const struct ctl_client *cl, const char *path)
+{
+	char dir[CFG_PATH_MAX];
+	struct stat st;
+
+	if (cl->uid == 0)
+		return true;
+	snprintf(dir, sizeof(dir), "%s", path);
+	for (char *p = dir + 1; (p = strchr(p, '/')); p++) {
+		*p = '\0';
+		if (stat(dir, &st) || !(peer_bits(cl, &st) & 1))
+			return false;
+		*p = '/';
+	}
+	return !stat("/", &st) && (peer_bits(cl, &st) & 1) && !stat(path, &st) &&
+	       (peer_bits(cl, &st) & 4);
+}
+
 /* The experiment must be for the rig the daemon drives. */
 static bool same_rig(const struct cfg *a, const struct cfg *b, char *err, size_t errlen)
 {
@@ -488,9 +564,29 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 		over[i].key = req->set_key[i];
 		over[i].value = req->set_val[i];
 	}
+	if (!peer_may_read(cl, req->file)) {
+		snprintf(msg, sizeof(msg),
+			 "%s: uid %u could not read it: the daemon reads an experiment file only "
+			 "for a client that could read it itself (make it readable to you)",
+			 req->file, (unsigned)cl->uid);
+		reply_config_error(cl, msg);
+		return;
+	}
 	if (cfg_load_checked(req->file, over, req->n_set, exp_check, &ecfg, err, sizeof(err))) {
 		reply_config_error(cl, err);
+		malloc_trim(0); /* what the parse used goes back: the daemon's pages are locked */
 		return;
+	}
+	for (int j = 0; j < CFG_JOINTS; j++) {
+		const char *csv = ecfg.profile[j].csv_path;
+
+		if (ecfg.profile[j].kind == CFG_PROFILE_CSV && !peer_may_read(cl, csv)) {
+			snprintf(msg, sizeof(msg), "%s: profile.joints[%d].file: uid %u could not read "
+						   "%s, so the daemon does not either",
+				 req->file, j, (unsigned)cl->uid, csv);
+			reply_config_error(cl, msg);
+			return;
+		}
 	}
 	if (!same_rig(&ecfg, c->rig, err, sizeof(err))) {
 		snprintf(msg, sizeof(msg), "%s: %s", req->file, err);
@@ -671,29 +767,6 @@ static void pump(struct ctl *c)
 	}
 }
 
-static bool peer_privileged(struct ctl *c, int fd, uid_t *uid_out)
-{
-	struct ucred cr;
-	socklen_t len = sizeof(cr);
-	gid_t groups[256];
-	socklen_t glen = sizeof(groups);
-
-	if (getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &cr, &len))
-		return false;
-	*uid_out = cr.uid;
-	if (cr.uid == 0 || cr.uid == geteuid())
-		return true;
-	if (c->group == (gid_t)-1)
-		return false;
-	if (cr.gid == c->group)
-		return true;
-	if (!getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, groups, &glen))
-		for (size_t i = 0; i < glen / sizeof(gid_t); i++)
-			if (groups[i] == c->group)
-				return true;
-	return false;
-}
-
 static void accept_clients(struct ctl *c)
 {
 	for (;;) {
@@ -715,7 +788,7 @@ static void accept_clients(struct ctl *c)
 		cl->fd = fd;
 		cl->in_len = cl->out_len = 0;
 		cl->subscribed = cl->discarding = cl->closing = false;
-		cl->privileged = peer_privileged(c, fd, &cl->uid);
+		cl->privileged = peer_cred(cl, fd) && peer_privileged(c, cl);
 	}
 }
 

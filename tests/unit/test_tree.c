@@ -127,7 +127,7 @@ TEST(tree_errors_name_the_place)
 
 	CHECK(cfg_tree_load("/nonexistent/config.yaml", &root, err, sizeof(err)) == -ENOENT);
 	CHECK(root == NULL);
-	CHECK(!strcmp(err, "/nonexistent/config.yaml: No such file or directory"));
+	CHECK(!strcmp(err, "/nonexistent/config.yaml: cannot open: No such file or directory"));
 
 	write_tmp("rig:\n  links: [1, 2\n", path, sizeof(path));
 	CHECK(cfg_tree_load(path, &root, err, sizeof(err)) == -EINVAL);
