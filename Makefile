@@ -25,15 +25,16 @@ endif
 CPPFLAGS += -I. -D_GNU_SOURCE -MMD -MP
 # GSL is linked statically: flexrigd mlockall()s every page it maps, and
 # the whole shared libgsl would be 2.8 MB of it; the model needs ~0.4 MB.
-# So are SLICOT, LAPACK, BLAS and gfortran's runtime (the Riccati solver of
+# So are SLICOT, LAPACK and BLAS (the Riccati solver of
 # model/lqg.c, init only): measured on flexrigd idle with the LQR preset,
 # locked RSS 7.7 MB static against 20.5 MB with them shared (6.4 MB before
-# they were linked at all); model/lqg.c's own XERBLA keeps Fortran's I/O out.
+# they were linked at all); model/lqg.c's own XERBLA and string concatenation
+# keep gfortran's runtime (and its start-up allocation) out of the link.
 # -lgslcblas comes right after -lgsl so that GSL's CBLAS calls stay GSL's
 # own: libblas has a CBLAS too, and its round-off moved the model's
 # eigenvalues; LAPACK takes the Fortran BLAS from -lblas.
-LDLIBS  := -lyaml -ljansson -Wl,-Bstatic -lgsl -lgslcblas -lslicot -llapack -lblas -lgfortran \
-           -lquadmath -Wl,-Bdynamic -lfftw3 -lm -lpthread
+LDLIBS  := -lyaml -ljansson -Wl,-Bstatic -lgsl -lgslcblas -lslicot -llapack -lblas \
+           -Wl,-Bdynamic -lfftw3 -lm -lpthread
 # SANITIZE=1 builds into build-san/, binaries included, so that its
 # objects never mix with the plain build's (tests/run.sh runs the suite
 # on whichever build it is given).

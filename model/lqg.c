@@ -41,6 +41,26 @@ void xerbla_(const char *srname, const int *info, size_t len)
 {
 }
 
+/*
+ * The one routine of gfortran's runtime that SLICOT's string handling
+ * calls (Fortran's // operator): @s1 then @s2 into @dest, cut or padded
+ * with blanks to @destlen.  Defined here, so that libgfortran stays out
+ * of the link: its start-up code allocates before main() and, when that
+ * fails, exits with a message of its own.
+ */
+void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char *s1,
+			     size_t len2, const char *s2);
+void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char *s1,
+			     size_t len2, const char *s2)
+{
+	size_t a = len1 < destlen ? len1 : destlen;
+	size_t b = len2 < destlen - a ? len2 : destlen - a;
+
+	memmove(dest, s1, a);
+	memmove(dest + a, s2, b);
+	memset(dest + a + b, ' ', destlen - a - b);
+}
+
 #define PADE_Q 6
 
 static void matmul(int n, int k, int m, const double *a, const double *b, double *c)
