@@ -36,6 +36,10 @@ struct ctl_client {
 	uid_t uid;
 	gid_t gid, groups[PEER_GROUPS_MAX]; /* the peer's, from SO_PEERCRED / SO_PEERGROUPS */
 	int n_groups;
+	uint64_t serial; /* which client this slot holds: a start's reply goes to its asker only */
+	bool waiting;    /* its start is being prepared: its next lines wait, replies stay in order */
+	char *held;      /* what came after that start in the same read */
+	size_t held_len;
 	bool privileged;
 	char *in;        /* grows as needed up to CTL_LINE_MAX; freed with the client */
 	size_t in_len, in_cap;
@@ -294,9 +298,10 @@ static void drop_client(struct ctl_client *cl)
 	cl->fd = -1;
 	free(cl->in);
 	free(cl->out);
-	cl->in = cl->out = NULL;
-	cl->in_len = cl->out_len = cl->in_cap = cl->out_cap = 0;
-	cl->subscribed = cl->discarding = cl->closing = false;
+	free(cl->held);
+	cl->in = cl->out = cl->held = NULL;
+	cl->in_len = cl->out_len = cl->in_cap = cl->out_cap = cl->held_len = 0;
+	cl->subscribed = cl->discarding = cl->closing = cl->waiting = false;
 }
 
 /* ---- JSON of the loop's state ---- */
@@ -535,15 +540,108 @@ static bool same_rig(const struct cfg *a, const struct cfg *b, char *err, size_t
 }
 
 static void reload(struct ctl *c);
+static void feed(struct ctl *c, struct ctl_client *cl, const char *buf, size_t n);
 
-static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req *req)
+/*
+ * The work of a start that may take long: the file read and checked, the
+ * observer, profiles (a CSV of a million rows), shaper and design, the run
+ * directory and its writer.  On the preparer thread, so that the control
+ * thread answers status, stop and safe meanwhile.  Reads c->rig, which no
+ * reload replaces while a start is prepared.  Context: the preparer.
+ */
+static void prep_work(struct ctl *c)
 {
-	static struct cfg ecfg; /* this thread only */
+	struct ctl_prep *p = &c->prep;
+	const struct ctl_req *req = &p->req;
 	struct cfg_override over[CTL_SET_MAX];
-	char err[CFG_ERR_MAX + 64], msg[CFG_ERR_MAX + 128], dir[CFG_PATH_MAX];
-	struct exp *e;
-	int code, st;
+	char err[CFG_ERR_MAX + 64];
+	int code;
 
+	p->e = NULL;
+	p->kind = 'c';
+	p->dir[0] = '\0';
+	for (int i = 0; i < req->n_set; i++) {
+		over[i].key = req->set_key[i];
+		over[i].value = req->set_val[i];
+	}
+	if (!peer_may_read(p->who, req->file)) {
+		snprintf(p->msg, sizeof(p->msg),
+			 "%s: uid %u could not read it: the daemon reads an experiment file only "
+			 "for a client that could read it itself (make it readable to you)",
+			 req->file, (unsigned)p->who->uid);
+		return;
+	}
+	if (cfg_load_checked(req->file, over, req->n_set, exp_check, p->cfg, err, sizeof(err))) {
+		snprintf(p->msg, sizeof(p->msg), "%s", err);
+		malloc_trim(0); /* what the parse used goes back: the daemon's pages are locked */
+		return;
+	}
+	for (int j = 0; j < CFG_JOINTS; j++) {
+		const char *csv = p->cfg->profile[j].csv_path;
+
+		if (p->cfg->profile[j].kind == CFG_PROFILE_CSV && !peer_may_read(p->who, csv)) {
+			snprintf(p->msg, sizeof(p->msg),
+				 "%s: profile.joints[%d].file: uid %u could not read %s, so the "
+				 "daemon does not either",
+				 req->file, j, (unsigned)p->who->uid, csv);
+			return;
+		}
+	}
+	if (!same_rig(p->cfg, c->rig, err, sizeof(err))) {
+		snprintf(p->msg, sizeof(p->msg), "%s: %s", req->file, err);
+		return;
+	}
+	p->cfg->loop.clock = CFG_CLOCK_REAL; /* a daemon drives a rig in real time */
+	if (req->out[0]) {
+		snprintf(p->dir, sizeof(p->dir), "%s", req->out);
+	} else if ((code = exp_default_dir(c->rig->output.dir, p->cfg->name, p->dir,
+					  sizeof(p->dir), err, sizeof(err)))) {
+		p->kind = exit_for_output(code) == EXIT_IOERR ? 'o' : 'e';
+		snprintf(p->msg, sizeof(p->msg), "%s", err);
+		return;
+	}
+	p->e = exp_prepare(p->cfg, c->loop, p->dir, err, sizeof(err), &code);
+	if (!p->e) {
+		if (!req->out[0])
+			rmdir(p->dir); /* made above for this run: leave none behind */
+		p->kind = code == -EINVAL			     ? 'c'
+			  : exit_for_output(code) == EXIT_IOERR ? 'o'
+								: 'e'; /* memory, threads, fds */
+		snprintf(p->msg, sizeof(p->msg), "%s", err);
+	}
+}
+
+static void *prep_main(void *arg)
+{
+	struct ctl *c = arg;
+	struct ctl_prep *p = &c->prep;
+
+	pthread_mutex_lock(&p->lock);
+	for (;;) {
+		while (!p->quit && atomic_load(&p->state) != PREP_BUSY)
+			pthread_cond_wait(&p->wake, &p->lock);
+		if (p->quit)
+			break;
+		pthread_mutex_unlock(&p->lock);
+		prep_work(c);
+		atomic_store(&p->state, PREP_DONE);
+		pthread_mutex_lock(&p->lock);
+	}
+	pthread_mutex_unlock(&p->lock);
+	return NULL;
+}
+
+/* A start: checked here, then handed to the preparer thread (prep_work). */
+static void start_request(struct ctl *c, struct ctl_client *cl, const struct ctl_req *req)
+{
+	struct ctl_prep *p = &c->prep;
+	char msg[CFG_ERR_MAX + 128];
+	int st;
+
+	if (atomic_load(&p->state) != PREP_IDLE) {
+		reply_error(cl, "another start is being prepared: try again in a moment");
+		return;
+	}
 	ctl_collect(c); /* one that has just ended no longer holds the loop */
 	if (c->hup && *c->hup)
 		reload(c); /* a SIGHUP that waited for the last experiment comes first */
@@ -560,79 +658,79 @@ static void do_start(struct ctl *c, struct ctl_client *cl, const struct ctl_req 
 		reply_error(cl, "an experiment is running: `flexrig stop` it first");
 		return;
 	}
-	for (int i = 0; i < req->n_set; i++) {
-		over[i].key = req->set_key[i];
-		over[i].value = req->set_val[i];
-	}
-	if (!peer_may_read(cl, req->file)) {
-		snprintf(msg, sizeof(msg),
-			 "%s: uid %u could not read it: the daemon reads an experiment file only "
-			 "for a client that could read it itself (make it readable to you)",
-			 req->file, (unsigned)cl->uid);
-		reply_config_error(cl, msg);
-		return;
-	}
-	if (cfg_load_checked(req->file, over, req->n_set, exp_check, &ecfg, err, sizeof(err))) {
-		reply_config_error(cl, err);
-		malloc_trim(0); /* what the parse used goes back: the daemon's pages are locked */
-		return;
-	}
-	for (int j = 0; j < CFG_JOINTS; j++) {
-		const char *csv = ecfg.profile[j].csv_path;
+	p->req = *req;
+	p->slot = (int)(cl - c->clients);
+	p->serial = cl->serial;
+	*p->who = *cl; /* only its credentials are read */
+	p->cancel = 0;
+	cl->waiting = true;
+	pthread_mutex_lock(&p->lock);
+	atomic_store(&p->state, PREP_BUSY);
+	pthread_cond_signal(&p->wake);
+	pthread_mutex_unlock(&p->lock);
+}
 
-		if (ecfg.profile[j].kind == CFG_PROFILE_CSV && !peer_may_read(cl, csv)) {
-			snprintf(msg, sizeof(msg), "%s: profile.joints[%d].file: uid %u could not read "
-						   "%s, so the daemon does not either",
-				 req->file, j, (unsigned)cl->uid, csv);
-			reply_config_error(cl, msg);
-			return;
-		}
-	}
-	if (!same_rig(&ecfg, c->rig, err, sizeof(err))) {
-		snprintf(msg, sizeof(msg), "%s: %s", req->file, err);
-		reply_config_error(cl, msg);
-		return;
-	}
-	ecfg.loop.clock = CFG_CLOCK_REAL; /* a daemon drives a rig in real time */
-	if (req->out[0]) {
-		snprintf(dir, sizeof(dir), "%s", req->out);
-	} else if ((code = exp_default_dir(c->rig->output.dir, ecfg.name, dir, sizeof(dir), err,
-					  sizeof(err)))) {
-		if (exit_for_output(code) == EXIT_IOERR)
-			reply_output_error(cl, err);
-		else
-			reply_error(cl, err);
-		return;
-	}
-	e = exp_prepare(&ecfg, c->loop, dir, err, sizeof(err), &code);
+/*
+ * The prepared start: handed to the loop, or refused, and the asker told
+ * (if still connected).  A stop or safe that came while it was prepared
+ * ends it before it starts.  Context: the control thread.
+ */
+static void finish_start(struct ctl *c)
+{
+	struct ctl_prep *p = &c->prep;
+	struct ctl_client *cl = &c->clients[p->slot];
+	bool here = cl->fd >= 0 && cl->serial == p->serial;
+	struct exp *e = p->e;
+	struct run_stats rs;
+	char err[CFG_ERR_MAX], reason[64];
+	int code;
+
 	if (!e) {
-		if (!req->out[0])
-			rmdir(dir); /* made above for this run: leave none behind */
-		if (code == -EINVAL)
-			reply_config_error(cl, err);
-		else if (exit_for_output(code) == EXIT_IOERR)
-			reply_output_error(cl, err);
-		else
-			reply_error(cl, err); /* out of memory, threads or descriptors */
-		return;
+		if (here && p->kind == 'c')
+			reply_config_error(cl, p->msg);
+		else if (here && p->kind == 'o')
+			reply_output_error(cl, p->msg);
+		else if (here)
+			reply_error(cl, p->msg);
+		goto done;
 	}
-	code = loop_submit(c->loop, e);
+	code = p->cancel ? -ECANCELED : loop_submit(c->loop, e);
 	if (code) {
-		struct run_stats rs;
-		char reason[64];
-		e->end = EXP_SAFE;
+		e->end = p->cancel ? p->cancel : EXP_SAFE;
 		exp_finish(e, c->loop, &rs, reason, sizeof(reason), err, sizeof(err));
-		reply_error(cl, code == -EPERM ? "the rig is tripped: `flexrig reset` first"
-					       : "an experiment is running: `flexrig stop` it first");
-		return;
+		if (code == -ECANCELED)
+			fprintf(stderr, "flexrigd: experiment %s: %s before it started (%s)\n",
+				p->cfg->name, exp_end_name(p->cancel), p->dir);
+		if (here)
+			reply_error(cl, code == -ECANCELED
+						? "a stop or safe came while the experiment was prepared: "
+						  "it did not start"
+					: code == -EPERM ? "the rig is tripped: `flexrig reset` first"
+							 : "an experiment is running: `flexrig stop` it first");
+		goto done;
 	}
 	c->started++;
-	fprintf(stderr, "flexrigd: experiment %s started by uid %u: %s into %s\n", ecfg.name,
-		(unsigned)cl->uid, req->file, dir);
+	fprintf(stderr, "flexrigd: experiment %s started by uid %u: %s into %s\n", p->cfg->name,
+		(unsigned)p->who->uid, p->req.file, p->dir);
 	/* hdf5: the client that waits for the run writes its run.h5 (flexrigd links no HDF5) */
-	reply(cl, json_pack("{s:b, s:s, s:s, s:I, s:f, s:b}", "ok", 1, "experiment", ecfg.name,
-			    "dir", dir, "ticks", (json_int_t)e->n_ticks, "duration_s",
-			    ecfg.loop.duration_s, "hdf5", ecfg.output.hdf5 != 0));
+	if (here)
+		reply(cl, json_pack("{s:b, s:s, s:s, s:I, s:f, s:b}", "ok", 1, "experiment",
+				    p->cfg->name, "dir", p->dir, "ticks", (json_int_t)e->n_ticks,
+				    "duration_s", p->cfg->loop.duration_s, "hdf5",
+				    p->cfg->output.hdf5 != 0));
+done:
+	p->e = NULL;
+	p->cancel = 0;
+	atomic_store(&p->state, PREP_IDLE);
+	if (here) {
+		char *held = cl->held;
+
+		cl->waiting = false;
+		cl->held = NULL;
+		if (held)
+			feed(c, cl, held, cl->held_len); /* may wait again, on a start of its own */
+		free(held);
+	}
 }
 
 static void handle_line(struct ctl *c, struct ctl_client *cl, const char *line, size_t len)
@@ -659,13 +757,17 @@ static void handle_line(struct ctl *c, struct ctl_client *cl, const char *line, 
 		reply(cl, status_json(c));
 		break;
 	case CTL_START:
-		do_start(c, cl, &req);
+		start_request(c, cl, &req);
 		break;
 	case CTL_STOP:
+		if (atomic_load(&c->prep.state) != PREP_IDLE)
+			c->prep.cancel = EXP_STOPPED;
 		loop_command(c->loop, LOOP_CMD_STOP);
 		reply(cl, json_pack("{s:b, s:f}", "ok", 1, "ramp_s", c->loop->stop_ramp_s));
 		break;
 	case CTL_SAFE:
+		if (atomic_load(&c->prep.state) != PREP_IDLE)
+			c->prep.cancel = EXP_SAFE;
 		loop_command(c->loop, LOOP_CMD_SAFE);
 		reply(cl, json_pack("{s:b}", "ok", 1));
 		break;
@@ -693,23 +795,32 @@ static void handle_line(struct ctl *c, struct ctl_client *cl, const char *line, 
 	}
 }
 
-static void read_client(struct ctl *c, struct ctl_client *cl)
+/*
+ * Request bytes @buf[0..n) of @cl, line by line.  A start handed to the
+ * preparer makes the client wait: the bytes after it are held, and fed
+ * again once the start is answered, so a client's replies come in the
+ * order of its requests.
+ */
+static void feed(struct ctl *c, struct ctl_client *cl, const char *buf, size_t n)
 {
-	char buf[16384];
-	ssize_t n = recv(cl->fd, buf, sizeof(buf), MSG_DONTWAIT);
-
-	if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
-		cl->closing = true;
-		cl->out_len = 0;
-		return;
-	}
-	for (ssize_t i = 0; i < n; i++) {
+	for (size_t i = 0; i < n; i++) {
 		char ch = buf[i];
 		if (ch == '\n') {
 			if (!cl->discarding)
 				handle_line(c, cl, cl->in, cl->in_len);
 			cl->in_len = 0;
 			cl->discarding = false;
+			if (cl->waiting && i + 1 < n) {
+				cl->held = malloc(n - i - 1);
+				if (!cl->held) {
+					cl->closing = true; /* out of memory: this client goes */
+					return;
+				}
+				memcpy(cl->held, buf + i + 1, n - i - 1);
+				cl->held_len = n - i - 1;
+			}
+			if (cl->waiting)
+				return;
 			continue;
 		}
 		if (cl->discarding)
@@ -728,6 +839,27 @@ static void read_client(struct ctl *c, struct ctl_client *cl)
 		}
 		cl->in[cl->in_len++] = ch;
 	}
+}
+
+static void read_client(struct ctl *c, struct ctl_client *cl)
+{
+	char buf[16384];
+	ssize_t n;
+
+	if (cl->waiting) {
+		/* its lines wait for its start's reply; only a hang-up is taken now */
+		if (recv(cl->fd, buf, 1, MSG_DONTWAIT | MSG_PEEK) == 0)
+			cl->closing = true;
+		return;
+	}
+	n = recv(cl->fd, buf, sizeof(buf), MSG_DONTWAIT);
+	if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
+		cl->closing = true;
+		cl->out_len = 0;
+		return;
+	}
+	if (n > 0)
+		feed(c, cl, buf, (size_t)n);
 }
 
 /* Each new telemetry record, formatted once, to every subscriber it is due to. */
@@ -789,6 +921,7 @@ static void accept_clients(struct ctl *c)
 		cl->in_len = cl->out_len = 0;
 		cl->subscribed = cl->discarding = cl->closing = false;
 		cl->privileged = peer_cred(cl, fd) && peer_privileged(c, cl);
+		cl->serial = ++c->next_serial;
 	}
 }
 
@@ -848,7 +981,8 @@ static void reload(struct ctl *c)
 	int st = atomic_load(&c->loop->state);
 
 	if ((st != LOOP_IDLE && st != LOOP_TRIPPED) || atomic_load(&c->loop->pending) ||
-	    atomic_load(&c->loop->finished) || atomic_load(&c->loop->cfg_next)) {
+	    atomic_load(&c->loop->finished) || atomic_load(&c->loop->cfg_next) ||
+	    atomic_load(&c->prep.state) != PREP_IDLE) {
 		if (!c->hup_waiting)
 			fprintf(stderr, "flexrigd: SIGHUP during an experiment: %s is reloaded "
 					"when it ends\n",
@@ -921,7 +1055,7 @@ static void *ctl_main(void *arg)
 			if (cl->fd < 0)
 				continue;
 			pfd[n].fd = cl->fd;
-			pfd[n].events = (cl->closing ? 0 : POLLIN) | (cl->out_len ? POLLOUT : 0);
+			pfd[n].events = (cl->closing || cl->waiting ? 0 : POLLIN) | (cl->out_len ? POLLOUT : 0);
 			map[n++] = i;
 			subscribers |= cl->subscribed;
 		}
@@ -958,6 +1092,8 @@ static void *ctl_main(void *arg)
 			if (cl->closing && !cl->out_len)
 				drop_client(cl);
 		}
+		if (atomic_load(&c->prep.state) == PREP_DONE)
+			finish_start(c);
 		ctl_collect(c);
 	}
 	return NULL;
@@ -984,8 +1120,12 @@ int ctl_open(struct ctl *c, struct loop *l, const struct cfg *rig, const char *p
 	snprintf(c->path, sizeof(c->path), "%s", path);
 	memcpy(sa.sun_path, path, strlen(path) + 1);
 	c->clients = calloc(CTL_CLIENTS_MAX, sizeof(*c->clients));
-	if (!c->clients)
+	c->prep.cfg = malloc(sizeof(*c->prep.cfg));
+	c->prep.who = malloc(sizeof(*c->prep.who));
+	if (!c->clients || !c->prep.cfg || !c->prep.who)
 		goto err_nomem;
+	pthread_mutex_init(&c->prep.lock, NULL);
+	pthread_cond_init(&c->prep.wake, NULL);
 	for (int i = 0; i < CTL_CLIENTS_MAX; i++)
 		c->clients[i].fd = -1; /* buffers come with a client (reserve) */
 	/* a socket file that somebody answers on belongs to a live daemon */
@@ -1048,18 +1188,50 @@ err_clients:
 	}
 	free(c->clients);
 	c->clients = NULL;
+	free(c->prep.cfg);
+	free(c->prep.who);
+	c->prep.cfg = NULL;
+	c->prep.who = NULL;
 	return ret;
 }
 
 int ctl_start(struct ctl *c)
 {
-	/* SCHED_OTHER: it is started after loop_rt_setup and must not share the RT priority */
-	int ret = thread_start(&c->thread, "flexrig-ctl", THREAD_STACK_LARGE, ctl_main, c);
+	/* SCHED_OTHER: they are started after loop_rt_setup and must not share the RT priority */
+	int ret = thread_start(&c->prep.thread, "flexrig-prep", THREAD_STACK_LARGE, prep_main, c);
 
+	if (ret)
+		return ret;
+	c->prep.thread_started = true;
+	ret = thread_start(&c->thread, "flexrig-ctl", THREAD_STACK_LARGE, ctl_main, c);
 	if (ret)
 		return ret;
 	c->thread_started = true;
 	return 0;
+}
+
+/* The preparer stopped (after the start it is on, if any); one prepared and never started is finished. */
+static void prep_close(struct ctl *c)
+{
+	struct ctl_prep *p = &c->prep;
+
+	if (p->thread_started) {
+		pthread_mutex_lock(&p->lock);
+		p->quit = true;
+		pthread_cond_signal(&p->wake);
+		pthread_mutex_unlock(&p->lock);
+		pthread_join(p->thread, NULL);
+		p->thread_started = false;
+	}
+	if (atomic_load(&p->state) == PREP_DONE && p->e) {
+		struct run_stats rs;
+		char reason[64], err[CFG_ERR_MAX];
+
+		p->e->end = EXP_SHUTDOWN;
+		exp_finish(p->e, c->loop, &rs, reason, sizeof(reason), err, sizeof(err));
+		p->e = NULL;
+	}
+	atomic_store(&p->state, PREP_IDLE);
 }
 
 void ctl_close(struct ctl *c)
@@ -1068,6 +1240,7 @@ void ctl_close(struct ctl *c)
 	if (c->thread_started)
 		pthread_join(c->thread, NULL);
 	c->thread_started = false;
+	prep_close(c);
 	if (c->clients) {
 		for (int i = 0; i < CTL_CLIENTS_MAX; i++) {
 			if (c->clients[i].fd >= 0) {
@@ -1076,6 +1249,7 @@ void ctl_close(struct ctl *c)
 			}
 			free(c->clients[i].in);
 			free(c->clients[i].out);
+			free(c->clients[i].held);
 		}
 		free(c->clients);
 		c->clients = NULL;
@@ -1088,4 +1262,8 @@ void ctl_close(struct ctl *c)
 	if (c->statm_fd >= 0)
 		close(c->statm_fd);
 	c->statm_fd = -1;
+	free(c->prep.cfg);
+	free(c->prep.who);
+	c->prep.cfg = NULL;
+	c->prep.who = NULL;
 }

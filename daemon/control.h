@@ -59,6 +59,29 @@ bool ctl_op_privileged(enum ctl_op op);
 
 struct ctl_client;
 
+/* A start being prepared off the control thread (parse, observer, profiles, run directory). */
+enum prep_state { PREP_IDLE, PREP_BUSY, PREP_DONE };
+struct ctl_prep {
+	pthread_t thread;
+	bool thread_started;
+	pthread_mutex_t lock;
+	pthread_cond_t wake;
+	_Atomic int state;        /* enum prep_state */
+	bool quit;                /* under lock */
+	/* the request, set by the control thread before PREP_BUSY */
+	struct ctl_req req;
+	int slot;                 /* the asking client's slot, and its serial there */
+	uint64_t serial;
+	struct ctl_client *who;   /* a copy of its credentials */
+	int cancel;               /* 0, or EXP_STOPPED / EXP_SAFE: a stop or safe came meanwhile */
+	/* the result, set by the preparer before PREP_DONE */
+	struct cfg *cfg;
+	struct exp *e;            /* NULL: refused, with... */
+	int kind;                 /* 'c' config error (78), 'o' output error (74), 'e' other */
+	char dir[CFG_PATH_MAX];
+	char msg[CFG_ERR_MAX + 192];
+};
+
 struct ctl {
 	struct loop *loop;
 	const struct cfg *rig;
@@ -93,6 +116,8 @@ struct ctl {
 	int n_over;
 	struct cfg *spare[2];     /* the two buffers a reload alternates between */
 	int spare_next;
+	struct ctl_prep prep;
+	uint64_t next_serial;     /* of accepted clients */
 };
 
 /*
