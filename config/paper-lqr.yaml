@@ -53,7 +53,7 @@ backend:
 # noise a white torque at each hub and a white force at each tip.
 estimator:
   type: kalman
-  torque_noise_Nm: [0.1, 0.05]        # N m, 1 sigma per period
+  torque_noise_Nm: [0.02, 0.01]       # N m, 1 sigma per period
   tip_force_noise_N: [0.05, 0.05]     # N
   divergence_sigma: 50                # an innovation beyond 50 sigma ...
   divergence_s: 0.1                   # ... for 0.1 s trips the rig
@@ -70,8 +70,8 @@ control:
   feedback: hub
   design_modes: 2
   lqr:
-    angle_rad: [0.02, 0.02]           # rad
-    hub_rate_rad_per_s: [0.05, 0.05]  # rad/s
+    angle_rad: [0.015, 0.014]         # rad
+    hub_rate_rad_per_s: [0.04, 0.04]  # rad/s
     tip_deflection_m: [0.002, 0.002]  # m
     tip_rate_m_per_s: [0.02, 0.02]    # m/s
     volts_V: [0.3, 0.3]               # V

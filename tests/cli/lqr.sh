@@ -29,12 +29,12 @@ jt() {
 }
 # the step targets (overshoot <= 5 %, 2 % settling <= 2.0 s, |V| <= 0.5 V,
 # final error <= 1 mrad) with margin, on the true hub angle; the bending
-# left once settled: the target is 0.5 mm, held here at 0.7 mm (0.4-0.6 mm
-# measured: 0.6 mm at 0.1 kg misses it; docs/closed-loop.md)
+# left once settled at its target, 0.5 mm (0.3-0.45 mm measured;
+# docs/closed-loop.md)
 STEP='($j | length) == 2 and all($j[]; .moved and .truth and .true_settled
 	and .true_overshoot_pct <= 4 and .true_settling_time_s <= 1.95
 	and .peak_cmd_V <= 0.4 and (.true_final_error_rad | fabs) <= 0.0009
-	and .residual_bend_rms_rad * 0.5 <= 0.0007)
+	and .residual_bend_rms_rad * 0.5 <= 0.0005)
 	and $s.end_reason == "completed"'
 # the estimate against the truth: <= 2 mrad RMS, held at 1.5
 EST='all($s.estimator.tip_error_rms_rad[]; . <= 0.0015)'
@@ -89,11 +89,13 @@ jt unknown 'all($s.estimator.tip_error_rms_rad[]; . <= 0.002)
 
 # identify, then control: 0.05 kg the config does not know.  Designed for
 # none, the loop is unstable on it (the design check cannot see a payload
-# it is not told of); a 2 s open-loop move, flexrig fit of the payload, and
-# the LQR designed for the fitted value less 10 % meet the step targets.
-run blind "$P" --set backend.sim.payload_mass_kg=0.05
-jq -e '.tracking.joints | any(.[]; .true_overshoot_pct > 20 or (.true_settled | not))' \
-	"$T/blind/metrics.json" >/dev/null || fail "designed for no payload on 0.05 kg, the loop did well: the test proves nothing"
+# it is not told of): the estimate runs away and the supervisor trips; a
+# 2 s open-loop move, flexrig fit of the payload, and the LQR designed for
+# the fitted value less 10 % meet the step targets.
+expect_exit 1 ./flexrig run "$P" --out "$T/blind" --set loop.duration_s=6 \
+	--set backend.sim.payload_mass_kg=0.05
+jq -e '.end_reason | test("estimate diverged")' "$T/blind/summary.json" >/dev/null ||
+	fail "designed for no payload on 0.05 kg, the loop did not lose its estimate: the test proves nothing"
 expect_exit 0 ./flexrig run config/paper.yaml --out "$T/ident" --set loop.duration_s=2 \
 	--set backend.sim.payload_mass_kg=0.05
 expect_exit 0 ./flexrig fit "$T/ident" --params rig.payload.mass_kg=0:0.2 --quiet
@@ -119,7 +121,7 @@ expect_out 'control.design_modes.*4 coupled flexible modes'
 # a diverging estimate trips the rig with its own reason: bridge 1 wired
 # the wrong way round (its deflection reads with the wrong sign)
 expect_exit 1 ./flexrig run "$P" --out "$T/div" --set backend.bridges.0.m_per_V=-4.444e-3
-expect_out 'supervisor: the estimate diverged: gauge 1.s innovation beyond 50 sigma for 10 ticks'
+expect_out 'supervisor: the estimate diverged: (gauge|encoder) [12].s innovation beyond 50 sigma for 10 ticks'
 jq -e '.end_reason | test("estimate diverged")' "$T/div/summary.json" >/dev/null ||
 	fail "summary.json does not say the estimate diverged"
 # ... and with the bound off it does not trip for that reason
