@@ -339,6 +339,19 @@ static const struct key keys[] = {
      .hi = 60,
      .def = {0},
      .doc = "a stop ramps the outputs to 0 V over this time; 0 cuts them at once"},
+    {.path = "loop.cpu",
+     .type = K_INT,
+     OFF(loop.cpu),
+     .unit = "-",
+     .lo = -1,
+     .hi = CPU_SETSIZE - 1,
+     .def = {-1},
+     .doc = "real clock: the one CPU of the RT thread, which no other thread of flexrigd uses; -1 = not pinned"},
+    {.path = "loop.other_cpus",
+     .type = K_STR,
+     OFF(loop.other_cpus),
+     .size = sizeof(((struct cfg *)0)->loop.other_cpus),
+     .doc = "with loop.cpu: the CPUs of every other thread, as a list like `0-2,5`; empty = the allowed CPUs but loop.cpu"},
 
     {.path = "backend", .type = K_MAP, .doc = "the HAL backend and its calibration"},
     {.path = "backend.type",
@@ -2693,6 +2706,33 @@ static int check_shaper(struct ctx *x, const struct cfg *c)
 	return 0;
 }
 
+/*
+ * loop.other_cpus is a CPU list without loop.cpu.  Whether the CPUs exist
+ * and the process may use them is the daemon's check, at start: a file
+ * checked on one machine runs on another.
+ */
+static int check_cpus(struct ctx *x, const struct cfg *c)
+{
+	cpu_set_t set;
+
+	if (cfg_cpu_list_parse(c->loop.other_cpus, &set))
+		return vfail(x, "loop.other_cpus", 0, NULL,
+			     "must be a CPU list such as 0-2,5 (CPUs below %d), got '%s'",
+			     CPU_SETSIZE, c->loop.other_cpus);
+	if (c->loop.other_cpus[0] && c->loop.cpu < 0)
+		return vfail(x, "loop.other_cpus", 0, NULL,
+			     "takes effect with loop.cpu only: set loop.cpu too, or leave "
+			     "this empty");
+	if (c->loop.other_cpus[0] && CPU_COUNT(&set) == 0)
+		return vfail(x, "loop.other_cpus", 0, NULL, "names no CPU");
+	if (c->loop.cpu >= 0 && CPU_ISSET(c->loop.cpu, &set))
+		return vfail(x, "loop.other_cpus", 0, NULL,
+			     "must not contain loop.cpu (%d): that CPU is the RT thread's alone, "
+			     "got '%s'",
+			     c->loop.cpu, c->loop.other_cpus);
+	return 0;
+}
+
 static int check_cross(struct ctx *x, const struct cfg *c)
 {
 	char a[32], b[32];
@@ -2752,7 +2792,7 @@ static int check_cross(struct ctx *x, const struct cfg *c)
 			     fmt_num(c->loop.duration_s, b, sizeof(b)));
 	if (strchr(c->name, '/'))
 		return vfail(x, "name", 0, NULL, "must not contain '/', got '%s'", c->name);
-	return 0;
+	return check_cpus(x, c);
 }
 
 static int validate(struct ctx *x, const struct cfg *c)
@@ -2778,6 +2818,37 @@ static int validate(struct ctx *x, const struct cfg *c)
 /* ---------------------------------------------------------------------- */
 /* Public: defaults, load, validate                                       */
 /* ---------------------------------------------------------------------- */
+
+int cfg_cpu_list_parse(const char *s, cpu_set_t *set)
+{
+	CPU_ZERO(set);
+	while (*s) {
+		char *end;
+		long lo, hi;
+
+		while (*s == ' ')
+			s++;
+		if (*s < '0' || *s > '9')
+			return -EINVAL;
+		lo = hi = strtol(s, &end, 10);
+		if (*end == '-') {
+			s = end + 1;
+			if (*s < '0' || *s > '9')
+				return -EINVAL;
+			hi = strtol(s, &end, 10);
+		}
+		if (lo > hi || hi >= CPU_SETSIZE)
+			return -EINVAL;
+		for (long cpu = lo; cpu <= hi; cpu++)
+			CPU_SET((int)cpu, set);
+		s = end;
+		if (*s == ',' && s[1])
+			s++;
+		else if (*s)
+			return -EINVAL;
+	}
+	return 0;
+}
 
 int cfg_override_parse(char *arg, struct cfg_override *o)
 {

@@ -9,6 +9,7 @@
 #ifndef FLEXRIG_CFG_H
 #define FLEXRIG_CFG_H
 
+#include <sched.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -69,6 +70,8 @@ struct cfg_loop {
 	int priority;        /* SCHED_FIFO priority, 0 = do not ask */
 	int ring_records;    /* run-log ring capacity, records */
 	double stop_ramp_s;  /* a stop ramps the outputs to 0 V over this; 0 = cut */
+	int cpu;             /* the RT thread's CPU on the real clock; -1 = not pinned */
+	char other_cpus[64]; /* CPU list for every other thread; "" = allowed minus cpu */
 };
 
 enum cfg_backend { CFG_BACKEND_SIM, CFG_BACKEND_COMEDI, CFG_BACKEND_CAN, CFG_BACKEND_REPLAY };
@@ -325,6 +328,15 @@ struct cfg_override {
  * Return: 0, or -EINVAL (no '=', or nothing before it).
  */
 int cfg_override_parse(char *arg, struct cfg_override *o);
+
+/*
+ * cfg_cpu_list_parse - a CPU list as taskset -c and cpuset(7) write it
+ * ("0-2,5"; blanks allowed after commas) into @set.  The empty string is
+ * the empty set.  Context: any.
+ * Return: 0, or -EINVAL (bad syntax, a reversed range, a CPU at or above
+ * CPU_SETSIZE).
+ */
+int cfg_cpu_list_parse(const char *s, cpu_set_t *set);
 
 /*
  * cfg_defaults - fill @c with every default value.
