@@ -22,6 +22,7 @@
 #include "daemon/runlog.h"
 #include "daemon/shaping.h"
 #include "daemon/thread.h"
+#include "hal/clock.h"
 
 #define OVERRIDES_MAX 64
 
@@ -33,26 +34,38 @@ static void on_signal(int sig)
 	stop_flag = 1;
 }
 
+#define PROGRESS_EVERY_NS 200000000 /* the progress line five times a second */
+
+/* The progress line on a terminal; without one, no thread at all. */
 struct progress {
 	struct loop *loop;
 	uint64_t total;
 	pthread_t thread;
-	_Atomic bool done;
-	bool tty;
+	bool started;
+	pthread_mutex_t lock;
+	pthread_cond_t wake; /* done: the run has ended, the line goes at once */
+	bool done;           /* under lock */
 };
 
-/* Non-RT: a progress line on a terminal, five times a second. */
+/* Non-RT: a progress line, five times a second until the run ends. */
 static void *progress_main(void *arg)
 {
 	struct progress *p = arg;
 	const struct loop *l = p->loop;
-	struct timespec pause = {.tv_sec = 0, .tv_nsec = 200 * 1000 * 1000};
+	int64_t next_ns = mono_ns();
 
-	while (!atomic_load(&p->done)) {
-		nanosleep(&pause, NULL);
-		if (!p->tty)
-			continue;
+	pthread_mutex_lock(&p->lock);
+	while (!p->done) {
+		struct timespec until;
 		struct loop_status ls;
+
+		next_ns += PROGRESS_EVERY_NS;
+		until.tv_sec = next_ns / 1000000000;
+		until.tv_nsec = next_ns % 1000000000;
+		while (!p->done && pthread_cond_timedwait(&p->wake, &p->lock, &until) != ETIMEDOUT)
+			;
+		if (p->done)
+			break;
 		status_read(&l->status, &ls);
 		uint64_t t = ls.exp_tick;
 		double sim_s = (double)t * (double)l->period_ns * 1e-9;
@@ -61,9 +74,40 @@ static void *progress_main(void *arg)
 			(unsigned long long)p->total);
 		fflush(stderr);
 	}
-	if (p->tty)
-		fprintf(stderr, "\r%-78s\r", "");
+	pthread_mutex_unlock(&p->lock);
+	fprintf(stderr, "\r%-78s\r", "");
 	return NULL;
+}
+
+/* Start the progress line's thread.  Context: init. */
+static void progress_start(struct progress *p, struct loop *l, uint64_t total)
+{
+	pthread_condattr_t ca;
+
+	p->loop = l;
+	p->total = total;
+	pthread_mutex_init(&p->lock, NULL);
+	pthread_condattr_init(&ca);
+	pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
+	pthread_cond_init(&p->wake, &ca);
+	pthread_condattr_destroy(&ca);
+	p->started = !thread_start(&p->thread, "flexrig-prog", THREAD_STACK_SMALL, progress_main,
+				   p);
+}
+
+/* End it: woken, not waited for.  Context: init. */
+static void progress_stop(struct progress *p)
+{
+	if (!p->started)
+		return;
+	pthread_mutex_lock(&p->lock);
+	p->done = true;
+	pthread_cond_signal(&p->wake);
+	pthread_mutex_unlock(&p->lock);
+	pthread_join(p->thread, NULL);
+	pthread_cond_destroy(&p->wake);
+	pthread_mutex_destroy(&p->lock);
+	p->started = false;
 }
 
 static void usage(FILE *f, const char *prog)
@@ -250,18 +294,12 @@ int experiment_main(const char *prog, int argc, char **argv)
 	}
 	loop_submit(&loop, exp);
 	loop_rt_setup(&loop, stderr);
-	prog_thr.loop = &loop;
-	prog_thr.total = exp->n_ticks;
-	prog_thr.tty = !quiet && isatty(STDERR_FILENO);
-	if (thread_start(&prog_thr.thread, "flexrig-prog", THREAD_STACK_SMALL, progress_main,
-			 &prog_thr))
-		prog_thr.thread = 0;
+	if (!quiet && isatty(STDERR_FILENO))
+		progress_start(&prog_thr, &loop, exp->n_ticks);
 
 	loop_run(&loop, &stop_flag, true);
 
-	atomic_store(&prog_thr.done, true);
-	if (prog_thr.thread)
-		pthread_join(prog_thr.thread, NULL);
+	progress_stop(&prog_thr);
 	hal_close(&loop.hal); /* outputs safe and the device closed first */
 	exp = loop_collect(&loop);
 	end = exp ? exp->end : EXP_SHUTDOWN;

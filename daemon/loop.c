@@ -83,11 +83,15 @@ void loop_rt_setup(struct loop *l, FILE *warn)
 {
 	volatile char stack[RT_STACK_PREFAULT];
 
+	/* a virtual clock has no deadline: locking every mapped page would
+	 * only cost time (a few ms) and memory (its peak RSS tripled) */
+	if (l->virtual_clock)
+		return;
 	if (mlockall(MCL_CURRENT | MCL_FUTURE))
 		fprintf(warn, "flexrig: warning: mlockall: %s (page faults may delay ticks)\n",
 			strerror(errno));
 	memset((char *)stack, 0, sizeof(stack)); /* touch the stack the loop will use */
-	if (l->virtual_clock || l->cfg->loop.priority <= 0)
+	if (l->cfg->loop.priority <= 0)
 		return;
 	struct sched_param sp = {.sched_priority = l->cfg->loop.priority};
 	if (sched_setscheduler(0, SCHED_FIFO, &sp))

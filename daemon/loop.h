@@ -137,9 +137,10 @@ struct loop {
 int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen);
 
 /*
- * loop_rt_setup - mlockall, prefault the stack, SCHED_FIFO at the
- * configured priority (real clock only).  What cannot be had is a
- * warning on @warn, not a failure.  Context: init, on the RT thread.
+ * loop_rt_setup - on the real clock: mlockall, prefault the stack,
+ * SCHED_FIFO at the configured priority.  Nothing on the virtual clock,
+ * which has no deadline to keep.  What cannot be had is a warning on
+ * @warn, not a failure.  Context: init, on the RT thread.
  */
 void loop_rt_setup(struct loop *l, FILE *warn);
 

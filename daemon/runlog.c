@@ -14,6 +14,12 @@
  * fsync()ed at close only, so a power cut can lose what the kernel had
  * not yet written back.
  *
+ * Nothing at the end waits on a timer: runlog_close wakes the writer out
+ * of its sleep, the writer says when it has drained the ring, and the
+ * syncs overlap the rest (config.yaml's while the loop runs, run.csv's
+ * while summary.json is computed from it); all three files are synced
+ * before runlog_close returns 0.
+ *
  * After the first write error (ENOSPC, EFBIG, EIO) run.csv is cut back to
  * its last whole row and no more rows are written; records keep being
  * popped (and counted as lost) so the RT thread never sees a full ring
@@ -23,6 +29,7 @@
 #include <fcntl.h>
 #include <inttypes.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -213,12 +220,27 @@ static uint64_t drain(struct runlog *w)
 	return n;
 }
 
+/* Sleep @ns, or until runlog_close asks for the end. */
+static void nap(struct runlog *w, int64_t ns)
+{
+	int64_t until_ns = mono_ns() + ns;
+	struct timespec until = {.tv_sec = until_ns / 1000000000, .tv_nsec = until_ns % 1000000000};
+
+	pthread_mutex_lock(&w->lock);
+	while (!atomic_load_explicit(&w->stop, memory_order_relaxed))
+		if (pthread_cond_timedwait(&w->wake, &w->lock, &until) == ETIMEDOUT)
+			break;
+	pthread_mutex_unlock(&w->lock);
+}
+
 static void *writer_main(void *arg)
 {
 	struct runlog *w = arg;
-	const struct timespec busy = {0, RUNLOG_POLL_NS}, idle = {0, RUNLOG_IDLE_NS};
 	int quiet = 0; /* drains in a row that found few rows */
 
+	/* config.yaml's write-back starts now, while the loop runs; its fsync
+	 * at the end then has little left to wait for */
+	sync_file_range(fileno(w->cfg_file), 0, 0, SYNC_FILE_RANGE_WRITE);
 	for (;;) {
 		/* read before draining: what was pushed before stop is drained below */
 		bool stop = atomic_load_explicit(&w->stop, memory_order_acquire);
@@ -229,8 +251,20 @@ static void *writer_main(void *arg)
 		/* rows coming fast (a virtual clock): back soon, the loop may be
 		 * waiting for room; a real clock's few rows: back within 20 ms,
 		 * 50 wake-ups a second rather than 1000 */
-		nanosleep(quiet >= 2 ? &idle : &busy, NULL);
+		nap(w, quiet >= 2 ? RUNLOG_IDLE_NS : RUNLOG_POLL_NS);
 	}
+	/* every row is in the file: runlog_close may read it back while we sync */
+	pthread_mutex_lock(&w->lock);
+	w->drained = true;
+	pthread_cond_signal(&w->drained_cv);
+	pthread_mutex_unlock(&w->lock);
+	if (fsync(fileno(w->csv)))
+		set_io_error(w, -errno);
+	if (fsync(fileno(w->cfg_file)))
+		w->sync_error = -errno;
+	if (fclose(w->cfg_file) && !w->sync_error)
+		w->sync_error = -(errno ? errno : EIO);
+	w->cfg_file = NULL;
 	return NULL;
 }
 
@@ -274,7 +308,8 @@ static int mkdir_p(const char *dir, char *err, size_t errlen)
 	return 0;
 }
 
-static int write_config(const struct runlog *w, const struct cfg *c, char *err, size_t errlen)
+/* config.yaml, written and left open in w->cfg_file: the writer syncs and closes it. */
+static int write_config(struct runlog *w, const struct cfg *c, char *err, size_t errlen)
 {
 	char path[CFG_PATH_MAX + 16];
 	FILE *f;
@@ -288,13 +323,44 @@ static int write_config(const struct runlog *w, const struct cfg *c, char *err, 
 		return ret;
 	}
 	cfg_print(c, f);
-	if (fflush(f) || ferror(f) || fsync(fileno(f)))
+	if (fflush(f) || ferror(f)) {
 		ret = -(errno ? errno : EIO);
-	if (fclose(f) && !ret)
-		ret = -(errno ? errno : EIO);
-	if (ret)
 		errmsg(err, errlen, "%s: %s", path, strerror(-ret));
-	return ret;
+		fclose(f);
+		return ret;
+	}
+	w->cfg_file = f;
+	return 0;
+}
+
+/* The writer's lock and condition variables, on CLOCK_MONOTONIC as mono_ns. */
+static int sync_init(struct runlog *w)
+{
+	pthread_condattr_t ca;
+	int ret;
+
+	ret = pthread_condattr_init(&ca);
+	if (ret)
+		return -ret;
+	ret = pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
+	if (!ret)
+		ret = pthread_cond_init(&w->wake, &ca);
+	if (!ret) {
+		ret = pthread_cond_init(&w->drained_cv, NULL);
+		if (ret)
+			pthread_cond_destroy(&w->wake);
+	}
+	pthread_condattr_destroy(&ca);
+	if (!ret)
+		pthread_mutex_init(&w->lock, NULL);
+	return -ret;
+}
+
+static void sync_fini(struct runlog *w)
+{
+	pthread_cond_destroy(&w->wake);
+	pthread_cond_destroy(&w->drained_cv);
+	pthread_mutex_destroy(&w->lock);
 }
 
 /* Now, as ISO 8601 UTC with milliseconds: 2024-05-01T12:00:00.123Z */
@@ -385,7 +451,8 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 	w->buf = malloc(w->buf_cap);
 	if (!w->buf) {
 		errmsg(err, errlen, "runlog: out of memory");
-		return -ENOMEM;
+		ret = -ENOMEM;
+		goto err_close_config;
 	}
 
 	fd = open(w->csv_path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
@@ -412,15 +479,22 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 	}
 	w->last_flush_ns = mono_ns();
 
+	ret = sync_init(w);
+	if (ret) {
+		errmsg(err, errlen, "runlog: %s", strerror(-ret));
+		goto err_close_csv;
+	}
 	/* no signals, and never the RT thread's policy (thread.h) */
 	ret = thread_start(&w->thread, "flexrig-log", THREAD_STACK_SMALL, writer_main, w);
 	if (ret) {
 		errmsg(err, errlen, "runlog: writer thread: %s", strerror(-ret));
-		goto err_close_csv;
+		goto err_sync_fini;
 	}
 	w->thread_started = true;
 	return 0;
 
+err_sync_fini:
+	sync_fini(w);
 err_close_csv:
 	fclose(w->csv);
 	w->csv = NULL;
@@ -429,6 +503,9 @@ err_unlink_csv:
 err_free_buf:
 	free(w->buf);
 	w->buf = NULL;
+err_close_config:
+	fclose(w->cfg_file);
+	w->cfg_file = NULL;
 	return ret;
 }
 
@@ -775,22 +852,28 @@ static int write_summary(const struct runlog *w, const struct run_stats *st,
 int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t errlen)
 {
 	struct runcsv csv;
-	char msg[CFG_ERR_MAX];
-	int ret = 0, r, io;
+	char msg[CFG_ERR_MAX], load_msg[CFG_ERR_MAX];
+	int ret = 0, r, io, load;
 
 	if (!w->csv) {
 		free(w->buf);
 		w->buf = NULL;
 		return 0;
 	}
+	/* wake the writer for its last drain and wait for that, not for a timer */
+	pthread_mutex_lock(&w->lock);
 	atomic_store_explicit(&w->stop, true, memory_order_release);
-	if (w->thread_started) {
-		pthread_join(w->thread, NULL);
-		w->thread_started = false;
-	}
-	drain(w); /* we are the consumer now */
-	if (fsync(fileno(w->csv)))
-		set_io_error(w, -errno);
+	pthread_cond_signal(&w->wake);
+	while (!w->drained)
+		pthread_cond_wait(&w->drained_cv, &w->lock);
+	pthread_mutex_unlock(&w->lock);
+
+	/* read back from the page cache while the writer syncs run.csv */
+	load = runcsv_load(w->csv_path, &csv, load_msg, sizeof(load_msg));
+
+	pthread_join(w->thread, NULL);
+	w->thread_started = false;
+	sync_fini(w);
 	if (fclose(w->csv))
 		set_io_error(w, -errno);
 	w->csv = NULL;
@@ -804,11 +887,13 @@ int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t
 			w->csv_path, strerror(-io), (uint64_t)atomic_load(&w->rows),
 			(uint64_t)atomic_load(&w->rows_lost));
 	}
-
-	r = runcsv_load(w->csv_path, &csv, msg, sizeof(msg));
-	if (r && !ret) {
-		ret = r;
-		errmsg(err, errlen, "%s", msg);
+	if (w->sync_error && !ret) {
+		ret = w->sync_error;
+		errmsg(err, errlen, "%s/config.yaml: %s", w->dir, strerror(-ret));
+	}
+	if (load && !ret) {
+		ret = load;
+		errmsg(err, errlen, "%s", load_msg);
 	}
 	/* on failure csv is empty: the summary then has nulls for the metrics */
 	r = write_summary(w, st, &csv, msg, sizeof(msg));

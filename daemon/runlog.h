@@ -42,7 +42,15 @@ struct runlog {
 	struct ring *ring;       /* drained by the writer: free it only after runlog_close */
 	pthread_t thread;
 	bool thread_started;
-	_Atomic bool stop;       /* set by runlog_close: drain and exit */
+	/* runlog_close -> writer: stop (drain and exit) and the wake-up that
+	 * cuts its sleep short; writer -> runlog_close: drained (the ring is
+	 * empty and every row written: run.csv can be read back) */
+	pthread_mutex_t lock;
+	pthread_cond_t wake, drained_cv;
+	bool drained;            /* under lock */
+	_Atomic bool stop;       /* set by runlog_close (under lock) */
+	FILE *cfg_file;          /* config.yaml, written; the writer syncs and closes it */
+	int sync_error;          /* that sync's error (-errno), 0 if none; read after join */
 	_Atomic uint64_t rows;   /* rows written */
 	_Atomic int io_error;    /* first write error (-errno), 0 if none */
 	const struct cfg *cfg;   /* must stay valid until runlog_close */
@@ -64,9 +72,10 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 		char *err, size_t errlen);
 
 /*
- * runlog_close - drain the ring, flush and close run.csv, then compute
- * the metrics from run.csv and write summary.json.  Safe on a zeroed
- * struct.  Context: init.  Return: 0 or -errno with @err set.
+ * runlog_close - drain the ring, flush, sync and close run.csv, then
+ * compute the metrics from run.csv and write summary.json; config.yaml,
+ * run.csv and summary.json are on disk when it returns 0.  Safe on a
+ * zeroed struct.  Context: init.  Return: 0 or -errno with @err set.
  */
 int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t errlen);
 
