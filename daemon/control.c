@@ -658,9 +658,12 @@ static void reload(struct ctl *c)
 	}
 	n->loop.clock = CFG_CLOCK_REAL;
 	if (memcmp(&n->backend, &c->rig->backend, sizeof(n->backend)) ||
-	    n->loop.period_ms != c->rig->loop.period_ms) {
-		fprintf(stderr, "flexrigd: reload refused: %s changes the backend or the period, "
-				"which needs a restart (systemctl restart flexrigd)\n",
+	    n->loop.period_ms != c->rig->loop.period_ms || n->loop.cpu != c->rig->loop.cpu ||
+	    strcmp(n->loop.other_cpus, c->rig->loop.other_cpus)) {
+		fprintf(stderr,
+			"flexrigd: reload refused: %s changes the backend or the period, or "
+			"loop.cpu or loop.other_cpus, which needs a restart (systemctl restart "
+			"flexrigd)\n",
 			c->cfg_file);
 		return;
 	}
@@ -812,8 +815,10 @@ err_clients:
 
 int ctl_start(struct ctl *c)
 {
-	/* SCHED_OTHER: it is started after loop_rt_setup and must not share the RT priority */
-	int ret = thread_start(&c->thread, "flexrig-ctl", THREAD_STACK_LARGE, ctl_main, c);
+	/* SCHED_OTHER and off loop.cpu: it is started after loop_rt_setup, on the
+	 * RT thread, and must share neither its priority nor its CPU */
+	int ret = thread_start(&c->thread, "flexrig-ctl", THREAD_STACK_LARGE,
+			       loop_other_cpus(c->loop), ctl_main, c);
 
 	if (ret)
 		return ret;

@@ -79,7 +79,7 @@ static void *progress_main(void *arg)
 	return NULL;
 }
 
-/* Start the progress line's thread.  Context: init. */
+/* Start the progress line's thread, off the RT thread's CPU.  Context: init. */
 static void progress_start(struct progress *p, struct loop *l, uint64_t total)
 {
 	pthread_condattr_t ca;
@@ -91,8 +91,8 @@ static void progress_start(struct progress *p, struct loop *l, uint64_t total)
 	pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
 	pthread_cond_init(&p->wake, &ca);
 	pthread_condattr_destroy(&ca);
-	p->started = !thread_start(&p->thread, "flexrig-prog", THREAD_STACK_SMALL, progress_main,
-				   p);
+	p->started = !thread_start(&p->thread, "flexrig-prog", THREAD_STACK_SMALL,
+				   loop_other_cpus(l), progress_main, p);
 }
 
 /* End it: woken, not waited for.  Context: init. */

@@ -7,6 +7,7 @@
  */
 #include <errno.h>
 #include <math.h>
+#include <pthread.h>
 #include <sched.h>
 #include <stdarg.h>
 #include <stdlib.h>
@@ -51,6 +52,92 @@ const char *exp_end_name(int end)
 	return end >= 0 && end <= EXP_SHUTDOWN ? names[end] : "?";
 }
 
+/* @set as a CPU list, "0-2,5", into @s. */
+static void cpu_list(const cpu_set_t *set, char *s, size_t size)
+{
+	size_t n = 0;
+
+	s[0] = '\0';
+	for (int cpu = 0; cpu < CPU_SETSIZE && n < size; cpu++) {
+		int last = cpu;
+
+		if (!CPU_ISSET(cpu, set))
+			continue;
+		while (last + 1 < CPU_SETSIZE && CPU_ISSET(last + 1, set))
+			last++;
+		n += (size_t)snprintf(s + n, size - n, last > cpu ? "%s%d-%d" : "%s%d",
+				      n ? "," : "", cpu, last);
+		cpu = last;
+	}
+	if (!s[0])
+		snprintf(s, size, "none");
+}
+
+/*
+ * loop.cpu on the real clock: that CPU and loop.other_cpus (or every
+ * other CPU of the process) must be ones this process may run on, and
+ * the calling thread moves to the others now, so that every thread
+ * started from here on (by libraries too) stays off the RT thread's CPU.
+ */
+static int cpus_init(struct loop *l, const struct cfg *c, char *err, size_t errlen)
+{
+	cpu_set_t allowed;
+	char have[256];
+	int cpu = c->loop.cpu, ret;
+
+	if (cpu < 0 || c->loop.clock != CFG_CLOCK_REAL)
+		return 0;
+	if (sched_getaffinity(0, sizeof(allowed), &allowed)) {
+		ret = -errno;
+		snprintf(err, errlen, "loop.cpu: sched_getaffinity: %s", strerror(-ret));
+		return ret;
+	}
+	cpu_list(&allowed, have, sizeof(have));
+	if (!CPU_ISSET(cpu, &allowed)) {
+		snprintf(err, errlen,
+			 "loop.cpu = %d: this process may not run on CPU %d (its CPUs: %s); an "
+			 "isolated CPU must be in its affinity (taskset, the unit's CPUAffinity=)",
+			 cpu, cpu, have);
+		return -EINVAL;
+	}
+	if (c->loop.other_cpus[0]) {
+		if (cfg_cpu_list_parse(c->loop.other_cpus, &l->other_cpus))
+			return -EINVAL; /* cfg_load has checked it */
+		for (int k = 0; k < CPU_SETSIZE; k++) {
+			if (CPU_ISSET(k, &l->other_cpus) && !CPU_ISSET(k, &allowed)) {
+				snprintf(err, errlen,
+					 "loop.other_cpus = '%s': this process may not run on CPU "
+					 "%d (its CPUs: %s)",
+					 c->loop.other_cpus, k, have);
+				return -EINVAL;
+			}
+		}
+	} else {
+		l->other_cpus = allowed;
+		CPU_CLR(cpu, &l->other_cpus);
+		if (CPU_COUNT(&l->other_cpus) == 0) {
+			snprintf(err, errlen,
+				 "loop.cpu = %d leaves no CPU for flexrigd's other threads (this "
+				 "process may run on CPU %s only): give it more CPUs, or set "
+				 "loop.cpu to -1",
+				 cpu, have);
+			return -EINVAL;
+		}
+	}
+	ret = pthread_setaffinity_np(pthread_self(), sizeof(l->other_cpus), &l->other_cpus);
+	if (ret) {
+		snprintf(err, errlen, "loop.other_cpus: pthread_setaffinity_np: %s", strerror(ret));
+		return -ret;
+	}
+	l->pinned = true;
+	return 0;
+}
+
+const cpu_set_t *loop_other_cpus(const struct loop *l)
+{
+	return l->pinned ? &l->other_cpus : NULL;
+}
+
 int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen)
 {
 	int ret;
@@ -60,6 +147,9 @@ int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen)
 	l->period_ns = (int64_t)llround(c->loop.period_ms * 1e6);
 	l->virtual_clock = c->loop.clock == CFG_CLOCK_VIRTUAL;
 	l->stop_ramp_s = c->loop.stop_ramp_s;
+	ret = cpus_init(l, c, err, errlen);
+	if (ret)
+		return ret;
 	hist_reset(&l->lat);
 	hist_reset(&l->comp);
 	if (telem_init(&l->telem)) {
@@ -91,6 +181,19 @@ void loop_rt_setup(struct loop *l, FILE *warn)
 		fprintf(warn, "flexrig: warning: mlockall: %s (page faults may delay ticks)\n",
 			strerror(errno));
 	memset((char *)stack, 0, sizeof(stack)); /* touch the stack the loop will use */
+	if (l->pinned) {
+		cpu_set_t one;
+		int ret;
+
+		CPU_ZERO(&one);
+		CPU_SET(l->cfg->loop.cpu, &one);
+		ret = pthread_setaffinity_np(pthread_self(), sizeof(one), &one);
+		if (ret)
+			fprintf(warn,
+				"flexrig: warning: loop.cpu %d: %s; the RT thread runs on the "
+				"other threads' CPUs\n",
+				l->cfg->loop.cpu, strerror(ret));
+	}
 	if (l->cfg->loop.priority <= 0)
 		return;
 	struct sched_param sp = {.sched_priority = l->cfg->loop.priority};
@@ -778,7 +881,7 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 		snprintf(err, errlen, "out of memory for a ring of %d records", c->loop.ring_records);
 		goto err_profiles;
 	}
-	ret = runlog_open(&e->log, &e->cfg, dir, &e->ring, err, errlen);
+	ret = runlog_open(&e->log, &e->cfg, dir, &e->ring, loop_other_cpus(l), err, errlen);
 	if (ret)
 		goto err_ring;
 	e->log_open = true;

@@ -12,6 +12,7 @@
 #ifndef FLEXRIG_LOOP_H
 #define FLEXRIG_LOOP_H
 
+#include <sched.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <stdbool.h>
@@ -128,21 +129,35 @@ struct loop {
 	uint32_t trip_flags;
 	const char *trip_where;
 	char trip_msg[192];        /* why the rig tripped, in a person's words */
+	bool pinned;               /* loop.cpu on the real clock: that CPU is the RT thread's */
+	cpu_set_t other_cpus;      /* then: every other thread's CPUs */
 };
 
 /*
- * loop_init - open the HAL from the rig config @c (DACs at 0 V) and the
- * publication buffers.  Context: init.  Return: 0 or -errno with @err set.
+ * loop_init - the CPU placement (loop.cpu: checked against the CPUs this
+ * process may use, and the calling thread moved off that CPU, so that
+ * what it starts from here on is too), then the HAL from the rig config
+ * @c (DACs at 0 V) and the publication buffers.  Context: init, on the
+ * thread that will be the RT thread.
+ * Return: 0 or -errno with @err set (-EINVAL: a loop.cpu or
+ * loop.other_cpus this process may not use).
  */
 int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen);
 
 /*
- * loop_rt_setup - on the real clock: mlockall, prefault the stack,
- * SCHED_FIFO at the configured priority.  Nothing on the virtual clock,
- * which has no deadline to keep.  What cannot be had is a warning on
- * @warn, not a failure.  Context: init, on the RT thread.
+ * loop_rt_setup - on the real clock: mlockall, prefault the stack, pin
+ * the calling thread to loop.cpu, SCHED_FIFO at the configured priority.
+ * Nothing on the virtual clock, which has no deadline to keep.  What
+ * cannot be had is a warning on @warn, not a failure.
+ * Context: init, on the RT thread.
  */
 void loop_rt_setup(struct loop *l, FILE *warn);
+
+/*
+ * loop_other_cpus - the CPUs every thread but the RT thread is to run on
+ * (thread_start), or NULL when loop.cpu pins nothing.  Context: any.
+ */
+const cpu_set_t *loop_other_cpus(const struct loop *l);
 
 /*
  * loop_run - tick until LOOP_CMD_SHUTDOWN or *@stop, or, with @once,

@@ -186,6 +186,8 @@ int notify_start(struct notify *n)
 	pthread_attr_setschedpolicy(&attr, SCHED_OTHER);
 	pthread_attr_setschedparam(&attr, &sp);
 	pthread_attr_setstacksize(&attr, 256 * 1024); /* mlockall locks all of it */
+	if (loop_other_cpus(n->loop)) /* nor the RT thread's CPU, on which it is started */
+		pthread_attr_setaffinity_np(&attr, sizeof(cpu_set_t), loop_other_cpus(n->loop));
 	ret = pthread_create(&n->thread, &attr, notify_main, n);
 	pthread_attr_destroy(&attr);
 	if (ret)

@@ -422,7 +422,7 @@ static int write_header(struct runlog *w, const struct cfg *c)
  * -EEXIST if it already holds a run.csv, -EINVAL for bad arguments).
  */
 int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct ring *ring,
-		char *err, size_t errlen)
+		const cpu_set_t *cpus, char *err, size_t errlen)
 {
 	int fd, ret;
 
@@ -484,8 +484,8 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 		errmsg(err, errlen, "runlog: %s", strerror(-ret));
 		goto err_close_csv;
 	}
-	/* no signals, and never the RT thread's policy (thread.h) */
-	ret = thread_start(&w->thread, "flexrig-log", THREAD_STACK_SMALL, writer_main, w);
+	/* no signals, and never the RT thread's policy or CPU (thread.h) */
+	ret = thread_start(&w->thread, "flexrig-log", THREAD_STACK_SMALL, cpus, writer_main, w);
 	if (ret) {
 		errmsg(err, errlen, "runlog: writer thread: %s", strerror(-ret));
 		goto err_sync_fini;

@@ -9,6 +9,7 @@
 #define FLEXRIG_RUNLOG_H
 
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <stdbool.h>
 #include <stdint.h>
@@ -65,11 +66,12 @@ struct runlog {
 
 /*
  * runlog_open - create @dir (and parents), write config.yaml (the
- * resolved config, cfg_print) and the run.csv header, start the writer.
- * Context: init.  Return: 0 or -errno with @err set.
+ * resolved config, cfg_print) and the run.csv header, start the writer
+ * on the CPUs @cpus (NULL: the caller's).  Context: init.
+ * Return: 0 or -errno with @err set.
  */
 int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct ring *ring,
-		char *err, size_t errlen);
+		const cpu_set_t *cpus, char *err, size_t errlen);
 
 /*
  * runlog_close - drain the ring, flush, sync and close run.csv, then

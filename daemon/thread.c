@@ -8,8 +8,8 @@
 
 #include "daemon/thread.h"
 
-int thread_start(pthread_t *t, const char *name, size_t stack_bytes, void *(*fn)(void *),
-		 void *arg)
+int thread_start(pthread_t *t, const char *name, size_t stack_bytes, const cpu_set_t *cpus,
+		 void *(*fn)(void *), void *arg)
 {
 	struct sched_param sp = {.sched_priority = 0};
 	pthread_attr_t attr;
@@ -23,6 +23,8 @@ int thread_start(pthread_t *t, const char *name, size_t stack_bytes, void *(*fn)
 	pthread_attr_setschedpolicy(&attr, SCHED_OTHER);
 	pthread_attr_setschedparam(&attr, &sp);
 	ret = pthread_attr_setstacksize(&attr, stack_bytes);
+	if (!ret && cpus)
+		ret = pthread_attr_setaffinity_np(&attr, sizeof(*cpus), cpus);
 	if (!ret) {
 		sigfillset(&all);
 		pthread_sigmask(SIG_SETMASK, &all, &old);

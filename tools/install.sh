@@ -29,7 +29,8 @@ rig_yaml() {
 		echo "# real rig (docs/hal.md).  'flexrig check' this file after every edit."
 		echo "#"
 		sed -e '/^loop:[[:space:]]*$/a\
-  priority: 80                        # SCHED_FIFO for the RT thread alone (LimitRTPRIO=90)' \
+  priority: 80                        # SCHED_FIFO for the RT thread alone (LimitRTPRIO=90)\
+  # cpu: 3                            # the RT thread alone on CPU 3 (docs/performance.md)' \
 			config/paper.yaml
 		cat <<-EOF
 

@@ -1,6 +1,6 @@
 # SIGHUP reloads the rig's config when idle: new safety limits take effect
 # for the next experiment; a file with errors, or one that changes the
-# backend or period, is refused and the running config kept.
+# backend, the period or the CPUs, is refused and the running config kept.
 . tests/cli-lib.sh
 
 S=$T/flexrigd.sock
@@ -34,6 +34,15 @@ kill -HUP $dpid
 sleep 0.3
 grep -q 'reload refused: .* changes the backend or the period' "$T/daemon.log" ||
 	fail "period reload: $(cat "$T/daemon.log")"
+
+# so does a move of the RT thread to another CPU
+awk '/^loop:$/ { print; print "  cpu: 0"; next } { print }' "$T/good.yaml" >"$T/rig.yaml"
+grep -q '^  cpu: 0' "$T/rig.yaml" || fail "test setup: no loop section to add cpu to"
+kill -HUP $dpid
+sleep 0.3
+# (the second such refusal: the period's was the first)
+[ "$(grep -c 'reload refused: .* or loop.cpu or loop.other_cpus, which needs a restart' \
+	"$T/daemon.log")" -eq 2 ] || fail "loop.cpu reload: $(cat "$T/daemon.log")"
 
 # a looser limit: reloaded, and the same move now completes
 sed 's/deflection_limit_m: \[0.001, 0.05\]/deflection_limit_m: [0.05, 0.05]/' "$T/good.yaml" >"$T/rig.yaml"

@@ -228,7 +228,7 @@ static int one_loop(const char *label, const char *file, const struct cfg_overri
 		return 1;
 	}
 	loop_rt_setup(&loop, stderr);
-	if (thread_start(&t, "alloc-driver", THREAD_STACK_LARGE, driver_main, &d)) {
+	if (thread_start(&t, "alloc-driver", THREAD_STACK_LARGE, NULL, driver_main, &d)) {
 		fprintf(stderr, "alloccount: cannot start the driver thread\n");
 		return 1;
 	}

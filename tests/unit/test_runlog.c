@@ -222,7 +222,7 @@ TEST(runlog_writes_run_csv_and_summary)
 	snprintf(dir, sizeof(dir), "%s/runs/a/b", tmp); /* parents created too */
 	cfg_for_test(&c, "unit-step");
 	CHECK(ring_init(&ring, 64) == 0); /* small: the writer must keep up */
-	CHECK_MSG(runlog_open(&w, &c, dir, &ring, err, sizeof(err)) == 0, "%s", err);
+	CHECK_MSG(runlog_open(&w, &c, dir, &ring, NULL, err, sizeof(err)) == 0, "%s", err);
 
 	for (uint64_t i = 0; i < N_ROWS; i++) {
 		make_rec(&recs[i], i);
@@ -406,7 +406,7 @@ TEST(runlog_summary_without_stats_uses_run_csv)
 	make_tmpdir(tmp, sizeof(tmp));
 	cfg_for_test(&c, "no-stats");
 	CHECK(ring_init(&ring, 4096) == 0);
-	CHECK_MSG(runlog_open(&w, &c, tmp, &ring, err, sizeof(err)) == 0, "%s", err);
+	CHECK_MSG(runlog_open(&w, &c, tmp, &ring, NULL, err, sizeof(err)) == 0, "%s", err);
 	for (uint64_t i = 0; i < 1000; i++) {
 		make_rec(&rec, i);
 		rec.latency_ns = (int64_t)i + 1; /* 1 .. 1000 */
@@ -444,21 +444,21 @@ TEST(runlog_open_errors)
 	snprintf(path, sizeof(path), "%s/file", tmp);
 	CHECK(write_file(path, "x\n") == 0);
 	err[0] = '\0';
-	CHECK(runlog_open(&w, &c, path, &ring, err, sizeof(err)) == -ENOTDIR);
+	CHECK(runlog_open(&w, &c, path, &ring, NULL, err, sizeof(err)) == -ENOTDIR);
 	CHECK(strstr(err, "not a directory") != NULL);
 	CHECK(runlog_close(&w, NULL, err, sizeof(err)) == 0); /* nothing to close */
 	snprintf(sub, sizeof(sub), "%s/sub", path);
-	CHECK(runlog_open(&w, &c, sub, &ring, err, sizeof(err)) == -ENOTDIR);
+	CHECK(runlog_open(&w, &c, sub, &ring, NULL, err, sizeof(err)) == -ENOTDIR);
 
 	/* an existing empty directory is fine; a used one is refused */
 	snprintf(path, sizeof(path), "%s/exists", tmp);
 	CHECK(mkdir(path, 0755) == 0);
-	CHECK_MSG(runlog_open(&w, &c, path, &ring, err, sizeof(err)) == 0, "%s", err);
+	CHECK_MSG(runlog_open(&w, &c, path, &ring, NULL, err, sizeof(err)) == 0, "%s", err);
 	CHECK(runlog_close(&w, NULL, err, sizeof(err)) == 0);
-	CHECK(runlog_open(&w, &c, path, &ring, err, sizeof(err)) == -EEXIST);
+	CHECK(runlog_open(&w, &c, path, &ring, NULL, err, sizeof(err)) == -EEXIST);
 	CHECK(strstr(err, "run.csv") != NULL);
 
-	CHECK(runlog_open(&w, &c, "", &ring, err, sizeof(err)) == -EINVAL);
+	CHECK(runlog_open(&w, &c, "", &ring, NULL, err, sizeof(err)) == -EINVAL);
 	ring_free(&ring);
 	rm_rf(tmp);
 }
@@ -509,7 +509,7 @@ TEST(runlog_kill9_leaves_only_whole_rows)
 
 			cfg_for_test(&c, "kill9");
 			if (ring_init(&ring, 4096) ||
-			    runlog_open(&w, &c, tmp, &ring, err, sizeof(err)))
+			    runlog_open(&w, &c, tmp, &ring, NULL, err, sizeof(err)))
 				_exit(1);
 			for (uint64_t i = 0;; i++) {
 				make_rec(&rec, i);
@@ -572,7 +572,7 @@ TEST(runlog_write_error_is_reported_and_file_stays_whole)
 
 		cfg_for_test(&c, "efbig");
 		CHILD_CHECK(fds[1], ring_init(&ring, 256) == 0);
-		CHILD_CHECK(fds[1], runlog_open(&w, &c, tmp, &ring, err, sizeof(err)) == 0);
+		CHILD_CHECK(fds[1], runlog_open(&w, &c, tmp, &ring, NULL, err, sizeof(err)) == 0);
 		for (uint64_t i = 0; i < n; i++) {
 			make_rec(&rec, i);
 			push_wait(&ring, &rec); /* would hang if the writer stopped popping */
