@@ -86,11 +86,13 @@ endif
 # flexrig web (daemon/web.c, libmicrohttpd; flexrigd does not link it) and
 # its page: npm ci from web/package-lock.json into $(B)/npm, esbuild bundles
 # web/src, web/embed.js makes the bundle C arrays.  Without libmicrohttpd
-# or npm the command is left out (flexrig.c references it weakly).
+# or npm the command is left out (flexrig.c references it weakly).  The
+# library itself is not linked: web/mhd.c opens it when `flexrig web`
+# starts, so that no other command pays for loading it and its TLS stack.
 ifneq ($(HAVE_WEB),)
 NPM_DIR  := $(B)/npm
-WEB_OBJ  := $(B)/daemon/web.o $(B)/web/assets.o
-WEB_LIBS := -lmicrohttpd
+WEB_OBJ  := $(B)/daemon/web.o $(B)/web/assets.o $(B)/web/mhd.o
+WEB_LIBS :=
 endif
 
 # Missing Debian packages are installed (as root) or named (otherwise).
