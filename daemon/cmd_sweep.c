@@ -37,7 +37,7 @@
 #define FLEXRIG_VERSION "0.1"
 #endif
 
-#define SWEEP_VALUES_MAX	     64
+#define SWEEP_VALUES_MAX	     256
 #define SWEEP_RUNS_MAX		     256
 #define SWEEP_SETS_MAX		     32
 #define SWEEP_VALUE_LEN		     64
@@ -260,64 +260,103 @@ static void progress(const struct sweep *s, int done, int running, int failed, d
 	}
 }
 
-/* Run everything, s->jobs at a time.  Return: the number of failed runs. */
+/*
+ * Read run @r back and write its metrics.json.  Return: 0, or 1 (a
+ * failure, said on stderr).
+ */
+static int load_run(struct run *r)
+{
+	char err[CFG_ERR_MAX + 256];
+
+	r->rep = malloc(sizeof(*r->rep));
+	if (!r->rep || report_load(r->rep, r->dir, err, sizeof(err)) ||
+	    report_write_metrics(r->rep, err, sizeof(err))) {
+		fprintf(stderr, "flexrig: sweep %s: %s\n", r->label, r->rep ? err : "no memory");
+		if (r->rep)
+			report_free(r->rep);
+		free(r->rep);
+		r->rep = NULL;
+		return 1;
+	}
+	return 0;
+}
+
+/* Where run_all is: runs started, running, ended; when each started. */
+struct jobs {
+	int next, running, done, failed;
+	double t0, started[SWEEP_RUNS_MAX];
+};
+
+/* Start runs until s->jobs run at once or none is left. */
+static void fill_slots(struct sweep *s, struct jobs *j)
+{
+	while (j->running < s->jobs && j->next < s->n_runs) {
+		struct run *r = &s->runs[j->next];
+		int ret = spawn_run(s, r);
+
+		j->started[j->next++] = mono_s();
+		if (ret) {
+			fprintf(stderr, "\nflexrig: sweep %s: cannot start: %s\n", r->label,
+				strerror(-ret));
+			r->status = -1;
+			j->done++;
+			j->failed++;
+			continue;
+		}
+		j->running++;
+	}
+}
+
+/*
+ * Run everything, s->jobs at a time, and read each run back as it ends
+ * while its successor runs: the cores stay busy, and no pass over all the
+ * runs is left for after the last one.  Return: the number of runs that
+ * failed or could not be read back.
+ */
 static int run_all(struct sweep *s)
 {
-	int next = 0, running = 0, done = 0, failed = 0;
-	double t0 = mono_s(), started[SWEEP_RUNS_MAX];
+	struct jobs j = {.t0 = mono_s()};
+	int unread = 0;
 
-	progress(s, 0, 0, 0, t0, NULL);
-	while (done < s->n_runs) {
-		int status;
+	progress(s, 0, 0, 0, j.t0, NULL);
+	fill_slots(s, &j);
+	while (j.done < s->n_runs) {
+		struct run *r = NULL;
+		int status, i;
 		pid_t pid;
 
-		while (running < s->jobs && next < s->n_runs) {
-			struct run *r = &s->runs[next];
-			int ret = spawn_run(s, r);
-
-			started[next] = mono_s();
-			next++;
-			if (ret) {
-				fprintf(stderr, "\nflexrig: sweep %s: cannot start: %s\n", r->label,
-					strerror(-ret));
-				r->status = -1;
-				done++;
-				failed++;
-				continue;
-			}
-			running++;
-		}
-		if (!running)
+		if (!j.running) {
+			fill_slots(s, &j);
 			continue;
+		}
 		pid = waitpid(-1, &status, 0);
 		if (pid < 0) {
 			if (errno == EINTR)
 				continue;
 			break;
 		}
-		for (int i = 0; i < s->n_runs; i++) {
-			struct run *r = &s->runs[i];
-
-			if (r->pid != pid)
-				continue;
-			r->pid = 0;
-			r->wall_s = mono_s() - started[i];
-			r->status =
-			    WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-			running--;
-			done++;
-			if (r->status) {
-				failed++;
-				fprintf(stderr, "%sflexrig: sweep %s: exit %d; see %s/run.log\n",
-					s->tty && !s->quiet ? "\n" : "", r->label, r->status,
-					r->dir);
-			}
-			progress(s, done, running, failed, t0, r->label);
-			break;
+		for (i = 0; i < s->n_runs && !r; i++)
+			if (s->runs[i].pid == pid)
+				r = &s->runs[i];
+		if (!r)
+			continue;
+		r->pid = 0;
+		r->wall_s = mono_s() - j.started[r - s->runs];
+		r->status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+		j.running--;
+		j.done++;
+		if (r->status) {
+			j.failed++;
+			fprintf(stderr, "%sflexrig: sweep %s: exit %d; see %s/run.log\n",
+				s->tty && !s->quiet ? "\n" : "", r->label, r->status, r->dir);
 		}
+		progress(s, j.done, j.running, j.failed, j.t0, r->label);
+		fill_slots(s, &j); /* its successor first, then read it back meanwhile */
+		if (!r->status)
+			unread += load_run(r);
 	}
-	s->wall_s = mono_s() - t0;
-	return failed;
+	s->wall_s = mono_s() - j.t0;
+	return j.failed + unread;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -904,23 +943,6 @@ int cmd_sweep(int argc, char **argv)
 	s->tty = isatty(STDERR_FILENO);
 
 	failed = run_all(s);
-	for (int i = 0; i < s->n_runs; i++) {
-		struct run *r = &s->runs[i];
-
-		if (r->status != 0)
-			continue;
-		r->rep = malloc(sizeof(*r->rep));
-		if (!r->rep || report_load(r->rep, r->dir, err, sizeof(err)) ||
-		    report_write_metrics(r->rep, err, sizeof(err))) {
-			fprintf(stderr, "flexrig: sweep %s: %s\n", r->label,
-				r->rep ? err : "no memory");
-			if (r->rep)
-				report_free(r->rep);
-			free(r->rep);
-			r->rep = NULL;
-			failed++;
-		}
-	}
 	if (write_sweep_json(s) || write_tables_md(s)) {
 		fprintf(stderr, "flexrig: sweep: cannot write %s/sweep.json or tables.md\n",
 			s->out);

@@ -54,4 +54,8 @@ expect_exit 78 ./flexrig sweep config/paper.yaml --param loop.period_ms=10,500 -
 expect_exit 64 ./flexrig sweep config/paper.yaml
 expect_exit 64 ./flexrig sweep config/paper.yaml --payload 0,,0.1
 expect_exit 64 ./flexrig sweep config/paper.yaml --payload -1
+# up to 256 values an axis (make bench sweeps 100)
+expect_exit 64 ./flexrig sweep config/paper.yaml --out "$T/e" \
+	--payload "$(awk 'BEGIN { for (i = 0; i <= 256; i++) printf "%s%d", (i ? "," : ""), i }')"
+expect_out 'at most 256 values'
 expect_exit 64 ./flexrig sweep config/paper.yaml --param nokey
