@@ -205,7 +205,18 @@ check: all $(B)/tests/unit-tests $(TOOL_BIN) $(PRELOAD) $(CHECK_FUZZ)
 demo: all
 	$(Q)sh tools/demo.sh
 
-bench: all $(BENCH_BIN) $(TOOL_BIN)
+# make bench's SciPy reference (tests/bench/scipy/): the observer model's
+# state derivative as a shared object that solve_ivp.py loads with ctypes,
+# built from the same sources with -fPIC; bench_process runs it.
+REF_SRC := tests/bench/scipy/model_ref.c $(wildcard config/*.c model/*.c) daemon/profile.c \
+           daemon/shaping.c
+$(B)/bench/libmodelref.so: $(REF_SRC) | $(DEPS_OK)
+	$(E) CC $@
+	$(Q)mkdir -p $(dir $@)
+	$(Q)$(CC) $(filter-out -MMD -MP,$(CPPFLAGS)) -O2 $(WARN) -fPIC -shared -o $@ $(REF_SRC) \
+		-lyaml -ljansson -lgsl -lgslcblas -lfftw3 -lm
+
+bench: all $(BENCH_BIN) $(TOOL_BIN) $(B)/bench/libmodelref.so
 	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
 	$(Q)sh tests/bench/socket-load.sh $(B)
 	$(Q)sh tests/bench/timing.sh $(B)

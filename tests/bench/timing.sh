@@ -2,13 +2,21 @@
 # timing.sh - make bench's timing part: wake-up latency of cyclictest
 # (rt-tests: what this kernel can do) and of the RT loop of `flexrig run`
 # (sim backend, real clock; the supervisor's overrun trip off, so that a
-# run always lasts its full length and its overruns are counted), side by side under the same conditions: the
-# same period, SCHED_FIFO priority and CPU (taskset), the same number of
-# wake-ups, /dev/cpu_dma_latency held at 0 for both (cyclictest holds it
-# itself), first on an idle machine and then under a stress-ng CPU and
-# memory load.  At 10 ms and at 1 ms.  Prints p50 / p99 / p99.9 / max of
-# each and the ratio flexrigd / cyclictest.  A benchmark: it prints, it
-# asserts nothing.
+# run always lasts its full length and its overruns are counted), placed
+# the same way: the measuring thread alone on one CPU (cyclictest -a,
+# flexrigd's loop.cpu), every other thread on the other CPUs (cyclictest
+# --mainaffinity, flexrigd's writer and progress threads off loop.cpu by
+# itself), the same period, SCHED_FIFO priority and number of wake-ups,
+# /dev/cpu_dma_latency held at 0 for both (cyclictest holds it itself);
+# first on an idle machine and then under a stress-ng CPU and memory load;
+# at 10 ms and at 1 ms.  A benchmark: it prints, it asserts nothing.
+#
+# Each condition is measured in BENCH_ROUNDS rounds, one cyclictest slice
+# then one flexrigd slice each, so that both see the same minute of a
+# shared host.  Every round prints both sides' p50 / p99 / p99.9 / max and
+# the ratios flexrigd / cyclictest; the condition's line gives the median
+# ratio over the rounds with its spread (min-max), which is what the
+# targets are stated on (p99 <= 1.2, p99.9 <= 2), and the pooled samples.
 #
 # Both measure the same thing: the time from the absolute deadline a
 # clock_nanosleep(TIMER_ABSTIME) slept to, to the clock_gettime after it.
@@ -17,34 +25,51 @@
 # same nearest-rank percentile below.
 #
 # Usage: tests/bench/timing.sh [BUILD_DIR]
-#   BENCH_SECONDS  length of each of the 8 measurements (default 15)
-#   BENCH_CPU      the CPU both are pinned to (default: the last one)
+#   BENCH_SECONDS  length of each slice (default 10: 1000 wake-ups at 10 ms)
+#   BENCH_ROUNDS   rounds per condition (default 5)
+#   BENCH_CPU      the measured CPU (default: the last one)
 #   BENCH_PERIODS  periods in ms (default "10 1")
-#   BENCH_ROUNDS   slices each measurement is taken in, alternating (default 5)
+#   BENCH_LOADS    conditions (default "idle loaded")
 #   BENCH_TMP      where the runs are written (default /tmp)
 set -u
-S=${BENCH_SECONDS:-15}
-CPU=${BENCH_CPU:-$(($(nproc) - 1))}
-PERIODS=${BENCH_PERIODS:-10 1}
+S=${BENCH_SECONDS:-10}
 ROUNDS=${BENCH_ROUNDS:-5}
+NCPU=$(nproc)
+CPU=${BENCH_CPU:-$((NCPU - 1))}
+PERIODS=${BENCH_PERIODS:-10 1}
+LOADS=${BENCH_LOADS:-idle loaded}
 PRIO=80
 T=$(mktemp -d "${BENCH_TMP:-/tmp}/flexrig-timing-XXXXXX")
 spid=
 trap '[ -n "$spid" ] && kill $spid 2>/dev/null; rm -rf "$T"' EXIT
 
-for tool in cyclictest stress-ng taskset; do
+for tool in cyclictest stress-ng jq; do
 	command -v $tool >/dev/null || {
 		echo "bench timing: $tool is not installed (tools/apt-packages.txt)"
 		exit 1
 	}
 done
+if [ "$NCPU" -lt 2 ]; then
+	echo "bench timing: one CPU only: no CPU to keep the other threads on; skipped"
+	exit 0
+fi
+# every CPU but the measured one, as a list for --mainaffinity
+OTHERS=$(awk -v n="$NCPU" -v c="$CPU" 'BEGIN { for (i = 0; i < n; i++) if (i != c) printf "%s%d", (s++ ? "," : ""), i }')
 
-# pct FILE: "p50 p99 p99.9 max" in us of the ns values in FILE, one a line (nearest rank)
+# pct FILE: "p50 p99 p99.9 max n" in us of the ns values in FILE, one a line (nearest rank)
 pct() {
 	sort -n "$1" | awk '{ v[NR] = $1 }
 		function r(p,  k) { k = int(p * NR + 0.999999); if (k < 1) k = 1; if (k > NR) k = NR; return v[k] / 1000 }
-		END { if (NR == 0) { print "- - - - 0"; exit }
+		END { if (NR == 0) { print "0 0 0 0 0"; exit }
 		      printf "%.1f %.1f %.1f %.1f %d\n", r(0.5), r(0.99), r(0.999), v[NR] / 1000, NR }'
+}
+# ratio A B: A / B to two decimals, "-" if B is 0
+ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.2f", a / b; else printf "-" }'; }
+# spread FILE: "median (min-max)" of the numbers in FILE
+spread() {
+	sort -g "$1" | awk '{ v[NR] = $1 } END { if (!NR) { print "-"; exit }
+		m = NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
+		printf "%.2f (%.2f-%.2f)", m, v[1], v[NR] }'
 }
 
 # hold /dev/cpu_dma_latency at 0 (no deep C-states) while fd 3 is open, as cyclictest does
@@ -58,7 +83,7 @@ fi
 
 load_start() {
 	# every CPU busy with arithmetic, plus 2 workers walking 256 MB each
-	stress-ng --cpu "$(nproc)" --vm 2 --vm-bytes 256M --timeout $((4 * S + 30))s \
+	stress-ng --cpu "$NCPU" --vm 2 --vm-bytes 256M --timeout $((2 * ROUNDS * S + 60))s \
 		>"$T/stress.log" 2>&1 &
 	spid=$!
 	sleep 2
@@ -69,33 +94,46 @@ load_stop() {
 	spid=
 }
 
-# one_pair PERIOD_MS LOAD: cyclictest and flexrig run with the same
-# settings, in ROUNDS alternating slices (a shared or virtual machine
-# drifts: what both see in the same minute is what is compared)
-one_pair() {
+# one_condition PERIOD_MS LOAD: ROUNDS rounds of a cyclictest slice then a flexrigd slice
+one_condition() {
 	p=$1
 	load=$2
 	tag=$p-$load
-	n=$((S * 1000 / p / ROUNDS))
+	n=$((S * 1000 / p))
+	dur=$(awk -v a="$n" -v p="$p" 'BEGIN { print a * p / 1000 }')
 	: >"$T/cyc-$tag.ns"
 	: >"$T/run-$tag.ns"
+	: >"$T/r99"
+	: >"$T/r999"
 	over=0 ends=
 	for r in $(seq "$ROUNDS"); do
-		taskset -c "$CPU" cyclictest -m -p $PRIO -i $((p * 1000)) -l $n -t 1 -a "$CPU" -N -v -q \
-			>"$T/cyc.raw" 2>"$T/cyc.err"
+		cyclictest -m -p $PRIO -i $((p * 1000)) -l $n -t 1 -a "$CPU" \
+			--mainaffinity="$OTHERS" -N -v -q >"$T/cyc.raw" 2>"$T/cyc.err"
 		awk -F: 'NF == 3 && $1 + 0 == 0 && $2 ~ /^ *[0-9]+ *$/ { print $3 + 0 }' "$T/cyc.raw" \
-			>>"$T/cyc-$tag.ns"
+			>"$T/cyc.ns"
 		rm -rf "$T/run"
-		taskset -c "$CPU" ./flexrig run config/paper.yaml --clock real --quiet \
-			--set loop.priority=$PRIO --set loop.period_ms="$p" \
-			--set loop.duration_s="$(awk -v a="$n" -v p="$p" 'BEGIN { print a * p / 1000 }')" \
-			--set safety.max_consecutive_overruns=0 \
+		./flexrig run config/paper.yaml --clock real --quiet \
+			--set loop.priority=$PRIO --set loop.period_ms="$p" --set loop.cpu="$CPU" \
+			--set loop.duration_s="$dur" --set safety.max_consecutive_overruns=0 \
 			--out "$T/run" >"$T/run.log" 2>&1
 		awk -F, '/^#/ { next } !c { for (i = 1; i <= NF; i++) if ($i == "latency_ns") c = i; next }
-			{ print $c }' "$T/run/run.csv" >>"$T/run-$tag.ns" 2>/dev/null
-		over=$((over + $(jq -r '.overruns' "$T/run/summary.json" 2>/dev/null || echo 0)))
-		e=$(jq -r '.end_reason' "$T/run/summary.json" 2>/dev/null || echo 'no summary')
+			{ print $c }' "$T/run/run.csv" >"$T/run.ns" 2>/dev/null
+		o=$(jq -r '.overruns' "$T/run/summary.json" 2>/dev/null || echo 0)
+		over=$((over + o))
+		e=$(jq -r '.end_reason' "$T/run/summary.json" 2>/dev/null || echo "no summary: $(head -c 200 "$T/run.log")")
 		[ "$e" = completed ] || ends="$ends; round $r: $e"
+		cat "$T/cyc.ns" >>"$T/cyc-$tag.ns"
+		cat "$T/run.ns" >>"$T/run-$tag.ns"
+		set -- $(pct "$T/cyc.ns")
+		c50=$1 c99=$2 c999=$3 cmax=$4
+		set -- $(pct "$T/run.ns")
+		f50=$1 f99=$2 f999=$3 fmax=$4
+		q99=$(ratio "$f99" "$c99")
+		q999=$(ratio "$f999" "$c999")
+		echo "$q99" >>"$T/r99"
+		echo "$q999" >>"$T/r999"
+		printf '  %5s ms %-6s %5s %8s %8s %8s %8s | %8s %8s %8s %8s %5s | %6s %6s\n' \
+			"$p" "$load" "$r" $c50 $c99 $c999 $cmax $f50 $f99 $f999 $fmax "$o" "$q99" "$q999"
 	done
 	end=${ends:+not all completed$ends}
 	end=${end:-all completed}
@@ -103,24 +141,23 @@ one_pair() {
 	c50=$1 c99=$2 c999=$3 cmax=$4 cn=$5
 	set -- $(pct "$T/run-$tag.ns")
 	f50=$1 f99=$2 f999=$3 fmax=$4 fn=$5
-	printf '  %5s ms %-6s cyclictest %8s %8s %8s %8s %7s\n' "$p" "$load" $c50 $c99 $c999 $cmax "$cn"
-	printf '  %5s    %-6s flexrigd   %8s %8s %8s %8s %7s   %s overruns, %s\n' "" "" \
-		$f50 $f99 $f999 $fmax "$fn" "$over" "$end"
-	awk -v a="$f50 $f99 $f999 $fmax" -v b="$c50 $c99 $c999 $cmax" 'BEGIN {
-		split(a, x, " "); split(b, y, " ")
-		printf "  %5s    %-6s ratio     ", "", ""
-		for (i = 1; i <= 4; i++) printf " %8s", (y[i] > 0 ? sprintf("%.2f", x[i] / y[i]) : "-")
-		printf "\n" }'
+	printf '  %5s ms %-6s %5s %8s %8s %8s %8s | %8s %8s %8s %8s %5s | %6s %6s   (%s and %s samples)\n' \
+		"$p" "$load" pool $c50 $c99 $c999 $cmax $f50 $f99 $f999 $fmax "$over" \
+		"$(ratio "$f99" "$c99")" "$(ratio "$f999" "$c999")" "$cn" "$fn"
+	echo "  $p ms $load: median ratio over $ROUNDS rounds (min-max): p99 $(spread "$T/r99")," \
+		"p99.9 $(spread "$T/r999"); flexrigd $end"
 }
 
-echo "bench timing: wake-up latency (us), SCHED_FIFO $PRIO, CPU $CPU of $(nproc)," \
-	"$S s each in $ROUNDS alternating slices; cpu_dma_latency $dma; run.csv on" \
-	"$(df --output=fstype "$T" | tail -1); kernel $(uname -r)"
+echo "bench timing: wake-up latency (us), SCHED_FIFO $PRIO, measured thread alone on CPU $CPU" \
+	"of $NCPU (the others on $OTHERS), $ROUNDS rounds of $S s slices; cpu_dma_latency $dma;" \
+	"run.csv on $(df --output=fstype "$T" | tail -1); kernel $(uname -r)"
 echo "  load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
-printf '  %-16s %-10s %8s %8s %8s %8s %7s\n' period load p50 p99 p99.9 max samples
+printf '  %8s %-6s %5s %8s %8s %8s %8s | %8s %8s %8s %8s %5s | %6s %6s\n' period load round \
+	'cyc p50' p99 p99.9 max 'flx p50' p99 p99.9 max over 'r p99' 'r p999'
 for p in $PERIODS; do
-	one_pair "$p" idle
-	load_start
-	one_pair "$p" loaded
-	load_stop
+	for load in $LOADS; do
+		[ "$load" = loaded ] && load_start
+		one_condition "$p" "$load"
+		[ "$load" = loaded ] && load_stop
+	done
 done
