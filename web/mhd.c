@@ -120,8 +120,8 @@ enum MHD_Result MHD_queue_response(struct MHD_Connection *connection, unsigned i
 	return mhd.queue_response(connection, status_code, response);
 }
 
-const char *MHD_lookup_connection_value(struct MHD_Connection *connection,
-					enum MHD_ValueKind kind, const char *key)
+const char *MHD_lookup_connection_value(struct MHD_Connection *connection, enum MHD_ValueKind kind,
+					const char *key)
 {
 	return mhd.lookup_connection_value(connection, kind, key);
 }

@@ -32,7 +32,8 @@ static void check_list(const char *file, int line, const char *s, const int *wan
 	if (ret)
 		test_fail(file, line, "'%s': %d", s, ret);
 	else if (!CPU_EQUAL(&set, &exp))
-		test_fail(file, line, "'%s': %d CPUs, want %d", s, CPU_COUNT(&set), CPU_COUNT(&exp));
+		test_fail(file, line, "'%s': %d CPUs, want %d", s, CPU_COUNT(&set),
+			  CPU_COUNT(&exp));
 }
 #define LIST(s, ...) check_list(__FILE__, __LINE__, s, (const int[]){__VA_ARGS__, -1})
 #define BAD(s)	     check_list(__FILE__, __LINE__, s, NULL)
@@ -128,8 +129,8 @@ static void place(struct placement *p, const cpu_set_t *mask, const char *clock,
 		  const char *others)
 {
 	char cpu_s[16];
-	struct cfg_override over[3] = {{"loop.clock", clock}, {"loop.cpu", cpu_s},
-				       {"loop.other_cpus", others}};
+	struct cfg_override over[3] = {
+	    {"loop.clock", clock}, {"loop.cpu", cpu_s}, {"loop.other_cpus", others}};
 	pthread_t t;
 
 	snprintf(cpu_s, sizeof(cpu_s), "%d", cpu);
@@ -173,7 +174,8 @@ TEST(cpus_loop_placement)
 	CPU_ZERO(&one);
 	CPU_SET(last, &one);
 	place(&p, &one, "real", last, NULL);
-	snprintf(msg, sizeof(msg), "loop.cpu = %d leaves no CPU for flexrigd's other threads", last);
+	snprintf(msg, sizeof(msg), "loop.cpu = %d leaves no CPU for flexrigd's other threads",
+		 last);
 	CHECK_MSG(p.ret == -EINVAL && strstr(p.err, msg), "%d: %s", p.ret, p.err);
 
 	/* the virtual clock pins nothing, whatever loop.cpu says */
