@@ -850,6 +850,8 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 			size_t errlen, int *code)
 {
 	struct exp *e = calloc(1, sizeof(*e));
+	uint64_t most;
+	size_t ring_cap;
 	int ret;
 
 	if (!e) {
@@ -876,9 +878,14 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 		servo_init(&e->servo[j], &e->cfg, j, (double)l->period_ns * 1e-9);
 		e->inv_len_per_m[j] = 1.0 / c->rig.links[j].length_m;
 	}
-	ret = ring_init(&e->ring, (size_t)c->loop.ring_records);
+	/* no more slots than the experiment can push (its ticks and a stop
+	 * ramp): a short run does not allocate and prefault a long one's ring */
+	most = e->n_ticks + (uint64_t)ceil(c->loop.stop_ramp_s * 1e9 / (double)l->period_ns) + 2;
+	ring_cap = most < (uint64_t)c->loop.ring_records ? (size_t)most
+							 : (size_t)c->loop.ring_records;
+	ret = ring_init(&e->ring, ring_cap);
 	if (ret) {
-		snprintf(err, errlen, "out of memory for a ring of %d records", c->loop.ring_records);
+		snprintf(err, errlen, "out of memory for a ring of %zu records", ring_cap);
 		goto err_profiles;
 	}
 	ret = runlog_open(&e->log, &e->cfg, dir, &e->ring, loop_other_cpus(l), err, errlen);
