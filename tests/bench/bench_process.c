@@ -7,8 +7,9 @@
  * surrounds the loop shows.  A benchmark, not a test: it asserts nothing;
  * it prints the targets beside the figures.  Run from the top of the tree.
  *   BENCH_RUNS    runs of flexrig run (default 21)
- *   BENCH_SWEEPS  sweeps (default 3)
+ *   BENCH_SWEEPS  sweeps (default 3; 0: none)
  *   BENCH_SWEEP_N values of the sweep (default 100)
+ *   BENCH_SCIPY   0: no SciPy reference
  */
 #include <errno.h>
 #include <spawn.h>
@@ -107,12 +108,17 @@ static void stats(const struct sample *s, int n, size_t off, double *med, double
 	*hi = v[n - 1];
 }
 
+/* $@name as a number in [0, @max], @def when unset or not a number. */
 static int env_int(const char *name, int def, int max)
 {
 	const char *v = getenv(name);
-	int n = v ? atoi(v) : def;
+	char *end;
+	long n;
 
-	return n < 1 ? def : n > max ? max : n;
+	if (!v || !*v)
+		return def;
+	n = strtol(v, &end, 10);
+	return *end || n < 0 ? def : n > max ? max : (int)n;
 }
 
 static int bench_run(const char *tmp, int runs, double *wall_s)
@@ -254,19 +260,19 @@ static int bench_sweep(const char *tmp, int sweeps, int n_values)
 int main(void)
 {
 	char tmp[] = "/tmp/flexrig-bench-process-XXXXXX";
+	int runs = env_int("BENCH_RUNS", 21, 256), sweeps = env_int("BENCH_SWEEPS", 3, 16);
+	int values = env_int("BENCH_SWEEP_N", 100, 256), ret;
 	double run_wall_s;
-	int ret;
 
 	if (!mkdtemp(tmp)) {
 		fprintf(stderr, "bench: mkdtemp: %s\n", strerror(errno));
 		return 1;
 	}
-	ret = bench_run(tmp, env_int("BENCH_RUNS", 21, 256), &run_wall_s);
-	if (!ret)
+	ret = bench_run(tmp, runs > 0 ? runs : 1, &run_wall_s);
+	if (!ret && env_int("BENCH_SCIPY", 1, 1))
 		bench_scipy(tmp, run_wall_s);
-	if (!ret)
-		ret = bench_sweep(tmp, env_int("BENCH_SWEEPS", 3, 16),
-				  env_int("BENCH_SWEEP_N", 100, 256));
+	if (!ret && sweeps)
+		ret = bench_sweep(tmp, sweeps, values < 2 ? 2 : values);
 	rm_rf(tmp);
 	return ret ? 1 : 0;
 }
