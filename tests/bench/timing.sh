@@ -21,8 +21,14 @@
 # Both measure the same thing: the time from the absolute deadline a
 # clock_nanosleep(TIMER_ABSTIME) slept to, to the clock_gettime after it.
 # cyclictest's samples come from -v -N (every wake-up, in ns), flexrigd's
-# from run.csv's latency_ns column (every tick, in ns); both through the
-# same nearest-rank percentile below.
+# from run.csv's latency_ns column; both through the same nearest-rank
+# percentile below.  After a stall longer than a period cyclictest skips
+# the periods it missed (its next deadline is the first one still ahead),
+# while flexrigd runs the missed ticks at once, without sleeping, and
+# counts them as overruns: those ticks, whose predecessor ended past their
+# deadline (latency_ns + compute_ns of the tick before >= the period),
+# measure no wake-up and are left out of flexrigd's samples, as the
+# skipped periods are out of cyclictest's ("over" counts them).
 #
 # Usage: tests/bench/timing.sh [BUILD_DIR]
 #   BENCH_SECONDS  length of each slice (default 10: 1000 wake-ups at 10 ms)
@@ -116,8 +122,10 @@ one_condition() {
 			--set loop.priority=$PRIO --set loop.period_ms="$p" --set loop.cpu="$CPU" \
 			--set loop.duration_s="$dur" --set safety.max_consecutive_overruns=0 \
 			--out "$T/run" >"$T/run.log" 2>&1
-		awk -F, '/^#/ { next } !c { for (i = 1; i <= NF; i++) if ($i == "latency_ns") c = i; next }
-			{ print $c }' "$T/run/run.csv" >"$T/run.ns" 2>/dev/null
+		# the ticks that slept: the one before ended before their deadline
+		awk -F, -v P=$((p * 1000000)) '/^#/ { next }
+			!c { for (i = 1; i <= NF; i++) { if ($i == "latency_ns") c = i; if ($i == "compute_ns") w = i }; next }
+			{ if (n++ == 0 || prev < P) print $c; prev = $c + $w }' "$T/run/run.csv" >"$T/run.ns" 2>/dev/null
 		o=$(jq -r '.overruns' "$T/run/summary.json" 2>/dev/null || echo 0)
 		over=$((over + o))
 		e=$(jq -r '.end_reason' "$T/run/summary.json" 2>/dev/null || echo "no summary: $(head -c 200 "$T/run.log")")
