@@ -121,10 +121,47 @@ static int env_int(const char *name, int def, int max)
 	return *end || n < 0 ? def : n > max ? max : (int)n;
 }
 
+/*
+ * What the machine gives right now: @cpus CPU-bound children, each
+ * spinning for 0.3 s of its own CPU time.  Return: their wall / (CPU /
+ * @cpus), 1.0 on an idle machine: a run (1) or a sweep (every CPU) that
+ * waits for nothing shows the same ratio.
+ */
+static double contention(long cpus)
+{
+	double t0 = now_s(), cpu = 0;
+	struct rusage ru;
+	pid_t pid;
+
+	for (long i = 0; i < cpus; i++) {
+		pid = fork();
+		if (pid == 0) {
+			struct timespec ts;
+			volatile unsigned long spin = 0;
+
+			do {
+				for (int k = 0; k < 100000; k++)
+					spin++;
+				clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+			} while ((double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec < 0.3);
+			_exit(0);
+		}
+		if (pid < 0)
+			return -1;
+	}
+	for (long i = 0; i < cpus; i++) {
+		int st;
+
+		if (wait4(-1, &st, 0, &ru) > 0)
+			cpu += tv_s(ru.ru_utime) + tv_s(ru.ru_stime);
+	}
+	return (now_s() - t0) / (cpu / (double)cpus);
+}
+
 static int bench_run(const char *tmp, int runs, double *wall_s)
 {
 	struct sample s[256];
-	double ratio[256], med, lo, hi, w, c, r, l;
+	double ratio[256], med, lo, hi, w, c, r, l, busy_before = contention(1), busy_after;
 	char out[512];
 	char *argv[] = {"./flexrig", "run", "config/paper.yaml", "--out", out, "--quiet", NULL};
 
@@ -138,6 +175,7 @@ static int bench_run(const char *tmp, int runs, double *wall_s)
 		ratio[i] = s[i].wall_s / s[i].cpu_s;
 		rm_rf(out);
 	}
+	busy_after = contention(1);
 	qsort(ratio, (size_t)runs, sizeof(ratio[0]), cmpd);
 	stats(s, runs, offsetof(struct sample, wall_s), &w, &lo, &hi);
 	printf(
@@ -157,6 +195,9 @@ static int bench_run(const char *tmp, int runs, double *wall_s)
 	printf(
 	    "  the loop alone (summary.json wall_s) %.1f ms: %.0f%% of the process's wall time\n",
 	    1e3 * l, 100 * l / w);
+	printf("  the machine meanwhile: a CPU-bound process ran at wall/CPU %.2f before and %.2f "
+	       "after (1.00 when nothing else runs)\n",
+	       busy_before, busy_after);
 	*wall_s = w;
 	return 0;
 }
@@ -208,8 +249,8 @@ static void bench_scipy(const char *tmp, double run_wall_s)
 static int bench_sweep(const char *tmp, int sweeps, int n_values)
 {
 	struct sample s[16];
-	double ratio[16], w, c, lo, hi, l;
 	long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+	double ratio[16], w, c, lo, hi, l, busy_before = contention(cpus), busy_after;
 	char out[512], *list = malloc((size_t)n_values * 16 + 1);
 	char *argv[] = {"./flexrig", "sweep", "config/paper.yaml", "--payload", list,
 			"--out",     out,     "--quiet",	   NULL};
@@ -240,6 +281,7 @@ static int bench_sweep(const char *tmp, int sweeps, int n_values)
 		rm_rf(out);
 	}
 	free(list);
+	busy_after = contention(cpus);
 	qsort(ratio, (size_t)sweeps, sizeof(ratio[0]), cmpd);
 	printf("bench process: flexrig sweep config/paper.yaml --payload (%d values, 0 to 0.1 kg) "
 	       "--quiet, %ld CPUs, median of %d\n",
@@ -254,6 +296,9 @@ static int bench_sweep(const char *tmp, int sweeps, int n_values)
 	stats(s, sweeps, offsetof(struct sample, loop_s), &l, &lo, &hi);
 	printf("  the loops alone (summary.json wall_s, summed) %.2f s: %.0f%% of the CPU\n", l,
 	       100 * l / c);
+	printf("  the machine meanwhile: %ld CPU-bound processes ran at wall / (CPU / cores) %.2f "
+	       "before and %.2f after (1.00 when nothing else runs)\n",
+	       cpus, busy_before, busy_after);
 	return 0;
 }
 
