@@ -11,7 +11,7 @@
 # first on an idle machine and then under a stress-ng CPU and memory load;
 # at 10 ms and at 1 ms.  A benchmark: it prints, it asserts nothing.
 #
-# Each condition is measured in BENCH_ROUNDS rounds, one cyclictest slice
+# Each condition is measured in rounds (5 idle, 3 loaded), one cyclictest slice
 # then one flexrigd slice each, so that both see the same minute of a
 # shared host.  Every round prints both sides' p50 / p99 / p99.9 / max and
 # the ratios flexrigd / cyclictest; the condition's line gives the median
@@ -31,15 +31,20 @@
 # skipped periods are out of cyclictest's ("over" counts them).
 #
 # Usage: tests/bench/timing.sh [BUILD_DIR]
-#   BENCH_SECONDS  length of each slice (default 10: 1000 wake-ups at 10 ms)
-#   BENCH_ROUNDS   rounds per condition (default 5)
+#   BENCH_SECONDS  length of each slice (default: 10 s, and at least 3000
+#                  wake-ups, 30 s at 10 ms, so that p99.9 is the third
+#                  worst of a slice and not its maximum: one host stall
+#                  would decide a p99.9 of 1000 samples)
+#   BENCH_ROUNDS   rounds of an idle condition (default 5)
+#   BENCH_ROUNDS_LOADED  rounds under load (default 3)
 #   BENCH_CPU      the measured CPU (default: the last one)
 #   BENCH_PERIODS  periods in ms (default "10 1")
 #   BENCH_LOADS    conditions (default "idle loaded")
 #   BENCH_TMP      where the runs are written (default /tmp)
 set -u
-S=${BENCH_SECONDS:-10}
-ROUNDS=${BENCH_ROUNDS:-5}
+S_SET=${BENCH_SECONDS:-}
+ROUNDS_IDLE=${BENCH_ROUNDS:-5}
+ROUNDS_LOADED=${BENCH_ROUNDS_LOADED:-3}
 NCPU=$(nproc)
 CPU=${BENCH_CPU:-$((NCPU - 1))}
 PERIODS=${BENCH_PERIODS:-10 1}
@@ -89,7 +94,7 @@ fi
 
 load_start() {
 	# every CPU busy with arithmetic, plus 2 workers walking 256 MB each
-	stress-ng --cpu "$NCPU" --vm 2 --vm-bytes 256M --timeout $((2 * ROUNDS * S + 60))s \
+	stress-ng --cpu "$NCPU" --vm 2 --vm-bytes 256M --timeout $((2 * ROUNDS * S + 120))s \
 		>"$T/stress.log" 2>&1 &
 	spid=$!
 	sleep 2
@@ -99,6 +104,9 @@ load_stop() {
 	wait $spid 2>/dev/null
 	spid=
 }
+
+# slice PERIOD_MS: its length in s, BENCH_SECONDS or 10 s and 3000 wake-ups at least
+slice() { [ -n "$S_SET" ] && echo "$S_SET" || awk -v p="$1" 'BEGIN { s = 3 * p; print s > 10 ? s : 10 }'; }
 
 # one_condition PERIOD_MS LOAD: ROUNDS rounds of a cyclictest slice then a flexrigd slice
 one_condition() {
@@ -157,13 +165,18 @@ one_condition() {
 }
 
 echo "bench timing: wake-up latency (us), SCHED_FIFO $PRIO, measured thread alone on CPU $CPU" \
-	"of $NCPU (the others on $OTHERS), $ROUNDS rounds of $S s slices; cpu_dma_latency $dma;" \
+	"of $NCPU (the others on $OTHERS), $ROUNDS_IDLE rounds idle and $ROUNDS_LOADED loaded," \
+	"slices of $([ -n "$S_SET" ] && echo "$S_SET s" || echo "10 s or 3000 wake-ups, the longer");" \
+	"cpu_dma_latency $dma;" \
 	"run.csv on $(df --output=fstype "$T" | tail -1); kernel $(uname -r)"
 echo "  load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 printf '  %8s %-6s %5s %8s %8s %8s %8s | %8s %8s %8s %8s %5s | %6s %6s\n' period load round \
 	'cyc p50' p99 p99.9 max 'flx p50' p99 p99.9 max over 'r p99' 'r p999'
 for p in $PERIODS; do
+	S=$(slice "$p")
 	for load in $LOADS; do
+		ROUNDS=$ROUNDS_IDLE
+		[ "$load" = loaded ] && ROUNDS=$ROUNDS_LOADED
 		[ "$load" = loaded ] && load_start
 		one_condition "$p" "$load"
 		[ "$load" = loaded ] && load_stop
