@@ -106,7 +106,7 @@ load_stop() {
 }
 
 # slice PERIOD_MS: its length in s, BENCH_SECONDS or 10 s and 3000 wake-ups at least
-slice() { [ -n "$S_SET" ] && echo "$S_SET" || awk -v p="$1" 'BEGIN { s = 3 * p; print s > 10 ? s : 10 }'; }
+slice() { [ -n "$S_SET" ] && echo "$S_SET" || awk -v p="$1" 'BEGIN { s = 3 * p; print (s > 10 ? s : 10) }'; }
 
 # one_condition PERIOD_MS LOAD: ROUNDS rounds of a cyclictest slice then a flexrigd slice
 one_condition() {
