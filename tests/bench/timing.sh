@@ -41,6 +41,8 @@
 #   BENCH_PERIODS  periods in ms (default "10 1")
 #   BENCH_LOADS    conditions (default "idle loaded")
 #   BENCH_TMP      where the runs are written (default /tmp)
+#   BENCH_PLACEMENT  shared: the placement before loop.cpu, for comparison:
+#                  each whole process (every thread) on the one CPU (taskset)
 set -u
 S_SET=${BENCH_SECONDS:-}
 ROUNDS_IDLE=${BENCH_ROUNDS:-5}
@@ -50,6 +52,7 @@ CPU=${BENCH_CPU:-$((NCPU - 1))}
 PERIODS=${BENCH_PERIODS:-10 1}
 LOADS=${BENCH_LOADS:-idle loaded}
 PRIO=80
+PLACEMENT=${BENCH_PLACEMENT:-alone}
 T=$(mktemp -d "${BENCH_TMP:-/tmp}/flexrig-timing-XXXXXX")
 spid=
 trap '[ -n "$spid" ] && kill $spid 2>/dev/null; rm -rf "$T"' EXIT
@@ -121,13 +124,20 @@ one_condition() {
 	: >"$T/r999"
 	over=0 ends=
 	for r in $(seq "$ROUNDS"); do
-		cyclictest -m -p $PRIO -i $((p * 1000)) -l $n -t 1 -a "$CPU" \
-			--mainaffinity="$OTHERS" -N -v -q >"$T/cyc.raw" 2>"$T/cyc.err"
+		if [ "$PLACEMENT" = shared ]; then
+			taskset -c "$CPU" cyclictest -m -p $PRIO -i $((p * 1000)) -l $n -t 1 -a "$CPU" \
+				-N -v -q >"$T/cyc.raw" 2>"$T/cyc.err"
+			pin="taskset -c $CPU" cpuset=
+		else
+			cyclictest -m -p $PRIO -i $((p * 1000)) -l $n -t 1 -a "$CPU" \
+				--mainaffinity="$OTHERS" -N -v -q >"$T/cyc.raw" 2>"$T/cyc.err"
+			pin= cpuset="--set loop.cpu=$CPU"
+		fi
 		awk -F: 'NF == 3 && $1 + 0 == 0 && $2 ~ /^ *[0-9]+ *$/ { print $3 + 0 }' "$T/cyc.raw" \
 			>"$T/cyc.ns"
 		rm -rf "$T/run"
-		./flexrig run config/paper.yaml --clock real --quiet \
-			--set loop.priority=$PRIO --set loop.period_ms="$p" --set loop.cpu="$CPU" \
+		$pin ./flexrig run config/paper.yaml --clock real --quiet $cpuset \
+			--set loop.priority=$PRIO --set loop.period_ms="$p" \
 			--set loop.duration_s="$dur" --set safety.max_consecutive_overruns=0 \
 			--out "$T/run" >"$T/run.log" 2>&1
 		# the ticks that slept: the one before ended before their deadline
@@ -164,8 +174,13 @@ one_condition() {
 		"p99.9 $(spread "$T/r999"); flexrigd $end"
 }
 
-echo "bench timing: wake-up latency (us), SCHED_FIFO $PRIO, measured thread alone on CPU $CPU" \
-	"of $NCPU (the others on $OTHERS), $ROUNDS_IDLE rounds idle and $ROUNDS_LOADED loaded," \
+if [ "$PLACEMENT" = shared ]; then
+	where="every thread on CPU $CPU of $NCPU (taskset: the placement before loop.cpu)"
+else
+	where="measured thread alone on CPU $CPU of $NCPU (the others on $OTHERS)"
+fi
+echo "bench timing: wake-up latency (us), SCHED_FIFO $PRIO, $where," \
+	"$ROUNDS_IDLE rounds idle and $ROUNDS_LOADED loaded," \
 	"slices of $([ -n "$S_SET" ] && echo "$S_SET s" || echo "10 s or 3000 wake-ups, the longer");" \
 	"cpu_dma_latency $dma;" \
 	"run.csv on $(df --output=fstype "$T" | tail -1); kernel $(uname -r)"
