@@ -66,6 +66,7 @@ static void *progress_main(void *arg)
 			;
 		if (p->done)
 			break;
+		pthread_mutex_unlock(&p->lock); /* a terminal may block; progress_stop must not */
 		status_read(&l->status, &ls);
 		uint64_t t = ls.exp_tick;
 		double sim_s = (double)t * (double)l->period_ns * 1e-9;
@@ -73,6 +74,7 @@ static void *progress_main(void *arg)
 			sim_s, l->cfg->loop.duration_s, (unsigned long long)t,
 			(unsigned long long)p->total);
 		fflush(stderr);
+		pthread_mutex_lock(&p->lock);
 	}
 	pthread_mutex_unlock(&p->lock);
 	fprintf(stderr, "\r%-78s\r", "");
@@ -93,6 +95,10 @@ static void progress_start(struct progress *p, struct loop *l, uint64_t total)
 	pthread_condattr_destroy(&ca);
 	p->started = !thread_start(&p->thread, "flexrig-prog", THREAD_STACK_SMALL,
 				   loop_other_cpus(l), progress_main, p);
+	if (!p->started) { /* no progress line, nothing else lost */
+		pthread_cond_destroy(&p->wake);
+		pthread_mutex_destroy(&p->lock);
+	}
 }
 
 /* End it: woken, not waited for.  Context: init. */
