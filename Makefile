@@ -111,11 +111,13 @@ endif
 # flexrig web (web/web.c, libmicrohttpd; flexrigd does not link it) and
 # its page: npm ci from web/package-lock.json into $(B)/npm, esbuild bundles
 # web/src, web/embed.js makes the bundle C arrays.  Without libmicrohttpd
-# or npm the command is left out (flexrig.c references it weakly).
+# or npm the command is left out (flexrig.c references it weakly).  The
+# library itself is not linked: web/mhd.c opens it when `flexrig web`
+# starts, so that no other command pays for loading it and its TLS stack.
 ifneq ($(HAVE_WEB),)
 NPM_DIR  := $(B)/npm
-WEB_OBJ  := $(B)/web/web.o $(B)/web/assets.o $(B)/web/metrics.o
-WEB_LIBS := -lmicrohttpd
+WEB_OBJ  := $(B)/web/web.o $(B)/web/assets.o $(B)/web/metrics.o $(B)/web/mhd.o
+WEB_LIBS :=
 endif
 
 # flexrig export (analysis/export.c, cli/cmd_export.c): libhdf5, Debian's
@@ -251,7 +253,18 @@ check: all $(B)/tests/unit-tests $(TOOL_BIN) $(PRELOAD) $(CHECK_FUZZ)
 demo: all
 	$(Q)sh tools/demo.sh
 
-bench: all $(BENCH_BIN) $(TOOL_BIN)
+# make bench's SciPy reference (tests/bench/scipy/): the observer model's
+# state derivative as a shared object that solve_ivp.py loads with ctypes,
+# built from the same sources with -fPIC; bench_process runs it.
+REF_SRC := tests/bench/scipy/model_ref.c $(wildcard config/*.c model/*.c) daemon/profile.c \
+           daemon/shaping.c
+$(B)/bench/libmodelref.so: $(REF_SRC) | $(DEPS_OK)
+	$(E) CC $@
+	$(Q)mkdir -p $(dir $@)
+	$(Q)$(CC) $(filter-out -MMD -MP,$(CPPFLAGS)) -O2 $(WARN) -fPIC -shared -o $@ $(REF_SRC) \
+		-lyaml -ljansson -lgsl -lgslcblas -lfftw3 -lm
+
+bench: all $(BENCH_BIN) $(TOOL_BIN) $(B)/bench/libmodelref.so
 	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
 	$(Q)sh tests/bench/socket-load.sh $(B)
 	$(Q)sh tests/bench/timing.sh $(B)

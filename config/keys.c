@@ -7,6 +7,7 @@
  * check in check.c).
  */
 #include <math.h>
+#include <sched.h>
 
 #include "config/keys.h"
 
@@ -174,6 +175,10 @@ const struct key cfg_keys[] = {
 	     "run-log ring capacity"),
 	NUM( "loop.stop_ramp_s",  OFF(loop.stop_ramp_s),  "s",       0,  60,      0,          0,
 	     "a stop ramps the outputs to 0 V over this time; 0 cuts them at once"),
+	INT( "loop.cpu",          OFF(loop.cpu),          "-",       -1, CPU_SETSIZE - 1, 0,  -1,
+	     "real clock: the one CPU of the RT thread, which no other thread of flexrigd uses; -1 = not pinned"),
+	STR( "loop.other_cpus",   OFF(loop.other_cpus),   0, NULL,
+	     "with loop.cpu: the CPUs of every other thread, as a list like `0-2,5`; empty = the allowed CPUs but loop.cpu"),
 
 	MAP( "backend",                             0, "the HAL backend and its calibration"),
 	ENUM("backend.type",                        OFF(backend.type),            backend_names,                       0,           0,

@@ -998,9 +998,12 @@ static void reload(struct ctl *c)
 	}
 	n->loop.clock = CFG_CLOCK_REAL;
 	if (memcmp(&n->backend, &c->rig->backend, sizeof(n->backend)) ||
-	    n->loop.period_ms != c->rig->loop.period_ms) {
-		fprintf(stderr, "flexrigd: reload refused: %s changes the backend or the period, "
-				"which needs a restart (systemctl restart flexrigd)\n",
+	    n->loop.period_ms != c->rig->loop.period_ms || n->loop.cpu != c->rig->loop.cpu ||
+	    strcmp(n->loop.other_cpus, c->rig->loop.other_cpus)) {
+		fprintf(stderr,
+			"flexrigd: reload refused: %s changes the backend or the period, or "
+			"loop.cpu or loop.other_cpus, which needs a restart (systemctl restart "
+			"flexrigd)\n",
 			c->cfg_file);
 		c->hup_waiting = false;
 		return;
@@ -1197,13 +1200,15 @@ err_clients:
 
 int ctl_start(struct ctl *c)
 {
-	/* SCHED_OTHER: they are started after loop_rt_setup and must not share the RT priority */
-	int ret = thread_start(&c->prep.thread, "flexrig-prep", THREAD_STACK_LARGE, prep_main, c);
+	/* SCHED_OTHER and off loop.cpu: they are started after loop_rt_setup, on
+	 * the RT thread, and must share neither its priority nor its CPU */
+	int ret = thread_start(&c->prep.thread, "flexrig-prep", THREAD_STACK_LARGE,
+			       loop_other_cpus(c->loop), prep_main, c);
 
 	if (ret)
 		return ret;
 	c->prep.thread_started = true;
-	ret = thread_start(&c->thread, "flexrig-ctl", THREAD_STACK_LARGE, ctl_main, c);
+	ret = thread_start(&c->thread, "flexrig-ctl", THREAD_STACK_LARGE, loop_other_cpus(c->loop), ctl_main, c);
 	if (ret)
 		return ret;
 	c->thread_started = true;
