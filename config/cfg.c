@@ -173,6 +173,8 @@ static int parse_double(const char *s, double *v)
 
 	if (!*s || strchr(" \t\n\r\f\v", *s))
 		return -EINVAL;
+	if (strpbrk(s, "xX")) /* strtod reads hex (0x10, 0x1p4): a config's numbers are decimal */
+		return -EINVAL;
 	errno = 0;
 	*v = strtod(s, &end);
 	if (*end)
@@ -466,6 +468,9 @@ static int apply_node(struct ctx *x, int k, int idx, yaml_node_t *n, const struc
 				     : kk->type == K_ENUM ? "a name"
 							  : "a string",
 				     node_desc(n, g, sizeof(g)));
+	else if (strlen((const char *)n->data.scalar.value) != n->data.scalar.length)
+		/* "a\0b": C strings would keep "a" and drop the rest unseen */
+		ret = cfg_report_key(x, o, k, idx, NULL, "contains a NUL character (\\0)");
 	else
 		ret =
 		    apply_scalar(x, k, idx, (const char *)n->data.scalar.value, scalar_plain(n), o);

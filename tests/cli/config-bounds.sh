@@ -35,6 +35,13 @@ expect_out 'deep.yaml:1:[0-9]+: \(root\): nested more than 16 mappings and seque
 expect_exit 78 timeout 10 ./flexrig check "$T/big.yaml"
 expect_out 'big.yaml: [0-9]+ bytes, more than the 1048576 allowed'
 
+# hex numbers and a NUL inside a string are refused, not read as something else
+expect_exit 78 ./flexrig check config/paper.yaml --set loop.period_ms=0x10
+expect_out "loop.period_ms=0x10: expected a number, got '0x10'"
+{ printf 'name: "a\\0b"\n'; grep -v '^name:' config/paper.yaml; } >"$T/nul.yaml"
+expect_exit 78 ./flexrig check "$T/nul.yaml"
+expect_out 'nul.yaml:1:7: name: contains a NUL character'
+
 G=frb$$g
 IN=frb$$i
 groupadd "$G" || fail "groupadd $G"
