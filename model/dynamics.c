@@ -594,17 +594,25 @@ void model_drive_forces(const struct model *m, const double *x, const double vol
  * a chain of dependent rows, so the loop overhead is on its critical path
  * (unrolled: 2.5 against 3.0 us per observer step with foreshortening).
  */
+#ifdef __clang__
+/* clang (the libFuzzer build) unrolls what pays by itself; forced to, with
+ * the fuzzer's and ASan's instrumentation, one compile took minutes */
+#define UNROLL
+#else
+#define UNROLL _Pragma("GCC unroll 10")
+#endif
+
 static inline __attribute__((always_inline)) int ldlt_solve(int n, double *a, double *b)
 {
 	/* a = L D L^T: unit L below the diagonal, 1/d on it.  No square
 	 * roots and one division per row, which matters at 20 solves a tick. */
 	double d[N_MAX];
 
-#pragma GCC unroll 10
+UNROLL
 	for (int j = 0; j < n; j++) {
 		double v[N_MAX], dj = a[j * n + j], inv;
 
-#pragma GCC unroll 10
+UNROLL
 		for (int k = 0; k < j; k++) {
 			v[k] = a[j * n + k] * d[k]; /* L_jk d_k */
 			dj -= a[j * n + k] * v[k];
@@ -614,30 +622,30 @@ static inline __attribute__((always_inline)) int ldlt_solve(int n, double *a, do
 		d[j] = dj;
 		inv = 1.0 / dj;
 		a[j * n + j] = inv;
-#pragma GCC unroll 10
+UNROLL
 		for (int i = j + 1; i < n; i++) {
 			double s = a[i * n + j];
-#pragma GCC unroll 10
+UNROLL
 			for (int k = 0; k < j; k++)
 				s -= a[i * n + k] * v[k];
 			a[i * n + j] = s * inv;
 		}
 	}
-#pragma GCC unroll 10
+UNROLL
 	for (int i = 0; i < n; i++) {
 		double s = b[i];
-#pragma GCC unroll 10
+UNROLL
 		for (int k = 0; k < i; k++)
 			s -= a[i * n + k] * b[k];
 		b[i] = s;
 	}
-#pragma GCC unroll 10
+UNROLL
 	for (int i = 0; i < n; i++)
 		b[i] *= a[i * n + i];
-#pragma GCC unroll 10
+UNROLL
 	for (int i = n - 1; i >= 0; i--) {
 		double s = b[i];
-#pragma GCC unroll 10
+UNROLL
 		for (int k = i + 1; k < n; k++)
 			s -= a[k * n + i] * b[k];
 		b[i] = s;
