@@ -138,7 +138,7 @@ grep -q '^flexrig web: stop for root (uid 0) at 127.0.0.1:[0-9]*: ok$' "$T/ctl.l
 # streams that never read, during a run: nobody else notices (a sanitizer
 # build's own reader may fall behind; the daemon-side checks still apply)
 san=
-min_rows=500
+min_rows=300
 case "$(pwd)" in */build-san/*) san=--tolerate-reader-loss min_rows=100 ;; esac
 overruns() {
 	./flexrig status --socket "$S" | sed -n 's/.*overruns \([0-9]*\)$/\1/p'
@@ -148,13 +148,19 @@ for try in 1 2; do
 	./flexrig tail --socket "$S" >"$T/tail.csv" 2>&1 &
 	tpid=$!
 	before=$(overruns)
+	t0=$(date +%s.%N)
 	node tests/web/backpressure.js "$(cat "$T/bp.url")" --stalled 8 --seconds 40 $san \
 		>"$T/bp.out" 2>&1 ||
 		fail "$(cat "$T/bp.out")"
 	after=$(overruns)
 	kill $tpid
 	wait $tpid 2>/dev/null
-	awk -F, -v min="$min_rows" 'NR > 2 && $1 != last + 1 { gap++ } NR > 1 { last = $1; n++ }
+	# the stall lasts until every stalled stream has lost records, a few
+	# seconds (fewer, the larger a record): the tail must hold nine in ten
+	# of the ticks of that time (10 ms each), and at least min_rows
+	need=$(awk -v t0="$t0" -v t1="$(date +%s.%N)" -v min="$min_rows" -v san="$san" \
+		'BEGIN { n = int((t1 - t0) * 100 * 0.9); print (san == "" && n > min) ? n : min }')
+	awk -F, -v min="$need" 'NR > 2 && $1 != last + 1 { gap++ } NR > 1 { last = $1; n++ }
 		END { if (n < min || gap) { printf "%d rows, %d gaps in loop_tick\n", n, gap; exit 1 } }' \
 		"$T/tail.csv" >"$T/out" || fail "flexrigd's own subscriber during the stall: $(cat "$T/out")"
 	[ "$after" -eq "$before" ] && break
