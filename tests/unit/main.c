@@ -9,6 +9,32 @@
 
 #include "test.h"
 
+void test_tmpdir(char *dir, size_t len)
+{
+	snprintf(dir, len, "/tmp/flexrig-test-files-XXXXXX");
+	if (!mkdtemp(dir))
+		dir[0] = '\0';
+}
+
+void test_rm_rf(const char *dir)
+{
+	char cmd[320];
+
+	snprintf(cmd, sizeof(cmd), "rm -rf '%s'", dir);
+	if (system(cmd) != 0)
+		printf("    could not remove %s\n", dir);
+}
+
+void test_put(const char *path, const char *text)
+{
+	FILE *f = fopen(path, "w");
+
+	if (f) {
+		fputs(text, f);
+		fclose(f);
+	}
+}
+
 #define TESTS_MAX 512
 
 static struct {

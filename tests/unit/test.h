@@ -7,9 +7,16 @@
 #define FLEXRIG_TEST_H
 
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 
 void test_register(const char *name, void (*fn)(void));
+
+/* Scratch files (main.c): a new directory under /tmp ("" if none could be
+ * made), its removal with everything in it, a file of @text. */
+void test_tmpdir(char *dir, size_t len);
+void test_rm_rf(const char *dir);
+void test_put(const char *path, const char *text);
 void test_fail(const char *file, int line, const char *fmt, ...)
 	__attribute__((format(printf, 3, 4)));
 

@@ -108,14 +108,6 @@ static int run_file(const char *file, const char **keys, const char **vals, int 
 	return rows_ok ? 0 : -1;
 }
 
-static void rm_rf(const char *dir)
-{
-	char cmd[320];
-	snprintf(cmd, sizeof(cmd), "rm -rf '%s'", dir);
-	if (system(cmd) != 0)
-		printf("    could not remove %s\n", dir);
-}
-
 TEST(loop_paper_preset_on_sim_virtual_clock)
 {
 	struct run_result r;
@@ -152,7 +144,7 @@ TEST(loop_paper_preset_on_sim_virtual_clock)
 		CHECK_NEAR(json_number_value(json_object_get(l0, "steady_state_rad")), -0.50, 0.05);
 		json_decref(s);
 	}
-	rm_rf(r.dir);
+	test_rm_rf(r.dir);
 }
 
 TEST(loop_observer_error_grows_with_mismatch)
@@ -167,8 +159,8 @@ TEST(loop_observer_error_grows_with_mismatch)
 		CHECK_MSG(b.rms_err[j] > 3 * a.rms_err[j], "joint %d: %g vs %g", j, b.rms_err[j],
 			  a.rms_err[j]);
 	CHECK_MSG(b.rms_err[2] > 1.5 * a.rms_err[2], "defl RMS %g vs %g", b.rms_err[2], a.rms_err[2]);
-	rm_rf(a.dir);
-	rm_rf(b.dir);
+	test_rm_rf(a.dir);
+	test_rm_rf(b.dir);
 }
 
 TEST(loop_sim_is_deterministic_for_a_seed)
@@ -185,9 +177,9 @@ TEST(loop_sim_is_deterministic_for_a_seed)
 	}
 	/* another seed, other noise */
 	CHECK(a.rms_err[2] != c.rms_err[2]);
-	rm_rf(a.dir);
-	rm_rf(b.dir);
-	rm_rf(c.dir);
+	test_rm_rf(a.dir);
+	test_rm_rf(b.dir);
+	test_rm_rf(c.dir);
 }
 
 TEST(loop_real_clock_keeps_time)
@@ -206,7 +198,7 @@ TEST(loop_real_clock_keeps_time)
 	CHECK(r.st.latency_max_ns > 0);
 	CHECK(r.st.latency_p50_ns <= r.st.latency_p99_ns);
 	CHECK(r.st.latency_p99_ns <= r.st.latency_max_ns);
-	rm_rf(r.dir);
+	test_rm_rf(r.dir);
 }
 
 TEST(loop_dac_fault_trips_to_safe)
@@ -217,7 +209,7 @@ TEST(loop_dac_fault_trips_to_safe)
 	CHECK(r.state == EXP_FAULT);
 	CHECK(strstr(r.reason, "DAC write failed") != NULL);
 	CHECK(r.dac_after[0] == 0 && r.dac_after[1] == 0);
-	rm_rf(r.dir);
+	test_rm_rf(r.dir);
 }
 
 TEST(loop_read_timeout_trips_to_safe)
@@ -228,7 +220,7 @@ TEST(loop_read_timeout_trips_to_safe)
 	CHECK(r.state == EXP_FAULT);
 	CHECK_MSG(strstr(r.reason, "read timed out") != NULL, "reason: %s", r.reason);
 	CHECK(r.st.ticks == 0);
-	rm_rf(r.dir);
+	test_rm_rf(r.dir);
 }
 
 TEST(loop_zero_drops_at_1khz)
@@ -244,7 +236,7 @@ TEST(loop_zero_drops_at_1khz)
 	CHECK_MSG(r.state == EXP_DONE, "ended: %s", r.reason);
 	CHECK(r.st.ticks == 1000);
 	CHECK(r.st.dropped_records == 0);
-	rm_rf(r.dir);
+	test_rm_rf(r.dir);
 }
 
 /* Each limit of the supervisor trips the rig with its own reason, 0 V out. */
@@ -268,7 +260,7 @@ TEST(loop_supervisor_limits_trip_with_a_reason)
 			  "%s: reason '%s'", cases[i].key, r.reason);
 		CHECK(r.st.ticks < 500);
 		CHECK(r.dac_after[0] == 0 && r.dac_after[1] == 0);
-		rm_rf(r.dir);
+		test_rm_rf(r.dir);
 	}
 }
 
@@ -281,7 +273,7 @@ TEST(loop_supervisor_frozen_bridge_trips)
 	CHECK_MSG(strstr(r.reason, "bridge 1 has not changed for 0.5 s: frozen"), "reason '%s'",
 		  r.reason);
 	CHECK(r.st.ticks == 50);
-	rm_rf(r.dir);
+	test_rm_rf(r.dir);
 }
 
 TEST(loop_supervisor_off_for_replay_and_when_disabled)
@@ -292,7 +284,7 @@ TEST(loop_supervisor_off_for_replay_and_when_disabled)
 	/* with staleness off, a frozen bridge is only a wrong reading */
 	CHECK(run_file("config/paper.yaml", k, v, 1, SIM_FAULT_FROZEN_BRIDGE, &r) == 0);
 	CHECK(r.state == EXP_DONE);
-	rm_rf(r.dir);
+	test_rm_rf(r.dir);
 }
 
 /* Sets the sim's one-tick overrun fault again and again until @until_ns, then stops the loop. */
@@ -367,5 +359,5 @@ TEST(loop_idle_overruns_count_but_never_trip)
 		exp_finish(e, &loop, &st, reason, sizeof(reason), err, sizeof(err));
 	}
 	loop_fini(&loop);
-	rm_rf(dir);
+	test_rm_rf(dir);
 }

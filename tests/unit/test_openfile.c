@@ -18,32 +18,6 @@
 #include "hal/runcsv.h"
 #include "test.h"
 
-static void tmpdir(char *dir, size_t len)
-{
-	snprintf(dir, len, "/tmp/flexrig-test-files-XXXXXX");
-	if (!mkdtemp(dir))
-		dir[0] = '\0';
-}
-
-static void rm_rf(const char *dir)
-{
-	char cmd[320];
-
-	snprintf(cmd, sizeof(cmd), "rm -rf '%s'", dir);
-	if (system(cmd) != 0)
-		printf("    could not remove %s\n", dir);
-}
-
-static void put(const char *path, const char *text)
-{
-	FILE *f = fopen(path, "w");
-
-	if (f) {
-		fputs(text, f);
-		fclose(f);
-	}
-}
-
 TEST(openfile_refuses_what_is_not_a_regular_file_at_once)
 {
 	static const struct {
@@ -55,7 +29,7 @@ TEST(openfile_refuses_what_is_not_a_regular_file_at_once)
 	};
 	char dir[64], path[128], err[256];
 
-	tmpdir(dir, sizeof(dir));
+	test_tmpdir(dir, sizeof(dir));
 	snprintf(path, sizeof(path), "%s/fifo", dir);
 	CHECK(mkfifo(path, 0600) == 0);
 	for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
@@ -81,7 +55,7 @@ TEST(openfile_refuses_what_is_not_a_regular_file_at_once)
 	snprintf(path, sizeof(path), "%s/missing", dir);
 	CHECK(openfile_fd(path, OPENFILE_ANY_SIZE, err, sizeof(err)) == -ENOENT);
 	CHECK_MSG(strstr(err, ": cannot open: No such file or directory"), "'%s'", err);
-	rm_rf(dir);
+	test_rm_rf(dir);
 }
 
 TEST(openfile_regular_file_reads_blocking_and_size_cap)
@@ -89,9 +63,9 @@ TEST(openfile_regular_file_reads_blocking_and_size_cap)
 	char dir[64], path[128], err[256], buf[16];
 	int fd;
 
-	tmpdir(dir, sizeof(dir));
+	test_tmpdir(dir, sizeof(dir));
 	snprintf(path, sizeof(path), "%s/a.txt", dir);
-	put(path, "0123456789\n");
+	test_put(path, "0123456789\n");
 	fd = openfile_fd(path, OPENFILE_ANY_SIZE, err, sizeof(err));
 	CHECK_MSG(fd >= 0, "%s", err);
 	if (fd >= 0) {
@@ -106,7 +80,7 @@ TEST(openfile_regular_file_reads_blocking_and_size_cap)
 		close(fd);
 	CHECK(openfile_fd(path, 10, err, sizeof(err)) == -EFBIG);
 	CHECK_MSG(strstr(err, "11 bytes, more than the 10 allowed"), "'%s'", err);
-	rm_rf(dir);
+	test_rm_rf(dir);
 }
 
 TEST(openfile_getline_is_bounded)
@@ -115,7 +89,7 @@ TEST(openfile_getline_is_bounded)
 	size_t cap = 0;
 	FILE *f;
 
-	tmpdir(dir, sizeof(dir));
+	test_tmpdir(dir, sizeof(dir));
 	snprintf(path, sizeof(path), "%s/lines", dir);
 	f = fopen(path, "w");
 	if (f) {
@@ -147,7 +121,7 @@ TEST(openfile_getline_is_bounded)
 	CHECK(openfile_getline(f, &line, &cap, 200000) == 0);
 	fclose(f);
 	free(line);
-	rm_rf(dir);
+	test_rm_rf(dir);
 }
 
 TEST(runcsv_bounds_its_lines_and_flags_a_torn_end)
@@ -156,13 +130,13 @@ TEST(runcsv_bounds_its_lines_and_flags_a_torn_end)
 	struct runcsv r;
 	FILE *f;
 
-	tmpdir(dir, sizeof(dir));
+	test_tmpdir(dir, sizeof(dir));
 	snprintf(path, sizeof(path), "%s/run.csv", dir);
-	put(path, "# name: t\ntick,t_s\n0,0\n1,0.01\n2,0.0");
+	test_put(path, "# name: t\ntick,t_s\n0,0\n1,0.01\n2,0.0");
 	CHECK(runcsv_load(path, &r, err, sizeof(err)) == 0);
 	CHECK(r.rows == 2 && r.torn_line == 5); /* the fifth line of the file */
 	runcsv_free(&r);
-	put(path, "# name: t\ntick,t_s\n0,0\n1,0.01\n");
+	test_put(path, "# name: t\ntick,t_s\n0,0\n1,0.01\n");
 	CHECK(runcsv_load(path, &r, err, sizeof(err)) == 0);
 	CHECK(r.rows == 2 && !r.torn_line);
 	runcsv_free(&r);
@@ -176,5 +150,5 @@ TEST(runcsv_bounds_its_lines_and_flags_a_torn_end)
 	}
 	CHECK(runcsv_load(path, &r, err, sizeof(err)) == -EINVAL);
 	CHECK_MSG(strstr(err, "run.csv:3: line longer than 65536 bytes"), "'%s'", err);
-	rm_rf(dir);
+	test_rm_rf(dir);
 }

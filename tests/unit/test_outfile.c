@@ -17,32 +17,6 @@
 #include "config/outfile.h"
 #include "test.h"
 
-static void tmpdir(char *dir, size_t len)
-{
-	snprintf(dir, len, "/tmp/flexrig-test-files-XXXXXX");
-	if (!mkdtemp(dir))
-		dir[0] = '\0';
-}
-
-static void rm_rf(const char *dir)
-{
-	char cmd[320];
-
-	snprintf(cmd, sizeof(cmd), "rm -rf '%s'", dir);
-	if (system(cmd) != 0)
-		printf("    could not remove %s\n", dir);
-}
-
-static void put(const char *path, const char *text)
-{
-	FILE *f = fopen(path, "w");
-
-	if (f) {
-		fputs(text, f);
-		fclose(f);
-	}
-}
-
 /* Files in @dir other than @keep. */
 static int others(const char *dir, const char *keep)
 {
@@ -67,7 +41,7 @@ TEST(outfile_whole_or_untouched_on_a_full_disk)
 	pid_t pid;
 	FILE *f;
 
-	tmpdir(dir, sizeof(dir));
+	test_tmpdir(dir, sizeof(dir));
 	snprintf(path, sizeof(path), "%s/config.yaml", dir);
 	CHECK(outfile_write(path, "old: 1\n", 7, err, sizeof(err)) == 0);
 	memset(big, 'y', sizeof(big));
@@ -102,7 +76,7 @@ TEST(outfile_whole_or_untouched_on_a_full_disk)
 	CHECK(outfile_write(path, big, sizeof(big), err, sizeof(err)) == 0);
 	struct stat sb;
 	CHECK(stat(path, &sb) == 0 && sb.st_size == (off_t)sizeof(big));
-	rm_rf(dir);
+	test_rm_rf(dir);
 }
 
 TEST(outfile_mkdir_new_never_shares_a_directory)
@@ -112,7 +86,7 @@ TEST(outfile_mkdir_new_never_shares_a_directory)
 	int fds[KIDS][2];
 	pid_t pid[KIDS];
 
-	tmpdir(dir, sizeof(dir));
+	test_tmpdir(dir, sizeof(dir));
 	fflush(stdout);
 	for (int i = 0; i < KIDS; i++) {
 		CHECK(pipe(fds[i]) == 0);
@@ -142,10 +116,10 @@ TEST(outfile_mkdir_new_never_shares_a_directory)
 	/* a file in the way of mkdir -p is named */
 	char path[128];
 	snprintf(path, sizeof(path), "%s/file", dir);
-	put(path, "x");
+	test_put(path, "x");
 	snprintf(path, sizeof(path), "%s/file/sub", dir);
 	CHECK(outfile_mkdir_p(path, err, sizeof(err)) == -ENOTDIR);
 	CHECK(outfile_mkdir_p("", err, sizeof(err)) == -EINVAL);
-	rm_rf(dir);
+	test_rm_rf(dir);
 }
 
