@@ -479,6 +479,53 @@ static int apply_node(struct ctx *x, int k, int idx, yaml_node_t *n, const struc
 	return ret;
 }
 
+/*
+ * The key @name of a mapping whose keys are @prefix's children (@root:
+ * the document's): its index in the table, or -1 if the schema has no
+ * such key.  A name with '.' or '[' is never a key, though it may spell
+ * one's path.
+ */
+/* The table path whose children group key @gk's mapping holds ("" for -1). */
+static void group_prefix(int gk, char *prefix, size_t len)
+{
+	if (gk < 0)
+		prefix[0] = '\0';
+	else
+		snprintf(prefix, len, "%s%s", cfg_keys[gk].path,
+			 cfg_keys[gk].type == K_SEQ ? "[]" : "");
+}
+
+static int key_lookup(const char *prefix, bool root, const char *name)
+{
+	char pattern[KEYPATH_MAX];
+
+	if (strchr(name, '.') || strchr(name, '['))
+		return -1;
+	snprintf(pattern, sizeof(pattern), "%s%s%s", prefix, root ? "" : ".", name);
+	return cfg_key_find(pattern);
+}
+
+/*
+ * Report the unknown key @name at @ko: in mapping @here, at instance path
+ * @child, with the nearest key of @prefix's children if one is near.
+ */
+static int unknown_key(struct ctx *x, const struct origin *ko, const char *prefix,
+		       const char *here, const char *child, const char *name)
+{
+	const char *near = cfg_suggest_key(prefix, name);
+	bool odd = !*name || name[strspn(name, "abcdefghijklmnopqrstuvwxyz"
+					       "ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")];
+
+	/* a name with spaces or punctuation would garble "KEY: " */
+	if (odd && near)
+		return report(x, ko, here, "unknown key '%.60s' (did you mean %s?)", name, near);
+	if (odd)
+		return report(x, ko, here, "unknown key '%.60s'", name);
+	if (near)
+		return report(x, ko, child, "unknown key (did you mean %s?)", near);
+	return report(x, ko, child, "unknown key");
+}
+
 static int walk_map(struct ctx *x, yaml_node_t *map, int gk, int idx, const char *ipath);
 
 static int walk_seq(struct ctx *x, yaml_node_t *seq, int k, const char *ipath)
@@ -513,7 +560,7 @@ static int walk_seq(struct ctx *x, yaml_node_t *seq, int k, const char *ipath)
 /* Mapping @map for group key @gk (-1 = the document), instance @idx. */
 static int walk_map(struct ctx *x, yaml_node_t *map, int gk, int idx, const char *ipath)
 {
-	char prefix[KEYPATH_MAX], pattern[KEYPATH_MAX], child[KEYPATH_MAX], g[64];
+	char prefix[KEYPATH_MAX], child[KEYPATH_MAX], g[64];
 	struct origin o = mark_origin(map->start_mark, gk, idx);
 	const char *here = *ipath ? ipath : "(root)";
 	yaml_node_pair_t *pairs, *p;
@@ -525,11 +572,7 @@ static int walk_map(struct ctx *x, yaml_node_t *map, int gk, int idx, const char
 		x->root = o;
 	else
 		x->org[gk][idx] = o;
-	if (gk < 0)
-		prefix[0] = '\0';
-	else
-		snprintf(prefix, sizeof(prefix), "%s%s", cfg_keys[gk].path,
-			 cfg_keys[gk].type == K_SEQ ? "[]" : "");
+	group_prefix(gk, prefix, sizeof(prefix));
 
 	pairs = map->data.mapping.pairs.start;
 	for (p = pairs; p < map->data.mapping.pairs.top; p++) {
@@ -553,25 +596,9 @@ static int walk_map(struct ctx *x, yaml_node_t *map, int gk, int idx, const char
 					      (int)qn->start_mark.line + 1,
 					      (int)qn->start_mark.column + 1);
 		}
-		snprintf(pattern, sizeof(pattern), "%s%s%s", prefix, gk < 0 ? "" : ".", name);
-		k = cfg_key_find(pattern);
-		if (k < 0 || strchr(name, '.') || strchr(name, '[')) {
-			const char *near = cfg_suggest_key(prefix, name);
-			bool odd =
-			    !*name || name[strspn(name, "abcdefghijklmnopqrstuvwxyz"
-							"ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")];
-
-			/* a name with spaces or punctuation would garble "KEY: " */
-			if (odd && near)
-				return report(x, &ko, here,
-					      "unknown key '%.60s' (did you mean %s?)", name, near);
-			if (odd)
-				return report(x, &ko, here, "unknown key '%.60s'", name);
-			if (near)
-				return report(x, &ko, child, "unknown key (did you mean %s?)",
-					      near);
-			return report(x, &ko, child, "unknown key");
-		}
+		k = key_lookup(prefix, gk < 0, name);
+		if (k < 0)
+			return unknown_key(x, &ko, prefix, here, child, name);
 		if (cfg_keys[k].type == K_MAP)
 			ret = walk_map(x, vn, k, 0, child);
 		else if (cfg_keys[k].type == K_SEQ)
@@ -914,39 +941,126 @@ static int read_text(struct ctx *x, const char *path, unsigned char **buf, size_
 }
 
 /*
- * Nesting deeper than CFG_DEPTH_MAX is refused from the event stream,
- * before a document is built: the loader and the walk go a level at a time,
- * and no key of the schema is deeper than 5.  A syntax error stops this
- * pass quietly; the load reports it.  Return: 0 or the report's code.
+ * The pre-pass over the event stream, before a document is built (libyaml's
+ * loader holds the whole file as nodes, ~30 bytes of memory per byte of
+ * keys): nesting deeper than CFG_DEPTH_MAX is refused, and so is the first
+ * unknown key, as the walk would word it, as soon as it is read.  Only
+ * mappings the walk would enter are checked: the root, a K_MAP's value and
+ * the first CFG_JOINTS items of a K_SEQ's.  Everything else (values, other
+ * shapes, duplicates, aliases, a syntax error) is left to the walk; after
+ * an alias or past the first document this pass checks depth alone.
  */
-static int check_depth(struct ctx *x)
+#define SCAN_SKIP (-2) /* a collection whose keys are not checked */
+
+struct scan_frame {
+	bool seq;
+	int gk, idx;             /* the group key and instance, or SCAN_SKIP */
+	int items;               /* children so far (a mapping's alternate keys, values) */
+	int key;                 /* a mapping's last key in the table, or SCAN_SKIP */
+	char ipath[KEYPATH_MAX]; /* as the walk's: "rig.links[1]" */
+	char child[KEYPATH_MAX]; /* ipath of the last key */
+};
+
+/* Open the collection of event @ev below @up (NULL: the document's root). */
+static void scan_open(struct scan_frame *f, const struct scan_frame *up, const yaml_event_t *ev)
 {
+	bool seq = ev->type == YAML_SEQUENCE_START_EVENT;
+	int k = SCAN_SKIP;
+
+	f->seq = seq;
+	f->items = 0;
+	f->key = SCAN_SKIP;
+	f->idx = 0;
+	f->ipath[0] = '\0';
+	if (!up) {
+		k = seq ? SCAN_SKIP : -1;
+	} else if (!up->seq && up->items % 2 && up->key >= 0) {
+		/* a key's value: K_MAP and K_SEQ alone hold mappings the walk enters */
+		int t = cfg_keys[up->key].type;
+
+		if ((t == K_MAP && !seq) || (t == K_SEQ && seq))
+			k = up->key;
+		snprintf(f->ipath, sizeof(f->ipath), "%s", up->child);
+	} else if (up->seq && !seq && up->gk >= 0 && up->items < CFG_JOINTS) {
+		k = up->gk;
+		f->idx = up->items;
+		if (snprintf(f->ipath, sizeof(f->ipath), "%s[%d]", up->ipath, up->items) >=
+		    (int)sizeof(f->ipath))
+			k = SCAN_SKIP;
+	}
+	f->gk = k;
+}
+
+/* A mapping's key @name at @ko.  Return: 0, or the unknown key's report. */
+static int scan_key(struct ctx *x, struct scan_frame *f, const char *name, yaml_mark_t m)
+{
+	char prefix[KEYPATH_MAX];
+	struct origin ko;
+
+	f->key = SCAN_SKIP;
+	if (f->gk == SCAN_SKIP)
+		return 0;
+	snprintf(f->child, sizeof(f->child), "%s%s%s", f->ipath, f->gk < 0 ? "" : ".", name);
+	group_prefix(f->gk, prefix, sizeof(prefix));
+	f->key = key_lookup(prefix, f->gk < 0, name);
+	if (f->key >= 0)
+		return 0;
+	ko = mark_origin(m, f->gk, f->idx);
+	return unknown_key(x, &ko, prefix, *f->ipath ? f->ipath : "(root)", f->child, name);
+}
+
+static int scan_stream(struct ctx *x)
+{
+	struct scan_frame *st = calloc(CFG_DEPTH_MAX, sizeof(*st));
 	yaml_parser_t p;
 	yaml_event_t ev;
+	bool keys = true; /* still checking keys */
 	int depth = 0, ret = 0;
 
-	if (!yaml_parser_initialize(&p))
+	if (!st || !yaml_parser_initialize(&p)) {
+		free(st);
 		return report(x, NULL, "(root)", "out of memory");
+	}
 	yaml_parser_set_input_string(&p, x->text, x->text_len);
 	while (!ret && yaml_parser_parse(&p, &ev)) {
 		yaml_event_type_t t = ev.type;
+		struct scan_frame *up = depth ? &st[depth - 1] : NULL;
+		bool node = t == YAML_SCALAR_EVENT || t == YAML_ALIAS_EVENT;
 
+		if (t == YAML_ALIAS_EVENT || t == YAML_DOCUMENT_END_EVENT)
+			keys = false;
 		if (t == YAML_MAPPING_START_EVENT || t == YAML_SEQUENCE_START_EVENT) {
 			if (++depth > CFG_DEPTH_MAX) {
 				struct origin o = mark_origin(ev.start_mark, -1, 0);
 
 				ret = report(x, &o, "(root)",
-						 "nested more than %d mappings and sequences deep",
-						 CFG_DEPTH_MAX);
+					     "nested more than %d mappings and sequences deep",
+					     CFG_DEPTH_MAX);
+			} else {
+				if (up && !up->seq && up->items % 2 == 0)
+					up->key = SCAN_SKIP; /* a key that is not a name */
+				scan_open(&st[depth - 1], up, &ev);
 			}
 		} else if (t == YAML_MAPPING_END_EVENT || t == YAML_SEQUENCE_END_EVENT) {
 			depth--;
+			node = true; /* a child of the collection above is complete */
+			up = depth ? &st[depth - 1] : NULL;
+		} else if (t == YAML_SCALAR_EVENT && up && !up->seq && up->items % 2 == 0) {
+			if (keys)
+				ret = scan_key(x, up, (const char *)ev.data.scalar.value, ev.start_mark);
+			else
+				up->key = SCAN_SKIP;
+		} else if (t == YAML_ALIAS_EVENT && up && !up->seq && up->items % 2 == 0) {
+			up->key = SCAN_SKIP;
 		}
+		if (node && up)
+			up->items++;
 		yaml_event_delete(&ev);
 		if (t == YAML_STREAM_END_EVENT)
 			break;
 	}
 	yaml_parser_delete(&p);
+	free(st);
 	return ret;
 }
 
@@ -976,7 +1090,7 @@ int cfg_load_checked(const char *path, const struct cfg_override *over, int n_ov
 	if (ret)
 		goto err_free;
 	x->text = text;
-	ret = check_depth(x);
+	ret = scan_stream(x);
 	if (ret)
 		goto err_text;
 	if (!yaml_parser_initialize(&parser)) {

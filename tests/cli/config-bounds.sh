@@ -2,7 +2,7 @@
 # A FIFO, a directory or /dev/zero named as an experiment or rig file is
 # refused at once (exit 78) by check, run, flexrigd and a daemon's start;
 # a file over 1 MiB, or nested deeper than 16 levels, is refused before it
-# is parsed, in well under a second; a daemon still answers status while
+# is parsed, in well under a second; an unknown key as it streams in; a daemon still answers status while
 # and after refusing them; a start naming a file its requester could not
 # read is refused without a byte of the file in the reply (a member of
 # the daemon's group asking for /etc/shadow, or for a 0600 file of root's).
@@ -11,7 +11,7 @@
 [ "$(id -u)" -eq 0 ] || fail "needs root (it creates a user and a group)"
 mkfifo "$T/fifo"
 mkdir "$T/dir"
-python3 -c "print('a: ' + '{x: ' * 40000 + '1' + '}' * 40000)" >"$T/deep.yaml"
+python3 -c "print('name: ' + '{x: ' * 40000 + '1' + '}' * 40000)" >"$T/deep.yaml"
 python3 - "$T/big.yaml" <<'PY'
 import sys
 with open(sys.argv[1], "w") as f:
@@ -34,6 +34,21 @@ expect_exit 78 timeout 10 ./flexrig check "$T/deep.yaml"
 expect_out 'deep.yaml:1:[0-9]+: \(root\): nested more than 16 mappings and sequences deep'
 expect_exit 78 timeout 10 ./flexrig check "$T/big.yaml"
 expect_out 'big.yaml: [0-9]+ bytes, more than the 1048576 allowed'
+# a file just under the cap, of unknown keys after a bad value and before a
+# syntax error: the first unknown key is refused as it streams in, at the
+# memory of checking a preset (before: 29 MB, the whole document built first)
+head -c 1040000 "$T/big.yaml" >"$T/unknown.yaml"
+printf 'loop: {period_ms: abc}\n' | cat - "$T/unknown.yaml" >"$T/unknown2.yaml"
+printf 'profile: [\n' >>"$T/unknown2.yaml"
+/usr/bin/time -f '%M' -o "$T/rss0" ./flexrig check config/paper.yaml >/dev/null ||
+	fail "checking the preset failed"
+/usr/bin/time -f '%M' -o "$T/rss1" ./flexrig check "$T/unknown2.yaml" >"$T/out" 2>&1
+expect_out 'unknown2.yaml:2:1: k0: unknown key'
+rss0=$(tail -1 "$T/rss0")
+rss1=$(tail -1 "$T/rss1")
+[ "$rss1" -le $((rss0 + 4096)) ] ||
+	fail "1 MB of unknown keys took $rss1 KB to refuse; checking a preset takes $rss0 KB"
+echo "config-bounds: 1 MB of unknown keys refused in $rss1 KB (a preset: $rss0 KB)"
 
 # hex numbers and a NUL inside a string are refused, not read as something else
 expect_exit 78 ./flexrig check config/paper.yaml --set loop.period_ms=0x10

@@ -550,7 +550,7 @@ TEST(config_err_syntax)
 	    "syntax error: did not find expected ',' or ']' (while parsing a flow sequence at "
 	    "2:10)");
 	EXPECT_ERR("rig:\n\tlinks: 1\n", "2:1", "rig", "syntax error: found character that cannot");
-	EXPECT_ERR("a: b: c\n", "1:5", "(root)", "mapping values are not allowed");
+	EXPECT_ERR("name: b: c\n", "1:8", "(root)", "mapping values are not allowed");
 	EXPECT_ERR(BASE "---\nmore: 1\n", "6:1", "(root)", "only one YAML document is allowed");
 	EXPECT_ERR("", "1:1", "(root)", "expected a mapping, got an empty document");
 	EXPECT_ERR("- 1\n- 2\n", "1:1", "(root)", "expected a mapping, got a sequence");
@@ -572,6 +572,32 @@ TEST(config_err_unknown_key)
 		   "rig.links[0].lenght_m", "unknown key (did you mean length_m?)");
 	EXPECT_ERR(BASE "model:\n  stiffness: papr\n", "7:14", "model.stiffness",
 		   "expected one of consistent | paper, got 'papr' (did you mean paper?)");
+}
+
+/*
+ * Keys are checked as the file streams in, before libyaml builds the
+ * document: the first unknown key is refused even when a syntax error or
+ * a bad value comes after it, or before it; the walk words it the same.
+ */
+TEST(config_err_unknown_key_streaming)
+{
+	EXPECT_ERR(BASE "loop:\n  wibble: 1\n  period_ms: [1\n", "7:3", "loop.wibble",
+		   "unknown key");
+	EXPECT_ERR(BASE "loop: {period_ms: abc}\nprofile:\n  joints:\n    - {typ: zero}\n",
+		   "9:8", "profile.joints[0].typ", "unknown key (did you mean type?)");
+	EXPECT_ERR("rig:\n  links:\n    - {}\n    - {length_m: 1, lenght_m: 1}\n", "4:21",
+		   "rig.links[1].lenght_m", "unknown key (did you mean length_m?)");
+	/* what the walk never enters keeps the walk's own error */
+	EXPECT_ERR(BASE "name: {nope: 1}\n", "6:7", "name", "expected a string");
+	EXPECT_ERR(BASE "loop: [{nope: 1}]\n", "6:7", "loop", "expected a mapping");
+	EXPECT_ERR("rig:\n  links: [{}, {}, {nope: 1}]\n", "2:19", "rig.links",
+		   "expected exactly 2 entries");
+	EXPECT_ERR(BASE "? {a: 1}\n: 2\n", "6:3", "(root)", "keys must be plain names");
+	EXPECT_ERR(BASE "loop:\n  period_ms: 1\n  period_ms: 2\n", "8:3", "loop.period_ms",
+		   "duplicate key (first at 7:3)");
+	/* after an alias, and in a second document, the walk decides */
+	EXPECT_ERR(BASE "name: &n x\n*n : 1\n", "6:7", "x", "unknown key");
+	EXPECT_ERR(BASE "---\nnope: 1\n", "6:1", "(root)", "only one YAML document is allowed");
 }
 
 TEST(config_err_types)
