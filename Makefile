@@ -255,14 +255,15 @@ demo: all
 
 # make bench's SciPy reference (tests/bench/scipy/): the observer model's
 # state derivative as a shared object that solve_ivp.py loads with ctypes,
-# built from the same sources with -fPIC; bench_process runs it.
-REF_SRC := tests/bench/scipy/model_ref.c $(wildcard config/*.c model/*.c) daemon/profile.c \
-           daemon/shaping.c
+# built from the same sources with -fPIC (its libraries shared: the static
+# ones are not position-independent; --no-undefined finds a missing one
+# here rather than at dlopen); bench_process runs it.
+REF_SRC := tests/bench/scipy/model_ref.c $(wildcard config/*.c model/*.c) daemon/profile.c
 $(B)/bench/libmodelref.so: $(REF_SRC) | $(DEPS_OK)
 	$(E) CC $@
 	$(Q)mkdir -p $(dir $@)
-	$(Q)$(CC) $(filter-out -MMD -MP,$(CPPFLAGS)) -O2 $(WARN) -fPIC -shared -o $@ $(REF_SRC) \
-		-lyaml -ljansson -lgsl -lgslcblas -lfftw3 -lm
+	$(Q)$(CC) $(filter-out -MMD -MP,$(CPPFLAGS)) -O2 $(WARN) -fPIC -shared -Wl,--no-undefined \
+		-o $@ $(REF_SRC) -lyaml -ljansson -lgsl -lgslcblas -lslicot -llapack -lblas -lfftw3 -lm
 
 bench: all $(BENCH_BIN) $(TOOL_BIN) $(B)/bench/libmodelref.so
 	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
