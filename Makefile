@@ -247,7 +247,7 @@ ifeq ($(SANITIZE),)
 CHECK_FUZZ := $(FUZZ_BIN)
 endif
 
-check: all $(B)/tests/unit-tests $(TOOL_BIN) $(PRELOAD) $(CHECK_FUZZ)
+check: all $(B)/tests/unit-tests $(TOOL_BIN) $(PRELOAD) $(CHECK_FUZZ) $(B)/bench/libmodelref.so
 	$(Q)sh tests/run.sh $(B)
 
 demo: all
@@ -257,9 +257,11 @@ demo: all
 # state derivative as a shared object that solve_ivp.py loads with ctypes,
 # built from the same sources with -fPIC (its libraries shared: the static
 # ones are not position-independent; --no-undefined finds a missing one
-# here rather than at dlopen); bench_process runs it.
+# here rather than at dlopen); bench_process runs it, and make check's
+# tests/python/test_model_np.py checks the NumPy transcription against it.
 REF_SRC := tests/bench/scipy/model_ref.c $(wildcard config/*.c model/*.c) daemon/profile.c
-$(B)/bench/libmodelref.so: $(REF_SRC) | $(DEPS_OK)
+REF_HDR := $(wildcard config/*.h model/*.h) daemon/profile.h
+$(B)/bench/libmodelref.so: $(REF_SRC) $(REF_HDR) | $(DEPS_OK)
 	$(E) CC $@
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(CC) $(filter-out -MMD -MP,$(CPPFLAGS)) -O2 $(WARN) -fPIC -shared -Wl,--no-undefined \

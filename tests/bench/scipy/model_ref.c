@@ -2,8 +2,9 @@
  * model_ref.c - the observer model of an experiment file as a state
  * derivative for SciPy (solve_ivp.py loads it with ctypes): the same
  * model_init and model_deriv as flexrig's loop, and the same input, the
- * joints' profiles held over each loop period as the loop holds them.
- * Built as a shared object for make bench only; not part of flexrig.
+ * joints' profiles held over each loop period as the loop holds them; and
+ * at any volts, for tests/python/test_model_np.py.  A shared object for
+ * make bench and make check only; not part of flexrig.
  */
 #include <math.h>
 #include <stdio.h>
@@ -15,6 +16,7 @@
 int ref_init(const char *file);
 int ref_state(double *x0, int n);
 int ref_deriv(double t_s, const double *x, double *xdot);
+int ref_deriv_volts(const double *x, const double *volts, double *xdot);
 double ref_period_s(void);
 double ref_duration_s(void);
 
@@ -65,6 +67,12 @@ int ref_deriv(double t_s, const double *x, double *xdot)
 	double volts[2] = {profile_volts(&ref.prof[0], t_tick),
 			   profile_volts(&ref.prof[1], t_tick)};
 
+	return model_deriv(&ref.m, x, volts, xdot);
+}
+
+/* ref_deriv_volts - dx/dt at @volts[2].  Context: any.  Return: 0 or -EDOM. */
+int ref_deriv_volts(const double *x, const double *volts, double *xdot)
+{
 	return model_deriv(&ref.m, x, volts, xdot);
 }
 
