@@ -203,15 +203,17 @@ static int bench_run(const char *tmp, int runs, double *wall_s)
 }
 
 /*
- * The SciPy reference (tests/bench/scipy/solve_ivp.py, with the model's
- * derivative from libmodelref.so beside this program) and the ratio of its
- * wall time to a whole flexrig run's.  Skipped, saying why, without SciPy.
+ * The SciPy reference (tests/bench/scipy/solve_ivp.py): solve_ivp on the
+ * model transcribed into NumPy (model_np.py), the lab's own script, and on
+ * flexrig's derivative from libmodelref.so beside this program, which
+ * favours SciPy; the ratio of each one's wall time to a whole flexrig
+ * run's.  Skipped, saying why, without SciPy.
  */
 static void bench_scipy(const char *tmp, double run_wall_s)
 {
 	char self[512], cmd[1600], line[512], dir[512];
 	ssize_t n = readlink("/proc/self/exe", self, sizeof(self) - 1);
-	double wall = -1;
+	double wall_np = -1, wall_c = -1;
 	char *slash;
 	FILE *p;
 
@@ -231,18 +233,21 @@ static void bench_scipy(const char *tmp, double run_wall_s)
 	if (!p)
 		return;
 	while (fgets(line, sizeof(line), p)) {
-		if (sscanf(line, "wall_s %lf", &wall) == 1)
+		if (sscanf(line, "wall_s_numpy %lf", &wall_np) == 1 ||
+		    sscanf(line, "wall_s_c %lf", &wall_c) == 1)
 			continue;
 		fputs(line, stdout);
 	}
-	if (pclose(p) != 0 || wall <= 0) {
+	if (pclose(p) != 0 || wall_np <= 0 || wall_c <= 0) {
 		printf("bench scipy: skipped (no python3-scipy, or libmodelref.so not built: "
 		       "make bench builds it)\n");
 		return;
 	}
-	printf("  flexrig run, the whole process (median above), is %.0fx faster than solve_ivp "
-	       "(target >= 100x against the ~4.1 s of a lab's own script)\n",
-	       wall / run_wall_s);
+	printf("  flexrig run, the whole process (median above), is %.0fx faster than the lab's "
+	       "NumPy script (target >= 100x)\n",
+	       wall_np / run_wall_s);
+	printf("  and %.0fx faster than solve_ivp on flexrig's own derivative\n",
+	       wall_c / run_wall_s);
 	rm_rf(dir);
 }
 
