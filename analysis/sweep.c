@@ -27,6 +27,7 @@
 #include <unistd.h>
 
 #include "analysis/sweep.h"
+#include "config/cmdline.h"
 #include "config/exitcode.h"
 #include "config/outfile.h"
 #include "analysis/page.h"
@@ -79,18 +80,14 @@ struct sweep {
 	struct cfg base; /* FILE with the user's --set, for the page's facts */
 };
 
-static void usage(FILE *f)
-{
-	fprintf(
-	    f, "usage: flexrig sweep FILE [--payload M1,M2,...] [--param KEY=V1,V2,...]\n"
-	       "                    [--out DIR] [--jobs N] [--set KEY=VALUE]... [--figures] "
-	       "[--quiet]\n"
-	       "  runs FILE once per value (both axes: every pair) on the simulated rig and the\n"
-	       "  virtual clock, N at a time (default: online CPUs), and writes DIR/report.html,\n"
-	       "  DIR/sweep.json, DIR/tables.md and each run's directory with its metrics.json.\n"
-	       "  --payload M sets rig.payload.mass_kg = M and rig.payload.inertia_kgm2 = 5e-3 M.\n"
-	       "  --figures also writes each figure as DIR/figure-NAME.svg.\n");
-}
+static const char usage[] =
+    "flexrig sweep FILE [--payload M1,M2,...] [--param KEY=V1,V2,...]\n"
+    "                    [--out DIR] [--jobs N] [--set KEY=VALUE]... [--figures] [--quiet]\n"
+    "  runs FILE once per value (both axes: every pair) on the simulated rig and the\n"
+    "  virtual clock, N at a time (default: online CPUs), and writes DIR/report.html,\n"
+    "  DIR/sweep.json, DIR/tables.md and each run's directory with its metrics.json.\n"
+    "  --payload M sets rig.payload.mass_kg = M and rig.payload.inertia_kgm2 = 5e-3 M.\n"
+    "  --figures also writes each figure as DIR/figure-NAME.svg.";
 
 /* "a,b,c" into @ax.  Return: 0 or -EINVAL with a message on stderr. */
 static int parse_list(struct axis *ax, const char *key, const char *list)
@@ -815,6 +812,11 @@ int cmd_sweep(int argc, char **argv)
 	    {"help", no_argument, NULL, 'h'},
 	    {0, 0, 0, 0},
 	};
+	struct cmdline cl = {.usage = usage,
+			     .shortopts = "p:P:o:j:s:fqh",
+			     .longopts = opts,
+			     .min_args = 1,
+			     .max_args = 1};
 	static struct sweep sw;
 	struct sweep *s = &sw;
 	char err[CFG_ERR_MAX + 256];
@@ -822,8 +824,7 @@ int cmd_sweep(int argc, char **argv)
 	int opt, failed, code = 0, ret;
 
 	memset(s, 0, sizeof(*s));
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "p:P:o:j:s:fqh", opts, NULL)) != -1) {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 'p':
 			if (s->has_pay || parse_list(&s->pay, "payload", optarg))
@@ -878,18 +879,12 @@ int cmd_sweep(int argc, char **argv)
 		case 'q':
 			s->quiet = true;
 			break;
-		case 'h':
-			usage(stdout);
-			return 0;
-		default:
-			usage(stderr);
-			return EXIT_USAGE;
 		}
 	}
-	if (optind != argc - 1 || (!s->has_pay && !s->has_par)) {
-		usage(stderr);
-		return EXIT_USAGE;
-	}
+	if (cl.code >= 0)
+		return cl.code;
+	if (!s->has_pay && !s->has_par)
+		return cmdline_usage_error(&cl);
 	s->file = argv[optind];
 	if (cfg_load(s->file, s->sets, s->n_sets, &s->base, err, sizeof(err))) {
 		fprintf(stderr, "flexrig: %s\n", err);

@@ -24,6 +24,7 @@
 
 #include "cli/client.h"
 #include "cli/cmd.h"
+#include "config/cmdline.h"
 #include "daemon/experiment.h"
 
 #define DEFAULT_SOCKET "/run/flexrig/flexrigd.sock"
@@ -164,7 +165,7 @@ static int dial(const char *sock)
 	return fd;
 }
 
-/* --socket PATH, then nothing else, for the one-shot commands. */
+/* --socket PATH, then nothing else, for the one-shot commands.  Return: -1 or an exit code. */
 static int parse_socket_only(int argc, char **argv, const char *usage, const char **sock)
 {
 	static const struct option opts[] = {
@@ -172,22 +173,11 @@ static int parse_socket_only(int argc, char **argv, const char *usage, const cha
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
-	int opt;
+	struct cmdline cl = {.usage = usage, .shortopts = "S:h", .longopts = opts};
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "S:h", opts, NULL)) != -1) {
-		if (opt == 'S') {
-			*sock = optarg;
-		} else {
-			fprintf(opt == 'h' ? stdout : stderr, "usage: %s\n", usage);
-			return opt == 'h' ? 0 : EXIT_USAGE;
-		}
-	}
-	if (optind != argc) {
-		fprintf(stderr, "usage: %s\n", usage);
-		return EXIT_USAGE;
-	}
-	return -1;
+	while (cmdline_next(&cl, argc, argv) != -1) /* 'S' */
+		*sock = optarg;
+	return cl.code;
 }
 
 /* One request on @fd (@req is taken), its reply; NULL after printing why. */
@@ -336,27 +326,23 @@ int cmd_stop(int argc, char **argv)
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
-	const char *sock = NULL, *usage = "flexrig stop [--no-wait] [--socket PATH]";
+	struct cmdline cl = {.usage = "flexrig stop [--no-wait] [--socket PATH]",
+			     .shortopts = "S:nh",
+			     .longopts = opts};
+	const char *sock = NULL;
 	bool wait = true;
 	char err[512];
 	json_t *rep, *st;
 	int opt, fd;
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "S:nh", opts, NULL)) != -1) {
-		if (opt == 'S') {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
+		if (opt == 'S')
 			sock = optarg;
-		} else if (opt == 'n') {
+		else /* 'n' */
 			wait = false;
-		} else {
-			fprintf(opt == 'h' ? stdout : stderr, "usage: %s\n", usage);
-			return opt == 'h' ? 0 : EXIT_USAGE;
-		}
 	}
-	if (optind != argc) {
-		fprintf(stderr, "usage: %s\n", usage);
-		return EXIT_USAGE;
-	}
+	if (cl.code >= 0)
+		return cl.code;
 	fd = dial(sock);
 	if (fd < 0)
 		return 1;
@@ -451,16 +437,20 @@ int cmd_start(int argc, char **argv)
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
-	const char *sock = NULL, *usage = "flexrig start FILE [--wait] [--out DIR] "
-					   "[--set KEY=VALUE]... [--socket PATH]";
+	struct cmdline cl = {.usage = "flexrig start FILE [--wait] [--out DIR] "
+				      "[--set KEY=VALUE]... [--socket PATH]",
+			     .shortopts = "S:o:s:wh",
+			     .longopts = opts,
+			     .min_args = 1,
+			     .max_args = 1};
 	char path[PATH_MAX], err[1024], outabs[PATH_MAX];
 	json_t *req, *set = json_object(), *rep;
+	const char *sock = NULL;
 	bool wait = false;
 	int opt, fd, code = 0;
 
-	optind = 1;
 	req = json_pack("{s:s}", "cmd", "start");
-	while ((opt = getopt_long(argc, argv, "S:o:s:wh", opts, NULL)) != -1) {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 'S':
 			sock = optarg;
@@ -468,7 +458,8 @@ int cmd_start(int argc, char **argv)
 		case 'o':
 			if (!optarg[0]) {
 				fprintf(stderr, "flexrig: --out needs a directory, got ''\n");
-				goto usage_err;
+				code = cmdline_usage_error(&cl);
+				goto err_free_req;
 			}
 			/* the daemon's working directory is not ours */
 			if (optarg[0] != '/' && getcwd(outabs, sizeof(outabs))) {
@@ -483,7 +474,8 @@ int cmd_start(int argc, char **argv)
 			char *eq = strchr(optarg, '=');
 			if (!eq) {
 				fprintf(stderr, "flexrig: --set wants KEY=VALUE, got '%s'\n", optarg);
-				goto usage_err;
+				code = cmdline_usage_error(&cl);
+				goto err_free_req;
 			}
 			*eq = '\0';
 			json_object_set_new(set, optarg, json_string(eq + 1));
@@ -492,22 +484,16 @@ int cmd_start(int argc, char **argv)
 		case 'w':
 			wait = true;
 			break;
-		case 'h':
-			printf("usage: %s\n", usage);
-			json_decref(req);
-			json_decref(set);
-			return 0;
-		default:
-			goto usage_err;
 		}
 	}
-	if (optind != argc - 1)
-		goto usage_err;
+	if (cl.code >= 0) {
+		code = cl.code;
+		goto err_free_req;
+	}
 	if (!realpath(argv[optind], path)) {
 		fprintf(stderr, "flexrig: %s: %s\n", argv[optind], strerror(errno));
-		json_decref(req);
-		json_decref(set);
-		return EXIT_CONFIG;
+		code = EXIT_CONFIG;
+		goto err_free_req;
 	}
 	json_object_set_new(req, "file", json_string(path));
 	if (json_object_size(set))
@@ -585,11 +571,10 @@ int cmd_start(int argc, char **argv)
 	close(fd);
 	return code;
 
-usage_err:
-	fprintf(stderr, "usage: %s\n", usage);
+err_free_req:
 	json_decref(req);
 	json_decref(set);
-	return EXIT_USAGE;
+	return code;
 }
 
 static const char *const tail_cols[] = {"loop_tick", "tick", "t_s", "state",
@@ -608,19 +593,20 @@ int cmd_tail(int argc, char **argv)
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
-	const char *sock = NULL, *usage = "flexrig tail [--decimation N] [--count N] "
-					   "[--socket PATH]";
+	struct cmdline cl = {.usage = "flexrig tail [--decimation N] [--count N] [--socket PATH]",
+			     .shortopts = "S:d:n:h",
+			     .longopts = opts};
 	static char pend[CLIENT_BUF], line[CLIENT_BUF];
+	const char *sock = NULL;
 	size_t pend_len = 0;
 	long dec = 1, count = -1;
 	char *end;
 	int opt, fd;
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "S:d:n:h", opts, NULL)) != -1) {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		if (opt == 'S') {
 			sock = optarg;
-		} else if (opt == 'd' || opt == 'n') {
+		} else { /* 'd' or 'n' */
 			long v = strtol(optarg, &end, 10);
 			if (*end || v < 1) {
 				fprintf(stderr, "flexrig: --%s wants a whole number >= 1\n",
@@ -628,15 +614,10 @@ int cmd_tail(int argc, char **argv)
 				return EXIT_USAGE;
 			}
 			*(opt == 'd' ? &dec : &count) = v;
-		} else {
-			fprintf(opt == 'h' ? stdout : stderr, "usage: %s\n", usage);
-			return opt == 'h' ? 0 : EXIT_USAGE;
 		}
 	}
-	if (optind != argc) {
-		fprintf(stderr, "usage: %s\n", usage);
-		return EXIT_USAGE;
-	}
+	if (cl.code >= 0)
+		return cl.code;
 	fd = dial(sock);
 	if (fd < 0)
 		return 1;

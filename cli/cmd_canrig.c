@@ -23,6 +23,7 @@
 #include <unistd.h>
 
 #include "config/cfg.h"
+#include "config/cmdline.h"
 #include "cli/cmd.h"
 #include "hal/canframe.h"
 #include "hal/clock.h"
@@ -62,12 +63,9 @@ struct rig {
 	int send_errors;
 };
 
-static void usage(FILE *f)
-{
-	fprintf(f, "usage: flexrig can-rig FILE [--set KEY=VALUE]... [--fault silent|garbage "
-		   "[--after TICKS]]\n"
-		   "  serves the simulated rig of FILE on backend.can.interface\n");
-}
+static const char usage[] = "flexrig can-rig FILE [--set KEY=VALUE]... [--fault silent|garbage "
+			    "[--after TICKS]]\n"
+			    "  serves the simulated rig of FILE on backend.can.interface";
 
 /* One tick's sensor frames: from the sim, or broken as the fault switch says. */
 static void send_sensors(struct rig *r)
@@ -171,6 +169,11 @@ int cmd_canrig(int argc, char **argv)
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
+	struct cmdline cl = {.usage = usage,
+			     .shortopts = "s:f:a:h",
+			     .longopts = opts,
+			     .min_args = 1,
+			     .max_args = 1};
 	struct cfg_override over[OVERRIDES_MAX];
 	int n_over = 0, opt, ret, n_ids = 0;
 	char err[CFG_ERR_MAX], *end;
@@ -180,8 +183,7 @@ int cmd_canrig(int argc, char **argv)
 	struct sigaction sa;
 	double dac[2];
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "s:f:a:h", opts, NULL)) != -1) {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 's':
 			if (n_over == OVERRIDES_MAX || cfg_override_parse(optarg, &over[n_over])) {
@@ -208,18 +210,10 @@ int cmd_canrig(int argc, char **argv)
 				return EXIT_USAGE;
 			}
 			break;
-		case 'h':
-			usage(stdout);
-			return 0;
-		default:
-			usage(stderr);
-			return EXIT_USAGE;
 		}
 	}
-	if (optind != argc - 1) {
-		usage(stderr);
-		return EXIT_USAGE;
-	}
+	if (cl.code >= 0)
+		return cl.code;
 	if (!can_socket_open) {
 		fprintf(stderr, "flexrig can-rig: this build has no CAN support\n");
 		return EXIT_FAILURE;

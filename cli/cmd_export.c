@@ -11,18 +11,17 @@
 
 #include "analysis/export.h"
 #include "config/cfg.h"
+#include "config/cmdline.h"
 #include "cli/cmd.h"
 
-static void usage(FILE *f)
-{
-	fprintf(f, "usage: flexrig export RUNDIR [--format hdf5] [--out FILE] [--quiet]\n"
-		   "  writes RUNDIR/run.h5 (or FILE): every run.csv column as a dataset with\n"
-		   "  its unit and description, the resolved config, summary.json and\n"
-		   "  metrics.json (docs/hdf5.md).  Whole runs only: a torn run.csv is refused.\n"
-		   "  Exit: 0 written, 1 the file could not be written, 64 usage, 65 a torn\n"
-		   "  or cut run.csv, or a config.yaml or JSON file that does not parse, 66 no\n"
-		   "  such run directory, or its run.csv or config.yaml cannot be read.\n");
-}
+static const char usage[] =
+    "flexrig export RUNDIR [--format hdf5] [--out FILE] [--quiet]\n"
+    "  writes RUNDIR/run.h5 (or FILE): every run.csv column as a dataset with\n"
+    "  its unit and description, the resolved config, summary.json and\n"
+    "  metrics.json (docs/hdf5.md).  Whole runs only: a torn run.csv is refused.\n"
+    "  Exit: 0 written, 1 the file could not be written, 64 usage, 65 a torn\n"
+    "  or cut run.csv, or a config.yaml or JSON file that does not parse, 66 no\n"
+    "  such run directory, or its run.csv or config.yaml cannot be read.";
 
 static int exit_code(enum export_fail why)
 {
@@ -82,6 +81,12 @@ int cmd_export(int argc, char **argv)
 	    {"help", no_argument, NULL, 'h'},
 	    {0, 0, 0, 0},
 	};
+	struct cmdline cl = {.usage = usage,
+			     .shortopts = "f:o:qh",
+			     .longopts = opts,
+			     .min_args = 1,
+			     .max_args = 1,
+			     .missing = "flexrig export: which run? give its directory (RUNDIR)"};
 	const char *out = NULL;
 	char err[CFG_ERR_MAX + 512];
 	struct export_info info;
@@ -89,8 +94,7 @@ int cmd_export(int argc, char **argv)
 	bool quiet = false;
 	int opt;
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "f:o:qh", opts, NULL)) != -1) {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 'f':
 			if (strcmp(optarg, "hdf5")) {
@@ -107,20 +111,10 @@ int cmd_export(int argc, char **argv)
 		case 'q':
 			quiet = true;
 			break;
-		case 'h':
-			usage(stdout);
-			return 0;
-		default:
-			usage(stderr);
-			return EXIT_USAGE;
 		}
 	}
-	if (optind != argc - 1) {
-		if (optind == argc)
-			fprintf(stderr, "flexrig export: which run? give its directory (RUNDIR)\n");
-		usage(stderr);
-		return EXIT_USAGE;
-	}
+	if (cl.code >= 0)
+		return cl.code;
 	if (export_run_h5(argv[optind], out, &info, &why, err, sizeof(err))) {
 		fprintf(stderr, "flexrig export: %s\n", err);
 		if (why == EXPORT_WRITE)

@@ -15,28 +15,26 @@
 #include "cli/cmd.h"
 #include "analysis/fit.h"
 #include "analysis/page.h"
+#include "config/cmdline.h"
 #include "config/outfile.h"
 
 #define FIT_SETS_MAX 64
 
-static void usage(FILE *f)
-{
-	fprintf(f,
-		"usage: flexrig fit RUNDIR --params KEY[=LO:HI][,KEY...] [--out DIR]\n"
-		"                   [--set KEY=VALUE]... [--max-iter N] [--max-correlation R]\n"
-		"                   [--max-rel-sigma F] [--quiet]\n"
-		"  fits the model's KEYs (config keys under rig. and model., spelled as for\n"
-		"  --set, e.g. rig.drive.0.gain_Nm_per_V) to RUNDIR's run.csv by least squares\n"
-		"  over every tick, within the key's own range or LO:HI; writes fit.json,\n"
-		"  fit.yaml (the values in the config's nesting, with their 1-sigma) and\n"
-		"  fit.html into RUNDIR or DIR.  --set changes the run's config first.\n"
-		"  A parameter the record does not determine is refused: its 1 sigma above\n"
-		"  F of its value (default 0.1), or its estimate correlated with another's\n"
-		"  above R (default 0.99).  Exit: 0 fitted, 1 the fit failed, 64 usage,\n"
-		"  65 the record cannot determine the parameters (or is empty or not finite),\n"
-		"  66 no such run, 74 an output file could not be written, 78 a bad key or\n"
-		"  config.  docs/fit.md.\n");
-}
+static const char usage[] =
+    "flexrig fit RUNDIR --params KEY[=LO:HI][,KEY...] [--out DIR]\n"
+    "                   [--set KEY=VALUE]... [--max-iter N] [--max-correlation R]\n"
+    "                   [--max-rel-sigma F] [--quiet]\n"
+    "  fits the model's KEYs (config keys under rig. and model., spelled as for\n"
+    "  --set, e.g. rig.drive.0.gain_Nm_per_V) to RUNDIR's run.csv by least squares\n"
+    "  over every tick, within the key's own range or LO:HI; writes fit.json,\n"
+    "  fit.yaml (the values in the config's nesting, with their 1-sigma) and\n"
+    "  fit.html into RUNDIR or DIR.  --set changes the run's config first.\n"
+    "  A parameter the record does not determine is refused: its 1 sigma above\n"
+    "  F of its value (default 0.1), or its estimate correlated with another's\n"
+    "  above R (default 0.99).  Exit: 0 fitted, 1 the fit failed, 64 usage,\n"
+    "  65 the record cannot determine the parameters (or is empty or not finite),\n"
+    "  66 no such run, 74 an output file could not be written, 78 a bad key or\n"
+    "  config.  docs/fit.md.";
 
 struct progress {
 	bool on;
@@ -139,6 +137,11 @@ int cmd_fit(int argc, char **argv)
 	    {"help", no_argument, NULL, 'h'},
 	    {0, 0, 0, 0},
 	};
+	struct cmdline cl = {.usage = usage,
+			     .shortopts = "p:o:s:qh",
+			     .longopts = opts,
+			     .min_args = 1,
+			     .max_args = 1};
 	struct fit_opts fo = {.max_iter = 100, .max_corr = 0.99, .max_rel_sigma = 0.1};
 	struct cfg_override over[FIT_SETS_MAX];
 	char *params[FIT_PARAMS_MAX], err[CFG_ERR_MAX + 1024];
@@ -149,8 +152,7 @@ int cmd_fit(int argc, char **argv)
 	struct fit *f;
 	double v;
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "p:o:s:qh", opts, NULL)) != -1) {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 'p':
 			if (n_params == FIT_PARAMS_MAX) {
@@ -196,16 +198,13 @@ int cmd_fit(int argc, char **argv)
 		case 'q':
 			quiet = true;
 			break;
-		default:
-			usage(opt == 'h' ? stdout : stderr);
-			return opt == 'h' ? 0 : EXIT_USAGE;
 		}
 	}
-	if (optind != argc - 1 || !n_params) {
-		if (optind == argc - 1)
-			fprintf(stderr, "flexrig: fit: --params is required\n");
-		usage(stderr);
-		return EXIT_USAGE;
+	if (cl.code >= 0)
+		return cl.code;
+	if (!n_params) {
+		fprintf(stderr, "flexrig: fit: --params is required\n");
+		return cmdline_usage_error(&cl);
 	}
 	if (!outdir)
 		outdir = argv[optind];

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "cli/cmd.h"
+#include "config/cmdline.h"
 #include "model/model.h"
 
 int cmd_modes(int argc, char **argv)
@@ -18,26 +19,22 @@ int cmd_modes(int argc, char **argv)
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
+	struct cmdline cl = {.usage = "flexrig modes FILE [--json]",
+			     .shortopts = "jh",
+			     .longopts = opts,
+			     .min_args = 1,
+			     .max_args = 1};
 	static struct cfg cfg;
 	static struct model m;
 	char err[CFG_ERR_MAX];
 	double hz[2 * MODEL_MODES_MAX];
 	bool json = false;
-	int opt, k;
+	int k;
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "jh", opts, NULL)) != -1) {
-		if (opt == 'j') {
-			json = true;
-		} else {
-			fprintf(opt == 'h' ? stdout : stderr, "usage: flexrig modes FILE [--json]\n");
-			return opt == 'h' ? 0 : EXIT_USAGE;
-		}
-	}
-	if (optind != argc - 1) {
-		fprintf(stderr, "usage: flexrig modes FILE [--json]\n");
-		return EXIT_USAGE;
-	}
+	while (cmdline_next(&cl, argc, argv) != -1) /* 'j' */
+		json = true;
+	if (cl.code >= 0)
+		return cl.code;
 	if (cfg_load(argv[optind], NULL, 0, &cfg, err, sizeof(err))) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		return EXIT_CONFIG;

@@ -11,15 +11,14 @@
 #include "cli/cmd.h"
 #include "analysis/page.h"
 #include "analysis/report.h"
+#include "config/cmdline.h"
 
-static void usage(FILE *f)
-{
-	fprintf(f, "usage: flexrig report RUNDIR [--baseline OTHER_RUNDIR] [--figures] [--quiet]\n"
-		   "  reads RUNDIR/run.csv and RUNDIR/config.yaml, writes RUNDIR/metrics.json\n"
-		   "  and RUNDIR/report.html (figures by gnuplot, embedded); --figures also\n"
-		   "  writes each figure as RUNDIR/figure-NAME.svg; --baseline sets the residual\n"
-		   "  vibration after the move beside OTHER_RUNDIR's (an unshaped run, say)\n");
-}
+static const char usage[] =
+    "flexrig report RUNDIR [--baseline OTHER_RUNDIR] [--figures] [--quiet]\n"
+    "  reads RUNDIR/run.csv and RUNDIR/config.yaml, writes RUNDIR/metrics.json\n"
+    "  and RUNDIR/report.html (figures by gnuplot, embedded); --figures also\n"
+    "  writes each figure as RUNDIR/figure-NAME.svg; --baseline sets the residual\n"
+    "  vibration after the move beside OTHER_RUNDIR's (an unshaped run, say)";
 
 /* One line per gauge: residual RMS, baseline against this run, total and targeted mode. */
 static void print_reduction(const struct report_run *r)
@@ -49,29 +48,27 @@ int cmd_report(int argc, char **argv)
 	    {"help", no_argument, NULL, 'h'},
 	    {0, 0, 0, 0},
 	};
+	struct cmdline cl = {.usage = usage,
+			     .shortopts = "fqhb:",
+			     .longopts = opts,
+			     .min_args = 1,
+			     .max_args = 1};
 	char err[CFG_ERR_MAX + 256];
 	struct report_run *r, *b = NULL;
 	const char *base_dir = NULL;
 	bool quiet = false, figures = false;
 	int opt, ret, code = 0;
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "fqhb:", opts, NULL)) != -1) {
-		if (opt == 'b') {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
+		if (opt == 'b')
 			base_dir = optarg;
-		} else if (opt == 'q') {
+		else if (opt == 'q')
 			quiet = true;
-		} else if (opt == 'f') {
+		else /* 'f' */
 			figures = true;
-		} else {
-			usage(opt == 'h' ? stdout : stderr);
-			return opt == 'h' ? 0 : EXIT_USAGE;
-		}
 	}
-	if (optind != argc - 1) {
-		usage(stderr);
-		return EXIT_USAGE;
-	}
+	if (cl.code >= 0)
+		return cl.code;
 	r = malloc(sizeof(*r)); /* a struct cfg is large */
 	if (!r) {
 		fprintf(stderr, "flexrig: out of memory\n");

@@ -14,6 +14,7 @@
 #include <string.h>
 
 #include "config/cfg.h"
+#include "config/cmdline.h"
 #include "cli/client.h"
 #include "cli/cmd.h"
 
@@ -26,12 +27,10 @@ extern int comedi_zero_outputs(const struct cfg *c, FILE *out, char *err, size_t
 extern int can_zero_outputs(const struct cfg *c, FILE *out, char *err, size_t errlen)
 	__attribute__((weak));
 
-static void usage(FILE *f)
-{
-	fprintf(f, "usage: flexrig safe [FILE] [--set KEY=VALUE]... [--socket PATH]\n"
-		   "  asks a running flexrigd for 0 V; without one, writes 0 V to both motor\n"
-		   "  outputs of FILE's backend (default " SAFE_DEFAULT_FILE ")\n");
-}
+static const char usage[] =
+    "flexrig safe [FILE] [--set KEY=VALUE]... [--socket PATH]\n"
+    "  asks a running flexrigd for 0 V; without one, writes 0 V to both motor\n"
+    "  outputs of FILE's backend (default " SAFE_DEFAULT_FILE ")";
 
 /*
  * cmd_safe - the `safe` subcommand.  Context: init.
@@ -46,14 +45,18 @@ int cmd_safe(int argc, char **argv)
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
+	struct cmdline cl = {.usage = usage,
+			     .shortopts = "s:S:h",
+			     .longopts = opts,
+			     .min_args = 0,
+			     .max_args = 1};
 	struct cfg_override over[OVERRIDES_MAX];
 	int n_over = 0, opt, ret;
 	const char *file = SAFE_DEFAULT_FILE, *sock = NULL;
 	char err[CFG_ERR_MAX];
 	static struct cfg c;
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "s:S:h", opts, NULL)) != -1) {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 'S':
 			sock = optarg;
@@ -66,18 +69,10 @@ int cmd_safe(int argc, char **argv)
 			}
 			n_over++;
 			break;
-		case 'h':
-			usage(stdout);
-			return 0;
-		default:
-			usage(stderr);
-			return EXIT_USAGE;
 		}
 	}
-	if (argc - optind > 1) {
-		usage(stderr);
-		return EXIT_USAGE;
-	}
+	if (cl.code >= 0)
+		return cl.code;
 	if (optind < argc)
 		file = argv[optind];
 	/* a live daemon owns the device: ask it; one that refuses keeps it */

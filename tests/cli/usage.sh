@@ -1,0 +1,89 @@
+# Every flexrig command with options answers a wrong command line the
+# same way (config/cmdline.c): -h and --help print its usage on stdout and
+# exit 0; an unknown option, an option without its argument, an operand
+# too many or one missing print getopt's complaint (if any) and the same
+# usage on stderr and exit 64, touching nothing (no daemon is dialled).
+. tests/cli-lib.sh
+
+# run NAME ARGS...: flexrig ARGS with stdout in $T/NAME.out, stderr in $T/NAME.err; $rc its exit
+run() {
+	name=$1
+	shift
+	FLEXRIG_SOCKET=$T/none.sock ./flexrig "$@" >"$T/$name.out" 2>"$T/$name.err" </dev/null
+	rc=$?
+}
+# same_usage CMD FILE: FILE ends with CMD's usage, as -h printed it
+same_usage() {
+	tail -n "$(wc -l <"$T/help.out")" "$2" | cmp -s - "$T/help.out" ||
+		fail "flexrig $1: '$(head -1 "$2")': not -h's usage: $(cat "$2")"
+}
+# usage_error WHAT CMD ARGS...: flexrig CMD ARGS exits 64, nothing on stdout, the usage last on stderr
+usage_error() {
+	what=$1
+	shift
+	run bad "$@"
+	[ "$rc" -eq 64 ] || fail "flexrig $* ($what) exited $rc, expected 64: $(cat "$T/bad.err")"
+	[ ! -s "$T/bad.out" ] || fail "flexrig $* ($what) wrote to stdout: $(cat "$T/bad.out")"
+	same_usage "$1" "$T/bad.err"
+}
+
+# CMD OPTION-WITHOUT-ITS-ARGUMENT (or with one it does not take) OPERANDS-ONE-TOO-MANY
+count=0
+while read -r c needs extra; do
+	count=$((count + 1))
+	run help "$c" -h
+	[ "$rc" -eq 0 ] || fail "flexrig $c -h exited $rc: $(cat "$T/help.err")"
+	[ ! -s "$T/help.err" ] || fail "flexrig $c -h wrote to stderr: $(cat "$T/help.err")"
+	head -1 "$T/help.out" | grep -q "^usage: flexrig $c" || fail "flexrig $c -h: $(cat "$T/help.out")"
+	run long "$c" --help
+	[ "$rc" -eq 0 ] && cmp -s "$T/help.out" "$T/long.out" || fail "flexrig $c --help differs from -h"
+
+	usage_error "unknown option" "$c" --bogus
+	[ "$(head -1 "$T/bad.err")" = "$c: unrecognized option '--bogus'" ] ||
+		fail "flexrig $c --bogus: $(head -1 "$T/bad.err")"
+	usage_error "unknown short option" "$c" -Z
+	usage_error "no argument" "$c" "$needs"
+	grep -Eq "^$c: option .*(requires|doesn't allow) an argument" "$T/bad.err" ||
+		fail "flexrig $c $needs: $(cat "$T/bad.err")"
+	# shellcheck disable=SC2086 # $extra is the operands, split
+	usage_error "an operand too many" "$c" $extra
+	[ "$(wc -l <"$T/bad.err")" -eq "$(wc -l <"$T/help.out")" ] ||
+		fail "flexrig $c $extra: more than the usage: $(cat "$T/bad.err")"
+	# an error ends the options: a later -h is not reached
+	usage_error "unknown option, then -h" "$c" --bogus -h
+done <<'EOF'
+status --socket x
+reset --socket x
+shutdown --socket x
+stop --socket x
+tail --decimation x
+start --out a b
+modes --json=x a b
+report --baseline a b
+export --out a b
+sweep --payload a b
+fit --params a b
+safe --set a b
+can-rig --fault a b
+EOF
+
+# commands that need an operand: without it, the usage (export says what is missing first)
+for c in start modes report sweep fit can-rig; do
+	run help "$c" -h
+	usage_error "no operand" "$c"
+	[ "$(wc -l <"$T/bad.err")" -eq "$(wc -l <"$T/help.out")" ] ||
+		fail "flexrig $c: more than the usage: $(cat "$T/bad.err")"
+done
+run help export -h
+usage_error "no operand" export
+[ "$(head -1 "$T/bad.err")" = "flexrig export: which run? give its directory (RUNDIR)" ] ||
+	fail "flexrig export: $(head -1 "$T/bad.err")"
+# a command's own checks after the options end the same way
+run help fit -h
+usage_error "no --params" fit "$T/run"
+[ "$(head -1 "$T/bad.err")" = "flexrig: fit: --params is required" ] || fail "flexrig fit: $(cat "$T/bad.err")"
+run help sweep -h
+usage_error "no axis" sweep config/paper.yaml
+[ "$(wc -l <"$T/bad.err")" -eq "$(wc -l <"$T/help.out")" ] || fail "flexrig sweep: $(cat "$T/bad.err")"
+echo "usage: $count commands answer -h, bad options and operands with their usage"
+exit 0
