@@ -19,12 +19,8 @@ chmod 755 "$T"
 # checkout's own permissions (a clone under /root is 0700)
 cp config/paper.yaml "$T/paper.yaml" && chmod 644 "$T/paper.yaml"
 S=$T/flexrigd.sock
-./flexrigd -c config/paper.yaml --socket "$S" --set daemon.group="$G" \
-	--set output.dir="$T/runs" --set safety.max_consecutive_overruns=0 >"$T/daemon.log" 2>&1 &
-dpid=$!
 trap 'kill $dpid 2>/dev/null; userdel "$IN"; userdel "$OUT"; groupdel "$G"; rm -rf "$T"' EXIT
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
-[ -S "$S" ] || fail "no socket: $(cat "$T/daemon.log")"
+start_daemon config/paper.yaml --set daemon.group="$G" --set safety.max_consecutive_overruns=0
 [ "$(stat -c '%a %U %G' "$S")" = "660 root $G" ] ||
 	fail "socket is $(stat -c '%a %U %G' "$S"), expected 660 root $G"
 

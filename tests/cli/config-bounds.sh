@@ -48,12 +48,8 @@ groupadd "$G" || fail "groupadd $G"
 useradd -M -N -g nogroup -G "$G" -s /usr/sbin/nologin "$IN" || fail "useradd $IN"
 chmod 755 "$T"
 S=$T/flexrigd.sock
-./flexrigd -c config/paper.yaml --socket "$S" --set daemon.group="$G" \
-	--set output.dir="$T/runs" --set safety.max_consecutive_overruns=0 >"$T/daemon.log" 2>&1 &
-dpid=$!
 trap 'kill $dpid 2>/dev/null; userdel "$IN"; groupdel "$G"; rm -rf "$T"' EXIT
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
-[ -S "$S" ] || fail "no socket: $(cat "$T/daemon.log")"
+start_daemon config/paper.yaml --set daemon.group="$G" --set safety.max_consecutive_overruns=0
 as() {
 	setpriv --reuid="$IN" --regid=nogroup --init-groups "$@"
 }

@@ -8,24 +8,14 @@
 . tests/cli-lib.sh
 
 S=$T/flexrigd.sock
-dpid=
 trap '[ -n "$dpid" ] && kill $dpid 2>/dev/null; umount "$T/full" 2>/dev/null; rm -rf "$T"' EXIT
 
 # daemon FAULT [--set ...]: a flexrigd whose sim switches FAULT on 1 s after it opened
 daemon() {
 	f=$1
 	shift
-	./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs-$f" \
-		--set loop.priority=80 --set backend.sim.fault="$f" \
-		--set backend.sim.fault_after_s=1 "$@" >"$T/daemon-$f.log" 2>&1 &
-	dpid=$!
-	for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
-	[ -S "$S" ] || fail "$f: no socket: $(cat "$T/daemon-$f.log")"
-}
-stop_daemon() {
-	./flexrig shutdown --socket "$S" >/dev/null 2>&1
-	wait $dpid
-	dpid=
+	start_daemon --runs "$T/runs-$f" --log "$T/daemon-$f.log" config/paper.yaml \
+		--set loop.priority=80 --set backend.sim.fault="$f" --set backend.sim.fault_after_s=1 "$@"
 }
 # tripped FAULT WHERE-AND-REASON: it trips to 0 V and says why, everywhere
 tripped() {
@@ -79,17 +69,14 @@ else
 	how="a 48 KiB file size limit"
 	limit=48
 fi
-./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/full/runs" \
-	--set loop.priority=80 >"$T/daemon-full.log" 2>&1 &
-dpid=$!
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
+start_daemon --runs "$T/full/runs" --log "$T/daemon-full.log" config/paper.yaml --set loop.priority=80
 if [ -n "$limit" ]; then
 	# the limit applies to the daemon's files from here on: restart it under one
 	stop_daemon
 	(trap '' XFSZ; ulimit -f $((limit * 2)); exec ./flexrigd -c config/paper.yaml --socket "$S" \
 		--set output.dir="$T/full/runs" --set loop.priority=80) >"$T/daemon-full.log" 2>&1 &
 	dpid=$!
-	for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
+	wait_socket "$T/daemon-full.log"
 fi
 # the run completed but its log lost rows: --wait says so and exits 74 (an output error)
 expect_exit 74 ./flexrig start config/paper.yaml --socket "$S" --wait --set loop.duration_s=3

@@ -9,21 +9,16 @@
 . tests/cli-lib.sh
 
 S=$T/flexrigd.sock
-dpid=
 trap '[ -n "$dpid" ] && kill -9 $dpid 2>/dev/null; rm -rf "$T"' EXIT
 worst=0 torn=0
 for i in $(seq 20); do
-	./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs-$i" \
-		--set loop.priority=80 >"$T/daemon.log" 2>&1 &
-	dpid=$!
-	for k in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
+	start_daemon --runs "$T/runs-$i" config/paper.yaml --set loop.priority=80
 	expect_exit 0 ./flexrig start config/paper.yaml --socket "$S" --set loop.duration_s=5
 	sleep "$(awk -v s="$i" 'BEGIN { srand(s * 7919 + 17); printf "%.3f", 0.1 + rand() * 1.4 }')"
 	./flexrig status --socket "$S" >"$T/status" 2>&1
 	kill -9 $dpid
 	wait $dpid 2>/dev/null
 	dpid=
-	rm -f "$S"
 	seen=$(sed -n 's/.*(tick \([0-9]*\) of .*/\1/p' "$T/status")
 	[ -n "$seen" ] || fail "run $i: no running status before the kill: $(cat "$T/status")"
 	dir=$(ls -d "$T/runs-$i"/*)

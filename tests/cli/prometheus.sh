@@ -37,15 +37,13 @@ cp tests/prometheus/alerts-test.yml "$T/"
 expect_exit 0 promtool test rules "$T/alerts-test.yml"
 
 S=$T/flexrigd.sock
-./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" \
-	--set loop.priority=80 --set safety.max_consecutive_overruns=0 >"$T/daemon.log" 2>&1 &
-dpid=$!
-./flexrig web --socket "$S" --listen 127.0.0.1:0 >"$T/web.log" 2>&1 &
-wpid=$!
+wpid=""
 ppid=""
 trap 'kill $dpid $wpid $ppid 2>/dev/null; wait 2>/dev/null; rm -rf "$T"' EXIT
-for i in $(seq 50); do [ -S "$S" ] && grep -q '^flexrig web: http://' "$T/web.log" && break; sleep 0.1; done
-[ -S "$S" ] || fail "no socket after 5 s: $(cat "$T/daemon.log")"
+start_daemon config/paper.yaml --set loop.priority=80 --set safety.max_consecutive_overruns=0
+./flexrig web --socket "$S" --listen 127.0.0.1:0 >"$T/web.log" 2>&1 &
+wpid=$!
+for i in $(seq 50); do grep -q '^flexrig web: http://' "$T/web.log" && break; sleep 0.1; done
 W=$(sed -n 's|^flexrig web: http://\([^/]*\)/.*|\1|p' "$T/web.log")
 [ -n "$W" ] || fail "flexrig web did not start: $(cat "$T/web.log")"
 
@@ -179,11 +177,8 @@ curl -sf "http://$P/api/v1/rules" | jq -e '[.data.groups[].rules[] | select(.hea
 # to 1 mm, which the paper's move exceeds
 expect_exit 0 ./flexrig shutdown --socket "$S"
 wait $dpid
-./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs2" \
-	--set loop.priority=80 --set safety.max_consecutive_overruns=0 \
-	--set 'safety.deflection_limit_m=[0.001, 0.05]' >"$T/daemon2.log" 2>&1 &
-dpid=$!
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
+start_daemon --runs "$T/runs2" --log "$T/daemon2.log" config/paper.yaml --set loop.priority=80 \
+	--set safety.max_consecutive_overruns=0 --set 'safety.deflection_limit_m=[0.001, 0.05]'
 expect_exit 1 ./flexrig start config/paper.yaml --socket "$S" --wait
 wait_q 10 'flexrig_daemon_state{state="tripped"} == 1' || fail "no tripped state in Prometheus"
 expr='(flexrig_daemon_state{job="flexrig", state="tripped"} == 1) * on(job, instance) group_left(reason) flexrig_last_trip_info'

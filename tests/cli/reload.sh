@@ -6,12 +6,7 @@
 S=$T/flexrigd.sock
 sed 's/^safety:.*//' config/paper.yaml >"$T/rig.yaml"
 printf 'safety:\n  deflection_limit_m: [0.001, 0.05]\n' >>"$T/rig.yaml"
-./flexrigd -c "$T/rig.yaml" --socket "$S" --set output.dir="$T/runs" --set loop.priority=80 \
-	>"$T/daemon.log" 2>&1 &
-dpid=$!
-trap 'kill $dpid 2>/dev/null; rm -rf "$T"' EXIT
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
-[ -S "$S" ] || fail "no socket: $(cat "$T/daemon.log")"
+start_daemon "$T/rig.yaml" --set loop.priority=80
 
 # the tight limit trips the paper move
 expect_exit 1 ./flexrig start "$T/rig.yaml" --socket "$S" --wait

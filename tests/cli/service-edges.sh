@@ -8,12 +8,7 @@
 
 S=$T/flexrigd.sock
 cp config/paper.yaml "$T/rig.yaml"
-./flexrigd -c "$T/rig.yaml" --socket "$S" --set output.dir="$T/runs" --set loop.priority=80 \
-	>"$T/daemon.log" 2>&1 &
-dpid=$!
-trap 'kill $dpid 2>/dev/null; rm -rf "$T"' EXIT
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
-[ -S "$S" ] || fail "no socket: $(cat "$T/daemon.log")"
+start_daemon "$T/rig.yaml" --set loop.priority=80
 raw() { "$1"/tools/ctlraw "$S" "$2" "$3" >"$T/out" 2>&1 || fail "ctlraw: $(cat "$T/out")"; }
 idle() {
 	for i in $(seq 100); do

@@ -6,12 +6,7 @@
 . tests/cli-lib.sh
 
 S=$T/flexrigd.sock
-./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" \
-	--set loop.priority=80 >"$T/daemon.log" 2>&1 &
-dpid=$!
-trap 'kill $dpid 2>/dev/null; rm -rf "$T"' EXIT
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
-[ -S "$S" ] || fail "no socket after 5 s: $(cat "$T/daemon.log")"
+start_daemon config/paper.yaml --set loop.priority=80
 [ "$(stat -c %a "$S")" = 660 ] || fail "socket mode $(stat -c %a "$S"), expected 660"
 
 expect_exit 0 ./flexrig status --socket "$S"

@@ -6,12 +6,7 @@
 . tests/cli-lib.sh
 
 S=$T/flexrigd.sock
-./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" --set loop.priority=80 \
-	--set 'safety.theta_limit_rad=[0.3, 100]' >"$T/daemon.log" 2>&1 &
-dpid=$!
-trap 'kill $dpid 2>/dev/null; rm -rf "$T"' EXIT
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
-[ -S "$S" ] || fail "no socket: $(cat "$T/daemon.log")"
+start_daemon config/paper.yaml --set loop.priority=80 --set 'safety.theta_limit_rad=[0.3, 100]'
 angles() { ./flexrig status --socket "$S" | awk '/^joint [12] / { printf "%s ", $3 }'; }
 
 # the paper move goes past the 0.3 rad limit: a trip; the hub coasts on beyond it

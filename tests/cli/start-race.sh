@@ -8,12 +8,7 @@
 . tests/cli-lib.sh
 
 S=$T/flexrigd.sock
-./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" \
-	--set safety.max_consecutive_overruns=0 >"$T/daemon.log" 2>&1 &
-dpid=$!
-trap 'kill $dpid 2>/dev/null; rm -rf "$T"' EXIT
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
-[ -S "$S" ] || fail "no socket after 5 s: $(cat "$T/daemon.log")"
+start_daemon config/paper.yaml --set safety.max_consecutive_overruns=0
 
 # send LINE... on one connection at once; print each reply, then the state
 # and DAC volts 0.3 s later

@@ -4,12 +4,7 @@
 . tests/cli-lib.sh
 
 S=$T/flexrigd.sock
-./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" --set loop.priority=80 \
-	--set 'safety.deflection_limit_m=[0.001, 0.05]' >"$T/daemon.log" 2>&1 &
-dpid=$!
-trap 'kill $dpid 2>/dev/null; rm -rf "$T"' EXIT
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
-[ -S "$S" ] || fail "no socket: $(cat "$T/daemon.log")"
+start_daemon config/paper.yaml --set loop.priority=80 --set 'safety.deflection_limit_m=[0.001, 0.05]'
 
 # an experiment cannot loosen the daemon's limits
 expect_exit 1 ./flexrig start config/paper.yaml --socket "$S" --wait \

@@ -4,12 +4,8 @@
 
 S=$T/flexrigd.sock
 SESSION=flexrig-watch-$$
-./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" --set loop.priority=80 \
-	>"$T/daemon.log" 2>&1 &
-dpid=$!
 trap 'tmux kill-session -t $SESSION 2>/dev/null; kill $dpid 2>/dev/null; rm -rf "$T"' EXIT
-for i in $(seq 50); do [ -S "$S" ] && break; sleep 0.1; done
-[ -S "$S" ] || fail "no socket: $(cat "$T/daemon.log")"
+start_daemon config/paper.yaml --set loop.priority=80
 expect_exit 0 ./flexrig start config/paper.yaml --socket "$S" --set loop.duration_s=30
 
 tmux new-session -d -s "$SESSION" -x 80 -y 24 \

@@ -9,12 +9,11 @@
 ./flexrig web --help >/dev/null 2>&1 ||
 	fail "flexrig web is not in this build (libmicrohttpd-dev and npm: tools/apt-packages.txt)"
 S=$T/flexrigd.sock
-./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" --set loop.priority=80 \
-	>"$T/daemon.log" 2>&1 &
-dpid=$!
+wpid=
+trap 'kill $wpid $dpid 2>/dev/null; rm -rf "$T"' EXIT
+start_daemon config/paper.yaml --set loop.priority=80
 ./flexrig web --socket "$S" --listen 127.0.0.1:0 --allow-control >"$T/web.log" 2>&1 &
 wpid=$!
-trap 'kill $wpid $dpid 2>/dev/null; rm -rf "$T"' EXIT
 for i in $(seq 50); do grep -q '^flexrig web: http://' "$T/web.log" && break; sleep 0.1; done
 U=$(sed -n 's|^flexrig web: \(http://[^/]*/\).*|\1|p' "$T/web.log")
 [ -n "$U" ] || fail "flexrig web did not start: $(cat "$T/web.log")"

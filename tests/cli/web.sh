@@ -27,14 +27,6 @@ S=$T/flexrigd.sock
 # the VM tests) must not trip the rig under the page: this test is not
 # about the supervisor (tests/cli/trip.sh is)
 DAEMON_SET="--set loop.priority=80 --set safety.max_consecutive_overruns=0"
-start_daemon() {
-	rm -f "$S"
-	./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" $DAEMON_SET \
-		>>"$T/daemon.log" 2>&1 &
-	echo $! >"$T/daemon.pid"
-	for i in $(seq 50); do [ -S "$S" ] && return 0; sleep 0.1; done
-	fail "no socket after 5 s: $(cat "$T/daemon.log")"
-}
 # start_web NAME ARGS...: flexrig web on a free port; its URL in $T/NAME.url
 start_web() {
 	name=$1
@@ -46,6 +38,7 @@ start_web() {
 	[ -s "$T/$name.url" ] || fail "flexrig web ($name) did not start: $(cat "$T/$name.log")"
 }
 cleanup() {
+	[ -z "$dpid" ] || kill $dpid 2>/dev/null
 	for p in "$T"/*.pid; do
 		[ -e "$p" ] && kill "$(cat "$p")" 2>/dev/null
 	done
@@ -63,7 +56,10 @@ expect_out 'only means something with --allow-control'
 expect_exit 78 ./flexrig web --allow-control --experiment "$T/none.yaml"
 expect_exit 64 ./flexrig web --backlog 3
 
-start_daemon
+# flexrigd's pid from here on in daemon.pid, which page.js's RESTART (below) rewrites
+start_daemon config/paper.yaml $DAEMON_SET
+echo $dpid >"$T/daemon.pid"
+dpid=
 start_web ro --backlog 512
 start_web ctl --allow-control --experiment config/paper.yaml
 start_web bp --backlog 256
