@@ -344,7 +344,7 @@ static void tables(FILE *h, const struct fit *f)
 static int write_page(const struct fit *f, const char *dir, char *err, size_t errlen)
 {
 	const char *rig = f->base.backend.type == CFG_BACKEND_SIM ? "rig (simulated)" : "rig";
-	char title[CFG_PATH_MAX + 32], plot_err[1024] = "", path[CFG_PATH_MAX + 32];
+	char plot_err[1024] = "", path[CFG_PATH_MAX + 32];
 	int idx[FIG_N] = {0}, ret, plot_ret;
 	char *html = NULL;
 	size_t len = 0;
@@ -356,14 +356,11 @@ static int write_page(const struct fit *f, const char *dir, char *err, size_t er
 		figures(&p, f, rig, idx);
 		plot_ret = plot_run(&p, plot_err, sizeof(plot_err));
 	}
-	h = open_memstream(&html, &len);
+	h = page_open(&html, &len, err, errlen, "flexrig fit: %s", f->name);
 	if (!h) {
 		plot_end(&p);
-		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
-	snprintf(title, sizeof(title), "flexrig fit: %s", f->name);
-	page_begin(h, title);
 	runrec_page(h, &f->recinfo);
 	fputs("<dl class=\"facts\">\n<dt>run directory</dt><dd>", h);
 	page_text(h, f->dir);
@@ -382,9 +379,7 @@ static int write_page(const struct fit *f, const char *dir, char *err, size_t er
 	tables(h, f);
 	fputs("<h2>Figures</h2>\n", h);
 	if (plot_ret) {
-		fputs("<p class=\"note\">No figures: ", h);
-		page_text(h, plot_err);
-		fputs("</p>\n", h);
+		page_no_figures(h, plot_err);
 	} else {
 		page_figure(h, p.path[idx[FIG_ANGLES]], "hub angles",
 			    "Hub angles: rig, the model with the run's values and fitted");
@@ -393,11 +388,11 @@ static int write_page(const struct fit *f, const char *dir, char *err, size_t er
 		page_figure(h, p.path[idx[FIG_ERR]], "model minus rig",
 			    "Model minus rig, before and fitted");
 	}
-	page_end(h, "Written by flexrig fit " FLEXRIG_VERSION
-		    " from run.csv and config.yaml; the numbers are also in fit.json.");
 	plot_end(&p);
-	ret = page_write_stream(h, &html, &len, out_path(path, sizeof(path), dir, "fit.html"), err,
-				errlen);
+	ret = page_close(h, &html, &len,
+			 "Written by flexrig fit " FLEXRIG_VERSION
+			 " from run.csv and config.yaml; the numbers are also in fit.json.",
+			 out_path(path, sizeof(path), dir, "fit.html"), err, errlen);
 	if (!ret && plot_ret) {
 		errmsg(err, errlen, "%s", plot_err);
 		ret = PAGE_NO_FIGURES;

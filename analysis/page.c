@@ -210,6 +210,44 @@ void page_end(FILE *f, const char *footer)
 	fputs("</p>\n</body>\n</html>\n", f);
 }
 
+FILE *page_open(char **buf, size_t *len, char *err, size_t errlen, const char *fmt, ...)
+{
+	char *title = NULL;
+	va_list ap;
+	FILE *f;
+	int n;
+
+	*buf = NULL;
+	*len = 0;
+	va_start(ap, fmt);
+	n = vasprintf(&title, fmt, ap);
+	va_end(ap);
+	f = n < 0 ? NULL : open_memstream(buf, len);
+	if (!f) {
+		if (n >= 0)
+			free(title);
+		errmsg(err, errlen, "out of memory");
+		return NULL;
+	}
+	page_begin(f, title);
+	free(title);
+	return f;
+}
+
+int page_close(FILE *f, char **buf, size_t *len, const char *footer, const char *path, char *err,
+	       size_t errlen)
+{
+	page_end(f, footer);
+	return page_write_stream(f, buf, len, path, err, errlen);
+}
+
+void page_no_figures(FILE *f, const char *why)
+{
+	fputs("<p class=\"note\">No figures: ", f);
+	page_text(f, why);
+	fputs("</p>\n", f);
+}
+
 static const char b64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
 static void base64_file(FILE *out, FILE *in)

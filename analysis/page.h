@@ -55,11 +55,30 @@ void page_begin(FILE *f, const char *title);
 /* page_end - a footer line and the closing tags.  Context: init. */
 void page_end(FILE *f, const char *footer);
 
+/*
+ * page_open - a page to be written whole: an open_memstream on *@buf /
+ * *@len, begun (page_begin) with the title @fmt formats.  Context: init.
+ * Return: the stream, or NULL with @err "out of memory" (nothing to free).
+ */
+FILE *page_open(char **buf, size_t *len, char *err, size_t errlen, const char *fmt, ...)
+    __attribute__((format(printf, 5, 6)));
+
+/*
+ * page_close - end @f, a page_open stream, with @footer (page_end) and
+ * write it to @path as page_write_stream does; *@buf is freed either way.
+ * Context: init.  Return: 0 or -errno, with @err set.
+ */
+int page_close(FILE *f, char **buf, size_t *len, const char *footer, const char *path, char *err,
+	       size_t errlen);
+
 /* page_text - @s with &, <, >, " escaped.  Context: any. */
 void page_text(FILE *f, const char *s);
 
 /* page_printf - formatted text, escaped.  Context: init. */
 void page_printf(FILE *f, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* page_no_figures - the note in the figures' place: none, and @why.  Context: init. */
+void page_no_figures(FILE *f, const char *why);
 
 /*
  * page_figure - <figure> with the SVG file @path embedded as a base64

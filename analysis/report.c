@@ -1117,7 +1117,7 @@ static void caption(char *out, size_t len, const int *figs, int which, const cha
 
 int report_write_page(const struct report_run *r, bool keep_figures, char *err, size_t errlen)
 {
-	char path[CFG_PATH_MAX + 32], title[CFG_PATH_MAX + 32], cap[512], plot_err[1024] = "";
+	char path[CFG_PATH_MAX + 32], cap[512], plot_err[1024] = "";
 	char keep_err[CFG_PATH_MAX + 128] = "";
 	const int *figs = paper_figs(r->paper);
 	int idx[FIG_N] = {0}, ret, plot_ret, keep_ret = 0;
@@ -1135,14 +1135,12 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 			keep_ret = plot_keep(&p, r->dir, keep_err, sizeof(keep_err));
 	}
 
-	f = open_memstream(&html, &html_len);
+	f = page_open(&html, &html_len, err, errlen, "flexrig report: %s",
+		      r->csv.name[0] ? r->csv.name : r->dir);
 	if (!f) {
 		plot_end(&p);
-		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
-	snprintf(title, sizeof(title), "flexrig report: %s", r->csv.name[0] ? r->csv.name : r->dir);
-	page_begin(f, title);
 	runrec_page(f, &r->rec);
 	facts(f, r);
 	fputs("<h2>Results</h2>\n", f);
@@ -1155,9 +1153,7 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 
 	fputs("<h2>Figures</h2>\n", f);
 	if (plot_ret) {
-		fputs("<p class=\"note\">No figures: ", f);
-		page_text(f, plot_err);
-		fputs("</p>\n", f);
+		page_no_figures(f, plot_err);
 	} else {
 		page_figure(f, p.path[idx[FIG_INPUT]], "motor commands",
 			    "Motor commands, as run (the paper's Fig. 4 is not in its text)");
@@ -1179,11 +1175,12 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	spectrum_method(f, &r->m);
 	observer_tables(f, &r->m);
 	kinematics_section(f, r);
-	page_end(f, "Written by flexrig report " FLEXRIG_VERSION
-		    " from run.csv and config.yaml; the numbers are also in metrics.json.");
 	plot_end(&p);
 	snprintf(path, sizeof(path), "%s/report.html", r->dir);
-	ret = page_write_stream(f, &html, &html_len, path, err, errlen);
+	ret = page_close(f, &html, &html_len,
+			 "Written by flexrig report " FLEXRIG_VERSION
+			 " from run.csv and config.yaml; the numbers are also in metrics.json.",
+			 path, err, errlen);
 	if (ret)
 		return ret;
 	if (keep_ret) {

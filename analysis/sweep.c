@@ -609,7 +609,7 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 	static const int q_res[] = {Q_F1, Q_F2}, q_ts[] = {Q_TS}, q_os[] = {Q_OS}, q_d[] = {Q_MAXD},
 			 q_ss[] = {Q_SS};
 	static const char *const res_names[] = {"mode 1", "mode 2"};
-	char path[CFG_PATH_MAX + 32], plot_err[1024] = "", title[CFG_PATH_MAX + 64];
+	char path[CFG_PATH_MAX + 32], plot_err[1024] = "";
 	struct plot p;
 	bool paper = false;
 	int plot_ret, ret;
@@ -632,15 +632,13 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 		if (!plot_ret && s->keep_figures)
 			plot_ret = plot_keep(&p, s->out, plot_err, sizeof(plot_err));
 	}
-	f = open_memstream(&html, &len);
+	f = page_open(&html, &len, err, errlen, "flexrig sweep: %s over %s%s%s", s->base.name,
+		      s->has_pay ? "payload" : s->par.key, s->has_pay && s->has_par ? " and " : "",
+		      s->has_pay && s->has_par ? s->par.key : "");
 	if (!f) {
 		plot_end(&p);
 		return -ENOMEM;
 	}
-	snprintf(title, sizeof(title), "flexrig sweep: %s over %s%s%s", s->base.name,
-		 s->has_pay ? "payload" : s->par.key, s->has_pay && s->has_par ? " and " : "",
-		 s->has_pay && s->has_par ? s->par.key : "");
-	page_begin(f, title);
 	fputs("<dl class=\"facts\">\n<dt>experiment</dt><dd>", f);
 	page_text(f, s->file);
 	fputs("</dd>\n<dt>swept</dt><dd>", f);
@@ -666,9 +664,7 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 	write_tables(s, f, NULL);
 	fputs("<h2>Figures</h2>\n", f);
 	if (plot_ret) {
-		fputs("<p class=\"note\">No figures: ", f);
-		page_text(f, plot_err);
-		fputs("</p>\n", f);
+		page_no_figures(f, plot_err);
 	} else {
 		page_figure(
 		    f, p.path[0], "resonance frequencies",
@@ -692,10 +688,10 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 	      "interpolation); each run's metrics.json states its segment, grid and "
 	      "resolution.</p>\n",
 	      f);
-	page_end(f, "Written by flexrig sweep " FLEXRIG_VERSION ".");
 	plot_end(&p);
 	snprintf(path, sizeof(path), "%s/report.html", s->out);
-	ret = page_write_stream(f, &html, &len, path, err, errlen);
+	ret = page_close(f, &html, &len, "Written by flexrig sweep " FLEXRIG_VERSION ".", path, err,
+			 errlen);
 	if (ret)
 		return ret;
 	if (plot_ret) {
