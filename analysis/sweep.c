@@ -27,6 +27,7 @@
 #include <unistd.h>
 
 #include "analysis/sweep.h"
+#include "config/cmdline.h"
 #include "config/exitcode.h"
 #include "config/outfile.h"
 #include "analysis/page.h"
@@ -79,18 +80,14 @@ struct sweep {
 	struct cfg base; /* FILE with the user's --set, for the page's facts */
 };
 
-static void usage(FILE *f)
-{
-	fprintf(
-	    f, "usage: flexrig sweep FILE [--payload M1,M2,...] [--param KEY=V1,V2,...]\n"
-	       "                    [--out DIR] [--jobs N] [--set KEY=VALUE]... [--figures] "
-	       "[--quiet]\n"
-	       "  runs FILE once per value (both axes: every pair) on the simulated rig and the\n"
-	       "  virtual clock, N at a time (default: online CPUs), and writes DIR/report.html,\n"
-	       "  DIR/sweep.json, DIR/tables.md and each run's directory with its metrics.json.\n"
-	       "  --payload M sets rig.payload.mass_kg = M and rig.payload.inertia_kgm2 = 5e-3 M.\n"
-	       "  --figures also writes each figure as DIR/figure-NAME.svg.\n");
-}
+static const char usage[] =
+    "flexrig sweep FILE [--payload M1,M2,...] [--param KEY=V1,V2,...]\n"
+    "                    [--out DIR] [--jobs N] [--set KEY=VALUE]... [--figures] [--quiet]\n"
+    "  runs FILE once per value (both axes: every pair) on the simulated rig and the\n"
+    "  virtual clock, N at a time (default: online CPUs), and writes DIR/report.html,\n"
+    "  DIR/sweep.json, DIR/tables.md and each run's directory with its metrics.json.\n"
+    "  --payload M sets rig.payload.mass_kg = M and rig.payload.inertia_kgm2 = 5e-3 M.\n"
+    "  --figures also writes each figure as DIR/figure-NAME.svg.";
 
 /* "a,b,c" into @ax.  Return: 0 or -EINVAL with a message on stderr. */
 static int parse_list(struct axis *ax, const char *key, const char *list)
@@ -612,7 +609,7 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 	static const int q_res[] = {Q_F1, Q_F2}, q_ts[] = {Q_TS}, q_os[] = {Q_OS}, q_d[] = {Q_MAXD},
 			 q_ss[] = {Q_SS};
 	static const char *const res_names[] = {"mode 1", "mode 2"};
-	char path[CFG_PATH_MAX + 32], plot_err[1024] = "", title[CFG_PATH_MAX + 64];
+	char path[CFG_PATH_MAX + 32], plot_err[1024] = "";
 	struct plot p;
 	bool paper = false;
 	int plot_ret, ret;
@@ -635,15 +632,13 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 		if (!plot_ret && s->keep_figures)
 			plot_ret = plot_keep(&p, s->out, plot_err, sizeof(plot_err));
 	}
-	f = open_memstream(&html, &len);
+	f = page_open(&html, &len, err, errlen, "flexrig sweep: %s over %s%s%s", s->base.name,
+		      s->has_pay ? "payload" : s->par.key, s->has_pay && s->has_par ? " and " : "",
+		      s->has_pay && s->has_par ? s->par.key : "");
 	if (!f) {
 		plot_end(&p);
 		return -ENOMEM;
 	}
-	snprintf(title, sizeof(title), "flexrig sweep: %s over %s%s%s", s->base.name,
-		 s->has_pay ? "payload" : s->par.key, s->has_pay && s->has_par ? " and " : "",
-		 s->has_pay && s->has_par ? s->par.key : "");
-	page_begin(f, title);
 	fputs("<dl class=\"facts\">\n<dt>experiment</dt><dd>", f);
 	page_text(f, s->file);
 	fputs("</dd>\n<dt>swept</dt><dd>", f);
@@ -669,9 +664,7 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 	write_tables(s, f, NULL);
 	fputs("<h2>Figures</h2>\n", f);
 	if (plot_ret) {
-		fputs("<p class=\"note\">No figures: ", f);
-		page_text(f, plot_err);
-		fputs("</p>\n", f);
+		page_no_figures(f, plot_err);
 	} else {
 		page_figure(
 		    f, p.path[0], "resonance frequencies",
@@ -695,10 +688,10 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 	      "interpolation); each run's metrics.json states its segment, grid and "
 	      "resolution.</p>\n",
 	      f);
-	page_end(f, "Written by flexrig sweep " FLEXRIG_VERSION ".");
 	plot_end(&p);
 	snprintf(path, sizeof(path), "%s/report.html", s->out);
-	ret = page_write_stream(f, &html, &len, path, err, errlen);
+	ret = page_close(f, &html, &len, "Written by flexrig sweep " FLEXRIG_VERSION ".", path, err,
+			 errlen);
 	if (ret)
 		return ret;
 	if (plot_ret) {
@@ -815,6 +808,11 @@ int cmd_sweep(int argc, char **argv)
 	    {"help", no_argument, NULL, 'h'},
 	    {0, 0, 0, 0},
 	};
+	struct cmdline cl = {.usage = usage,
+			     .shortopts = "p:P:o:j:s:fqh",
+			     .longopts = opts,
+			     .min_args = 1,
+			     .max_args = 1};
 	static struct sweep sw;
 	struct sweep *s = &sw;
 	char err[CFG_ERR_MAX + 256];
@@ -822,8 +820,7 @@ int cmd_sweep(int argc, char **argv)
 	int opt, failed, code = 0, ret;
 
 	memset(s, 0, sizeof(*s));
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "p:P:o:j:s:fqh", opts, NULL)) != -1) {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 'p':
 			if (s->has_pay || parse_list(&s->pay, "payload", optarg))
@@ -878,18 +875,12 @@ int cmd_sweep(int argc, char **argv)
 		case 'q':
 			s->quiet = true;
 			break;
-		case 'h':
-			usage(stdout);
-			return 0;
-		default:
-			usage(stderr);
-			return EXIT_USAGE;
 		}
 	}
-	if (optind != argc - 1 || (!s->has_pay && !s->has_par)) {
-		usage(stderr);
-		return EXIT_USAGE;
-	}
+	if (cl.code >= 0)
+		return cl.code;
+	if (!s->has_pay && !s->has_par)
+		return cmdline_usage_error(&cl);
 	s->file = argv[optind];
 	if (cfg_load(s->file, s->sets, s->n_sets, &s->base, err, sizeof(err))) {
 		fprintf(stderr, "flexrig: %s\n", err);
