@@ -170,10 +170,9 @@ static int sim_open(const struct cfg *cfg, void **priv, char *err, size_t errlen
 		}
 		if (want < 2 * obs)
 			want = 2 * obs;
-		if (want != s->plant.substeps) {
-			mc.substeps = want;
-			ret = model_init(&s->plant, &truth, &mc, period_s, err, errlen);
-		}
+		/* the plant's constants do not depend on its step: only set it */
+		if (want != s->plant.substeps)
+			ret = model_set_substeps(&s->plant, want, err, errlen);
 	}
 	if (ret)
 		goto err_free;

@@ -844,7 +844,7 @@ void model_reset(struct model *m, double theta2_rad)
 #define RK4_STABLE_WH 2.5
 #define RK4_AUTO_WH 1.0
 
-static int model_choose_step(struct model *m, int substeps, char *err, size_t errlen)
+int model_set_substeps(struct model *m, int substeps, char *err, size_t errlen)
 {
 	double hz[2 * MODEL_MODES_MAX], wmax;
 	int k = model_coupled_hz(m, 0.0, hz);
@@ -971,5 +971,5 @@ int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_mode
 			return ret;
 		}
 	}
-	return model_choose_step(m, mc->substeps, err, errlen);
+	return model_set_substeps(m, mc->substeps, err, errlen);
 }

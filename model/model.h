@@ -178,6 +178,15 @@ void model_drive_forces(const struct model *m, const double *x, const double vol
 /* State derivative: d/dt [pos; vel].  Context: RT.  Return 0, -EDOM if M not SPD. */
 int model_deriv(const struct model *m, const double *x, const double volts[2], double *xdot);
 
+/*
+ * model_set_substeps - the RK4 substeps of a model_init()ed model: @substeps
+ * of them (0: the fewest with omega_max h <= 1), refused if the fastest
+ * coupled mode would be unstable; the state goes back to rest.  What
+ * model_init does with mc->substeps, without computing the rest again.
+ * Context: init.  Return: 0, -EINVAL with a reason in @err, or -EDOM/-ENOMEM.
+ */
+int model_set_substeps(struct model *m, int substeps, char *err, size_t errlen);
+
 /* Advance one loop period with @substeps RK4 steps at constant volts.  Context: RT. */
 int model_step(struct model *m, const double volts[2]);
 

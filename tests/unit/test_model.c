@@ -892,6 +892,44 @@ TEST(model_refuses_unstable_step_and_chooses_one)
 	CHECK(2 * M_PI * hz[7] * 0.01 / (m.substeps - 1) > 1.0);
 }
 
+/*
+ * model_set_substeps on an initialised model gives the very model that
+ * model_init gives with those substeps (every byte: constants, step,
+ * state), and refuses an unstable count as model_init does.  The sim
+ * plant sets its step this way instead of initialising twice.
+ */
+TEST(model_set_substeps_is_model_init_with_them)
+{
+	static struct model a, b;
+	struct cfg_rig rig;
+	struct cfg_model mc;
+	char err[256] = "";
+	double v[2] = {0.3, -0.1};
+
+	for (int fs = 0; fs < 2; fs++) {
+		fixture_paper_rig(&rig, &mc, 0.05);
+		mc.modes_per_link = 4;
+		mc.foreshortening = fs ? CFG_TRUE : CFG_FALSE;
+		mc.substeps = 0;
+		CHECK(model_init(&a, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+		CHECK(a.substeps != 13);
+		model_step(&a, v); /* the state goes back to rest too */
+		CHECK(model_set_substeps(&a, 13, err, sizeof(err)) == 0);
+		mc.substeps = 13;
+		CHECK(model_init(&b, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+		CHECK(a.substeps == 13 && a.h_s == 0.01 / 13);
+		CHECK_MSG(memcmp(&a, &b, sizeof(a)) == 0, "foreshortening %d: the models differ", fs);
+		for (int k = 0; k < 50; k++) {
+			model_step(&a, v);
+			model_step(&b, v);
+		}
+		CHECK(memcmp(a.x, b.x, sizeof(a.x)) == 0);
+		/* 5 steps of 2 ms are unstable for its ~305 Hz mode: refused, as by model_init */
+		CHECK(model_set_substeps(&a, 5, err, sizeof(err)) == -EINVAL);
+		CHECK_MSG(strstr(err, "unstable") && strstr(err, "use at least 8"), "err: %s", err);
+	}
+}
+
 TEST(model_modal_damping_gives_each_coupled_mode_its_ratio)
 {
 	struct cfg_rig rig;
