@@ -18,11 +18,25 @@
 /*
  * The clamped shape basis, u = beta*x (eq. 20 with its bracket fixed):
  *   phi = A(u) + gamma B(u), A = cos u - cosh u, B = sin u - sinh u.
- * ab() returns A and B differentiated @order times with respect to u.
+ * Every derivative combines the same four functions of u, so they are
+ * taken once (struct trig), and ab() combines them into A and B
+ * differentiated @order times with respect to u.
  */
-static void ab(double u, int order, double *a, double *b)
+struct trig {
+	double c, s, ch, sh; /* cos u, sin u, cosh u, sinh u */
+};
+
+static void trig_of(double u, struct trig *t)
 {
-	double c = cos(u), s = sin(u), ch = cosh(u), sh = sinh(u);
+	t->c = cos(u);
+	t->s = sin(u);
+	t->ch = cosh(u);
+	t->sh = sinh(u);
+}
+
+static void ab(const struct trig *t, int order, double *a, double *b)
+{
+	double c = t->c, s = t->s, ch = t->ch, sh = t->sh;
 
 	switch (order & 3) {
 	case 0:
@@ -48,21 +62,31 @@ static void ab(double u, int order, double *a, double *b)
  * Tip conditions at x = l for harmonic motion, omega^2 = beta^4 EI / rho:
  *   moment: EI phi''(l) = omega^2 J_L phi'(l)   ->  phi'' - j s^3 phi' = 0
  *   shear:  EI phi'''(l) = -omega^2 M_L phi(l)  ->  phi''' + mu s phi = 0
- * (in u-derivatives, mu = M_L/(rho l), j = J_L/(rho l^3), s = beta l).
- * Each row is (coefficient of A, coefficient of gamma B).
+ * (in u-derivatives, mu = M_L/(rho l), j = J_L/(rho l^3), s = beta l, @t
+ * the functions of s).  Each row is (coefficient of A, coefficient of gamma B).
  */
-static void tip_rows(double s, double mu, double j, double r1[2], double r2[2])
+static void tip_rows(const struct trig *t, double s, double mu, double j, double r1[2],
+		     double r2[2])
 {
 	double a0, b0, a1, b1, a2, b2, a3, b3;
 
-	ab(s, 0, &a0, &b0);
-	ab(s, 1, &a1, &b1);
-	ab(s, 2, &a2, &b2);
-	ab(s, 3, &a3, &b3);
+	ab(t, 0, &a0, &b0);
+	ab(t, 1, &a1, &b1);
+	ab(t, 2, &a2, &b2);
+	ab(t, 3, &a3, &b3);
 	r1[0] = a2 - j * s * s * s * a1;
 	r1[1] = b2 - j * s * s * s * b1;
 	r2[0] = a3 + mu * s * a0;
 	r2[1] = b3 + mu * s * b0;
+}
+
+/* The determinant of the tip conditions, halved, @t the functions of s. */
+static double freq_eq(const struct trig *t, double s, double mu, double j)
+{
+	double r1[2], r2[2];
+
+	tip_rows(t, s, mu, j, r1, r2);
+	return 0.5 * (r1[0] * r2[1] - r1[1] * r2[0]);
 }
 
 /*
@@ -74,10 +98,10 @@ static void tip_rows(double s, double mu, double j, double r1[2], double r2[2])
  */
 double model_freq_eq(double s, double mu, double j)
 {
-	double r1[2], r2[2];
+	struct trig t;
 
-	tip_rows(s, mu, j, r1, r2);
-	return 0.5 * (r1[0] * r2[1] - r1[1] * r2[0]);
+	trig_of(s, &t);
+	return freq_eq(&t, s, mu, j);
 }
 
 struct feq_args {
@@ -87,8 +111,11 @@ struct feq_args {
 static double feq_gsl(double s, void *p)
 {
 	const struct feq_args *a = p;
+	struct trig t;
+
 	/* divided by cosh s so the scan does not overflow for high modes */
-	return model_freq_eq(s, a->mu, a->j) / cosh(s);
+	trig_of(s, &t);
+	return freq_eq(&t, s, a->mu, a->j) / t.ch;
 }
 
 /* Brent on [lo, hi], which brackets a sign change. */
@@ -115,14 +142,23 @@ static int brent(double lo, double hi, struct feq_args *args, double *root)
 	return status == GSL_SUCCESS ? 0 : -EDOM;
 }
 
-double model_shape(const struct model_link *lk, int k, double x_m, int order)
+/* Mode @k's shape differentiated @order times, @t the functions of beta_k x. */
+static double shape(const struct model_link *lk, int k, const struct trig *t, int order)
 {
 	double beta = lk->beta_per_m[k], a, b, f = 1.0;
 
-	ab(beta * x_m, order, &a, &b);
+	ab(t, order, &a, &b);
 	for (int i = 0; i < order; i++)
 		f *= beta;
 	return lk->scale[k] * f * (a + lk->gamma[k] * b);
+}
+
+double model_shape(const struct model_link *lk, int k, double x_m, int order)
+{
+	struct trig t;
+
+	trig_of(lk->beta_per_m[k] * x_m, &t);
+	return shape(lk, k, &t, order);
 }
 
 #define GL_POINTS 96
@@ -132,6 +168,8 @@ int model_link_modes(struct model_link *lk, int n, double l_m, double mass_kg, d
 		     double thickness_m)
 {
 	struct feq_args args;
+	/* the functions of beta_k x at the tip and at each quadrature node */
+	struct trig tip[MODEL_MODES_MAX], node[MODEL_MODES_MAX][GL_POINTS];
 	gsl_integration_glfixed_table *gl;
 	gsl_error_handler_t *old;
 	int found = 0, ret = 0;
@@ -180,19 +218,21 @@ int model_link_modes(struct model_link *lk, int n, double l_m, double mass_kg, d
 		double s = lk->beta_per_m[k] * l_m, r1[2], r2[2], sq = 0;
 
 		/* gamma from the better-conditioned tip row (eq. 21 is r2, the shear row) */
-		tip_rows(s, args.mu, args.j, r1, r2);
+		trig_of(s, &tip[k]);
+		tip_rows(&tip[k], s, args.mu, args.j, r1, r2);
 		lk->gamma[k] = fabs(r1[1]) > fabs(r2[1]) ? -r1[0] / r1[1] : -r2[0] / r2[1];
 		lk->scale[k] = 1.0;
 		for (int p = 0; p < GL_POINTS; p++) {
 			double xi, wi, v;
 
 			gsl_integration_glfixed_point(0, l_m, p, &xi, &wi, gl);
-			v = model_shape(lk, k, xi, 0);
+			trig_of(lk->beta_per_m[k] * xi, &node[k][p]);
+			v = shape(lk, k, &node[k][p], 0);
 			sq += wi * v * v;
 		}
 		/* normalise: (1/l) int phi^2 = 1, and phi(l) > 0 */
 		lk->scale[k] = sqrt(l_m / sq);
-		if (model_shape(lk, k, l_m, 0) < 0)
+		if (shape(lk, k, &tip[k], 0) < 0)
 			lk->scale[k] = -lk->scale[k];
 		lk->clamped_hz[k] = lk->beta_per_m[k] * lk->beta_per_m[k] *
 				    sqrt(ei_Nm2 / lk->rho_kg_m) / (2 * M_PI); /* eq. (23) */
@@ -202,8 +242,8 @@ int model_link_modes(struct model_link *lk, int n, double l_m, double mass_kg, d
 
 		gsl_integration_glfixed_point(0, l_m, p, &xi, &wi, gl);
 		for (int k = 0; k < n; k++) {
-			v[k] = model_shape(lk, k, xi, 0);
-			dd[k] = model_shape(lk, k, xi, 2);
+			v[k] = shape(lk, k, &node[k][p], 0);
+			dd[k] = shape(lk, k, &node[k][p], 2);
 		}
 		for (int a = 0; a < n; a++) {
 			lk->int_phi[a] += wi * v[a];
@@ -216,10 +256,13 @@ int model_link_modes(struct model_link *lk, int n, double l_m, double mass_kg, d
 	}
 	gsl_integration_glfixed_table_free(gl);
 	for (int k = 0; k < n; k++) {
-		lk->phi_tip[k] = model_shape(lk, k, l_m, 0);
-		lk->dphi_tip[k] = model_shape(lk, k, l_m, 1);
-		lk->phi_gauge[k] = model_shape(lk, k, gauge_x_m, 0);
-		lk->ddphi_gauge[k] = model_shape(lk, k, gauge_x_m, 2);
+		struct trig gauge;
+
+		trig_of(lk->beta_per_m[k] * gauge_x_m, &gauge);
+		lk->phi_tip[k] = shape(lk, k, &tip[k], 0);
+		lk->dphi_tip[k] = shape(lk, k, &tip[k], 1);
+		lk->phi_gauge[k] = shape(lk, k, &gauge, 0);
+		lk->ddphi_gauge[k] = shape(lk, k, &gauge, 2);
 		lk->modal_mass_kg[k] = lk->rho_kg_m * lk->mphi[k][k] +
 				       tip_mass_kg * lk->phi_tip[k] * lk->phi_tip[k] +
 				       tip_inertia_kgm2 * lk->dphi_tip[k] * lk->dphi_tip[k];
