@@ -28,30 +28,35 @@ static void dir_part(const char *path, char *dir, size_t len)
 		snprintf(dir, len, "%.*s", (int)(slash - path), path);
 }
 
-int outfile_write(const char *path, const void *data, size_t len, char *err, size_t errlen)
+int outfile_begin(struct outfile *o, const char *path, const void *data, size_t len, char *err,
+		  size_t errlen)
 {
 	static atomic_uint serial; /* temporary names of this process's threads differ */
-	char tmp[PATH_MAX + 32], dir[PATH_MAX];
 	const char *p = data;
-	int fd = -1, dfd, ret = 0;
+	int ret = 0;
 
-	for (int tries = 0; fd < 0; tries++) {
+	o->fd = -1;
+	if (snprintf(o->path, sizeof(o->path), "%s", path) >= (int)sizeof(o->path)) {
+		errmsg(err, errlen, "%s: path too long", path);
+		return -ENAMETOOLONG;
+	}
+	for (int tries = 0; o->fd < 0; tries++) {
 		unsigned n = atomic_fetch_add(&serial, 1);
 
-		if (snprintf(tmp, sizeof(tmp), "%s.%ld-%u.tmp", path, (long)getpid(), n) >=
-		    (int)sizeof(tmp)) {
+		if (snprintf(o->tmp, sizeof(o->tmp), "%s.%ld-%u.tmp", path, (long)getpid(), n) >=
+		    (int)sizeof(o->tmp)) {
 			errmsg(err, errlen, "%s: path too long", path);
 			return -ENAMETOOLONG;
 		}
-		fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-		if (fd < 0 && (errno != EEXIST || tries == 100)) {
+		o->fd = open(o->tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+		if (o->fd < 0 && (errno != EEXIST || tries == 100)) {
 			ret = -errno;
 			errmsg(err, errlen, "%s: %s", path, strerror(-ret));
 			return ret;
 		}
 	}
 	while (len) {
-		ssize_t n = write(fd, p, len);
+		ssize_t n = write(o->fd, p, len);
 
 		if (n < 0 && errno == EINTR)
 			continue;
@@ -62,6 +67,22 @@ int outfile_write(const char *path, const void *data, size_t len, char *err, siz
 		p += n;
 		len -= (size_t)n;
 	}
+	return 0;
+
+err_close_tmp:
+	close(o->fd);
+	o->fd = -1;
+	unlink(o->tmp);
+	errmsg(err, errlen, "%s: %s", path, strerror(-ret));
+	return ret;
+}
+
+int outfile_commit(struct outfile *o, char *err, size_t errlen)
+{
+	char dir[PATH_MAX];
+	int fd = o->fd, dfd, ret = 0;
+
+	o->fd = -1;
 	if (fsync(fd)) {
 		ret = -errno;
 		goto err_close_tmp;
@@ -70,12 +91,12 @@ int outfile_write(const char *path, const void *data, size_t len, char *err, siz
 		ret = -errno;
 		goto err_unlink_tmp;
 	}
-	if (rename(tmp, path)) {
+	if (rename(o->tmp, o->path)) {
 		ret = -errno;
 		goto err_unlink_tmp;
 	}
 	/* the rename itself is durable once the directory is synced; best effort */
-	dir_part(path, dir, sizeof(dir));
+	dir_part(o->path, dir, sizeof(dir));
 	dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
 	if (dfd >= 0) {
 		fsync(dfd);
@@ -86,9 +107,26 @@ int outfile_write(const char *path, const void *data, size_t len, char *err, siz
 err_close_tmp:
 	close(fd);
 err_unlink_tmp:
-	unlink(tmp);
-	errmsg(err, errlen, "%s: %s", path, strerror(-ret));
+	unlink(o->tmp);
+	errmsg(err, errlen, "%s: %s", o->path, strerror(-ret));
 	return ret;
+}
+
+void outfile_abort(struct outfile *o)
+{
+	if (o->fd < 0)
+		return;
+	close(o->fd);
+	o->fd = -1;
+	unlink(o->tmp);
+}
+
+int outfile_write(const char *path, const void *data, size_t len, char *err, size_t errlen)
+{
+	struct outfile o;
+	int ret = outfile_begin(&o, path, data, len, err, errlen);
+
+	return ret ? ret : outfile_commit(&o, err, errlen);
 }
 
 int outfile_mkdir_p(const char *dir, char *err, size_t errlen)

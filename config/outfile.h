@@ -8,6 +8,7 @@
 #ifndef FLEXRIG_OUTFILE_H
 #define FLEXRIG_OUTFILE_H
 
+#include <limits.h>
 #include <stddef.h>
 
 /*
@@ -19,6 +20,35 @@
  * Return: 0, or -errno with @err = "PATH: REASON" (-ENOSPC for a full disk).
  */
 int outfile_write(const char *path, const void *data, size_t len, char *err, size_t errlen);
+
+/* An output file half-way through outfile_write: written, not yet synced or renamed. */
+struct outfile {
+	int fd; /* the temporary file; -1 when there is none */
+	char path[PATH_MAX];
+	char tmp[PATH_MAX + 32];
+};
+
+/*
+ * outfile_begin - outfile_write's first half: @len bytes of @data into
+ * the temporary file beside @path, left open in @o.  outfile_commit then
+ * does the second half (fsync, rename over @path, the directory's fsync),
+ * on any thread, or outfile_abort removes the temporary file; until then
+ * @path is as it was.  For a caller whose next work need not wait for the
+ * disk.  Context: init (any thread but the RT one).
+ * Return: 0, or -errno with @err set and nothing left behind.
+ */
+int outfile_begin(struct outfile *o, const char *path, const void *data, size_t len, char *err,
+		  size_t errlen);
+
+/*
+ * outfile_commit - sync @o's temporary file and rename it over its path
+ * (see outfile_begin).  On error the temporary file is removed.
+ * Context: init.  Return: 0, or -errno with @err = "PATH: REASON".
+ */
+int outfile_commit(struct outfile *o, char *err, size_t errlen);
+
+/* outfile_abort - remove @o's temporary file, if any.  Context: init. */
+void outfile_abort(struct outfile *o);
 
 /*
  * outfile_mkdir_p - mkdir -p @dir (mode 0755): an existing directory is

@@ -16,9 +16,11 @@
  *
  * Nothing at the end waits on a timer: runlog_close wakes the writer out
  * of its sleep, the writer says when it has drained the ring, and the
- * syncs overlap the rest (config.yaml's while the loop runs, run.csv's
- * while summary.json is computed from it); all three files are synced
- * before runlog_close returns 0.
+ * syncs overlap the rest: config.yaml is written whole at open (a
+ * temporary file) and synced and renamed into place by a thread of its
+ * own while the experiment starts, run.csv is synced while summary.json
+ * is computed from it; all three files are synced before runlog_close
+ * returns 0.
  *
  * After the first write error (ENOSPC, EFBIG, EIO) run.csv is cut back to
  * its last whole row and no more rows are written; records keep being
@@ -281,8 +283,12 @@ static void *writer_main(void *arg)
 /* Opening                                                                */
 /* ---------------------------------------------------------------------- */
 
-/* config.yaml, whole or not at all (outfile_write). */
-static int write_config(const struct runlog *w, const struct cfg *c, char *err, size_t errlen)
+/*
+ * config.yaml's first half (outfile_begin): formatted and written to its
+ * temporary file, so that a full disk refuses the experiment before it
+ * starts; config_sync_main (or config_sync) does the rest.
+ */
+static int config_begin(struct runlog *w, const struct cfg *c, char *err, size_t errlen)
 {
 	char path[CFG_PATH_MAX + 16], *text = NULL;
 	size_t len = 0;
@@ -302,9 +308,31 @@ static int write_config(const struct runlog *w, const struct cfg *c, char *err, 
 		errmsg(err, errlen, "%s: out of memory", path);
 		return -ENOMEM;
 	}
-	ret = outfile_write(path, text, len, err, errlen);
+	ret = outfile_begin(&w->cfg_out, path, text, len, err, errlen);
 	free(text);
 	return ret;
+}
+
+/* config.yaml's second half: fsync, rename into place, the directory's fsync. */
+static void config_sync(struct runlog *w)
+{
+	w->cfg_error = outfile_commit(&w->cfg_out, w->cfg_msg, sizeof(w->cfg_msg));
+}
+
+static void *config_sync_main(void *arg)
+{
+	config_sync(arg);
+	return NULL;
+}
+
+/* Wait for config.yaml to be in place.  Return: its error (0 or -errno, with cfg_msg). */
+static int config_wait(struct runlog *w)
+{
+	if (w->cfg_thread_started) {
+		pthread_join(w->cfg_thread, NULL);
+		w->cfg_thread_started = false;
+	}
+	return w->cfg_error;
 }
 
 /* The writer's lock and condition variables, on CLOCK_MONOTONIC as mono_ns. */
@@ -417,9 +445,16 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 	ret = outfile_mkdir_p(w->dir, err, errlen);
 	if (ret)
 		return ret;
-	ret = write_config(w, c, err, errlen);
+	ret = config_begin(w, c, err, errlen);
 	if (ret)
 		return ret;
+	/* its sync overlaps what follows, and the start of the experiment;
+	 * without a thread it is done here */
+	if (thread_start(&w->cfg_thread, "flexrig-sync", THREAD_STACK_SMALL, cpus,
+			 config_sync_main, w) == 0)
+		w->cfg_thread_started = true;
+	else
+		config_sync(w);
 
 	w->buf_cap = RUNLOG_BUF_BYTES;
 	w->buf = malloc(w->buf_cap);
@@ -477,6 +512,7 @@ err_unlink_csv:
 err_free_buf:
 	free(w->buf);
 	w->buf = NULL;
+	config_wait(w); /* config.yaml stays, as it would have without the thread */
 	return ret;
 }
 
@@ -815,7 +851,7 @@ int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t
 {
 	struct runcsv csv;
 	char msg[CFG_ERR_MAX], load_msg[CFG_ERR_MAX];
-	int ret = 0, r, io, load;
+	int ret = 0, r, io, load, cfg;
 
 	if (!w->csv) {
 		free(w->buf);
@@ -836,6 +872,7 @@ int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t
 	pthread_join(w->thread, NULL);
 	w->thread_started = false;
 	sync_fini(w);
+	cfg = config_wait(w);
 	if (fclose(w->csv))
 		set_io_error(w, -errno);
 	w->csv = NULL;
@@ -848,6 +885,10 @@ int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t
 		errmsg(err, errlen, "%s: %s (%" PRIu64 " rows written, %" PRIu64 " lost)",
 			w->csv_path, strerror(-io), (uint64_t)atomic_load(&w->rows),
 			(uint64_t)atomic_load(&w->rows_lost));
+	}
+	if (cfg && !ret) {
+		ret = cfg;
+		errmsg(err, errlen, "%s", w->cfg_msg);
 	}
 	if (load && !ret) {
 		ret = load;

@@ -16,6 +16,7 @@
 #include <stdio.h>
 
 #include "config/cfg.h"
+#include "config/outfile.h"
 #include "daemon/ring.h"
 
 #define RUNLOG_FLUSH_MS 100 /* run.csv is flushed at least this often */
@@ -53,6 +54,14 @@ struct runlog {
 	_Atomic uint64_t rows;   /* rows written */
 	_Atomic int io_error;    /* first write error (-errno), 0 if none */
 	const struct cfg *cfg;   /* must stay valid until runlog_close */
+	/* config.yaml: written by runlog_open, synced and renamed into place
+	 * by a thread of its own while the experiment starts (joined by
+	 * runlog_close, which reports its error) */
+	struct outfile cfg_out;
+	pthread_t cfg_thread;
+	bool cfg_thread_started;
+	int cfg_error;           /* that thread's result: 0 or -errno, with cfg_msg */
+	char cfg_msg[CFG_ERR_MAX];
 	/* Owned by the writer thread (by runlog_close once it is joined): */
 	char *buf;               /* whole rows not yet written to run.csv */
 	size_t buf_len, buf_cap; /* bytes */

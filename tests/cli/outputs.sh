@@ -2,8 +2,9 @@
 # get a directory of their own; an empty --out is a usage error (64); a
 # disk that refuses a file (here a file-size limit) leaves no cut
 # config.yaml, metrics.json or report.html, and an output error exits 74,
-# not 1 (the code of a fault); small ones: fit --params '' is 64, the
-# report names a missing config.yaml once.
+# not 1 (the code of a fault), as does a config.yaml that cannot be put in
+# place; small ones: fit --params '' is 64, the report names a missing
+# config.yaml once.
 . tests/cli-lib.sh
 
 # six runs at once, one output.dir: six directories, six whole runs
@@ -36,6 +37,15 @@ code=$?
 expect_out 'config.yaml: File too large'
 [ -e "$T/lim/r1/config.yaml" ] && fail "a cut config.yaml of $(stat -c %s "$T/lim/r1/config.yaml") bytes was left"
 [ "$(ls -A "$T/lim/r1" 2>/dev/null)" = "" ] || fail "left in the run directory: $(ls -A "$T/lim/r1")"
+
+# config.yaml is put in place while the run starts: a directory in its way
+# (rename cannot replace it) does not stop the run, whose end says so: 74
+mkdir -p "$T/cfgdir/r/config.yaml/x"
+expect_exit 74 ./flexrig run config/paper.yaml --out "$T/cfgdir/r" --quiet
+expect_out "$T/cfgdir/r/config.yaml: Is a directory"
+[ -s "$T/cfgdir/r/run.csv" ] && [ -s "$T/cfgdir/r/summary.json" ] ||
+	fail "no run.csv or summary.json beside the refused config.yaml: $(ls -A "$T/cfgdir/r")"
+[ "$(ls -A "$T/cfgdir/r" | grep -c tmp)" -eq 0 ] || fail "a temporary file was left: $(ls -A "$T/cfgdir/r")"
 
 # run.csv under a 32 KiB limit: the run completes, its log is cut: exit 74 (not 1: no fault)
 (

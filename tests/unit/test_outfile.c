@@ -79,6 +79,55 @@ TEST(outfile_whole_or_untouched_on_a_full_disk)
 	test_rm_rf(dir);
 }
 
+/* The first line of @path into @got ("" if none). */
+static void first_line(const char *path, char *got, size_t len)
+{
+	FILE *f = fopen(path, "r");
+
+	got[0] = '\0';
+	if (f) {
+		if (!fgets(got, (int)len, f))
+			got[0] = '\0';
+		fclose(f);
+	}
+}
+
+/*
+ * outfile_begin + outfile_commit is outfile_write in two halves, which a
+ * caller may split across threads (runlog.c: config.yaml is synced while
+ * the experiment starts): until the commit the old file is there and the
+ * new one waits beside it; the commit puts it in place, the abort
+ * removes it, and neither leaves a temporary behind.
+ */
+TEST(outfile_begin_commit_abort)
+{
+	char dir[64], path[128], got[64], err[256];
+	struct outfile o;
+
+	test_tmpdir(dir, sizeof(dir));
+	snprintf(path, sizeof(path), "%s/config.yaml", dir);
+	CHECK(outfile_write(path, "old: 1\n", 7, err, sizeof(err)) == 0);
+	CHECK(outfile_begin(&o, path, "new: 2\n", 7, err, sizeof(err)) == 0);
+	first_line(path, got, sizeof(got));
+	CHECK_MSG(!strcmp(got, "old: 1\n"), "before the commit: '%s'", got);
+	CHECK_MSG(others(dir, "config.yaml") == 1, "no temporary file beside it");
+	CHECK(outfile_commit(&o, err, sizeof(err)) == 0);
+	first_line(path, got, sizeof(got));
+	CHECK_MSG(!strcmp(got, "new: 2\n"), "after the commit: '%s'", got);
+	CHECK_MSG(others(dir, "config.yaml") == 0, "a temporary file was left in %s", dir);
+	CHECK(outfile_begin(&o, path, "newer: 3\n", 9, err, sizeof(err)) == 0);
+	outfile_abort(&o);
+	outfile_abort(&o); /* twice is harmless */
+	first_line(path, got, sizeof(got));
+	CHECK_MSG(!strcmp(got, "new: 2\n"), "after the abort: '%s'", got);
+	CHECK_MSG(others(dir, "config.yaml") == 0, "the abort left a temporary file");
+	/* a directory that is not there: the error names the file, nothing is made */
+	snprintf(path, sizeof(path), "%s/none/config.yaml", dir);
+	CHECK(outfile_begin(&o, path, "x: 1\n", 5, err, sizeof(err)) == -ENOENT);
+	CHECK_MSG(strstr(err, path) != NULL, "err: %s", err);
+	test_rm_rf(dir);
+}
+
 TEST(outfile_mkdir_new_never_shares_a_directory)
 {
 	enum { KIDS = 6 };

@@ -4,6 +4,7 @@
  * summary.json checked against known step metrics; kill -9 and write
  * errors mid-run; runcsv on torn, short, malformed and foreign files.
  */
+#include <dirent.h>
 #include <errno.h>
 #include <ftw.h>
 #include <inttypes.h>
@@ -491,6 +492,74 @@ TEST(runlog_open_errors)
 	CHECK(strstr(err, "run.csv") != NULL);
 
 	CHECK(runlog_open(&w, &c, "", &ring, NULL, err, sizeof(err)) == -EINVAL);
+	ring_free(&ring);
+	rm_rf(tmp);
+}
+
+/*
+ * config.yaml is synced and renamed into place off the caller's thread
+ * (runlog_open returns first): runlog_close waits for it and reports its
+ * failure (here a directory in its way, which rename(2) cannot replace)
+ * as an error, after writing run.csv and summary.json all the same, with
+ * no temporary file left; a run without such trouble leaves the three
+ * files and nothing else.
+ */
+TEST(runlog_config_sync_error_is_reported_at_close)
+{
+	char tmp[64], dir[128], path[192], err[CFG_ERR_MAX];
+	struct tick_record rec;
+	struct cfg c;
+	struct ring ring;
+	struct runlog w;
+	struct stat sb;
+
+	make_tmpdir(tmp, sizeof(tmp));
+	cfg_for_test(&c, "cfg-sync");
+	CHECK(ring_init(&ring, 64) == 0);
+	for (int k = 0; k < 2; k++) {
+		snprintf(dir, sizeof(dir), "%s/run-%d", tmp, k);
+		CHECK(mkdir(dir, 0755) == 0);
+		if (k) { /* a non-empty directory where config.yaml goes */
+			snprintf(path, sizeof(path), "%s/config.yaml", dir);
+			CHECK(mkdir(path, 0755) == 0);
+			snprintf(path, sizeof(path), "%s/config.yaml/x", dir);
+			CHECK(write_file(path, "x\n") == 0);
+		}
+		CHECK_MSG(runlog_open(&w, &c, dir, &ring, NULL, err, sizeof(err)) == 0, "%s", err);
+		for (uint64_t i = 0; i < 10; i++) {
+			make_rec(&rec, i);
+			push_wait(&ring, &rec);
+		}
+		err[0] = '\0';
+		int ret = runlog_close(&w, NULL, err, sizeof(err));
+		snprintf(path, sizeof(path), "%s/config.yaml", dir);
+		if (k) {
+			CHECK_MSG(ret == -EISDIR, "runlog_close: %d (%s)", ret, err);
+			CHECK_MSG(strstr(err, path) != NULL, "err: %s", err);
+			CHECK(stat(path, &sb) == 0 && S_ISDIR(sb.st_mode));
+		} else {
+			CHECK_MSG(ret == 0, "runlog_close: %s", err);
+			CHECK(stat(path, &sb) == 0 && S_ISREG(sb.st_mode) && sb.st_size > 0);
+		}
+		snprintf(path, sizeof(path), "%s/summary.json", dir);
+		CHECK(stat(path, &sb) == 0 && sb.st_size > 0);
+		/* run.csv, summary.json, config.yaml: nothing else, no temporary */
+		DIR *d = opendir(dir);
+		struct dirent *e;
+		int n = 0;
+
+		while (d && (e = readdir(d)))
+			if (e->d_name[0] != '.') {
+				n++;
+				CHECK_MSG(!strcmp(e->d_name, "run.csv") ||
+						  !strcmp(e->d_name, "summary.json") ||
+						  !strcmp(e->d_name, "config.yaml"),
+					  "left in %s: %s", dir, e->d_name);
+			}
+		if (d)
+			closedir(d);
+		CHECK(n == 3);
+	}
 	ring_free(&ring);
 	rm_rf(tmp);
 }
