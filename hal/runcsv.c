@@ -94,6 +94,75 @@ static int parse_header(struct runcsv *r, char *line)
 enum row_status { ROW_OK, ROW_SHORT, ROW_LONG, ROW_NAN };
 
 /*
+ * strtod(@p, @end), faster for what run.csv holds (%.9g and the like):
+ * a decimal number of at most 19 significant digits whose value w is
+ * below 2^53, with a decimal exponent e within +-22, is w * 10^e or
+ * w / 10^-e, one correctly rounded operation on two exact doubles, and
+ * so the very double strtod (correctly rounded too) returns.  Anything
+ * else (more digits, a larger exponent, hex, inf, nan, an exponent mark
+ * without digits, nothing to read) is left to strtod itself.
+ */
+static double parse_number(char *p, char **end)
+{
+	static const double pow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+				       1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+				       1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+	const char *s = p;
+	uint64_t w = 0;
+	int sig = 0, digits = 0, e = 0;
+	bool neg = false;
+	double v;
+
+	if (*s == '-' || *s == '+')
+		neg = *s++ == '-';
+	if (s[0] == '0' && (s[1] == 'x' || s[1] == 'X'))
+		goto slow; /* hex */
+	for (; *s >= '0' && *s <= '9'; s++, digits++) {
+		if (w || *s != '0')
+			sig++;
+		w = w * 10 + (uint64_t)(*s - '0');
+		if (sig > 19)
+			goto slow;
+	}
+	if (*s == '.') {
+		for (s++; *s >= '0' && *s <= '9'; s++, digits++, e--) {
+			if (w || *s != '0')
+				sig++;
+			w = w * 10 + (uint64_t)(*s - '0');
+			if (sig > 19)
+				goto slow;
+		}
+	}
+	if (!digits)
+		goto slow;
+	if (*s == 'e' || *s == 'E') {
+		const char *x = s + 1;
+		bool xneg = false;
+		int xe = 0, xd = 0;
+
+		if (*x == '-' || *x == '+')
+			xneg = *x++ == '-';
+		for (; *x >= '0' && *x <= '9'; x++)
+			if (++xd > 4)
+				goto slow;
+			else
+				xe = xe * 10 + (*x - '0');
+		if (!xd)
+			goto slow; /* "1e" is 1 followed by an 'e': strtod knows */
+		e += xneg ? -xe : xe;
+		s = x;
+	}
+	if (w >> 53 || e > 22 || e < -22)
+		goto slow;
+	v = e < 0 ? (double)w / pow10[-e] : (double)w * pow10[e];
+	*end = (char *)s;
+	return neg ? -v : v;
+
+slow:
+	return strtod(p, end);
+}
+
+/*
  * One row of @cols numbers into @out.  On ROW_SHORT @field is the number
  * of fields found; on ROW_NAN it is the 0-based field that is not a number.
  */
@@ -108,7 +177,7 @@ static enum row_status parse_row(char *line, double *out, size_t cols, size_t *f
 		quoted = *p == '"';
 		if (quoted)
 			p++;
-		out[i] = strtod(p, &end);
+		out[i] = parse_number(p, &end);
 		if (end == p) {
 			*field = i;
 			/* an empty last field of a short line is "short", not "not a number" */

@@ -779,6 +779,110 @@ TEST(runcsv_torn_last_line_is_dropped)
 	runcsv_free(&csv);
 }
 
+/*
+ * runcsv_load reads every number as strtod does, to the bit (it has a
+ * fast path of its own for the short decimals of run.csv): random doubles
+ * of every magnitude in the formats flexrig and other programs write,
+ * random digit strings with random exponents, and the edges of the fast
+ * path (19 and 20 digits, 2^53 and past it, exponents 22 and 23, hex,
+ * inf, nan, signs, a bare point, a quoted value, a leading blank).
+ */
+static void format_as(char *s, size_t size, int how, double v)
+{
+	switch (how) {
+	case 0:
+		snprintf(s, size, "%.9g", v);
+		break;
+	case 1:
+		snprintf(s, size, "%.15g", v);
+		break;
+	case 2:
+		snprintf(s, size, "%.17g", v);
+		break;
+	case 3:
+		snprintf(s, size, "%.3e", v);
+		break;
+	case 4:
+		snprintf(s, size, "%.12f", v);
+		break;
+	case 5:
+		snprintf(s, size, "%g", v);
+		break;
+	case 6:
+		snprintf(s, size, "%.20g", v);
+		break;
+	default:
+		snprintf(s, size, "%a", v);
+		break;
+	}
+}
+
+TEST(runcsv_numbers_read_as_strtod_reads_them)
+{
+	enum { COLS = 8, ROWS = 4000 };
+	static const char *edges[] = {
+	    "0", "-0", "+0", "0.0", "-0.000", "00012", "1.", "-5.", ".5", "+.25", "5.e3",
+	    "1e22", "1e23", "1E-22", "1e-23", "123e-25", "4.5e+0", "7e0005", "7e-0005",
+	    "9007199254740992", "9007199254740993", "9007199254740991e-3",
+	    "1234567890123456789", "12345678901234567890", "0.1234567890123456789",
+	    "0.00000000000000000000001", "0x1p3", "0X10", "inf", "-INF", "nan", "-nan",
+	    "2.2250738585072014e-308", "4.9e-324", "1.7976931348623157e308", "1e400",
+	    "-1e-400", "0.1", "0.30000000000000004", "\"4.25\"", " 7.5", "1e-0",
+	};
+	static char text[ROWS * COLS * 40 + 256], field[ROWS][COLS][40];
+	char err[256], path[128];
+	unsigned long seed = 12345;
+	struct runcsv csv;
+	size_t len = 0, n_edges = sizeof(edges) / sizeof(edges[0]);
+	int bad = 0;
+
+	len += (size_t)sprintf(text + len, "a,b,c,d,e,f,g,h\n");
+	for (int r = 0; r < ROWS; r++) {
+		for (int c = 0; c < COLS; c++) {
+			char *f = field[r][c];
+
+			seed = seed * 6364136223846793005UL + 1442695040888963407UL;
+			unsigned long u = seed >> 11;
+			if (r * COLS + c < (int)n_edges) {
+				snprintf(f, 40, "%s", edges[r * COLS + c]);
+			} else if (c < 6) {
+				/* a double of any sign and magnitude, in one of the formats */
+				double v = ldexp((double)(u & 0xfffffffffffffUL) + 4503599627370496.0,
+						 (int)((seed >> 3) % 120) - 110);
+				format_as(f, 40, (r + c) % 8, (u & 1) ? -v : v);
+			} else {
+				/* random digits, a point somewhere, an exponent */
+				int nd = 1 + (int)(u % 21), pt = (int)((u >> 5) % (nd + 1)), k = 0;
+				unsigned long d = seed;
+
+				for (int i = 0; i < nd; i++) {
+					if (i == pt)
+						f[k++] = '.';
+					d = d * 6364136223846793005UL + 1442695040888963407UL;
+					f[k++] = (char)('0' + (d >> 33) % 10);
+				}
+				snprintf(f + k, 40 - (size_t)k, "e%d", (int)((u >> 9) % 61) - 30);
+			}
+			len += (size_t)sprintf(text + len, "%s%s", c ? "," : "", f);
+		}
+		text[len++] = '\n';
+	}
+	text[len] = '\0';
+	CHECK_MSG(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == 0, "%s", err);
+	CHECK(csv.rows == ROWS && csv.cols == COLS);
+	for (int r = 0; r < ROWS && csv.rows == ROWS; r++)
+		for (int c = 0; c < COLS; c++) {
+			const char *f = field[r][c];
+			double got = runcsv_get(&csv, (size_t)r, (size_t)c);
+			double want = strtod(f + (f[0] == '"'), NULL);
+
+			if (memcmp(&got, &want, sizeof(got)) && bad++ < 5)
+				CHECK_MSG(0, "'%s': read %.17g, strtod %.17g", f, got, want);
+		}
+	CHECK_MSG(bad == 0, "%d numbers differ from strtod's", bad);
+	runcsv_free(&csv);
+}
+
 TEST(runcsv_short_last_line_is_dropped)
 {
 	char text[512], err[256], path[128];
