@@ -238,7 +238,7 @@ static void block_setup(struct model *m)
 struct pose_fs {
 	double a[NM][NM];      /* int w H */
 	double bm[NM][NM];     /* int phi h' */
-	double tq[NM][NM][NM]; /* int h_j H_kb */
+	double tqt[NM][NM][NM]; /* [j][b][k]: int h_j H_kb */
 	double psi[NM][NM];    /* int h h' */
 	double psiq[NM];       /* psi q */
 	double gq[NM];	       /* G q, G = int x H */
@@ -257,52 +257,90 @@ struct pose {
 	struct pose_fs fs[2];
 };
 
+/*
+ * Two doubles at a time (SSE2, which every x86-64 has; GCC's generic
+ * vectors elsewhere): each lane does what the scalar code did, in the
+ * same order, so the results are the same to the bit.  Only sums that
+ * are independent go side by side; no sum is split or reordered.
+ */
+typedef double v2d __attribute__((vector_size(16)));
+
+HOT v2d ld2(const double *p)
+{
+	v2d v;
+
+	memcpy(&v, p, sizeof(v));
+	return v;
+}
+
+HOT void st2(double *p, v2d v)
+{
+	memcpy(p, &v, sizeof(v));
+}
+
+HOT v2d splat(double x)
+{
+	return (v2d){x, x};
+}
+
 HOT void pose_fs_of(const struct model_fs *f, int n, const double *q, bool at_tip,
 		    struct pose_fs *p)
 {
 	const double(*kk)[NM] = at_tip ? f->tip : f->bar;
+	/* lanes in pairs: for an odd n the last lane reads the zeros past the
+	 * modes (model_fs is zeroed at init), and what it makes is never read */
+	int nv = (n + 1) & ~1;
+	double qq[NM]; /* q in locals: p may alias q as far as the compiler knows */
 
+	for (int i = 0; i < n; i++)
+		qq[i] = q[i];
 	p->xu = p->uu = p->u = 0;
-	/* q's index outermost, so the inner loops run along rows, summed
-	 * in locals (p may alias f as far as the compiler knows) */
 	for (int j = 0; j < n; j++) {
-		double a[NM] = {0}, t[NM][NM] = {{0}};
+		/* a[j][b] = sum_i q_i t3[i][j][b], bm[j][b] = sum_i t3[j][b][i] q_i */
+		for (int b = 0; b < nv; b += 2) {
+			v2d a = {0, 0}, bm = {0, 0};
 
-		for (int i = 0; i < n; i++) {
-			double bm = 0;
-			for (int b = 0; b < n; b++) {
-				a[b] += q[i] * f->t3[i][j][b];
-				bm += f->t3[j][i][b] * q[b];
-				for (int k = 0; k < n; k++)
-					t[k][b] += q[i] * f->t4[j][i][k][b];
+			for (int i = 0; i < n; i++) {
+				a += splat(qq[i]) * ld2(&f->t3[i][j][b]);
+				bm += ld2(&f->t3t[j][i][b]) * splat(qq[i]);
 			}
-			p->bm[j][i] = bm;
+			st2(&p->a[j][b], a);
+			st2(&p->bm[j][b], bm);
 		}
-		for (int b = 0; b < n; b++) {
-			p->a[j][b] = a[b];
-			for (int k = 0; k < n; k++)
-				p->tq[j][k][b] = t[k][b];
-		}
+		/* tqt[j][b][k] = tq[j][k][b] = sum_i q_i t4[j][i][k][b] */
+		for (int b = 0; b < n; b++)
+			for (int k = 0; k < nv; k += 2) {
+				v2d t = {0, 0};
+
+				for (int i = 0; i < n; i++)
+					t += splat(qq[i]) * ld2(&f->t4t[j][i][b][k]);
+				st2(&p->tqt[j][b][k], t);
+			}
 	}
 	for (int j = 0; j < n; j++) {
 		double gq = 0, k = 0, v = 0, psiq = 0;
-		for (int b = 0; b < n; b++) {
-			double psi = 0;
+
+		/* psi[j][b] = sum_i tq[j][b][i] q_i */
+		for (int b = 0; b < nv; b += 2) {
+			v2d psi = {0, 0};
+
 			for (int i = 0; i < n; i++)
-				psi += p->tq[j][b][i] * q[i];
-			p->psi[j][b] = psi;
-			psiq += psi * q[b];
-			gq += f->g[j][b] * q[b];
-			k += kk[j][b] * q[b];
-			v += (p->a[j][b] - 0.5 * p->bm[j][b]) * q[b];
+				psi += ld2(&p->tqt[j][i][b]) * splat(qq[i]);
+			st2(&p->psi[j][b], psi);
+		}
+		for (int b = 0; b < n; b++) {
+			psiq += p->psi[j][b] * qq[b];
+			gq += f->g[j][b] * qq[b];
+			k += kk[j][b] * qq[b];
+			v += (p->a[j][b] - 0.5 * p->bm[j][b]) * qq[b];
 		}
 		p->psiq[j] = psiq;
 		p->gq[j] = gq;
 		p->k[j] = k;
 		p->v[j] = v;
-		p->xu -= 0.5 * q[j] * gq;
-		p->uu += 0.25 * q[j] * psiq;
-		p->u -= 0.5 * q[j] * k;
+		p->xu -= 0.5 * qq[j] * gq;
+		p->uu += 0.25 * qq[j] * psiq;
+		p->u -= 0.5 * qq[j] * k;
 	}
 }
 
@@ -546,7 +584,7 @@ HOT void bias_of_pose(const struct model *m, int nm, const struct pose *p, const
 				double pd = 0, gy = 0;
 				for (int k = 0; k < nm; k++) {
 					for (int b = 0; b < nm; b++)
-						pd += fl->tq[j][k][b] * v[k] * v[b];
+						pd += fl->tqt[j][b][k] * v[k] * v[b];
 					gy += (fl->bm[k][j] - fl->bm[j][k]) * v[k];
 				}
 				cq[j] += -fl->k[j] * along + pd + 2 * w * gy +

@@ -50,7 +50,8 @@ struct model_link {
  * link by u(x) = -1/2 q'H(x)q.  The constants integrate H over the mass
  * dm the link carries along its length (link 2: the payload at its tip
  * too): bar = int dm H, g = int dm x H, t3 = int dm phi_a H_bc,
- * t4 = int dm H_ab H_cd.
+ * t4 = int dm H_ab H_cd.  t3t and t4t hold t3 and t4 with their last two
+ * indices swapped, the order in which the dynamics read them.
  */
 struct model_fs {
 	double tip[MODEL_MODES_MAX][MODEL_MODES_MAX];		      /* H(l), 1/m */
@@ -58,6 +59,8 @@ struct model_fs {
 	double g[MODEL_MODES_MAX][MODEL_MODES_MAX];		      /* kg */
 	double t3[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* kg/m */
 	double t4[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* kg/m^2 */
+	double t3t[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* t3t[a][c][b] = t3[a][b][c] */
+	double t4t[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* [a][b][d][c] */
 };
 
 struct model_drive {

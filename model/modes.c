@@ -344,6 +344,13 @@ int model_link_foreshortening(const struct model_link *lk, double tip_mass_kg, s
 				}
 			}
 	}
+	for (int a = 0; a < n; a++)
+		for (int b = 0; b < n; b++)
+			for (int c = 0; c < n; c++) {
+				fs->t3t[a][c][b] = fs->t3[a][b][c];
+				for (int d = 0; d < n; d++)
+					fs->t4t[a][b][d][c] = fs->t4[a][b][c][d];
+			}
 	gsl_integration_glfixed_table_free(gap);
 free_gl:
 	gsl_integration_glfixed_table_free(gl);
