@@ -450,8 +450,8 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 		return ret;
 	/* its sync overlaps what follows, and the start of the experiment;
 	 * without a thread it is done here */
-	if (thread_start(&w->cfg_thread, "flexrig-sync", THREAD_STACK_SMALL, cpus,
-			 config_sync_main, w) == 0)
+	if (thread_start(&w->cfg_thread, "flexrig-sync", THREAD_STACK_SMALL, cpus, config_sync_main,
+			 w) == 0)
 		w->cfg_thread_started = true;
 	else
 		config_sync(w);

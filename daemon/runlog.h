@@ -60,7 +60,7 @@ struct runlog {
 	struct outfile cfg_out;
 	pthread_t cfg_thread;
 	bool cfg_thread_started;
-	int cfg_error;           /* that thread's result: 0 or -errno, with cfg_msg */
+	int cfg_error; /* that thread's result: 0 or -errno, with cfg_msg */
 	char cfg_msg[CFG_ERR_MAX];
 	/* Owned by the writer thread (by runlog_close once it is joined): */
 	char *buf;               /* whole rows not yet written to run.csv */

@@ -59,8 +59,9 @@ struct model_fs {
 	double g[MODEL_MODES_MAX][MODEL_MODES_MAX];		      /* kg */
 	double t3[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* kg/m */
 	double t4[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* kg/m^2 */
-	double t3t[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* t3t[a][c][b] = t3[a][b][c] */
-	double t4t[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* [a][b][d][c] */
+	/* t3 as [a][c][b] and t4 as [a][b][d][c] */
+	double t3t[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX];
+	double t4t[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX];
 };
 
 struct model_drive {

@@ -918,7 +918,8 @@ TEST(model_set_substeps_is_model_init_with_them)
 		mc.substeps = 13;
 		CHECK(model_init(&b, &rig, &mc, 0.01, err, sizeof(err)) == 0);
 		CHECK(a.substeps == 13 && a.h_s == 0.01 / 13);
-		CHECK_MSG(memcmp(&a, &b, sizeof(a)) == 0, "foreshortening %d: the models differ", fs);
+		CHECK_MSG(memcmp(&a, &b, sizeof(a)) == 0, "foreshortening %d: the models differ",
+			  fs);
 		for (int k = 0; k < 50; k++) {
 			model_step(&a, v);
 			model_step(&b, v);

@@ -552,8 +552,8 @@ TEST(runlog_config_sync_error_is_reported_at_close)
 			if (e->d_name[0] != '.') {
 				n++;
 				CHECK_MSG(!strcmp(e->d_name, "run.csv") ||
-						  !strcmp(e->d_name, "summary.json") ||
-						  !strcmp(e->d_name, "config.yaml"),
+					      !strcmp(e->d_name, "summary.json") ||
+					      !strcmp(e->d_name, "config.yaml"),
 					  "left in %s: %s", dir, e->d_name);
 			}
 		if (d)
@@ -820,6 +820,7 @@ static void format_as(char *s, size_t size, int how, double v)
 TEST(runcsv_numbers_read_as_strtod_reads_them)
 {
 	enum { COLS = 8, ROWS = 4000 };
+	/* clang-format off */
 	static const char *edges[] = {
 	    "0", "-0", "+0", "0.0", "-0.000", "00012", "1.", "-5.", ".5", "+.25", "5.e3",
 	    "1e22", "1e23", "1E-22", "1e-23", "123e-25", "4.5e+0", "7e0005", "7e-0005",
@@ -827,8 +828,8 @@ TEST(runcsv_numbers_read_as_strtod_reads_them)
 	    "1234567890123456789", "12345678901234567890", "0.1234567890123456789",
 	    "0.00000000000000000000001", "0x1p3", "0X10", "inf", "-INF", "nan", "-nan",
 	    "2.2250738585072014e-308", "4.9e-324", "1.7976931348623157e308", "1e400",
-	    "-1e-400", "0.1", "0.30000000000000004", "\"4.25\"", " 7.5", "1e-0",
-	};
+	    "-1e-400", "0.1", "0.30000000000000004", "\"4.25\"", " 7.5", "1e-0"};
+	/* clang-format on */
 	static char text[ROWS * COLS * 40 + 256], field[ROWS][COLS][40];
 	char err[256], path[128];
 	unsigned long seed = 12345;
@@ -847,8 +848,9 @@ TEST(runcsv_numbers_read_as_strtod_reads_them)
 				snprintf(f, 40, "%s", edges[r * COLS + c]);
 			} else if (c < 6) {
 				/* a double of any sign and magnitude, in one of the formats */
-				double v = ldexp((double)(u & 0xfffffffffffffUL) + 4503599627370496.0,
-						 (int)((seed >> 3) % 120) - 110);
+				double v =
+				    ldexp((double)(u & 0xfffffffffffffUL) + 4503599627370496.0,
+					  (int)((seed >> 3) % 120) - 110);
 				format_as(f, 40, (r + c) % 8, (u & 1) ? -v : v);
 			} else {
 				/* random digits, a point somewhere, an exponent */
