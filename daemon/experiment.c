@@ -309,6 +309,7 @@ int experiment_main_then(const char *prog, int argc, char **argv,
 			rmdir(dir);
 		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
 	}
+	loop_unwatched(&loop); /* no socket: nobody reads the telemetry */
 	exp = exp_prepare(&cfg, &loop, dir, err, sizeof(err), &ret);
 	if (!exp) {
 		fprintf(stderr, "%s: %s\n", prog, err);

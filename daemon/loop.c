@@ -171,6 +171,11 @@ err_telem:
 	return ret;
 }
 
+void loop_unwatched(struct loop *l)
+{
+	telem_free(&l->telem);
+}
+
 void loop_rt_setup(struct loop *l, FILE *warn)
 {
 	volatile char stack[RT_STACK_PREFAULT];

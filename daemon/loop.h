@@ -152,6 +152,15 @@ struct loop {
 int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen);
 
 /*
+ * loop_unwatched - for a loop that nobody can subscribe to (flexrig run,
+ * flexrigd --once: there is no control socket): the telemetry ring goes,
+ * and the ticks publish nothing into it (a run's 500 records touched 39
+ * fresh pages of it, ~0.4 ms of the paper run); the status snapshot stays.
+ * Context: init, before loop_run.
+ */
+void loop_unwatched(struct loop *l);
+
+/*
  * loop_rt_setup - on the real clock: mlockall, prefault the stack, pin
  * the calling thread to loop.cpu, SCHED_FIFO at the configured priority.
  * Nothing on the virtual clock, which has no deadline to keep.  What

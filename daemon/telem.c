@@ -32,7 +32,11 @@ void telem_free(struct telem *t)
 void telem_publish(struct telem *t, const struct tick_record *rec)
 {
 	uint64_t k = atomic_load_explicit(&t->head, memory_order_relaxed);
-	struct telem_slot *s = &t->slots[k & (TELEM_SLOTS - 1)];
+	struct telem_slot *s;
+
+	if (!t->slots)
+		return;
+	s = &t->slots[k & (TELEM_SLOTS - 1)];
 
 	atomic_store_explicit(&s->seq, 2 * k + 1, memory_order_relaxed);
 	atomic_thread_fence(memory_order_release);

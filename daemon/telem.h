@@ -30,7 +30,10 @@ struct telem {
 int telem_init(struct telem *t);
 void telem_free(struct telem *t);
 
-/* Publish one record; overwrites the oldest.  Context: RT (one writer). */
+/*
+ * Publish one record; overwrites the oldest.  Nothing without a ring
+ * (telem_free'd: a loop nobody watches).  Context: RT (one writer).
+ */
 void telem_publish(struct telem *t, const struct tick_record *rec);
 
 /*

@@ -27,7 +27,10 @@ struct run_result {
 	double rms_err[4], max_err[4];
 	double dac_after[2];
 	double wall_s; /* around loop_run, as a user would time it */
+	uint64_t telem_records, loop_ticks; /* published for subscribers; ticks run */
 };
+
+static bool run_unwatched; /* run_file: as flexrig run does, loop_unwatched */
 
 /* Run @file with @n overrides through loop + run log into a fresh temp dir. */
 static int run_file(const char *file, const char **keys, const char **vals, int n,
@@ -55,6 +58,8 @@ static int run_file(const char *file, const char **keys, const char **vals, int 
 		printf("    loop_init: %s\n", err);
 		return -1;
 	}
+	if (run_unwatched)
+		loop_unwatched(&loop);
 	int code;
 	struct exp *e = exp_prepare(&cfg, &loop, res->dir, err, sizeof(err), &code);
 	if (!e) {
@@ -68,6 +73,8 @@ static int run_file(const char *file, const char **keys, const char **vals, int 
 	int64_t t0 = loop_now_ns();
 	loop_run(&loop, &no_stop, true);
 	res->wall_s = (double)(loop_now_ns() - t0) * 1e-9;
+	res->telem_records = telem_head(&loop.telem);
+	res->loop_ticks = loop.loop_tick;
 	sim_dac_volts(loop.hal.priv, res->dac_after);
 	hal_close(&loop.hal);
 	e = loop_collect(&loop);
@@ -180,6 +187,63 @@ TEST(loop_sim_is_deterministic_for_a_seed)
 	test_rm_rf(a.dir);
 	test_rm_rf(b.dir);
 	test_rm_rf(c.dir);
+}
+
+/*
+ * A loop nobody can watch (flexrig run) publishes no telemetry, and its
+ * run is the same: every row of run.csv but the two timing columns, to
+ * the byte, and the summary's figures.
+ */
+TEST(loop_unwatched_publishes_nothing_and_runs_the_same)
+{
+	struct run_result a, b;
+	char pa[300], pb[300];
+	FILE *fa, *fb;
+	char la[2048], lb[2048];
+	int rows = 0, diff = 0;
+
+	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, 0, &a) == 0);
+	run_unwatched = true;
+	CHECK(run_file("config/paper.yaml", NULL, NULL, 0, 0, &b) == 0);
+	run_unwatched = false;
+	CHECK_MSG(a.telem_records == a.loop_ticks && a.loop_ticks >= 500,
+		  "watched: %llu records for %llu ticks", (unsigned long long)a.telem_records,
+		  (unsigned long long)a.loop_ticks);
+	CHECK_MSG(b.telem_records == 0 && b.loop_ticks == a.loop_ticks,
+		  "unwatched: %llu records for %llu ticks", (unsigned long long)b.telem_records,
+		  (unsigned long long)b.loop_ticks);
+	snprintf(pa, sizeof(pa), "%s/run.csv", a.dir);
+	snprintf(pb, sizeof(pb), "%s/run.csv", b.dir);
+	fa = fopen(pa, "r");
+	fb = fopen(pb, "r");
+	CHECK(fa && fb);
+	while (fa && fb && fgets(la, sizeof(la), fa) && fgets(lb, sizeof(lb), fb)) {
+		char *ca = la, *cb = lb;
+
+		if (la[0] == '#')
+			continue;
+		rows++;
+		/* fields 21 and 22 (latency_ns, compute_ns) are times, not results */
+		for (int f = 1; f <= 39 && ca && cb; f++) {
+			char *ea = strchr(ca, ','), *eb = strchr(cb, ',');
+			size_t na = ea ? (size_t)(ea - ca) : strlen(ca),
+			       nb = eb ? (size_t)(eb - cb) : strlen(cb);
+
+			if (f != 21 && f != 22 && (na != nb || memcmp(ca, cb, na)))
+				diff++;
+			ca = ea ? ea + 1 : NULL;
+			cb = eb ? eb + 1 : NULL;
+		}
+	}
+	if (fa)
+		fclose(fa);
+	if (fb)
+		fclose(fb);
+	CHECK_MSG(rows == 501 && diff == 0, "%d rows, %d fields differ", rows, diff);
+	for (int i = 0; i < 4; i++)
+		CHECK(a.rms_err[i] == b.rms_err[i] && a.max_err[i] == b.max_err[i]);
+	test_rm_rf(a.dir);
+	test_rm_rf(b.dir);
 }
 
 TEST(loop_real_clock_keeps_time)
