@@ -7,6 +7,7 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include "daemon/ring.h"
@@ -16,9 +17,9 @@
 
 /*
  * Write to every page of @p so that it is backed by real memory now and
- * not on the first push.  calloc() may hand out untouched zero pages, and
- * a compiler may drop a memset(0) that follows calloc(), so the touch goes
- * through a volatile pointer.
+ * not on the first push, should MAP_POPULATE (best effort) have left a
+ * page out.  The touch goes through a volatile pointer, which a compiler
+ * cannot drop.
  */
 static void prefault(void *p, size_t bytes)
 {
@@ -26,7 +27,6 @@ static void prefault(void *p, size_t bytes)
 	long page = sysconf(_SC_PAGESIZE);
 	size_t step = page > 0 ? (size_t)page : 4096;
 
-	memset(p, 0, bytes);
 	for (size_t i = 0; i < bytes; i += step)
 		b[i] = 0;
 	if (bytes)
@@ -48,9 +48,14 @@ int ring_init(struct ring *r, size_t capacity)
 		return -EINVAL;
 	while (cap < capacity)
 		cap <<= 1;
-	r->slots = calloc(cap, sizeof(*r->slots));
-	if (!r->slots)
+	/* mapped with its pages (MAP_POPULATE: one system call, where touching
+	 * each page of a fresh allocation is a fault each, ~11 us on a VM) */
+	r->slots = mmap(NULL, cap * sizeof(*r->slots), PROT_READ | PROT_WRITE,
+			MAP_PRIVATE | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
+	if (r->slots == MAP_FAILED) {
+		r->slots = NULL;
 		return -ENOMEM;
+	}
 	prefault(r->slots, cap * sizeof(*r->slots));
 	r->mask = cap - 1;
 	atomic_init(&r->head, 0);
@@ -65,7 +70,8 @@ int ring_init(struct ring *r, size_t capacity)
  */
 void ring_free(struct ring *r)
 {
-	free(r->slots);
+	if (r->slots)
+		munmap(r->slots, (r->mask + 1) * sizeof(*r->slots));
 	memset(r, 0, sizeof(*r));
 }
 
