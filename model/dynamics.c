@@ -317,6 +317,12 @@ HOT void pose_fs_of(const struct model_fs *f, int n, const double *q, bool at_ti
 				st2(&p->tqt[j][b][k], t);
 			}
 	}
+	if (n & 1) {
+		/* the row past the modes, which pairs of rows read (and drop) */
+		memset(p->bm[n], 0, sizeof(p->bm[n]));
+		memset(p->tqt[n], 0, sizeof(p->tqt[n]));
+		p->k[n] = p->gq[n] = p->psiq[n] = 0;
+	}
 	for (int j = 0; j < n; j++) {
 		double gq = 0, k = 0, v = 0, psiq = 0;
 
@@ -405,27 +411,37 @@ HOT void fs_mass(const struct model *m, int nm, const struct pose *p, double *mm
 {
 	const struct pose_fs *f1 = &p->fs[0], *f2 = &p->fs[1];
 	int n = 2 + 2 * nm, s1 = 2, s2 = 2 + nm;
-	const double *g = m->g2, *pv = m->p1, *cv = m->c2, *k1 = f1->k - s1, *k2 = f2->k - s2;
+	const double *g = m->g2, *pv = m->p1, *cv = m->c2;
 	double mh = mass_at_hub2(m), cs = p->cs, sn = p->sn, e1 = p->e1;
 	double sigma = m->link[1].rho_kg_m * p->a2 + m->payload_mass_kg * p->e2;
 	double fx[N_MAX], z[N_MAX], y[N_MAX], p2x[N_MAX], w[6];
+	/* E, and k1 = H1(l1) q1 and k2 = int H2 q2 in their links' slots, zero elsewhere */
+	double ev[N_MAX] = {1}, k1[N_MAX] = {0}, k2[N_MAX] = {0};
 	/* the first order's weights: E E' and g g' as S(E, E/2), S(g, g/2) */
 	double we = 0.5 * (m->link[0].rho_kg_m * p->qm1 + mh * e1 * e1);
 
 	pose_weights(m, p, w);
 	memcpy(mm, m->mbasis[MB_CONST], sizeof(double) * (size_t)(n * n));
-	/* g and p are zero on link 2's modes, k1 lives on link 1's, k2 on link 2's */
-	for (int i = 0; i < n; i++) {
-		double mrx = -sigma * g[i] - (i >= s2 ? k2[i] : 0), mry = cv[i] + f2->u * g[i];
-		double e = i == 0, kk1 = i >= s1 && i < s2 ? k1[i] : 0;
+	for (int j = 0; j < nm; j++) {
+		k1[s1 + j] = f1->k[j];
+		k2[s2 + j] = f2->k[j];
+	}
+	/* g and p are zero on link 2's modes; n is even, so rows go in pairs */
+	for (int i = 0; i < n; i += 2) {
+		v2d e = ld2(&ev[i]), gi = ld2(&g[i]), pi = ld2(&pv[i]), ci = ld2(&cv[i]);
+		v2d mrx = splat(-sigma) * gi - ld2(&k2[i]), mry = ci + splat(f2->u) * gi;
 
-		fx[i] = mh * (-e1 * e - 0.5 * kk1) + cs * mrx - sn * mry;
+		st2(&fx[i], splat(mh) * (splat(-e1) * e - splat(0.5) * ld2(&k1[i])) +
+				splat(cs) * mrx - splat(sn) * mry);
 		/* FY = mh (p + U1 E / 2) + sn Mrx + cs Mry, only in Z */
-		z[i] = f1->u * (mh * (pv[i] + 0.5 * f1->u * e) + sn * mrx + cs * mry) +
-		       (f1->xu + 0.5 * f1->uu + we) * e + w[MB_EG] * g[i] + w[MB_EC] * cv[i];
-		p2x[i] = -cs * e1 * e + sn * pv[i];
-		y[i] = f2->u * (sn * e1 * e + cs * pv[i]) +
-		       (f2->xu + 0.5 * f2->uu + 0.5 * w[MB_GG]) * g[i] + w[MB_PG] * pv[i];
+		st2(&z[i], splat(f1->u) * (splat(mh) * (pi + splat(0.5 * f1->u) * e) +
+					   splat(sn) * mrx + splat(cs) * mry) +
+			       splat(f1->xu + 0.5 * f1->uu + we) * e + splat(w[MB_EG]) * gi +
+			       splat(w[MB_EC]) * ci);
+		st2(&p2x[i], splat(-cs * e1) * e + splat(sn) * pi);
+		st2(&y[i], splat(f2->u) * (splat(sn * e1) * e + splat(cs) * pi) +
+			       splat(f2->xu + 0.5 * f2->uu + 0.5 * w[MB_GG]) * gi +
+			       splat(w[MB_PG]) * pi);
 	}
 	for (int j = 0; j < nm; j++) {
 		z[s1 + j] += f1->v[j];
@@ -433,29 +449,51 @@ HOT void fs_mass(const struct model *m, int nm, const struct pose *p, double *mm
 	}
 	for (int i = 0; i < n; i++)
 		mm[i * n] += i ? z[i] : 2 * z[i];
-	/* hubs and link 1 */
-	for (int i = 0; i < s2; i++)
-		for (int j = 0; j <= i; j++)
-			mm[i * n + j] +=
-			    g[i] * y[j] + y[i] * g[j] + w[MB_PC] * (pv[i] * cv[j] + cv[i] * pv[j]);
-	for (int i = s1; i < s2; i++) {
-		for (int j = 0; j < s1; j++)
-			mm[i * n + j] -= k1[i] * fx[j];
-		for (int j = s1; j <= i; j++)
-			mm[i * n + j] -= k1[i] * fx[j] + fx[i] * k1[j];
+	/*
+	 * The lower triangle, two columns at a time: where a row's last pair
+	 * reaches past the diagonal, the extra entry is in the upper
+	 * triangle, which nothing reads (model_mass copies the lower one
+	 * over it).  Hubs and link 1:
+	 */
+	for (int i = 0; i < s2; i++) {
+		v2d gi = splat(g[i]), yi = splat(y[i]), pi = splat(pv[i]), ci = splat(cv[i]);
+
+		for (int j = 0; j <= i; j += 2)
+			st2(&mm[i * n + j],
+			    ld2(&mm[i * n + j]) +
+				(gi * ld2(&y[j]) + yi * ld2(&g[j]) +
+				 splat(w[MB_PC]) * (pi * ld2(&cv[j]) + ci * ld2(&pv[j]))));
 	}
-	/* link 2 against the rest */
+	for (int i = s1; i < s2; i++) {
+		v2d ki = splat(k1[i]), fi = splat(fx[i]);
+
+		st2(&mm[i * n], ld2(&mm[i * n]) - ki * ld2(&fx[0]));
+		for (int j = s1; j <= i; j += 2)
+			st2(&mm[i * n + j],
+			    ld2(&mm[i * n + j]) - (ki * ld2(&fx[j]) + fi * ld2(&k1[j])));
+	}
+	/* link 2 against the rest; an odd count of link 1's modes ends on one column */
 	for (int i = s2; i < n; i++) {
-		for (int j = 0; j < s1; j++)
-			mm[i * n + j] += y[i] * g[j] + w[MB_PC] * cv[i] * pv[j] - k2[i] * p2x[j];
-		for (int j = s1; j < s2; j++)
+		v2d yi = splat(y[i]), wc = splat(w[MB_PC] * cv[i]), ki = splat(k2[i]),
+		    fi = splat(fx[i]);
+		int j;
+
+		st2(&mm[i * n],
+		    ld2(&mm[i * n]) + (yi * ld2(&g[0]) + wc * ld2(&pv[0]) - ki * ld2(&p2x[0])));
+		for (j = s1; j + 1 < s2; j += 2)
+			st2(&mm[i * n + j],
+			    ld2(&mm[i * n + j]) + (yi * ld2(&g[j]) + wc * ld2(&pv[j]) -
+						   ki * ld2(&p2x[j]) - fi * ld2(&k1[j])));
+		if (j < s2)
 			mm[i * n + j] +=
 			    y[i] * g[j] + w[MB_PC] * cv[i] * pv[j] - k2[i] * p2x[j] - fx[i] * k1[j];
 	}
 	for (int i = 0; i < nm; i++)
-		for (int j = 0; j <= i; j++) {
-			mm[(s1 + i) * n + s1 + j] += f1->psi[i][j];
-			mm[(s2 + i) * n + s2 + j] += f2->psi[i][j];
+		for (int j = 0; j <= i; j += 2) {
+			st2(&mm[(s1 + i) * n + s1 + j],
+			    ld2(&mm[(s1 + i) * n + s1 + j]) + ld2(&f1->psi[i][j]));
+			st2(&mm[(s2 + i) * n + s2 + j],
+			    ld2(&mm[(s2 + i) * n + s2 + j]) + ld2(&f2->psi[i][j]));
 		}
 }
 
@@ -579,17 +617,27 @@ HOT void bias_of_pose(const struct model *m, int nm, const struct pose *p, const
 			const struct pose_fs *fl = &p->fs[f];
 			const double *v = f ? v2 : v1;
 			double w = f ? w2 : w1, along = f ? qa0 : fx, *cq = c + 2 + f * nm;
+			double t[NM]; /* pairs of modes: an odd count's last lane is not kept */
 
-			for (int j = 0; j < nm; j++) {
-				double pd = 0, gy = 0;
+			for (int j = 0; j < nm; j += 2) {
+				v2d pd = {0, 0}, gy = {0, 0};
 				for (int k = 0; k < nm; k++) {
+					v2d vk = splat(v[k]);
+
 					for (int b = 0; b < nm; b++)
-						pd += fl->tqt[j][b][k] * v[k] * v[b];
-					gy += (fl->bm[k][j] - fl->bm[j][k]) * v[k];
+						pd +=
+						    (v2d){fl->tqt[j][b][k], fl->tqt[j + 1][b][k]} *
+						    vk * splat(v[b]);
+					gy += (ld2(&fl->bm[k][j]) -
+					       (v2d){fl->bm[j][k], fl->bm[j + 1][k]}) *
+					      vk;
 				}
-				cq[j] += -fl->k[j] * along + pd + 2 * w * gy +
-					 w * w * (fl->gq[j] - 0.5 * fl->psiq[j]);
+				st2(&t[j], -ld2(&fl->k[j]) * splat(along) + pd + splat(2 * w) * gy +
+					       splat(w * w) * (ld2(&fl->gq[j]) -
+							       splat(0.5) * ld2(&fl->psiq[j])));
 			}
+			for (int j = 0; j < nm; j++)
+				cq[j] += t[j];
 		}
 	}
 }
@@ -660,6 +708,30 @@ UNROLL
 		d[j] = dj;
 		inv = 1.0 / dj;
 		a[j * n + j] = inv;
+		/* the column below the diagonal: for the larger models two rows at
+		 * a time (each row's sum in its order, as one row alone would;
+		 * measured, it speeds a 10 x 10 solve and slows a 6 x 6 one) */
+		if (n >= 8) {
+			int i = j + 1;
+			UNROLL
+			for (; i + 1 < n; i += 2) {
+				v2d s = {a[i * n + j], a[(i + 1) * n + j]};
+				UNROLL
+				for (int k = 0; k < j; k++)
+					s -= (v2d){a[i * n + k], a[(i + 1) * n + k]} * splat(v[k]);
+				s *= splat(inv);
+				a[i * n + j] = s[0];
+				a[(i + 1) * n + j] = s[1];
+			}
+			if (i < n) {
+				double s = a[i * n + j];
+				UNROLL
+				for (int k = 0; k < j; k++)
+					s -= a[i * n + k] * v[k];
+				a[i * n + j] = s * inv;
+			}
+			continue;
+		}
 UNROLL
 		for (int i = j + 1; i < n; i++) {
 			double s = a[i * n + j];
@@ -768,14 +840,15 @@ HOT int deriv_of(const struct model *m, int nm, const double *x, const double vo
 	pose_of(m, nm, pos, &p);
 	bias_of_pose(m, nm, &p, vel, c);
 	drive_forces(m, n, x, volts, rhs);
-	/* K acts on the modes only; modal D also couples the hubs (linear.c) */
-	for (int i = 0; i < n; i++) {
-		double f = 0;
+	/* K acts on the modes only; modal D also couples the hubs (linear.c);
+	 * two rows at a time (n is even) */
+	for (int i = 0; i < n; i += 2) {
+		v2d f = {0, 0};
 		for (int j = 2; j < n; j++)
-			f += m->kmat[i][j] * pos[j];
+			f += (v2d){m->kmat[i][j], m->kmat[i + 1][j]} * splat(pos[j]);
 		for (int j = 0; j < n; j++)
-			f += m->dmat[i][j] * vel[j];
-		rhs[i] -= f;
+			f += (v2d){m->dmat[i][j], m->dmat[i + 1][j]} * splat(vel[j]);
+		st2(&rhs[i], ld2(&rhs[i]) - f);
 	}
 	for (int i = 0; i < n; i++)
 		rhs[i] -= c[i];
