@@ -183,7 +183,7 @@ struct reader {
 static void *read_once(void *arg)
 {
 	struct reader *r = arg;
-	struct hal_in in;
+	struct hal_in in = {0}; /* zeroed, as the loop's sense() hands it over */
 
 	hal_read(r->hal, 0, &in);
 	atomic_store(&r->done, 1);
@@ -202,7 +202,7 @@ TEST(sim_stall_fault_blocks_reads)
 	static struct hal h;
 	struct cfg_override over[] = {{"backend.sim.fault_stall_after_s", "0.05"}};
 	struct reader r = {.hal = &h};
-	struct hal_in in;
+	struct hal_in in = {0}; /* zeroed, as the loop's sense() hands it over */
 	pthread_t t;
 	char err[512];
 
