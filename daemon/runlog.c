@@ -5,7 +5,11 @@
  * row into its own buffer and hands the buffer to write(2) (no stdio for
  * rows) when the ring goes empty, when RUNLOG_FLUSH_MS has passed since
  * the last write, or when the buffer is nearly full.  It drains the ring
- * at least every RUNLOG_IDLE_NS (20 ms).  A kill -9 therefore loses at
+ * at least every RUNLOG_IDLE_NS (20 ms), and on a virtual clock, whose
+ * rows come as fast as the loop can make them, every RUNLOG_POLL_NS
+ * (1 ms), so that it keeps up with the loop instead of sleeping through
+ * the start of a short run and formatting all of it after the loop's end
+ * (1.8 ms of the paper run's wall time).  A kill -9 therefore loses at
  * most the rows of the last 20 ms on a real clock (2 at 100 Hz, 20 at
  * 1 kHz), and on a virtual clock at most RUNLOG_FLUSH_MS of the writer's
  * work plus what is still in the ring.  Since write(2) can be cut short
@@ -256,6 +260,7 @@ static void *writer_main(void *arg)
 {
 	struct runlog *w = arg;
 	int quiet = 0; /* drains in a row that found few rows */
+	bool fast = w->cfg->loop.clock != CFG_CLOCK_REAL; /* rows as fast as the loop runs */
 
 	for (;;) {
 		/* read before draining: what was pushed before stop is drained below */
@@ -267,7 +272,7 @@ static void *writer_main(void *arg)
 		/* rows coming fast (a virtual clock): back soon, the loop may be
 		 * waiting for room; a real clock's few rows: back within 20 ms,
 		 * 50 wake-ups a second rather than 1000 */
-		nap(w, quiet >= 2 ? RUNLOG_IDLE_NS : RUNLOG_POLL_NS);
+		nap(w, quiet >= 2 && !fast ? RUNLOG_IDLE_NS : RUNLOG_POLL_NS);
 	}
 	/* every row is in the file: runlog_close may read it back while we sync */
 	pthread_mutex_lock(&w->lock);
