@@ -50,6 +50,7 @@
 #include "hal/runcsv.h"
 #include "config/jnum.h"
 #include "daemon/runlog.h"
+#include "daemon/rowfmt.h"
 #include "model/shaping.h"
 #include "daemon/thread.h"
 #include "model/metrics.h"
@@ -136,32 +137,91 @@ static void fmt_seconds(char *s, size_t size, int64_t t_ns)
 		 a % 1000000000u);
 }
 
-/* One row, with its newline, into @p.  Return: its length, or -1 if it did not fit. */
+/* @v as "%.9g" (rowfmt_g9) at @p, then a comma.  Return: the end. */
+static char *put_g9(char *p, double v)
+{
+	p += rowfmt_g9(p, v);
+	*p++ = ',';
+	return p;
+}
+
+static char *put_i64(char *p, int64_t v)
+{
+	p += rowfmt_i64(p, v);
+	*p++ = ',';
+	return p;
+}
+
+static char *put_str(char *p, const char *s)
+{
+	size_t n = strlen(s);
+
+	memcpy(p, s, n);
+	p[n] = ',';
+	return p + n + 1;
+}
+
+/*
+ * One row, with its newline, into @p: the columns of runlog_columns, as
+ * "%" PRIu64 ",%s,%s,%s,%" PRId64 ",...,%.9g\n" would write them (the
+ * numbers by rowfmt, printf's own output without its cost).  Return: its
+ * length, or -1 if it did not fit.
+ */
 static int format_row(char *p, size_t room, const struct tick_record *r)
 {
-	char t[32], cmd[2][32], br[2][32];
-	int n;
+	char t[32], cmd[2][32], br[2][32], row[RUNLOG_ROW_MAX], *q = row;
+	const double mid[] = {r->theta_rad[0],	   r->theta_rad[1],	  r->defl_m[0],
+			      r->defl_m[1],	   r->model_theta_rad[0], r->model_theta_rad[1],
+			      r->model_defl_m[0],  r->model_defl_m[1],	  r->err_theta_rad[0],
+			      r->err_theta_rad[1], r->err_defl_m[0],	  r->err_defl_m[1]};
+	const double tail[] = {r->setpoint_rad[0],
+			       r->setpoint_rad[1],
+			       r->tip_rad[0],
+			       r->tip_rad[1],
+			       r->est_tip_rad[0],
+			       r->est_tip_rad[1],
+			       r->innov[0],
+			       r->innov[1],
+			       r->innov[2],
+			       r->innov[3],
+			       r->nis,
+			       r->true_theta_rad[0],
+			       r->true_theta_rad[1],
+			       r->true_tip_rad[0],
+			       r->true_tip_rad[1]};
+	size_t n;
 
+	/* 39 numbers of at most 24 characters and their commas: within the row */
+	_Static_assert(RUNLOG_NCOLS * 25 < RUNLOG_ROW_MAX, "a row may not fit RUNLOG_ROW_MAX");
 	fmt_seconds(t, sizeof(t), r->t_ns);
 	for (int j = 0; j < 2; j++) {
 		fmt_exact(cmd[j], sizeof(cmd[j]), r->cmd_V[j]);
 		fmt_exact(br[j], sizeof(br[j]), r->bridge_V[j]);
 	}
-	n = snprintf(p, room,
-		     "%" PRIu64 ",%s,%s,%s,%" PRId64 ",%" PRId64 ",%s,%s,"
-		     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
-		     "%" PRId64 ",%" PRId64 ",%" PRIu32 ",%" PRIu32 ",%.9g,%.9g,%.9g,%.9g,"
-		     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n",
-		     r->tick, t, cmd[0], cmd[1], r->enc_counts[0], r->enc_counts[1], br[0], br[1],
-		     r->theta_rad[0], r->theta_rad[1], r->defl_m[0], r->defl_m[1],
-		     r->model_theta_rad[0], r->model_theta_rad[1], r->model_defl_m[0],
-		     r->model_defl_m[1], r->err_theta_rad[0], r->err_theta_rad[1], r->err_defl_m[0],
-		     r->err_defl_m[1], r->latency_ns, r->compute_ns, r->faults, r->state,
-		     r->setpoint_rad[0], r->setpoint_rad[1], r->tip_rad[0], r->tip_rad[1],
-		     r->est_tip_rad[0], r->est_tip_rad[1], r->innov[0], r->innov[1], r->innov[2],
-		     r->innov[3], r->nis, r->true_theta_rad[0], r->true_theta_rad[1],
-		     r->true_tip_rad[0], r->true_tip_rad[1]);
-	return n < 0 || (size_t)n >= room ? -1 : n;
+	q += rowfmt_u64(q, r->tick);
+	*q++ = ',';
+	q = put_str(q, t);
+	q = put_str(q, cmd[0]);
+	q = put_str(q, cmd[1]);
+	q = put_i64(q, r->enc_counts[0]);
+	q = put_i64(q, r->enc_counts[1]);
+	q = put_str(q, br[0]);
+	q = put_str(q, br[1]);
+	for (size_t i = 0; i < sizeof(mid) / sizeof(mid[0]); i++)
+		q = put_g9(q, mid[i]);
+	q = put_i64(q, r->latency_ns);
+	q = put_i64(q, r->compute_ns);
+	q = put_i64(q, r->faults);
+	q = put_i64(q, r->state);
+	for (size_t i = 0; i < sizeof(tail) / sizeof(tail[0]); i++)
+		q = put_g9(q, tail[i]);
+	q[-1] = '\n'; /* the last comma */
+	n = (size_t)(q - row);
+	if (n >= room)
+		return -1;
+	memcpy(p, row, n);
+	p[n] = '\0';
+	return (int)n;
 }
 
 /* Remember the first I/O error only. */
