@@ -302,14 +302,14 @@ int experiment_main_then(const char *prog, int argc, char **argv,
 	sigaction(SIGINT, &sa, NULL);
 	sigaction(SIGTERM, &sa, NULL);
 
-	ret = loop_init(&loop, &cfg, err, sizeof(err));
+	/* no socket: nobody reads the telemetry */
+	ret = loop_init_unwatched(&loop, &cfg, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "%s: %s\n", prog, err);
 		if (!out)
 			rmdir(dir);
 		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
 	}
-	loop_unwatched(&loop); /* no socket: nobody reads the telemetry */
 	exp = exp_prepare(&cfg, &loop, dir, err, sizeof(err), &ret);
 	if (!exp) {
 		fprintf(stderr, "%s: %s\n", prog, err);

@@ -140,7 +140,7 @@ const cpu_set_t *loop_other_cpus(const struct loop *l)
 	return l->pinned ? &l->other_cpus : NULL;
 }
 
-int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen)
+static int init(struct loop *l, const struct cfg *c, bool watched, char *err, size_t errlen)
 {
 	int ret;
 
@@ -154,7 +154,7 @@ int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen)
 		return ret;
 	hist_reset(&l->lat);
 	hist_reset(&l->comp);
-	if (telem_init(&l->telem)) {
+	if (watched && telem_init(&l->telem)) {
 		snprintf(err, errlen, "out of memory for the telemetry ring");
 		return -ENOMEM;
 	}
@@ -171,9 +171,14 @@ err_telem:
 	return ret;
 }
 
-void loop_unwatched(struct loop *l)
+int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen)
 {
-	telem_free(&l->telem);
+	return init(l, c, true, err, errlen);
+}
+
+int loop_init_unwatched(struct loop *l, const struct cfg *c, char *err, size_t errlen)
+{
+	return init(l, c, false, err, errlen);
 }
 
 void loop_rt_setup(struct loop *l, FILE *warn)

@@ -152,13 +152,14 @@ struct loop {
 int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen);
 
 /*
- * loop_unwatched - for a loop that nobody can subscribe to (flexrig run,
- * flexrigd --once: there is no control socket): the telemetry ring goes,
- * and the ticks publish nothing into it (a run's 500 records touched 39
- * fresh pages of it, ~0.4 ms of the paper run); the status snapshot stays.
- * Context: init, before loop_run.
+ * loop_init_unwatched - loop_init for a loop that nobody can subscribe to
+ * (flexrig run, flexrigd --once: there is no control socket): no
+ * telemetry ring, so the ticks publish nothing into it (a run's 500
+ * records touched 39 fresh pages of it, ~0.4 ms of the paper run, and
+ * mapping its 1.3 MB 0.2 ms more); the status snapshot stays.
+ * Context: init, as loop_init.  Return: as loop_init.
  */
-void loop_unwatched(struct loop *l);
+int loop_init_unwatched(struct loop *l, const struct cfg *c, char *err, size_t errlen);
 
 /*
  * loop_rt_setup - on the real clock: mlockall, prefault the stack, pin

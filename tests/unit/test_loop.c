@@ -30,7 +30,7 @@ struct run_result {
 	uint64_t telem_records, loop_ticks; /* published for subscribers; ticks run */
 };
 
-static bool run_unwatched; /* run_file: as flexrig run does, loop_unwatched */
+static bool run_unwatched; /* run_file: as flexrig run does, loop_init_unwatched */
 
 /* Run @file with @n overrides through loop + run log into a fresh temp dir. */
 static int run_file(const char *file, const char **keys, const char **vals, int n,
@@ -54,12 +54,10 @@ static int run_file(const char *file, const char **keys, const char **vals, int 
 	snprintf(res->dir, sizeof(res->dir), "/tmp/flexrig-test-loop-XXXXXX");
 	if (!mkdtemp(res->dir))
 		return -1;
-	if (loop_init(&loop, &cfg, err, sizeof(err))) {
+	if ((run_unwatched ? loop_init_unwatched : loop_init)(&loop, &cfg, err, sizeof(err))) {
 		printf("    loop_init: %s\n", err);
 		return -1;
 	}
-	if (run_unwatched)
-		loop_unwatched(&loop);
 	int code;
 	struct exp *e = exp_prepare(&cfg, &loop, res->dir, err, sizeof(err), &code);
 	if (!e) {
