@@ -488,13 +488,22 @@ HOT void fs_mass(const struct model *m, int nm, const struct pose *p, double *mm
 			mm[i * n + j] +=
 			    y[i] * g[j] + w[MB_PC] * cv[i] * pv[j] - k2[i] * p2x[j] - fx[i] * k1[j];
 	}
-	for (int i = 0; i < nm; i++)
-		for (int j = 0; j <= i; j += 2) {
+	/* the links' own blocks: no pair reaches past the diagonal here, where
+	 * the last row's would be past the matrix */
+	for (int i = 0; i < nm; i++) {
+		int j;
+
+		for (j = 0; j + 1 <= i; j += 2) {
 			st2(&mm[(s1 + i) * n + s1 + j],
 			    ld2(&mm[(s1 + i) * n + s1 + j]) + ld2(&f1->psi[i][j]));
 			st2(&mm[(s2 + i) * n + s2 + j],
 			    ld2(&mm[(s2 + i) * n + s2 + j]) + ld2(&f2->psi[i][j]));
 		}
+		if (j == i) {
+			mm[(s1 + i) * n + s1 + j] += f1->psi[i][j];
+			mm[(s2 + i) * n + s2 + j] += f2->psi[i][j];
+		}
+	}
 }
 
 /*

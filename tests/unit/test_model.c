@@ -893,6 +893,38 @@ TEST(model_refuses_unstable_step_and_chooses_one)
 }
 
 /*
+ * model_mass writes the n x n matrix it is asked for and not a double
+ * more (its foreshortened assembly goes two columns at a time), for every
+ * count of modes, odd ones too, at a bent and turning pose.
+ */
+TEST(model_mass_writes_n_by_n_only)
+{
+	static struct model m;
+	/* -0: adding anything to it, even +0, leaves another bit pattern */
+	const double canary = -0.0;
+
+	for (int modes = 1; modes <= MODEL_MODES_MAX; modes++) {
+		double buf[MODEL_N_MAX * MODEL_N_MAX + 4], pos[MODEL_N_MAX] = {0.3, -0.7};
+		int n, spoiled = 0;
+
+		CHECK(init_paper_fs(&m, modes, 0.05, true) == 0);
+		n = m.n;
+		for (int i = 2; i < n; i++)
+			pos[i] = 0.01 * (i % 3 + 1);
+		for (size_t k = 0; k < sizeof(buf) / sizeof(buf[0]); k++)
+			buf[k] = canary;
+		model_mass(&m, pos, buf);
+		for (size_t k = (size_t)(n * n); k < sizeof(buf) / sizeof(buf[0]); k++)
+			spoiled += memcmp(&buf[k], &canary, sizeof(canary)) != 0;
+		CHECK_MSG(spoiled == 0, "%d modes: %d doubles written past the %d x %d matrix",
+			  modes, spoiled, n, n);
+		for (int i = 0; i < n; i++)
+			for (int j = 0; j < n; j++)
+				CHECK(buf[i * n + j] == buf[j * n + i] && isfinite(buf[i * n + j]));
+	}
+}
+
+/*
  * model_set_substeps on an initialised model gives the very model that
  * model_init gives with those substeps (every byte: constants, step,
  * state), and refuses an unstable count as model_init does.  The sim
