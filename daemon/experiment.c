@@ -302,7 +302,8 @@ int experiment_main_then(const char *prog, int argc, char **argv,
 	sigaction(SIGINT, &sa, NULL);
 	sigaction(SIGTERM, &sa, NULL);
 
-	ret = loop_init(&loop, &cfg, err, sizeof(err));
+	/* no socket: nobody reads the telemetry */
+	ret = loop_init_unwatched(&loop, &cfg, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "%s: %s\n", prog, err);
 		if (!out)

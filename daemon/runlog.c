@@ -5,7 +5,11 @@
  * row into its own buffer and hands the buffer to write(2) (no stdio for
  * rows) when the ring goes empty, when RUNLOG_FLUSH_MS has passed since
  * the last write, or when the buffer is nearly full.  It drains the ring
- * at least every RUNLOG_IDLE_NS (20 ms).  A kill -9 therefore loses at
+ * at least every RUNLOG_IDLE_NS (20 ms), and on a virtual clock, whose
+ * rows come as fast as the loop can make them, every RUNLOG_POLL_NS
+ * (1 ms), so that it keeps up with the loop instead of sleeping through
+ * the start of a short run and formatting all of it after the loop's end
+ * (1.8 ms of the paper run's wall time).  A kill -9 therefore loses at
  * most the rows of the last 20 ms on a real clock (2 at 100 Hz, 20 at
  * 1 kHz), and on a virtual clock at most RUNLOG_FLUSH_MS of the writer's
  * work plus what is still in the ring.  Since write(2) can be cut short
@@ -16,9 +20,11 @@
  *
  * Nothing at the end waits on a timer: runlog_close wakes the writer out
  * of its sleep, the writer says when it has drained the ring, and the
- * syncs overlap the rest (config.yaml's while the loop runs, run.csv's
- * while summary.json is computed from it); all three files are synced
- * before runlog_close returns 0.
+ * syncs overlap the rest: config.yaml is written whole at open (a
+ * temporary file) and synced and renamed into place by a thread of its
+ * own while the experiment starts, run.csv is synced while summary.json
+ * is computed from it; all three files are synced before runlog_close
+ * returns 0.
  *
  * After the first write error (ENOSPC, EFBIG, EIO) run.csv is cut back to
  * its last whole row and no more rows are written; records keep being
@@ -44,6 +50,7 @@
 #include "hal/runcsv.h"
 #include "config/jnum.h"
 #include "daemon/runlog.h"
+#include "daemon/rowfmt.h"
 #include "model/shaping.h"
 #include "daemon/thread.h"
 #include "model/metrics.h"
@@ -130,32 +137,91 @@ static void fmt_seconds(char *s, size_t size, int64_t t_ns)
 		 a % 1000000000u);
 }
 
-/* One row, with its newline, into @p.  Return: its length, or -1 if it did not fit. */
+/* @v as "%.9g" (rowfmt_g9) at @p, then a comma.  Return: the end. */
+static char *put_g9(char *p, double v)
+{
+	p += rowfmt_g9(p, v);
+	*p++ = ',';
+	return p;
+}
+
+static char *put_i64(char *p, int64_t v)
+{
+	p += rowfmt_i64(p, v);
+	*p++ = ',';
+	return p;
+}
+
+static char *put_str(char *p, const char *s)
+{
+	size_t n = strlen(s);
+
+	memcpy(p, s, n);
+	p[n] = ',';
+	return p + n + 1;
+}
+
+/*
+ * One row, with its newline, into @p: the columns of runlog_columns, as
+ * "%" PRIu64 ",%s,%s,%s,%" PRId64 ",...,%.9g\n" would write them (the
+ * numbers by rowfmt, printf's own output without its cost).  Return: its
+ * length, or -1 if it did not fit.
+ */
 static int format_row(char *p, size_t room, const struct tick_record *r)
 {
-	char t[32], cmd[2][32], br[2][32];
-	int n;
+	char t[32], cmd[2][32], br[2][32], row[RUNLOG_ROW_MAX], *q = row;
+	const double mid[] = {r->theta_rad[0],	   r->theta_rad[1],	  r->defl_m[0],
+			      r->defl_m[1],	   r->model_theta_rad[0], r->model_theta_rad[1],
+			      r->model_defl_m[0],  r->model_defl_m[1],	  r->err_theta_rad[0],
+			      r->err_theta_rad[1], r->err_defl_m[0],	  r->err_defl_m[1]};
+	const double tail[] = {r->setpoint_rad[0],
+			       r->setpoint_rad[1],
+			       r->tip_rad[0],
+			       r->tip_rad[1],
+			       r->est_tip_rad[0],
+			       r->est_tip_rad[1],
+			       r->innov[0],
+			       r->innov[1],
+			       r->innov[2],
+			       r->innov[3],
+			       r->nis,
+			       r->true_theta_rad[0],
+			       r->true_theta_rad[1],
+			       r->true_tip_rad[0],
+			       r->true_tip_rad[1]};
+	size_t n;
 
+	/* 39 numbers of at most 24 characters and their commas: within the row */
+	_Static_assert(RUNLOG_NCOLS * 25 < RUNLOG_ROW_MAX, "a row may not fit RUNLOG_ROW_MAX");
 	fmt_seconds(t, sizeof(t), r->t_ns);
 	for (int j = 0; j < 2; j++) {
 		fmt_exact(cmd[j], sizeof(cmd[j]), r->cmd_V[j]);
 		fmt_exact(br[j], sizeof(br[j]), r->bridge_V[j]);
 	}
-	n = snprintf(p, room,
-		     "%" PRIu64 ",%s,%s,%s,%" PRId64 ",%" PRId64 ",%s,%s,"
-		     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
-		     "%" PRId64 ",%" PRId64 ",%" PRIu32 ",%" PRIu32 ",%.9g,%.9g,%.9g,%.9g,"
-		     "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n",
-		     r->tick, t, cmd[0], cmd[1], r->enc_counts[0], r->enc_counts[1], br[0], br[1],
-		     r->theta_rad[0], r->theta_rad[1], r->defl_m[0], r->defl_m[1],
-		     r->model_theta_rad[0], r->model_theta_rad[1], r->model_defl_m[0],
-		     r->model_defl_m[1], r->err_theta_rad[0], r->err_theta_rad[1], r->err_defl_m[0],
-		     r->err_defl_m[1], r->latency_ns, r->compute_ns, r->faults, r->state,
-		     r->setpoint_rad[0], r->setpoint_rad[1], r->tip_rad[0], r->tip_rad[1],
-		     r->est_tip_rad[0], r->est_tip_rad[1], r->innov[0], r->innov[1], r->innov[2],
-		     r->innov[3], r->nis, r->true_theta_rad[0], r->true_theta_rad[1],
-		     r->true_tip_rad[0], r->true_tip_rad[1]);
-	return n < 0 || (size_t)n >= room ? -1 : n;
+	q += rowfmt_u64(q, r->tick);
+	*q++ = ',';
+	q = put_str(q, t);
+	q = put_str(q, cmd[0]);
+	q = put_str(q, cmd[1]);
+	q = put_i64(q, r->enc_counts[0]);
+	q = put_i64(q, r->enc_counts[1]);
+	q = put_str(q, br[0]);
+	q = put_str(q, br[1]);
+	for (size_t i = 0; i < sizeof(mid) / sizeof(mid[0]); i++)
+		q = put_g9(q, mid[i]);
+	q = put_i64(q, r->latency_ns);
+	q = put_i64(q, r->compute_ns);
+	q = put_i64(q, r->faults);
+	q = put_i64(q, r->state);
+	for (size_t i = 0; i < sizeof(tail) / sizeof(tail[0]); i++)
+		q = put_g9(q, tail[i]);
+	q[-1] = '\n'; /* the last comma */
+	n = (size_t)(q - row);
+	if (n >= room)
+		return -1;
+	memcpy(p, row, n);
+	p[n] = '\0';
+	return (int)n;
 }
 
 /* Remember the first I/O error only. */
@@ -254,6 +320,7 @@ static void *writer_main(void *arg)
 {
 	struct runlog *w = arg;
 	int quiet = 0; /* drains in a row that found few rows */
+	bool fast = w->cfg->loop.clock != CFG_CLOCK_REAL; /* rows as fast as the loop runs */
 
 	for (;;) {
 		/* read before draining: what was pushed before stop is drained below */
@@ -265,7 +332,7 @@ static void *writer_main(void *arg)
 		/* rows coming fast (a virtual clock): back soon, the loop may be
 		 * waiting for room; a real clock's few rows: back within 20 ms,
 		 * 50 wake-ups a second rather than 1000 */
-		nap(w, quiet >= 2 ? RUNLOG_IDLE_NS : RUNLOG_POLL_NS);
+		nap(w, quiet >= 2 && !fast ? RUNLOG_IDLE_NS : RUNLOG_POLL_NS);
 	}
 	/* every row is in the file: runlog_close may read it back while we sync */
 	pthread_mutex_lock(&w->lock);
@@ -281,8 +348,12 @@ static void *writer_main(void *arg)
 /* Opening                                                                */
 /* ---------------------------------------------------------------------- */
 
-/* config.yaml, whole or not at all (outfile_write). */
-static int write_config(const struct runlog *w, const struct cfg *c, char *err, size_t errlen)
+/*
+ * config.yaml's first half (outfile_begin): formatted and written to its
+ * temporary file, so that a full disk refuses the experiment before it
+ * starts; config_sync_main (or config_sync) does the rest.
+ */
+static int config_begin(struct runlog *w, const struct cfg *c, char *err, size_t errlen)
 {
 	char path[CFG_PATH_MAX + 16], *text = NULL;
 	size_t len = 0;
@@ -302,9 +373,31 @@ static int write_config(const struct runlog *w, const struct cfg *c, char *err, 
 		errmsg(err, errlen, "%s: out of memory", path);
 		return -ENOMEM;
 	}
-	ret = outfile_write(path, text, len, err, errlen);
+	ret = outfile_begin(&w->cfg_out, path, text, len, err, errlen);
 	free(text);
 	return ret;
+}
+
+/* config.yaml's second half: fsync, rename into place, the directory's fsync. */
+static void config_sync(struct runlog *w)
+{
+	w->cfg_error = outfile_commit(&w->cfg_out, w->cfg_msg, sizeof(w->cfg_msg));
+}
+
+static void *config_sync_main(void *arg)
+{
+	config_sync(arg);
+	return NULL;
+}
+
+/* Wait for config.yaml to be in place.  Return: its error (0 or -errno, with cfg_msg). */
+static int config_wait(struct runlog *w)
+{
+	if (w->cfg_thread_started) {
+		pthread_join(w->cfg_thread, NULL);
+		w->cfg_thread_started = false;
+	}
+	return w->cfg_error;
 }
 
 /* The writer's lock and condition variables, on CLOCK_MONOTONIC as mono_ns. */
@@ -417,9 +510,16 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
 	ret = outfile_mkdir_p(w->dir, err, errlen);
 	if (ret)
 		return ret;
-	ret = write_config(w, c, err, errlen);
+	ret = config_begin(w, c, err, errlen);
 	if (ret)
 		return ret;
+	/* its sync overlaps what follows, and the start of the experiment;
+	 * without a thread it is done here */
+	if (thread_start(&w->cfg_thread, "flexrig-sync", THREAD_STACK_SMALL, cpus, config_sync_main,
+			 w) == 0)
+		w->cfg_thread_started = true;
+	else
+		config_sync(w);
 
 	w->buf_cap = RUNLOG_BUF_BYTES;
 	w->buf = malloc(w->buf_cap);
@@ -477,6 +577,7 @@ err_unlink_csv:
 err_free_buf:
 	free(w->buf);
 	w->buf = NULL;
+	config_wait(w); /* config.yaml stays, as it would have without the thread */
 	return ret;
 }
 
@@ -815,7 +916,7 @@ int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t
 {
 	struct runcsv csv;
 	char msg[CFG_ERR_MAX], load_msg[CFG_ERR_MAX];
-	int ret = 0, r, io, load;
+	int ret = 0, r, io, load, cfg;
 
 	if (!w->csv) {
 		free(w->buf);
@@ -836,6 +937,7 @@ int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t
 	pthread_join(w->thread, NULL);
 	w->thread_started = false;
 	sync_fini(w);
+	cfg = config_wait(w);
 	if (fclose(w->csv))
 		set_io_error(w, -errno);
 	w->csv = NULL;
@@ -848,6 +950,10 @@ int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t
 		errmsg(err, errlen, "%s: %s (%" PRIu64 " rows written, %" PRIu64 " lost)",
 			w->csv_path, strerror(-io), (uint64_t)atomic_load(&w->rows),
 			(uint64_t)atomic_load(&w->rows_lost));
+	}
+	if (cfg && !ret) {
+		ret = cfg;
+		errmsg(err, errlen, "%s", w->cfg_msg);
 	}
 	if (load && !ret) {
 		ret = load;

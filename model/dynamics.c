@@ -238,7 +238,7 @@ static void block_setup(struct model *m)
 struct pose_fs {
 	double a[NM][NM];      /* int w H */
 	double bm[NM][NM];     /* int phi h' */
-	double tq[NM][NM][NM]; /* int h_j H_kb */
+	double tqt[NM][NM][NM]; /* [j][b][k]: int h_j H_kb */
 	double psi[NM][NM];    /* int h h' */
 	double psiq[NM];       /* psi q */
 	double gq[NM];	       /* G q, G = int x H */
@@ -257,52 +257,96 @@ struct pose {
 	struct pose_fs fs[2];
 };
 
+/*
+ * Two doubles at a time (SSE2, which every x86-64 has; GCC's generic
+ * vectors elsewhere): each lane does what the scalar code did, in the
+ * same order, so the results are the same to the bit.  Only sums that
+ * are independent go side by side; no sum is split or reordered.
+ */
+typedef double v2d __attribute__((vector_size(16)));
+
+HOT v2d ld2(const double *p)
+{
+	v2d v;
+
+	memcpy(&v, p, sizeof(v));
+	return v;
+}
+
+HOT void st2(double *p, v2d v)
+{
+	memcpy(p, &v, sizeof(v));
+}
+
+HOT v2d splat(double x)
+{
+	return (v2d){x, x};
+}
+
 HOT void pose_fs_of(const struct model_fs *f, int n, const double *q, bool at_tip,
 		    struct pose_fs *p)
 {
 	const double(*kk)[NM] = at_tip ? f->tip : f->bar;
+	/* lanes in pairs: for an odd n the last lane reads the zeros past the
+	 * modes (model_fs is zeroed at init), and what it makes is never read */
+	int nv = (n + 1) & ~1;
+	double qq[NM]; /* q in locals: p may alias q as far as the compiler knows */
 
+	for (int i = 0; i < n; i++)
+		qq[i] = q[i];
 	p->xu = p->uu = p->u = 0;
-	/* q's index outermost, so the inner loops run along rows, summed
-	 * in locals (p may alias f as far as the compiler knows) */
 	for (int j = 0; j < n; j++) {
-		double a[NM] = {0}, t[NM][NM] = {{0}};
+		/* a[j][b] = sum_i q_i t3[i][j][b], bm[j][b] = sum_i t3[j][b][i] q_i */
+		for (int b = 0; b < nv; b += 2) {
+			v2d a = {0, 0}, bm = {0, 0};
 
-		for (int i = 0; i < n; i++) {
-			double bm = 0;
-			for (int b = 0; b < n; b++) {
-				a[b] += q[i] * f->t3[i][j][b];
-				bm += f->t3[j][i][b] * q[b];
-				for (int k = 0; k < n; k++)
-					t[k][b] += q[i] * f->t4[j][i][k][b];
+			for (int i = 0; i < n; i++) {
+				a += splat(qq[i]) * ld2(&f->t3[i][j][b]);
+				bm += ld2(&f->t3t[j][i][b]) * splat(qq[i]);
 			}
-			p->bm[j][i] = bm;
+			st2(&p->a[j][b], a);
+			st2(&p->bm[j][b], bm);
 		}
-		for (int b = 0; b < n; b++) {
-			p->a[j][b] = a[b];
-			for (int k = 0; k < n; k++)
-				p->tq[j][k][b] = t[k][b];
-		}
+		/* tqt[j][b][k] = tq[j][k][b] = sum_i q_i t4[j][i][k][b] */
+		for (int b = 0; b < n; b++)
+			for (int k = 0; k < nv; k += 2) {
+				v2d t = {0, 0};
+
+				for (int i = 0; i < n; i++)
+					t += splat(qq[i]) * ld2(&f->t4t[j][i][b][k]);
+				st2(&p->tqt[j][b][k], t);
+			}
+	}
+	if (n & 1) {
+		/* the row past the modes, which pairs of rows read (and drop) */
+		memset(p->bm[n], 0, sizeof(p->bm[n]));
+		memset(p->tqt[n], 0, sizeof(p->tqt[n]));
+		p->k[n] = p->gq[n] = p->psiq[n] = 0;
 	}
 	for (int j = 0; j < n; j++) {
 		double gq = 0, k = 0, v = 0, psiq = 0;
-		for (int b = 0; b < n; b++) {
-			double psi = 0;
+
+		/* psi[j][b] = sum_i tq[j][b][i] q_i */
+		for (int b = 0; b < nv; b += 2) {
+			v2d psi = {0, 0};
+
 			for (int i = 0; i < n; i++)
-				psi += p->tq[j][b][i] * q[i];
-			p->psi[j][b] = psi;
-			psiq += psi * q[b];
-			gq += f->g[j][b] * q[b];
-			k += kk[j][b] * q[b];
-			v += (p->a[j][b] - 0.5 * p->bm[j][b]) * q[b];
+				psi += ld2(&p->tqt[j][i][b]) * splat(qq[i]);
+			st2(&p->psi[j][b], psi);
+		}
+		for (int b = 0; b < n; b++) {
+			psiq += p->psi[j][b] * qq[b];
+			gq += f->g[j][b] * qq[b];
+			k += kk[j][b] * qq[b];
+			v += (p->a[j][b] - 0.5 * p->bm[j][b]) * qq[b];
 		}
 		p->psiq[j] = psiq;
 		p->gq[j] = gq;
 		p->k[j] = k;
 		p->v[j] = v;
-		p->xu -= 0.5 * q[j] * gq;
-		p->uu += 0.25 * q[j] * psiq;
-		p->u -= 0.5 * q[j] * k;
+		p->xu -= 0.5 * qq[j] * gq;
+		p->uu += 0.25 * qq[j] * psiq;
+		p->u -= 0.5 * qq[j] * k;
 	}
 }
 
@@ -367,27 +411,37 @@ HOT void fs_mass(const struct model *m, int nm, const struct pose *p, double *mm
 {
 	const struct pose_fs *f1 = &p->fs[0], *f2 = &p->fs[1];
 	int n = 2 + 2 * nm, s1 = 2, s2 = 2 + nm;
-	const double *g = m->g2, *pv = m->p1, *cv = m->c2, *k1 = f1->k - s1, *k2 = f2->k - s2;
+	const double *g = m->g2, *pv = m->p1, *cv = m->c2;
 	double mh = mass_at_hub2(m), cs = p->cs, sn = p->sn, e1 = p->e1;
 	double sigma = m->link[1].rho_kg_m * p->a2 + m->payload_mass_kg * p->e2;
 	double fx[N_MAX], z[N_MAX], y[N_MAX], p2x[N_MAX], w[6];
+	/* E, and k1 = H1(l1) q1 and k2 = int H2 q2 in their links' slots, zero elsewhere */
+	double ev[N_MAX] = {1}, k1[N_MAX] = {0}, k2[N_MAX] = {0};
 	/* the first order's weights: E E' and g g' as S(E, E/2), S(g, g/2) */
 	double we = 0.5 * (m->link[0].rho_kg_m * p->qm1 + mh * e1 * e1);
 
 	pose_weights(m, p, w);
 	memcpy(mm, m->mbasis[MB_CONST], sizeof(double) * (size_t)(n * n));
-	/* g and p are zero on link 2's modes, k1 lives on link 1's, k2 on link 2's */
-	for (int i = 0; i < n; i++) {
-		double mrx = -sigma * g[i] - (i >= s2 ? k2[i] : 0), mry = cv[i] + f2->u * g[i];
-		double e = i == 0, kk1 = i >= s1 && i < s2 ? k1[i] : 0;
+	for (int j = 0; j < nm; j++) {
+		k1[s1 + j] = f1->k[j];
+		k2[s2 + j] = f2->k[j];
+	}
+	/* g and p are zero on link 2's modes; n is even, so rows go in pairs */
+	for (int i = 0; i < n; i += 2) {
+		v2d e = ld2(&ev[i]), gi = ld2(&g[i]), pi = ld2(&pv[i]), ci = ld2(&cv[i]);
+		v2d mrx = splat(-sigma) * gi - ld2(&k2[i]), mry = ci + splat(f2->u) * gi;
 
-		fx[i] = mh * (-e1 * e - 0.5 * kk1) + cs * mrx - sn * mry;
+		st2(&fx[i], splat(mh) * (splat(-e1) * e - splat(0.5) * ld2(&k1[i])) +
+				splat(cs) * mrx - splat(sn) * mry);
 		/* FY = mh (p + U1 E / 2) + sn Mrx + cs Mry, only in Z */
-		z[i] = f1->u * (mh * (pv[i] + 0.5 * f1->u * e) + sn * mrx + cs * mry) +
-		       (f1->xu + 0.5 * f1->uu + we) * e + w[MB_EG] * g[i] + w[MB_EC] * cv[i];
-		p2x[i] = -cs * e1 * e + sn * pv[i];
-		y[i] = f2->u * (sn * e1 * e + cs * pv[i]) +
-		       (f2->xu + 0.5 * f2->uu + 0.5 * w[MB_GG]) * g[i] + w[MB_PG] * pv[i];
+		st2(&z[i], splat(f1->u) * (splat(mh) * (pi + splat(0.5 * f1->u) * e) +
+					   splat(sn) * mrx + splat(cs) * mry) +
+			       splat(f1->xu + 0.5 * f1->uu + we) * e + splat(w[MB_EG]) * gi +
+			       splat(w[MB_EC]) * ci);
+		st2(&p2x[i], splat(-cs * e1) * e + splat(sn) * pi);
+		st2(&y[i], splat(f2->u) * (splat(sn * e1) * e + splat(cs) * pi) +
+			       splat(f2->xu + 0.5 * f2->uu + 0.5 * w[MB_GG]) * gi +
+			       splat(w[MB_PG]) * pi);
 	}
 	for (int j = 0; j < nm; j++) {
 		z[s1 + j] += f1->v[j];
@@ -395,30 +449,61 @@ HOT void fs_mass(const struct model *m, int nm, const struct pose *p, double *mm
 	}
 	for (int i = 0; i < n; i++)
 		mm[i * n] += i ? z[i] : 2 * z[i];
-	/* hubs and link 1 */
-	for (int i = 0; i < s2; i++)
-		for (int j = 0; j <= i; j++)
-			mm[i * n + j] +=
-			    g[i] * y[j] + y[i] * g[j] + w[MB_PC] * (pv[i] * cv[j] + cv[i] * pv[j]);
-	for (int i = s1; i < s2; i++) {
-		for (int j = 0; j < s1; j++)
-			mm[i * n + j] -= k1[i] * fx[j];
-		for (int j = s1; j <= i; j++)
-			mm[i * n + j] -= k1[i] * fx[j] + fx[i] * k1[j];
+	/*
+	 * The lower triangle, two columns at a time: where a row's last pair
+	 * reaches past the diagonal, the extra entry is in the upper
+	 * triangle, which nothing reads (model_mass copies the lower one
+	 * over it).  Hubs and link 1:
+	 */
+	for (int i = 0; i < s2; i++) {
+		v2d gi = splat(g[i]), yi = splat(y[i]), pi = splat(pv[i]), ci = splat(cv[i]);
+
+		for (int j = 0; j <= i; j += 2)
+			st2(&mm[i * n + j],
+			    ld2(&mm[i * n + j]) +
+				(gi * ld2(&y[j]) + yi * ld2(&g[j]) +
+				 splat(w[MB_PC]) * (pi * ld2(&cv[j]) + ci * ld2(&pv[j]))));
 	}
-	/* link 2 against the rest */
+	for (int i = s1; i < s2; i++) {
+		v2d ki = splat(k1[i]), fi = splat(fx[i]);
+
+		st2(&mm[i * n], ld2(&mm[i * n]) - ki * ld2(&fx[0]));
+		for (int j = s1; j <= i; j += 2)
+			st2(&mm[i * n + j],
+			    ld2(&mm[i * n + j]) - (ki * ld2(&fx[j]) + fi * ld2(&k1[j])));
+	}
+	/* link 2 against the rest; an odd count of link 1's modes ends on one column */
 	for (int i = s2; i < n; i++) {
-		for (int j = 0; j < s1; j++)
-			mm[i * n + j] += y[i] * g[j] + w[MB_PC] * cv[i] * pv[j] - k2[i] * p2x[j];
-		for (int j = s1; j < s2; j++)
+		v2d yi = splat(y[i]), wc = splat(w[MB_PC] * cv[i]), ki = splat(k2[i]),
+		    fi = splat(fx[i]);
+		int j;
+
+		st2(&mm[i * n],
+		    ld2(&mm[i * n]) + (yi * ld2(&g[0]) + wc * ld2(&pv[0]) - ki * ld2(&p2x[0])));
+		for (j = s1; j + 1 < s2; j += 2)
+			st2(&mm[i * n + j],
+			    ld2(&mm[i * n + j]) + (yi * ld2(&g[j]) + wc * ld2(&pv[j]) -
+						   ki * ld2(&p2x[j]) - fi * ld2(&k1[j])));
+		if (j < s2)
 			mm[i * n + j] +=
 			    y[i] * g[j] + w[MB_PC] * cv[i] * pv[j] - k2[i] * p2x[j] - fx[i] * k1[j];
 	}
-	for (int i = 0; i < nm; i++)
-		for (int j = 0; j <= i; j++) {
+	/* the links' own blocks: no pair reaches past the diagonal here, where
+	 * the last row's would be past the matrix */
+	for (int i = 0; i < nm; i++) {
+		int j;
+
+		for (j = 0; j + 1 <= i; j += 2) {
+			st2(&mm[(s1 + i) * n + s1 + j],
+			    ld2(&mm[(s1 + i) * n + s1 + j]) + ld2(&f1->psi[i][j]));
+			st2(&mm[(s2 + i) * n + s2 + j],
+			    ld2(&mm[(s2 + i) * n + s2 + j]) + ld2(&f2->psi[i][j]));
+		}
+		if (j == i) {
 			mm[(s1 + i) * n + s1 + j] += f1->psi[i][j];
 			mm[(s2 + i) * n + s2 + j] += f2->psi[i][j];
 		}
+	}
 }
 
 /*
@@ -541,17 +626,27 @@ HOT void bias_of_pose(const struct model *m, int nm, const struct pose *p, const
 			const struct pose_fs *fl = &p->fs[f];
 			const double *v = f ? v2 : v1;
 			double w = f ? w2 : w1, along = f ? qa0 : fx, *cq = c + 2 + f * nm;
+			double t[NM]; /* pairs of modes: an odd count's last lane is not kept */
 
-			for (int j = 0; j < nm; j++) {
-				double pd = 0, gy = 0;
+			for (int j = 0; j < nm; j += 2) {
+				v2d pd = {0, 0}, gy = {0, 0};
 				for (int k = 0; k < nm; k++) {
+					v2d vk = splat(v[k]);
+
 					for (int b = 0; b < nm; b++)
-						pd += fl->tq[j][k][b] * v[k] * v[b];
-					gy += (fl->bm[k][j] - fl->bm[j][k]) * v[k];
+						pd +=
+						    (v2d){fl->tqt[j][b][k], fl->tqt[j + 1][b][k]} *
+						    vk * splat(v[b]);
+					gy += (ld2(&fl->bm[k][j]) -
+					       (v2d){fl->bm[j][k], fl->bm[j + 1][k]}) *
+					      vk;
 				}
-				cq[j] += -fl->k[j] * along + pd + 2 * w * gy +
-					 w * w * (fl->gq[j] - 0.5 * fl->psiq[j]);
+				st2(&t[j], -ld2(&fl->k[j]) * splat(along) + pd + splat(2 * w) * gy +
+					       splat(w * w) * (ld2(&fl->gq[j]) -
+							       splat(0.5) * ld2(&fl->psiq[j])));
 			}
+			for (int j = 0; j < nm; j++)
+				cq[j] += t[j];
 		}
 	}
 }
@@ -622,6 +717,30 @@ UNROLL
 		d[j] = dj;
 		inv = 1.0 / dj;
 		a[j * n + j] = inv;
+		/* the column below the diagonal: for the larger models two rows at
+		 * a time (each row's sum in its order, as one row alone would;
+		 * measured, it speeds a 10 x 10 solve and slows a 6 x 6 one) */
+		if (n >= 8) {
+			int i = j + 1;
+			UNROLL
+			for (; i + 1 < n; i += 2) {
+				v2d s = {a[i * n + j], a[(i + 1) * n + j]};
+				UNROLL
+				for (int k = 0; k < j; k++)
+					s -= (v2d){a[i * n + k], a[(i + 1) * n + k]} * splat(v[k]);
+				s *= splat(inv);
+				a[i * n + j] = s[0];
+				a[(i + 1) * n + j] = s[1];
+			}
+			if (i < n) {
+				double s = a[i * n + j];
+				UNROLL
+				for (int k = 0; k < j; k++)
+					s -= a[i * n + k] * v[k];
+				a[i * n + j] = s * inv;
+			}
+			continue;
+		}
 UNROLL
 		for (int i = j + 1; i < n; i++) {
 			double s = a[i * n + j];
@@ -730,14 +849,15 @@ HOT int deriv_of(const struct model *m, int nm, const double *x, const double vo
 	pose_of(m, nm, pos, &p);
 	bias_of_pose(m, nm, &p, vel, c);
 	drive_forces(m, n, x, volts, rhs);
-	/* K acts on the modes only; modal D also couples the hubs (linear.c) */
-	for (int i = 0; i < n; i++) {
-		double f = 0;
+	/* K acts on the modes only; modal D also couples the hubs (linear.c);
+	 * two rows at a time (n is even) */
+	for (int i = 0; i < n; i += 2) {
+		v2d f = {0, 0};
 		for (int j = 2; j < n; j++)
-			f += m->kmat[i][j] * pos[j];
+			f += (v2d){m->kmat[i][j], m->kmat[i + 1][j]} * splat(pos[j]);
 		for (int j = 0; j < n; j++)
-			f += m->dmat[i][j] * vel[j];
-		rhs[i] -= f;
+			f += (v2d){m->dmat[i][j], m->dmat[i + 1][j]} * splat(vel[j]);
+		st2(&rhs[i], ld2(&rhs[i]) - f);
 	}
 	for (int i = 0; i < n; i++)
 		rhs[i] -= c[i];
@@ -844,7 +964,7 @@ void model_reset(struct model *m, double theta2_rad)
 #define RK4_STABLE_WH 2.5
 #define RK4_AUTO_WH 1.0
 
-static int model_choose_step(struct model *m, int substeps, char *err, size_t errlen)
+int model_set_substeps(struct model *m, int substeps, char *err, size_t errlen)
 {
 	double hz[2 * MODEL_MODES_MAX], wmax;
 	int k = model_coupled_hz(m, 0.0, hz);
@@ -971,5 +1091,5 @@ int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_mode
 			return ret;
 		}
 	}
-	return model_choose_step(m, mc->substeps, err, errlen);
+	return model_set_substeps(m, mc->substeps, err, errlen);
 }

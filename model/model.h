@@ -50,7 +50,8 @@ struct model_link {
  * link by u(x) = -1/2 q'H(x)q.  The constants integrate H over the mass
  * dm the link carries along its length (link 2: the payload at its tip
  * too): bar = int dm H, g = int dm x H, t3 = int dm phi_a H_bc,
- * t4 = int dm H_ab H_cd.
+ * t4 = int dm H_ab H_cd.  t3t and t4t hold t3 and t4 with their last two
+ * indices swapped, the order in which the dynamics read them.
  */
 struct model_fs {
 	double tip[MODEL_MODES_MAX][MODEL_MODES_MAX];		      /* H(l), 1/m */
@@ -58,6 +59,9 @@ struct model_fs {
 	double g[MODEL_MODES_MAX][MODEL_MODES_MAX];		      /* kg */
 	double t3[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* kg/m */
 	double t4[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX]; /* kg/m^2 */
+	/* t3 as [a][c][b] and t4 as [a][b][d][c] */
+	double t3t[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX];
+	double t4t[MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX][MODEL_MODES_MAX];
 };
 
 struct model_drive {
@@ -177,6 +181,15 @@ void model_drive_forces(const struct model *m, const double *x, const double vol
 
 /* State derivative: d/dt [pos; vel].  Context: RT.  Return 0, -EDOM if M not SPD. */
 int model_deriv(const struct model *m, const double *x, const double volts[2], double *xdot);
+
+/*
+ * model_set_substeps - the RK4 substeps of a model_init()ed model: @substeps
+ * of them (0: the fewest with omega_max h <= 1), refused if the fastest
+ * coupled mode would be unstable; the state goes back to rest.  What
+ * model_init does with mc->substeps, without computing the rest again.
+ * Context: init.  Return: 0, -EINVAL with a reason in @err, or -EDOM/-ENOMEM.
+ */
+int model_set_substeps(struct model *m, int substeps, char *err, size_t errlen);
 
 /* Advance one loop period with @substeps RK4 steps at constant volts.  Context: RT. */
 int model_step(struct model *m, const double volts[2]);

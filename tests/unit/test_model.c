@@ -892,6 +892,77 @@ TEST(model_refuses_unstable_step_and_chooses_one)
 	CHECK(2 * M_PI * hz[7] * 0.01 / (m.substeps - 1) > 1.0);
 }
 
+/*
+ * model_mass writes the n x n matrix it is asked for and not a double
+ * more (its foreshortened assembly goes two columns at a time), for every
+ * count of modes, odd ones too, at a bent and turning pose.
+ */
+TEST(model_mass_writes_n_by_n_only)
+{
+	static struct model m;
+	/* -0: adding anything to it, even +0, leaves another bit pattern */
+	const double canary = -0.0;
+
+	for (int modes = 1; modes <= MODEL_MODES_MAX; modes++) {
+		double buf[MODEL_N_MAX * MODEL_N_MAX + 4], pos[MODEL_N_MAX] = {0.3, -0.7};
+		int n, spoiled = 0;
+
+		CHECK(init_paper_fs(&m, modes, 0.05, true) == 0);
+		n = m.n;
+		for (int i = 2; i < n; i++)
+			pos[i] = 0.01 * (i % 3 + 1);
+		for (size_t k = 0; k < sizeof(buf) / sizeof(buf[0]); k++)
+			buf[k] = canary;
+		model_mass(&m, pos, buf);
+		for (size_t k = (size_t)(n * n); k < sizeof(buf) / sizeof(buf[0]); k++)
+			spoiled += memcmp(&buf[k], &canary, sizeof(canary)) != 0;
+		CHECK_MSG(spoiled == 0, "%d modes: %d doubles written past the %d x %d matrix",
+			  modes, spoiled, n, n);
+		for (int i = 0; i < n; i++)
+			for (int j = 0; j < n; j++)
+				CHECK(buf[i * n + j] == buf[j * n + i] && isfinite(buf[i * n + j]));
+	}
+}
+
+/*
+ * model_set_substeps on an initialised model gives the very model that
+ * model_init gives with those substeps (every byte: constants, step,
+ * state), and refuses an unstable count as model_init does.  The sim
+ * plant sets its step this way instead of initialising twice.
+ */
+TEST(model_set_substeps_is_model_init_with_them)
+{
+	static struct model a, b;
+	struct cfg_rig rig;
+	struct cfg_model mc;
+	char err[256] = "";
+	double v[2] = {0.3, -0.1};
+
+	for (int fs = 0; fs < 2; fs++) {
+		fixture_paper_rig(&rig, &mc, 0.05);
+		mc.modes_per_link = 4;
+		mc.foreshortening = fs ? CFG_TRUE : CFG_FALSE;
+		mc.substeps = 0;
+		CHECK(model_init(&a, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+		CHECK(a.substeps != 13);
+		model_step(&a, v); /* the state goes back to rest too */
+		CHECK(model_set_substeps(&a, 13, err, sizeof(err)) == 0);
+		mc.substeps = 13;
+		CHECK(model_init(&b, &rig, &mc, 0.01, err, sizeof(err)) == 0);
+		CHECK(a.substeps == 13 && a.h_s == 0.01 / 13);
+		CHECK_MSG(memcmp(&a, &b, sizeof(a)) == 0, "foreshortening %d: the models differ",
+			  fs);
+		for (int k = 0; k < 50; k++) {
+			model_step(&a, v);
+			model_step(&b, v);
+		}
+		CHECK(memcmp(a.x, b.x, sizeof(a.x)) == 0);
+		/* 5 steps of 2 ms are unstable for its ~305 Hz mode: refused, as by model_init */
+		CHECK(model_set_substeps(&a, 5, err, sizeof(err)) == -EINVAL);
+		CHECK_MSG(strstr(err, "unstable") && strstr(err, "use at least 8"), "err: %s", err);
+	}
+}
+
 TEST(model_modal_damping_gives_each_coupled_mode_its_ratio)
 {
 	struct cfg_rig rig;

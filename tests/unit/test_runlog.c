@@ -4,6 +4,7 @@
  * summary.json checked against known step metrics; kill -9 and write
  * errors mid-run; runcsv on torn, short, malformed and foreign files.
  */
+#include <dirent.h>
 #include <errno.h>
 #include <ftw.h>
 #include <inttypes.h>
@@ -495,6 +496,74 @@ TEST(runlog_open_errors)
 	rm_rf(tmp);
 }
 
+/*
+ * config.yaml is synced and renamed into place off the caller's thread
+ * (runlog_open returns first): runlog_close waits for it and reports its
+ * failure (here a directory in its way, which rename(2) cannot replace)
+ * as an error, after writing run.csv and summary.json all the same, with
+ * no temporary file left; a run without such trouble leaves the three
+ * files and nothing else.
+ */
+TEST(runlog_config_sync_error_is_reported_at_close)
+{
+	char tmp[64], dir[128], path[192], err[CFG_ERR_MAX];
+	struct tick_record rec;
+	struct cfg c;
+	struct ring ring;
+	struct runlog w;
+	struct stat sb;
+
+	make_tmpdir(tmp, sizeof(tmp));
+	cfg_for_test(&c, "cfg-sync");
+	CHECK(ring_init(&ring, 64) == 0);
+	for (int k = 0; k < 2; k++) {
+		snprintf(dir, sizeof(dir), "%s/run-%d", tmp, k);
+		CHECK(mkdir(dir, 0755) == 0);
+		if (k) { /* a non-empty directory where config.yaml goes */
+			snprintf(path, sizeof(path), "%s/config.yaml", dir);
+			CHECK(mkdir(path, 0755) == 0);
+			snprintf(path, sizeof(path), "%s/config.yaml/x", dir);
+			CHECK(write_file(path, "x\n") == 0);
+		}
+		CHECK_MSG(runlog_open(&w, &c, dir, &ring, NULL, err, sizeof(err)) == 0, "%s", err);
+		for (uint64_t i = 0; i < 10; i++) {
+			make_rec(&rec, i);
+			push_wait(&ring, &rec);
+		}
+		err[0] = '\0';
+		int ret = runlog_close(&w, NULL, err, sizeof(err));
+		snprintf(path, sizeof(path), "%s/config.yaml", dir);
+		if (k) {
+			CHECK_MSG(ret == -EISDIR, "runlog_close: %d (%s)", ret, err);
+			CHECK_MSG(strstr(err, path) != NULL, "err: %s", err);
+			CHECK(stat(path, &sb) == 0 && S_ISDIR(sb.st_mode));
+		} else {
+			CHECK_MSG(ret == 0, "runlog_close: %s", err);
+			CHECK(stat(path, &sb) == 0 && S_ISREG(sb.st_mode) && sb.st_size > 0);
+		}
+		snprintf(path, sizeof(path), "%s/summary.json", dir);
+		CHECK(stat(path, &sb) == 0 && sb.st_size > 0);
+		/* run.csv, summary.json, config.yaml: nothing else, no temporary */
+		DIR *d = opendir(dir);
+		struct dirent *e;
+		int n = 0;
+
+		while (d && (e = readdir(d)))
+			if (e->d_name[0] != '.') {
+				n++;
+				CHECK_MSG(!strcmp(e->d_name, "run.csv") ||
+					      !strcmp(e->d_name, "summary.json") ||
+					      !strcmp(e->d_name, "config.yaml"),
+					  "left in %s: %s", dir, e->d_name);
+			}
+		if (d)
+			closedir(d);
+		CHECK(n == 3);
+	}
+	ring_free(&ring);
+	rm_rf(tmp);
+}
+
 TEST(runlog_close_on_zeroed_struct)
 {
 	struct runlog w;
@@ -707,6 +776,112 @@ TEST(runcsv_torn_last_line_is_dropped)
 	CHECK(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == 0);
 	CHECK(csv.rows == 2);
 	CHECK(csv.torn_line == 0);
+	runcsv_free(&csv);
+}
+
+/*
+ * runcsv_load reads every number as strtod does, to the bit (it has a
+ * fast path of its own for the short decimals of run.csv): random doubles
+ * of every magnitude in the formats flexrig and other programs write,
+ * random digit strings with random exponents, and the edges of the fast
+ * path (19 and 20 digits, 2^53 and past it, exponents 22 and 23, hex,
+ * inf, nan, signs, a bare point, a quoted value, a leading blank).
+ */
+static void format_as(char *s, size_t size, int how, double v)
+{
+	switch (how) {
+	case 0:
+		snprintf(s, size, "%.9g", v);
+		break;
+	case 1:
+		snprintf(s, size, "%.15g", v);
+		break;
+	case 2:
+		snprintf(s, size, "%.17g", v);
+		break;
+	case 3:
+		snprintf(s, size, "%.3e", v);
+		break;
+	case 4:
+		snprintf(s, size, "%.12f", v);
+		break;
+	case 5:
+		snprintf(s, size, "%g", v);
+		break;
+	case 6:
+		snprintf(s, size, "%.20g", v);
+		break;
+	default:
+		snprintf(s, size, "%a", v);
+		break;
+	}
+}
+
+TEST(runcsv_numbers_read_as_strtod_reads_them)
+{
+	enum { COLS = 8, ROWS = 4000 };
+	/* clang-format off */
+	static const char *edges[] = {
+	    "0", "-0", "+0", "0.0", "-0.000", "00012", "1.", "-5.", ".5", "+.25", "5.e3",
+	    "1e22", "1e23", "1E-22", "1e-23", "123e-25", "4.5e+0", "7e0005", "7e-0005",
+	    "9007199254740992", "9007199254740993", "9007199254740991e-3",
+	    "1234567890123456789", "12345678901234567890", "0.1234567890123456789",
+	    "0.00000000000000000000001", "0x1p3", "0X10", "inf", "-INF", "nan", "-nan",
+	    "2.2250738585072014e-308", "4.9e-324", "1.7976931348623157e308", "1e400",
+	    "-1e-400", "0.1", "0.30000000000000004", "\"4.25\"", " 7.5", "1e-0"};
+	/* clang-format on */
+	static char text[ROWS * COLS * 40 + 256], field[ROWS][COLS][40];
+	char err[256], path[128];
+	unsigned long seed = 12345;
+	struct runcsv csv;
+	size_t len = 0, n_edges = sizeof(edges) / sizeof(edges[0]);
+	int bad = 0;
+
+	len += (size_t)sprintf(text + len, "a,b,c,d,e,f,g,h\n");
+	for (int r = 0; r < ROWS; r++) {
+		for (int c = 0; c < COLS; c++) {
+			char *f = field[r][c];
+
+			seed = seed * 6364136223846793005UL + 1442695040888963407UL;
+			unsigned long u = seed >> 11;
+			if (r * COLS + c < (int)n_edges) {
+				snprintf(f, 40, "%s", edges[r * COLS + c]);
+			} else if (c < 6) {
+				/* a double of any sign and magnitude, in one of the formats */
+				double v =
+				    ldexp((double)(u & 0xfffffffffffffUL) + 4503599627370496.0,
+					  (int)((seed >> 3) % 120) - 110);
+				format_as(f, 40, (r + c) % 8, (u & 1) ? -v : v);
+			} else {
+				/* random digits, a point somewhere, an exponent */
+				int nd = 1 + (int)(u % 21), pt = (int)((u >> 5) % (nd + 1)), k = 0;
+				unsigned long d = seed;
+
+				for (int i = 0; i < nd; i++) {
+					if (i == pt)
+						f[k++] = '.';
+					d = d * 6364136223846793005UL + 1442695040888963407UL;
+					f[k++] = (char)('0' + (d >> 33) % 10);
+				}
+				snprintf(f + k, 40 - (size_t)k, "e%d", (int)((u >> 9) % 61) - 30);
+			}
+			len += (size_t)sprintf(text + len, "%s%s", c ? "," : "", f);
+		}
+		text[len++] = '\n';
+	}
+	text[len] = '\0';
+	CHECK_MSG(load_text(text, &csv, err, sizeof(err), path, sizeof(path)) == 0, "%s", err);
+	CHECK(csv.rows == ROWS && csv.cols == COLS);
+	for (int r = 0; r < ROWS && csv.rows == ROWS; r++)
+		for (int c = 0; c < COLS; c++) {
+			const char *f = field[r][c];
+			double got = runcsv_get(&csv, (size_t)r, (size_t)c);
+			double want = strtod(f + (f[0] == '"'), NULL);
+
+			if (memcmp(&got, &want, sizeof(got)) && bad++ < 5)
+				CHECK_MSG(0, "'%s': read %.17g, strtod %.17g", f, got, want);
+		}
+	CHECK_MSG(bad == 0, "%d numbers differ from strtod's", bad);
 	runcsv_free(&csv);
 }
 
