@@ -5,7 +5,6 @@
  * run log's writer thread writes.  Every exit path leaves the DACs at 0 V.
  */
 #include <errno.h>
-#include <getopt.h>
 #include <jansson.h>
 #include <math.h>
 #include <pthread.h>
@@ -16,6 +15,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "config/cmdline.h"
 #include "config/exitcode.h"
 #include "daemon/experiment.h"
 #include "daemon/loop.h"
@@ -116,12 +116,13 @@ static void progress_stop(struct progress *p)
 	p->started = false;
 }
 
-static void usage(FILE *f, const char *prog)
+/* @prog's usage, for struct cmdline */
+static void usage(char *out, size_t len, const char *prog)
 {
-	fprintf(f,
-		"usage: %s FILE [--out DIR] [--set KEY=VALUE]... [--clock virtual|real] [--quiet]\n"
-		"  runs one experiment and writes DIR/run.csv, DIR/summary.json, DIR/config.yaml\n",
-		prog);
+	snprintf(out, len,
+		 "%s FILE [--out DIR] [--set KEY=VALUE]... [--clock virtual|real] [--quiet]\n"
+		 "  runs one experiment and writes DIR/run.csv, DIR/summary.json, DIR/config.yaml",
+		 prog);
 }
 
 static double jnum(json_t *o, const char *path)
@@ -220,6 +221,12 @@ int experiment_main_then(const char *prog, int argc, char **argv,
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
+	char use[256];
+	struct cmdline cl = {.usage = use,
+			     .shortopts = "o:s:qh",
+			     .longopts = opts,
+			     .min_args = 1,
+			     .max_args = 1};
 	struct cfg_override over[OVERRIDES_MAX];
 	int n_over = 0, opt, ret, end, code = EXIT_SUCCESS;
 	const char *out = NULL, *clock_arg = NULL;
@@ -232,14 +239,13 @@ int experiment_main_then(const char *prog, int argc, char **argv,
 	struct progress prog_thr = {0};
 	struct sigaction sa;
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "o:s:qh", opts, NULL)) != -1) {
+	usage(use, sizeof(use), prog);
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 'o':
 			if (!optarg[0]) {
 				fprintf(stderr, "%s: --out needs a directory, got ''\n", prog);
-				usage(stderr, prog);
-				return EXIT_USAGE;
+				return cmdline_usage_error(&cl);
 			}
 			out = optarg;
 			break;
@@ -253,21 +259,13 @@ int experiment_main_then(const char *prog, int argc, char **argv,
 		case 'k':
 			clock_arg = optarg;
 			break;
-		case 'q':
+		default: /* 'q' */
 			quiet = true;
 			break;
-		case 'h':
-			usage(stdout, prog);
-			return EXIT_SUCCESS;
-		default:
-			usage(stderr, prog);
-			return EXIT_USAGE;
 		}
 	}
-	if (optind != argc - 1) {
-		usage(stderr, prog);
-		return EXIT_USAGE;
-	}
+	if (cl.code >= 0)
+		return cl.code;
 	if (clock_arg) {
 		if (strcmp(clock_arg, "virtual") && strcmp(clock_arg, "real")) {
 			fprintf(stderr, "%s: --clock is 'virtual' or 'real', not '%s'\n", prog,

@@ -6,7 +6,6 @@
  * the HAL's safe state.
  */
 #include <errno.h>
-#include <getopt.h>
 #include <libgen.h>
 #include <signal.h>
 #include <stdio.h>
@@ -14,6 +13,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "config/cmdline.h"
 #include "config/exitcode.h"
 #include "daemon/control.h"
 #include "daemon/loop.h"
@@ -31,13 +31,11 @@ static void on_signal(int sig)
 		stop_flag = 1;
 }
 
-static void usage(FILE *f)
-{
-	fprintf(f, "usage: flexrigd -c RIG.yaml [--socket PATH] [--set KEY=VALUE]...\n"
-		   "       flexrigd --once FILE [--out DIR] [--set KEY=VALUE]... "
-		   "[--clock virtual|real] [--quiet]\n"
-		   "       flexrigd --version\n");
-}
+static const char usage[] =
+    "flexrigd -c RIG.yaml [--socket PATH] [--set KEY=VALUE]...\n"
+    "       flexrigd --once FILE [--out DIR] [--set KEY=VALUE]... "
+    "[--clock virtual|real] [--quiet]\n"
+    "       flexrigd --version";
 
 /* mkdir -p of @path's parent, for a socket in a directory nobody made yet */
 static void make_parent(const char *path)
@@ -64,6 +62,7 @@ int service_main(int argc, char **argv)
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
+	struct cmdline cl = {.usage = usage, .shortopts = "c:S:s:h", .longopts = opts};
 	static struct cfg cfg, spare[2];
 	static struct loop loop;
 	static struct ctl ctl;
@@ -74,8 +73,7 @@ int service_main(int argc, char **argv)
 	struct sigaction sa;
 	int opt, n_over = 0, ret;
 
-	optind = 1;
-	while ((opt = getopt_long(argc, argv, "c:S:s:h", opts, NULL)) != -1) {
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 'c':
 			file = optarg;
@@ -83,25 +81,19 @@ int service_main(int argc, char **argv)
 		case 'S':
 			sock = optarg;
 			break;
-		case 's':
+		default: /* 's' */
 			if (n_over == 64 || cfg_override_parse(optarg, &over[n_over])) {
 				fprintf(stderr, "flexrigd: --set wants KEY=VALUE, got '%s'\n", optarg);
 				return EXIT_USAGE;
 			}
 			n_over++;
 			break;
-		case 'h':
-			usage(stdout);
-			return 0;
-		default:
-			usage(stderr);
-			return EXIT_USAGE;
 		}
 	}
-	if (!file || optind != argc) {
-		usage(stderr);
-		return EXIT_USAGE;
-	}
+	if (cl.code >= 0)
+		return cl.code;
+	if (!file)
+		return cmdline_usage_error(&cl);
 	if (cfg_load(file, over, n_over, &cfg, err, sizeof(err))) {
 		fprintf(stderr, "flexrigd: %s\n", err);
 		return EXIT_CONFIG;

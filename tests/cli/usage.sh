@@ -52,6 +52,7 @@ while read -r c needs extra; do
 	# an error ends the options: a later -h is not reached
 	usage_error "unknown option, then -h" "$c" --bogus -h
 done <<'EOF'
+run --out a b
 status --socket x
 reset --socket x
 shutdown --socket x
@@ -68,7 +69,7 @@ can-rig --fault a b
 EOF
 
 # commands that need an operand: without it, the usage (export says what is missing first)
-for c in start modes report sweep fit can-rig; do
+for c in run start modes report sweep fit can-rig; do
 	run help "$c" -h
 	usage_error "no operand" "$c"
 	[ "$(wc -l <"$T/bad.err")" -eq "$(wc -l <"$T/help.out")" ] ||
@@ -85,5 +86,59 @@ usage_error "no --params" fit "$T/run"
 run help sweep -h
 usage_error "no axis" sweep config/paper.yaml
 [ "$(wc -l <"$T/bad.err")" -eq "$(wc -l <"$T/help.out")" ] || fail "flexrig sweep: $(cat "$T/bad.err")"
-echo "usage: $count commands answer -h, bad options and operands with their usage"
+# flexrigd, both modes, through the same loop: ARGS... after ./flexrigd
+drun() {
+	name=$1
+	shift
+	./flexrigd "$@" >"$T/$name.out" 2>"$T/$name.err" </dev/null
+	rc=$?
+}
+# dusage_error WHAT ARGS...: ./flexrigd ARGS exits 64, nothing on stdout, -h's usage last on stderr
+dusage_error() {
+	what=$1
+	shift
+	drun bad "$@"
+	[ "$rc" -eq 64 ] || fail "flexrigd $* ($what) exited $rc, expected 64: $(cat "$T/bad.err")"
+	[ ! -s "$T/bad.out" ] || fail "flexrigd $* ($what) wrote to stdout: $(cat "$T/bad.out")"
+	tail -n "$(wc -l <"$T/dhelp.out")" "$T/bad.err" | cmp -s - "$T/dhelp.out" ||
+		fail "flexrigd $* ($what): not -h's usage: $(cat "$T/bad.err")"
+}
+for mode in service once; do
+	pre=
+	[ $mode = once ] && pre=--once
+	# shellcheck disable=SC2086 # $pre is no word or one
+	{
+		drun dhelp $pre -h
+		[ "$rc" -eq 0 ] && [ ! -s "$T/dhelp.err" ] || fail "flexrigd $pre -h: exit $rc: $(cat "$T/dhelp.err")"
+		head -1 "$T/dhelp.out" | grep -q '^usage: flexrigd ' || fail "flexrigd $pre -h: $(cat "$T/dhelp.out")"
+		drun dlong $pre --help
+		[ "$rc" -eq 0 ] && cmp -s "$T/dhelp.out" "$T/dlong.out" || fail "flexrigd $pre --help differs from -h"
+		dusage_error "unknown option" $pre --bogus
+		dusage_error "unknown short option" $pre -Z
+		dusage_error "unknown option, then -h" $pre --bogus -h
+		dusage_error "no operand" $pre
+	}
+	[ "$(wc -l <"$T/bad.err")" -eq "$(wc -l <"$T/dhelp.out")" ] ||
+		fail "flexrigd $pre: more than the usage: $(cat "$T/bad.err")"
+done
+drun dhelp -h
+dusage_error "no argument" -c
+grep -q "^./flexrigd: option requires an argument -- 'c'" "$T/bad.err" || fail "flexrigd -c: $(cat "$T/bad.err")"
+dusage_error "an operand" -c config/paper.yaml extra
+dusage_error "no -c" --socket "$T/x.sock"
+# --version is a mode of its own: with anything else it is an unknown option
+dusage_error "--version and more" --version -h
+drun bad -c config/paper.yaml --set bad
+[ "$rc" -eq 64 ] && [ "$(cat "$T/bad.err")" = "flexrigd: --set wants KEY=VALUE, got 'bad'" ] ||
+	fail "flexrigd --set bad: exit $rc: $(cat "$T/bad.err")"
+drun ver --version
+[ "$rc" -eq 0 ] && grep -q '^flexrigd [0-9]' "$T/ver.out" || fail "flexrigd --version: exit $rc: $(cat "$T/ver.out")"
+drun dhelp --once -h
+dusage_error "no argument" --once --out
+grep -q "^--once: option '--out' requires an argument" "$T/bad.err" || fail "flexrigd --once --out: $(cat "$T/bad.err")"
+dusage_error "an operand too many" --once a b
+dusage_error "an empty --out" --once config/paper.yaml --out ''
+[ "$(head -1 "$T/bad.err")" = "flexrigd: --out needs a directory, got ''" ] ||
+	fail "flexrigd --once --out '': $(cat "$T/bad.err")"
+echo "usage: $count commands and flexrigd answer -h, bad options and operands with their usage"
 exit 0
