@@ -170,7 +170,7 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 	ret = model_init(f->m, &f->base.rig, &f->base.model, f->rec.period_s, cerr, sizeof(cerr));
 	if (ret) {
 		errmsg(err, errlen, "%s/config.yaml: %s", dir, cerr);
-		ret = -EINVAL;
+		ret = ret == -ENOMEM ? ret : -EINVAL;
 		goto out;
 	}
 	f->base.model.substeps = f->m->substeps;

@@ -217,7 +217,10 @@ int cmd_fit(int argc, char **argv)
 	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		free(f);
-		return ret == -ENODATA ? EXIT_DATAERR : ret == -EINVAL ? EXIT_CONFIG : EXIT_NOINPUT;
+		return ret == -ENODATA	? EXIT_DATAERR
+		       : ret == -EINVAL ? EXIT_CONFIG
+		       : ret == -ENOMEM ? EXIT_FAILURE
+					: EXIT_NOINPUT;
 	}
 	runrec_warn(stderr, f->dir, &f->recinfo);
 	for (int i = 0; i < n_params; i++) {

@@ -99,6 +99,13 @@ __attribute__((format(printf, 4, 5))) static int report(struct ctx *x, const str
 	return ret;
 }
 
+/* Report "out of memory" as report() does.  Return: -ENOMEM, not a config error. */
+static int report_oom(struct ctx *x, const struct origin *o, const char *path)
+{
+	report(x, o, path, "out of memory");
+	return -ENOMEM;
+}
+
 /* The origin of key instance (@k, @idx), or of its closest present ancestor. */
 static const struct origin *locate(const struct ctx *x, int k, int idx)
 {
@@ -763,7 +770,7 @@ static int apply_yaml_value(struct ctx *x, int k, int idx, const char *value,
 	int ret;
 
 	if (!yaml_parser_initialize(&p))
-		return report(x, o, NULL, "out of memory");
+		return report_oom(x, o, NULL);
 	yaml_parser_set_input_string(&p, (const unsigned char *)value, strlen(value));
 	if (!yaml_parser_load(&p, &doc)) {
 		ret = report(x, o, NULL, "syntax error at column %d: %s",
@@ -1019,7 +1026,7 @@ static int scan_stream(struct ctx *x)
 
 	if (!st || !yaml_parser_initialize(&p)) {
 		free(st);
-		return report(x, NULL, "(root)", "out of memory");
+		return report_oom(x, NULL, "(root)");
 	}
 	yaml_parser_set_input_string(&p, x->text, x->text_len);
 	while (!ret && yaml_parser_parse(&p, &ev)) {
@@ -1094,7 +1101,7 @@ int cfg_load_checked(const char *path, const struct cfg_override *over, int n_ov
 	if (ret)
 		goto err_text;
 	if (!yaml_parser_initialize(&parser)) {
-		ret = report(x, NULL, "(root)", "out of memory");
+		ret = report_oom(x, NULL, "(root)");
 		goto err_text;
 	}
 	yaml_parser_set_input_string(&parser, text, x->text_len);

@@ -393,7 +393,8 @@ void cfg_defaults(struct cfg *c);
 /*
  * cfg_load - defaults, then parse @path, then apply @n_over overrides, then
  * validate.  On error writes "file:line:col: key: message" into @err.
- * Context: init.  Return: 0, or -EINVAL (bad content) / -errno (I/O).
+ * Context: init.  Return: 0, or -EINVAL (bad content) / -ENOMEM (out of
+ * memory, "out of memory" in @err) / -errno (I/O).
  */
 int cfg_load(const char *path, const struct cfg_override *over, int n_over, struct cfg *c,
 	     char *err, size_t errlen);
