@@ -109,8 +109,10 @@ static const char *out_path(char *path, size_t len, const char *dir, const char 
 static int write_json(const struct fit *f, const char *dir, char *err, size_t errlen)
 {
 	char path[CFG_PATH_MAX + 32];
+	unsigned long mark = page_mark();
 	json_t *o = fit_json(f);
-	int ret = page_write_json(out_path(path, sizeof(path), dir, "fit.json"), o, 17, err, errlen);
+	int ret = page_write_json(out_path(path, sizeof(path), dir, "fit.json"), o, 17, mark, err,
+				  errlen);
 
 	json_decref(o);
 	return ret;
@@ -138,14 +140,12 @@ static int write_yaml(const struct fit *f, const char *dir, char *err, size_t er
 	struct cfg *c = malloc(sizeof(*c));
 	char *text = NULL;
 	size_t len = 0;
-	FILE *out;
+	FILE *out = c ? page_stream(&text, &len) : NULL;
+	int ret;
 
-	if (!c)
-		return -ENOMEM;
-	out = open_memstream(&text, &len);
 	if (!out) {
 		free(c);
-		errmsg(err, errlen, "out of memory");
+		errmsg(err, errlen, "%s: out of memory", out_path(path, sizeof(path), dir, "fit.yaml"));
 		return -ENOMEM;
 	}
 	*c = f->base;
@@ -189,8 +189,11 @@ static int write_yaml(const struct fit *f, const char *dir, char *err, size_t er
 	fputc('\n', out);
 	cfg_print_params(c, keys, np, f->np, out);
 	free(c);
-	return page_write_stream(out, &text, &len, out_path(path, sizeof(path), dir, "fit.yaml"),
-				 err, errlen);
+	ret = page_write_stream(out, &text, &len, out_path(path, sizeof(path), dir, "fit.yaml"), err,
+				errlen);
+	if (ret == -ENOMEM)
+		errmsg(err, errlen, "%s: out of memory", path);
+	return ret;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -356,9 +359,12 @@ static int write_page(const struct fit *f, const char *dir, char *err, size_t er
 		figures(&p, f, rig, idx);
 		plot_ret = plot_run(&p, plot_err, sizeof(plot_err));
 	}
-	h = page_open(&html, &len, err, errlen, "flexrig fit: %s", f->name);
+	out_path(path, sizeof(path), dir, "fit.html");
+	h = plot_ret == -ENOMEM ? NULL /* not "no figures": no page */
+				: page_open(&html, &len, err, errlen, "flexrig fit: %s", f->name);
 	if (!h) {
 		plot_end(&p);
+		errmsg(err, errlen, "%s: out of memory", path);
 		return -ENOMEM;
 	}
 	runrec_page(h, &f->recinfo);
@@ -392,7 +398,9 @@ static int write_page(const struct fit *f, const char *dir, char *err, size_t er
 	ret = page_close(h, &html, &len,
 			 "Written by flexrig fit " FLEXRIG_VERSION
 			 " from run.csv and config.yaml; the numbers are also in fit.json.",
-			 out_path(path, sizeof(path), dir, "fit.html"), err, errlen);
+			 path, err, errlen);
+	if (ret == -ENOMEM)
+		errmsg(err, errlen, "%s: out of memory", path);
 	if (!ret && plot_ret) {
 		errmsg(err, errlen, "%s", plot_err);
 		ret = PAGE_NO_FIGURES;

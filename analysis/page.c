@@ -1,9 +1,12 @@
 /*
  * page.c - HTML page pieces and a table that renders as HTML or
  * Markdown.  The page is one file: its style is inline and its figures
- * are base64 data: URIs, so it opens anywhere without a network.
+ * are base64 data: URIs, so it opens anywhere without a network.  Also
+ * the memory streams every output file is built in, which remember a lost
+ * write.
  */
 #include <errno.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
@@ -11,6 +14,123 @@
 #include "config/errmsg.h"
 #include "analysis/page.h"
 #include "config/outfile.h"
+
+/* ---------------------------------------------------------------------- */
+/* Lost output                                                            */
+/* ---------------------------------------------------------------------- */
+
+/*
+ * Output this thread has lost to a failed allocation.  Per thread and not
+ * in a context struct because one of its sources, jansson's allocator, is
+ * process-wide and takes no context.
+ */
+static _Thread_local unsigned long lost;
+
+void page_lost(void)
+{
+	lost++;
+}
+
+bool page_lost_since(unsigned long mark)
+{
+	return lost != mark;
+}
+
+/* jansson's malloc: a NULL it returns can end as a member silently left out */
+static void *json_alloc(size_t n)
+{
+	void *p = malloc(n);
+
+	if (!p)
+		page_lost();
+	return p;
+}
+
+static void json_watch(void)
+{
+	json_set_alloc_funcs(json_alloc, free);
+}
+
+unsigned long page_mark(void)
+{
+	static pthread_once_t once = PTHREAD_ONCE_INIT;
+
+	pthread_once(&once, json_watch);
+	return lost;
+}
+
+/* A page_stream's buffer: open_memstream's, and whether a write was lost. */
+struct page_sink {
+	char **buf;
+	size_t *len, cap;
+	unsigned long mark; /* page_mark() at the open */
+	bool lost;
+};
+
+static ssize_t sink_write(void *cookie, const char *data, size_t n)
+{
+	struct page_sink *s = cookie;
+	size_t need = *s->len + n + 1;
+
+	if (s->lost)
+		return 0; /* stdio sets the stream's error flag */
+	if (need > s->cap) {
+		size_t cap = s->cap ? s->cap : 4096;
+		char *p;
+
+		while (cap < need)
+			cap *= 2;
+		p = realloc(*s->buf, cap);
+		if (!p) {
+			s->lost = true;
+			return 0;
+		}
+		*s->buf = p;
+		s->cap = cap;
+	}
+	memcpy(*s->buf + *s->len, data, n);
+	*s->len += n;
+	(*s->buf)[*s->len] = '\0';
+	return (ssize_t)n;
+}
+
+static int sink_close(void *cookie)
+{
+	struct page_sink *s = cookie;
+	int ret = 0;
+
+	if (s->lost || page_lost_since(s->mark)) {
+		free(*s->buf);
+		*s->buf = NULL;
+		*s->len = 0;
+		ret = -1;
+	}
+	free(s);
+	return ret;
+}
+
+FILE *page_stream(char **buf, size_t *len)
+{
+	static const cookie_io_functions_t io = {.write = sink_write, .close = sink_close};
+	struct page_sink *s = calloc(1, sizeof(*s));
+	FILE *f;
+
+	*buf = NULL;
+	*len = 0;
+	if (!s)
+		return NULL;
+	s->buf = buf;
+	s->len = len;
+	s->mark = page_mark();
+	f = fopencookie(s, "w", io);
+	if (!f)
+		free(s);
+	return f;
+}
+
+/* ---------------------------------------------------------------------- */
+/* Tables                                                                 */
+/* ---------------------------------------------------------------------- */
 
 void table_init(struct table *t, const char *title, int ncols)
 {
@@ -39,6 +159,7 @@ int table_row(struct table *t)
 
 		if (!p) {
 			t->oom = 1;
+			page_lost();
 			return -1;
 		}
 		t->cell = p;
@@ -222,7 +343,7 @@ FILE *page_open(char **buf, size_t *len, char *err, size_t errlen, const char *f
 	va_start(ap, fmt);
 	n = vasprintf(&title, fmt, ap);
 	va_end(ap);
-	f = n < 0 ? NULL : open_memstream(buf, len);
+	f = n < 0 ? NULL : page_stream(buf, len);
 	if (!f) {
 		if (n >= 0)
 			free(title);
@@ -232,6 +353,19 @@ FILE *page_open(char **buf, size_t *len, char *err, size_t errlen, const char *f
 	page_begin(f, title);
 	free(title);
 	return f;
+}
+
+int page_finish(FILE *f, char **buf, size_t *len, const char *footer, char *err, size_t errlen)
+{
+	page_end(f, footer);
+	if (fclose(f)) {
+		free(*buf);
+		*buf = NULL;
+		*len = 0;
+		errmsg(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
+	return 0;
 }
 
 int page_close(FILE *f, char **buf, size_t *len, const char *footer, const char *path, char *err,
@@ -283,6 +417,8 @@ int page_figure(FILE *f, const char *path, const char *alt, const char *caption)
 	if (!in) {
 		int e = errno;
 
+		if (e == ENOMEM) /* the figure is there: the page is not whole without it */
+			page_lost();
 		fputs("<p class=\"note\">figure missing: ", f);
 		page_text(f, strerror(e));
 		fputs("</p>\n</figure>\n", f);
@@ -323,19 +459,37 @@ int page_write_stream(FILE *f, char **buf, size_t *len, const char *path, char *
 	return ret;
 }
 
-int page_write_json(const char *path, json_t *o, int precision, char *err, size_t errlen)
+int page_json_text(const char *path, json_t *o, int precision, unsigned long mark, char **text,
+		   size_t *len, char *err, size_t errlen)
 {
-	char *text = NULL;
-	size_t len = 0;
-	FILE *f = open_memstream(&text, &len);
+	FILE *f = page_stream(text, len);
+	int ret = 0;
 
-	if (!f || !o || json_dumpf(o, f, JSON_INDENT(2) | JSON_REAL_PRECISION(precision)) ||
-	    fputc('\n', f) == EOF) {
-		if (f)
-			fclose(f);
-		free(text);
+	if (!f || !o || page_lost_since(mark) ||
+	    json_dumpf(o, f, JSON_INDENT(2) | JSON_REAL_PRECISION(precision)) ||
+	    fputc('\n', f) == EOF)
+		ret = -ENOMEM;
+	if (f && fclose(f))
+		ret = -ENOMEM;
+	if (ret) {
+		free(*text);
+		*text = NULL;
+		*len = 0;
 		errmsg(err, errlen, "%s: out of memory", path);
-		return -ENOMEM;
 	}
-	return page_write_stream(f, &text, &len, path, err, errlen);
+	return ret;
+}
+
+int page_write_json(const char *path, json_t *o, int precision, unsigned long mark, char *err,
+		    size_t errlen)
+{
+	char *text;
+	size_t len;
+	int ret = page_json_text(path, o, precision, mark, &text, &len, err, errlen);
+
+	if (ret)
+		return ret;
+	ret = outfile_write(path, text, len, err, errlen);
+	free(text);
+	return ret;
 }

@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "config/errmsg.h"
+#include "analysis/page.h"
 #include "analysis/plot.h"
 #include "config/outfile.h"
 
@@ -34,7 +35,7 @@ int plot_begin(struct plot *p, char *err, size_t errlen)
 		p->dir[0] = '\0';
 		return -e;
 	}
-	p->gp = open_memstream(&p->script, &p->script_len);
+	p->gp = page_stream(&p->script, &p->script_len); /* a lost line fails plot_run */
 	if (!p->gp) {
 		errmsg(err, errlen, "out of memory");
 		rmdir(p->dir);
@@ -116,24 +117,35 @@ int plot_run(struct plot *p, char *err, size_t errlen)
 	int fds[2], ret, status;
 	pid_t pid;
 
-	if (fflush(p->gp))
-		return -ENOMEM;
 	fprintf(p->gp, "unset output\n");
-	fflush(p->gp);
+	if (fflush(p->gp) || ferror(p->gp)) { /* a line of data or script was lost */
+		errmsg(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
 	snprintf(errpath, sizeof(errpath), "%s/gnuplot.err", p->dir);
 	if (pipe2(fds, O_CLOEXEC)) {
 		ret = -errno;
 		errmsg(err, errlen, "pipe: %s", strerror(-ret));
 		return ret;
 	}
-	posix_spawn_file_actions_init(&fa);
-	posix_spawn_file_actions_adddup2(&fa, fds[0], STDIN_FILENO);
-	posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
-	posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, errpath, O_WRONLY | O_CREAT | O_TRUNC,
-					 0600);
-	ret = -posix_spawnp(&pid, "gnuplot", &fa, NULL, argv, environ);
+	/* each action allocates: one not added would leave gnuplot our stdin or stderr */
+	ret = -posix_spawn_file_actions_init(&fa);
+	if (!ret)
+		ret = -posix_spawn_file_actions_adddup2(&fa, fds[0], STDIN_FILENO);
+	if (!ret)
+		ret = -posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+	if (!ret)
+		ret = -posix_spawn_file_actions_addopen(&fa, STDERR_FILENO, errpath,
+							 O_WRONLY | O_CREAT | O_TRUNC, 0600);
+	if (!ret)
+		ret = -posix_spawnp(&pid, "gnuplot", &fa, NULL, argv, environ);
 	posix_spawn_file_actions_destroy(&fa);
 	close(fds[0]);
+	if (ret == -ENOMEM) {
+		close(fds[1]);
+		errmsg(err, errlen, "out of memory");
+		return ret;
+	}
 	if (ret) {
 		close(fds[1]);
 		errmsg(err, errlen, "cannot run gnuplot: %s (Debian: apt-get install gnuplot-nox)",
@@ -184,7 +196,7 @@ int plot_keep(const struct plot *p, const char *dir, char *err, size_t errlen)
 			return ret;
 		}
 		/* read whole, then written whole: a full disk leaves no cut figure */
-		mem = open_memstream(&data, &len);
+		mem = page_stream(&data, &len);
 		if (!mem) {
 			fclose(in);
 			errmsg(err, errlen, "%s: out of memory", dest);

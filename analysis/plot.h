@@ -15,7 +15,7 @@
 
 struct plot {
 	char dir[256]; /* the temporary directory, removed by plot_end */
-	FILE *gp;      /* the script being written (a memory stream) */
+	FILE *gp;      /* the script being written (a page_stream) */
 	char *script;
 	size_t script_len;
 	int n;			  /* figures started */
@@ -46,8 +46,9 @@ int plot_figure(struct plot *p, const char *name, int w, int h);
 /*
  * plot_run - run gnuplot (found in PATH) on the script; gnuplot's own
  * messages are returned in @err on failure.  Context: init.
- * Return: 0, -ENOENT (no gnuplot) or -EIO (gnuplot failed, or a figure
- * was not written).
+ * Return: 0, -ENOENT (no gnuplot), -EIO (gnuplot failed, or a figure
+ * was not written) or -ENOMEM (a line of the script was lost, or gnuplot
+ * could not be started for want of memory).
  */
 int plot_run(struct plot *p, char *err, size_t errlen);
 

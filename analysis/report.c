@@ -19,30 +19,43 @@
 #include "analysis/plot.h"
 #include "analysis/report.h"
 #include "analysis/tables.h"
+#include "config/outfile.h"
 #include "model/model.h"
 
 #include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
-static void residual(struct report_run *r, double t0_s);
-static void kinematics(struct report_run *r);
+static int residual(struct report_run *r, double t0_s);
+static int kinematics(struct report_run *r);
 
-/* The estimator's and the truth's statistics from run.csv's columns (none: have_* false). */
-static void estimation(struct report_run *r)
+/*
+ * The estimator's and the truth's statistics from run.csv's columns (none:
+ * have_* false).  Return: 0 or -ENOMEM.
+ */
+static int estimation(struct report_run *r)
 {
 	const double *cols[METRICS_EST_COLS];
 	double *buf[METRICS_EST_COLS] = {0};
+	int ret = 0;
 
 	for (int i = 0; i < METRICS_EST_COLS; i++) {
 		int k = runcsv_col(&r->csv, metrics_estimation_columns[i]);
 
-		if (k >= 0 && r->csv.rows && (buf[i] = malloc(r->csv.rows * sizeof(double))))
+		if (k >= 0 && r->csv.rows) {
+			buf[i] = malloc(r->csv.rows * sizeof(double));
+			if (!buf[i]) {
+				ret = -ENOMEM;
+				goto out;
+			}
 			for (size_t j = 0; j < r->csv.rows; j++)
 				buf[i][j] = runcsv_get(&r->csv, j, k);
+		}
 		cols[i] = buf[i];
 	}
 	metrics_estimation(cols, r->csv.rows, &r->est);
+out:
 	for (int i = 0; i < METRICS_EST_COLS; i++)
 		free(buf[i]);
+	return ret;
 }
 
 int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
@@ -59,12 +72,20 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 	if (ret)
 		return ret;
 	snprintf(path, sizeof(path), "%s/config.yaml", dir);
-	r->cfg_ok = cfg_load(path, NULL, 0, &r->cfg, r->cfg_err, sizeof(r->cfg_err)) == 0;
+	ret = cfg_load(path, NULL, 0, &r->cfg, r->cfg_err, sizeof(r->cfg_err));
+	if (ret == -ENOMEM) { /* a config.yaml that is there, not read: no page without it */
+		errmsg(err, errlen, "%s", r->cfg_err);
+		runcsv_free(&r->csv);
+		return ret;
+	}
+	r->cfg_ok = ret == 0;
 	if (r->cfg_ok)
 		r->paper = paper_match(&r->cfg);
 	if (r->cfg_ok && r->cfg.control.type != CFG_CONTROL_OPEN)
 		tracking_compute(&r->csv, &r->trk); /* a run.csv without the columns: no section */
-	estimation(r);
+	snprintf(path, sizeof(path), "%s/run.csv", dir);
+	if (estimation(r))
+		goto err_oom;
 	ret = runmetrics_compute(&r->csv, &r->m, err, errlen);
 	if (ret) {
 		char msg[CFG_ERR_MAX];
@@ -74,44 +95,59 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 		runcsv_free(&r->csv);
 		return ret;
 	}
-	residual(r, NAN);
-	kinematics(r);
+	/* what the model adds: out of memory there would leave a section out unsaid */
+	if (residual(r, NAN) || kinematics(r)) {
+		runmetrics_free(&r->m);
+		goto err_oom;
+	}
 	return 0;
+
+err_oom:
+	errmsg(err, errlen, "%s: out of memory", path);
+	runcsv_free(&r->csv);
+	return -ENOMEM;
 }
 
 /*
  * r->kin: the observer replayed as it ran and with the other kinematics,
  * each against the rig.  Anything that stops a replay (no config.yaml, a
- * record fit cannot read) leaves the section out.
+ * record fit cannot read) leaves the section out, but for running out of
+ * memory.  Return: 0 or -ENOMEM.
  */
-static void kinematics(struct report_run *r)
+static int kinematics(struct report_run *r)
 {
 	struct report_kinematics *k = &r->kin;
 	struct fit *f;
 	double *out;
 	char err[CFG_ERR_MAX];
 	size_t n;
+	int ret;
 
 	memset(k, 0, sizeof(*k));
 	if (!r->cfg_ok)
-		return;
+		return 0;
 	f = malloc(sizeof(*f));
 	if (!f)
-		return;
-	if (fit_load(f, r->dir, NULL, 0, err, sizeof(err)))
+		return -ENOMEM;
+	ret = fit_load(f, r->dir, NULL, 0, err, sizeof(err));
+	if (ret)
 		goto free_fit;
 	n = f->rec.n;
 	out = malloc(2 * n * FIT_SIGNALS * sizeof(double));
-	if (!out)
+	if (!out) {
+		ret = -ENOMEM;
 		goto err_fit;
+	}
 	k->obs_fs = f->base.model.foreshortening == CFG_TRUE;
 	k->plant_fs = f->base.backend.type != CFG_BACKEND_SIM	       ? -1
 		      : f->base.backend.sim.foreshortening == CFG_TRUE ? 1
 								       : 0;
-	if (fit_replay(f, NULL, out))
+	ret = fit_replay(f, NULL, out);
+	if (ret)
 		goto err_out;
 	f->base.model.foreshortening = k->obs_fs ? CFG_FALSE : CFG_TRUE;
-	if (fit_replay(f, NULL, out + n * FIT_SIGNALS))
+	ret = fit_replay(f, NULL, out + n * FIT_SIGNALS);
+	if (ret)
 		goto err_out;
 	k->move_end_s = runmetrics_move_end_s(&r->csv);
 	k->replay_ok = true;
@@ -143,45 +179,62 @@ err_fit:
 	fit_free(f);
 free_fit:
 	free(f);
+	return ret == -ENOMEM ? ret : 0;
 }
 
 /*
  * The coupled modes of @c's observer model at its pose (Hz, ascending), as
- * the shaper is designed from them.  Return: the count, 0 if unknown.
+ * the shaper is designed from them.  Return: the count, 0 if unknown, or
+ * -ENOMEM.
  */
 static int model_modes_hz(const struct cfg *c, double *hz)
 {
 	struct model_mode md[2 * MODEL_MODES_MAX];
 	struct model *m = malloc(sizeof(*m));
 	char err[CFG_ERR_MAX];
-	int n = 0;
+	int n = 0, ret;
 
 	if (!m)
-		return 0;
-	if (!model_init(m, &c->rig, &c->model, c->loop.period_ms * 1e-3, err, sizeof(err)))
+		return -ENOMEM;
+	ret = model_init(m, &c->rig, &c->model, c->loop.period_ms * 1e-3, err, sizeof(err));
+	if (!ret)
 		n = model_damped_modes(m, c->model.pose_theta2_rad, md);
 	for (int k = 0; k < n; k++)
 		hz[k] = md[k].natural_hz;
 	free(m);
+	if (ret == -ENOMEM || n == -ENOMEM)
+		return -ENOMEM;
 	return n > 0 ? n : 0;
 }
 
-/* r->res from @t0_s (NAN: the run's own move end), in the bands of r's modes. */
-static void residual(struct report_run *r, double t0_s)
+/*
+ * r->res from @t0_s (NAN: the run's own move end), in the bands of r's
+ * modes.  Return: 0 (r->res.ok false when there is none), or -ENOMEM.
+ */
+static int residual(struct report_run *r, double t0_s)
 {
 	double hz[2 * MODEL_MODES_MAX];
 	char err[CFG_ERR_MAX];
-	int n = 0;
+	int n = 0, ret;
 
 	if (r->cfg_ok) {
 		n = model_modes_hz(&r->cfg, hz);
-		if (shaping_design(&r->shaping, &r->cfg, NULL, err, sizeof(err)))
+		if (n < 0)
+			return n;
+		ret = shaping_design(&r->shaping, &r->cfg, NULL, err, sizeof(err));
+		if (ret == -ENOMEM)
+			return ret;
+		if (ret)
 			memset(&r->shaping, 0, sizeof(r->shaping));
 	}
 	if (!r->target_mode)
 		r->target_mode = r->shaping.type != CFG_SHAPER_NONE ? r->shaping.mode : 1;
-	if (runmetrics_residual(&r->csv, hz, n, t0_s, &r->res, err, sizeof(err)))
+	ret = runmetrics_residual(&r->csv, hz, n, t0_s, &r->res, err, sizeof(err));
+	if (ret == -ENOMEM)
+		return ret;
+	if (ret)
 		memset(&r->res, 0, sizeof(r->res));
+	return 0;
 }
 
 int report_set_baseline(struct report_run *r, const struct report_run *b, char *err,
@@ -195,7 +248,10 @@ int report_set_baseline(struct report_run *r, const struct report_run *b, char *
 	r->base_shaping = b->shaping;
 	if (r->shaping.type == CFG_SHAPER_NONE && b->shaping.type != CFG_SHAPER_NONE)
 		r->target_mode = b->shaping.mode;
-	residual(r, t0);
+	if (residual(r, t0)) {
+		errmsg(err, errlen, "%s: out of memory", r->dir);
+		return -ENOMEM;
+	}
 	if (!r->res.ok) {
 		errmsg(err, errlen, "%s: no residual vibration after the move", r->dir);
 		return -EINVAL;
@@ -420,21 +476,39 @@ json_t *report_json(const struct report_run *r)
 	return o;
 }
 
-/* @o as indented JSON with a final newline into DIR/@name. */
-static int write_json(const char *dir, const char *name, json_t *o, char *err, size_t errlen)
+int report_metrics_text(const struct report_run *r, char **text, size_t *len, char *err,
+			size_t errlen)
+{
+	char path[CFG_PATH_MAX + 32];
+	unsigned long mark = page_mark();
+	json_t *o = report_json(r);
+	int ret;
+
+	snprintf(path, sizeof(path), "%s/metrics.json", r->dir);
+	ret = page_json_text(path, o, 12, mark, text, len, err, errlen);
+	json_decref(o);
+	return ret;
+}
+
+int report_write_metrics_text(const struct report_run *r, const char *text, size_t len, char *err,
+			      size_t errlen)
 {
 	char path[CFG_PATH_MAX + 32];
 
-	snprintf(path, sizeof(path), "%s/%s", dir, name);
-	return page_write_json(path, o, 12, err, errlen);
+	snprintf(path, sizeof(path), "%s/metrics.json", r->dir);
+	return outfile_write(path, text, len, err, errlen);
 }
 
 int report_write_metrics(const struct report_run *r, char *err, size_t errlen)
 {
-	json_t *o = report_json(r);
-	int ret = write_json(r->dir, "metrics.json", o, err, errlen);
+	char *text;
+	size_t len;
+	int ret = report_metrics_text(r, &text, &len, err, errlen);
 
-	json_decref(o);
+	if (ret)
+		return ret;
+	ret = report_write_metrics_text(r, text, len, err, errlen);
+	free(text);
 	return ret;
 }
 
@@ -1115,18 +1189,19 @@ static void caption(char *out, size_t len, const int *figs, int which, const cha
 		snprintf(out, len, "%s.", text);
 }
 
-int report_write_page(const struct report_run *r, bool keep_figures, char *err, size_t errlen)
+int report_page_text(const struct report_run *r, bool keep_figures, char **html, size_t *len,
+		     char *err, size_t errlen)
 {
-	char path[CFG_PATH_MAX + 32], cap[512], plot_err[1024] = "";
+	char cap[512], plot_err[1024] = "";
 	char keep_err[CFG_PATH_MAX + 128] = "";
 	const int *figs = paper_figs(r->paper);
 	int idx[FIG_N] = {0}, ret, plot_ret, keep_ret = 0;
 	struct plot p;
 	struct table t;
-	char *html = NULL;
-	size_t html_len = 0;
 	FILE *f;
 
+	*html = NULL;
+	*len = 0;
 	plot_ret = plot_begin(&p, plot_err, sizeof(plot_err));
 	if (!plot_ret) {
 		figures(&p, r, idx);
@@ -1134,8 +1209,13 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 		if (!plot_ret && keep_figures)
 			keep_ret = plot_keep(&p, r->dir, keep_err, sizeof(keep_err));
 	}
+	if (plot_ret == -ENOMEM || keep_ret == -ENOMEM) { /* not "no figures": no page */
+		plot_end(&p);
+		errmsg(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
 
-	f = page_open(&html, &html_len, err, errlen, "flexrig report: %s",
+	f = page_open(html, len, err, errlen, "flexrig report: %s",
 		      r->csv.name[0] ? r->csv.name : r->dir);
 	if (!f) {
 		plot_end(&p);
@@ -1176,11 +1256,10 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 	observer_tables(f, &r->m);
 	kinematics_section(f, r);
 	plot_end(&p);
-	snprintf(path, sizeof(path), "%s/report.html", r->dir);
-	ret = page_close(f, &html, &html_len,
-			 "Written by flexrig report " FLEXRIG_VERSION
-			 " from run.csv and config.yaml; the numbers are also in metrics.json.",
-			 path, err, errlen);
+	ret = page_finish(f, html, len,
+			  "Written by flexrig report " FLEXRIG_VERSION
+			  " from run.csv and config.yaml; the numbers are also in metrics.json.",
+			  err, errlen);
 	if (ret)
 		return ret;
 	if (keep_ret) {
@@ -1192,4 +1271,13 @@ int report_write_page(const struct report_run *r, bool keep_figures, char *err, 
 		return PAGE_NO_FIGURES;
 	}
 	return 0;
+}
+
+int report_write_page_text(const struct report_run *r, const char *html, size_t len, char *err,
+			   size_t errlen)
+{
+	char path[CFG_PATH_MAX + 32];
+
+	snprintf(path, sizeof(path), "%s/report.html", r->dir);
+	return outfile_write(path, html, len, err, errlen);
 }

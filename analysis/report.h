@@ -60,7 +60,9 @@ struct report_run {
  * report_load - read DIR/run.csv (required; checked against summary.json
  * by runrec_load: a partial record is flagged in @r->rec, and said so on
  * the page and in metrics.json) and DIR/config.yaml (without it the page
- * says so and has no paper tables), and compute the metrics.
+ * says so and has no paper tables), and compute the metrics.  Running out
+ * of memory on the way fails it (-ENOMEM, @err "FILE: out of memory"):
+ * a section left out for want of memory would not say so.
  * Context: init.  Return: 0, or -errno with @err set.
  */
 int report_load(struct report_run *r, const char *dir, char *err, size_t errlen);
@@ -77,17 +79,45 @@ int report_set_baseline(struct report_run *r, const struct report_run *b, char *
 /* report_json - the whole metrics.json object.  Context: init.  Return: new ref or NULL. */
 json_t *report_json(const struct report_run *r);
 
-/* report_write_metrics - DIR/metrics.json, atomically.  Context: init.  Return: 0 or -errno. */
+/*
+ * report_metrics_text - metrics.json's text (report_json, indented) into
+ * *@text / *@len, for report_write_metrics_text; the caller frees *@text.
+ * Context: init.  Return: 0, or -ENOMEM with @err "DIR/metrics.json: out
+ * of memory" (then there is no text: nothing of it was lost unsaid).
+ */
+int report_metrics_text(const struct report_run *r, char **text, size_t *len, char *err,
+			size_t errlen);
+
+/*
+ * report_write_metrics_text - @text as DIR/metrics.json, atomically
+ * (outfile_write).  Context: init.  Return: 0 or -errno with @err set.
+ */
+int report_write_metrics_text(const struct report_run *r, const char *text, size_t len, char *err,
+			      size_t errlen);
+
+/* report_write_metrics - both of the above.  Context: init.  Return: 0 or -errno. */
 int report_write_metrics(const struct report_run *r, char *err, size_t errlen);
 
 /*
- * report_write_page - DIR/report.html with its figures (gnuplot); with
- * @keep_figures also each figure as DIR/figure-NAME.svg.  If gnuplot
- * cannot run, the page is still written, without figures, and
- * PAGE_NO_FIGURES returned with gnuplot's error in @err.  Context: init.
- * Return: 0, PAGE_NO_FIGURES, or -errno when a file could not be written.
+ * report_page_text - report.html's text into *@html / *@len (the caller
+ * frees *@html), figures by gnuplot, embedded; with @keep_figures each
+ * figure is also written as DIR/figure-NAME.svg.  If gnuplot cannot run,
+ * the page is made all the same, without figures.  Out of memory anywhere
+ * on the way (the page, a table, the gnuplot script) makes no page.
+ * Context: init.
+ * Return: 0; PAGE_NO_FIGURES (gnuplot's error in @err) or the -errno of a
+ * figure's copy, with the page made; or -ENOMEM with @err "out of memory"
+ * and *@html NULL.
  */
-int report_write_page(const struct report_run *r, bool keep_figures, char *err, size_t errlen);
+int report_page_text(const struct report_run *r, bool keep_figures, char **html, size_t *len,
+		     char *err, size_t errlen);
+
+/*
+ * report_write_page_text - @html as DIR/report.html, atomically
+ * (outfile_write).  Context: init.  Return: 0 or -errno with @err set.
+ */
+int report_write_page_text(const struct report_run *r, const char *html, size_t len, char *err,
+			   size_t errlen);
 
 /* report_rig_label - "rig (simulated)" for the sim backend, else "rig".  Context: any. */
 const char *report_rig_label(const struct report_run *r);

@@ -51,19 +51,23 @@ static int cmp_double(const void *a, const void *b)
 	return (x > y) - (x < y);
 }
 
-/* The median sample interval: robust to a missing row. */
-static double median_dt(const double *t, size_t n)
+/*
+ * The median sample interval into *@dt: robust to a missing row.
+ * Return: 0, or -ENOMEM (not the first interval instead: it may be the
+ * missing row's).
+ */
+static int median_dt(const double *t, size_t n, double *dt)
 {
-	double *d = malloc((n - 1) * sizeof(*d)), r;
+	double *d = malloc((n - 1) * sizeof(*d));
 
 	if (!d)
-		return t[1] - t[0];
+		return -ENOMEM;
 	for (size_t i = 0; i + 1 < n; i++)
 		d[i] = t[i + 1] - t[i];
 	qsort(d, n - 1, sizeof(*d), cmp_double);
-	r = d[(n - 1) / 2];
+	*dt = d[(n - 1) / 2];
 	free(d);
-	return r;
+	return 0;
 }
 
 /*
@@ -228,7 +232,11 @@ int runmetrics_compute(const struct runcsv *csv, struct runmetrics *m, char *err
 	m->rows = csv->rows;
 	m->t_s[0] = t[0];
 	m->t_s[1] = t[csv->rows - 1];
-	m->dt_s = median_dt(t, csv->rows);
+	if (median_dt(t, csv->rows, &m->dt_s)) {
+		free(t);
+		errmsg(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
 	if (!(m->dt_s > 0)) {
 		free(t);
 		errmsg(err, errlen, "run.csv: t_s does not increase");
@@ -453,7 +461,11 @@ int runmetrics_residual(const struct runcsv *csv, const double *mode_hz, int n_m
 	}
 	r->t0_s = t[r->i0];
 	r->t1_s = t[csv->rows - 1];
-	dt = median_dt(t + r->i0, r->n);
+	if (median_dt(t + r->i0, r->n, &dt)) {
+		errmsg(err, errlen, "out of memory");
+		ret = -ENOMEM;
+		goto out;
+	}
 	r->n_modes = n_modes;
 	for (int k = 0; k < n_modes; k++) {
 		double f = mode_hz[k], lo = f * RUNMETRICS_BAND_REL, hi = lo;

@@ -13,6 +13,7 @@
 
 #include "analysis/page.h"
 #include "analysis/runrec.h"
+#include "config/errmsg.h"
 #include "config/cfg.h"
 #include "config/openfile.h"
 
@@ -40,34 +41,47 @@ static int64_t jint(json_t *o, const char *key)
 								  : -1;
 }
 
-/* summary.json into @rec.  Return: the loaded object (caller frees), or NULL with @why. */
-static json_t *read_summary(const char *path, char *why, size_t whylen, bool *missing)
+/*
+ * summary.json into *@o (the caller frees it), or *@o NULL with @why.
+ * Return: 0, or -ENOMEM: a summary.json not read for want of memory is no
+ * reason to call the record partial.
+ */
+static int read_summary(const char *path, json_t **o, char *why, size_t whylen, bool *missing)
 {
 	char err[CFG_PATH_MAX + 128];
+	unsigned long mark;
 	json_error_t je;
-	json_t *o;
 	FILE *f;
 	int ret;
 
+	*o = NULL;
 	*missing = false;
 	ret = openfile_stream(path, RUNREC_SUMMARY_MAX, &f, err, sizeof(err));
+	if (ret == -ENOMEM)
+		return ret;
 	if (ret) {
 		*missing = ret == -ENOENT;
 		snprintf(why, whylen, "%s", err);
-		return NULL;
+		return 0;
 	}
-	o = json_loadf(f, JSON_REJECT_DUPLICATES, &je);
+	mark = page_mark(); /* jansson may call it a syntax error */
+	*o = json_loadf(f, JSON_REJECT_DUPLICATES, &je);
 	fclose(f);
-	if (!o) {
+	if (page_lost_since(mark)) {
+		json_decref(*o);
+		*o = NULL;
+		return -ENOMEM;
+	}
+	if (!*o) {
 		snprintf(why, whylen, "%s:%d: not JSON: %s", path, je.line, je.text);
-		return NULL;
+		return 0;
 	}
-	if (!json_is_object(o)) {
-		json_decref(o);
+	if (!json_is_object(*o)) {
+		json_decref(*o);
+		*o = NULL;
 		snprintf(why, whylen, "%s: not a JSON object", path);
-		return NULL;
 	}
-	return o;
+	return 0;
 }
 
 int runrec_load(const char *dir, struct runcsv *csv, struct runrec *rec, char *err,
@@ -89,7 +103,12 @@ int runrec_load(const char *dir, struct runcsv *csv, struct runrec *rec, char *e
 	rec->torn = csv->torn_line != 0;
 
 	snprintf(path, sizeof(path), "%s/summary.json", dir);
-	o = read_summary(path, why, sizeof(why), &missing);
+	ret = read_summary(path, &o, why, sizeof(why), &missing);
+	if (ret) {
+		errmsg(err, errlen, "%s: out of memory", path);
+		runcsv_free(csv);
+		return ret;
+	}
 	if (!o) {
 		if (missing)
 			add_why(rec, "no summary.json: the run never ended (a crash or a kill?), "

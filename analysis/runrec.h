@@ -39,7 +39,9 @@ struct runrec {
  * or cannot be checked).  Both files are opened with openfile_fd: a FIFO
  * or a directory in their place is refused, not waited on.
  * Context: init.  Return: 0 (partial or not; @rec says), or runcsv_load's
- * -errno with @err set ("DIR/run.csv: ..."), @csv then empty.
+ * -errno with @err set ("DIR/run.csv: ..."), or -ENOMEM when summary.json
+ * could not be read for want of memory ("DIR/summary.json: out of
+ * memory"); @csv then empty.
  */
 int runrec_load(const char *dir, struct runcsv *csv, struct runrec *rec, char *err,
 		size_t errlen);

@@ -213,12 +213,17 @@ static int spawn_run(struct sweep *s, struct run *r)
 	if (ret)
 		return ret;
 	snprintf(log, sizeof(log), "%s/run.log", r->dir);
-	posix_spawn_file_actions_init(&fa);
-	posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-	posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log, O_WRONLY | O_CREAT | O_TRUNC,
-					 0644);
-	posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-	ret = -posix_spawn(&r->pid, "/proc/self/exe", &fa, NULL, argv, environ);
+	/* each action allocates: one not added would send the run's messages to ours */
+	ret = -posix_spawn_file_actions_init(&fa);
+	if (!ret)
+		ret = -posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+	if (!ret)
+		ret = -posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log,
+							 O_WRONLY | O_CREAT | O_TRUNC, 0644);
+	if (!ret)
+		ret = -posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+	if (!ret)
+		ret = -posix_spawn(&r->pid, "/proc/self/exe", &fa, NULL, argv, environ);
 	posix_spawn_file_actions_destroy(&fa);
 	return ret;
 }
@@ -632,6 +637,11 @@ static int write_page(const struct sweep *s, char *err, size_t errlen)
 		if (!plot_ret && s->keep_figures)
 			plot_ret = plot_keep(&p, s->out, plot_err, sizeof(plot_err));
 	}
+	if (plot_ret == -ENOMEM) { /* not "no figures": no page */
+		plot_end(&p);
+		snprintf(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
 	f = page_open(&html, &len, err, errlen, "flexrig sweep: %s over %s%s%s", s->base.name,
 		      s->has_pay ? "payload" : s->par.key, s->has_pay && s->has_par ? " and " : "",
 		      s->has_pay && s->has_par ? s->par.key : "");
@@ -705,7 +715,7 @@ static int write_tables_md(const struct sweep *s)
 {
 	char path[CFG_PATH_MAX + 32], *text = NULL;
 	size_t len = 0;
-	FILE *f = open_memstream(&text, &len);
+	FILE *f = page_stream(&text, &len);
 
 	if (!f)
 		return -ENOMEM;
@@ -716,6 +726,7 @@ static int write_tables_md(const struct sweep *s)
 
 static int write_sweep_json(const struct sweep *s)
 {
+	unsigned long mark = page_mark();
 	json_t *o = json_object(), *runs = json_array();
 	char path[CFG_PATH_MAX + 32], *text;
 	int ret;
@@ -747,8 +758,10 @@ static int write_sweep_json(const struct sweep *s)
 	json_object_set_new(o, "runs", runs);
 	text = json_dumps(o, JSON_INDENT(2) | JSON_REAL_PRECISION(12));
 	json_decref(o);
-	if (!text)
+	if (!text || page_lost_since(mark)) { /* a value lost on the way: no file */
+		free(text);
 		return -ENOMEM;
+	}
 	snprintf(path, sizeof(path), "%s/sweep.json", s->out);
 	ret = page_write_file(path, text, strlen(text));
 	free(text);
@@ -925,10 +938,13 @@ int cmd_sweep(int argc, char **argv)
 	s->tty = isatty(STDERR_FILENO);
 
 	failed = run_all(s); /* each run is read back (load_run) as it ends */
-	if (write_sweep_json(s) || write_tables_md(s)) {
-		fprintf(stderr, "flexrig: sweep: cannot write %s/sweep.json or tables.md\n",
-			s->out);
-		code = EXIT_IOERR;
+	ret = write_sweep_json(s);
+	if (!ret)
+		ret = write_tables_md(s);
+	if (ret) {
+		fprintf(stderr, "flexrig: sweep: cannot write %s/sweep.json or tables.md%s\n",
+			s->out, ret == -ENOMEM ? ": out of memory" : "");
+		code = exit_for_output(ret);
 	}
 	if (write_page(s, err, sizeof(err))) {
 		fprintf(stderr, "flexrig: sweep: report.html: %s\n", err);

@@ -53,11 +53,13 @@ int cmd_report(int argc, char **argv)
 			     .longopts = opts,
 			     .min_args = 1,
 			     .max_args = 1};
-	char err[CFG_ERR_MAX + 256];
+	char err[CFG_ERR_MAX + 256], page_err[CFG_ERR_MAX + 256];
 	struct report_run *r, *b = NULL;
 	const char *base_dir = NULL;
 	bool quiet = false, figures = false;
-	int opt, ret, code = 0;
+	char *metrics = NULL, *html = NULL;
+	size_t metrics_len, html_len;
+	int opt, ret, page_ret, code = 0;
 
 	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		if (opt == 'b')
@@ -102,21 +104,39 @@ int cmd_report(int argc, char **argv)
 			return 1;
 		}
 	}
-	ret = report_write_metrics(r, err, sizeof(err));
+	/* both made before either is written: out of memory writes neither */
+	ret = report_metrics_text(r, &metrics, &metrics_len, err, sizeof(err));
+	if (ret) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		code = exit_for_output(ret);
+		goto out;
+	}
+	page_ret = report_page_text(r, figures, &html, &html_len, page_err, sizeof(page_err));
+	if (!html) {
+		fprintf(stderr, "flexrig: report.html: %s\n", page_err);
+		code = exit_for_output(page_ret);
+		goto out;
+	}
+	ret = report_write_metrics_text(r, metrics, metrics_len, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		code = exit_for_output(ret);
 	}
-	ret = report_write_page(r, figures, err, sizeof(err));
-	if (ret) {
-		fprintf(stderr, "flexrig: report.html: %s\n", err);
+	ret = report_write_page_text(r, html, html_len, err, sizeof(err));
+	if (ret || page_ret) {
+		fprintf(stderr, "flexrig: report.html: %s\n", ret ? err : page_err);
 		if (!code)
-			code = ret == PAGE_NO_FIGURES ? 1 : exit_for_output(ret);
+			code = !ret && page_ret == PAGE_NO_FIGURES
+				   ? 1
+				   : exit_for_output(ret ? ret : page_ret);
 	}
 	if (!quiet && code == 0)
 		printf("%s/report.html\n%s/metrics.json\n", r->dir, r->dir);
 	if (!quiet && b)
 		print_reduction(r);
+out:
+	free(metrics);
+	free(html);
 	if (b)
 		report_free(b);
 	free(b);
