@@ -10,7 +10,9 @@
 # stand-in that writes every figure as a small SVG (the real one takes
 # half a second a run); the page embeds them as it embeds gnuplot's.
 # FLEXRIG_FAULT_JOBS (default 2) reports run side by side;
-# FLEXRIG_FAULT_FROM=N starts at N.  The loop runs shell builtins only,
+# FLEXRIG_FAULT_FROM=N starts at N; FLEXRIG_FAULT_STEP=S breaks every Sth
+# allocation only (default 1; 4 under SANITIZE=1, whose reports are
+# several times slower).  The loop runs shell builtins only,
 # but for flexrig itself and a cmp of the files it wrote.  Under
 # SANITIZE=1 a sanitizer's report is a line too many on stderr, and its
 # exit code none of 0 and 1: LeakSanitizer checks every N's unwind.
@@ -22,8 +24,9 @@ if ldd ./flexrig | grep -q libasan; then
 	export ASAN_OPTIONS=verify_asan_link_order=0:detect_leaks=1:exitcode=99
 	export LSAN_OPTIONS=exitcode=98
 	export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:exitcode=97
+	step=${FLEXRIG_FAULT_STEP:-4}
 fi
-jobs=${FLEXRIG_FAULT_JOBS:-2} from=${FLEXRIG_FAULT_FROM:-1}
+jobs=${FLEXRIG_FAULT_JOBS:-2} from=${FLEXRIG_FAULT_FROM:-1} step=${step:-${FLEXRIG_FAULT_STEP:-1}}
 
 mkdir -p "$T/bin"
 cat >"$T/bin/gnuplot" <<'EOF'
@@ -54,7 +57,7 @@ worker() {
 	cp "$W/old/metrics.json" "$W/old.ref.json"
 	ln "$W/old/report.html" "$W/old.html"
 	ln "$W/old/metrics.json" "$W/old.json"
-	n=$((from + $1)) clean=0 failed=0
+	n=$((from + $1 * step)) clean=0 failed=0
 	while [ ! -e "$T/stop" ]; do # a worker that failed stops the others
 		if [ $((n % 2)) -eq 1 ]; then d=$W/new; else d=$W/old; fi
 		ref=$d.ref
@@ -111,7 +114,7 @@ worker() {
 			;;
 		*) fail "alloc:$n: exit $code: $(tail -5 "$W/stderr")" ;;
 		esac
-		n=$((n + jobs))
+		n=$((n + jobs * step))
 	done
 	cmp -s "$W/old/report.html" "$W/old.ref.html" && cmp -s "$W/old/metrics.json" "$W/old.ref.json" ||
 		fail "the previous report.html or metrics.json changed"
@@ -141,10 +144,11 @@ while [ $w -lt "$jobs" ]; do
 	w=$((w + 1))
 done
 [ $ok -eq 1 ] || fail "a worker failed"
-# the last N with a hit is at most jobs below the first without
-[ $((clean + failed)) -ge $((calls - from + 1 - jobs)) ] ||
-	fail "$((clean + failed)) of about $((calls - from + 1)) N checked"
+# the last N with a hit is at most jobs * step below the first without
+[ $((clean + failed)) -ge $(((calls - from + 1) / step - jobs)) ] ||
+	fail "$((clean + failed)) of about $(((calls - from + 1) / step)) N checked"
 [ "$failed" -gt 0 ] && [ "$calls" -gt 1000 ] || fail "$calls calls, $failed failures: not the report's"
-echo "fault-report: $((clean + failed)) allocations broken one at a time: $failed clean failures" \
+[ "$step" -eq 1 ] && which=allocations || which="allocations (every ${step}th)"
+echo "fault-report: $((clean + failed)) $which broken one at a time: $failed clean failures" \
 	"(out of memory, nothing written), $clean worked around (the same page and metrics.json);" \
 	"$(($(date +%s) - t0)) s"
