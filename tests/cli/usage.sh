@@ -12,19 +12,22 @@ run() {
 	FLEXRIG_SOCKET=$T/none.sock ./flexrig "$@" >"$T/$name.out" 2>"$T/$name.err" </dev/null
 	rc=$?
 }
-# same_usage CMD FILE: FILE ends with CMD's usage, as -h printed it
-same_usage() {
-	tail -n "$(wc -l <"$T/help.out")" "$2" | cmp -s - "$T/help.out" ||
-		fail "flexrig $1: '$(head -1 "$2")': not -h's usage: $(cat "$2")"
+# bad_usage RUN PROG HELP WHAT ARGS...: RUN (run or drun) of PROG ARGS exits 64,
+# nothing on stdout, and stderr ends with the usage -h printed into $T/HELP.out
+bad_usage() {
+	runner=$1 prog=$2 help=$T/$3.out what=$4
+	shift 4
+	$runner bad "$@"
+	[ "$rc" -eq 64 ] || fail "$prog $* ($what) exited $rc, expected 64: $(cat "$T/bad.err")"
+	[ ! -s "$T/bad.out" ] || fail "$prog $* ($what) wrote to stdout: $(cat "$T/bad.out")"
+	tail -n "$(wc -l <"$help")" "$T/bad.err" | cmp -s - "$help" ||
+		fail "$prog $* ($what): not -h's usage: $(cat "$T/bad.err")"
 }
-# usage_error WHAT CMD ARGS...: flexrig CMD ARGS exits 64, nothing on stdout, the usage last on stderr
+# usage_error WHAT CMD ARGS...: flexrig CMD ARGS, as bad_usage
 usage_error() {
 	what=$1
 	shift
-	run bad "$@"
-	[ "$rc" -eq 64 ] || fail "flexrig $* ($what) exited $rc, expected 64: $(cat "$T/bad.err")"
-	[ ! -s "$T/bad.out" ] || fail "flexrig $* ($what) wrote to stdout: $(cat "$T/bad.out")"
-	same_usage "$1" "$T/bad.err"
+	bad_usage run flexrig help "$what" "$@"
 }
 
 # CMD OPTION-WITHOUT-ITS-ARGUMENT (or with one it does not take) OPERANDS-ONE-TOO-MANY
@@ -93,15 +96,11 @@ drun() {
 	./flexrigd "$@" >"$T/$name.out" 2>"$T/$name.err" </dev/null
 	rc=$?
 }
-# dusage_error WHAT ARGS...: ./flexrigd ARGS exits 64, nothing on stdout, -h's usage last on stderr
+# dusage_error WHAT ARGS...: ./flexrigd ARGS, as bad_usage
 dusage_error() {
 	what=$1
 	shift
-	drun bad "$@"
-	[ "$rc" -eq 64 ] || fail "flexrigd $* ($what) exited $rc, expected 64: $(cat "$T/bad.err")"
-	[ ! -s "$T/bad.out" ] || fail "flexrigd $* ($what) wrote to stdout: $(cat "$T/bad.out")"
-	tail -n "$(wc -l <"$T/dhelp.out")" "$T/bad.err" | cmp -s - "$T/dhelp.out" ||
-		fail "flexrigd $* ($what): not -h's usage: $(cat "$T/bad.err")"
+	bad_usage drun flexrigd dhelp "$what" "$@"
 }
 for mode in service once; do
 	pre=
