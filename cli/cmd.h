@@ -8,13 +8,13 @@
 
 #include <stdbool.h>
 
-#include "analysis/sweep.h" /* cmd_sweep: offline work, in analysis/ */
 #include "config/exitcode.h"
 
 int cmd_check(int argc, char **argv);
 int cmd_modes(int argc, char **argv);
 int cmd_report(int argc, char **argv);
 int cmd_fit(int argc, char **argv);
+int cmd_sweep(int argc, char **argv);
 int cmd_safe(int argc, char **argv);
 int cmd_probe(int argc, char **argv);
 int cmd_canrig(int argc, char **argv);
