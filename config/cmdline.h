@@ -2,8 +2,10 @@
  * cmdline.h - the option loop the flexrig commands share: -h/--help, an
  * unknown option or one without its argument, and the wrong number of
  * operands are answered the same way by every command (usage, exit 64).
- * In config/ beside the exit codes, because commands live in cli/ and in
- * analysis/ (flexrig sweep), and analysis/ may not include cli/.
+ * In config/ beside the exit codes, because both mains use it: flexrig's
+ * commands in cli/, and in daemon/ flexrigd's service mode (service.c)
+ * and the one-shot run of `flexrig run` and `flexrigd --once`
+ * (experiment.c); daemon/ may not include cli/.
  */
 #ifndef FLEXRIG_CMDLINE_H
 #define FLEXRIG_CMDLINE_H
@@ -13,11 +15,11 @@
 
 /* One command's options: up to @missing the command's, the last two cmdline_next's. */
 struct cmdline {
-	const char *usage;             /* printed after "usage: ", then a newline */
-	const char *shortopts;         /* getopt_long's, 'h' among them */
+	const char *usage;	       /* printed after "usage: ", then a newline */
+	const char *shortopts;	       /* getopt_long's, 'h' among them */
 	const struct option *longopts; /* "help" -> 'h' among them */
-	int min_args, max_args;        /* operands wanted after the options */
-	const char *missing;           /* NULL, or said (with a newline) before the usage when
+	int min_args, max_args;	       /* operands wanted after the options */
+	const char *missing;	       /* NULL, or said (with a newline) before the usage when
 					* fewer than min_args operands are given */
 	bool begun;
 	int code; /* after cmdline_next returned -1: -1 go on, else the exit code */
