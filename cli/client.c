@@ -72,9 +72,11 @@ int client_connect(const char *path, char *err, size_t errlen)
 			snprintf(err, errlen, "flexrigd is not running (no socket at %s)", path);
 		else if (e == EACCES)
 			snprintf(err, errlen,
-				 "permission denied on %s: ask to be added to group 'flexrig'", path);
+				 "permission denied on %s: ask to be added to group 'flexrig'",
+				 path);
 		else if (e == ECONNREFUSED && !is_socket(path))
-			snprintf(err, errlen, "%s is not a socket: give flexrigd's (--socket)", path);
+			snprintf(err, errlen, "%s is not a socket: give flexrigd's (--socket)",
+				 path);
 		else if (e == ECONNREFUSED)
 			snprintf(err, errlen, "no flexrigd answers on %s (a stale socket)", path);
 		else
@@ -169,9 +171,9 @@ static int dial(const char *sock)
 static int parse_socket_only(int argc, char **argv, const char *usage, const char **sock)
 {
 	static const struct option opts[] = {
-		{"socket", required_argument, NULL, 'S'},
-		{"help", no_argument, NULL, 'h'},
-		{0, 0, 0, 0},
+	    {"socket", required_argument, NULL, 'S'},
+	    {"help", no_argument, NULL, 'h'},
+	    {0, 0, 0, 0},
 	};
 	struct cmdline cl = {.usage = usage, .shortopts = "S:h", .longopts = opts};
 
@@ -232,8 +234,9 @@ void client_print_status(FILE *f, json_t *s, const char *eol)
 			json_string_value(json_object_get(s, "trip_reason")), eol);
 	else
 		fprintf(f, "flexrigd: %s%s", state ? state : "?", eol);
-	fprintf(f, "loop: %s backend, %.1f ms period, tick %lld, latency p99 %.1f us, "
-		   "overruns %lld%s",
+	fprintf(f,
+		"loop: %s backend, %.1f ms period, tick %lld, latency p99 %.1f us, "
+		"overruns %lld%s",
 		json_string_value(json_object_get(s, "backend")), period * 1e3,
 		(long long)json_integer_value(json_object_get(s, "loop_tick")),
 		(double)json_integer_value(json_object_get(lat, "p99")) * 1e-3,
@@ -245,8 +248,9 @@ void client_print_status(FILE *f, json_t *s, const char *eol)
 		fprintf(f, "joint %d  %8.4f %8.4f %8.4f  %8.4f %8.4f %8.4f  %7.3f%s", j + 1,
 			client_jget(last, "theta_rad", j), client_jget(last, "model_theta_rad", j),
 			client_jget(last, "err_theta_rad", j), 1e3 * client_jget(last, "defl_m", j),
-			1e3 * client_jget(last, "model_defl_m", j), 1e3 * client_jget(last, "err_defl_m", j),
-			client_jget(last, "cmd_V", j), eol);
+			1e3 * client_jget(last, "model_defl_m", j),
+			1e3 * client_jget(last, "err_defl_m", j), client_jget(last, "cmd_V", j),
+			eol);
 	if (exp) {
 		fprintf(f, "%sobserver error   RMS              max%s", eol, eol);
 		for (int j = 0; j < 2; j++)
@@ -304,7 +308,8 @@ static json_t *wait_idle(int fd, double timeout_s, char *err, size_t errlen)
 {
 	for (double waited = 0; waited <= timeout_s; waited += 0.02) {
 		struct timespec ts = {0, 20 * 1000 * 1000};
-		json_t *s = client_request(fd, json_pack("{s:s}", "cmd", "status"), err, errlen, NULL);
+		json_t *s =
+		    client_request(fd, json_pack("{s:s}", "cmd", "status"), err, errlen, NULL);
 		const char *st = s ? json_string_value(json_object_get(s, "state")) : NULL;
 
 		if (!s)
@@ -321,10 +326,10 @@ static json_t *wait_idle(int fd, double timeout_s, char *err, size_t errlen)
 int cmd_stop(int argc, char **argv)
 {
 	static const struct option opts[] = {
-		{"socket", required_argument, NULL, 'S'},
-		{"no-wait", no_argument, NULL, 'n'},
-		{"help", no_argument, NULL, 'h'},
-		{0, 0, 0, 0},
+	    {"socket", required_argument, NULL, 'S'},
+	    {"no-wait", no_argument, NULL, 'n'},
+	    {"help", no_argument, NULL, 'h'},
+	    {0, 0, 0, 0},
 	};
 	struct cmdline cl = {.usage = "flexrig stop [--no-wait] [--socket PATH]",
 			     .shortopts = "S:nh",
@@ -430,12 +435,9 @@ int client_safe(const char *sock, char *err, size_t errlen)
 int cmd_start(int argc, char **argv)
 {
 	static const struct option opts[] = {
-		{"socket", required_argument, NULL, 'S'},
-		{"out", required_argument, NULL, 'o'},
-		{"set", required_argument, NULL, 's'},
-		{"wait", no_argument, NULL, 'w'},
-		{"help", no_argument, NULL, 'h'},
-		{0, 0, 0, 0},
+	    {"socket", required_argument, NULL, 'S'}, {"out", required_argument, NULL, 'o'},
+	    {"set", required_argument, NULL, 's'},    {"wait", no_argument, NULL, 'w'},
+	    {"help", no_argument, NULL, 'h'},	      {0, 0, 0, 0},
 	};
 	struct cmdline cl = {.usage = "flexrig start FILE [--wait] [--out DIR] "
 				      "[--set KEY=VALUE]... [--socket PATH]",
@@ -473,7 +475,8 @@ int cmd_start(int argc, char **argv)
 		case 's': {
 			char *eq = strchr(optarg, '=');
 			if (!eq) {
-				fprintf(stderr, "flexrig: --set wants KEY=VALUE, got '%s'\n", optarg);
+				fprintf(stderr, "flexrig: --set wants KEY=VALUE, got '%s'\n",
+					optarg);
 				code = cmdline_usage_error(&cl);
 				goto err_free_req;
 			}
@@ -548,18 +551,20 @@ int cmd_start(int argc, char **argv)
 			const char *why = json_string_value(json_object_get(le, "end_reason"));
 			experiment_print_summary(dir, stdout);
 			/* "completed; run log: ..." ran but lost rows: an output error */
-			code = why && !strcmp(why, "completed")	     ? 0
+			code = why && !strcmp(why, "completed")		? 0
 			       : why && !strncmp(why, "completed;", 10) ? EXIT_IOERR
 									: 1;
 			if (code)
 				fprintf(stderr, "flexrig: %s\n", why);
 			/* output.hdf5: this client writes run.h5, from a run log that is whole */
 			if (hdf5 && why && !strstr(why, "run log:")) {
-				int e = export_after_run ? export_after_run("flexrig", dir, false) : 1;
+				int e =
+				    export_after_run ? export_after_run("flexrig", dir, false) : 1;
 
 				if (!export_after_run)
-					fprintf(stderr, "flexrig: output.hdf5: this flexrig was built "
-							"without libhdf5, so no run.h5\n");
+					fprintf(stderr,
+						"flexrig: output.hdf5: this flexrig was built "
+						"without libhdf5, so no run.h5\n");
 				if (e && !code)
 					code = e;
 			}
@@ -577,21 +582,35 @@ err_free_req:
 	return code;
 }
 
-static const char *const tail_cols[] = {"loop_tick", "tick", "t_s", "state",
-					 "cmd1_V", "cmd2_V", "theta1_rad", "theta2_rad",
-					 "defl1_m", "defl2_m", "model_theta1_rad", "model_theta2_rad",
-					 "model_defl1_m", "model_defl2_m", "err_theta1_rad",
-					 "err_theta2_rad", "err_defl1_m", "err_defl2_m",
-					 "latency_ns", "faults"};
+static const char *const tail_cols[] = {"loop_tick",
+					"tick",
+					"t_s",
+					"state",
+					"cmd1_V",
+					"cmd2_V",
+					"theta1_rad",
+					"theta2_rad",
+					"defl1_m",
+					"defl2_m",
+					"model_theta1_rad",
+					"model_theta2_rad",
+					"model_defl1_m",
+					"model_defl2_m",
+					"err_theta1_rad",
+					"err_theta2_rad",
+					"err_defl1_m",
+					"err_defl2_m",
+					"latency_ns",
+					"faults"};
 
 int cmd_tail(int argc, char **argv)
 {
 	static const struct option opts[] = {
-		{"socket", required_argument, NULL, 'S'},
-		{"decimation", required_argument, NULL, 'd'},
-		{"count", required_argument, NULL, 'n'},
-		{"help", no_argument, NULL, 'h'},
-		{0, 0, 0, 0},
+	    {"socket", required_argument, NULL, 'S'},
+	    {"decimation", required_argument, NULL, 'd'},
+	    {"count", required_argument, NULL, 'n'},
+	    {"help", no_argument, NULL, 'h'},
+	    {0, 0, 0, 0},
 	};
 	struct cmdline cl = {.usage = "flexrig tail [--decimation N] [--count N] [--socket PATH]",
 			     .shortopts = "S:d:n:h",
@@ -634,20 +653,24 @@ int cmd_tail(int argc, char **argv)
 	for (size_t i = 0; i < sizeof(tail_cols) / sizeof(tail_cols[0]); i++)
 		printf("%s%s", i ? "," : "", tail_cols[i]);
 	printf("\n");
-	while (!interrupted && count != 0 && read_line(fd, line, sizeof(line), pend, &pend_len) >= 0) {
+	while (!interrupted && count != 0 &&
+	       read_line(fd, line, sizeof(line), pend, &pend_len) >= 0) {
 		json_t *r = json_loads(line, 0, NULL);
 		if (!r)
 			continue;
-		printf("%lld,%lld,%.6f,%s", (long long)json_integer_value(json_object_get(r, "loop_tick")),
+		printf("%lld,%lld,%.6f,%s",
+		       (long long)json_integer_value(json_object_get(r, "loop_tick")),
 		       (long long)json_integer_value(json_object_get(r, "tick")),
 		       json_number_value(json_object_get(r, "t_s")),
 		       json_string_value(json_object_get(r, "state")));
-		static const char *const pairs[] = {"cmd_V",	      "theta_rad",   "defl_m",
-						    "model_theta_rad", "model_defl_m", "err_theta_rad",
-						    "err_defl_m"};
+		static const char *const pairs[] = {
+		    "cmd_V",	    "theta_rad",     "defl_m",	  "model_theta_rad",
+		    "model_defl_m", "err_theta_rad", "err_defl_m"};
 		for (size_t k = 0; k < sizeof(pairs) / sizeof(pairs[0]); k++)
-			printf(",%.9g,%.9g", client_jget(r, pairs[k], 0), client_jget(r, pairs[k], 1));
-		printf(",%lld,%d\n", (long long)json_integer_value(json_object_get(r, "latency_ns")),
+			printf(",%.9g,%.9g", client_jget(r, pairs[k], 0),
+			       client_jget(r, pairs[k], 1));
+		printf(",%lld,%d\n",
+		       (long long)json_integer_value(json_object_get(r, "latency_ns")),
 		       (int)json_integer_value(json_object_get(r, "faults")));
 		json_decref(r);
 		if (fflush(stdout) == EOF)
