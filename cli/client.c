@@ -25,6 +25,7 @@
 #include "cli/client.h"
 #include "cli/cmd.h"
 #include "config/cmdline.h"
+#include "config/errmsg.h"
 #include "daemon/experiment.h"
 
 #define DEFAULT_SOCKET "/run/flexrig/flexrigd.sock"
@@ -57,30 +58,28 @@ int client_connect(const char *path, char *err, size_t errlen)
 	int fd;
 
 	if (strlen(path) >= sizeof(sa.sun_path)) {
-		snprintf(err, errlen, "socket path too long: %s", path);
+		errmsg(err, errlen, "socket path too long: %s", path);
 		return -ENAMETOOLONG;
 	}
 	memcpy(sa.sun_path, path, strlen(path) + 1);
 	fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
 	if (fd < 0) {
-		snprintf(err, errlen, "socket: %s", strerror(errno));
+		errmsg(err, errlen, "socket: %s", strerror(errno));
 		return -errno;
 	}
 	if (connect(fd, (struct sockaddr *)&sa, sizeof(sa))) {
 		int e = errno;
 		if (e == ENOENT)
-			snprintf(err, errlen, "flexrigd is not running (no socket at %s)", path);
+			errmsg(err, errlen, "flexrigd is not running (no socket at %s)", path);
 		else if (e == EACCES)
-			snprintf(err, errlen,
-				 "permission denied on %s: ask to be added to group 'flexrig'",
-				 path);
+			errmsg(err, errlen,
+			       "permission denied on %s: ask to be added to group 'flexrig'", path);
 		else if (e == ECONNREFUSED && !is_socket(path))
-			snprintf(err, errlen, "%s is not a socket: give flexrigd's (--socket)",
-				 path);
+			errmsg(err, errlen, "%s is not a socket: give flexrigd's (--socket)", path);
 		else if (e == ECONNREFUSED)
-			snprintf(err, errlen, "no flexrigd answers on %s (a stale socket)", path);
+			errmsg(err, errlen, "no flexrigd answers on %s (a stale socket)", path);
 		else
-			snprintf(err, errlen, "cannot connect to %s: %s", path, strerror(e));
+			errmsg(err, errlen, "cannot connect to %s: %s", path, strerror(e));
 		close(fd);
 		return -e;
 	}
@@ -129,18 +128,18 @@ json_t *client_request(int fd, json_t *req, char *err, size_t errlen, int *code)
 
 	json_decref(req);
 	if (!s || send(fd, s, strlen(s), MSG_NOSIGNAL) < 0 || send(fd, "\n", 1, MSG_NOSIGNAL) < 0) {
-		snprintf(err, errlen, "lost the connection to flexrigd");
+		errmsg(err, errlen, "lost the connection to flexrigd");
 		free(s);
 		return NULL;
 	}
 	free(s);
 	if (read_line(fd, line, sizeof(line), pend, &pend_len) < 0) {
-		snprintf(err, errlen, "flexrigd closed the connection");
+		errmsg(err, errlen, "flexrigd closed the connection");
 		return NULL;
 	}
 	rep = json_loads(line, 0, &je);
 	if (!rep) {
-		snprintf(err, errlen, "bad reply from flexrigd: %s", je.text);
+		errmsg(err, errlen, "bad reply from flexrigd: %s", je.text);
 		return NULL;
 	}
 	if (!json_is_true(json_object_get(rep, "ok"))) {
@@ -149,7 +148,7 @@ json_t *client_request(int fd, json_t *req, char *err, size_t errlen, int *code)
 			*code = json_is_true(json_object_get(rep, "config_error"))   ? EXIT_CONFIG
 				: json_is_true(json_object_get(rep, "output_error")) ? EXIT_IOERR
 										     : 1;
-		snprintf(err, errlen, "%s", m ? m : "flexrigd refused without saying why");
+		errmsg(err, errlen, "%s", m ? m : "flexrigd refused without saying why");
 		json_decref(rep);
 		return NULL;
 	}
@@ -319,7 +318,7 @@ static json_t *wait_idle(int fd, double timeout_s, char *err, size_t errlen)
 		json_decref(s);
 		nanosleep(&ts, NULL);
 	}
-	snprintf(err, errlen, "the experiment did not end within %.0f s", timeout_s);
+	errmsg(err, errlen, "the experiment did not end within %.0f s", timeout_s);
 	return NULL;
 }
 
@@ -432,7 +431,59 @@ int client_safe(const char *sock, char *err, size_t errlen)
 	return 0;
 }
 
-int cmd_start(int argc, char **argv)
+/* --out DIR into @req, made absolute: the daemon's working directory is not ours. */
+static void start_out(json_t *req, const char *out)
+{
+	char outabs[PATH_MAX];
+
+	if (out[0] != '/' && getcwd(outabs, sizeof(outabs))) {
+		size_t n = strlen(outabs);
+		snprintf(outabs + n, sizeof(outabs) - n, "/%s", out);
+	} else {
+		snprintf(outabs, sizeof(outabs), "%s", out);
+	}
+	json_object_set_new(req, "out", json_string(outabs));
+}
+
+/* One option @opt of `flexrig start` into @req, @set, @sock or @wait.  Return: -1 or an exit code.
+ */
+static int start_option(int opt, const struct cmdline *cl, json_t *req, json_t *set,
+			const char **sock, bool *wait)
+{
+	char *eq;
+
+	switch (opt) {
+	case 'S':
+		*sock = optarg;
+		break;
+	case 'o':
+		if (!optarg[0]) {
+			fprintf(stderr, "flexrig: --out needs a directory, got ''\n");
+			return cmdline_usage_error(cl);
+		}
+		start_out(req, optarg);
+		break;
+	case 's':
+		eq = strchr(optarg, '=');
+		if (!eq) {
+			fprintf(stderr, "flexrig: --set wants KEY=VALUE, got '%s'\n", optarg);
+			return cmdline_usage_error(cl);
+		}
+		*eq = '\0';
+		json_object_set_new(set, optarg, json_string(eq + 1));
+		break;
+	case 'w':
+		*wait = true;
+		break;
+	}
+	return -1;
+}
+
+/*
+ * The command line of `flexrig start` into the request @req ("file",
+ * "out", "set"), @sock and @wait.  Return: -1 go on, else the exit code.
+ */
+static int start_options(int argc, char **argv, json_t *req, const char **sock, bool *wait)
 {
 	static const struct option opts[] = {
 	    {"socket", required_argument, NULL, 'S'}, {"out", required_argument, NULL, 'o'},
@@ -445,140 +496,147 @@ int cmd_start(int argc, char **argv)
 			     .longopts = opts,
 			     .min_args = 1,
 			     .max_args = 1};
-	char path[PATH_MAX], err[1024], outabs[PATH_MAX];
-	json_t *req, *set = json_object(), *rep;
-	const char *sock = NULL;
-	bool wait = false;
-	int opt, fd, code = 0;
+	json_t *set = json_object();
+	char path[PATH_MAX];
+	int opt, code = -1;
 
-	req = json_pack("{s:s}", "cmd", "start");
 	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
-		switch (opt) {
-		case 'S':
-			sock = optarg;
-			break;
-		case 'o':
-			if (!optarg[0]) {
-				fprintf(stderr, "flexrig: --out needs a directory, got ''\n");
-				code = cmdline_usage_error(&cl);
-				goto err_free_req;
-			}
-			/* the daemon's working directory is not ours */
-			if (optarg[0] != '/' && getcwd(outabs, sizeof(outabs))) {
-				size_t n = strlen(outabs);
-				snprintf(outabs + n, sizeof(outabs) - n, "/%s", optarg);
-			} else {
-				snprintf(outabs, sizeof(outabs), "%s", optarg);
-			}
-			json_object_set_new(req, "out", json_string(outabs));
-			break;
-		case 's': {
-			char *eq = strchr(optarg, '=');
-			if (!eq) {
-				fprintf(stderr, "flexrig: --set wants KEY=VALUE, got '%s'\n",
-					optarg);
-				code = cmdline_usage_error(&cl);
-				goto err_free_req;
-			}
-			*eq = '\0';
-			json_object_set_new(set, optarg, json_string(eq + 1));
-			break;
-		}
-		case 'w':
-			wait = true;
-			break;
-		}
+		code = start_option(opt, &cl, req, set, sock, wait);
+		if (code >= 0)
+			goto out;
 	}
-	if (cl.code >= 0) {
-		code = cl.code;
-		goto err_free_req;
-	}
+	code = cl.code;
+	if (code >= 0)
+		goto out;
 	if (!realpath(argv[optind], path)) {
 		fprintf(stderr, "flexrig: %s: %s\n", argv[optind], strerror(errno));
 		code = EXIT_CONFIG;
-		goto err_free_req;
+		goto out;
 	}
 	json_object_set_new(req, "file", json_string(path));
 	if (json_object_size(set))
 		json_object_set(req, "set", set);
+out:
 	json_decref(set);
+	return code;
+}
 
-	fd = client_connect(client_socket_path(sock), err, sizeof(err));
+/*
+ * Send the start request @req (taken) and say what started; its run
+ * directory into @dir, whether this client writes its run.h5 into @hdf5.
+ * Return: the connection, or -1 with the exit code in @code.
+ */
+static int send_start(const char *sock, json_t *req, char *dir, size_t dirlen, bool *hdf5,
+		      int *code)
+{
+	char err[1024];
+	int refused = 1, fd = client_connect(client_socket_path(sock), err, sizeof(err));
+	json_t *rep;
+
 	if (fd < 0) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		json_decref(req);
-		return 1;
+		*code = 1;
+		return -1;
 	}
-	int refused = 1;
 	rep = client_request(fd, req, err, sizeof(err), &refused);
 	if (!rep) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		close(fd);
-		return refused;
+		*code = refused;
+		return -1;
 	}
-	char dir[PATH_MAX];
-	bool hdf5 = json_is_true(json_object_get(rep, "hdf5"));
-	snprintf(dir, sizeof(dir), "%s", json_string_value(json_object_get(rep, "dir")));
+	*hdf5 = json_is_true(json_object_get(rep, "hdf5"));
+	snprintf(dir, dirlen, "%s", json_string_value(json_object_get(rep, "dir")));
 	printf("flexrig: started %s (%lld ticks, %.3g s) into %s\n",
 	       json_string_value(json_object_get(rep, "experiment")),
 	       (long long)json_integer_value(json_object_get(rep, "ticks")),
 	       json_number_value(json_object_get(rep, "duration_s")), dir);
 	json_decref(rep);
-	if (!wait) {
-		close(fd);
-		return 0;
+	return fd;
+}
+
+/*
+ * The run in @dir has ended as @le (status's last_experiment) says: its
+ * summary, and its run.h5 with output.hdf5.  Return: the exit code.
+ */
+static int start_ended(json_t *le, const char *dir, bool hdf5)
+{
+	const char *why = json_string_value(json_object_get(le, "end_reason"));
+	int code;
+
+	experiment_print_summary(dir, stdout);
+	/* "completed; run log: ..." ran but lost rows: an output error */
+	code = why && !strcmp(why, "completed")		? 0
+	       : why && !strncmp(why, "completed;", 10) ? EXIT_IOERR
+							: 1;
+	if (code)
+		fprintf(stderr, "flexrig: %s\n", why);
+	/* output.hdf5: this client writes run.h5, from a run log that is whole */
+	if (hdf5 && why && !strstr(why, "run log:")) {
+		int e = export_after_run ? export_after_run("flexrig", dir, false) : 1;
+
+		if (!export_after_run)
+			fprintf(stderr, "flexrig: output.hdf5: this flexrig was built "
+					"without libhdf5, so no run.h5\n");
+		if (e && !code)
+			code = e;
 	}
-	/* --wait: until the daemon reports this run's directory as its last */
+	return code;
+}
+
+/* --wait: until the daemon reports the run in @dir as its last.  Return: the exit code. */
+static int start_wait(int fd, const char *dir, bool hdf5)
+{
 	struct sigaction sa = {.sa_handler = on_int};
+
 	sigaction(SIGINT, &sa, NULL);
 	for (;;) {
 		struct timespec ts = {0, 100 * 1000 * 1000};
+		const char *ld;
+		json_t *rep, *le;
+		int code;
+
 		nanosleep(&ts, NULL);
 		if (interrupted) {
 			fprintf(stderr, "flexrig: interrupted; the experiment goes on "
 					"(`flexrig stop` stops it)\n");
-			code = 130;
-			break;
+			return 130;
 		}
 		rep = ask(fd, json_pack("{s:s}", "cmd", "status"));
-		if (!rep) {
-			code = 1;
-			break;
-		}
-		json_t *le = json_object_get(rep, "last_experiment");
-		const char *ld = le ? json_string_value(json_object_get(le, "dir")) : NULL;
+		if (!rep)
+			return 1;
+		le = json_object_get(rep, "last_experiment");
+		ld = le ? json_string_value(json_object_get(le, "dir")) : NULL;
 		if (ld && !strcmp(ld, dir)) {
-			const char *why = json_string_value(json_object_get(le, "end_reason"));
-			experiment_print_summary(dir, stdout);
-			/* "completed; run log: ..." ran but lost rows: an output error */
-			code = why && !strcmp(why, "completed")		? 0
-			       : why && !strncmp(why, "completed;", 10) ? EXIT_IOERR
-									: 1;
-			if (code)
-				fprintf(stderr, "flexrig: %s\n", why);
-			/* output.hdf5: this client writes run.h5, from a run log that is whole */
-			if (hdf5 && why && !strstr(why, "run log:")) {
-				int e =
-				    export_after_run ? export_after_run("flexrig", dir, false) : 1;
-
-				if (!export_after_run)
-					fprintf(stderr,
-						"flexrig: output.hdf5: this flexrig was built "
-						"without libhdf5, so no run.h5\n");
-				if (e && !code)
-					code = e;
-			}
+			code = start_ended(le, dir, hdf5);
 			json_decref(rep);
-			break;
+			return code;
 		}
 		json_decref(rep);
 	}
-	close(fd);
-	return code;
+}
 
-err_free_req:
-	json_decref(req);
-	json_decref(set);
+int cmd_start(int argc, char **argv)
+{
+	json_t *req = json_pack("{s:s}", "cmd", "start");
+	const char *sock = NULL;
+	char dir[PATH_MAX];
+	bool wait = false, hdf5 = false;
+	int fd, code = start_options(argc, argv, req, &sock, &wait);
+
+	if (code >= 0) {
+		json_decref(req);
+		return code;
+	}
+	fd = send_start(sock, req, dir, sizeof(dir), &hdf5, &code);
+	if (fd < 0)
+		return code;
+	if (wait)
+		code = start_wait(fd, dir, hdf5);
+	else
+		code = 0;
+	close(fd);
 	return code;
 }
 
