@@ -12,9 +12,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "cli/cmd.h"
 #include "analysis/fit.h"
 #include "analysis/page.h"
+#include "cli/cmd.h"
 #include "config/cmdline.h"
 #include "config/outfile.h"
 
@@ -124,7 +124,73 @@ static int parse_double_arg(const char *s, double lo, double hi, double *v)
 	return *s && !*end && *v >= lo && *v <= hi ? 0 : -EINVAL;
 }
 
-int cmd_fit(int argc, char **argv)
+/* The command line of `flexrig fit`. */
+struct fit_args {
+	struct fit_opts fo;
+	struct cfg_override over[FIT_SETS_MAX];
+	char *params[FIT_PARAMS_MAX];
+	int n_params, n_over;
+	const char *rundir, *outdir;
+	bool quiet;
+};
+
+/* One option @opt into @a.  Return: 0 or EXIT_USAGE. */
+static int fit_option(struct fit_args *a, int opt)
+{
+	double v;
+
+	switch (opt) {
+	case 'p':
+		if (a->n_params == FIT_PARAMS_MAX) {
+			fprintf(stderr, "flexrig: fit: too many --params\n");
+			return EXIT_USAGE;
+		}
+		if (strspn(optarg, ",") == strlen(optarg)) {
+			fprintf(stderr, "flexrig: fit: --params needs KEY[,KEY...], got '%s'\n",
+				optarg);
+			return EXIT_USAGE;
+		}
+		a->params[a->n_params++] = optarg;
+		break;
+	case 'o':
+		a->outdir = optarg;
+		break;
+	case 's':
+		if (a->n_over == FIT_SETS_MAX || cfg_override_parse(optarg, &a->over[a->n_over])) {
+			fprintf(stderr, "flexrig: fit: --set takes KEY=VALUE\n");
+			return EXIT_USAGE;
+		}
+		a->n_over++;
+		break;
+	case 'i':
+		if (parse_double_arg(optarg, 1, 100000, &v) || v != floor(v)) {
+			fprintf(stderr, "flexrig: fit: --max-iter takes 1..100000\n");
+			return EXIT_USAGE;
+		}
+		a->fo.max_iter = (int)v;
+		break;
+	case 'c':
+		if (parse_double_arg(optarg, 0, 1, &a->fo.max_corr)) {
+			fprintf(stderr, "flexrig: fit: --max-correlation takes 0..1\n");
+			return EXIT_USAGE;
+		}
+		break;
+	case 'r':
+		if (parse_double_arg(optarg, 0, 1e9, &a->fo.max_rel_sigma)) {
+			fprintf(stderr, "flexrig: fit: --max-rel-sigma takes a number >= 0\n");
+			return EXIT_USAGE;
+		}
+		break;
+	case 'q':
+		a->quiet = true;
+		break;
+	}
+	return 0;
+}
+
+/* The command line into @a; the output directory is RUNDIR's unless --out.  Return: -1 or an exit
+ * code. */
+static int fit_options(struct fit_args *a, int argc, char **argv)
 {
 	static const struct option opts[] = {
 	    {"params", required_argument, NULL, 'p'},
@@ -142,105 +208,68 @@ int cmd_fit(int argc, char **argv)
 			     .longopts = opts,
 			     .min_args = 1,
 			     .max_args = 1};
-	struct fit_opts fo = {.max_iter = 100, .max_corr = 0.99, .max_rel_sigma = 0.1};
-	struct cfg_override over[FIT_SETS_MAX];
-	char *params[FIT_PARAMS_MAX], err[CFG_ERR_MAX + 1024];
-	int n_params = 0, n_over = 0, opt, ret, code;
-	const char *outdir = NULL;
-	struct progress prog = {0};
-	bool quiet = false;
-	struct fit *f;
-	double v;
+	int opt;
 
-	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
-		switch (opt) {
-		case 'p':
-			if (n_params == FIT_PARAMS_MAX) {
-				fprintf(stderr, "flexrig: fit: too many --params\n");
-				return EXIT_USAGE;
-			}
-			if (strspn(optarg, ",") == strlen(optarg)) {
-				fprintf(stderr, "flexrig: fit: --params needs KEY[,KEY...], got '%s'\n",
-					optarg);
-				return EXIT_USAGE;
-			}
-			params[n_params++] = optarg;
-			break;
-		case 'o':
-			outdir = optarg;
-			break;
-		case 's':
-			if (n_over == FIT_SETS_MAX || cfg_override_parse(optarg, &over[n_over])) {
-				fprintf(stderr, "flexrig: fit: --set takes KEY=VALUE\n");
-				return EXIT_USAGE;
-			}
-			n_over++;
-			break;
-		case 'i':
-			if (parse_double_arg(optarg, 1, 100000, &v) || v != floor(v)) {
-				fprintf(stderr, "flexrig: fit: --max-iter takes 1..100000\n");
-				return EXIT_USAGE;
-			}
-			fo.max_iter = (int)v;
-			break;
-		case 'c':
-			if (parse_double_arg(optarg, 0, 1, &fo.max_corr)) {
-				fprintf(stderr, "flexrig: fit: --max-correlation takes 0..1\n");
-				return EXIT_USAGE;
-			}
-			break;
-		case 'r':
-			if (parse_double_arg(optarg, 0, 1e9, &fo.max_rel_sigma)) {
-				fprintf(stderr, "flexrig: fit: --max-rel-sigma takes a number >= 0\n");
-				return EXIT_USAGE;
-			}
-			break;
-		case 'q':
-			quiet = true;
-			break;
-		}
-	}
+	while ((opt = cmdline_next(&cl, argc, argv)) != -1)
+		if (fit_option(a, opt))
+			return EXIT_USAGE;
 	if (cl.code >= 0)
 		return cl.code;
-	if (!n_params) {
+	if (!a->n_params) {
 		fprintf(stderr, "flexrig: fit: --params is required\n");
 		return cmdline_usage_error(&cl);
 	}
-	if (!outdir)
-		outdir = argv[optind];
-	f = malloc(sizeof(*f)); /* two struct cfg */
-	if (!f) {
-		fprintf(stderr, "flexrig: out of memory\n");
-		return 1;
-	}
-	ret = fit_load(f, argv[optind], over, n_over, err, sizeof(err));
+	a->rundir = argv[optind];
+	if (!a->outdir)
+		a->outdir = a->rundir;
+	return -1;
+}
+
+/*
+ * The run into @f, its parameters added, the output directory made.
+ * Return: 0, or an exit code with nothing of @f left to fit_free.
+ */
+static int fit_prepare(struct fit *f, const struct fit_args *a)
+{
+	char err[CFG_ERR_MAX + 1024];
+	int ret = fit_load(f, a->rundir, a->over, a->n_over, err, sizeof(err));
+
 	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
-		free(f);
 		return ret == -ENODATA	? EXIT_DATAERR
 		       : ret == -EINVAL ? EXIT_CONFIG
 		       : ret == -ENOMEM ? EXIT_FAILURE
 					: EXIT_NOINPUT;
 	}
 	runrec_warn(stderr, f->dir, &f->recinfo);
-	for (int i = 0; i < n_params; i++) {
-		ret = add_params(f, params[i], err, sizeof(err));
+	for (int i = 0; i < a->n_params; i++) {
+		ret = add_params(f, a->params[i], err, sizeof(err));
 		if (ret) {
 			fprintf(stderr, "flexrig: %s\n", err);
-			code = EXIT_CONFIG;
-			goto out;
+			fit_free(f);
+			return EXIT_CONFIG;
 		}
 	}
-	ret = outfile_mkdir_p(outdir, err, sizeof(err));
+	ret = outfile_mkdir_p(a->outdir, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
-		code = exit_for_output(ret);
-		goto out;
+		fit_free(f);
+		return exit_for_output(ret);
 	}
-	prog.on = !quiet && isatty(STDERR_FILENO);
-	fo.progress = show_progress;
-	fo.arg = &prog;
-	ret = fit_run(f, &fo, err, sizeof(err));
+	return 0;
+}
+
+/* The fit, its files (whatever its end) and the summary.  Return: the exit code. */
+static int fit_and_write(struct fit *f, struct fit_args *a)
+{
+	struct progress prog = {0};
+	char err[CFG_ERR_MAX + 1024];
+	int ret, code;
+
+	prog.on = !a->quiet && isatty(STDERR_FILENO);
+	a->fo.progress = show_progress;
+	a->fo.arg = &prog;
+	ret = fit_run(f, &a->fo, err, sizeof(err));
 	if (prog.on)
 		fputc('\n', stderr);
 	if (ret == FIT_NOT_IDENTIFIABLE || ret == -ENODATA) {
@@ -253,15 +282,34 @@ int cmd_fit(int argc, char **argv)
 		code = 0;
 	}
 	/* fit.json says how it ended, whatever the end */
-	ret = f->evaluations ? fit_write(f, outdir, err, sizeof(err)) : 0;
+	ret = f->evaluations ? fit_write(f, a->outdir, err, sizeof(err)) : 0;
 	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		code = code ? code : ret == PAGE_NO_FIGURES ? 1 : exit_for_output(ret);
 	}
-	if (!code && !quiet)
-		summary(f, outdir);
-out:
-	fit_free(f);
+	if (!code && !a->quiet)
+		summary(f, a->outdir);
+	return code;
+}
+
+int cmd_fit(int argc, char **argv)
+{
+	struct fit_args a = {.fo = {.max_iter = 100, .max_corr = 0.99, .max_rel_sigma = 0.1}};
+	int code = fit_options(&a, argc, argv);
+	struct fit *f;
+
+	if (code >= 0)
+		return code;
+	f = malloc(sizeof(*f)); /* two struct cfg */
+	if (!f) {
+		fprintf(stderr, "flexrig: out of memory\n");
+		return 1;
+	}
+	code = fit_prepare(f, &a);
+	if (!code) {
+		code = fit_and_write(f, &a);
+		fit_free(f);
+	}
 	free(f);
 	return code;
 }
