@@ -75,7 +75,7 @@ LIB_OBJ := $(LIB_SRC:%.c=$(B)/%.o)
 LIB     := $(B)/libflexrig.a
 # HAL backends are linked as objects, not from the archive: hal.c finds
 # them through weak references, which would not pull them out of it.
-HAL_SRC := hal/hal.c hal/sim.c hal/canframe.c hal/runcsv.c hal/replay.c
+HAL_SRC := hal/hal.c hal/sim.c hal/canframe.c hal/runcsv.c hal/runcols.c hal/replay.c
 HAL_OBJ = $(HAL_SRC:%.c=$(B)/%.o)
 
 UNIT_SRC := $(wildcard tests/unit/*.c)

@@ -22,6 +22,7 @@
 #include "analysis/export.h"
 #include "config/errmsg.h"
 #include "config/tree.h"
+#include "hal/runcols.h"
 #include "hal/runcsv.h"
 
 #include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
@@ -29,79 +30,6 @@
 #define LAYOUT_VERSION 1		  /* docs/hdf5.md's layout; bumped when it changes */
 #define TEXT_MAX       (16 << 20)	  /* config.yaml, summary.json, metrics.json at most */
 #define EXACT_INT_MAX  9007199254740992.0 /* 2^53: every integer up to here is a double */
-
-#define ARRAY_SIZE(a) (sizeof(a) / sizeof((a)[0]))
-
-/* ---------------------------------------------------------------------- */
-/* Columns                                                                */
-/* ---------------------------------------------------------------------- */
-
-static const struct {
-	const char *name, *description;
-} column_docs[] = {
-    {"tick", "experiment tick: loop periods since the experiment started, from 0"},
-    {"t_s", "experiment time of the tick's sensor read"},
-    {"cmd1_V", "motor command of joint 1 written to the DAC, after clamping"},
-    {"cmd2_V", "motor command of joint 2 written to the DAC, after clamping"},
-    {"enc1_counts", "raw hub encoder count of joint 1"},
-    {"enc2_counts", "raw hub encoder count of joint 2"},
-    {"bridge1_V", "raw strain-gauge bridge voltage of link 1, after the amplifier"},
-    {"bridge2_V", "raw strain-gauge bridge voltage of link 2, after the amplifier"},
-    {"theta1_rad", "measured hub angle of joint 1"},
-    {"theta2_rad", "measured hub angle of joint 2, relative to the tangent of link 1's tip"},
-    {"defl1_m", "measured deflection of link 1 at its strain gauge"},
-    {"defl2_m", "measured deflection of link 2 at its strain gauge"},
-    {"model_theta1_rad", "observer model's hub angle of joint 1, same instant"},
-    {"model_theta2_rad", "observer model's hub angle of joint 2, same instant"},
-    {"model_defl1_m", "observer model's deflection of link 1 at its strain gauge"},
-    {"model_defl2_m", "observer model's deflection of link 2 at its strain gauge"},
-    {"err_theta1_rad", "observer error of hub angle 1: rig minus model"},
-    {"err_theta2_rad", "observer error of hub angle 2: rig minus model"},
-    {"err_defl1_m", "observer error of gauge deflection 1: rig minus model"},
-    {"err_defl2_m", "observer error of gauge deflection 2: rig minus model"},
-    {"latency_ns", "wake-up latency of the tick (real clock; 0 on the virtual clock)"},
-    {"compute_ns", "time the tick's work took"},
-    {"faults", "HAL_FAULT_* bits of the tick's read and write (hal/hal.h)"},
-    {"state", "loop state during the tick: 0 idle, 1 running, 2 stopping, 3 tripped"},
-    {"setpoint1_rad", "closed loop's hub-angle setpoint of joint 1 (0 in open loop)"},
-    {"setpoint2_rad", "closed loop's hub-angle setpoint of joint 2 (0 in open loop)"},
-    {"tip1_rad", "tip estimate of link 1: hub angle plus the observer's tip deflection over "
-		 "the link length"},
-    {"tip2_rad", "tip estimate of link 2: hub angle plus the observer's tip deflection over "
-		 "the link length"},
-    {"est_tip1_rad", "Kalman estimate of link 1's tip angle (nan without estimator.type kalman)"},
-    {"est_tip2_rad", "Kalman estimate of link 2's tip angle (nan without estimator.type kalman)"},
-    {"innov_theta1_rad", "Kalman innovation of hub angle 1: measured minus predicted"},
-    {"innov_theta2_rad", "Kalman innovation of hub angle 2: measured minus predicted"},
-    {"innov_defl1_m", "Kalman innovation of gauge deflection 1: measured minus predicted"},
-    {"innov_defl2_m", "Kalman innovation of gauge deflection 2: measured minus predicted"},
-    {"nis", "normalised innovation squared of the tick (expected value 4, the measurements)"},
-    {"true_theta1_rad", "the simulated rig's true hub angle 1 (nan on a real rig)"},
-    {"true_theta2_rad", "the simulated rig's true hub angle 2 (nan on a real rig)"},
-    {"true_tip1_rad", "the simulated rig's true tip angle of link 1 (nan on a real rig)"},
-    {"true_tip2_rad", "the simulated rig's true tip angle of link 2 (nan on a real rig)"},
-};
-
-/* The suffixes run.csv's "# units:" line explains, and the unitless columns. */
-static const char *const unit_suffixes[] = {"s", "V", "counts", "rad", "m", "ns"};
-static const char *const unitless[] = {"tick", "faults", "state", "nis"};
-
-void export_column_meta(const char *name, const char **unit, const char **description)
-{
-	const char *us = strrchr(name, '_');
-
-	*description = "";
-	for (size_t i = 0; i < ARRAY_SIZE(column_docs); i++)
-		if (!strcmp(name, column_docs[i].name))
-			*description = column_docs[i].description;
-	*unit = "";
-	for (size_t i = 0; i < ARRAY_SIZE(unitless); i++)
-		if (!strcmp(name, unitless[i]))
-			*unit = "1";
-	for (size_t i = 0; us && i < ARRAY_SIZE(unit_suffixes); i++)
-		if (!strcmp(us + 1, unit_suffixes[i]))
-			*unit = unit_suffixes[i];
-}
 
 /* ---------------------------------------------------------------------- */
 /* Inputs                                                                 */
@@ -551,7 +479,7 @@ static int write_column(struct h5 *h, hid_t data, const struct runcsv *csv, size
 		H5Dclose(d);
 		return h5_fail(h, data, "writing dataset %s", name);
 	}
-	export_column_meta(name, &unit, &desc);
+	runcols_meta(name, &unit, &desc);
 	attr_str(h, d, "units", unit);
 	attr_str(h, d, "description", desc);
 	attr_i64(h, d, "column", (int64_t)c);

@@ -47,12 +47,4 @@ enum export_fail {
 int export_run_h5(const char *dir, const char *out, struct export_info *info, enum export_fail *why,
 		  char *err, size_t errlen);
 
-/*
- * export_column_meta - the unit and description of run.csv column @name:
- * the unit is the name's suffix (`theta1_rad` -> "rad"; "1" for tick,
- * faults and state; "" when unknown), the description "" when unknown.
- * Context: any.
- */
-void export_column_meta(const char *name, const char **unit, const char **description);
-
 #endif
