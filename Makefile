@@ -66,7 +66,8 @@ endif
 # the HAL and what needs an optional library (flexrig web, flexrig export).
 # The rooms (README.md, "Source layout"): config, model, hal, daemon
 # (flexrigd), analysis (offline work on runs), cli (flexrig), web.
-EXPORT_SRC := analysis/export.c cli/cmd_export.c
+EXPORT_SRC := analysis/export.c analysis/exportin.c analysis/h5write.c analysis/h5tree.c \
+              cli/cmd_export.c
 LIB_SRC := $(wildcard config/*.c model/*.c) \
            $(filter-out daemon/flexrigd.c,$(wildcard daemon/*.c)) \
            $(filter-out cli/flexrig.c $(EXPORT_SRC),$(wildcard analysis/*.c cli/*.c)) \
@@ -120,7 +121,7 @@ WEB_OBJ  := $(B)/web/web.o $(B)/web/assets.o $(B)/web/metrics.o $(B)/web/mhd.o
 WEB_LIBS :=
 endif
 
-# flexrig export (analysis/export.c, cli/cmd_export.c): libhdf5, Debian's
+# flexrig export (EXPORT_SRC): libhdf5, Debian's
 # serial build (headers under /usr/include/hdf5/serial, found by
 # pkg-config).  Linked into flexrig only: flexrigd mlockall()s every page
 # it maps, and needs no HDF5.  Statically, like GSL: the shared libhdf5

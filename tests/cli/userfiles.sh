@@ -1,6 +1,7 @@
 # Files a user names, as a careless or hostile user names them: a FIFO (or
 # a directory) given as a CSV profile, a replay recording or a run
-# directory's run.csv / summary.json is refused at once with a message
+# directory's run.csv / summary.json (report, fit) or config.yaml /
+# summary.json / metrics.json (export) is refused at once with a message
 # that says what it is, never waited on; `flexrig check` reads a CSV
 # profile as `run` does (NaN, too many rows, a line too long: 78); a CSV
 # that is one huge line costs no more memory than a small one.
@@ -46,6 +47,18 @@ mkfifo "$T/bad2/summary.json"
 within10 0 'partial record: .*summary.json: not a regular file \(a FIFO\)' ./flexrig report "$T/bad2"
 jq -e '.record.partial == true' "$T/bad2/metrics.json" >/dev/null ||
 	fail "summary.json a FIFO: metrics.json's record: $(jq -c .record "$T/bad2/metrics.json")"
+# ... whose summary.json, config.yaml or metrics.json is a FIFO: export refuses it (65), no file
+for f in summary.json config.yaml metrics.json; do
+	d=$T/ex-${f%.*}
+	mkdir "$d"
+	cp "$T/run/run.csv" "$T/run/config.yaml" "$T/run/summary.json" "$d/"
+	rm -f "$d/$f"
+	mkfifo "$d/$f"
+	within10 65 "ex-${f%.*}/$f: not a regular file \\(a FIFO\\)" ./flexrig export "$d"
+	for h5 in "$d"/run.h5*; do
+		[ ! -e "$h5" ] || fail "export with $f a FIFO left $h5"
+	done
+done
 
 # check applies run's CSV checks: the same message, the same exit code
 printf 'time_s,volts\n0,0\n0.5,nan\n1,0\n' >"$T/nan.csv"

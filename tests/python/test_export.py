@@ -276,7 +276,8 @@ def test_bad_config_and_json_are_refused(paper_run, scratch):
     assert p.returncode == 65 and re.search(r"badyaml/config\.yaml:\d+:\d+: ", p.stderr)
     os.unlink(os.path.join(run, "config.yaml"))
     p = flexrig("export", run)
-    assert p.returncode == 66 and "badyaml/config.yaml: No such file or directory" in p.stderr
+    assert p.returncode == 66
+    assert "badyaml/config.yaml: cannot open: No such file or directory" in p.stderr
     assert leftovers(run) == []
 
 
