@@ -7,6 +7,7 @@
 
 #include "cli/cmd.h"
 #include "daemon/experiment.h"
+#include "hal/runcols.h"
 
 #include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
@@ -72,6 +73,12 @@ int main(int argc, char **argv)
 	}
 	if (!strcmp(argv[1], "--version")) {
 		printf("flexrig %s\n", FLEXRIG_VERSION);
+		return 0;
+	}
+	/* for tools/gen-columns.sh, not in the usage: run.csv's column table */
+	if (!strcmp(argv[1], "--columns") && argc == 3 &&
+	    (!strcmp(argv[2], "python") || !strcmp(argv[2], "markdown"))) {
+		runcols_print(stdout, argv[2][0] == 'p' ? RUNCOLS_PYTHON : RUNCOLS_MARKDOWN);
 		return 0;
 	}
 	for (size_t i = 0; i < sizeof(cmds) / sizeof(cmds[0]); i++)

@@ -15,63 +15,21 @@ import os
 import numpy as np
 
 from . import _yaml
+from .columns import COLUMNS
 from .errors import RunFileError
 
-# The run.csv columns flexrig writes, with what each holds: the same
-# sentences as flexrig export's (analysis/export.c); the tests compare them.
-DESCRIPTIONS = {
-    "tick": "experiment tick: loop periods since the experiment started, from 0",
-    "t_s": "experiment time of the tick's sensor read",
-    "cmd1_V": "motor command of joint 1 written to the DAC, after clamping",
-    "cmd2_V": "motor command of joint 2 written to the DAC, after clamping",
-    "enc1_counts": "raw hub encoder count of joint 1",
-    "enc2_counts": "raw hub encoder count of joint 2",
-    "bridge1_V": "raw strain-gauge bridge voltage of link 1, after the amplifier",
-    "bridge2_V": "raw strain-gauge bridge voltage of link 2, after the amplifier",
-    "theta1_rad": "measured hub angle of joint 1",
-    "theta2_rad": "measured hub angle of joint 2, relative to the tangent of link 1's tip",
-    "defl1_m": "measured deflection of link 1 at its strain gauge",
-    "defl2_m": "measured deflection of link 2 at its strain gauge",
-    "model_theta1_rad": "observer model's hub angle of joint 1, same instant",
-    "model_theta2_rad": "observer model's hub angle of joint 2, same instant",
-    "model_defl1_m": "observer model's deflection of link 1 at its strain gauge",
-    "model_defl2_m": "observer model's deflection of link 2 at its strain gauge",
-    "err_theta1_rad": "observer error of hub angle 1: rig minus model",
-    "err_theta2_rad": "observer error of hub angle 2: rig minus model",
-    "err_defl1_m": "observer error of gauge deflection 1: rig minus model",
-    "err_defl2_m": "observer error of gauge deflection 2: rig minus model",
-    "latency_ns": "wake-up latency of the tick (real clock; 0 on the virtual clock)",
-    "compute_ns": "time the tick's work took",
-    "faults": "HAL_FAULT_* bits of the tick's read and write (hal/hal.h)",
-    "state": "loop state during the tick: 0 idle, 1 running, 2 stopping, 3 tripped",
-    "setpoint1_rad": "closed loop's hub-angle setpoint of joint 1 (0 in open loop)",
-    "setpoint2_rad": "closed loop's hub-angle setpoint of joint 2 (0 in open loop)",
-    "tip1_rad": "tip estimate of link 1: hub angle plus the observer's tip deflection over "
-                "the link length",
-    "tip2_rad": "tip estimate of link 2: hub angle plus the observer's tip deflection over "
-                "the link length",
-    "est_tip1_rad": "Kalman estimate of link 1's tip angle (nan without estimator.type kalman)",
-    "est_tip2_rad": "Kalman estimate of link 2's tip angle (nan without estimator.type kalman)",
-    "innov_theta1_rad": "Kalman innovation of hub angle 1: measured minus predicted",
-    "innov_theta2_rad": "Kalman innovation of hub angle 2: measured minus predicted",
-    "innov_defl1_m": "Kalman innovation of gauge deflection 1: measured minus predicted",
-    "innov_defl2_m": "Kalman innovation of gauge deflection 2: measured minus predicted",
-    "nis": "normalised innovation squared of the tick (expected value 4, the measurements)",
-    "true_theta1_rad": "the simulated rig's true hub angle 1 (nan on a real rig)",
-    "true_theta2_rad": "the simulated rig's true hub angle 2 (nan on a real rig)",
-    "true_tip1_rad": "the simulated rig's true tip angle of link 1 (nan on a real rig)",
-    "true_tip2_rad": "the simulated rig's true tip angle of link 2 (nan on a real rig)",
-}
-
-_UNIT_SUFFIXES = ("s", "V", "counts", "rad", "m", "ns")
-_UNITLESS = ("tick", "faults", "state", "nis")
+# The run.csv columns flexrig writes, with their units and what each
+# holds: columns.py, generated from flexrig's one table (hal/runcols.c).
+DESCRIPTIONS = {name: description for name, _unit, description in COLUMNS}
+_UNITS = {name: unit for name, unit, _description in COLUMNS}
+_UNIT_SUFFIXES = frozenset(_UNITS.values()) - {"1"}  # s, V, counts, rad, m, ns
 
 
 def column_unit(name):
     """The unit of run.csv column name: its suffix ("theta1_rad" -> "rad"),
     "1" for tick, faults, state and nis, "" when the name does not say."""
-    if name in _UNITLESS:
-        return "1"
+    if name in _UNITS:
+        return _UNITS[name]
     suffix = name.rpartition("_")[2] if "_" in name else ""
     return suffix if suffix in _UNIT_SUFFIXES else ""
 

@@ -67,7 +67,9 @@ def test_h5_and_csv_give_the_same_run(paper_run):
         assert h5[n].dtype == np.float64
         assert np.array_equal(h5[n].view(np.uint64), csv[n].view(np.uint64)), n
     assert h5.units == csv.units and h5.units["theta1_rad"] == "rad"
-    # the package's sentences are flexrig export's (analysis/export.c)
+    # both are the one table's (hal/runcols.c): run.h5's from flexrig export,
+    # the package's from its generated copy, flexrig/columns.py (the unit
+    # test runcols_python_is_generated holds that copy to the table)
     assert h5.descriptions == csv.descriptions
     assert all(h5.descriptions.values())
     assert h5.config == csv.config and h5.config_yaml == csv.config_yaml
