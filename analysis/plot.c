@@ -240,16 +240,3 @@ void plot_end(struct plot *p)
 	memset(p, 0, sizeof(*p));
 }
 
-void plot_escape(const char *s, char *out, size_t outlen)
-{
-	size_t o = 0;
-
-	for (; *s && o + 3 < outlen; s++) {
-		if (*s == '"' || *s == '\\')
-			out[o++] = '\\';
-		else if (*s == '@' || *s == '_' || *s == '^' || *s == '&' || *s == '{' || *s == '}')
-			out[o++] = '\\', out[o++] = '\\';
-		out[o++] = *s;
-	}
-	out[o] = '\0';
-}

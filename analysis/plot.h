@@ -62,10 +62,4 @@ int plot_keep(const struct plot *p, const char *dir, char *err, size_t errlen);
 /* plot_end - remove the directory and its files, free the script.  Context: init. */
 void plot_end(struct plot *p);
 
-/*
- * plot_escape - @s as a gnuplot double-quoted string body (backslashes,
- * quotes and '@' of enhanced text escaped) into @out.  Context: any.
- */
-void plot_escape(const char *s, char *out, size_t outlen);
-
 #endif

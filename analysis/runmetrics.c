@@ -21,11 +21,6 @@ static const char *const err_names[RM_ERRS] = {
     "err_defl2_m",
 };
 
-const char *runmetrics_err_name(int k)
-{
-	return k >= 0 && k < RM_ERRS ? err_names[k] : "?";
-}
-
 /* Column @name as a new array, or NULL if absent (or no memory: *oom set). */
 static double *column(const struct runcsv *csv, const char *name, bool *oom)
 {

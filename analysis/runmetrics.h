@@ -119,7 +119,4 @@ json_t *runmetrics_json(const struct runmetrics *m);
 /* runmetrics_free - release what compute allocated; safe on a zeroed struct.  Context: init. */
 void runmetrics_free(struct runmetrics *m);
 
-/* The name of error signal @k as in run.csv ("err_theta1_rad", ...).  Context: any. */
-const char *runmetrics_err_name(int k);
-
 #endif

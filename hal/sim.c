@@ -365,7 +365,3 @@ void sim_dac_volts(const void *priv, double volts[2])
 	volts[1] = s->dac_V[1];
 }
 
-const struct model *sim_plant(const void *priv)
-{
-	return &((const struct sim *)priv)->plant;
-}

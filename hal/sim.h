@@ -29,7 +29,4 @@ void sim_set_faults(void *priv, uint32_t faults);
 /* The volts the simulated DACs hold now.  Context: any. */
 void sim_dac_volts(const void *priv, double volts[2]);
 
-/* The plant, read-only.  Context: any. */
-const struct model *sim_plant(const void *priv);
-
 #endif

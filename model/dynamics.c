@@ -677,11 +677,6 @@ HOT void drive_forces(const struct model *m, int n, const double *x, const doubl
 	}
 }
 
-void model_drive_forces(const struct model *m, const double *x, const double volts[2], double *tau)
-{
-	drive_forces(m, m->n, x, volts, tau);
-}
-
 /*
  * The body is written once and inlined with a constant n for each size the
  * model can have, and every loop is unrolled (N_MAX = 10 at most): at

@@ -48,10 +48,10 @@ void xerbla_(const char *srname, const int *info, size_t len)
  * of the link: its start-up code allocates before main() and, when that
  * fails, exits with a message of its own.
  */
-void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char *s1,
-			     size_t len2, const char *s2);
-void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char *s1,
-			     size_t len2, const char *s2)
+void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char *s1, size_t len2,
+			     const char *s2);
+void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char *s1, size_t len2,
+			     const char *s2)
 {
 	size_t a = len1 < destlen ? len1 : destlen;
 	size_t b = len2 < destlen - a ? len2 : destlen - a;
@@ -63,7 +63,7 @@ void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char
 
 #define PADE_Q 6
 
-static void matmul(int n, int k, int m, const double *a, const double *b, double *c)
+void lqg_matmul(int n, int k, int m, const double *a, const double *b, double *c)
 {
 	for (int i = 0; i < n; i++)
 		for (int j = 0; j < m; j++) {
@@ -163,7 +163,7 @@ int lqg_expm(int n, const double *a, double *e)
 		num[i] = den[i] = p[i] = (i % (n + 1) == 0);
 	for (int k = 1; k <= PADE_Q; k++) {
 		c *= (double)(PADE_Q - k + 1) / (double)(k * (2 * PADE_Q - k + 1));
-		matmul(n, n, n, p, as, tmp);
+		lqg_matmul(n, n, n, p, as, tmp);
 		memcpy(p, tmp, sizeof(double) * (size_t)nn);
 		for (int i = 0; i < nn; i++) {
 			num[i] += c * p[i];
@@ -174,7 +174,7 @@ int lqg_expm(int n, const double *a, double *e)
 	if (ret)
 		goto out;
 	for (int k = 0; k < s; k++) {
-		matmul(n, n, n, num, num, tmp);
+		lqg_matmul(n, n, n, num, num, tmp);
 		memcpy(num, tmp, sizeof(double) * (size_t)nn);
 	}
 	memcpy(e, num, sizeof(double) * (size_t)nn);
@@ -183,8 +183,7 @@ out:
 	return ret;
 }
 
-int lqg_c2d(int nx, int nu, const double *a, const double *b, double t_s, double *phi,
-	    double *gam)
+int lqg_c2d(int nx, int nu, const double *a, const double *b, double t_s, double *phi, double *gam)
 {
 	int n = nx + nu, ret;
 	double *m, *e;
@@ -377,9 +376,8 @@ out:
 	return ret;
 }
 
-int lqg_kalman(int n, int p, const double *a, const double *c, const double *w,
-	       const double *v, double *pmat, double *s, double *mgain, char *why,
-	       size_t whylen)
+int lqg_kalman(int n, int p, const double *a, const double *c, const double *w, const double *v,
+	       double *pmat, double *s, double *mgain, char *why, size_t whylen)
 {
 	double *at = malloc(sizeof(double) * (size_t)(n * n + n * p + n * p));
 	double *ct, *pc;
@@ -396,8 +394,8 @@ int lqg_kalman(int n, int p, const double *a, const double *c, const double *w,
 	ret = lqg_dare(n, p, at, ct, w, v, NULL, pmat, NULL, why, whylen);
 	if (ret)
 		goto out;
-	matmul(n, n, p, pmat, ct, pc); /* P C' */
-	matmul(p, n, p, c, pc, s);     /* C P C' */
+	lqg_matmul(n, n, p, pmat, ct, pc); /* P C' */
+	lqg_matmul(p, n, p, c, pc, s);	   /* C P C' */
 	for (int i = 0; i < p * p; i++)
 		s[i] += v[i];
 	/* M = P C' S^-1: solve S M' = (P C')' */
@@ -446,8 +444,8 @@ int lqg_radii(int n, const double *a, double *radii)
 			ret = -EDOM;
 		} else {
 			for (int i = 0; i < n; i++)
-				radii[i] = gsl_complex_abs(
-				    gsl_vector_complex_get(&ev.vector, (size_t)i));
+				radii[i] =
+				    gsl_complex_abs(gsl_vector_complex_get(&ev.vector, (size_t)i));
 			/* largest first */
 			for (int i = 1; i < n; i++)
 				for (int j = i; j > 0 && radii[j] > radii[j - 1]; j--) {

@@ -19,6 +19,9 @@
 /* the largest closed loop checked: plant, estimate and previous volts */
 #define LQG_CL_MAX (2 * MODEL_X_MAX + LQG_NU)
 
+/* lqg_matmul - C = A B, @a n x k times @b k x m into @c (n x m), row-major.  Context: init. */
+void lqg_matmul(int n, int k, int m, const double *a, const double *b, double *c);
+
 /*
  * lqg_expm - e^A of the n x n @a into @e, by scaling and squaring of the
  * [6/6] Pade approximant (Moler and Van Loan's method 3, with ||A/2^s||
@@ -33,8 +36,7 @@ int lqg_expm(int n, const double *a, double *e);
  * one exponential of [A B; 0 0] t (Van Loan).  @a is nx x nx, @b nx x nu;
  * @phi nx x nx, @gam nx x nu.  Context: init.  Return: as lqg_expm.
  */
-int lqg_c2d(int nx, int nu, const double *a, const double *b, double t_s, double *phi,
-	    double *gam);
+int lqg_c2d(int nx, int nu, const double *a, const double *b, double t_s, double *phi, double *gam);
 
 /*
  * lqg_dare - the stabilising solution X (n x n) of the discrete algebraic
@@ -73,9 +75,8 @@ int lqg_dlqr(int n, int m, const double *a, const double *b, const double *q, co
  * (n x p) of the update x(k|k) = x(k|k-1) + M (y - C x(k|k-1)).
  * Context: init.  Return: as lqg_dare.
  */
-int lqg_kalman(int n, int p, const double *a, const double *c, const double *w,
-	       const double *v, double *pmat, double *s, double *mgain, char *why,
-	       size_t whylen);
+int lqg_kalman(int n, int p, const double *a, const double *c, const double *w, const double *v,
+	       double *pmat, double *s, double *mgain, char *why, size_t whylen);
 
 /*
  * lqg_radii - the moduli of the eigenvalues of the n x n @a, largest

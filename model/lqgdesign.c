@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "model/lqgdesign.h"
 
 #define NX MODEL_X_MAX
@@ -32,8 +33,8 @@ int lqg_plant_make(struct lqg_plant *p, const struct model *m, const struct cfg 
 	if (!ret)
 		ret = lqg_c2d(nx, LQG_NU, a, b, m->period_s, p->phi, p->gam);
 	if (ret) {
-		snprintf(err, errlen, "the model cannot be linearised and discretised (%s)",
-			 strerror(-ret));
+		errmsg(err, errlen, "the model cannot be linearised and discretised (%s)",
+		       strerror(-ret));
 		return ret;
 	}
 	/*
@@ -91,7 +92,8 @@ int lqg_design_model_init(struct model *m, const struct cfg *c, double period_s,
 	return model_init(m, &rig, &c->model, period_s, err, errlen);
 }
 
-/* The generalized-force columns of the process noise: a torque at each hub, a force at each tip on its link's modes. */
+/* The generalized-force columns of the process noise: a torque at each hub, a force at each tip on
+ * its link's modes. */
 static int noise_input(const struct model *m, const struct cfg *c, double *bw)
 {
 	int n = m->n, nx = 2 * n;
@@ -149,8 +151,7 @@ int lqg_est_design(struct lqg_est *k, const struct model *m, const struct cfg *c
 			ret = lqg_c2d(nx, 4, a, bw, m->period_s, phi, gw);
 	}
 	if (ret) {
-		snprintf(err, errlen, "the process noise cannot be discretised (%s)",
-			 strerror(-ret));
+		errmsg(err, errlen, "the process noise cannot be discretised (%s)", strerror(-ret));
 		return ret;
 	}
 	for (int i = 0; i < nx; i++)
@@ -162,12 +163,12 @@ int lqg_est_design(struct lqg_est *k, const struct model *m, const struct cfg *c
 		}
 	ret = lqg_kalman(nx, LQG_NY, k->p.phi, k->p.c, w, v, pm, k->s, k->m, why, sizeof(why));
 	if (ret) {
-		snprintf(err, errlen, "no steady-state Kalman filter: %s", why);
+		errmsg(err, errlen, "no steady-state Kalman filter: %s", why);
 		return ret;
 	}
 	ret = lqg_inv(LQG_NY, k->s, k->s_inv);
 	if (ret) {
-		snprintf(err, errlen, "the innovation covariance is singular");
+		errmsg(err, errlen, "the innovation covariance is singular");
 		return ret;
 	}
 	for (int i = 0; i < LQG_NY; i++)
@@ -202,7 +203,7 @@ int lqg_est_design(struct lqg_est *k, const struct model *m, const struct cfg *c
 			}
 		ret = lqg_radii(nx, f, k->radii);
 		if (ret) {
-			snprintf(err, errlen, "the filter's poles: %s", strerror(-ret));
+			errmsg(err, errlen, "the filter's poles: %s", strerror(-ret));
 			return ret;
 		}
 	}
@@ -248,20 +249,9 @@ static int reference(struct lqg_ctl *g, const struct model *m, const struct cfg 
 	}
 	for (int j = 0; j < 2; j++)
 		for (int k = 0; k < m->n_modes; k++)
-			g->tip_q[j][2 + j * m->n_modes + k] = m->link[j].phi_tip[k] / m->link[j].l_m;
+			g->tip_q[j][2 + j * m->n_modes + k] =
+			    m->link[j].phi_tip[k] / m->link[j].l_m;
 	return 0;
-}
-
-/* C = A B (n x k times k x m) */
-static void mul(int n, int k, int m, const double *a, const double *b, double *c)
-{
-	for (int i = 0; i < n; i++)
-		for (int j = 0; j < m; j++) {
-			double s = 0;
-			for (int t = 0; t < k; t++)
-				s += a[i * k + t] * b[t * m + j];
-			c[i * m + j] = s;
-		}
 }
 
 /* The closed loop on plant @o with Kalman filter @k and gains @g: [x; x(k|k-1); u(k-1)]. */
@@ -296,8 +286,8 @@ static int observer_loop(const struct lqg_plant *o, const struct lqg_est *k,
 		}
 	}
 	/* u = Ux x + Up p + Uv v */
-	mul(LQG_NU, nk, no, kx, mco, ux);
-	mul(LQG_NU, nk, nk, kx, e, up);
+	lqg_matmul(LQG_NU, nk, no, kx, mco, ux);
+	lqg_matmul(LQG_NU, nk, nk, kx, e, up);
 	for (int i = 0; i < LQG_NU * no; i++)
 		ux[i] = -ux[i];
 	for (int i = 0; i < LQG_NU * nk; i++)
@@ -325,7 +315,7 @@ static int observer_loop(const struct lqg_plant *o, const struct lqg_est *k,
 		}
 	}
 	/* p+ = Phi_k (E p + M Co x) + Gam_k u */
-	mul(nk, nk, no, k->p.phi, mco, t1);
+	lqg_matmul(nk, nk, no, k->p.phi, mco, t1);
 	for (int i = 0; i < nk; i++) {
 		int r = no + i;
 		for (int j = 0; j < no; j++) {
@@ -335,7 +325,7 @@ static int observer_loop(const struct lqg_plant *o, const struct lqg_est *k,
 			cl[r * n + j] = s;
 		}
 	}
-	mul(nk, nk, nk, k->p.phi, e, t1);
+	lqg_matmul(nk, nk, nk, k->p.phi, e, t1);
 	for (int i = 0; i < nk; i++) {
 		int r = no + i;
 		for (int j = 0; j < nk; j++) {
@@ -365,43 +355,32 @@ static int observer_loop(const struct lqg_plant *o, const struct lqg_est *k,
 	return 0;
 }
 
-int lqg_ctl_design(struct lqg_ctl *g, const struct lqg_est *k, const struct model *dm,
-		   const struct model *om, const struct cfg *c, char *err, size_t errlen)
-{
-	const struct cfg_lqr *w = &c->control.lqr;
-	int n = dm->n, nx = 2 * n, nq, nr, na, ret;
-	double lam[MODEL_N_MAX], vec[MODEL_N_MAX * MODEL_N_MAX], mm0[MODEL_N_MAX * MODEL_N_MAX];
-	double a[NX * NX], b[NX * LQG_NU];
-	double eb[NX * LQG_N_MAX], pb[LQG_N_MAX * NX], ar[LQG_N_MAX * LQG_N_MAX];
-	double br[LQG_N_MAX * LQG_NU], phir[LQG_N_MAX * LQG_N_MAX], gamr[LQG_N_MAX * LQG_NU];
-	double cz[8 * NX], czr[8 * LQG_N_MAX], wz[8], t1[LQG_N_MAX * LQG_N_MAX];
+/* The regulator's design, step by step: its matrices, sized for the largest model. */
+struct ctl_work {
+	int n, nx, nq, nr, na;
+	double eb[NX * LQG_N_MAX], pb[LQG_N_MAX * NX];		      /* q = E eta, eta = P q */
+	double phir[LQG_N_MAX * LQG_N_MAX], gamr[LQG_N_MAX * LQG_NU]; /* reduced, discrete */
+	double czr[8 * LQG_N_MAX], wz[8]; /* weighted outputs, weights */
 	double aa[LQG_N_MAX * LQG_N_MAX], ba[LQG_N_MAX * LQG_NU], qa[LQG_N_MAX * LQG_N_MAX];
-	double ra[LQG_NU * LQG_NU] = {0}, la[LQG_N_MAX * LQG_NU] = {0}, ka[LQG_NU * LQG_N_MAX];
-	double xa[LQG_N_MAX * LQG_N_MAX], cl[LQG_CL_MAX * LQG_CL_MAX];
-	double t = dm->period_s;
-	struct lqg_plant *op;
-	char why[256];
+	double ra[LQG_NU * LQG_NU], la[LQG_N_MAX * LQG_NU], ka[LQG_NU * LQG_N_MAX];
+	double xa[LQG_N_MAX * LQG_N_MAX], t1[LQG_N_MAX * LQG_N_MAX];
+};
 
-	memset(g, 0, sizeof(*g));
-	g->n = nx;
-	g->tip = c->control.feedback == CFG_FEEDBACK_TIP;
-	g->design_payload_kg = dm->payload_mass_kg;
-	g->modes = c->control.design_modes ? c->control.design_modes : 2 * dm->n_modes;
-	if (g->modes > 2 * dm->n_modes) {
-		snprintf(err, errlen, "the model has %d coupled flexible modes, asked for %d",
-			 2 * dm->n_modes, g->modes);
-		return -EINVAL;
-	}
-	nq = 2 + g->modes;
-	nr = g->nr = 2 * nq;
-	na = nr + LQG_NU;
+/* The kept and dropped coupled modes, and the reduced model's discrete Phi and Gamma. */
+static int ctl_reduce(struct lqg_ctl *g, struct ctl_work *wk, const struct model *dm,
+		      const struct cfg *c, char *err, size_t errlen)
+{
+	int n = wk->n, nx = wk->nx, nq = wk->nq, nr = wk->nr, ret;
+	double lam[MODEL_N_MAX], vec[MODEL_N_MAX * MODEL_N_MAX], mm0[MODEL_N_MAX * MODEL_N_MAX];
+	double a[NX * NX], b[NX * LQG_NU], ar[LQG_N_MAX * LQG_N_MAX], br[LQG_N_MAX * LQG_NU];
+
 	ret = model_coupled_modes(dm, c->model.pose_theta2_rad, lam, vec, mm0);
 	if (!ret)
 		ret = model_linearise(dm, c->model.pose_theta2_rad, a, b);
 	if (!ret)
 		ret = reference(g, dm, c);
 	if (ret) {
-		snprintf(err, errlen, "the design model's modes: %s", strerror(-ret));
+		errmsg(err, errlen, "the design model's modes: %s", strerror(-ret));
 		return ret;
 	}
 	for (int i = 0; i < g->modes; i++)
@@ -409,25 +388,32 @@ int lqg_ctl_design(struct lqg_ctl *g, const struct lqg_est *k, const struct mode
 	for (int i = 2 + g->modes; i < n; i++)
 		g->dropped_hz[g->n_dropped++] = sqrt(fmax(lam[i], 0)) / (2 * M_PI);
 	/* modal truncation: q = V_r eta, eta = V_r' M0 q (V' M0 V = I), rates alike */
-	zero(eb, nx * nr);
-	zero(pb, nr * nx);
+	zero(wk->eb, nx * nr);
+	zero(wk->pb, nr * nx);
 	for (int i = 0; i < n; i++)
 		for (int r = 0; r < nq; r++) {
 			double p = 0;
 			for (int s = 0; s < n; s++)
 				p += vec[s * n + r] * mm0[s * n + i];
-			eb[i * nr + r] = eb[(n + i) * nr + nq + r] = vec[i * n + r];
-			pb[r * nx + i] = pb[(nq + r) * nx + n + i] = p;
+			wk->eb[i * nr + r] = wk->eb[(n + i) * nr + nq + r] = vec[i * n + r];
+			wk->pb[r * nx + i] = wk->pb[(nq + r) * nx + n + i] = p;
 		}
-	mul(nr, nx, nx, pb, a, t1);
-	mul(nr, nx, nr, t1, eb, ar);
-	mul(nr, nx, LQG_NU, pb, b, br);
-	ret = lqg_c2d(nr, LQG_NU, ar, br, t, phir, gamr);
-	if (ret) {
-		snprintf(err, errlen, "the design model cannot be discretised (%s)", strerror(-ret));
-		return ret;
-	}
-	/* the weighted outputs: angle error, hub rate, tip deflection, tip rate */
+	lqg_matmul(nr, nx, nx, wk->pb, a, wk->t1);
+	lqg_matmul(nr, nx, nr, wk->t1, wk->eb, ar);
+	lqg_matmul(nr, nx, LQG_NU, wk->pb, b, br);
+	ret = lqg_c2d(nr, LQG_NU, ar, br, dm->period_s, wk->phir, wk->gamr);
+	if (ret)
+		errmsg(err, errlen, "the design model cannot be discretised (%s)", strerror(-ret));
+	return ret;
+}
+
+/* The weighted outputs on the reduced state: angle error, hub rate, tip deflection, tip rate. */
+static void ctl_outputs(const struct lqg_ctl *g, struct ctl_work *wk, const struct model *dm,
+			const struct cfg_lqr *w)
+{
+	int n = wk->n, nx = wk->nx;
+	double cz[8 * NX];
+
 	zero(cz, 8 * nx);
 	for (int j = 0; j < 2; j++) {
 		cz[j * nx + j] = 1;
@@ -439,76 +425,103 @@ int lqg_ctl_design(struct lqg_ctl *g, const struct lqg_est *k, const struct mode
 			cz[(4 + j) * nx + q] = tq;
 			cz[(6 + j) * nx + n + q] = tq;
 		}
-		wz[j] = 1 / (w->angle_rad[j] * w->angle_rad[j]);
-		wz[2 + j] = 1 / (w->hub_rate_rad_per_s[j] * w->hub_rate_rad_per_s[j]);
-		wz[4 + j] = 1 / (w->tip_deflection_m[j] * w->tip_deflection_m[j]);
-		wz[6 + j] = 1 / (w->tip_rate_m_per_s[j] * w->tip_rate_m_per_s[j]);
+		wk->wz[j] = 1 / (w->angle_rad[j] * w->angle_rad[j]);
+		wk->wz[2 + j] = 1 / (w->hub_rate_rad_per_s[j] * w->hub_rate_rad_per_s[j]);
+		wk->wz[4 + j] = 1 / (w->tip_deflection_m[j] * w->tip_deflection_m[j]);
+		wk->wz[6 + j] = 1 / (w->tip_rate_m_per_s[j] * w->tip_rate_m_per_s[j]);
 	}
-	mul(8, nx, nr, cz, eb, czr);
-	/*
-	 * The previous volts join the state so that their change costs too:
-	 * [eta; v]+ = [Phi 0; 0 0] [eta; v] + [Gam; I] u, with the cost
-	 * z'Wz + u'Ru + (u - v)'S(u - v), i.e. Q = diag(Cz'WCz, S), R + S and
-	 * the cross term L = [0; -S].
-	 */
-	zero(aa, na * na);
-	zero(ba, na * LQG_NU);
-	zero(qa, na * na);
+	lqg_matmul(8, nx, wk->nr, cz, wk->eb, wk->czr);
+}
+
+/*
+ * The previous volts join the state so that their change costs too:
+ * [eta; v]+ = [Phi 0; 0 0] [eta; v] + [Gam; I] u, with the cost
+ * z'Wz + u'Ru + (u - v)'S(u - v), i.e. Q = diag(Cz'WCz, S), R + S and
+ * the cross term L = [0; -S].
+ */
+static void ctl_augment(struct ctl_work *wk, const struct cfg_lqr *w, double t)
+{
+	int nr = wk->nr, na = wk->na;
+
+	zero(wk->aa, na * na);
+	zero(wk->ba, na * LQG_NU);
+	zero(wk->qa, na * na);
+	zero(wk->ra, LQG_NU * LQG_NU);
+	zero(wk->la, na * LQG_NU);
 	for (int i = 0; i < nr; i++) {
 		for (int j = 0; j < nr; j++) {
 			double s = 0;
-			aa[i * na + j] = phir[i * nr + j];
+			wk->aa[i * na + j] = wk->phir[i * nr + j];
 			for (int o = 0; o < 8; o++)
-				s += czr[o * nr + i] * wz[o] * czr[o * nr + j];
-			qa[i * na + j] = s;
+				s += wk->czr[o * nr + i] * wk->wz[o] * wk->czr[o * nr + j];
+			wk->qa[i * na + j] = s;
 		}
 		for (int j = 0; j < LQG_NU; j++)
-			ba[i * LQG_NU + j] = gamr[i * LQG_NU + j];
+			wk->ba[i * LQG_NU + j] = wk->gamr[i * LQG_NU + j];
 	}
 	for (int j = 0; j < LQG_NU; j++) {
 		double rate = w->volts_rate_V_per_s[j] * t, s = 1 / (rate * rate);
-		ba[(nr + j) * LQG_NU + j] = 1;
-		qa[(nr + j) * na + nr + j] = s;
-		ra[j * LQG_NU + j] = 1 / (w->volts_V[j] * w->volts_V[j]) + s;
-		la[(nr + j) * LQG_NU + j] = -s;
+		wk->ba[(nr + j) * LQG_NU + j] = 1;
+		wk->qa[(nr + j) * na + nr + j] = s;
+		wk->ra[j * LQG_NU + j] = 1 / (w->volts_V[j] * w->volts_V[j]) + s;
+		wk->la[(nr + j) * LQG_NU + j] = -s;
 	}
-	ret = lqg_dlqr(na, LQG_NU, aa, ba, qa, ra, la, ka, xa, why, sizeof(why));
+}
+
+/* The LQR on the augmented design, its gains on the reduced and the full state, its poles. */
+static int ctl_gains(struct lqg_ctl *g, struct ctl_work *wk, char *err, size_t errlen)
+{
+	int nx = wk->nx, nr = wk->nr, na = wk->na, ret;
+	char why[256];
+
+	ret = lqg_dlqr(na, LQG_NU, wk->aa, wk->ba, wk->qa, wk->ra, wk->la, wk->ka, wk->xa, why,
+		       sizeof(why));
 	if (ret) {
-		snprintf(err, errlen, "no LQR: %s", why);
+		errmsg(err, errlen, "no LQR: %s", why);
 		return ret;
 	}
-	g->dare_residual = lqg_dare_residual(na, LQG_NU, aa, ba, qa, ra, la, xa);
+	g->dare_residual =
+	    lqg_dare_residual(na, LQG_NU, wk->aa, wk->ba, wk->qa, wk->ra, wk->la, wk->xa);
 	for (int i = 0; i < LQG_NU; i++) {
 		for (int j = 0; j < nr; j++)
-			g->kz[i][j] = ka[i * na + j];
+			g->kz[i][j] = wk->ka[i * na + j];
 		for (int j = 0; j < LQG_NU; j++)
-			g->ku[i][j] = ka[i * na + nr + j];
+			g->ku[i][j] = wk->ka[i * na + nr + j];
 		/* on the estimate: kx = kz P */
 		for (int j = 0; j < nx; j++) {
 			double s = 0;
 			for (int r = 0; r < nr; r++)
-				s += ka[i * na + r] * pb[r * nx + j];
+				s += wk->ka[i * na + r] * wk->pb[r * nx + j];
 			g->kx[i][j] = s;
 		}
 	}
 	/* the design's own closed loop, aa - ba ka */
 	for (int i = 0; i < na; i++)
 		for (int j = 0; j < na; j++) {
-			double s = aa[i * na + j];
+			double s = wk->aa[i * na + j];
 			for (int u = 0; u < LQG_NU; u++)
-				s -= ba[i * LQG_NU + u] * ka[u * na + j];
-			t1[i * na + j] = s;
+				s -= wk->ba[i * LQG_NU + u] * wk->ka[u * na + j];
+			wk->t1[i * na + j] = s;
 		}
 	g->n_design_radii = na;
-	ret = lqg_radii(na, t1, g->design_radii);
-	if (ret) {
-		snprintf(err, errlen, "the design's poles: %s", strerror(-ret));
-		return ret;
-	}
-	/* the same estimator and gains on the observer model */
+	ret = lqg_radii(na, wk->t1, g->design_radii);
+	if (ret)
+		errmsg(err, errlen, "the design's poles: %s", strerror(-ret));
+	return ret;
+}
+
+/* The same estimator and gains on the observer model: its closed loop must be stable enough. */
+static int ctl_on_observer(struct lqg_ctl *g, const struct lqg_est *k, const struct model *dm,
+			   const struct model *om, const struct cfg *c, char *err, size_t errlen)
+{
+	double cl[LQG_CL_MAX * LQG_CL_MAX], t = dm->period_s;
+	const struct cfg_lqr *w = &c->control.lqr;
+	struct lqg_plant *op;
+	int ret;
+
 	op = malloc(sizeof(*op));
 	if (!op) {
-		snprintf(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	ret = lqg_plant_make(op, om, c, err, errlen);
@@ -518,25 +531,58 @@ int lqg_ctl_design(struct lqg_ctl *g, const struct lqg_est *k, const struct mode
 		ret = lqg_radii(g->n_obs_radii, cl, g->obs_radii);
 	free(op);
 	if (ret) {
-		snprintf(err, errlen, "the closed loop on the observer model: %s", strerror(-ret));
+		errmsg(err, errlen, "the closed loop on the observer model: %s", strerror(-ret));
 		return ret;
 	}
 	if (!(g->obs_radii[0] < 1)) {
-		snprintf(err, errlen,
-			 "the closed loop is unstable on the observer model: a pole of radius %.6g "
-			 "per tick (the design model assumes %.4g kg of payload, the observer %.4g kg)",
-			 g->obs_radii[0], dm->payload_mass_kg, om->payload_mass_kg);
+		errmsg(
+		    err, errlen,
+		    "the closed loop is unstable on the observer model: a pole of radius %.6g "
+		    "per tick (the design model assumes %.4g kg of payload, the observer %.4g kg)",
+		    g->obs_radii[0], dm->payload_mass_kg, om->payload_mass_kg);
 		return -EDOM;
 	}
 	if (!(g->obs_radii[0] <= w->max_pole_radius)) {
-		snprintf(err, errlen,
-			 "the closed loop on the observer model has a pole of radius %.6g per tick, "
-			 "beyond control.lqr.max_pole_radius %.6g (a time constant of %.3g s): "
-			 "too close to the unit circle",
-			 g->obs_radii[0], w->max_pole_radius, -t / log(g->obs_radii[0]));
+		errmsg(err, errlen,
+		       "the closed loop on the observer model has a pole of radius %.6g per tick, "
+		       "beyond control.lqr.max_pole_radius %.6g (a time constant of %.3g s): "
+		       "too close to the unit circle",
+		       g->obs_radii[0], w->max_pole_radius, -t / log(g->obs_radii[0]));
 		return -EDOM;
 	}
 	return 0;
+}
+
+int lqg_ctl_design(struct lqg_ctl *g, const struct lqg_est *k, const struct model *dm,
+		   const struct model *om, const struct cfg *c, char *err, size_t errlen)
+{
+	struct ctl_work work, *wk = &work;
+	int ret;
+
+	memset(g, 0, sizeof(*g));
+	g->n = 2 * dm->n;
+	g->tip = c->control.feedback == CFG_FEEDBACK_TIP;
+	g->design_payload_kg = dm->payload_mass_kg;
+	g->modes = c->control.design_modes ? c->control.design_modes : 2 * dm->n_modes;
+	if (g->modes > 2 * dm->n_modes) {
+		errmsg(err, errlen, "the model has %d coupled flexible modes, asked for %d",
+		       2 * dm->n_modes, g->modes);
+		return -EINVAL;
+	}
+	wk->n = dm->n;
+	wk->nx = 2 * dm->n;
+	wk->nq = 2 + g->modes;
+	wk->nr = g->nr = 2 * wk->nq;
+	wk->na = wk->nr + LQG_NU;
+	ret = ctl_reduce(g, wk, dm, c, err, errlen);
+	if (!ret) {
+		ctl_outputs(g, wk, dm, &c->control.lqr);
+		ctl_augment(wk, &c->control.lqr, dm->period_s);
+		ret = ctl_gains(g, wk, err, errlen);
+	}
+	if (!ret)
+		ret = ctl_on_observer(g, k, dm, om, c, err, errlen);
+	return ret;
 }
 
 static void print_radii(FILE *f, const char *what, const double *r, int n)
@@ -553,10 +599,12 @@ void lqg_est_print(const struct lqg_est *k, FILE *f)
 
 	fprintf(f, "# estimator: steady-state Kalman filter, %d states, at %.4g ms\n", nx,
 		k->p.period_s * 1e3);
-	fprintf(f, "#   measurement noise (1 sigma): encoders %.4g, %.4g mrad; gauges %.4g, %.4g um\n",
+	fprintf(f,
+		"#   measurement noise (1 sigma): encoders %.4g, %.4g mrad; gauges %.4g, %.4g um\n",
 		k->v_sd[0] * 1e3, k->v_sd[1] * 1e3, k->v_sd[2] * 1e6, k->v_sd[3] * 1e6);
-	fprintf(f, "#   process noise (1 sigma): hub torques %.4g, %.4g N m; tip forces %.4g, %.4g N\n",
-		k->w_sd[0], k->w_sd[1], k->w_sd[2], k->w_sd[3]);
+	fprintf(
+	    f, "#   process noise (1 sigma): hub torques %.4g, %.4g N m; tip forces %.4g, %.4g N\n",
+	    k->w_sd[0], k->w_sd[1], k->w_sd[2], k->w_sd[3]);
 	fprintf(f, "#   innovation sigma: theta %.4g, %.4g mrad; gauges %.4g, %.4g um\n",
 		k->s_sd[0] * 1e3, k->s_sd[1] * 1e3, k->s_sd[2] * 1e6, k->s_sd[3] * 1e6);
 	fprintf(f, "#   tip angle sigma (a posteriori): %.4g, %.4g mrad\n", k->tip_sd_rad[0] * 1e3,
@@ -566,7 +614,8 @@ void lqg_est_print(const struct lqg_est *k, FILE *f)
 
 void lqg_ctl_print(const struct lqg_ctl *g, FILE *f)
 {
-	fprintf(f, "# lqr: designed for %.4g kg of payload on the rigid motion and %d coupled mode%s",
+	fprintf(f,
+		"# lqr: designed for %.4g kg of payload on the rigid motion and %d coupled mode%s",
 		g->design_payload_kg, g->modes, g->modes == 1 ? "" : "s");
 	for (int i = 0; i < g->modes; i++)
 		fprintf(f, "%s%.2f", i ? ", " : " (", g->kept_hz[i]);
@@ -577,10 +626,12 @@ void lqg_ctl_print(const struct lqg_ctl *g, FILE *f)
 	fprintf(f, "#   feedback on the %s angle; DARE residual %.2g\n", g->tip ? "tip" : "hub",
 		g->dare_residual);
 	for (int i = 0; i < LQG_NU; i++) {
-		fprintf(f, "#   joint %d gains: on theta1, theta2 %.4g, %.4g V/rad; on their rates %.4g, "
-			   "%.4g V s/rad; on the previous volts %.4g, %.4g",
-			i + 1, g->kx[i][0], g->kx[i][1], g->kx[i][g->n / 2], g->kx[i][g->n / 2 + 1],
-			g->ku[i][0], g->ku[i][1]);
+		fprintf(
+		    f,
+		    "#   joint %d gains: on theta1, theta2 %.4g, %.4g V/rad; on their rates %.4g, "
+		    "%.4g V s/rad; on the previous volts %.4g, %.4g",
+		    i + 1, g->kx[i][0], g->kx[i][1], g->kx[i][g->n / 2], g->kx[i][g->n / 2 + 1],
+		    g->ku[i][0], g->ku[i][1]);
 		fprintf(f, "\n#     on q (V/m):");
 		for (int j = 2; j < g->n / 2; j++)
 			fprintf(f, " %.4g", g->kx[i][j]);

@@ -175,10 +175,6 @@ void model_mass(const struct model *m, const double *pos, double *mm);
  */
 void model_bias(const struct model *m, const double *pos, const double *vel, double *c);
 
-/* Generalized drive forces for hub @volts at state @x.  Context: RT. */
-void model_drive_forces(const struct model *m, const double *x, const double volts[2],
-			double *tau);
-
 /* State derivative: d/dt [pos; vel].  Context: RT.  Return 0, -EDOM if M not SPD. */
 int model_deriv(const struct model *m, const double *x, const double volts[2], double *xdot);
 

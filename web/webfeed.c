@@ -49,16 +49,6 @@ static int publish_locked(struct webfeed *f, const char *data, size_t len)
 	return 0;
 }
 
-int webfeed_publish(struct webfeed *f, const char *data, size_t len)
-{
-	int ret;
-
-	pthread_mutex_lock(&f->lock);
-	ret = publish_locked(f, data, len);
-	pthread_mutex_unlock(&f->lock);
-	return ret;
-}
-
 /* Replace the latest event of a kind, for every stream to pick up.  Lock held. */
 static void latest_locked(struct webfeed *f, char *buf, size_t cap, size_t *len, uint64_t *seq,
 			  const char *name, const char *data, size_t dlen)

@@ -95,13 +95,6 @@ void webfeed_stop(struct webfeed *f);
 void webfeed_free(struct webfeed *f);
 
 /*
- * webfeed_publish - append one record event "event: rec\ndata: @data\n\n";
- * @data is one line of JSON.  Too long a record is dropped.
- * Context: any thread.  Return: 0, or -EMSGSIZE.
- */
-int webfeed_publish(struct webfeed *f, const char *data, size_t len);
-
-/*
  * webfeed_attach - a cursor for a new stream, at the oldest record kept
  * (a new page starts with the last seconds already drawn).  @peer names
  * it in the stats.  Context: any.  Return: the cursor, or NULL if
