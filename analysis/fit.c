@@ -19,8 +19,8 @@
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_multifit_nlinear.h>
 
-#include "config/errmsg.h"
 #include "analysis/fit.h"
+#include "config/errmsg.h"
 #include "hal/clock.h"
 #include "hal/hal.h"
 #include "hal/runcsv.h"
@@ -51,20 +51,21 @@ static int need_col(const struct runcsv *c, const char *name, const char *path, 
 	return k;
 }
 
-int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, int n_over,
-	     char *err, size_t errlen)
-{
-	static const char *const cmd_cols[2] = {"cmd1_V", "cmd2_V"};
-	static const char *const enc_cols[2] = {"enc1_counts", "enc2_counts"};
-	static const char *const model_cols[FIT_SIGNALS] = {"model_theta1_rad", "model_theta2_rad",
-							    "model_defl1_m", "model_defl2_m"};
-	char path[CFG_PATH_MAX + 32], cerr[CFG_ERR_MAX];
-	int kc[2], km[FIT_SIGNALS], ks[FIT_SIGNALS], ke[2], kt, ret;
-	struct runcsv csv;
-	struct stat st;
-	size_t n;
+static const char *const cmd_cols[2] = {"cmd1_V", "cmd2_V"};
 
-	memset(f, 0, sizeof(*f));
+/* Where run.csv keeps what the fit reads: the columns' indices (-1: absent). */
+struct rec_cols {
+	int kt, kc[2], ke[2], ks[FIT_SIGNALS], km[FIT_SIGNALS];
+};
+
+/* @dir as the fit's run directory, and its config.yaml with @over applied. */
+static int load_dir(struct fit *f, const char *dir, const struct cfg_override *over, int n_over,
+		    char *err, size_t errlen)
+{
+	char path[CFG_PATH_MAX + 32], cerr[CFG_ERR_MAX];
+	struct stat st;
+	int ret;
+
 	if (snprintf(f->dir, sizeof(f->dir), "%s", dir) >= (int)sizeof(f->dir)) {
 		errmsg(err, errlen, "%s: path too long", dir);
 		return -ENAMETOOLONG;
@@ -80,34 +81,37 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 	}
 	snprintf(path, sizeof(path), "%s/config.yaml", dir);
 	ret = cfg_load(path, over, n_over, &f->base, cerr, sizeof(cerr));
-	if (ret) {
-		errmsg(err, errlen, "%s", cerr);
-		return ret;
-	}
-	snprintf(path, sizeof(path), "%s/run.csv", dir);
-	ret = runrec_load(dir, &csv, &f->recinfo, err, errlen);
 	if (ret)
-		return ret == -EINVAL ? -ENODATA : ret;
-	snprintf(f->name, sizeof(f->name), "%s", csv.name[0] ? csv.name : f->base.name);
-	ret = -ENODATA;
-	if ((kt = need_col(&csv, "tick", path, err, errlen)) < 0)
-		goto out;
+		errmsg(err, errlen, "%s", cerr);
+	return ret;
+}
+
+/* The columns the fit needs (tick, commands, measured signals) and the optional ones. */
+static int find_cols(const struct runcsv *csv, struct rec_cols *k, const char *path, char *err,
+		     size_t errlen)
+{
+	static const char *const enc_cols[2] = {"enc1_counts", "enc2_counts"};
+	static const char *const model_cols[FIT_SIGNALS] = {"model_theta1_rad", "model_theta2_rad",
+							    "model_defl1_m", "model_defl2_m"};
+
+	if ((k->kt = need_col(csv, "tick", path, err, errlen)) < 0)
+		return -ENODATA;
 	for (int j = 0; j < 2; j++) {
-		if ((kc[j] = need_col(&csv, cmd_cols[j], path, err, errlen)) < 0)
-			goto out;
-		ke[j] = runcsv_col(&csv, enc_cols[j]);
+		if ((k->kc[j] = need_col(csv, cmd_cols[j], path, err, errlen)) < 0)
+			return -ENODATA;
+		k->ke[j] = runcsv_col(csv, enc_cols[j]);
 	}
 	for (int s = 0; s < FIT_SIGNALS; s++) {
-		if ((ks[s] = need_col(&csv, fit_signal_names[s], path, err, errlen)) < 0)
-			goto out;
-		km[s] = runcsv_col(&csv, model_cols[s]);
+		if ((k->ks[s] = need_col(csv, fit_signal_names[s], path, err, errlen)) < 0)
+			return -ENODATA;
+		k->km[s] = runcsv_col(csv, model_cols[s]);
 	}
-	n = csv.rows;
-	if (n < 2) {
-		errmsg(err, errlen, "%s: %s", path,
-			n ? "one tick is not a record to fit" : "no ticks recorded (an empty record)");
-		goto out;
-	}
+	return 0;
+}
+
+/* The record's and the replay's arrays for @n ticks. */
+static int alloc_rec(struct fit *f, size_t n, char *err, size_t errlen)
+{
 	f->rec.n = n;
 	f->rec.cmd_V = malloc(n * 2 * sizeof(double));
 	f->rec.meas = malloc(n * FIT_SIGNALS * sizeof(double));
@@ -116,38 +120,54 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 	f->out_after = malloc(n * FIT_SIGNALS * sizeof(double));
 	f->m = malloc(sizeof(*f->m));
 	f->trial = malloc(sizeof(*f->trial));
-	if (!f->rec.cmd_V || !f->rec.meas || !f->rec.model_csv || !f->out_before ||
-	    !f->out_after || !f->m || !f->trial) {
+	if (!f->rec.cmd_V || !f->rec.meas || !f->rec.model_csv || !f->out_before || !f->out_after ||
+	    !f->m || !f->trial) {
 		errmsg(err, errlen, "out of memory for %zu ticks", n);
-		ret = -ENOMEM;
-		goto out;
+		return -ENOMEM;
 	}
-	for (size_t k = 0; k < n; k++) {
-		if (runcsv_get(&csv, k, kt) != (double)k) {
-			errmsg(err, errlen, "%s: row %zu is tick %.17g: the record skips ticks", path,
-				k + 1, runcsv_get(&csv, k, kt));
-			goto out;
+	return 0;
+}
+
+/* Every tick's commands and signals, each tick in its row and every value finite. */
+static int copy_rec(struct fit *f, const struct runcsv *csv, const struct rec_cols *k,
+		    const char *path, char *err, size_t errlen)
+{
+	for (size_t t = 0; t < f->rec.n; t++) {
+		if (runcsv_get(csv, t, k->kt) != (double)t) {
+			errmsg(err, errlen, "%s: row %zu is tick %.17g: the record skips ticks",
+			       path, t + 1, runcsv_get(csv, t, k->kt));
+			return -ENODATA;
 		}
 		for (int j = 0; j < 2; j++)
-			f->rec.cmd_V[k * 2 + j] = runcsv_get(&csv, k, kc[j]);
+			f->rec.cmd_V[t * 2 + j] = runcsv_get(csv, t, k->kc[j]);
 		for (int s = 0; s < FIT_SIGNALS; s++) {
-			f->rec.meas[k * FIT_SIGNALS + s] = runcsv_get(&csv, k, ks[s]);
-			f->rec.model_csv[k * FIT_SIGNALS + s] =
-			    km[s] >= 0 ? runcsv_get(&csv, k, km[s]) : NAN;
+			f->rec.meas[t * FIT_SIGNALS + s] = runcsv_get(csv, t, k->ks[s]);
+			f->rec.model_csv[t * FIT_SIGNALS + s] =
+			    k->km[s] >= 0 ? runcsv_get(csv, t, k->km[s]) : NAN;
 		}
 		for (int j = 0; j < 2; j++)
-			if (!isfinite(f->rec.cmd_V[k * 2 + j])) {
-				errmsg(err, errlen, "%s: tick %zu: %s is not finite", path, k,
-					cmd_cols[j]);
-				goto out;
+			if (!isfinite(f->rec.cmd_V[t * 2 + j])) {
+				errmsg(err, errlen, "%s: tick %zu: %s is not finite", path, t,
+				       cmd_cols[j]);
+				return -ENODATA;
 			}
 		for (int s = 0; s < FIT_SIGNALS; s++)
-			if (!isfinite(f->rec.meas[k * FIT_SIGNALS + s])) {
-				errmsg(err, errlen, "%s: tick %zu: %s is not finite", path, k,
-					fit_signal_names[s]);
-				goto out;
+			if (!isfinite(f->rec.meas[t * FIT_SIGNALS + s])) {
+				errmsg(err, errlen, "%s: tick %zu: %s is not finite", path, t,
+				       fit_signal_names[s]);
+				return -ENODATA;
 			}
 	}
+	return 0;
+}
+
+/* The replay's start (hub angles, period) and the run's observer model at its own step. */
+static int replay_model(struct fit *f, const struct runcsv *csv, const struct rec_cols *k,
+			char *err, size_t errlen)
+{
+	char cerr[CFG_ERR_MAX];
+	int ret;
+
 	/*
 	 * The observer started from the HAL's hub angles, which run.csv
 	 * prints to 9 digits; the counts give them exactly (a recording that
@@ -156,9 +176,9 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 	for (int j = 0; j < 2; j++) {
 		double col = f->rec.meas[j], exact = NAN;
 
-		if (ke[j] >= 0)
+		if (k->ke[j] >= 0)
 			exact = hal_counts_to_rad(&f->base.backend.encoders[j],
-						  (int64_t)llround(runcsv_get(&csv, 0, ke[j])));
+						  (int64_t)llround(runcsv_get(csv, 0, k->ke[j])));
 		f->rec.theta0_rad[j] = fabs(exact - col) <= 1e-8 * fmax(1, fabs(col)) ? exact : col;
 	}
 	f->rec.period_s = (double)llround(f->base.loop.period_ms * 1e6) * 1e-9;
@@ -169,12 +189,47 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 	 */
 	ret = model_init(f->m, &f->base.rig, &f->base.model, f->rec.period_s, cerr, sizeof(cerr));
 	if (ret) {
-		errmsg(err, errlen, "%s/config.yaml: %s", dir, cerr);
-		ret = ret == -ENOMEM ? ret : -EINVAL;
-		goto out;
+		errmsg(err, errlen, "%s/config.yaml: %s", f->dir, cerr);
+		return ret == -ENOMEM ? ret : -EINVAL;
 	}
 	f->base.model.substeps = f->m->substeps;
-	ret = 0;
+	return 0;
+}
+
+int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, int n_over, char *err,
+	     size_t errlen)
+{
+	char path[CFG_PATH_MAX + 32];
+	struct rec_cols k;
+	struct runcsv csv;
+	size_t n;
+	int ret;
+
+	memset(f, 0, sizeof(*f));
+	ret = load_dir(f, dir, over, n_over, err, errlen);
+	if (ret)
+		return ret;
+	snprintf(path, sizeof(path), "%s/run.csv", dir);
+	ret = runrec_load(dir, &csv, &f->recinfo, err, errlen);
+	if (ret)
+		return ret == -EINVAL ? -ENODATA : ret;
+	snprintf(f->name, sizeof(f->name), "%s", csv.name[0] ? csv.name : f->base.name);
+	ret = find_cols(&csv, &k, path, err, errlen);
+	if (ret)
+		goto out;
+	n = csv.rows;
+	if (n < 2) {
+		errmsg(err, errlen, "%s: %s", path,
+		       n ? "one tick is not a record to fit"
+			 : "no ticks recorded (an empty record)");
+		ret = -ENODATA;
+		goto out;
+	}
+	ret = alloc_rec(f, n, err, errlen);
+	if (!ret)
+		ret = copy_rec(f, &csv, &k, path, err, errlen);
+	if (!ret)
+		ret = replay_model(f, &csv, &k, err, errlen);
 out:
 	runcsv_free(&csv);
 	if (ret)
@@ -236,9 +291,9 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 	/* the observer is built from rig: and model: alone */
 	if (strncmp(p->key.path, "rig.", 4) && strncmp(p->key.path, "model.", 6)) {
 		errmsg(err, errlen,
-			"--params %s: %s is not a parameter of the model (only rig.* and model.* "
-			"keys are)",
-			spec, p->key.path);
+		       "--params %s: %s is not a parameter of the model (only rig.* and model.* "
+		       "keys are)",
+		       spec, p->key.path);
 		return -EINVAL;
 	}
 	for (int i = 0; i < f->np; i++)
@@ -255,16 +310,17 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 		if (!colon || parse_bound(eq + 1, colon, &lo) ||
 		    parse_bound(colon + 1, colon + 1 + strlen(colon + 1), &hi)) {
 			errmsg(err, errlen, "--params %s: bounds must be KEY=LO:HI, two numbers",
-				spec);
+			       spec);
 			return -EINVAL;
 		}
 		if (!(lo < hi) || lo < p->key.lo || hi > p->key.hi ||
 		    (p->key.lo_open && lo == p->key.lo) || (p->key.hi_open && hi == p->key.hi)) {
-			errmsg(err, errlen,
-				"--params %s: bounds must satisfy LO < HI within %s's range %c%.17g, "
-				"%.17g%c",
-				spec, p->key.path, p->key.lo_open ? '(' : '[', p->key.lo, p->key.hi,
-				p->key.hi_open ? ')' : ']');
+			errmsg(
+			    err, errlen,
+			    "--params %s: bounds must satisfy LO < HI within %s's range %c%.17g, "
+			    "%.17g%c",
+			    spec, p->key.path, p->key.lo_open ? '(' : '[', p->key.lo, p->key.hi,
+			    p->key.hi_open ? ')' : ']');
 			return -EINVAL;
 		}
 		p->lo = lo;
@@ -417,9 +473,10 @@ static int residuals(const gsl_vector *z, void *arg, gsl_vector *r)
 	}
 	for (int s = 0; s < FIT_SIGNALS; s++)
 		for (size_t k = 0; k < n; k++)
-			gsl_vector_set(r, (size_t)s * n + k,
-				       (c->out[k * FIT_SIGNALS + s] - f->rec.meas[k * FIT_SIGNALS + s]) /
-					   f->scale[s]);
+			gsl_vector_set(
+			    r, (size_t)s * n + k,
+			    (c->out[k * FIT_SIGNALS + s] - f->rec.meas[k * FIT_SIGNALS + s]) /
+				f->scale[s]);
 	return GSL_SUCCESS;
 }
 
@@ -443,7 +500,8 @@ static void not_excited_hint(const struct fit *f, const struct fit_param *p, cha
 		for (size_t k = 0; k < f->rec.n; k++)
 			driven |= f->rec.cmd_V[k * 2 + j] != 0;
 		if (!driven)
-			snprintf(out, len, " (joint %d is never driven: its command is 0 V throughout)",
+			snprintf(out, len,
+				 " (joint %d is never driven: its command is 0 V throughout)",
 				 j + 1);
 	}
 }
@@ -536,8 +594,8 @@ static int check_excited(struct fit *f, const gsl_matrix *jz, const gsl_vector *
 		double d = dx_dz(p, zj);
 		char hint[128];
 
-		p->col_norm = d > 0 ? gsl_blas_dnrm2(&col.vector) / d *
-					  typical(p, z_to_x(p, zj)) / sqrt((double)n)
+		p->col_norm = d > 0 ? gsl_blas_dnrm2(&col.vector) / d * typical(p, z_to_x(p, zj)) /
+					  sqrt((double)n)
 				    : 0;
 		if (p->col_norm >= FIT_MIN_SENSITIVITY)
 			continue;
@@ -593,14 +651,16 @@ static int judge(struct fit *f, const struct fit_opts *o, gsl_multifit_nlinear_w
 	for (size_t a = 0; a < nf; a++) {
 		struct fit_param *p = &f->p[fi[a]];
 		gsl_vector_const_view col = gsl_matrix_const_column(jf, a);
-		double sens = gsl_blas_dnrm2(&col.vector) / d[a] * typical(p, p->x) / sqrt((double)n);
+		double sens =
+		    gsl_blas_dnrm2(&col.vector) / d[a] * typical(p, p->x) / sqrt((double)n);
 
 		if (!(sens >= FIT_MIN_SENSITIVITY)) {
-			snprintf(f->reason, sizeof(f->reason),
-				 "%s is not identifiable from this record: at the fitted values the "
-				 "model's outputs do not change with it (a 100 %% change moves the "
-				 "weighted error by %.1e, limit %.0e)",
-				 p->key.path, sens, FIT_MIN_SENSITIVITY);
+			snprintf(
+			    f->reason, sizeof(f->reason),
+			    "%s is not identifiable from this record: at the fitted values the "
+			    "model's outputs do not change with it (a 100 %% change moves the "
+			    "weighted error by %.1e, limit %.0e)",
+			    p->key.path, sens, FIT_MIN_SENSITIVITY);
 			gsl_matrix_free(jf);
 			gsl_matrix_free(cov);
 			return FIT_NOT_IDENTIFIABLE;
@@ -695,10 +755,143 @@ static double likelihood_cost(struct fit *f, const double *x, double *out)
 	return l;
 }
 
+/* The parameters' starts, inside the bounds and away from them by 1e-3 of their width. */
+static void start_inside(struct fit *f, gsl_vector *z)
+{
+	for (int j = 0; j < f->np; j++) {
+		struct fit_param *p = &f->p[j];
+		double m = 1e-3 * (p->hi - p->lo);
+
+		p->start = fmin(fmax(p->x0, p->lo + m), p->hi - m);
+		p->z0 = 0;
+		p->z0 = x_to_z(p, p->start);
+		gsl_vector_set(z, (size_t)j, 0);
+	}
+}
+
+/* GSL's trust-region solver for @n residuals in @np variables, on @ctx. */
+static gsl_multifit_nlinear_workspace *solver_new(gsl_multifit_nlinear_fdf *fdf,
+						  struct fit_ctx *ctx, size_t n, size_t np)
+{
+	gsl_multifit_nlinear_parameters prm = gsl_multifit_nlinear_default_parameters();
+
+	prm.trs = gsl_multifit_nlinear_trs_lm;
+	/* D = I: the variables are offsets of logistic coordinates, alike in
+	 * size, and a start on a bound (where dx/dz is small) must not get a
+	 * trust region that reaches across the range in its first step */
+	prm.scale = gsl_multifit_nlinear_scale_levenberg;
+	prm.solver = gsl_multifit_nlinear_solver_qr;
+	prm.fdtype = GSL_MULTIFIT_NLINEAR_FWDIFF;
+	prm.h_df = 1e-6;
+	fdf->f = residuals;
+	fdf->df = NULL; /* forward differences, h_df relative */
+	fdf->fvv = NULL;
+	fdf->n = n;
+	fdf->p = np;
+	fdf->params = ctx;
+	return gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &prm, n, np);
+}
+
+/*
+ * Two searches, each reweighted to its fixed point: from every signal
+ * weighted by its RMS on the rig, and from the hub angles alone (the
+ * deflections 1000 times lighter); the one whose misfits are the more
+ * likely (sum of the signals' log RMS misfits, the concentrated
+ * likelihood) is kept, in @z and @x, and the workspace is left at it.
+ * Return: the kept search's GSL status, or -ENOMEM.
+ */
+static int two_searches(struct fit *f, struct fit_ctx *ctx, gsl_multifit_nlinear_fdf *fdf,
+			gsl_multifit_nlinear_workspace *w, const struct fit_opts *o, gsl_vector *z,
+			double *x)
+{
+	double s0[FIT_SIGNALS], sa[FIT_SIGNALS], xa[FIT_PARAMS_MAX], la, lb;
+	gsl_vector *za = gsl_vector_alloc((size_t)f->np);
+	int st, sta, pa;
+
+	if (!za)
+		return -ENOMEM;
+	memcpy(s0, f->scale, sizeof(s0));
+	gsl_vector_memcpy(za, z);
+	sta = search(f, ctx, fdf, w, o, za, xa, &pa);
+	la = likelihood_cost(f, xa, ctx->out);
+	memcpy(sa, f->scale, sizeof(sa));
+	for (int s = 0; s < FIT_SIGNALS; s++)
+		f->scale[s] = s < 2 ? s0[s] : 1e3 * s0[s];
+	st = search(f, ctx, fdf, w, o, z, x, &f->passes);
+	lb = likelihood_cost(f, x, ctx->out);
+	if (!(lb < la) || (st != GSL_SUCCESS && st != GSL_ENOPROG)) {
+		gsl_vector_memcpy(z, za);
+		memcpy(x, xa, sizeof(xa));
+		memcpy(f->scale, sa, sizeof(sa));
+		st = sta;
+		f->passes = pa;
+	}
+	gsl_vector_free(za);
+	/* the workspace's Jacobian and residuals at the one kept */
+	gsl_multifit_nlinear_init(z, fdf, w);
+	return st;
+}
+
+/* The kept values @x, replayed and judged; f->status says the outcome.  Return: as fit_run. */
+static int conclude(struct fit *f, const struct fit_opts *o, gsl_multifit_nlinear_workspace *w,
+		    const gsl_vector *z, const double *x, int st, char *err, size_t errlen)
+{
+	int ret = 0;
+
+	for (int j = 0; j < f->np; j++) {
+		f->p[j].x = x[j];
+		f->p[j].at_bound = on_bound(&f->p[j], gsl_vector_get(z, (size_t)j));
+	}
+	if (st == GSL_EMAXITER) {
+		snprintf(f->status, sizeof(f->status), "no convergence");
+		errmsg(err, errlen, "the fit did not converge within %d iterations (--max-iter)",
+		       o->max_iter);
+		ret = -ETIMEDOUT;
+	} else if (st != GSL_SUCCESS && st != GSL_ENOPROG) {
+		snprintf(f->status, sizeof(f->status), "failed");
+		errmsg(err, errlen, "the solver stopped: %s", gsl_strerror(st));
+		ret = -EIO;
+	}
+	if (fit_replay(f, x, f->out_after)) {
+		errmsg(err, errlen, "the model does not run at the fitted values");
+		return ret ? ret : -EDOM;
+	}
+	/* before and after, with the final weights */
+	f->cost_before = errors(f, f->out_before, f->rms_before);
+	f->cost_after = errors(f, f->out_after, f->rms_after);
+	if (ret)
+		return ret;
+	ret = judge(f, o, w);
+	if (ret == FIT_NOT_IDENTIFIABLE) {
+		snprintf(f->status, sizeof(f->status), "not identifiable");
+		errmsg(err, errlen, "%s", f->reason);
+	} else if (ret) {
+		errmsg(err, errlen, "out of memory");
+	} else {
+		snprintf(f->status, sizeof(f->status), "converged");
+	}
+	return ret;
+}
+
+/* What must hold before any search: parameters, enough ticks, the record replayed. */
+static int fit_ready(struct fit *f, char *err, size_t errlen)
+{
+	size_t n = f->rec.n * FIT_SIGNALS, np = (size_t)f->np;
+
+	if (!f->np) {
+		errmsg(err, errlen, "no parameters to fit");
+		return -EINVAL;
+	}
+	if (n <= np) {
+		errmsg(err, errlen, "%s: %zu ticks cannot determine %d parameters", f->dir,
+		       f->rec.n, f->np);
+		return -ENODATA;
+	}
+	return replay_before(f, err, errlen);
+}
+
 int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 {
-	const gsl_multifit_nlinear_type *T = gsl_multifit_nlinear_trust;
-	gsl_multifit_nlinear_parameters prm = gsl_multifit_nlinear_default_parameters();
 	gsl_multifit_nlinear_workspace *w = NULL;
 	gsl_multifit_nlinear_fdf fdf;
 	gsl_error_handler_t *old_handler = gsl_set_error_handler_off();
@@ -710,18 +903,7 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 
 	snprintf(f->status, sizeof(f->status), "failed");
 	f->reason[0] = '\0';
-	if (!f->np) {
-		errmsg(err, errlen, "no parameters to fit");
-		gsl_set_error_handler(old_handler);
-		return -EINVAL;
-	}
-	if (n <= np) {
-		errmsg(err, errlen, "%s: %zu ticks cannot determine %d parameters", f->dir,
-			f->rec.n, f->np);
-		gsl_set_error_handler(old_handler);
-		return -ENODATA;
-	}
-	ret = replay_before(f, err, errlen);
+	ret = fit_ready(f, err, errlen);
 	if (ret) {
 		gsl_set_error_handler(old_handler);
 		return ret;
@@ -735,31 +917,8 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 		errmsg(err, errlen, "out of memory");
 		goto out;
 	}
-	/* start inside the bounds, away from them by 1e-3 of their width */
-	for (int j = 0; j < f->np; j++) {
-		struct fit_param *p = &f->p[j];
-		double m = 1e-3 * (p->hi - p->lo);
-
-		p->start = fmin(fmax(p->x0, p->lo + m), p->hi - m);
-		p->z0 = 0;
-		p->z0 = x_to_z(p, p->start);
-		gsl_vector_set(z, (size_t)j, 0);
-	}
-	prm.trs = gsl_multifit_nlinear_trs_lm;
-	/* D = I: the variables are offsets of logistic coordinates, alike in
-	 * size, and a start on a bound (where dx/dz is small) must not get a
-	 * trust region that reaches across the range in its first step */
-	prm.scale = gsl_multifit_nlinear_scale_levenberg;
-	prm.solver = gsl_multifit_nlinear_solver_qr;
-	prm.fdtype = GSL_MULTIFIT_NLINEAR_FWDIFF;
-	prm.h_df = 1e-6;
-	fdf.f = residuals;
-	fdf.df = NULL; /* forward differences, h_df relative */
-	fdf.fvv = NULL;
-	fdf.n = n;
-	fdf.p = np;
-	fdf.params = &ctx;
-	w = gsl_multifit_nlinear_alloc(T, &prm, n, np);
+	start_inside(f, z);
+	w = solver_new(&fdf, &ctx, n, np);
 	if (!w) {
 		ret = -ENOMEM;
 		errmsg(err, errlen, "out of memory for the solver");
@@ -773,76 +932,13 @@ int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen)
 		errmsg(err, errlen, "%s", f->reason);
 		goto out;
 	}
-	/*
-	 * Two searches, each reweighted to its fixed point: from every signal
-	 * weighted by its RMS on the rig, and from the hub angles alone (the
-	 * deflections 1000 times lighter); the one whose misfits are the more
-	 * likely (sum of the signals' log RMS misfits, the concentrated
-	 * likelihood) is kept.
-	 */
-	{
-		double s0[FIT_SIGNALS], sa[FIT_SIGNALS], xa[FIT_PARAMS_MAX], la, lb;
-		gsl_vector *za = gsl_vector_alloc(np);
-		int sta, pa;
-
-		if (!za) {
-			ret = -ENOMEM;
-			errmsg(err, errlen, "out of memory");
-			goto out;
-		}
-		memcpy(s0, f->scale, sizeof(s0));
-		gsl_vector_memcpy(za, z);
-		sta = search(f, &ctx, &fdf, w, o, za, xa, &pa);
-		la = likelihood_cost(f, xa, ctx.out);
-		memcpy(sa, f->scale, sizeof(sa));
-		for (int s = 0; s < FIT_SIGNALS; s++)
-			f->scale[s] = s < 2 ? s0[s] : 1e3 * s0[s];
-		st = search(f, &ctx, &fdf, w, o, z, x, &f->passes);
-		lb = likelihood_cost(f, x, ctx.out);
-		if (!(lb < la) || (st != GSL_SUCCESS && st != GSL_ENOPROG)) {
-			gsl_vector_memcpy(z, za);
-			memcpy(x, xa, sizeof(xa));
-			memcpy(f->scale, sa, sizeof(sa));
-			st = sta;
-			f->passes = pa;
-		}
-		gsl_vector_free(za);
-		/* the workspace's Jacobian and residuals at the one kept */
-		gsl_multifit_nlinear_init(z, &fdf, w);
-	}
-	for (int j = 0; j < f->np; j++) {
-		f->p[j].x = x[j];
-		f->p[j].at_bound = on_bound(&f->p[j], gsl_vector_get(z, (size_t)j));
-	}
-	if (st == GSL_EMAXITER) {
-		snprintf(f->status, sizeof(f->status), "no convergence");
-		errmsg(err, errlen, "the fit did not converge within %d iterations (--max-iter)",
-			o->max_iter);
-		ret = -ETIMEDOUT;
-	} else if (st != GSL_SUCCESS && st != GSL_ENOPROG) {
-		snprintf(f->status, sizeof(f->status), "failed");
-		errmsg(err, errlen, "the solver stopped: %s", gsl_strerror(st));
-		ret = -EIO;
-	}
-	if (fit_replay(f, x, f->out_after)) {
-		errmsg(err, errlen, "the model does not run at the fitted values");
-		ret = ret ? ret : -EDOM;
-		goto out;
-	}
-	/* before and after, with the final weights */
-	f->cost_before = errors(f, f->out_before, f->rms_before);
-	f->cost_after = errors(f, f->out_after, f->rms_after);
-	if (ret)
-		goto out;
-	ret = judge(f, o, w);
-	if (ret == FIT_NOT_IDENTIFIABLE) {
-		snprintf(f->status, sizeof(f->status), "not identifiable");
-		errmsg(err, errlen, "%s", f->reason);
-	} else if (ret) {
+	st = two_searches(f, &ctx, &fdf, w, o, z, x);
+	if (st == -ENOMEM) {
+		ret = -ENOMEM;
 		errmsg(err, errlen, "out of memory");
-	} else {
-		snprintf(f->status, sizeof(f->status), "converged");
+		goto out;
 	}
+	ret = conclude(f, o, w, z, x, st, err, errlen);
 out:
 	gsl_set_error_handler(old_handler);
 	f->wall_s = mono_s() - t0;
