@@ -27,22 +27,23 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "config/cfg.h"
 #include "cli/client.h"
 #include "cli/cmd.h"
+#include "config/cfg.h"
 #include "hal/clock.h"
+#include "web/metrics.h"
 #include "web/webassets.h"
 #include "web/webauth.h"
 #include "web/webfeed.h"
-#include "web/metrics.h"
 
 #include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
-#define WEB_EXP_MAX	 16    /* experiments --allow-control may start */
-#define WEB_CONNECTIONS	 64    /* HTTP connections at once (one thread each) */
-#define WEB_PER_PEER	 16    /* of those, from one address */
-#define WEB_TIMEOUT_S	 60    /* a connection that takes nothing for this long is closed */
-#define WEB_REQUEST_S	 10    /* a request must arrive whole within this, from the connection
+#define WEB_EXP_MAX	16 /* experiments --allow-control may start */
+#define WEB_CONNECTIONS 64 /* HTTP connections at once (one thread each) */
+#define WEB_PER_PEER	16 /* of those, from one address */
+#define WEB_TIMEOUT_S	60 /* a connection that takes nothing for this long is closed */
+#define WEB_REQUEST_S                                                                              \
+	10		       /* a request must arrive whole within this, from the connection     \
 				* (or the previous reply) on */
 #define WEB_SNDBUF	 32768 /* socket send buffer: how stale a stalled tab's bytes get */
 #define WEB_BLOCK	 32768 /* stream bytes handed to libmicrohttpd at once */
@@ -58,7 +59,7 @@
 struct web_conn {
 	bool used;
 	int fd;
-	bool in;          /* the request is in (a handler runs, or a stream): no clock */
+	bool in;	  /* the request is in (a handler runs, or a stream): no clock */
 	int64_t since_ns; /* CLOCK_MONOTONIC when the clock started */
 };
 
@@ -727,7 +728,14 @@ static const char usage_text[] =
     "  --backlog N         events kept (default 2048, about 20 s at 100 Hz): what a new\n"
     "                      page starts with, and how far a slow one may fall behind\n";
 
-int cmd_web(int argc, char **argv)
+/* The command line of flexrig web. */
+struct web_args {
+	const char *listen, *sock, *group;
+	long backlog;
+};
+
+/* Parse @argv into @a and @w's options.  Return: -1 to go on, or the exit code. */
+static int web_options(struct web *w, struct web_args *a, int argc, char **argv)
 {
 	static const struct option opts[] = {
 	    {"listen", required_argument, NULL, 'l'},  {"socket", required_argument, NULL, 'S'},
@@ -735,37 +743,33 @@ int cmd_web(int argc, char **argv)
 	    {"group", required_argument, NULL, 'g'},   {"backlog", required_argument, NULL, 'b'},
 	    {"help", no_argument, NULL, 'h'},	       {0, 0, 0, 0},
 	};
-	static struct web w;
-	const char *listen_spec = "127.0.0.1:8080", *sock = NULL, *group = "flexrig";
-	char err[1024], *end;
-	sigset_t sigs;
-	int opt, fd, code, sig;
-	long backlog = WEBFEED_SLOTS;
+	char *end;
+	int opt, code;
 
 	optind = 1;
-	memset(&w, 0, sizeof(w));
 	while ((opt = getopt_long(argc, argv, "l:S:Ce:g:b:h", opts, NULL)) != -1) {
 		switch (opt) {
 		case 'l':
-			listen_spec = optarg;
+			a->listen = optarg;
 			break;
 		case 'S':
-			sock = optarg;
+			a->sock = optarg;
 			break;
 		case 'C':
-			w.allow_control = true;
+			w->allow_control = true;
 			break;
 		case 'e':
-			code = add_experiment(&w, optarg);
+			code = add_experiment(w, optarg);
 			if (code)
 				return code;
 			break;
 		case 'g':
-			group = optarg;
+			a->group = optarg;
 			break;
 		case 'b':
-			backlog = strtol(optarg, &end, 10);
-			if (*end || backlog < WEBFEED_SLOTS_MIN || backlog > WEBFEED_SLOTS_MAX) {
+			a->backlog = strtol(optarg, &end, 10);
+			if (*end || a->backlog < WEBFEED_SLOTS_MIN ||
+			    a->backlog > WEBFEED_SLOTS_MAX) {
 				fprintf(stderr,
 					"flexrig web: --backlog wants a whole number from %d "
 					"to %d\n",
@@ -785,22 +789,67 @@ int cmd_web(int argc, char **argv)
 		fputs(usage_text, stderr);
 		return EXIT_USAGE;
 	}
-	if (w.n_exp && !w.allow_control) {
+	if (w->n_exp && !w->allow_control) {
 		fprintf(stderr, "flexrig web: --experiment only means something with "
 				"--allow-control\n");
 		return EXIT_USAGE;
 	}
-	snprintf(w.group_name, sizeof(w.group_name), "%s", group);
-	struct group *gr = getgrnam(group);
+	return -1;
+}
+
+/* libmicrohttpd on the listening @fd, and the reaper; on failure @fd is closed.  Return: 0 or 1. */
+static int web_serve(struct web *w, int fd)
+{
+	struct sockaddr_storage ss;
+	socklen_t sslen = sizeof(ss);
+
+	getsockname(fd, (struct sockaddr *)&ss, &sslen);
+	w->mhd = MHD_start_daemon(
+	    MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_POLL |
+		MHD_USE_ERROR_LOG | (ss.ss_family == AF_INET6 ? MHD_USE_IPv6 : 0),
+	    0, NULL, NULL, handle, w, MHD_OPTION_EXTERNAL_LOGGER, mhd_log, w,
+	    MHD_OPTION_LISTEN_SOCKET, fd, MHD_OPTION_CONNECTION_LIMIT, (unsigned)WEB_CONNECTIONS,
+	    MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)WEB_PER_PEER,
+	    MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)WEB_TIMEOUT_S, MHD_OPTION_NOTIFY_COMPLETED,
+	    on_completed, w, MHD_OPTION_NOTIFY_CONNECTION, on_connection, w, MHD_OPTION_END);
+	if (!w->mhd) {
+		fprintf(stderr, "flexrig web: libmicrohttpd would not start on %s\n", w->listen);
+		close(fd);
+		return 1;
+	}
+	if (pthread_create(&w->reaper, NULL, reaper_main, w)) {
+		fprintf(stderr, "flexrig web: cannot start the reaper thread\n");
+		MHD_stop_daemon(w->mhd);
+		return 1;
+	}
+	return 0;
+}
+
+int cmd_web(int argc, char **argv)
+{
+	static struct web w;
+	struct web_args a = {
+	    .listen = "127.0.0.1:8080", .group = "flexrig", .backlog = WEBFEED_SLOTS};
+	char err[1024];
+	sigset_t sigs;
+	int fd, code, sig;
+
+	memset(&w, 0, sizeof(w));
+	code = web_options(&w, &a, argc, argv);
+	if (code >= 0)
+		return code;
+	snprintf(w.group_name, sizeof(w.group_name), "%s", a.group);
+	struct group *gr = getgrnam(a.group);
 	w.group = gr ? gr->gr_gid : (gid_t)-1;
 	pthread_mutex_init(&w.ctl_lock, NULL);
 	pthread_mutex_init(&w.conn_lock, NULL);
 
-	if (webfeed_init(&w.feed, client_socket_path(sock), (unsigned)backlog, err, sizeof(err))) {
+	if (webfeed_init(&w.feed, client_socket_path(a.sock), (unsigned)a.backlog, err,
+			 sizeof(err))) {
 		fprintf(stderr, "flexrig web: %s\n", err);
 		return 1;
 	}
-	fd = listen_on(listen_spec, &w, err, sizeof(err));
+	fd = listen_on(a.listen, &w, err, sizeof(err));
 	if (fd < 0) {
 		fprintf(stderr, "flexrig web: %s\n", err);
 		code = fd == -EINVAL ? EXIT_USAGE : 1;
@@ -819,33 +868,13 @@ int cmd_web(int argc, char **argv)
 		close(fd);
 		goto err_feed;
 	}
-	struct sockaddr_storage ss;
-	socklen_t sslen = sizeof(ss);
-	getsockname(fd, (struct sockaddr *)&ss, &sslen);
-	w.mhd = MHD_start_daemon(
-	    MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_POLL |
-		MHD_USE_ERROR_LOG | (ss.ss_family == AF_INET6 ? MHD_USE_IPv6 : 0),
-	    0, NULL, NULL, handle, &w, MHD_OPTION_EXTERNAL_LOGGER, mhd_log, &w,
-	    MHD_OPTION_LISTEN_SOCKET, fd, MHD_OPTION_CONNECTION_LIMIT, (unsigned)WEB_CONNECTIONS,
-	    MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)WEB_PER_PEER,
-	    MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)WEB_TIMEOUT_S, MHD_OPTION_NOTIFY_COMPLETED,
-	    on_completed, &w, MHD_OPTION_NOTIFY_CONNECTION, on_connection, &w, MHD_OPTION_END);
-	if (!w.mhd) {
-		fprintf(stderr, "flexrig web: libmicrohttpd would not start on %s\n", w.listen);
-		close(fd);
-		code = 1;
+	code = web_serve(&w, fd);
+	if (code)
 		goto err_stop;
-	}
-	if (pthread_create(&w.reaper, NULL, reaper_main, &w)) {
-		fprintf(stderr, "flexrig web: cannot start the reaper thread\n");
-		MHD_stop_daemon(w.mhd);
-		code = 1;
-		goto err_stop;
-	}
 	if (w.allow_control)
 		printf("flexrig web: http://%s/ for flexrigd at %s; commands: stop and start of "
 		       "%d experiment(s), for root, flexrigd's user and group '%s'\n",
-		       w.listen, w.feed.sock, w.n_exp, group);
+		       w.listen, w.feed.sock, w.n_exp, a.group);
 	else
 		printf("flexrig web: http://%s/ for flexrigd at %s (read-only)\n", w.listen,
 		       w.feed.sock);
@@ -853,13 +882,12 @@ int cmd_web(int argc, char **argv)
 
 	while (sigwait(&sigs, &sig) == 0 && sig != SIGINT && sig != SIGTERM)
 		;
-	code = 0;
 	atomic_store(&w.reaper_quit, true);
 	pthread_join(w.reaper, NULL);
 	webfeed_stop(&w.feed); /* every stream ends: its read returns -ESHUTDOWN */
 	MHD_stop_daemon(w.mhd);
 	webfeed_free(&w.feed);
-	return code;
+	return 0;
 
 err_stop:
 	webfeed_stop(&w.feed);
