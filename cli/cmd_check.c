@@ -14,8 +14,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "config/cfg.h"
 #include "cli/cmd.h"
+#include "config/cfg.h"
 #include "daemon/loop.h"
 #include "daemon/profile.h"
 #include "model/shaping.h"
@@ -38,7 +38,8 @@ static void shaping_print(const struct shaping *sh, FILE *f)
 	fprintf(f, "\n#   on the %.4g ms period:", sh->period_s * 1e3);
 	for (int i = 0; i < sh->disc.n; i++)
 		fprintf(f, " %.5f@%.5fs", sh->disc.amp[i], sh->disc.t_s[i]);
-	fprintf(f, "\n#   residual vibration V at the design frequency %.4f, at -/+10 %% %.4f/%.4f\n",
+	fprintf(f,
+		"\n#   residual vibration V at the design frequency %.4f, at -/+10 %% %.4f/%.4f\n",
 		shaper_vibration(&sh->disc, sh->hz, sh->zeta),
 		shaper_vibration(&sh->disc, sh->hz * 0.9, sh->zeta),
 		shaper_vibration(&sh->disc, sh->hz * 1.1, sh->zeta));
@@ -55,40 +56,28 @@ static void usage(FILE *out)
  * Context: init.  Return: 0, EXIT_CONFIG (78) if the file is bad,
  * EXIT_USAGE (64) for bad arguments, EXIT_FAILURE if out of memory.
  */
-int cmd_check(int argc, char **argv)
+/*
+ * check's command line: FILE and its --set overrides into @over, their
+ * strings into @bufs (freed by the caller).  Return: -1 to go on, or the
+ * exit code (0 after --help or --schema).
+ */
+static int check_options(int argc, char **argv, const char **file, struct cfg_override *over,
+			 char **bufs, int *n_over)
 {
-	struct cfg_override *over;
-	char **bufs;
-	const char *file = NULL;
-	char err[CFG_ERR_MAX];
-	struct shaping sh;
-	struct cfg *c;
-	int n_over = 0, ret = EXIT_USAGE;
-
-	over = calloc((size_t)argc + 1, sizeof(*over));
-	bufs = calloc((size_t)argc + 1, sizeof(*bufs));
-	c = malloc(sizeof(*c));
-	if (!over || !bufs || !c) {
-		fprintf(stderr, "flexrig: out of memory\n");
-		ret = EXIT_FAILURE;
-		goto err_free;
-	}
 	for (int i = 1; i < argc; i++) {
 		const char *arg = argv[i], *kv = NULL;
 
 		if (!strcmp(arg, "-h") || !strcmp(arg, "--help")) {
 			usage(stdout);
-			ret = 0;
-			goto err_free;
+			return 0;
 		} else if (!strcmp(arg, "--schema")) {
 			cfg_schema_print(stdout);
-			ret = 0;
-			goto err_free;
+			return 0;
 		} else if (!strcmp(arg, "--set")) {
 			if (i + 1 >= argc) {
 				fprintf(stderr, "flexrig: --set needs KEY=VALUE\n");
 				usage(stderr);
-				goto err_free;
+				return EXIT_USAGE;
 			}
 			kv = argv[++i];
 		} else if (!strncmp(arg, "--set=", 6)) {
@@ -96,41 +85,43 @@ int cmd_check(int argc, char **argv)
 		} else if (arg[0] == '-' && arg[1]) {
 			fprintf(stderr, "flexrig: check: unknown option '%s'\n", arg);
 			usage(stderr);
-			goto err_free;
-		} else if (file) {
-			fprintf(stderr, "flexrig: check: one FILE only, got '%s' and '%s'\n", file,
+			return EXIT_USAGE;
+		} else if (*file) {
+			fprintf(stderr, "flexrig: check: one FILE only, got '%s' and '%s'\n", *file,
 				arg);
 			usage(stderr);
-			goto err_free;
+			return EXIT_USAGE;
 		} else {
-			file = arg;
+			*file = arg;
 			continue;
 		}
-		bufs[n_over] = strdup(kv);
-		if (!bufs[n_over]) {
+		bufs[*n_over] = strdup(kv);
+		if (!bufs[*n_over]) {
 			fprintf(stderr, "flexrig: out of memory\n");
-			ret = EXIT_FAILURE;
-			goto err_free;
+			return EXIT_FAILURE;
 		}
-		if (cfg_override_parse(bufs[n_over], &over[n_over])) {
+		if (cfg_override_parse(bufs[*n_over], &over[*n_over])) {
 			fprintf(stderr, "flexrig: --set %s: expected KEY=VALUE\n", kv);
 			usage(stderr);
-			free(bufs[n_over]);
-			bufs[n_over] = NULL;
-			goto err_free;
+			free(bufs[*n_over]);
+			bufs[*n_over] = NULL;
+			return EXIT_USAGE;
 		}
-		n_over++;
+		(*n_over)++;
 	}
-	if (!file) {
+	if (!*file) {
 		fprintf(stderr, "flexrig: check: no FILE given\n");
 		usage(stderr);
-		goto err_free;
+		return EXIT_USAGE;
 	}
-	if (cfg_load_checked(file, over, n_over, exp_check, c, err, sizeof(err))) {
-		fprintf(stderr, "flexrig: %s\n", err);
-		ret = EXIT_CONFIG;
-		goto err_free;
-	}
+	return -1;
+}
+
+/* Each CSV profile of @c read as run reads it.  Return: 0, or the exit code. */
+static int check_profiles(const struct cfg *c, const char *file)
+{
+	char err[CFG_ERR_MAX];
+
 	for (int j = 0; j < CFG_JOINTS; j++) {
 		struct profile p;
 		int pr;
@@ -140,18 +131,49 @@ int cmd_check(int argc, char **argv)
 		pr = profile_init(&p, c, j, err, sizeof(err));
 		if (pr) {
 			fprintf(stderr, "flexrig: %s: profile.joints[%d].file: %s\n", file, j, err);
-			ret = pr == -ENOMEM ? EXIT_FAILURE : EXIT_CONFIG;
-			goto err_free;
+			return pr == -ENOMEM ? EXIT_FAILURE : EXIT_CONFIG;
 		}
 		profile_free(&p);
 	}
+	return 0;
+}
+
+int cmd_check(int argc, char **argv)
+{
+	struct cfg_override *over;
+	char **bufs;
+	const char *file = NULL;
+	char err[CFG_ERR_MAX];
+	struct shaping sh;
+	struct cfg *c;
+	int n_over = 0, ret;
+
+	over = calloc((size_t)argc + 1, sizeof(*over));
+	bufs = calloc((size_t)argc + 1, sizeof(*bufs));
+	c = malloc(sizeof(*c));
+	if (!over || !bufs || !c) {
+		fprintf(stderr, "flexrig: out of memory\n");
+		ret = EXIT_FAILURE;
+		goto out;
+	}
+	ret = check_options(argc, argv, &file, over, bufs, &n_over);
+	if (ret >= 0)
+		goto out;
+	if (cfg_load_checked(file, over, n_over, exp_check, c, err, sizeof(err))) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		ret = EXIT_CONFIG;
+		goto out;
+	}
+	ret = check_profiles(c, file);
+	if (ret)
+		goto out;
 	printf("%s: ok\n", file);
 	cfg_print(c, stdout);
 	if (c->shaper.type != CFG_SHAPER_NONE && !shaping_design(&sh, c, NULL, err, sizeof(err)))
 		shaping_print(&sh, stdout);
 	exp_print_design(c, stdout);
 	ret = fflush(stdout) ? EXIT_FAILURE : 0;
-err_free:
+out:
 	for (int i = 0; bufs && i < n_over; i++)
 		free(bufs[i]);
 	free(bufs);
