@@ -17,6 +17,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "config/errmsg.h"
 #include "hal/hal.h"
 #include "hal/sim.h"
 #include "model/model.h"
@@ -27,17 +28,17 @@ struct sim {
 	struct model plant;
 	struct cfg_sim cs;
 	struct cfg_backend_cfg bcfg;
-	double dac_V[HAL_JOINTS];  /* what the DACs hold, quantised */
+	double dac_V[HAL_JOINTS];	/* what the DACs hold, quantised */
 	double strain_to_V[HAL_JOINTS]; /* bridge and amplifier gain, V per strain */
-	uint64_t rng[4];           /* xoshiro256** state */
-	uint32_t faults;           /* SIM_FAULT_* switched on */
+	uint64_t rng[4];		/* xoshiro256** state */
+	uint32_t faults;		/* SIM_FAULT_* switched on */
 	int64_t frozen_counts[HAL_JOINTS];
 	double frozen_V[HAL_JOINTS];
 	bool frozen_valid;
 	uint64_t reads;
-	uint64_t stall_at_read;    /* SIM_FAULT_STALL from this read on; 0 = never */
-	uint64_t fault_at_read;    /* fault_at_mask from this read on; 0 = never */
-	uint32_t fault_at_mask;    /* backend.sim.fault as SIM_FAULT_* */
+	uint64_t stall_at_read; /* SIM_FAULT_STALL from this read on; 0 = never */
+	uint64_t fault_at_read; /* fault_at_mask from this read on; 0 = never */
+	uint32_t fault_at_mask; /* backend.sim.fault as SIM_FAULT_* */
 	int64_t period_ns;
 	int plant_error;
 };
@@ -92,115 +93,125 @@ static double quantise(double v, double lo, double hi, double bits)
 	return lo + c * lsb;
 }
 
+/* The rig as it really is: the config's rig with the sim's mismatch knobs applied. */
+static void sim_truth(struct sim *s, const struct cfg *cfg, struct cfg_rig *truth)
+{
+	const struct cfg_sim *cs = &cfg->backend.sim;
+
+	*truth = cfg->rig;
+	if (cs->payload_mass_kg >= 0)
+		truth->payload_mass_kg = cs->payload_mass_kg;
+	if (cs->payload_inertia_kgm2 >= 0)
+		truth->payload_inertia_kgm2 = cs->payload_inertia_kgm2;
+	for (int j = 0; j < HAL_JOINTS; j++) {
+		truth->links[j].flexural_rigidity_Nm2 *= cs->ei_scale;
+		truth->drive[j].gain_Nm_per_V *= cs->drive_gain_scale;
+		truth->drive[j].viscous_Nms_per_rad += cs->hub_viscous_Nms_per_rad[j];
+		truth->drive[j].coulomb_Nm += cs->hub_coulomb_Nm[j];
+		/* quarter bridge: V = Vexc GF strain / 4, then the amplifier */
+		s->strain_to_V[j] = cs->excitation_V * cs->gauge_factor / 4 * cs->amp_gain;
+	}
+}
+
+/*
+ * Automatic step: omega_max h <= SIM_AUTO_WH for the plant's fastest
+ * coupled mode (RK4 is stable to 2.78), and at most half the
+ * observer's step, so the rig is never integrated more coarsely than
+ * the model that watches it.  The plant's fastest modes are its
+ * highest assumed modes, which no gauge resolves; on the paper run
+ * (10 steps) the encoders differ from 80 steps' by one count at 3 of
+ * 1000 readings and the gauges by 9.5 um at most, inside the bridge
+ * noise's +/-3 sigma of 13 um (docs/hal.md).
+ */
+static int sim_auto_step(struct sim *s, const struct cfg *cfg, char *err, size_t errlen)
+{
+	double hz[2 * MODEL_MODES_MAX], period_s = cfg->loop.period_ms * 1e-3;
+	int k = model_coupled_hz(&s->plant, 0.0, hz);
+	int want, obs = cfg->model.substeps;
+
+	if (k <= 0) {
+		errmsg(err, errlen, "sim: the plant's eigenfrequencies: %s",
+		       k ? strerror(-k) : "none");
+		return k ? k : -EDOM;
+	}
+	want = (int)ceil(2 * M_PI * hz[k - 1] * period_s / SIM_AUTO_WH);
+	if (obs == 0) { /* the observer chooses too: ask the model what it takes */
+		struct model *o = malloc(sizeof(*o));
+		char oerr[64];
+		if (!o || model_init(o, &cfg->rig, &cfg->model, period_s, oerr, sizeof(oerr))) {
+			free(o);
+			errmsg(err, errlen,
+			       "sim: out of memory, or the observer's step "
+			       "cannot be found");
+			return -ENOMEM;
+		}
+		obs = o->substeps;
+		free(o);
+	}
+	if (want < 2 * obs)
+		want = 2 * obs;
+	/* the plant's constants do not depend on its step: only set it */
+	if (want != s->plant.substeps)
+		return model_set_substeps(&s->plant, want, err, errlen);
+	return 0;
+}
+
+/* The injected fault (backend.sim.fault) and the stall, as read counts. */
+static void sim_faults(struct sim *s, const struct cfg *cfg)
+{
+	const struct cfg_sim *cs = &cfg->backend.sim;
+
+	if (cs->fault_stall_after_s > 0)
+		s->stall_at_read =
+		    (uint64_t)llround(cs->fault_stall_after_s * 1e3 / cfg->loop.period_ms);
+	if (cs->fault != CFG_SIM_FAULT_NONE) {
+		static const uint32_t bit[] = {
+		    [CFG_SIM_FAULT_ENCODER_GLITCH] = SIM_FAULT_ENCODER_GLITCH,
+		    [CFG_SIM_FAULT_FROZEN_BRIDGE] = SIM_FAULT_FROZEN_BRIDGE,
+		    [CFG_SIM_FAULT_ADC_SATURATION] = SIM_FAULT_ADC_SAT,
+		    [CFG_SIM_FAULT_DAC_ERROR] = SIM_FAULT_DAC_ERROR,
+		    [CFG_SIM_FAULT_READ_TIMEOUT] = SIM_FAULT_READ_TIMEOUT,
+		    [CFG_SIM_FAULT_OVERRUN] = SIM_FAULT_OVERRUN,
+		};
+		s->fault_at_mask = bit[cs->fault];
+		/* read k happens at k periods: "after T" is the read at T, at least the first */
+		s->fault_at_read =
+		    1 + (uint64_t)llround(cs->fault_after_s * 1e3 / cfg->loop.period_ms);
+	}
+}
+
 static int sim_open(const struct cfg *cfg, void **priv, char *err, size_t errlen)
 {
 	const struct cfg_sim *cs = &cfg->backend.sim;
-	struct cfg_rig truth = cfg->rig;
 	struct cfg_model mc = cfg->model;
+	struct cfg_rig truth;
 	struct sim *s;
 	int ret;
 
 	s = calloc(1, sizeof(*s));
 	if (!s) {
-		snprintf(err, errlen, "sim: out of memory");
+		errmsg(err, errlen, "sim: out of memory");
 		return -ENOMEM;
 	}
 	s->cs = *cs;
 	s->bcfg = cfg->backend;
-	/* the rig as it really is: the mismatch knobs */
-	if (cs->payload_mass_kg >= 0)
-		truth.payload_mass_kg = cs->payload_mass_kg;
-	if (cs->payload_inertia_kgm2 >= 0)
-		truth.payload_inertia_kgm2 = cs->payload_inertia_kgm2;
-	for (int j = 0; j < HAL_JOINTS; j++) {
-		truth.links[j].flexural_rigidity_Nm2 *= cs->ei_scale;
-		truth.drive[j].gain_Nm_per_V *= cs->drive_gain_scale;
-		truth.drive[j].viscous_Nms_per_rad += cs->hub_viscous_Nms_per_rad[j];
-		truth.drive[j].coulomb_Nm += cs->hub_coulomb_Nm[j];
-		/* quarter bridge: V = Vexc GF strain / 4, then the amplifier */
-		s->strain_to_V[j] = cs->excitation_V * cs->gauge_factor / 4 * cs->amp_gain;
-	}
+	sim_truth(s, cfg, &truth);
 	mc.modes_per_link = cs->modes_per_link;
 	mc.substeps = cs->substeps;
 	mc.stiffness = CFG_STIFFNESS_CONSISTENT;
 	mc.foreshortening = cs->foreshortening;
 	ret = model_init(&s->plant, &truth, &mc, cfg->loop.period_ms * 1e-3, err, errlen);
-	/*
-	 * Automatic step: omega_max h <= SIM_AUTO_WH for the plant's fastest
-	 * coupled mode (RK4 is stable to 2.78), and at most half the
-	 * observer's step, so the rig is never integrated more coarsely than
-	 * the model that watches it.  The plant's fastest modes are its
-	 * highest assumed modes, which no gauge resolves; on the paper run
-	 * (10 steps) the encoders differ from 80 steps' by one count at 3 of
-	 * 1000 readings and the gauges by 9.5 um at most, inside the bridge
-	 * noise's +/-3 sigma of 13 um (docs/hal.md).
-	 */
-	if (!ret && cs->substeps == 0) {
-		double hz[2 * MODEL_MODES_MAX], period_s = cfg->loop.period_ms * 1e-3;
-		int k = model_coupled_hz(&s->plant, 0.0, hz);
-		int want;
-
-		if (k <= 0) {
-			snprintf(err, errlen, "sim: the plant's eigenfrequencies: %s",
-				 k ? strerror(-k) : "none");
-			ret = k ? k : -EDOM;
-			goto err_free;
-		}
-		want = (int)ceil(2 * M_PI * hz[k - 1] * period_s / SIM_AUTO_WH);
-
-		if (k == -ENOMEM) {
-			snprintf(err, errlen, "sim: out of memory for the plant's modes");
-			ret = k;
-			goto err_free;
-		}
-
-		int obs = cfg->model.substeps;
-		if (obs == 0) { /* the observer chooses too: ask the model what it takes */
-			struct model *o = malloc(sizeof(*o));
-			char oerr[64];
-			if (!o || model_init(o, &cfg->rig, &cfg->model, period_s, oerr, sizeof(oerr))) {
-				free(o);
-				snprintf(err, errlen, "sim: out of memory, or the observer's step "
-						      "cannot be found");
-				ret = -ENOMEM;
-				goto err_free;
-			}
-			obs = o->substeps;
-			free(o);
-		}
-		if (want < 2 * obs)
-			want = 2 * obs;
-		/* the plant's constants do not depend on its step: only set it */
-		if (want != s->plant.substeps)
-			ret = model_set_substeps(&s->plant, want, err, errlen);
+	if (!ret && cs->substeps == 0)
+		ret = sim_auto_step(s, cfg, err, errlen);
+	if (ret) {
+		free(s);
+		return ret;
 	}
-	if (ret)
-		goto err_free;
 	rng_seed(s->rng, cs->seed);
-	if (cs->fault_stall_after_s > 0)
-		s->stall_at_read = (uint64_t)llround(cs->fault_stall_after_s * 1e3 /
-						     cfg->loop.period_ms);
+	sim_faults(s, cfg);
 	s->period_ns = llround(cfg->loop.period_ms * 1e6);
-	if (cs->fault != CFG_SIM_FAULT_NONE) {
-		static const uint32_t bit[] = {
-			[CFG_SIM_FAULT_ENCODER_GLITCH] = SIM_FAULT_ENCODER_GLITCH,
-			[CFG_SIM_FAULT_FROZEN_BRIDGE] = SIM_FAULT_FROZEN_BRIDGE,
-			[CFG_SIM_FAULT_ADC_SATURATION] = SIM_FAULT_ADC_SAT,
-			[CFG_SIM_FAULT_DAC_ERROR] = SIM_FAULT_DAC_ERROR,
-			[CFG_SIM_FAULT_READ_TIMEOUT] = SIM_FAULT_READ_TIMEOUT,
-			[CFG_SIM_FAULT_OVERRUN] = SIM_FAULT_OVERRUN,
-		};
-		s->fault_at_mask = bit[cs->fault];
-		/* read k happens at k periods: "after T" is the read at T, at least the first */
-		s->fault_at_read = 1 + (uint64_t)llround(cs->fault_after_s * 1e3 /
-							 cfg->loop.period_ms);
-	}
 	*priv = s;
 	return 0;
-
-err_free:
-	free(s);
-	return ret;
 }
 
 static int sim_read(void *priv, int64_t now_ns, struct hal_in *in)
@@ -249,7 +260,7 @@ static int sim_read(void *priv, int64_t now_ns, struct hal_in *in)
 		const struct cfg_encoder *e = &s->bcfg.encoders[j];
 		/* the encoder counts whole quadrature edges */
 		in->enc_counts[j] =
-			(int64_t)floor(e->direction * o.theta_rad[j] * e->counts_per_rev / (2 * M_PI));
+		    (int64_t)floor(e->direction * o.theta_rad[j] * e->counts_per_rev / (2 * M_PI));
 		double v = o.gauge_strain[j] * s->strain_to_V[j] + s->bcfg.bridges[j].offset_V +
 			   s->cs.noise_V * rng_gauss(s->rng);
 		if (s->faults & SIM_FAULT_ADC_SAT)
@@ -339,13 +350,13 @@ static void sim_reset(void *priv, const struct cfg *rig)
 }
 
 const struct hal_ops hal_sim_ops = {
-	.name = "sim",
-	.open = sim_open,
-	.read = sim_read,
-	.write = sim_write,
-	.safe = sim_safe,
-	.close = sim_close,
-	.reset = sim_reset,
+    .name = "sim",
+    .open = sim_open,
+    .read = sim_read,
+    .write = sim_write,
+    .safe = sim_safe,
+    .close = sim_close,
+    .reset = sim_reset,
 };
 
 void sim_set_faults(void *priv, uint32_t faults)
@@ -364,4 +375,3 @@ void sim_dac_volts(const void *priv, double volts[2])
 	volts[0] = s->dac_V[0];
 	volts[1] = s->dac_V[1];
 }
-
