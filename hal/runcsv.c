@@ -104,7 +104,7 @@ enum row_status { ROW_OK, ROW_SHORT, ROW_LONG, ROW_NAN };
  */
 static double parse_number(char *p, char **end)
 {
-	static const double pow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+	static const double pow10[] = {1e0,  1e1,  1e2,	 1e3,  1e4,  1e5,  1e6,	 1e7,
 				       1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
 				       1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
 	const char *s = p;
@@ -241,10 +241,81 @@ static int grow(struct runcsv *r, size_t *cap_rows)
  * without a column-name line, or a path that is not a regular file;
  * -ENOMEM.
  */
+/*
+ * Data row @s (line @lineno, @has_nl if it ended in a newline) into @r.
+ * Return: 0 to go on, 1 at a torn last line (@r keeps the rows before
+ * it), or a negative errno with @err set.
+ */
+static int data_row(struct runcsv *r, FILE *f, char *s, bool has_nl, const char *path,
+		    size_t lineno, size_t *cap_rows, char *err, size_t errlen)
+{
+	size_t field = 0;
+	enum row_status st;
+
+	if (!has_nl) {
+		r->torn_line = lineno; /* torn last line */
+		return 1;
+	}
+	if (grow(r, cap_rows)) {
+		errmsg(err, errlen, "%s:%zu: out of memory", path, lineno);
+		return -ENOMEM;
+	}
+	st = parse_row(s, r->data + r->rows * r->cols, r->cols, &field);
+	if (st == ROW_SHORT) {
+		int c = getc(f);
+
+		if (c == EOF) {
+			r->torn_line = lineno; /* torn last line */
+			return 1;
+		}
+		ungetc(c, f);
+		errmsg(err, errlen, "%s:%zu: %zu fields, the header has %zu", path, lineno, field,
+		       r->cols);
+		return -EINVAL;
+	}
+	if (st == ROW_LONG) {
+		errmsg(err, errlen, "%s:%zu: more fields than the header's %zu", path, lineno,
+		       r->cols);
+		return -EINVAL;
+	}
+	if (st == ROW_NAN) {
+		errmsg(err, errlen, "%s:%zu: field %zu (%s) is not a number", path, lineno,
+		       field + 1, r->names[field]);
+		return -EINVAL;
+	}
+	r->rows++;
+	return 0;
+}
+
+/* How the reading ended: @len is openfile_getline's last return.  Return: 0 or -errno. */
+static int end_of_read(ssize_t len, bool have_header, const char *path, size_t lineno, char *err,
+		       size_t errlen)
+{
+	if (len == -E2BIG) {
+		errmsg(err, errlen, "%s:%zu: line longer than %d bytes", path, lineno + 1,
+		       RUNCSV_LINE_MAX);
+		return -EINVAL;
+	}
+	/* openfile_getline's own allocation failing */
+	if (len == -ENOMEM) {
+		errmsg(err, errlen, "%s:%zu: out of memory", path, lineno + 1);
+		return -ENOMEM;
+	}
+	if (len < 0) {
+		errmsg(err, errlen, "%s: read error", path);
+		return -EIO;
+	}
+	if (!have_header) {
+		errmsg(err, errlen, "%s: no column-name line", path);
+		return -EINVAL;
+	}
+	return 0;
+}
+
 int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 {
 	char *line = NULL;
-	size_t line_cap = 0, cap_rows = 0, lineno = 0, field = 0;
+	size_t line_cap = 0, cap_rows = 0, lineno = 0;
 	ssize_t len;
 	bool have_header = false;
 	FILE *f;
@@ -257,7 +328,6 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 	while ((len = openfile_getline(f, &line, &line_cap, RUNCSV_LINE_MAX)) > 0) {
 		bool has_nl = line[len - 1] == '\n';
 		char *s = line;
-		enum row_status st;
 
 		lineno++;
 		while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r'))
@@ -280,65 +350,15 @@ int runcsv_load(const char *path, struct runcsv *r, char *err, size_t errlen)
 			have_header = true;
 			continue;
 		}
-		if (!has_nl) {
-			r->torn_line = lineno; /* torn last line */
+		ret = data_row(r, f, s, has_nl, path, lineno, &cap_rows, err, errlen);
+		if (ret < 0)
+			goto err_free;
+		if (ret)
 			break;
-		}
-		ret = grow(r, &cap_rows);
-		if (ret) {
-			errmsg(err, errlen, "%s:%zu: out of memory", path, lineno);
-			goto err_free;
-		}
-		st = parse_row(s, r->data + r->rows * r->cols, r->cols, &field);
-		if (st == ROW_SHORT) {
-			int c = getc(f);
-
-			if (c == EOF) {
-				r->torn_line = lineno; /* torn last line */
-				break;
-			}
-			ungetc(c, f);
-			ret = -EINVAL;
-			errmsg(err, errlen, "%s:%zu: %zu fields, the header has %zu", path, lineno,
-				field, r->cols);
-			goto err_free;
-		}
-		if (st == ROW_LONG) {
-			ret = -EINVAL;
-			errmsg(err, errlen, "%s:%zu: more fields than the header's %zu", path,
-				lineno, r->cols);
-			goto err_free;
-		}
-		if (st == ROW_NAN) {
-			ret = -EINVAL;
-			errmsg(err, errlen, "%s:%zu: field %zu (%s) is not a number", path, lineno,
-				field + 1, r->names[field]);
-			goto err_free;
-		}
-		r->rows++;
 	}
-	if (len == -E2BIG) {
-		ret = -EINVAL;
-		errmsg(err, errlen, "%s:%zu: line longer than %d bytes", path, lineno + 1,
-			RUNCSV_LINE_MAX);
+	ret = ret == 1 ? 0 : end_of_read(len, have_header, path, lineno, err, errlen);
+	if (ret)
 		goto err_free;
-	}
-	/* openfile_getline's own allocation failing */
-	if (len == -ENOMEM) {
-		ret = -ENOMEM;
-		errmsg(err, errlen, "%s:%zu: out of memory", path, lineno + 1);
-		goto err_free;
-	}
-	if (len < 0) {
-		ret = -EIO;
-		errmsg(err, errlen, "%s: read error", path);
-		goto err_free;
-	}
-	if (!have_header) {
-		ret = -EINVAL;
-		errmsg(err, errlen, "%s: no column-name line", path);
-		goto err_free;
-	}
 	free(line);
 	fclose(f);
 	return 0;
