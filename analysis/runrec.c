@@ -61,7 +61,7 @@ static int read_summary(const char *path, json_t **o, char *why, size_t whylen, 
 		return ret;
 	if (ret) {
 		*missing = ret == -ENOENT;
-		snprintf(why, whylen, "%s", err);
+		errmsg(why, whylen, "%s", err);
 		return 0;
 	}
 	mark = page_mark(); /* jansson may call it a syntax error */
@@ -73,13 +73,13 @@ static int read_summary(const char *path, json_t **o, char *why, size_t whylen, 
 		return -ENOMEM;
 	}
 	if (!*o) {
-		snprintf(why, whylen, "%s:%d: not JSON: %s", path, je.line, je.text);
+		errmsg(why, whylen, "%s:%d: not JSON: %s", path, je.line, je.text);
 		return 0;
 	}
 	if (!json_is_object(*o)) {
 		json_decref(*o);
 		*o = NULL;
-		snprintf(why, whylen, "%s: not a JSON object", path);
+		errmsg(why, whylen, "%s: not a JSON object", path);
 	}
 	return 0;
 }

@@ -16,6 +16,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "config/errmsg.h"
 #include "daemon/notify.h"
 
 #define STATUS_EVERY_NS 1000000000LL /* a STATUS= update at most once a second */
@@ -52,7 +53,7 @@ int notify_open(struct notify *n, const struct loop *l, char *err, size_t errlen
 		return 0;
 	len = strlen(path);
 	if ((path[0] != '/' && path[0] != '@') || len >= sizeof(n->addr.sun_path)) {
-		snprintf(err, errlen, "NOTIFY_SOCKET '%s' is not a socket path", path);
+		errmsg(err, errlen, "NOTIFY_SOCKET '%s' is not a socket path", path);
 		return -EINVAL;
 	}
 	n->addr.sun_family = AF_UNIX;
@@ -68,7 +69,7 @@ int notify_open(struct notify *n, const struct loop *l, char *err, size_t errlen
 	}
 	n->fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
 	if (n->fd < 0) {
-		snprintf(err, errlen, "notify socket: %s", strerror(errno));
+		errmsg(err, errlen, "notify socket: %s", strerror(errno));
 		return -errno;
 	}
 	return 0;

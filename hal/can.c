@@ -24,6 +24,7 @@
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
 
+#include "config/errmsg.h"
 #include "hal/can.h"
 #include "hal/canframe.h"
 #include "hal/clock.h"
@@ -59,36 +60,36 @@ int can_socket_open(const char *ifname, const uint32_t *ids, int n_ids, bool err
 	int fd, e;
 
 	if (strlen(ifname) >= IFNAMSIZ) {
-		snprintf(err, errlen, "can: interface name '%s' is longer than %d characters",
-			 ifname, IFNAMSIZ - 1);
+		errmsg(err, errlen, "can: interface name '%s' is longer than %d characters", ifname,
+		       IFNAMSIZ - 1);
 		return -EINVAL;
 	}
 	if (n_ids > (int)(sizeof(f) / sizeof(f[0]))) {
-		snprintf(err, errlen, "can: too many IDs to filter (%d)", n_ids);
+		errmsg(err, errlen, "can: too many IDs to filter (%d)", n_ids);
 		return -EINVAL;
 	}
 	fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
 	if (fd < 0) {
 		e = errno;
-		snprintf(err, errlen, "can: socket(PF_CAN, CAN_RAW): %s%s", strerror(e),
-			 e == EAFNOSUPPORT || e == EPROTONOSUPPORT
-				 ? " (load the can and can-raw kernel modules)"
-				 : "");
+		errmsg(err, errlen, "can: socket(PF_CAN, CAN_RAW): %s%s", strerror(e),
+		       e == EAFNOSUPPORT || e == EPROTONOSUPPORT
+			   ? " (load the can and can-raw kernel modules)"
+			   : "");
 		return -e;
 	}
 	memset(&ifr, 0, sizeof(ifr));
 	snprintf(ifr.ifr_name, sizeof(ifr.ifr_name), "%s", ifname);
 	if (ioctl(fd, SIOCGIFINDEX, &ifr) < 0) {
 		e = errno;
-		snprintf(err, errlen, "can: no interface '%s' (backend.can.interface): %s", ifname,
-			 strerror(e));
+		errmsg(err, errlen, "can: no interface '%s' (backend.can.interface): %s", ifname,
+		       strerror(e));
 		goto err_close;
 	}
 	addr.can_ifindex = ifr.ifr_ifindex;
 	if (ioctl(fd, SIOCGIFFLAGS, &ifr) == 0 && !(ifr.ifr_flags & IFF_UP)) {
 		e = ENETDOWN;
-		snprintf(err, errlen, "can: interface '%s' is down (ip link set %s up)", ifname,
-			 ifname);
+		errmsg(err, errlen, "can: interface '%s' is down (ip link set %s up)", ifname,
+		       ifname);
 		goto err_close;
 	}
 	for (int i = 0; i < n_ids; i++) {
@@ -100,19 +101,19 @@ int can_socket_open(const char *ifname, const uint32_t *ids, int n_ids, bool err
 	if (setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, n_ids ? f : NULL,
 		       (socklen_t)(n_ids * sizeof(f[0]))) < 0) {
 		e = errno;
-		snprintf(err, errlen, "can: CAN_RAW_FILTER: %s", strerror(e));
+		errmsg(err, errlen, "can: CAN_RAW_FILTER: %s", strerror(e));
 		goto err_close;
 	}
 	/* every error class but lost arbitration, which is ordinary bus traffic */
 	em = errors ? CAN_ERR_MASK & ~CAN_ERR_LOSTARB : 0;
 	if (setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &em, sizeof(em)) < 0) {
 		e = errno;
-		snprintf(err, errlen, "can: CAN_RAW_ERR_FILTER: %s", strerror(e));
+		errmsg(err, errlen, "can: CAN_RAW_ERR_FILTER: %s", strerror(e));
 		goto err_close;
 	}
 	if (bind(fd, (struct sockaddr *)&addr, sizeof(addr)) < 0) {
 		e = errno;
-		snprintf(err, errlen, "can: bind to '%s': %s", ifname, strerror(e));
+		errmsg(err, errlen, "can: bind to '%s': %s", ifname, strerror(e));
 		goto err_close;
 	}
 	return fd;
@@ -185,7 +186,7 @@ static int cn_open(const struct cfg *cfg, void **priv, char *err, size_t errlen)
 		return ret;
 	c = calloc(1, sizeof(*c));
 	if (!c) {
-		snprintf(err, errlen, "can: out of memory");
+		errmsg(err, errlen, "can: out of memory");
 		return -ENOMEM;
 	}
 	c->cc = *cc;
@@ -208,8 +209,8 @@ static int cn_open(const struct cfg *cfg, void **priv, char *err, size_t errlen)
 	}
 	ret = tx_all(c->fd, &c->zero);
 	if (ret) {
-		snprintf(err, errlen, "can: %s: sending zero-volt commands: %s", cc->interface,
-			 strerror(-ret));
+		errmsg(err, errlen, "can: %s: sending zero-volt commands: %s", cc->interface,
+		       strerror(-ret));
 		goto err_close;
 	}
 	*priv = c;
@@ -348,8 +349,8 @@ int can_zero_outputs(const struct cfg *cfg, FILE *out, char *err, size_t errlen)
 	canframe_tx_commands(cc, zero_V, &tx);
 	ret = tx_all(fd, &tx);
 	if (ret)
-		snprintf(err, errlen, "can: %s: sending zero-volt commands: %s", cc->interface,
-			 strerror(-ret));
+		errmsg(err, errlen, "can: %s: sending zero-volt commands: %s", cc->interface,
+		       strerror(-ret));
 	else
 		for (int i = 0; i < tx.n; i++)
 			fprintf(out, "%s: zero-volt command frame %d sent (%d bytes)\n",

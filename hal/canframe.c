@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "hal/canframe.h"
 
 int canframe_width(enum cfg_can_format f)
@@ -53,16 +54,19 @@ int canframe_check(const struct cfg_can *c, char *err, size_t errlen)
 		int wa = canframe_width(a->format);
 
 		if (a->byte + wa > CANFRAME_DATA_MAX) {
-			snprintf(err, errlen,
-				 "backend.can.%s[%d]: byte %d + %d bytes of %s runs past the 8 data "
-				 "bytes",
-				 ga, i % CFG_JOINTS, a->byte, wa,
-				 wa == 1 ? "u8/s8" : wa == 2 ? "u16/s16" : wa == 4 ? "u32/s32" : "s64");
+			errmsg(err, errlen,
+			       "backend.can.%s[%d]: byte %d + %d bytes of %s runs past the 8 data "
+			       "bytes",
+			       ga, i % CFG_JOINTS, a->byte, wa,
+			       wa == 1	 ? "u8/s8"
+			       : wa == 2 ? "u16/s16"
+			       : wa == 4 ? "u32/s32"
+					 : "s64");
 			return -EINVAL;
 		}
 		if (c->sync_id >= 0 && a->id == c->sync_id) {
-			snprintf(err, errlen, "backend.can.%s[%d].id: %d is also backend.can.sync_id",
-				 ga, i % CFG_JOINTS, a->id);
+			errmsg(err, errlen, "backend.can.%s[%d].id: %d is also backend.can.sync_id",
+			       ga, i % CFG_JOINTS, a->id);
 			return -EINVAL;
 		}
 		for (int k = 0; k < i; k++) {
@@ -73,18 +77,19 @@ int canframe_check(const struct cfg_can *c, char *err, size_t errlen)
 			if (a->id != b->id)
 				continue;
 			if (a_cmd != b_cmd) {
-				snprintf(err, errlen,
-					 "backend.can.%s[%d].id: %d is also backend.can.%s[%d].id; "
-					 "sensor and command frames need their own IDs",
-					 ga, i % CFG_JOINTS, a->id, gb, k % CFG_JOINTS);
+				errmsg(err, errlen,
+				       "backend.can.%s[%d].id: %d is also backend.can.%s[%d].id; "
+				       "sensor and command frames need their own IDs",
+				       ga, i % CFG_JOINTS, a->id, gb, k % CFG_JOINTS);
 				return -EINVAL;
 			}
 			if (a->byte < b->byte + wb && b->byte < a->byte + wa) {
-				snprintf(err, errlen,
-					 "backend.can.%s[%d]: bytes %d..%d overlap backend.can.%s[%d] "
-					 "in frame %d",
-					 ga, i % CFG_JOINTS, a->byte, a->byte + wa - 1, gb,
-					 k % CFG_JOINTS, a->id);
+				errmsg(
+				    err, errlen,
+				    "backend.can.%s[%d]: bytes %d..%d overlap backend.can.%s[%d] "
+				    "in frame %d",
+				    ga, i % CFG_JOINTS, a->byte, a->byte + wa - 1, gb,
+				    k % CFG_JOINTS, a->id);
 				return -EINVAL;
 			}
 		}

@@ -16,6 +16,7 @@
 
 #include <comedilib.h>
 
+#include "config/errmsg.h"
 #include "hal/comedi.h"
 #include "hal/hal.h"
 #include "hal/unwrap.h"
@@ -136,15 +137,15 @@ static int cm_subdevice(struct cm *m, int want, int type, const char *what, cons
 	if (s < 0) {
 		s = comedi_find_subdevice_by_type(m->dev, type, 0);
 		if (s < 0) {
-			snprintf(err, errlen, "comedi: %s (%s) has no %s subdevice (%s)", m->path,
-				 comedi_get_board_name(m->dev), what, key);
+			errmsg(err, errlen, "comedi: %s (%s) has no %s subdevice (%s)", m->path,
+			       comedi_get_board_name(m->dev), what, key);
 			return -ENODEV;
 		}
 		return s;
 	}
 	if (s >= comedi_get_n_subdevices(m->dev) || comedi_get_subdevice_type(m->dev, s) != type) {
-		snprintf(err, errlen, "comedi: %s: subdevice %d is not an %s subdevice (%s)",
-			 m->path, s, what, key);
+		errmsg(err, errlen, "comedi: %s: subdevice %d is not an %s subdevice (%s)", m->path,
+		       s, what, key);
 		return -ENODEV;
 	}
 	return s;
@@ -165,31 +166,31 @@ static int cm_chan_setup(struct cm *m, struct cm_chan *c, int subdev, int chan, 
 	c->subdev = (unsigned)subdev;
 	c->chan = (unsigned)chan;
 	if (chan >= comedi_get_n_channels(m->dev, c->subdev)) {
-		snprintf(err, errlen, "comedi: %s: %s.channel %d: subdevice %d has %d channels",
-			 m->path, key, chan, subdev, comedi_get_n_channels(m->dev, c->subdev));
+		errmsg(err, errlen, "comedi: %s: %s.channel %d: subdevice %d has %d channels",
+		       m->path, key, chan, subdev, comedi_get_n_channels(m->dev, c->subdev));
 		return -EINVAL;
 	}
 	flags = comedi_get_subdevice_flags(m->dev, c->subdev);
 	if (flags >= 0 && !(flags & (int)aref_flag[aref])) {
-		snprintf(err, errlen, "comedi: %s: %s.aref %s: subdevice %d does not offer it",
-			 m->path, key, aref_name[aref], subdev);
+		errmsg(err, errlen, "comedi: %s: %s.aref %s: subdevice %d does not offer it",
+		       m->path, key, aref_name[aref], subdev);
 		return -EINVAL;
 	}
 	c->aref = aref_of[aref];
 	ri = comedi_find_range(m->dev, c->subdev, c->chan, UNIT_volt, -range_V, range_V);
 	if (ri < 0) {
-		snprintf(err, errlen,
-			 "comedi: %s: %s.range_V %g: no range of subdevice %d channel %d covers "
-			 "+/-%g V (flexrig probe lists them)",
-			 m->path, key, range_V, subdev, chan, range_V);
+		errmsg(err, errlen,
+		       "comedi: %s: %s.range_V %g: no range of subdevice %d channel %d covers "
+		       "+/-%g V (flexrig probe lists them)",
+		       m->path, key, range_V, subdev, chan, range_V);
 		return -EINVAL;
 	}
 	c->range = (unsigned)ri;
 	c->maxdata = comedi_get_maxdata(m->dev, c->subdev, c->chan);
 	r = comedi_get_range(m->dev, c->subdev, c->chan, c->range);
 	if (!r || !c->maxdata) {
-		snprintf(err, errlen, "comedi: %s: %s: cannot read range %d: %s", m->path, key, ri,
-			 cm_strerror());
+		errmsg(err, errlen, "comedi: %s: %s: cannot read range %d: %s", m->path, key, ri,
+		       cm_strerror());
 		return -EIO;
 	}
 	for (int d = 0; d < (output ? 2 : 1); d++) {
@@ -258,8 +259,8 @@ static int cm_open_outputs(struct cm *m, const struct cfg *cfg, char *calpath, s
 	snprintf(m->path, sizeof(m->path), "%s", cc->device);
 	m->dev = comedi_open(m->path);
 	if (!m->dev) {
-		snprintf(err, errlen, "comedi: cannot open %s (backend.comedi.device): %s", m->path,
-			 cm_strerror());
+		errmsg(err, errlen, "comedi: cannot open %s (backend.comedi.device): %s", m->path,
+		       cm_strerror());
 		return errno == ENOENT || errno == ENODEV ? -ENODEV : -cm_errno();
 	}
 	cm_load_cal(m, cc, calpath, callen);
@@ -360,10 +361,10 @@ static int cm_enc_setup(struct cm *m, int j, const struct cfg_comedi_encoder *ce
 	return 0;
 
 err:
-	snprintf(err, errlen,
-		 "comedi: %s: encoder %d on counter subdevice %d: %s failed: %s "
-		 "(backend.comedi.encoders[%d]; the set-up is that of NI general-purpose counters)",
-		 m->path, j + 1, subdev, step, cm_strerror(), j);
+	errmsg(err, errlen,
+	       "comedi: %s: encoder %d on counter subdevice %d: %s failed: %s "
+	       "(backend.comedi.encoders[%d]; the set-up is that of NI general-purpose counters)",
+	       m->path, j + 1, subdev, step, cm_strerror(), j);
 	return -EIO;
 }
 
@@ -383,27 +384,27 @@ static int cm_encoders(struct cm *m, const struct cfg *cfg, char *err, size_t er
 		if (s < 0) {
 			s = comedi_find_subdevice_by_type(m->dev, COMEDI_SUBD_COUNTER, (unsigned)next);
 			if (s < 0) {
-				snprintf(err, errlen,
-					 "comedi: %s (%s) has no %scounter subdevice for encoder %d "
-					 "(backend.comedi.encoders[%d]); on a card without counters "
-					 "set its counting: none",
-					 m->path, comedi_get_board_name(m->dev), next ? "second " : "",
-					 j + 1, j);
+				errmsg(err, errlen,
+				       "comedi: %s (%s) has no %scounter subdevice for encoder %d "
+				       "(backend.comedi.encoders[%d]); on a card without counters "
+				       "set its counting: none",
+				       m->path, comedi_get_board_name(m->dev),
+				       next ? "second " : "", j + 1, j);
 				return -ENODEV;
 			}
 			next = s + 1;
 		} else if (s >= comedi_get_n_subdevices(m->dev) ||
 			   comedi_get_subdevice_type(m->dev, (unsigned)s) != COMEDI_SUBD_COUNTER) {
-			snprintf(err, errlen,
-				 "comedi: %s: subdevice %d is not a counter "
-				 "(backend.comedi.encoders[%d].subdevice)",
-				 m->path, s, j);
+			errmsg(err, errlen,
+			       "comedi: %s: subdevice %d is not a counter "
+			       "(backend.comedi.encoders[%d].subdevice)",
+			       m->path, s, j);
 			return -ENODEV;
 		}
 		bits = hal_unwrap_bits(comedi_get_maxdata(m->dev, (unsigned)s, 0));
 		if (!bits) {
-			snprintf(err, errlen, "comedi: %s: counter subdevice %d: odd maxdata %u",
-				 m->path, s, comedi_get_maxdata(m->dev, (unsigned)s, 0));
+			errmsg(err, errlen, "comedi: %s: counter subdevice %d: odd maxdata %u",
+			       m->path, s, comedi_get_maxdata(m->dev, (unsigned)s, 0));
 			return -EINVAL;
 		}
 		ret = cm_enc_setup(m, j, ce, s, err, errlen);
@@ -455,7 +456,7 @@ static int cm_open(const struct cfg *cfg, void **priv, char *err, size_t errlen)
 
 	m = calloc(1, sizeof(*m));
 	if (!m) {
-		snprintf(err, errlen, "comedi: out of memory");
+		errmsg(err, errlen, "comedi: out of memory");
 		return -ENOMEM;
 	}
 	m->ai_samples = cc->ai_samples > CM_SAMPLES_MAX ? CM_SAMPLES_MAX : cc->ai_samples;
@@ -489,8 +490,8 @@ static int cm_open(const struct cfg *cfg, void **priv, char *err, size_t errlen)
 
 		m->per_insn = true;
 		if (cm_run(m, &m->rd_list)) {
-			snprintf(err, errlen, "comedi: %s: first read failed: %s", m->path,
-				 cm_strerror());
+			errmsg(err, errlen, "comedi: %s: first read failed: %s", m->path,
+			       cm_strerror());
 			ret = -EIO;
 			goto err_free;
 		}
@@ -592,7 +593,7 @@ int comedi_zero_outputs(const struct cfg *c, FILE *out, char *err, size_t errlen
 
 	m = calloc(1, sizeof(*m));
 	if (!m) {
-		snprintf(err, errlen, "comedi: out of memory");
+		errmsg(err, errlen, "comedi: out of memory");
 		return -ENOMEM;
 	}
 	ret = cm_open_outputs(m, c, calpath, sizeof(calpath), err, errlen);
@@ -606,8 +607,8 @@ int comedi_zero_outputs(const struct cfg *c, FILE *out, char *err, size_t errlen
 		for (int j = 0; j < HAL_JOINTS; j++)
 			fails += comedi_do_insn(m->dev, &m->zero[j]) < 0;
 		if (fails) {
-			snprintf(err, errlen, "comedi: %s: writing 0 V failed: %s", m->path,
-				 strerror(-ret));
+			errmsg(err, errlen, "comedi: %s: writing 0 V failed: %s", m->path,
+			       strerror(-ret));
 			goto out_free;
 		}
 		ret = 0;
@@ -649,21 +650,9 @@ static double widest_V(comedi_t *dev, unsigned s)
 	return best;
 }
 
-int comedi_probe(const char *device, FILE *out, char *err, size_t errlen)
+/* Each subdevice of @dev: type, channels, maxdata, references, ranges. */
+static void probe_subdevices(comedi_t *dev, int n, FILE *out)
 {
-	comedi_t *dev = comedi_open(device);
-	comedi_calibration_t *cal = NULL;
-	char *calpath;
-	struct stat st;
-	int n, ai, ao, ctr[HAL_JOINTS];
-
-	if (!dev) {
-		snprintf(err, errlen, "comedi: cannot open %s: %s", device, cm_strerror());
-		return -ENODEV;
-	}
-	n = comedi_get_n_subdevices(dev);
-	fprintf(out, "%s: board %s, driver %s, %d subdevices\n", device,
-		comedi_get_board_name(dev), comedi_get_driver_name(dev), n);
 	for (int s = 0; s < n; s++) {
 		int t = comedi_get_subdevice_type(dev, (unsigned)s);
 		int fl = comedi_get_subdevice_flags(dev, (unsigned)s);
@@ -701,6 +690,15 @@ int comedi_probe(const char *device, FILE *out, char *err, size_t errlen)
 			fputc('\n', out);
 		}
 	}
+}
+
+/* The board's default calibration file: where, and whether it parses. */
+static void probe_calibration(comedi_t *dev, FILE *out)
+{
+	comedi_calibration_t *cal = NULL;
+	char *calpath;
+	struct stat st;
+
 	calpath = comedi_get_default_calibration_path(dev);
 	if (calpath && !stat(calpath, &st) && S_ISREG(st.st_mode))
 		cal = comedi_parse_calibration_file(calpath);
@@ -715,6 +713,12 @@ int comedi_probe(const char *device, FILE *out, char *err, size_t errlen)
 	free(calpath);
 	if (cal)
 		comedi_cleanup_calibration(cal);
+}
+
+/* A starting backend: section for the experiment file, from what the board has. */
+static void probe_backend_yaml(comedi_t *dev, const char *device, FILE *out)
+{
+	int ai, ao, ctr[HAL_JOINTS];
 
 	ai = comedi_find_subdevice_by_type(dev, COMEDI_SUBD_AI, 0);
 	ao = comedi_find_subdevice_by_type(dev, COMEDI_SUBD_AO, 0);
@@ -756,6 +760,23 @@ int comedi_probe(const char *device, FILE *out, char *err, size_t errlen)
 			fprintf(out, "      - { counting: none }   # no counter for encoder %d\n",
 				j + 1);
 	}
+}
+
+int comedi_probe(const char *device, FILE *out, char *err, size_t errlen)
+{
+	comedi_t *dev = comedi_open(device);
+	int n;
+
+	if (!dev) {
+		errmsg(err, errlen, "comedi: cannot open %s: %s", device, cm_strerror());
+		return -ENODEV;
+	}
+	n = comedi_get_n_subdevices(dev);
+	fprintf(out, "%s: board %s, driver %s, %d subdevices\n", device, comedi_get_board_name(dev),
+		comedi_get_driver_name(dev), n);
+	probe_subdevices(dev, n, out);
+	probe_calibration(dev, out);
+	probe_backend_yaml(dev, device, out);
 	comedi_close(dev);
 	return 0;
 }

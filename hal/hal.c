@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "hal/hal.h"
 
 /* Backends whose libraries this build lacks are weak and stay NULL. */
@@ -46,8 +47,8 @@ int hal_open(struct hal *h, const struct cfg *cfg, char *err, size_t errlen)
 
 	memset(h, 0, sizeof(*h));
 	if (!ops) {
-		snprintf(err, errlen, "backend '%s' is not in this build",
-			 cfg_backend_name(cfg->backend.type));
+		errmsg(err, errlen, "backend '%s' is not in this build",
+		       cfg_backend_name(cfg->backend.type));
 		return -ENOTSUP;
 	}
 	ret = ops->open(cfg, &h->priv, err, errlen);

@@ -14,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "hal/hal.h"
 #include "hal/runcsv.h"
 
@@ -36,12 +37,12 @@ static int replay_open(const struct cfg *cfg, void **priv, char *err, size_t err
 	int ret;
 
 	if (!rc->file[0]) {
-		snprintf(err, errlen, "backend: replay needs backend.replay.file, the recording");
+		errmsg(err, errlen, "backend: replay needs backend.replay.file, the recording");
 		return -EINVAL;
 	}
 	p = calloc(1, sizeof(*p));
 	if (!p) {
-		snprintf(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	p->period_ns = (int64_t)llround(cfg->loop.period_ms * 1e6);
@@ -49,7 +50,7 @@ static int replay_open(const struct cfg *cfg, void **priv, char *err, size_t err
 	if (ret)
 		goto err_free;
 	if (p->csv.rows < 1) {
-		snprintf(err, errlen, "%s: no rows to replay", rc->file);
+		errmsg(err, errlen, "%s: no rows to replay", rc->file);
 		ret = -EINVAL;
 		goto err_csv;
 	}
@@ -75,11 +76,11 @@ static int replay_open(const struct cfg *cfg, void **priv, char *err, size_t err
 	for (int j = 0; j < 2 && !p->raw; j++) {
 		const char *missing = p->c_theta[j] < 0 ? "hub angle" : p->c_defl[j] < 0 ? "deflection" : NULL;
 		if (missing) {
-			snprintf(err, errlen,
-				 "%s: no %s column for joint %d: name it in "
-				 "backend.replay.%s%d_column",
-				 rc->file, missing, j + 1,
-				 p->c_theta[j] < 0 ? "theta" : "deflection", j + 1);
+			errmsg(err, errlen,
+			       "%s: no %s column for joint %d: name it in "
+			       "backend.replay.%s%d_column",
+			       rc->file, missing, j + 1, p->c_theta[j] < 0 ? "theta" : "deflection",
+			       j + 1);
 			ret = -EINVAL;
 			goto err_csv;
 		}
@@ -88,10 +89,10 @@ static int replay_open(const struct cfg *cfg, void **priv, char *err, size_t err
 	if (p->c_t >= 0 && p->csv.rows >= 2) {
 		double dt = runcsv_get(&p->csv, 1, p->c_t) - runcsv_get(&p->csv, 0, p->c_t);
 		if (fabs(dt * 1e9 - (double)p->period_ns) > 1e-3 * (double)p->period_ns) {
-			snprintf(err, errlen,
-				 "%s: recorded every %.6g ms, but the loop runs every %.6g ms: set "
-				 "loop.period_ms to match",
-				 rc->file, dt * 1e3, (double)p->period_ns * 1e-6);
+			errmsg(err, errlen,
+			       "%s: recorded every %.6g ms, but the loop runs every %.6g ms: set "
+			       "loop.period_ms to match",
+			       rc->file, dt * 1e3, (double)p->period_ns * 1e-6);
 			ret = -EINVAL;
 			goto err_csv;
 		}

@@ -19,6 +19,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "model/model.h"
 
 #define N_MAX MODEL_N_MAX
@@ -965,11 +966,11 @@ int model_set_substeps(struct model *m, int substeps, char *err, size_t errlen)
 	int k = model_coupled_hz(m, 0.0, hz);
 
 	if (k == -ENOMEM) {
-		snprintf(err, errlen, "model: out of memory for the eigenfrequencies");
+		errmsg(err, errlen, "model: out of memory for the eigenfrequencies");
 		return k;
 	}
 	if (k <= 0) {
-		snprintf(err, errlen, "model: eigenfrequencies could not be computed");
+		errmsg(err, errlen, "model: eigenfrequencies could not be computed");
 		return -EDOM;
 	}
 	wmax = 2 * M_PI * hz[k - 1];
@@ -978,12 +979,12 @@ int model_set_substeps(struct model *m, int substeps, char *err, size_t errlen)
 	if (substeps < 1)
 		substeps = 1;
 	if (wmax * m->period_s / substeps > RK4_STABLE_WH) {
-		snprintf(err, errlen,
-			 "model: %d RK4 substeps of a %.3g ms period are unstable for the "
-			 "%.1f Hz coupled mode (omega h = %.2f > %.1f); use at least %d, or 0 "
-			 "to choose automatically",
-			 substeps, m->period_s * 1e3, hz[k - 1], wmax * m->period_s / substeps,
-			 RK4_STABLE_WH, (int)ceil(wmax * m->period_s / RK4_STABLE_WH));
+		errmsg(err, errlen,
+		       "model: %d RK4 substeps of a %.3g ms period are unstable for the "
+		       "%.1f Hz coupled mode (omega h = %.2f > %.1f); use at least %d, or 0 "
+		       "to choose automatically",
+		       substeps, m->period_s * 1e3, hz[k - 1], wmax * m->period_s / substeps,
+		       RK4_STABLE_WH, (int)ceil(wmax * m->period_s / RK4_STABLE_WH));
 		return -EINVAL;
 	}
 	m->substeps = substeps;
@@ -1006,7 +1007,7 @@ int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_mode
 
 	memset(m, 0, sizeof(*m));
 	if (nm < 1 || nm > MODEL_MODES_MAX || !(period_s > 0) || mc->substeps < 0) {
-		snprintf(err, errlen, "model: bad modes (%d), period or substeps", nm);
+		errmsg(err, errlen, "model: bad modes (%d), period or substeps", nm);
 		return -EINVAL;
 	}
 	m->n_modes = nm;
@@ -1020,10 +1021,10 @@ int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_mode
 				       c2->thickness_m);
 	if (ret) {
 		if (ret == -ENOMEM)
-			snprintf(err, errlen, "model: out of memory for the mode shapes");
+			errmsg(err, errlen, "model: out of memory for the mode shapes");
 		else
-			snprintf(err, errlen, "model: no %d roots of the frequency equation (22)",
-				 nm);
+			errmsg(err, errlen, "model: no %d roots of the frequency equation (22)",
+			       nm);
 		return ret;
 	}
 	for (int j = 0; j < 2; j++) {
@@ -1065,8 +1066,8 @@ int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_mode
 		if (!ret)
 			ret = model_link_foreshortening(&m->link[1], mp, &m->fs[1]);
 		if (ret) {
-			snprintf(err, errlen,
-				 "model: out of memory for the foreshortening integrals");
+			errmsg(err, errlen,
+			       "model: out of memory for the foreshortening integrals");
 			return ret;
 		}
 	}
@@ -1079,10 +1080,10 @@ int model_init(struct model *m, const struct cfg_rig *rig, const struct cfg_mode
 	if (mc->damping == CFG_DAMPING_MODAL) {
 		ret = model_modal_damping(m, mc->damping_ratio, mc->pose_theta2_rad);
 		if (ret) {
-			snprintf(err, errlen, "%s",
-				 ret == -ENOMEM
-					 ? "model: out of memory for the coupled modes"
-					 : "model: the coupled modes for damping could not be found");
+			errmsg(err, errlen, "%s",
+			       ret == -ENOMEM
+				   ? "model: out of memory for the coupled modes"
+				   : "model: the coupled modes for damping could not be found");
 			return ret;
 		}
 	}

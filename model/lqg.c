@@ -17,6 +17,7 @@
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_permutation.h>
 
+#include "config/errmsg.h"
 #include "model/lqg.h"
 
 /* SLICOT's DARE solver (Fortran 77: every argument by reference, string lengths last). */
@@ -245,7 +246,7 @@ int lqg_dare(int n, int m, const double *a, const double *b, const double *q, co
 	size_t nd;
 
 	if (n < 1 || m < 1 || n > LQG_CL_MAX) {
-		snprintf(why, whylen, "bad sizes %d x %d", n, m);
+		errmsg(why, whylen, "bad sizes %d x %d", n, m);
 		return -EINVAL;
 	}
 	ldw = 7 * (2 * n + 1) + 16;
@@ -261,7 +262,7 @@ int lqg_dare(int n, int m, const double *a, const double *b, const double *q, co
 		free(at);
 		free(iwork);
 		free(bwork);
-		snprintf(why, whylen, "out of memory");
+		errmsg(why, whylen, "out of memory");
 		return -ENOMEM;
 	}
 	bt = at + n * n, qt = bt + n * m, rt = qt + n * n, lt = rt + m * m;
@@ -281,7 +282,7 @@ int lqg_dare(int n, int m, const double *a, const double *b, const double *q, co
 			if (!isfinite(xt[i]))
 				info = 6;
 	if (info) {
-		snprintf(why, whylen, "SB02OD: %s (INFO %d)", sb02od_reason(info), info);
+		errmsg(why, whylen, "SB02OD: %s (INFO %d)", sb02od_reason(info), info);
 	} else {
 		transpose(n, n, xt, x);
 		for (int i = 0; i < n; i++) /* symmetric to rounding: make it exactly so */
@@ -355,12 +356,12 @@ int lqg_dlqr(int n, int m, const double *a, const double *b, const double *q, co
 	int ret;
 
 	if (!xs) {
-		snprintf(why, whylen, "out of memory");
+		errmsg(why, whylen, "out of memory");
 		return -ENOMEM;
 	}
 	if (m > 2 * LQG_NU) {
 		ret = -EINVAL;
-		snprintf(why, whylen, "at most %d inputs", 2 * LQG_NU);
+		errmsg(why, whylen, "at most %d inputs", 2 * LQG_NU);
 		goto out;
 	}
 	ret = lqg_dare(n, m, a, b, q, r, l, xs, NULL, why, whylen);
@@ -369,7 +370,7 @@ int lqg_dlqr(int n, int m, const double *a, const double *b, const double *q, co
 	gain_parts(n, m, a, b, r, l, xs, g, k);
 	ret = lu_solve(m, n, g, k);
 	if (ret)
-		snprintf(why, whylen, "R + B'XB is singular");
+		errmsg(why, whylen, "R + B'XB is singular");
 out:
 	if (!x)
 		free(xs);
@@ -384,7 +385,7 @@ int lqg_kalman(int n, int p, const double *a, const double *c, const double *w, 
 	int ret;
 
 	if (!at) {
-		snprintf(why, whylen, "out of memory");
+		errmsg(why, whylen, "out of memory");
 		return -ENOMEM;
 	}
 	ct = at + n * n, pc = ct + n * p;
@@ -410,7 +411,7 @@ int lqg_kalman(int n, int p, const double *a, const double *c, const double *w, 
 		transpose(n, p, pc, mt);
 		ret = lu_solve(p, n, st, mt);
 		if (ret) {
-			snprintf(why, whylen, "the innovation covariance is singular");
+			errmsg(why, whylen, "the innovation covariance is singular");
 			goto out;
 		}
 		transpose(p, n, mt, mgain);

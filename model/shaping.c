@@ -10,8 +10,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "model/shaping.h"
+#include "config/errmsg.h"
 #include "model/model.h"
+#include "model/shaping.h"
 
 static void set_key(const char **key, const char *k)
 {
@@ -38,7 +39,7 @@ int shaping_design(struct shaping *sh, const struct cfg *c, const char **key, ch
 	sh->model_hz = sh->model_zeta = NAN;
 	m = malloc(sizeof(*m));
 	if (!m) {
-		snprintf(err, errlen, "out of memory for the shaper's model");
+		errmsg(err, errlen, "out of memory for the shaper's model");
 		set_key(key, "profile.shaper.type");
 		return -ENOMEM;
 	}
@@ -50,16 +51,16 @@ int shaping_design(struct shaping *sh, const struct cfg *c, const char **key, ch
 	n = model_damped_modes(m, c->model.pose_theta2_rad, modes);
 	if (n < 0) {
 		ret = n;
-		snprintf(err, errlen, "the model's coupled modes could not be found (%s)",
-			 strerror(-n));
+		errmsg(err, errlen, "the model's coupled modes could not be found (%s)",
+		       strerror(-n));
 		set_key(key, "profile.shaper.type");
 		goto out;
 	}
 	if (cs->mode > n) {
 		ret = -EINVAL;
-		snprintf(err, errlen,
-			 "the model has %d underdamped coupled flexible modes, asked for mode %d",
-			 n, cs->mode);
+		errmsg(err, errlen,
+		       "the model has %d underdamped coupled flexible modes, asked for mode %d", n,
+		       cs->mode);
 		set_key(key, "profile.shaper.mode");
 		goto out;
 	}
@@ -69,26 +70,26 @@ int shaping_design(struct shaping *sh, const struct cfg *c, const char **key, ch
 	sh->zeta = cs->damping_ratio >= 0 ? cs->damping_ratio : sh->model_zeta;
 	ret = shaper_design(&sh->cont, cs->type, sh->hz, sh->zeta, cs->vtol);
 	if (ret) {
-		snprintf(err, errlen, "no %s shaper for %.4g Hz, damping ratio %.4g",
-			 cfg_shaper_type_name(cs->type), sh->hz, sh->zeta);
+		errmsg(err, errlen, "no %s shaper for %.4g Hz, damping ratio %.4g",
+		       cfg_shaper_type_name(cs->type), sh->hz, sh->zeta);
 		set_key(key, "profile.shaper.type");
 		goto out;
 	}
 	ret = shaper_round(&sh->disc, &sh->cont, sh->hz, sh->zeta, sh->period_s, &bad_t);
 	if (ret == -ERANGE) {
-		snprintf(err, errlen,
-			 "the %s shaper of mode %d (%.4g Hz, half period %.4g ms) rounded to the "
-			 "%.4g ms loop period would need a negative impulse at %.4g s; use a "
-			 "shorter loop.period_ms, a lower mode or another type",
-			 cfg_shaper_type_name(cs->type), cs->mode, sh->hz,
-			 500 / (sh->hz * sqrt(1 - sh->zeta * sh->zeta)), sh->period_s * 1e3, bad_t);
+		errmsg(err, errlen,
+		       "the %s shaper of mode %d (%.4g Hz, half period %.4g ms) rounded to the "
+		       "%.4g ms loop period would need a negative impulse at %.4g s; use a "
+		       "shorter loop.period_ms, a lower mode or another type",
+		       cfg_shaper_type_name(cs->type), cs->mode, sh->hz,
+		       500 / (sh->hz * sqrt(1 - sh->zeta * sh->zeta)), sh->period_s * 1e3, bad_t);
 	} else if (ret) {
-		snprintf(err, errlen,
-			 "the %s shaper of mode %d (%.4g Hz, half period %.4g ms) cannot be rounded "
-			 "to the %.4g ms loop period: too few samples per period; use a shorter "
-			 "loop.period_ms or a lower mode",
-			 cfg_shaper_type_name(cs->type), cs->mode, sh->hz,
-			 500 / (sh->hz * sqrt(1 - sh->zeta * sh->zeta)), sh->period_s * 1e3);
+		errmsg(err, errlen,
+		       "the %s shaper of mode %d (%.4g Hz, half period %.4g ms) cannot be rounded "
+		       "to the %.4g ms loop period: too few samples per period; use a shorter "
+		       "loop.period_ms or a lower mode",
+		       cfg_shaper_type_name(cs->type), cs->mode, sh->hz,
+		       500 / (sh->hz * sqrt(1 - sh->zeta * sh->zeta)), sh->period_s * 1e3);
 	}
 	if (ret) {
 		ret = -EINVAL;

@@ -30,6 +30,7 @@
 #include "cli/client.h"
 #include "cli/cmd.h"
 #include "config/cfg.h"
+#include "config/errmsg.h"
 #include "hal/clock.h"
 #include "web/metrics.h"
 #include "web/webassets.h"
@@ -663,20 +664,20 @@ static int listen_on(const char *spec, struct web *w, char *err, size_t errlen)
 		goto bad;
 	ret = getaddrinfo(host[0] ? host : NULL, port, &hints, &res);
 	if (ret) {
-		snprintf(err, errlen, "--listen %s: %s", spec, gai_strerror(ret));
+		errmsg(err, errlen, "--listen %s: %s", spec, gai_strerror(ret));
 		return -EINVAL;
 	}
 	fd = socket(res->ai_family, SOCK_STREAM | SOCK_CLOEXEC, 0);
 	if (fd < 0) {
 		ret = -errno;
 		freeaddrinfo(res);
-		snprintf(err, errlen, "socket: %s", strerror(-ret));
+		errmsg(err, errlen, "socket: %s", strerror(-ret));
 		return ret;
 	}
 	setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
 	if (bind(fd, res->ai_addr, res->ai_addrlen) || listen(fd, 64)) {
 		ret = -errno;
-		snprintf(err, errlen, "cannot listen on %s: %s", spec, strerror(-ret));
+		errmsg(err, errlen, "cannot listen on %s: %s", spec, strerror(-ret));
 		freeaddrinfo(res);
 		close(fd);
 		return ret;
@@ -686,7 +687,7 @@ static int listen_on(const char *spec, struct web *w, char *err, size_t errlen)
 	addr_str((struct sockaddr *)&bound, w->listen, sizeof(w->listen));
 	return fd;
 bad:
-	snprintf(err, errlen, "--listen wants HOST:PORT, [IPV6]:PORT or :PORT, got '%s'", spec);
+	errmsg(err, errlen, "--listen wants HOST:PORT, [IPV6]:PORT or :PORT, got '%s'", spec);
 	return -EINVAL;
 }
 

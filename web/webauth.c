@@ -19,6 +19,7 @@
 #include <sys/time.h>
 #include <unistd.h>
 
+#include "config/errmsg.h"
 #include "web/webauth.h"
 
 /* An IPv4-mapped IPv6 address as the IPv4 address it is; others as they are. */
@@ -212,45 +213,45 @@ int webauth_check(const struct webauth_req *r, uid_t *uid, char *why, size_t why
 	int ret;
 
 	if (!r->control_enabled) {
-		snprintf(why, whylen,
-			 "flexrig web is read-only here (it was started without "
-			 "--allow-control)");
+		errmsg(why, whylen,
+		       "flexrig web is read-only here (it was started without "
+		       "--allow-control)");
 		return -EPERM;
 	}
 	if (!r->content_type || strncasecmp(r->content_type, "application/json", 16) ||
 	    (r->content_type[16] && r->content_type[16] != ';' && r->content_type[16] != ' ')) {
-		snprintf(why, whylen, "a command is a POST with Content-Type: application/json");
+		errmsg(why, whylen, "a command is a POST with Content-Type: application/json");
 		return -EPERM;
 	}
 	if (!webauth_host_is_local(r->host)) {
-		snprintf(why, whylen,
-			 "commands are taken only from a page opened as http://localhost:PORT/ or "
-			 "http://127.0.0.1:PORT/ (this one came for host '%.100s')",
-			 r->host ? r->host : "");
+		errmsg(why, whylen,
+		       "commands are taken only from a page opened as http://localhost:PORT/ or "
+		       "http://127.0.0.1:PORT/ (this one came for host '%.100s')",
+		       r->host ? r->host : "");
 		return -EPERM;
 	}
 	snprintf(origin, sizeof(origin), "http://%.250s", r->host);
 	if (r->origin && strcasecmp(r->origin, origin)) {
-		snprintf(why, whylen, "refused a command from another page (Origin '%.100s')",
-			 r->origin);
+		errmsg(why, whylen, "refused a command from another page (Origin '%.100s')",
+		       r->origin);
 		return -EPERM;
 	}
 	addr_str(r->peer, peer, sizeof(peer));
 	if (!webauth_is_loopback(r->peer)) {
-		snprintf(why, whylen,
-			 "commands are taken only from this machine, not from %s (from elsewhere: "
-			 "ssh -L PORT:127.0.0.1:PORT to it)",
-			 peer);
+		errmsg(why, whylen,
+		       "commands are taken only from this machine, not from %s (from elsewhere: "
+		       "ssh -L PORT:127.0.0.1:PORT to it)",
+		       peer);
 		return -EPERM;
 	}
 	ret = webauth_peer_uid(r->peer, r->local, uid);
 	if (ret) {
-		snprintf(why, whylen, "cannot tell which user is at %s (%s), so no command", peer,
-			 strerror(-ret));
+		errmsg(why, whylen, "cannot tell which user is at %s (%s), so no command", peer,
+		       strerror(-ret));
 		return -EPERM;
 	}
 	if (!r->daemon_known) {
-		snprintf(why, whylen, "flexrigd is not running");
+		errmsg(why, whylen, "flexrigd is not running");
 		return -EAGAIN;
 	}
 	if (!webauth_uid_may_control(*uid, r->daemon_uid, r->group)) {

@@ -16,8 +16,9 @@
 #include <unistd.h>
 
 #include "cli/client.h"
-#include "web/webfeed.h"
+#include "config/errmsg.h"
 #include "hal/clock.h"
+#include "web/webfeed.h"
 
 #define FEED_BUF  (1 << 20) /* longest line kept from the daemon */
 #define REDIAL_MS 500
@@ -157,7 +158,7 @@ static void follow(struct webfeed *f, int fd, char *buf, char *why, size_t whyle
 	bool answering = true;
 
 	if (!say(fd, "{\"cmd\":\"subscribe\",\"decimation\":1}\n")) {
-		snprintf(why, whylen, "flexrigd closed the connection");
+		errmsg(why, whylen, "flexrigd closed the connection");
 		return;
 	}
 	pthread_mutex_lock(&f->lock);
@@ -174,7 +175,7 @@ static void follow(struct webfeed *f, int fd, char *buf, char *why, size_t whyle
 		now = mono_ns();
 		if (now >= next_status) {
 			if (!say(fd, "{\"cmd\":\"status\"}\n")) {
-				snprintf(why, whylen, "flexrigd closed the connection");
+				errmsg(why, whylen, "flexrigd closed the connection");
 				return;
 			}
 			next_status = now + (int64_t)WEBFEED_STATUS_MS * 1000000;
@@ -183,16 +184,16 @@ static void follow(struct webfeed *f, int fd, char *buf, char *why, size_t whyle
 		if (wait_ms > 100)
 			wait_ms = 100; /* notice quit soon */
 		if (poll(&pfd, 1, (int)wait_ms) < 0 && errno != EINTR) {
-			snprintf(why, whylen, "poll: %s", strerror(errno));
+			errmsg(why, whylen, "poll: %s", strerror(errno));
 			return;
 		}
 		if (pfd.revents & (POLLIN | POLLHUP | POLLERR)) {
 			ssize_t n = recv(fd, buf + len, FEED_BUF - len, MSG_DONTWAIT);
 			if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
-				snprintf(why, whylen,
-					 n == 0 ? "flexrigd closed the connection"
-						: "lost the connection to flexrigd: %s",
-					 strerror(errno));
+				errmsg(why, whylen,
+				       n == 0 ? "flexrigd closed the connection"
+					      : "lost the connection to flexrigd: %s",
+				       strerror(errno));
 				return;
 			}
 			if (n > 0)
@@ -220,7 +221,7 @@ static void follow(struct webfeed *f, int fd, char *buf, char *why, size_t whyle
 			set_daemon(f, true, true, NULL);
 		}
 	}
-	snprintf(why, whylen, "flexrig web is shutting down");
+	errmsg(why, whylen, "flexrig web is shutting down");
 }
 
 static void *feed_main(void *arg)
@@ -261,19 +262,19 @@ int webfeed_init(struct webfeed *f, const char *sock, unsigned slots, char *err,
 
 	memset(f, 0, sizeof(*f));
 	if (strlen(sock) >= sizeof(f->sock)) {
-		snprintf(err, errlen, "socket path too long: %s", sock);
+		errmsg(err, errlen, "socket path too long: %s", sock);
 		return -ENAMETOOLONG;
 	}
 	snprintf(f->sock, sizeof(f->sock), "%s", sock);
 	if (slots < WEBFEED_SLOTS_MIN || slots > WEBFEED_SLOTS_MAX) {
-		snprintf(err, errlen, "a backlog of %u events is outside [%d, %d]", slots,
-			 WEBFEED_SLOTS_MIN, WEBFEED_SLOTS_MAX);
+		errmsg(err, errlen, "a backlog of %u events is outside [%d, %d]", slots,
+		       WEBFEED_SLOTS_MIN, WEBFEED_SLOTS_MAX);
 		return -EINVAL;
 	}
 	f->n_slots = slots;
 	f->ring = calloc(slots, sizeof(*f->ring)); /* pages are touched as the ring fills */
 	if (!f->ring) {
-		snprintf(err, errlen, "out of memory");
+		errmsg(err, errlen, "out of memory");
 		return -ENOMEM;
 	}
 	pthread_mutex_init(&f->lock, NULL);
