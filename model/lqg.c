@@ -17,6 +17,7 @@
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_permutation.h>
 
+#include "config/errmsg.h"
 #include "model/lqg.h"
 
 /* SLICOT's DARE solver (Fortran 77: every argument by reference, string lengths last). */
@@ -48,10 +49,10 @@ void xerbla_(const char *srname, const int *info, size_t len)
  * of the link: its start-up code allocates before main() and, when that
  * fails, exits with a message of its own.
  */
-void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char *s1,
-			     size_t len2, const char *s2);
-void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char *s1,
-			     size_t len2, const char *s2)
+void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char *s1, size_t len2,
+			     const char *s2);
+void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char *s1, size_t len2,
+			     const char *s2)
 {
 	size_t a = len1 < destlen ? len1 : destlen;
 	size_t b = len2 < destlen - a ? len2 : destlen - a;
@@ -63,7 +64,7 @@ void _gfortran_concat_string(size_t destlen, char *dest, size_t len1, const char
 
 #define PADE_Q 6
 
-static void matmul(int n, int k, int m, const double *a, const double *b, double *c)
+void lqg_matmul(int n, int k, int m, const double *a, const double *b, double *c)
 {
 	for (int i = 0; i < n; i++)
 		for (int j = 0; j < m; j++) {
@@ -163,7 +164,7 @@ int lqg_expm(int n, const double *a, double *e)
 		num[i] = den[i] = p[i] = (i % (n + 1) == 0);
 	for (int k = 1; k <= PADE_Q; k++) {
 		c *= (double)(PADE_Q - k + 1) / (double)(k * (2 * PADE_Q - k + 1));
-		matmul(n, n, n, p, as, tmp);
+		lqg_matmul(n, n, n, p, as, tmp);
 		memcpy(p, tmp, sizeof(double) * (size_t)nn);
 		for (int i = 0; i < nn; i++) {
 			num[i] += c * p[i];
@@ -174,7 +175,7 @@ int lqg_expm(int n, const double *a, double *e)
 	if (ret)
 		goto out;
 	for (int k = 0; k < s; k++) {
-		matmul(n, n, n, num, num, tmp);
+		lqg_matmul(n, n, n, num, num, tmp);
 		memcpy(num, tmp, sizeof(double) * (size_t)nn);
 	}
 	memcpy(e, num, sizeof(double) * (size_t)nn);
@@ -183,8 +184,7 @@ out:
 	return ret;
 }
 
-int lqg_c2d(int nx, int nu, const double *a, const double *b, double t_s, double *phi,
-	    double *gam)
+int lqg_c2d(int nx, int nu, const double *a, const double *b, double t_s, double *phi, double *gam)
 {
 	int n = nx + nu, ret;
 	double *m, *e;
@@ -246,7 +246,7 @@ int lqg_dare(int n, int m, const double *a, const double *b, const double *q, co
 	size_t nd;
 
 	if (n < 1 || m < 1 || n > LQG_CL_MAX) {
-		snprintf(why, whylen, "bad sizes %d x %d", n, m);
+		errmsg(why, whylen, "bad sizes %d x %d", n, m);
 		return -EINVAL;
 	}
 	ldw = 7 * (2 * n + 1) + 16;
@@ -262,7 +262,7 @@ int lqg_dare(int n, int m, const double *a, const double *b, const double *q, co
 		free(at);
 		free(iwork);
 		free(bwork);
-		snprintf(why, whylen, "out of memory");
+		errmsg(why, whylen, "out of memory");
 		return -ENOMEM;
 	}
 	bt = at + n * n, qt = bt + n * m, rt = qt + n * n, lt = rt + m * m;
@@ -282,7 +282,7 @@ int lqg_dare(int n, int m, const double *a, const double *b, const double *q, co
 			if (!isfinite(xt[i]))
 				info = 6;
 	if (info) {
-		snprintf(why, whylen, "SB02OD: %s (INFO %d)", sb02od_reason(info), info);
+		errmsg(why, whylen, "SB02OD: %s (INFO %d)", sb02od_reason(info), info);
 	} else {
 		transpose(n, n, xt, x);
 		for (int i = 0; i < n; i++) /* symmetric to rounding: make it exactly so */
@@ -356,12 +356,12 @@ int lqg_dlqr(int n, int m, const double *a, const double *b, const double *q, co
 	int ret;
 
 	if (!xs) {
-		snprintf(why, whylen, "out of memory");
+		errmsg(why, whylen, "out of memory");
 		return -ENOMEM;
 	}
 	if (m > 2 * LQG_NU) {
 		ret = -EINVAL;
-		snprintf(why, whylen, "at most %d inputs", 2 * LQG_NU);
+		errmsg(why, whylen, "at most %d inputs", 2 * LQG_NU);
 		goto out;
 	}
 	ret = lqg_dare(n, m, a, b, q, r, l, xs, NULL, why, whylen);
@@ -370,23 +370,22 @@ int lqg_dlqr(int n, int m, const double *a, const double *b, const double *q, co
 	gain_parts(n, m, a, b, r, l, xs, g, k);
 	ret = lu_solve(m, n, g, k);
 	if (ret)
-		snprintf(why, whylen, "R + B'XB is singular");
+		errmsg(why, whylen, "R + B'XB is singular");
 out:
 	if (!x)
 		free(xs);
 	return ret;
 }
 
-int lqg_kalman(int n, int p, const double *a, const double *c, const double *w,
-	       const double *v, double *pmat, double *s, double *mgain, char *why,
-	       size_t whylen)
+int lqg_kalman(int n, int p, const double *a, const double *c, const double *w, const double *v,
+	       double *pmat, double *s, double *mgain, char *why, size_t whylen)
 {
 	double *at = malloc(sizeof(double) * (size_t)(n * n + n * p + n * p));
 	double *ct, *pc;
 	int ret;
 
 	if (!at) {
-		snprintf(why, whylen, "out of memory");
+		errmsg(why, whylen, "out of memory");
 		return -ENOMEM;
 	}
 	ct = at + n * n, pc = ct + n * p;
@@ -396,8 +395,8 @@ int lqg_kalman(int n, int p, const double *a, const double *c, const double *w,
 	ret = lqg_dare(n, p, at, ct, w, v, NULL, pmat, NULL, why, whylen);
 	if (ret)
 		goto out;
-	matmul(n, n, p, pmat, ct, pc); /* P C' */
-	matmul(p, n, p, c, pc, s);     /* C P C' */
+	lqg_matmul(n, n, p, pmat, ct, pc); /* P C' */
+	lqg_matmul(p, n, p, c, pc, s);	   /* C P C' */
 	for (int i = 0; i < p * p; i++)
 		s[i] += v[i];
 	/* M = P C' S^-1: solve S M' = (P C')' */
@@ -412,7 +411,7 @@ int lqg_kalman(int n, int p, const double *a, const double *c, const double *w,
 		transpose(n, p, pc, mt);
 		ret = lu_solve(p, n, st, mt);
 		if (ret) {
-			snprintf(why, whylen, "the innovation covariance is singular");
+			errmsg(why, whylen, "the innovation covariance is singular");
 			goto out;
 		}
 		transpose(p, n, mt, mgain);
@@ -446,8 +445,8 @@ int lqg_radii(int n, const double *a, double *radii)
 			ret = -EDOM;
 		} else {
 			for (int i = 0; i < n; i++)
-				radii[i] = gsl_complex_abs(
-				    gsl_vector_complex_get(&ev.vector, (size_t)i));
+				radii[i] =
+				    gsl_complex_abs(gsl_vector_complex_get(&ev.vector, (size_t)i));
 			/* largest first */
 			for (int i = 1; i < n; i++)
 				for (int j = i; j > 0 && radii[j] > radii[j - 1]; j--) {
