@@ -1,8 +1,8 @@
 /*
  * service.c - flexrigd in service mode: `flexrigd -c RIG.yaml [--socket PATH]`.
- * Opens the HAL with the DACs at 0 V, serves the control socket from a
- * thread of its own, and runs the RT loop on the main thread until a
- * shutdown request, SIGTERM or SIGINT.  Every exit path passes through
+ * Opens the HAL with the DACs at 0 V, serves the socket (daemon/socket.c)
+ * from a thread of its own, and runs the RT loop on the main thread until
+ * a shutdown request, SIGTERM or SIGINT.  Every exit path passes through
  * the HAL's safe state.
  */
 #include <errno.h>
@@ -15,10 +15,10 @@
 
 #include "config/cmdline.h"
 #include "config/exitcode.h"
-#include "daemon/control.h"
 #include "daemon/loop.h"
 #include "daemon/notify.h"
 #include "daemon/service.h"
+#include "daemon/socket.h"
 
 /* The only mutable file-scope state: what the signals asked for. */
 static volatile sig_atomic_t stop_flag, hup_flag;
@@ -65,7 +65,7 @@ int service_main(int argc, char **argv)
 	struct cmdline cl = {.usage = usage, .shortopts = "c:S:s:h", .longopts = opts};
 	static struct cfg cfg, spare[2];
 	static struct loop loop;
-	static struct ctl ctl;
+	static struct sock srv;
 	static struct notify nfy;
 	struct cfg_override over[64];
 	const char *file = NULL, *sock = NULL;
@@ -119,22 +119,22 @@ int service_main(int argc, char **argv)
 		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
 	}
 	make_parent(sock);
-	ret = ctl_open(&ctl, &loop, &cfg, sock, cfg.daemon.group, err, sizeof(err));
+	ret = sock_open(&srv, &loop, &cfg, sock, cfg.daemon.group, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "flexrigd: %s\n", err);
 		loop_fini(&loop);
 		return EXIT_FAILURE;
 	}
-	ctl.hup = &hup_flag;
-	ctl.cfg_file = file;
-	ctl.over = over;
-	ctl.n_over = n_over;
-	ctl.spare[0] = &spare[0];
-	ctl.spare[1] = &spare[1];
+	srv.hup = &hup_flag;
+	srv.cfg_file = file;
+	srv.over = over;
+	srv.n_over = n_over;
+	srv.spare[0] = &spare[0];
+	srv.spare[1] = &spare[1];
 	loop_rt_setup(&loop, stderr);
-	if (ctl_start(&ctl)) {
+	if (sock_start(&srv)) {
 		fprintf(stderr, "flexrigd: cannot start the control thread\n");
-		ctl_close(&ctl);
+		sock_close(&srv);
 		loop_fini(&loop);
 		return EXIT_FAILURE;
 	}
@@ -147,8 +147,8 @@ int service_main(int argc, char **argv)
 	notify_stop(&nfy); /* STOPPING=1 */
 
 	hal_safe(&loop.hal);
-	ctl_close(&ctl);   /* joins the control thread */
-	ctl_collect(&ctl); /* an experiment the loop ended on its way out */
+	sock_close(&srv);   /* joins the socket thread */
+	sock_collect(&srv); /* an experiment the loop ended on its way out */
 	loop_fini(&loop);
 	fprintf(stderr, "flexrigd: %s, outputs at 0 V\n",
 		stop_flag ? "stopped by signal" : "shut down on request");

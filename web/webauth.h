@@ -27,7 +27,7 @@ int webauth_peer_uid(const struct sockaddr *peer, const struct sockaddr *local, 
 bool webauth_is_loopback(const struct sockaddr *sa);
 
 /*
- * webauth_uid_may_control - flexrigd's rule (daemon/control.c), for a
+ * webauth_uid_may_control - flexrigd's rule (peer_privileged, daemon/peer.c), for a
  * user rather than a process: root, the daemon's own user, or a member
  * of @group (primary or supplementary, as /etc/group says).
  * @group (gid_t)-1: root and the daemon's user only.  Context: any.

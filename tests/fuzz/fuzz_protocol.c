@@ -1,33 +1,33 @@
 /*
- * fuzz_ctl.c - libFuzzer harness of the control socket's request parser:
- * any bytes as one request line through ctl_parse.  A request that parses
- * must satisfy what the daemon then relies on: a known op, terminated
+ * fuzz_protocol.c - libFuzzer harness of the socket's request parser:
+ * any bytes as one request line through proto_parse.  A request that
+ * parses must satisfy what the daemon then relies on: a known op, terminated
  * strings, an absolute start file (and out, if given), a decimation of
- * 1..100000, at most CTL_SET_MAX overrides.
+ * 1..100000, at most PROTO_SET_MAX overrides.
  */
 #include <string.h>
 
-#include "daemon/control.h"
+#include "daemon/protocol.h"
 #include "tests/fuzz/fuzz.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-	struct ctl_req req;
+	struct proto_req req;
 	char err[256];
 
-	if (ctl_parse((const char *)data, size, &req, err, sizeof(err))) {
+	if (proto_parse((const char *)data, size, &req, err, sizeof(err))) {
 		if (!memchr(err, '\0', sizeof(err)) || !err[0])
 			abort(); /* every refusal says why */
 		return 0;
 	}
-	if (req.op < CTL_STATUS || req.op > CTL_SHUTDOWN || req.n_set < 0 ||
-	    req.n_set > CTL_SET_MAX || req.decimation < 1 || req.decimation > 100000)
+	if (req.op < PROTO_STATUS || req.op > PROTO_SHUTDOWN || req.n_set < 0 ||
+	    req.n_set > PROTO_SET_MAX || req.decimation < 1 || req.decimation > 100000)
 		abort();
 	if (!memchr(req.file, '\0', sizeof(req.file)) || !memchr(req.out, '\0', sizeof(req.out)))
 		abort();
-	if (req.op == CTL_START && req.file[0] != '/')
+	if (req.op == PROTO_START && req.file[0] != '/')
 		abort();
-	if (req.op == CTL_START && req.out[0] && req.out[0] != '/')
+	if (req.op == PROTO_START && req.out[0] && req.out[0] != '/')
 		abort(); /* an out, when given, is absolute too */
 	for (int i = 0; i < req.n_set; i++)
 		if (!memchr(req.set_key[i], '\0', sizeof(req.set_key[i])) ||
