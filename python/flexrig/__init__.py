@@ -8,7 +8,7 @@
     run["theta1_rad"], run.units["theta1_rad"], run.config, run.summary
 
 Pure Python (the standard library and numpy; h5py only to read run.h5).
-docs/python.md is the manual; docs/control.md the protocol underneath.
+docs/python.md is the manual; docs/socket.md the protocol underneath.
 """
 
 from .client import Client, Subscription, socket_path, to_columns

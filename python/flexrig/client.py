@@ -1,4 +1,4 @@
-"""Client: flexrigd's control socket from Python (docs/control.md).
+"""Client: flexrigd's control socket from Python (docs/socket.md).
 
 The protocol is line-delimited JSON on a Unix stream socket: one request
 object per line, one reply per line, every reply {"ok": true, ...} or
@@ -240,7 +240,7 @@ class Client:
 
     def subscribe(self, decimate=1, until="end"):
         """A Subscription: an iterator of tick records (dicts, as in
-        docs/control.md) on a connection of its own, one per decimate
+        docs/socket.md) on a connection of its own, one per decimate
         loop ticks.  until="end": the records of the running experiment,
         or of the next one to start, ending when it ends; until=None: every
         record, idle ticks too, for as long as the daemon runs.  Either
