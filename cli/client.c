@@ -1,6 +1,6 @@
 /*
  * client.c - the `flexrig` commands that talk to a running flexrigd over
- * its control socket: status, start, stop, reset, shutdown, tail, watch.
+ * its socket: status, start, stop, reset, shutdown, tail, watch.
  * Each sends one JSON request line and reads JSON lines back.
  */
 #include <errno.h>

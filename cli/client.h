@@ -1,5 +1,5 @@
 /*
- * client.h - talking to flexrigd's control socket from the `flexrig`
+ * client.h - talking to flexrigd's socket from the `flexrig`
  * commands (cli/client.c, cli/watch.c).
  */
 #ifndef FLEXRIG_CLIENT_H

@@ -47,7 +47,7 @@ int notify_open(struct notify *n, const struct loop *l, char *err, size_t errlen
 /*
  * notify_start - send READY=1 and a first STATUS=, and start the thread
  * that keeps STATUS= current and pings the watchdog while the loop ticks.
- * Call once the config, HAL and control socket are up, outputs at 0 V.
+ * Call once the config, HAL and socket are up, outputs at 0 V.
  * Context: init.  Return: 0 or -errno (the thread could not start).
  */
 int notify_start(struct notify *n);

@@ -37,7 +37,7 @@ rig_yaml() {
 			config/paper.yaml
 		cat <<-EOF
 
-		# The service: runs go to the unit's StateDirectory, the control socket
+		# The service: runs go to the unit's StateDirectory, the socket
 		# into its RuntimeDirectory (docs/service.md).
 		output:
 		  dir: /var/lib/flexrig/runs

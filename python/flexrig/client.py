@@ -1,4 +1,4 @@
-"""Client: flexrigd's control socket from Python (docs/socket.md).
+"""Client: flexrigd's socket from Python (docs/socket.md).
 
 The protocol is line-delimited JSON on a Unix stream socket: one request
 object per line, one reply per line, every reply {"ok": true, ...} or
@@ -124,7 +124,7 @@ def _set_value(v):
 class Client:
     """A client of one flexrigd.
 
-    socket: the daemon's control socket (default $FLEXRIG_SOCKET, else
+    socket: the daemon's socket (default $FLEXRIG_SOCKET, else
     /run/flexrig/flexrigd.sock).  timeout: seconds to wait for any one
     reply or record before raising Timeout.  The connection is opened at
     the first request, and again after the daemon went away.  Use it as a
