@@ -1,9 +1,10 @@
 /*
- * socket.c - the socket's server thread: accept, read request lines,
- * carry each out, stream telemetry to subscribers, and finish experiments
- * the loop hands back.  Every socket is non-blocking and every client has
- * a bounded output buffer (daemon/conn.c), so no client can stall this
- * thread, and this thread never makes the RT thread wait.
+ * socket.c - the socket's server: the socket file opened and closed, and
+ * the thread that accepts clients, reads their request lines, carries
+ * each out and streams telemetry to subscribers.  Every socket is
+ * non-blocking and every client has a bounded output buffer
+ * (daemon/conn.c), so no client can stall this thread, and this thread
+ * never makes the RT thread wait.
  */
 #include <errno.h>
 #include <fcntl.h>
