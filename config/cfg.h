@@ -264,7 +264,7 @@ struct cfg_output {
 };
 
 /*
- * The safety supervisor's limits (daemon/loop.c, docs/safety.md).  A
+ * The safety supervisor's limits (daemon/supervise.c, docs/safety.md).  A
  * violation trips the rig: outputs to 0 V in the same tick, motion
  * refused until reset.  It guards the rig, not a recording: the replay
  * backend is not supervised.

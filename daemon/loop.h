@@ -7,7 +7,14 @@
  * real clock (absolute deadlines) and on a virtual one.
  *
  * States: idle -> running -> idle, and from anywhere -> tripped (0 V),
- * which only an explicit reset leaves (ARCHITECTURE.md).
+ * which only an explicit reset leaves (docs/architecture.md).
+ *
+ * The loop's files, one job each: loop.c (the tick and loop_run),
+ * setup.c (init and teardown), cpus.c (CPU placement), handover.c (what
+ * the other threads hand the RT thread, and back), supervise.c (the
+ * safety checks and the overrun rule), prepare.c (an experiment made
+ * ready and finished, off the RT thread).  What they share among
+ * themselves: loop_internal.h.
  */
 #ifndef FLEXRIG_LOOP_H
 #define FLEXRIG_LOOP_H
@@ -53,9 +60,9 @@ enum exp_end {
 /* Commands to the RT thread, read at the start of a tick. */
 enum loop_cmd {
 	LOOP_CMD_NONE = 0,
-	LOOP_CMD_STOP,     /* end the experiment, ramping to 0 V as configured */
-	LOOP_CMD_SAFE,     /* cut to 0 V now, end any experiment */
-	LOOP_CMD_RESET,    /* leave the tripped state */
+	LOOP_CMD_STOP,	   /* end the experiment, ramping to 0 V as configured */
+	LOOP_CMD_SAFE,	   /* cut to 0 V now, end any experiment */
+	LOOP_CMD_RESET,	   /* leave the tripped state */
 	LOOP_CMD_SHUTDOWN, /* end any experiment, 0 V, return from loop_run */
 };
 
@@ -66,23 +73,23 @@ struct loop_err {
 	uint64_t n;
 };
 
-/* One experiment: prepared off the RT thread, run by it, finished off it. */
+/* One experiment: prepared off the RT thread (prepare.c), run by it, finished off it. */
 struct exp {
-	struct cfg cfg;            /* its own copy */
-	struct model obs;          /* the observer: the AMM model in lockstep */
+	struct cfg cfg;	  /* its own copy */
+	struct model obs; /* the observer: the AMM model in lockstep */
 	struct profile prof[2];
-	bool closed;               /* control.type pid or lqr: profiles are setpoints */
-	bool tip_feedback;         /* control.feedback tip */
+	bool closed;	   /* control.type pid or lqr: profiles are setpoints */
+	bool tip_feedback; /* control.feedback tip */
 	struct servo servo[2];
-	bool kalman;               /* estimator.type kalman: the filter runs beside the observer */
+	bool kalman; /* estimator.type kalman: the filter runs beside the observer */
 	struct estimator est;
-	bool lqr;                  /* control.type lqr: state feedback from the filter's estimate */
+	bool lqr; /* control.type lqr: state feedback from the filter's estimate */
 	struct lqr lqr_ctl;
-	double inv_len_per_m[2];   /* 1 / link length: tip deflection -> angle */
-	struct ring ring;          /* records to the writer thread */
+	double inv_len_per_m[2]; /* 1 / link length: tip deflection -> angle */
+	struct ring ring;	 /* records to the writer thread */
 	struct runlog log;
 	bool log_open;
-	uint64_t n_ticks;          /* planned: duration / period */
+	uint64_t n_ticks; /* planned: duration / period */
 	/* kept by the RT thread while it runs */
 	uint64_t tick;
 	uint64_t overruns, ring_waits;
@@ -90,55 +97,57 @@ struct exp {
 	struct loop_err err;
 	uint64_t ramp_ticks, ramp_left; /* stop ramp */
 	double ramp_from_V[2];
-	int end;                   /* enum exp_end */
-	int fault_code;            /* -errno of what ended it, 0 if none */
-	uint32_t fault_flags;      /* HAL_FAULT_* */
-	const char *fault_where;   /* "read", "write", "observer", "supervisor" */
-	char fault_msg[192];       /* why, in a person's words */
+	int end;		 /* enum exp_end */
+	int fault_code;		 /* -errno of what ended it, 0 if none */
+	uint32_t fault_flags;	 /* HAL_FAULT_* */
+	const char *fault_where; /* "read", "write", "observer", "supervisor" */
+	char fault_msg[192];	 /* why, in a person's words */
 	int64_t wall_start_ns, wall_end_ns;
 };
 
 #define SV_HIST 5 /* ticks over which the supervisor differentiates hub angles */
 
-/* The safety supervisor's memory (RT-owned). */
+/* The safety supervisor's memory (RT-owned; supervise.c alone touches it). */
 struct supervisor {
 	bool enabled;
-	uint64_t n;                     /* ticks seen since start or reset */
-	double theta[SV_HIST][2];       /* recent hub angles */
+	uint64_t n;		  /* ticks seen since start or reset */
+	double theta[SV_HIST][2]; /* recent hub angles */
 	int64_t last_counts[2];
 	double last_bridge[2];
 	int enc_same[2], bridge_same[2];
-	int stale_ticks;                /* safety.stale_s in ticks; 0 = never */
+	int stale_ticks; /* safety.stale_s in ticks; 0 = never */
 	int overruns_in_a_row;
 };
 
 struct loop {
-	const struct cfg *cfg;     /* the rig's config; outlives the loop */
+	const struct cfg *cfg;		      /* the rig's config; outlives the loop */
 	_Atomic(const struct cfg *) cfg_next; /* a reloaded one, taken when idle */
 	struct hal hal;
 	int64_t period_ns;
 	bool virtual_clock;
 	double stop_ramp_s;
 	uint64_t loop_tick;
-	bool quit;                 /* RT-owned: a shutdown was asked for */
+	bool quit; /* RT-owned: a shutdown was asked for */
 	uint64_t overruns;
-	uint64_t idle_overruns;    /* of those, with no experiment: counted, never a trip */
-	struct hist lat, comp;     /* the whole life of the loop */
-	struct exp *cur;           /* RT-owned: the experiment running */
-	_Atomic(struct exp *) pending;  /* control -> RT: the next experiment */
+	uint64_t idle_overruns;		/* of those, with no experiment: counted, never a trip */
+	struct hist lat, comp;		/* the whole life of the loop */
+	struct exp *cur;		/* RT-owned: the experiment running */
+	_Atomic(struct exp *) pending;	/* control -> RT: the next experiment */
 	_Atomic(struct exp *) finished; /* RT -> control: one that ended */
-	_Atomic int cmd;           /* enum loop_cmd */
-	_Atomic int state;         /* enum loop_state */
-	struct telem telem;        /* every tick's record, for subscribers */
+	_Atomic int cmd;		/* enum loop_cmd */
+	_Atomic int state;		/* enum loop_state */
+	struct telem telem;		/* every tick's record, for subscribers */
 	struct status_pub status;
 	struct supervisor sv;
 	int trip_code;
 	uint32_t trip_flags;
 	const char *trip_where;
-	char trip_msg[192];        /* why the rig tripped, in a person's words */
-	bool pinned;               /* loop.cpu on the real clock: that CPU is the RT thread's */
-	cpu_set_t other_cpus;      /* then: every other thread's CPUs */
+	char trip_msg[192];   /* why the rig tripped, in a person's words */
+	bool pinned;	      /* loop.cpu on the real clock: that CPU is the RT thread's */
+	cpu_set_t other_cpus; /* then: every other thread's CPUs */
 };
+
+/* ---- the loop's init and teardown (setup.c) ---- */
 
 /*
  * loop_init - the CPU placement (loop.cpu: checked against the CPUs this
@@ -170,11 +179,18 @@ int loop_init_unwatched(struct loop *l, const struct cfg *c, char *err, size_t e
  */
 void loop_rt_setup(struct loop *l, FILE *warn);
 
+/* loop_fini - outputs safe, HAL closed, buffers freed.  Context: init. */
+void loop_fini(struct loop *l);
+
+/* ---- CPU placement (cpus.c) ---- */
+
 /*
  * loop_other_cpus - the CPUs every thread but the RT thread is to run on
  * (thread_start), or NULL when loop.cpu pins nothing.  Context: any.
  */
 const cpu_set_t *loop_other_cpus(const struct loop *l);
+
+/* ---- the RT loop (loop.c) ---- */
 
 /*
  * loop_run - tick until LOOP_CMD_SHUTDOWN or *@stop, or, with @once,
@@ -182,6 +198,17 @@ const cpu_set_t *loop_other_cpus(const struct loop *l);
  * returns.  Context: the RT thread.  Return: 0.
  */
 int loop_run(struct loop *l, const volatile sig_atomic_t *stop, bool once);
+
+/* exp_end_name - "completed", "stopped", ...  Context: any. */
+const char *exp_end_name(int end);
+
+/* loop_state_name - "idle", "running", ...  Context: any. */
+const char *loop_state_name(int state);
+
+/* Monotonic time in ns.  Context: any. */
+int64_t loop_now_ns(void);
+
+/* ---- what other threads hand the RT thread, and back (handover.c) ---- */
 
 /* loop_command - ask the RT thread for @cmd at its next tick.  Context: any. */
 void loop_command(struct loop *l, enum loop_cmd cmd);
@@ -205,11 +232,10 @@ int loop_reload(struct loop *l, const struct cfg *c);
 /* loop_collect - an experiment that has ended, or NULL.  Context: non-RT. */
 struct exp *loop_collect(struct loop *l);
 
-/* loop_fini - outputs safe, HAL closed, buffers freed.  Context: init. */
-void loop_fini(struct loop *l);
+/* ---- an experiment made ready and finished, off the RT thread (prepare.c) ---- */
 
 /*
- * exp_prepare - an experiment from @c for a loop on rig @rig: observer,
+ * exp_prepare - an experiment from @c for loop @l: observer,
  * profiles, ring, and the run directory @dir with its writer thread.
  * Context: init (non-RT).  Return: the experiment, or NULL with @err set
  * and *@code = -errno: -EINVAL for a config problem (the observer, a
@@ -252,14 +278,5 @@ int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *
  */
 int exp_default_dir(const char *parent, const char *name, char *out, size_t len, char *err,
 		    size_t errlen);
-
-/* exp_end_name - "completed", "stopped", ...  Context: any. */
-const char *exp_end_name(int end);
-
-/* loop_state_name - "idle", "running", ...  Context: any. */
-const char *loop_state_name(int state);
-
-/* Monotonic time in ns.  Context: any. */
-int64_t loop_now_ns(void);
 
 #endif

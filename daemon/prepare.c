@@ -1,0 +1,230 @@
+/*
+ * prepare.c - an experiment made ready before the RT thread takes it, and
+ * undone after it hands it back: exp_prepare builds everything a tick
+ * will touch (the observer, the profiles, the Kalman filter's and the
+ * LQR's designs, the servos, the record ring, the run directory and its
+ * writer), exp_finish drains the run log and frees it all; exp_check and
+ * exp_print_design run the same designs for `flexrig check`.  All of it
+ * is init-time (Context: init, non-RT): a tick never calls in here.
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "config/errmsg.h"
+#include "config/outfile.h"
+#include "daemon/loop.h"
+#include "model/shaping.h"
+
+int exp_default_dir(const char *parent, const char *name, char *out, size_t len, char *err,
+		    size_t errlen)
+{
+	time_t now = time(NULL);
+	struct tm tm;
+	char stamp[32], base[CFG_NAME_MAX + 32];
+
+	gmtime_r(&now, &tm);
+	strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", &tm);
+	snprintf(base, sizeof(base), "%s-%s", name, stamp);
+	/* made here, by mkdir: two experiments started at once never share one */
+	return outfile_mkdir_new(parent, base, out, len, err, errlen);
+}
+
+/*
+ * The Kalman filter and the LQR of @e's config, on the design model
+ * (the observer's, with control.lqr.payload_margin taken off the
+ * payload); the LQR is checked on the observer itself.  Context: init.
+ */
+static int exp_design(struct exp *e, double period_s, char *err, size_t errlen)
+{
+	const struct cfg *c = &e->cfg;
+	struct model *dm;
+	int ret;
+
+	e->kalman = c->estimator.type == CFG_ESTIMATOR_KALMAN;
+	e->lqr = c->control.type == CFG_CONTROL_LQR;
+	if (!e->kalman)
+		return 0;
+	dm = malloc(sizeof(*dm));
+	if (!dm) {
+		errmsg(err, errlen, "out of memory for the design model");
+		return -ENOMEM;
+	}
+	ret = lqg_design_model_init(dm, c, period_s, err, errlen);
+	if (!ret)
+		ret = estimator_init(&e->est, dm, c, period_s, err, errlen);
+	if (!ret && e->lqr)
+		ret = lqr_init(&e->lqr_ctl, &e->est.k, dm, &e->obs, c, err, errlen);
+	free(dm);
+	/* a design refused is the config's problem */
+	return ret == -EDOM ? -EINVAL : ret;
+}
+
+/* The designs of @c in a scratch experiment @*ep (freed by the caller), at the config's period. */
+static int scratch_design(const struct cfg *c, struct exp **ep, const char **key, char *msg,
+			  size_t len)
+{
+	struct exp *e;
+	int ret;
+
+	*ep = e = calloc(1, sizeof(*e));
+	if (!e) {
+		errmsg(msg, len, "out of memory");
+		*key = "estimator";
+		return -ENOMEM;
+	}
+	e->cfg = *c;
+	ret = model_init(&e->obs, &e->cfg.rig, &e->cfg.model, c->loop.period_ms * 1e-3, msg, len);
+	if (ret) {
+		*key = "model";
+	} else {
+		ret = exp_design(e, c->loop.period_ms * 1e-3, msg, len);
+		if (ret)
+			*key = c->control.type == CFG_CONTROL_LQR ? "control.lqr" : "estimator";
+	}
+	*ep = e;
+	return ret;
+}
+
+int exp_check(const struct cfg *c, const char **key, char *msg, size_t len)
+{
+	struct exp *e = NULL;
+	int ret = shaping_check(c, key, msg, len);
+
+	if (ret || c->estimator.type != CFG_ESTIMATOR_KALMAN)
+		return ret;
+	ret = scratch_design(c, &e, key, msg, len);
+	free(e);
+	return ret;
+}
+
+int exp_print_design(const struct cfg *c, FILE *f)
+{
+	struct exp *e = NULL;
+	const char *key;
+	char msg[CFG_ERR_MAX];
+	int ret;
+
+	if (c->estimator.type != CFG_ESTIMATOR_KALMAN)
+		return 0;
+	ret = scratch_design(c, &e, &key, msg, sizeof(msg));
+	if (!ret) {
+		lqg_est_print(&e->est.k, f);
+		if (e->lqr)
+			lqg_ctl_print(&e->lqr_ctl.g, f);
+	}
+	free(e);
+	return ret;
+}
+
+struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
+			size_t errlen, int *code)
+{
+	struct exp *e = calloc(1, sizeof(*e));
+	uint64_t most;
+	size_t ring_cap;
+	int ret;
+
+	if (!e) {
+		errmsg(err, errlen, "out of memory");
+		*code = -ENOMEM;
+		return NULL;
+	}
+	e->cfg = *c;
+	e->n_ticks = (uint64_t)llround(c->loop.duration_s * 1e9 / (double)l->period_ns);
+	hist_reset(&e->lat);
+	hist_reset(&e->comp);
+	/* what fails before the run log is the config's (or memory): -EINVAL */
+	ret = model_init(&e->obs, &e->cfg.rig, &e->cfg.model, (double)l->period_ns * 1e-9, err,
+			 errlen);
+	if (ret) {
+		ret = ret == -ENOMEM ? ret : -EINVAL;
+		goto err_free;
+	}
+	for (int j = 0; j < 2; j++) {
+		ret = profile_init(&e->prof[j], &e->cfg, j, err, errlen);
+		if (ret) {
+			ret = ret == -ENOMEM ? ret : -EINVAL;
+			goto err_profiles;
+		}
+	}
+	e->closed = c->control.type == CFG_CONTROL_PID || c->control.type == CFG_CONTROL_LQR;
+	e->tip_feedback = c->control.feedback == CFG_FEEDBACK_TIP;
+	ret = exp_design(e, (double)l->period_ns * 1e-9, err, errlen);
+	if (ret)
+		goto err_profiles;
+	for (int j = 0; j < 2; j++) {
+		servo_init(&e->servo[j], &e->cfg, j, (double)l->period_ns * 1e-9);
+		e->inv_len_per_m[j] = 1.0 / c->rig.links[j].length_m;
+	}
+	/* no more slots than the experiment can push (its ticks and a stop
+	 * ramp): a short run does not allocate and prefault a long one's ring */
+	most = e->n_ticks + (uint64_t)ceil(c->loop.stop_ramp_s * 1e9 / (double)l->period_ns) + 2;
+	ring_cap =
+	    most < (uint64_t)c->loop.ring_records ? (size_t)most : (size_t)c->loop.ring_records;
+	ret = ring_init(&e->ring, ring_cap);
+	if (ret) {
+		errmsg(err, errlen, "out of memory for a ring of %zu records", ring_cap);
+		ret = -ENOMEM;
+		goto err_profiles;
+	}
+	ret = runlog_open(&e->log, &e->cfg, dir, &e->ring, loop_other_cpus(l), err, errlen);
+	if (ret)
+		goto err_ring;
+	e->log_open = true;
+	return e;
+
+err_ring:
+	ring_free(&e->ring);
+err_profiles:
+	for (int j = 0; j < 2; j++)
+		profile_free(&e->prof[j]);
+err_free:
+	free(e);
+	*code = ret;
+	return NULL;
+}
+
+int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *reason,
+	       size_t reasonlen, char *err, size_t errlen)
+{
+	int ret = 0;
+
+	memset(st, 0, sizeof(*st));
+	st->ticks = e->tick;
+	st->overruns = e->overruns;
+	st->dropped_records = atomic_load(&e->ring.dropped);
+	st->period_ns = l->period_ns;
+	st->latency_p50_ns = hist_quantile(&e->lat, 0.5);
+	st->latency_p99_ns = hist_quantile(&e->lat, 0.99);
+	st->latency_p999_ns = hist_quantile(&e->lat, 0.999);
+	st->latency_max_ns = e->lat.max_ns;
+	st->compute_p50_ns = hist_quantile(&e->comp, 0.5);
+	st->compute_p99_ns = hist_quantile(&e->comp, 0.99);
+	st->compute_p999_ns = hist_quantile(&e->comp, 0.999);
+	st->compute_max_ns = e->comp.max_ns;
+	st->wall_s = (double)(e->wall_end_ns - e->wall_start_ns) * 1e-9;
+	st->clock = l->virtual_clock ? "virtual" : "real";
+	if (e->end == EXP_FAULT) {
+		snprintf(reason, reasonlen, "fault at tick %llu: %s: %s",
+			 (unsigned long long)e->tick, e->fault_where ? e->fault_where : "?",
+			 e->fault_msg);
+	} else if (e->end == EXP_DONE) {
+		snprintf(reason, reasonlen, "completed");
+	} else {
+		snprintf(reason, reasonlen, "%s at tick %llu", exp_end_name(e->end),
+			 (unsigned long long)e->tick);
+	}
+	st->end_reason = reason;
+	if (e->log_open)
+		ret = runlog_close(&e->log, st, err, errlen);
+	ring_free(&e->ring);
+	for (int j = 0; j < 2; j++)
+		profile_free(&e->prof[j]);
+	free(e);
+	return ret;
+}
