@@ -20,9 +20,9 @@
 #include "daemon/experiment.h"
 #include "daemon/loop.h"
 #include "daemon/runlog.h"
-#include "model/shaping.h"
 #include "daemon/thread.h"
 #include "hal/clock.h"
+#include "model/shaping.h"
 
 #define OVERRIDES_MAX 64
 
@@ -44,7 +44,7 @@ struct progress {
 	bool started;
 	pthread_mutex_t lock;
 	pthread_cond_t wake; /* done: the run has ended, the line goes at once */
-	bool done;           /* under lock */
+	bool done;	     /* under lock */
 };
 
 /* Non-RT: a progress line, five times a second until the run ends. */
@@ -153,7 +153,8 @@ void experiment_print_summary(const char *dir, FILE *f)
 		fprintf(f, "flexrig: cannot read %s: %s\n", path, jerr.text);
 		return;
 	}
-	fprintf(f, "%s: %s, %.0f ticks, %.0f overruns, %.0f dropped records (%s clock, %.3f s wall)\n",
+	fprintf(f,
+		"%s: %s, %.0f ticks, %.0f overruns, %.0f dropped records (%s clock, %.3f s wall)\n",
 		json_string_value(json_object_get(s, "name")),
 		json_string_value(json_object_get(s, "end_reason")), jnum(s, "ticks"),
 		jnum(s, "overruns"), jnum(s, "dropped_records"),
@@ -164,10 +165,10 @@ void experiment_print_summary(const char *dir, FILE *f)
 		const char *label, *key;
 		double scale;
 	} rows[] = {
-		{"steady state (rad)", "steady_state_rad", 1},
-		{"settling time (s)", "settling_time_s", 1},
-		{"overshoot (%)", "overshoot_pct", 1},
-		{"max deflection (mm)", "max_deflection_mm", 1},
+	    {"steady state (rad)", "steady_state_rad", 1},
+	    {"settling time (s)", "settling_time_s", 1},
+	    {"overshoot (%)", "overshoot_pct", 1},
+	    {"max deflection (mm)", "max_deflection_mm", 1},
 	};
 	for (size_t i = 0; i < sizeof(rows) / sizeof(rows[0]); i++) {
 		char k[4][96];
@@ -194,51 +195,47 @@ void experiment_print_summary(const char *dir, FILE *f)
 			"\n  loop: period %.1f ms, wake-up latency p50 %.1f us, p99 %.1f us, "
 			"max %.1f us\n",
 			jnum(s, "loop.period_ns") * 1e-6, jnum(s, "loop.latency_ns.p50") * 1e-3,
-			jnum(s, "loop.latency_ns.p99") * 1e-3, jnum(s, "loop.latency_ns.max") * 1e-3);
+			jnum(s, "loop.latency_ns.p99") * 1e-3,
+			jnum(s, "loop.latency_ns.max") * 1e-3);
 	else
-		fprintf(f, "\n  loop: period %.1f ms on the virtual clock; tick work p50 %.1f us, "
-			   "p99 %.1f us\n",
+		fprintf(f,
+			"\n  loop: period %.1f ms on the virtual clock; tick work p50 %.1f us, "
+			"p99 %.1f us\n",
 			jnum(s, "loop.period_ns") * 1e-6, jnum(s, "loop.compute_ns.p50") * 1e-3,
 			jnum(s, "loop.compute_ns.p99") * 1e-3);
 	fprintf(f, "  files: %s/run.csv, %s/summary.json, %s/config.yaml\n", dir, dir, dir);
 	json_decref(s);
 }
 
-int experiment_main(const char *prog, int argc, char **argv)
-{
-	return experiment_main_then(prog, argc, argv, NULL);
-}
+/* What the command line asks for. */
+struct run_args {
+	const char *file, *out; /* out NULL: a new directory under output.dir */
+	struct cfg_override over[OVERRIDES_MAX];
+	int n_over;
+	bool quiet;
+};
 
-int experiment_main_then(const char *prog, int argc, char **argv,
-			 int (*after)(const char *prog, const struct cfg *c, const char *dir,
-				      bool quiet))
+/* What a run's end hands to experiment_main_then's caller (struct cfg is declared there). */
+typedef int (*run_after_fn)(const char *prog, const struct cfg *c, const char *dir, bool quiet);
+
+/*
+ * Step 1: the command line into @a, --clock as a loop.clock override.
+ * Return: -1 to go on, or the exit code (usage, --help).
+ */
+static int parse_args(const char *prog, int argc, char **argv, struct run_args *a)
 {
 	static const struct option opts[] = {
-		{"out", required_argument, NULL, 'o'},
-		{"set", required_argument, NULL, 's'},
-		{"clock", required_argument, NULL, 'k'},
-		{"quiet", no_argument, NULL, 'q'},
-		{"help", no_argument, NULL, 'h'},
-		{0, 0, 0, 0},
+	    {"out", required_argument, NULL, 'o'},   {"set", required_argument, NULL, 's'},
+	    {"clock", required_argument, NULL, 'k'}, {"quiet", no_argument, NULL, 'q'},
+	    {"help", no_argument, NULL, 'h'},	     {0, 0, 0, 0},
 	};
 	char use[256];
-	struct cmdline cl = {.usage = use,
-			     .shortopts = "o:s:qh",
-			     .longopts = opts,
-			     .min_args = 1,
-			     .max_args = 1};
-	struct cfg_override over[OVERRIDES_MAX];
-	int n_over = 0, opt, ret, end, code = EXIT_SUCCESS;
-	const char *out = NULL, *clock_arg = NULL;
-	bool quiet = false;
-	char err[CFG_ERR_MAX], dir[CFG_PATH_MAX], reason[256];
-	static struct cfg cfg; /* large; and the loop keeps a pointer to it */
-	static struct loop loop;
-	struct exp *exp;
-	struct run_stats st;
-	struct progress prog_thr = {0};
-	struct sigaction sa;
+	struct cmdline cl = {
+	    .usage = use, .shortopts = "o:s:qh", .longopts = opts, .min_args = 1, .max_args = 1};
+	const char *clock_arg = NULL;
+	int opt;
 
+	memset(a, 0, sizeof(*a));
 	usage(use, sizeof(use), prog);
 	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
@@ -247,88 +244,136 @@ int experiment_main_then(const char *prog, int argc, char **argv,
 				fprintf(stderr, "%s: --out needs a directory, got ''\n", prog);
 				return cmdline_usage_error(&cl);
 			}
-			out = optarg;
+			a->out = optarg;
 			break;
 		case 's':
-			if (n_over == OVERRIDES_MAX || cfg_override_parse(optarg, &over[n_over])) {
-				fprintf(stderr, "%s: --set wants KEY=VALUE, got '%s'\n", prog, optarg);
+			if (a->n_over == OVERRIDES_MAX ||
+			    cfg_override_parse(optarg, &a->over[a->n_over])) {
+				fprintf(stderr, "%s: --set wants KEY=VALUE, got '%s'\n", prog,
+					optarg);
 				return EXIT_USAGE;
 			}
-			n_over++;
+			a->n_over++;
 			break;
 		case 'k':
 			clock_arg = optarg;
 			break;
 		default: /* 'q' */
-			quiet = true;
+			a->quiet = true;
 			break;
 		}
 	}
 	if (cl.code >= 0)
 		return cl.code;
+	a->file = argv[optind];
 	if (clock_arg) {
 		if (strcmp(clock_arg, "virtual") && strcmp(clock_arg, "real")) {
 			fprintf(stderr, "%s: --clock is 'virtual' or 'real', not '%s'\n", prog,
 				clock_arg);
 			return EXIT_USAGE;
 		}
-		if (n_over == OVERRIDES_MAX)
+		if (a->n_over == OVERRIDES_MAX)
 			return EXIT_USAGE;
-		over[n_over].key = "loop.clock";
-		over[n_over].value = clock_arg;
-		n_over++;
+		a->over[a->n_over].key = "loop.clock";
+		a->over[a->n_over].value = clock_arg;
+		a->n_over++;
 	}
-	/* config errors touch no hardware */
-	ret = cfg_load_checked(argv[optind], over, n_over, exp_check, &cfg, err, sizeof(err));
-	if (ret) {
+	return -1;
+}
+
+/*
+ * Step 2: the config @cfg, checked as exp_prepare will need it (config
+ * errors touch no hardware), and the run directory @dir: --out, or one
+ * made now under output.dir.  Return: -1 to go on, or the exit code.
+ */
+static int load_config(const char *prog, const struct run_args *a, struct cfg *cfg, char *dir,
+		       size_t len)
+{
+	char err[CFG_ERR_MAX];
+
+	if (cfg_load_checked(a->file, a->over, a->n_over, exp_check, cfg, err, sizeof(err))) {
 		fprintf(stderr, "%s: %s\n", prog, err);
 		return EXIT_CONFIG;
 	}
-	if (out && snprintf(dir, sizeof(dir), "%s", out) >= (int)sizeof(dir)) {
+	if (a->out && snprintf(dir, len, "%s", a->out) >= (int)len) {
 		fprintf(stderr, "%s: run directory name too long\n", prog);
 		return EXIT_USAGE;
 	}
-	if (!out && exp_default_dir(cfg.output.dir[0] ? cfg.output.dir : "runs", cfg.name, dir,
-				    sizeof(dir), err, sizeof(err))) {
+	if (!a->out && exp_default_dir(cfg->output.dir[0] ? cfg->output.dir : "runs", cfg->name,
+				       dir, len, err, sizeof(err))) {
 		fprintf(stderr, "%s: %s\n", prog, err);
-		return exit_for_output(ret);
+		return EXIT_IOERR;
 	}
+	return -1;
+}
+
+/* Step 3: SIGINT and SIGTERM stop the run (its experiment ends as stopped). */
+static void catch_signals(void)
+{
+	struct sigaction sa;
 
 	memset(&sa, 0, sizeof(sa));
 	sa.sa_handler = on_signal;
 	sigemptyset(&sa.sa_mask);
 	sigaction(SIGINT, &sa, NULL);
 	sigaction(SIGTERM, &sa, NULL);
+}
+
+/*
+ * Step 4: the loop @l on @cfg and the experiment prepared and handed to
+ * it; this thread made the RT thread; the progress line @p started.  A
+ * failure leaves no directory made for it behind.  Return: -1 to go on
+ * (to loop_run), or the exit code.
+ */
+static int start_run(const char *prog, const struct run_args *a, const struct cfg *cfg,
+		     const char *dir, struct loop *l, struct progress *p)
+{
+	char err[CFG_ERR_MAX];
+	struct exp *exp;
+	int ret;
 
 	/* no socket: nobody reads the telemetry */
-	ret = loop_init_unwatched(&loop, &cfg, err, sizeof(err));
+	ret = loop_init_unwatched(l, cfg, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "%s: %s\n", prog, err);
-		if (!out)
+		if (!a->out)
 			rmdir(dir);
 		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
 	}
-	exp = exp_prepare(&cfg, &loop, dir, err, sizeof(err), &ret);
+	exp = exp_prepare(cfg, l, dir, err, sizeof(err), &ret);
 	if (!exp) {
 		fprintf(stderr, "%s: %s\n", prog, err);
-		loop_fini(&loop);
-		if (!out)
+		loop_fini(l);
+		if (!a->out)
 			rmdir(dir); /* made above for this run: leave none behind */
 		return ret == -EINVAL ? EXIT_CONFIG : exit_for_output(ret);
 	}
-	loop_submit(&loop, exp);
-	loop_rt_setup(&loop, stderr);
-	if (!quiet && isatty(STDERR_FILENO))
-		progress_start(&prog_thr, &loop, exp->n_ticks);
+	loop_submit(l, exp);
+	loop_rt_setup(l, stderr);
+	if (!a->quiet && isatty(STDERR_FILENO))
+		progress_start(p, l, exp->n_ticks);
+	return -1;
+}
 
-	loop_run(&loop, &stop_flag, true);
+/*
+ * Step 5, after loop_run: the device closed, the experiment collected
+ * and finished (its run log drained and closed), the loop taken down;
+ * how it ended said, the summary printed, and @after run when the config
+ * asks for run.h5.  Return: the exit code.
+ */
+static int finish_run(const char *prog, const struct run_args *a, const struct cfg *cfg,
+		      const char *dir, struct loop *l, run_after_fn after)
+{
+	char err[CFG_ERR_MAX], reason[256];
+	struct run_stats st;
+	struct exp *exp;
+	int ret, end, code = EXIT_SUCCESS;
 
-	progress_stop(&prog_thr);
-	hal_close(&loop.hal); /* outputs safe and the device closed first */
-	exp = loop_collect(&loop);
+	hal_close(&l->hal); /* outputs safe and the device closed first */
+	exp = loop_collect(l);
 	end = exp ? exp->end : EXP_SHUTDOWN;
-	ret = exp ? exp_finish(exp, &loop, &st, reason, sizeof(reason), err, sizeof(err)) : 0;
-	loop_fini(&loop);
+	ret = exp ? exp_finish(exp, l, &st, reason, sizeof(reason), err, sizeof(err)) : 0;
+	loop_fini(l);
 	if (ret) {
 		fprintf(stderr, "%s: run log: %s\n", prog, err);
 		code = exit_for_output(ret); /* outputs incomplete; a fault below says more */
@@ -339,17 +384,47 @@ int experiment_main_then(const char *prog, int argc, char **argv,
 	} else if (end != EXP_DONE) {
 		fprintf(stderr, "%s: %s by signal; outputs are at 0 V\n", prog, reason);
 	}
-	if (!quiet && !ret)
+	if (!a->quiet && !ret)
 		experiment_print_summary(dir, stdout);
-	if (!ret && cfg.output.hdf5) {
-		int a = after ? after(prog, &cfg, dir, quiet) : 0;
+	if (!ret && cfg->output.hdf5) {
+		int r = after ? after(prog, cfg, dir, a->quiet) : 0;
 
 		if (!after)
-			fprintf(stderr, "%s: output.hdf5: run.h5 is written by flexrig run and "
-					"flexrig start --wait, not here: `flexrig export %s`\n",
+			fprintf(stderr,
+				"%s: output.hdf5: run.h5 is written by flexrig run and "
+				"flexrig start --wait, not here: `flexrig export %s`\n",
 				prog, dir);
-		if (a && !code)
-			code = a;
+		if (r && !code)
+			code = r;
 	}
 	return code;
+}
+
+int experiment_main(const char *prog, int argc, char **argv)
+{
+	return experiment_main_then(prog, argc, argv, NULL);
+}
+
+int experiment_main_then(const char *prog, int argc, char **argv, run_after_fn after)
+{
+	static struct cfg cfg; /* large; and the loop keeps a pointer to it */
+	static struct loop loop;
+	struct run_args a;
+	struct progress prog_thr = {0};
+	char dir[CFG_PATH_MAX];
+	int code = parse_args(prog, argc, argv, &a);
+
+	if (code < 0)
+		code = load_config(prog, &a, &cfg, dir, sizeof(dir));
+	if (code >= 0)
+		return code;
+	catch_signals();
+	code = start_run(prog, &a, &cfg, dir, &loop, &prog_thr);
+	if (code >= 0)
+		return code;
+
+	loop_run(&loop, &stop_flag, true);
+
+	progress_stop(&prog_thr);
+	return finish_run(prog, &a, &cfg, dir, &loop, after);
 }
