@@ -31,11 +31,12 @@ static void on_signal(int sig)
 		stop_flag = 1;
 }
 
-static const char usage[] =
-    "flexrigd -c RIG.yaml [--socket PATH] [--set KEY=VALUE]...\n"
-    "       flexrigd --once FILE [--out DIR] [--set KEY=VALUE]... "
-    "[--clock virtual|real] [--quiet]\n"
-    "       flexrigd --version";
+#define OVERRIDES_MAX 64 /* --set options */
+
+static const char usage[] = "flexrigd -c RIG.yaml [--socket PATH] [--set KEY=VALUE]...\n"
+			    "       flexrigd --once FILE [--out DIR] [--set KEY=VALUE]... "
+			    "[--clock virtual|real] [--quiet]\n"
+			    "       flexrigd --version";
 
 /* mkdir -p of @path's parent, for a socket in a directory nobody made yet */
 static void make_parent(const char *path)
@@ -53,54 +54,83 @@ static void make_parent(const char *path)
 	mkdir(dir, 0755);
 }
 
-int service_main(int argc, char **argv)
+/* What the command line asks for; it lives as long as the service (the reloads read @over). */
+struct service_args {
+	const char *file, *sock;
+	struct cfg_override over[OVERRIDES_MAX];
+	int n_over;
+};
+
+/* The service's parts: large, and pointed to by each other for its whole life. */
+struct service {
+	struct cfg cfg, spare[2]; /* the rig's config; two for SIGHUP reloads */
+	struct loop loop;
+	struct ctl ctl;
+	struct notify nfy;
+};
+
+/* Step 1: the command line into @a.  Return: -1 to go on, or the exit code. */
+static int parse_args(int argc, char **argv, struct service_args *a)
 {
 	static const struct option opts[] = {
-		{"config", required_argument, NULL, 'c'},
-		{"socket", required_argument, NULL, 'S'},
-		{"set", required_argument, NULL, 's'},
-		{"help", no_argument, NULL, 'h'},
-		{0, 0, 0, 0},
+	    {"config", required_argument, NULL, 'c'},
+	    {"socket", required_argument, NULL, 'S'},
+	    {"set", required_argument, NULL, 's'},
+	    {"help", no_argument, NULL, 'h'},
+	    {0, 0, 0, 0},
 	};
 	struct cmdline cl = {.usage = usage, .shortopts = "c:S:s:h", .longopts = opts};
-	static struct cfg cfg, spare[2];
-	static struct loop loop;
-	static struct ctl ctl;
-	static struct notify nfy;
-	struct cfg_override over[64];
-	const char *file = NULL, *sock = NULL;
-	char err[CFG_ERR_MAX];
-	struct sigaction sa;
-	int opt, n_over = 0, ret;
+	int opt;
 
+	memset(a, 0, sizeof(*a));
 	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 'c':
-			file = optarg;
+			a->file = optarg;
 			break;
 		case 'S':
-			sock = optarg;
+			a->sock = optarg;
 			break;
 		default: /* 's' */
-			if (n_over == 64 || cfg_override_parse(optarg, &over[n_over])) {
-				fprintf(stderr, "flexrigd: --set wants KEY=VALUE, got '%s'\n", optarg);
+			if (a->n_over == OVERRIDES_MAX ||
+			    cfg_override_parse(optarg, &a->over[a->n_over])) {
+				fprintf(stderr, "flexrigd: --set wants KEY=VALUE, got '%s'\n",
+					optarg);
 				return EXIT_USAGE;
 			}
-			n_over++;
+			a->n_over++;
 			break;
 		}
 	}
 	if (cl.code >= 0)
 		return cl.code;
-	if (!file)
+	if (!a->file)
 		return cmdline_usage_error(&cl);
-	if (cfg_load(file, over, n_over, &cfg, err, sizeof(err))) {
+	return -1;
+}
+
+/*
+ * Step 2: the rig's config @cfg, on the real clock, and the socket's path
+ * (--socket, or daemon.socket_path).  Return: -1 to go on, or the exit code.
+ */
+static int load_config(struct service_args *a, struct cfg *cfg)
+{
+	char err[CFG_ERR_MAX];
+
+	if (cfg_load(a->file, a->over, a->n_over, cfg, err, sizeof(err))) {
 		fprintf(stderr, "flexrigd: %s\n", err);
 		return EXIT_CONFIG;
 	}
-	cfg.loop.clock = CFG_CLOCK_REAL; /* a service drives its rig in real time */
-	if (!sock)
-		sock = cfg.daemon.socket_path;
+	cfg->loop.clock = CFG_CLOCK_REAL; /* a service drives its rig in real time */
+	if (!a->sock)
+		a->sock = cfg->daemon.socket_path;
+	return -1;
+}
+
+/* Step 3: SIGINT and SIGTERM stop the service, SIGHUP reloads; SIGPIPE ignored. */
+static void catch_signals(void)
+{
+	struct sigaction sa;
 
 	memset(&sa, 0, sizeof(sa));
 	sa.sa_handler = on_signal;
@@ -110,46 +140,76 @@ int service_main(int argc, char **argv)
 	sigaction(SIGHUP, &sa, NULL);
 	sa.sa_handler = SIG_IGN;
 	sigaction(SIGPIPE, &sa, NULL);
-	if (notify_open(&nfy, &loop, err, sizeof(err)))
+}
+
+/*
+ * Step 4: the service up: the service manager's socket, the loop (the
+ * HAL at 0 V), the control socket and its thread; this thread made the
+ * RT thread.  What fails is taken down again.  Return: -1 to go on (to
+ * loop_run), or the exit code.
+ */
+static int start_service(const struct service_args *a, struct service *s)
+{
+	char err[CFG_ERR_MAX];
+	int ret;
+
+	if (notify_open(&s->nfy, &s->loop, err, sizeof(err)))
 		fprintf(stderr, "flexrigd: warning: %s; not telling the service manager\n", err);
 
-	ret = loop_init(&loop, &cfg, err, sizeof(err));
+	ret = loop_init(&s->loop, &s->cfg, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "flexrigd: %s\n", err);
 		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
 	}
-	make_parent(sock);
-	ret = ctl_open(&ctl, &loop, &cfg, sock, cfg.daemon.group, err, sizeof(err));
+	make_parent(a->sock);
+	ret = ctl_open(&s->ctl, &s->loop, &s->cfg, a->sock, s->cfg.daemon.group, err, sizeof(err));
 	if (ret) {
 		fprintf(stderr, "flexrigd: %s\n", err);
-		loop_fini(&loop);
+		loop_fini(&s->loop);
 		return EXIT_FAILURE;
 	}
-	ctl.hup = &hup_flag;
-	ctl.cfg_file = file;
-	ctl.over = over;
-	ctl.n_over = n_over;
-	ctl.spare[0] = &spare[0];
-	ctl.spare[1] = &spare[1];
-	loop_rt_setup(&loop, stderr);
-	if (ctl_start(&ctl)) {
+	s->ctl.hup = &hup_flag;
+	s->ctl.cfg_file = a->file;
+	s->ctl.over = a->over;
+	s->ctl.n_over = a->n_over;
+	s->ctl.spare[0] = &s->spare[0];
+	s->ctl.spare[1] = &s->spare[1];
+	loop_rt_setup(&s->loop, stderr);
+	if (ctl_start(&s->ctl)) {
 		fprintf(stderr, "flexrigd: cannot start the control thread\n");
-		ctl_close(&ctl);
-		loop_fini(&loop);
+		ctl_close(&s->ctl);
+		loop_fini(&s->loop);
 		return EXIT_FAILURE;
 	}
+	return -1;
+}
+
+int service_main(int argc, char **argv)
+{
+	static struct service s;
+	struct service_args a;
+	int code = parse_args(argc, argv, &a);
+
+	if (code < 0)
+		code = load_config(&a, &s.cfg);
+	if (code >= 0)
+		return code;
+	catch_signals();
+	code = start_service(&a, &s);
+	if (code >= 0)
+		return code;
 	fprintf(stderr, "flexrigd: %s on %s, %s backend, %.3g ms period, outputs at 0 V\n",
-		cfg.name, sock, loop.hal.ops->name, cfg.loop.period_ms);
-	if (notify_start(&nfy)) /* READY=1: config, HAL, model and socket up, outputs at 0 V */
+		s.cfg.name, a.sock, s.loop.hal.ops->name, s.cfg.loop.period_ms);
+	if (notify_start(&s.nfy)) /* READY=1: config, HAL, model and socket up, outputs at 0 V */
 		fprintf(stderr, "flexrigd: warning: cannot start the notify thread\n");
 
-	loop_run(&loop, &stop_flag, false);
-	notify_stop(&nfy); /* STOPPING=1 */
+	loop_run(&s.loop, &stop_flag, false);
+	notify_stop(&s.nfy); /* STOPPING=1 */
 
-	hal_safe(&loop.hal);
-	ctl_close(&ctl);   /* joins the control thread */
-	ctl_collect(&ctl); /* an experiment the loop ended on its way out */
-	loop_fini(&loop);
+	hal_safe(&s.loop.hal);
+	ctl_close(&s.ctl);   /* joins the control thread */
+	ctl_collect(&s.ctl); /* an experiment the loop ended on its way out */
+	loop_fini(&s.loop);
 	fprintf(stderr, "flexrigd: %s, outputs at 0 V\n",
 		stop_flag ? "stopped by signal" : "shut down on request");
 	return 0;
