@@ -63,7 +63,7 @@ static int init_bangbang(struct profile *p, const struct cfg_profile *cp, const 
 	if (!isfinite(cp->amplitude_V) || !isfinite(cp->start_s) || !isfinite(cp->switch_s) ||
 	    !isfinite(cp->stop_s)) {
 		errmsg(err, errlen, "joint %d: bang-bang: amplitude and times must be finite",
-			joint);
+		       joint);
 		return -EINVAL;
 	}
 	if (!(cp->start_s >= 0 && cp->start_s < cp->switch_s && cp->switch_s < cp->stop_s)) {
@@ -76,9 +76,9 @@ static int init_bangbang(struct profile *p, const struct cfg_profile *cp, const 
 	}
 	if (!volts_ok(d, amp) || !volts_ok(d, -amp)) {
 		errmsg(err, errlen,
-			"joint %d: bang-bang: +/-%s V is outside the DAC range [%s, %s] V", joint,
-			fmt_num(amp, a, sizeof(a)), fmt_num(d->min_V, b, sizeof(b)),
-			fmt_num(d->max_V, c, sizeof(c)));
+		       "joint %d: bang-bang: +/-%s V is outside the DAC range [%s, %s] V", joint,
+		       fmt_num(amp, a, sizeof(a)), fmt_num(d->min_V, b, sizeof(b)),
+		       fmt_num(d->max_V, c, sizeof(c)));
 		return -EINVAL;
 	}
 	p->amplitude_V = cp->amplitude_V;
@@ -96,7 +96,7 @@ static int init_segments(struct profile *p, const struct cfg_profile *cp, const 
 
 	if (cp->n_points < 2 || cp->n_points > CFG_SEGMENTS_MAX) {
 		errmsg(err, errlen, "joint %d: segments: need 2..%d points, got %d", joint,
-			CFG_SEGMENTS_MAX, cp->n_points);
+		       CFG_SEGMENTS_MAX, cp->n_points);
 		return -EINVAL;
 	}
 	for (int i = 0; i < cp->n_points; i++) {
@@ -110,20 +110,20 @@ static int init_segments(struct profile *p, const struct cfg_profile *cp, const 
 		}
 		if (t < 0) {
 			errmsg(err, errlen, "%s: time must not be negative, got %s s", at,
-				fmt_num(t, a, sizeof(a)));
+			       fmt_num(t, a, sizeof(a)));
 			return -EINVAL;
 		}
 		if (i && !(t > cp->points[i - 1].t_s)) {
 			errmsg(err, errlen,
-				"%s: time %s s is not greater than the previous point's %s s", at,
-				fmt_num(t, a, sizeof(a)),
-				fmt_num(cp->points[i - 1].t_s, b, sizeof(b)));
+			       "%s: time %s s is not greater than the previous point's %s s", at,
+			       fmt_num(t, a, sizeof(a)),
+			       fmt_num(cp->points[i - 1].t_s, b, sizeof(b)));
 			return -EINVAL;
 		}
 		if (!volts_ok(d, v)) {
 			errmsg(err, errlen, "%s: %s V is outside the DAC range [%s, %s] V", at,
-				fmt_num(v, a, sizeof(a)), fmt_num(d->min_V, b, sizeof(b)),
-				fmt_num(d->max_V, c, sizeof(c)));
+			       fmt_num(v, a, sizeof(a)), fmt_num(d->min_V, b, sizeof(b)),
+			       fmt_num(d->max_V, c, sizeof(c)));
 			return -EINVAL;
 		}
 	}
@@ -194,6 +194,161 @@ static void shrink_rows(struct profile *p)
 		p->volts = x;
 }
 
+/* A CSV profile being read: where, and how far. */
+struct csv_reader {
+	const char *path;
+	const struct cfg_dac *d; /* the joint's DAC: its range */
+	int lineno, cap;	 /* lines read; rows allocated */
+	bool seen_content;	 /* a header or a row: no header can follow */
+	char *err;
+	size_t errlen;
+};
+
+/*
+ * Line @r->lineno, [@line, @line + @len), cut to its content [*@sp, *@ep):
+ * without a UTF-8 BOM (line 1), the line end and leading blanks.
+ * Return: 0, 1 for a line to skip (blank, a comment), or -EINVAL (a NUL byte).
+ */
+static int csv_content(const struct csv_reader *r, char *line, ssize_t len, char **sp, char **ep)
+{
+	char *s = line, *e = line + len;
+
+	if ((size_t)len != strlen(line)) {
+		errmsg(r->err, r->errlen, "%s:%d: NUL byte in line", r->path, r->lineno);
+		return -EINVAL;
+	}
+	if (r->lineno == 1 && len >= 3 && !memcmp(s, "\xEF\xBB\xBF", 3))
+		s += 3;
+	if (e > s && e[-1] == '\n')
+		e--;
+	if (e > s && e[-1] == '\r')
+		e--;
+	*e = '\0';
+	s += strspn(s, " \t");
+	*sp = s;
+	*ep = e;
+	return !*s || *s == '#';
+}
+
+/*
+ * The content [@s, @e) as a row's two numbers, @t and @v, both finite;
+ * the first content line is a header when its first field is not a
+ * number.  Return: 0, 1 for the header, or -EINVAL.
+ */
+static int csv_fields(struct csv_reader *r, char *s, char *e, double *t, double *v)
+{
+	char *comma, *f1, *f2;
+	int n_fields = 1;
+	bool t_ok;
+
+	for (char *q = s; (q = strchr(q, ',')); q++)
+		n_fields++;
+	comma = strchr(s, ',');
+	f1 = trim(s, comma ? comma : e); /* overwrites the comma, counted above */
+	t_ok = parse_num(f1, t);
+	if (!r->seen_content) {
+		r->seen_content = true;
+		if (!t_ok)
+			return 1; /* the header */
+	}
+	if (n_fields != 2) {
+		errmsg(r->err, r->errlen,
+		       "%s:%d: expected 2 comma-separated fields (time_s,volts), got %d", r->path,
+		       r->lineno, n_fields);
+		return -EINVAL;
+	}
+	f2 = trim(comma + 1, e);
+	if (!t_ok || !parse_num(f2, v)) {
+		errmsg(r->err, r->errlen, "%s:%d: %s is not a number: '%.*s'", r->path, r->lineno,
+		       t_ok ? "volts" : "time_s", PROFILE_QUOTE_MAX, t_ok ? f2 : f1);
+		return -EINVAL;
+	}
+	if (!isfinite(*t) || !isfinite(*v)) {
+		bool t_bad = !isfinite(*t);
+
+		errmsg(r->err, r->errlen, "%s:%d: %s is not finite: '%.*s'", r->path, r->lineno,
+		       t_bad ? "time_s" : "volts", PROFILE_QUOTE_MAX, t_bad ? f1 : f2);
+		return -EINVAL;
+	}
+	return 0;
+}
+
+/*
+ * Row (@t, @v) against the rows before it in @p: a time not negative and
+ * after the last, volts in the DAC's range, room for one more.
+ * Return: 0 or -EINVAL.
+ */
+static int csv_check(const struct csv_reader *r, const struct profile *p, double t, double v)
+{
+	char a[32], b[32], c[32];
+
+	if (t < 0) {
+		errmsg(r->err, r->errlen, "%s:%d: time must not be negative, got %s s", r->path,
+		       r->lineno, fmt_num(t, a, sizeof(a)));
+		return -EINVAL;
+	}
+	if (p->n && !(t > p->t_s[p->n - 1])) {
+		errmsg(r->err, r->errlen,
+		       "%s:%d: time %s s is not greater than the previous row's %s s", r->path,
+		       r->lineno, fmt_num(t, a, sizeof(a)),
+		       fmt_num(p->t_s[p->n - 1], b, sizeof(b)));
+		return -EINVAL;
+	}
+	if (!volts_ok(r->d, v)) {
+		errmsg(r->err, r->errlen, "%s:%d: %s V is outside the DAC range [%s, %s] V",
+		       r->path, r->lineno, fmt_num(v, a, sizeof(a)),
+		       fmt_num(r->d->min_V, b, sizeof(b)), fmt_num(r->d->max_V, c, sizeof(c)));
+		return -EINVAL;
+	}
+	if (p->n == PROFILE_CSV_MAX) {
+		errmsg(r->err, r->errlen, "%s:%d: more than %d data rows", r->path, r->lineno,
+		       PROFILE_CSV_MAX);
+		return -EINVAL;
+	}
+	return 0;
+}
+
+/* Row (@t, @v) appended to @p, its arrays grown as needed.  Return: 0 or -ENOMEM. */
+static int csv_append(struct csv_reader *r, struct profile *p, double t, double v)
+{
+	if (p->n == r->cap && grow_rows(p, &r->cap)) {
+		errmsg(r->err, r->errlen, "%s:%d: out of memory", r->path, r->lineno);
+		return -ENOMEM;
+	}
+	p->t_s[p->n] = t;
+	p->volts[p->n] = v;
+	p->n++;
+	return 0;
+}
+
+/*
+ * After the last line, @len the reader's end (0, or -errno): a line too
+ * long, a read error, or fewer than two rows.  Return: 0 or -errno.
+ */
+static int csv_end(const struct csv_reader *r, const struct profile *p, ssize_t len)
+{
+	if (len == -E2BIG) {
+		errmsg(r->err, r->errlen, "%s:%d: line longer than %d bytes", r->path,
+		       r->lineno + 1, PROFILE_LINE_MAX);
+		return -EINVAL;
+	}
+	if (len == -ENOMEM) {
+		errmsg(r->err, r->errlen, "%s:%d: out of memory", r->path, r->lineno + 1);
+		return -ENOMEM;
+	}
+	if (len < 0) {
+		errmsg(r->err, r->errlen, "%s:%d: read error: %s", r->path, r->lineno + 1,
+		       strerror((int)-len));
+		return (int)len;
+	}
+	if (p->n < 2) {
+		errmsg(r->err, r->errlen, "%s:%d: need at least 2 data rows, got %d", r->path,
+		       r->lineno ? r->lineno : 1, p->n);
+		return -EINVAL;
+	}
+	return 0;
+}
+
 /*
  * The CSV format: one `time_s,volts` row per line, comma-separated (no
  * `;` or tab), spaces and tabs around fields ignored; blank lines and
@@ -201,137 +356,39 @@ static void shrink_rows(struct profile *p)
  * line is a header, skipped, if its first field is not a number; LF or
  * CRLF line ends, final newline optional, a UTF-8 BOM ignored.  Numbers
  * are read with strtod in the C locale (the daemon never calls setlocale).
+ * Each line: its content, its fields, the row checked, the row added.
  */
 static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d, char *err,
 		    size_t errlen)
 {
-	char a[32], b[32], c[32];
+	struct csv_reader r = {.path = path, .d = d, .err = err, .errlen = errlen};
 	char *line = NULL;
 	size_t line_cap = 0;
 	ssize_t len;
-	int lineno = 0, cap = 0, ret;
-	bool seen_content = false; /* a header or a row: no header can follow */
+	int ret;
 	FILE *f;
 
 	ret = openfile_stream(path, OPENFILE_ANY_SIZE, &f, err, errlen);
 	if (ret)
 		return ret;
 	while ((len = openfile_getline(f, &line, &line_cap, PROFILE_LINE_MAX)) > 0) {
-		char *s = line, *e = line + len, *comma, *f1, *f2;
-		double t, v = 0;
-		int n_fields;
-		bool t_ok;
+		char *s, *e;
+		double t = 0, v = 0;
 
-		lineno++;
-		if ((size_t)len != strlen(line)) {
-			errmsg(err, errlen, "%s:%d: NUL byte in line", path, lineno);
-			ret = -EINVAL;
+		r.lineno++;
+		ret = csv_content(&r, line, len, &s, &e);
+		if (!ret)
+			ret = csv_fields(&r, s, e, &t, &v);
+		if (!ret)
+			ret = csv_check(&r, p, t, v);
+		if (!ret)
+			ret = csv_append(&r, p, t, v);
+		if (ret < 0)
 			goto err_free_rows;
-		}
-		if (lineno == 1 && len >= 3 && !memcmp(s, "\xEF\xBB\xBF", 3))
-			s += 3;
-		if (e > s && e[-1] == '\n')
-			e--;
-		if (e > s && e[-1] == '\r')
-			e--;
-		*e = '\0';
-		s += strspn(s, " \t");
-		if (!*s || *s == '#')
-			continue;
-
-		n_fields = 1;
-		for (char *q = s; (q = strchr(q, ',')); q++)
-			n_fields++;
-		comma = strchr(s, ',');
-		f1 = trim(s, comma ? comma : e); /* overwrites the comma, counted above */
-		t_ok = parse_num(f1, &t);
-		if (!seen_content) {
-			seen_content = true;
-			if (!t_ok)
-				continue; /* the header */
-		}
-		if (n_fields != 2) {
-			errmsg(err, errlen,
-				"%s:%d: expected 2 comma-separated fields (time_s,volts), got %d",
-				path, lineno, n_fields);
-			ret = -EINVAL;
-			goto err_free_rows;
-		}
-		f2 = trim(comma + 1, e);
-		if (!t_ok || !parse_num(f2, &v)) {
-			errmsg(err, errlen, "%s:%d: %s is not a number: '%.*s'", path, lineno,
-				t_ok ? "volts" : "time_s", PROFILE_QUOTE_MAX, t_ok ? f2 : f1);
-			ret = -EINVAL;
-			goto err_free_rows;
-		}
-		if (!isfinite(t) || !isfinite(v)) {
-			bool t_bad = !isfinite(t);
-
-			errmsg(err, errlen, "%s:%d: %s is not finite: '%.*s'", path, lineno,
-				t_bad ? "time_s" : "volts", PROFILE_QUOTE_MAX, t_bad ? f1 : f2);
-			ret = -EINVAL;
-			goto err_free_rows;
-		}
-		if (t < 0) {
-			errmsg(err, errlen, "%s:%d: time must not be negative, got %s s", path,
-				lineno, fmt_num(t, a, sizeof(a)));
-			ret = -EINVAL;
-			goto err_free_rows;
-		}
-		if (p->n && !(t > p->t_s[p->n - 1])) {
-			errmsg(err, errlen,
-				"%s:%d: time %s s is not greater than the previous row's %s s",
-				path, lineno, fmt_num(t, a, sizeof(a)),
-				fmt_num(p->t_s[p->n - 1], b, sizeof(b)));
-			ret = -EINVAL;
-			goto err_free_rows;
-		}
-		if (!volts_ok(d, v)) {
-			errmsg(err, errlen, "%s:%d: %s V is outside the DAC range [%s, %s] V",
-				path, lineno, fmt_num(v, a, sizeof(a)),
-				fmt_num(d->min_V, b, sizeof(b)), fmt_num(d->max_V, c, sizeof(c)));
-			ret = -EINVAL;
-			goto err_free_rows;
-		}
-		if (p->n == PROFILE_CSV_MAX) {
-			errmsg(err, errlen, "%s:%d: more than %d data rows", path, lineno,
-				PROFILE_CSV_MAX);
-			ret = -EINVAL;
-			goto err_free_rows;
-		}
-		if (p->n == cap) {
-			ret = grow_rows(p, &cap);
-			if (ret) {
-				errmsg(err, errlen, "%s:%d: out of memory", path, lineno);
-				goto err_free_rows;
-			}
-		}
-		p->t_s[p->n] = t;
-		p->volts[p->n] = v;
-		p->n++;
 	}
-	if (len == -E2BIG) {
-		errmsg(err, errlen, "%s:%d: line longer than %d bytes", path, lineno + 1,
-			PROFILE_LINE_MAX);
-		ret = -EINVAL;
+	ret = csv_end(&r, p, len);
+	if (ret)
 		goto err_free_rows;
-	}
-	if (len == -ENOMEM) {
-		errmsg(err, errlen, "%s:%d: out of memory", path, lineno + 1);
-		ret = -ENOMEM;
-		goto err_free_rows;
-	}
-	if (len < 0) {
-		ret = (int)len;
-		errmsg(err, errlen, "%s:%d: read error: %s", path, lineno + 1, strerror(-ret));
-		goto err_free_rows;
-	}
-	if (p->n < 2) {
-		errmsg(err, errlen, "%s:%d: need at least 2 data rows, got %d", path,
-			lineno ? lineno : 1, p->n);
-		ret = -EINVAL;
-		goto err_free_rows;
-	}
 	shrink_rows(p);
 	free(line);
 	fclose(f);
