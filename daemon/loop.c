@@ -48,6 +48,12 @@ const char *exp_end_name(int end)
 	return end >= 0 && end <= EXP_SHUTDOWN ? names[end] : "?";
 }
 
+/* ---- the status the ticks publish (seqlocked: daemon/telem.h) ---- */
+
+/*
+ * Context: RT.  This tick's record @r, the loop's counters and, every
+ * STATUS_QUANTILE_EVERY ticks, its latency percentiles, at @now_ns.
+ */
 static void publish_status(struct loop *l, const struct tick_record *r, int64_t now_ns)
 {
 	struct loop_status *s = status_begin(&l->status);
@@ -116,6 +122,8 @@ static void publish_start(struct loop *l, const struct exp *e)
 	memset(s->err_max, 0, sizeof(s->err_max));
 	status_end(&l->status);
 }
+
+/* ---- an experiment's end, and the trip ---- */
 
 /* Context: RT.  The experiment leaves the RT thread here. */
 void loop_end_exp(struct loop *l, int end)
