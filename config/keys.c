@@ -471,7 +471,7 @@ const struct key cfg_keys[] = {
 
 	MAP("daemon",             0, "flexrigd in service mode"),
 	STR("daemon.socket_path", OFF(daemon.socket_path),    0, "/run/flexrig/flexrigd.sock",
-	    "the control socket (flexrigd --socket overrides it)"),
+	    "the socket's path (flexrigd --socket overrides it)"),
 	STR("daemon.group",       OFF(daemon.group),          0, "flexrig",
 	    "group whose members may start, stop and reset (others may only read)"),
 };

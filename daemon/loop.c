@@ -188,7 +188,7 @@ void loop_trip(struct loop *l, const char *where, int code, uint32_t flags, cons
 /* ---- the tick's stages, in the order tick() runs them ---- */
 
 /*
- * Stage 1, command and life cycle: the command the control thread left;
+ * Stage 1, command and life cycle: the command the socket thread left;
  * an experiment that has run all its ticks ends (at the deadline after
  * its last period, so its last command is held a whole period like every
  * other); with none running, a reloaded rig config is taken and a pending

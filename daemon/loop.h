@@ -162,7 +162,7 @@ int loop_init(struct loop *l, const struct cfg *c, char *err, size_t errlen);
 
 /*
  * loop_init_unwatched - loop_init for a loop that nobody can subscribe to
- * (flexrig run, flexrigd --once: there is no control socket): no
+ * (flexrig run, flexrigd --once: there is no socket): no
  * telemetry ring, so the ticks publish nothing into it (a run's 500
  * records touched 39 fresh pages of it, ~0.4 ms of the paper run, and
  * mapping its 1.3 MB 0.2 ms more); the status snapshot stays.

@@ -82,7 +82,7 @@ bool supervise(struct loop *l, const struct exp *e, const struct hal_in *in, con
 /*
  * sv_overrun - the overrun rule, after every tick: @late, the tick's work
  * ended past the next deadline.  Overruns are counted (idle ones apart,
- * for the control thread to log); too many in a row while an experiment
+ * for the socket thread to log); too many in a row while an experiment
  * runs trip the rig.  Context: RT.
  */
 void sv_overrun(struct loop *l, bool late);

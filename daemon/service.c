@@ -176,7 +176,7 @@ static int start_service(const struct service_args *a, struct service *s)
 	s->srv.spare[1] = &s->spare[1];
 	loop_rt_setup(&s->loop, stderr);
 	if (sock_start(&s->srv)) {
-		fprintf(stderr, "flexrigd: cannot start the control thread\n");
+		fprintf(stderr, "flexrigd: cannot start the socket thread\n");
 		sock_close(&s->srv);
 		loop_fini(&s->loop);
 		return EXIT_FAILURE;

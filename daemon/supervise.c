@@ -172,7 +172,7 @@ void sv_overrun(struct loop *l, bool late)
 	if (l->cur) {
 		l->cur->overruns++;
 	} else {
-		l->idle_overruns++; /* counted; the control thread logs them */
+		l->idle_overruns++; /* counted; the socket thread logs them */
 		l->sv.overruns_in_a_row = 0;
 	}
 	int lim = l->cfg->safety.max_consecutive_overruns;

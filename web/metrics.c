@@ -225,11 +225,11 @@ static void daemon_metrics(struct mw *m, const json_t *st)
 			sample(m, "flexrig_records_dropped_total", "where", "subscribers", v);
 	}
 	gauge(m, st, "flexrig_control_clients", "clients.connected", 1,
-	      "Clients connected to the daemon's control socket");
+	      "Clients connected to the daemon's socket");
 	gauge(m, st, "flexrig_control_subscribers", "clients.subscribed", 1,
 	      "Control-socket clients subscribed to the tick records");
 	counter(m, st, "flexrig_control_bad_requests", "bad_requests",
-		"Malformed, oversized or unknown request lines on the control socket");
+		"Malformed, oversized or unknown request lines on the daemon's socket");
 	gauge(m, st, "flexrig_daemon_resident_memory_bytes", "rss_bytes", 1,
 	      "The daemon's resident set size");
 	if (!json_is_object(exp))

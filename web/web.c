@@ -722,7 +722,7 @@ static const char usage_text[] =
     "usage: flexrig web [--listen HOST:PORT] [--socket PATH] [--backlog N]\n"
     "                   [--allow-control [--experiment FILE]... [--group NAME]]\n"
     "  --listen HOST:PORT  where to serve (default 127.0.0.1:8080; port 0: any free one)\n"
-    "  --socket PATH       flexrigd's control socket\n"
+    "  --socket PATH       flexrigd's socket\n"
     "  --allow-control     let the page stop the experiment, and start the --experiment\n"
     "                      files, for users flexrigd would take commands from\n"
     "  --group NAME        the daemon's daemon.group (default flexrig)\n"

@@ -1,6 +1,6 @@
 /*
  * webfeed.c - flexrigd's telemetry, fanned out to browser streams.  One
- * thread dials the control socket, subscribes at every tick, polls status
+ * thread dials the socket, subscribes at every tick, polls status
  * four times a second and turns each line into an SSE event in a ring;
  * streams copy events out under a mutex that nobody holds for longer than
  * a copy.  Re-dials every half second while the daemon is gone.

@@ -47,7 +47,7 @@ struct webfeed_slot {
 };
 
 struct webfeed {
-	char sock[108];		   /* flexrigd's control socket */
+	char sock[108];		   /* flexrigd's socket */
 	pthread_mutex_t lock;	   /* everything below; held only to copy */
 	pthread_cond_t more;	   /* broadcast on every change, and on quit */
 	struct webfeed_slot *ring; /* n_slots */

@@ -1,5 +1,5 @@
 /*
- * ctlload.c - loads a running flexrigd's control socket the way a bad day
+ * ctlload.c - loads a running flexrigd's socket the way a bad day
  * would: N subscribers at decimation 1, one client that subscribes and
  * never reads, and a client that sends malformed, oversized and unknown
  * lines.  Checks that every subscriber saw every tick (no gap in

@@ -1,5 +1,5 @@
 /*
- * ctlraw.c - sends raw lines to a flexrigd control socket, all in one
+ * ctlraw.c - sends raw lines to a flexrigd socket, all in one
  * write(2) (so that the daemon reads them together, as a fast client's
  * would arrive), and prints each reply line it gets, one per line.
  *
