@@ -2,7 +2,8 @@
  * report.h - one run directory read back and characterised: run.csv and
  * config.yaml in, metrics.json and a self-contained report.html out.
  * `flexrig report` is a thin command around it; `flexrig sweep` uses it
- * for each of its runs.
+ * for each of its runs.  report.c loads and computes, reportjson.c makes
+ * metrics.json, reportpage.c report.html (its figures: reportfigs.c).
  */
 #ifndef FLEXRIG_REPORT_H
 #define FLEXRIG_REPORT_H
