@@ -479,38 +479,63 @@ static void caption(char *out, size_t len, const int *figs, int which, const cha
 		snprintf(out, len, "%s.", text);
 }
 
-int report_page_text(const struct report_run *r, bool keep_figures, char **html, size_t *len,
-		     char *err, size_t errlen)
-{
-	char cap[512], plot_err[1024] = "";
-	char keep_err[CFG_PATH_MAX + 128] = "";
-	const int *figs = paper_figs(r->paper);
-	int idx[FIG_N] = {0}, ret, plot_ret, keep_ret = 0;
+/* The figures of one page: drawn by gnuplot, or why not. */
+struct drawn {
 	struct plot p;
+	int idx[FIG_N];	     /* report_figures' indices into p */
+	int plot_ret;	     /* plot_begin's or plot_run's: 0 drawn */
+	int keep_ret;	     /* plot_keep's with --figures: 0 kept (or not asked) */
+	char plot_err[1024]; /* gnuplot's error, with plot_ret */
+	char keep_err[CFG_PATH_MAX + 128];
+};
+
+/* The figures' script written and run, and with @keep the figures kept beside the run. */
+static void draw(struct drawn *d, const struct report_run *r, bool keep)
+{
+	d->plot_ret = plot_begin(&d->p, d->plot_err, sizeof(d->plot_err));
+	if (d->plot_ret)
+		return;
+	report_figures(&d->p, r, d->idx);
+	d->plot_ret = plot_run(&d->p, d->plot_err, sizeof(d->plot_err));
+	if (!d->plot_ret && keep)
+		d->keep_ret = plot_keep(&d->p, r->dir, d->keep_err, sizeof(d->keep_err));
+}
+
+/* Figure @i's SVG file. */
+static const char *fig_path(const struct drawn *d, enum report_fig i)
+{
+	return d->p.path[d->idx[i]];
+}
+
+/* "Figures": each figure embedded with its caption, or why there are none. */
+static void figures_section(FILE *f, const struct report_run *r, const struct drawn *d)
+{
+	const int *figs = paper_figs(r->paper);
+	char cap[512];
+
+	fputs("<h2>Figures</h2>\n", f);
+	if (d->plot_ret) {
+		page_no_figures(f, d->plot_err);
+		return;
+	}
+	page_figure(f, fig_path(d, FIG_INPUT), "motor commands",
+		    "Motor commands, as run (the paper's Fig. 4 is not in its text)");
+	caption(cap, sizeof(cap), figs, 0, "Hub angles, rig and model");
+	page_figure(f, fig_path(d, FIG_ANGLES), "hub angles", cap);
+	caption(cap, sizeof(cap), figs, 1, "Deflections at the strain gauges, rig and model");
+	page_figure(f, fig_path(d, FIG_DEFL), "gauge deflections", cap);
+	caption(cap, sizeof(cap), figs, 2,
+		"Amplitude spectra of the gauge deflections, resonances marked");
+	page_figure(f, fig_path(d, FIG_SPECTRA), "deflection spectra", cap);
+	caption(cap, sizeof(cap), figs, 3, "Model minus rig");
+	page_figure(f, fig_path(d, FIG_ERROR), "model minus rig", cap);
+}
+
+/* The page's sections, in order, between page_open and page_finish. */
+static void sections(FILE *f, const struct report_run *r, const struct drawn *d)
+{
 	struct table t;
-	FILE *f;
 
-	*html = NULL;
-	*len = 0;
-	plot_ret = plot_begin(&p, plot_err, sizeof(plot_err));
-	if (!plot_ret) {
-		report_figures(&p, r, idx);
-		plot_ret = plot_run(&p, plot_err, sizeof(plot_err));
-		if (!plot_ret && keep_figures)
-			keep_ret = plot_keep(&p, r->dir, keep_err, sizeof(keep_err));
-	}
-	if (plot_ret == -ENOMEM || keep_ret == -ENOMEM) { /* not "no figures": no page */
-		plot_end(&p);
-		errmsg(err, errlen, "out of memory");
-		return -ENOMEM;
-	}
-
-	f = page_open(html, len, err, errlen, "flexrig report: %s",
-		      r->csv.name[0] ? r->csv.name : r->dir);
-	if (!f) {
-		plot_end(&p);
-		return -ENOMEM;
-	}
 	runrec_page(f, &r->rec);
 	facts(f, r);
 	fputs("<h2>Results</h2>\n", f);
@@ -520,44 +545,51 @@ int report_page_text(const struct report_run *r, bool keep_figures, char **html,
 	if (r->paper)
 		paper_section(f, r);
 	residual_section(f, r);
-
-	fputs("<h2>Figures</h2>\n", f);
-	if (plot_ret) {
-		page_no_figures(f, plot_err);
-	} else {
-		page_figure(f, p.path[idx[FIG_INPUT]], "motor commands",
-			    "Motor commands, as run (the paper's Fig. 4 is not in its text)");
-		caption(cap, sizeof(cap), figs, 0, "Hub angles, rig and model");
-		page_figure(f, p.path[idx[FIG_ANGLES]], "hub angles", cap);
-		caption(cap, sizeof(cap), figs, 1,
-			"Deflections at the strain gauges, rig and model");
-		page_figure(f, p.path[idx[FIG_DEFL]], "gauge deflections", cap);
-		caption(cap, sizeof(cap), figs, 2,
-			"Amplitude spectra of the gauge deflections, resonances marked");
-		page_figure(f, p.path[idx[FIG_SPECTRA]], "deflection spectra", cap);
-		caption(cap, sizeof(cap), figs, 3, "Model minus rig");
-		page_figure(f, p.path[idx[FIG_ERROR]], "model minus rig", cap);
-	}
+	figures_section(f, r, d);
 	if (r->trk.ok)
-		tracking_section(f, r, plot_ret ? NULL : p.path[idx[FIG_TRACK]]);
+		tracking_section(f, r, d->plot_ret ? NULL : fig_path(d, FIG_TRACK));
 	if (r->est.have_estimate || r->est.have_truth)
 		estimator_section(f, r);
 	spectrum_method(f, &r->m);
 	observer_tables(f, &r->m);
 	kinematics_section(f, r);
-	plot_end(&p);
+}
+
+int report_page_text(const struct report_run *r, bool keep_figures, char **html, size_t *len,
+		     char *err, size_t errlen)
+{
+	struct drawn d = {.keep_ret = 0};
+	FILE *f;
+	int ret;
+
+	*html = NULL;
+	*len = 0;
+	draw(&d, r, keep_figures);
+	if (d.plot_ret == -ENOMEM || d.keep_ret == -ENOMEM) { /* not "no figures": no page */
+		plot_end(&d.p);
+		errmsg(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
+	f = page_open(html, len, err, errlen, "flexrig report: %s",
+		      r->csv.name[0] ? r->csv.name : r->dir);
+	if (!f) {
+		plot_end(&d.p);
+		return -ENOMEM;
+	}
+	sections(f, r, &d);
+	plot_end(&d.p);
 	ret = page_finish(f, html, len,
 			  "Written by flexrig report " FLEXRIG_VERSION
 			  " from run.csv and config.yaml; the numbers are also in metrics.json.",
 			  err, errlen);
 	if (ret)
 		return ret;
-	if (keep_ret) {
-		errmsg(err, errlen, "%s", keep_err);
-		return keep_ret;
+	if (d.keep_ret) {
+		errmsg(err, errlen, "%s", d.keep_err);
+		return d.keep_ret;
 	}
-	if (plot_ret) {
-		errmsg(err, errlen, "%s", plot_err);
+	if (d.plot_ret) {
+		errmsg(err, errlen, "%s", d.plot_err);
 		return PAGE_NO_FIGURES;
 	}
 	return 0;
