@@ -1,7 +1,8 @@
 /*
  * cmd_report.c - `flexrig report RUNDIR`: reads the run's run.csv and
  * config.yaml and writes RUNDIR/metrics.json and RUNDIR/report.html
- * (analysis/report.c).
+ * (analysis/report.c loads and computes, reportjson.c and reportpage.c
+ * make the two files).
  */
 #include <errno.h>
 #include <getopt.h>
@@ -39,7 +40,14 @@ static void print_reduction(const struct report_run *r)
 	}
 }
 
-int cmd_report(int argc, char **argv)
+/* What the command line asks for. */
+struct report_opts {
+	const char *dir, *base_dir;
+	bool quiet, figures;
+};
+
+/* Return: -1 to go on with @o set, else the exit code (a bad command line, --help). */
+static int parse_opts(int argc, char **argv, struct report_opts *o)
 {
 	static const struct option opts[] = {
 	    {"figures", no_argument, NULL, 'f'},
@@ -48,95 +56,156 @@ int cmd_report(int argc, char **argv)
 	    {"help", no_argument, NULL, 'h'},
 	    {0, 0, 0, 0},
 	};
-	struct cmdline cl = {.usage = usage,
-			     .shortopts = "fqhb:",
-			     .longopts = opts,
-			     .min_args = 1,
-			     .max_args = 1};
-	char err[CFG_ERR_MAX + 256], page_err[CFG_ERR_MAX + 256];
-	struct report_run *r, *b = NULL;
-	const char *base_dir = NULL;
-	bool quiet = false, figures = false;
-	char *metrics = NULL, *html = NULL;
-	size_t metrics_len, html_len;
-	int opt, ret, page_ret, code = 0;
+	struct cmdline cl = {
+	    .usage = usage, .shortopts = "fqhb:", .longopts = opts, .min_args = 1, .max_args = 1};
+	int opt;
 
 	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		if (opt == 'b')
-			base_dir = optarg;
+			o->base_dir = optarg;
 		else if (opt == 'q')
-			quiet = true;
+			o->quiet = true;
 		else /* 'f' */
-			figures = true;
+			o->figures = true;
 	}
 	if (cl.code >= 0)
 		return cl.code;
-	r = malloc(sizeof(*r)); /* a struct cfg is large */
+	o->dir = argv[optind];
+	return -1;
+}
+
+/* RUNDIR loaded, its warnings said.  Return: the run, or NULL with the error said. */
+static struct report_run *load_run(const char *dir)
+{
+	char err[CFG_ERR_MAX + 256];
+	struct report_run *r = malloc(sizeof(*r)); /* a struct cfg is large */
+
 	if (!r) {
 		fprintf(stderr, "flexrig: out of memory\n");
-		return 1;
+		return NULL;
 	}
-	if (report_load(r, argv[optind], err, sizeof(err))) {
+	if (report_load(r, dir, err, sizeof(err))) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		free(r);
-		return 1;
+		return NULL;
 	}
 	runrec_warn(stderr, r->dir, &r->rec);
 	if (!r->cfg_ok) /* cfg_err names the file already */
 		fprintf(stderr, "flexrig: %s; the report has no config facts\n", r->cfg_err);
-	if (base_dir) {
-		int bret = -ENOMEM;
+	return r;
+}
 
-		b = malloc(sizeof(*b));
-		if (b)
-			bret = report_load(b, base_dir, err, sizeof(err));
-		if (!bret) {
-			runrec_warn(stderr, b->dir, &b->rec);
-			bret = report_set_baseline(r, b, err, sizeof(err));
-			if (bret)
-				report_free(b);
-		}
-		if (bret) {
-			fprintf(stderr, "flexrig: --baseline: %s\n", b ? err : "out of memory");
-			free(b);
+/*
+ * --baseline DIR loaded and set as @r's baseline.  Return: the baseline
+ * run, or NULL with the error said.
+ */
+static struct report_run *load_baseline(struct report_run *r, const char *dir)
+{
+	char err[CFG_ERR_MAX + 256];
+	struct report_run *b = malloc(sizeof(*b));
+	int ret = -ENOMEM;
+
+	if (b)
+		ret = report_load(b, dir, err, sizeof(err));
+	if (!ret) {
+		runrec_warn(stderr, b->dir, &b->rec);
+		ret = report_set_baseline(r, b, err, sizeof(err));
+		if (ret)
+			report_free(b);
+	}
+	if (ret) {
+		fprintf(stderr, "flexrig: --baseline: %s\n", b ? err : "out of memory");
+		free(b);
+		return NULL;
+	}
+	return b;
+}
+
+/* metrics.json's and report.html's texts, made before either is written. */
+struct report_texts {
+	char *metrics, *html;
+	size_t metrics_len, html_len;
+	int page_ret; /* report_page_text's: the page made, with or without its figures */
+	char page_err[CFG_ERR_MAX + 256];
+};
+
+/*
+ * Both texts made: out of memory writes neither.  Return: 0, or the exit
+ * code with the error said.
+ */
+static int make_texts(const struct report_run *r, bool figures, struct report_texts *t)
+{
+	char err[CFG_ERR_MAX + 256];
+	int ret = report_metrics_text(r, &t->metrics, &t->metrics_len, err, sizeof(err));
+
+	if (ret) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		return exit_for_output(ret);
+	}
+	t->page_ret =
+	    report_page_text(r, figures, &t->html, &t->html_len, t->page_err, sizeof(t->page_err));
+	if (!t->html) {
+		fprintf(stderr, "flexrig: report.html: %s\n", t->page_err);
+		return exit_for_output(t->page_ret);
+	}
+	return 0;
+}
+
+/*
+ * Both files written, each whether or not the other was.  Return: 0, or
+ * the exit code of the first failure (a page without figures: 1), said.
+ */
+static int write_texts(const struct report_run *r, const struct report_texts *t)
+{
+	char err[CFG_ERR_MAX + 256];
+	int ret, code = 0;
+
+	ret = report_write_metrics_text(r, t->metrics, t->metrics_len, err, sizeof(err));
+	if (ret) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		code = exit_for_output(ret);
+	}
+	ret = report_write_page_text(r, t->html, t->html_len, err, sizeof(err));
+	if (ret || t->page_ret) {
+		fprintf(stderr, "flexrig: report.html: %s\n", ret ? err : t->page_err);
+		if (!code)
+			code = !ret && t->page_ret == PAGE_NO_FIGURES
+				   ? 1
+				   : exit_for_output(ret ? ret : t->page_ret);
+	}
+	return code;
+}
+
+int cmd_report(int argc, char **argv)
+{
+	struct report_opts o = {0};
+	struct report_texts t = {0};
+	struct report_run *r, *b = NULL;
+	int code = parse_opts(argc, argv, &o);
+
+	if (code >= 0)
+		return code;
+	r = load_run(o.dir);
+	if (!r)
+		return 1;
+	if (o.base_dir) {
+		b = load_baseline(r, o.base_dir);
+		if (!b) {
 			report_free(r);
 			free(r);
 			return 1;
 		}
 	}
-	/* both made before either is written: out of memory writes neither */
-	ret = report_metrics_text(r, &metrics, &metrics_len, err, sizeof(err));
-	if (ret) {
-		fprintf(stderr, "flexrig: %s\n", err);
-		code = exit_for_output(ret);
-		goto out;
+	code = make_texts(r, o.figures, &t);
+	if (!code) {
+		code = write_texts(r, &t);
+		if (!o.quiet && code == 0)
+			printf("%s/report.html\n%s/metrics.json\n", r->dir, r->dir);
+		if (!o.quiet && b)
+			print_reduction(r);
 	}
-	page_ret = report_page_text(r, figures, &html, &html_len, page_err, sizeof(page_err));
-	if (!html) {
-		fprintf(stderr, "flexrig: report.html: %s\n", page_err);
-		code = exit_for_output(page_ret);
-		goto out;
-	}
-	ret = report_write_metrics_text(r, metrics, metrics_len, err, sizeof(err));
-	if (ret) {
-		fprintf(stderr, "flexrig: %s\n", err);
-		code = exit_for_output(ret);
-	}
-	ret = report_write_page_text(r, html, html_len, err, sizeof(err));
-	if (ret || page_ret) {
-		fprintf(stderr, "flexrig: report.html: %s\n", ret ? err : page_err);
-		if (!code)
-			code = !ret && page_ret == PAGE_NO_FIGURES
-				   ? 1
-				   : exit_for_output(ret ? ret : page_ret);
-	}
-	if (!quiet && code == 0)
-		printf("%s/report.html\n%s/metrics.json\n", r->dir, r->dir);
-	if (!quiet && b)
-		print_reduction(r);
-out:
-	free(metrics);
-	free(html);
+	free(t.metrics);
+	free(t.html);
 	if (b)
 		report_free(b);
 	free(b);
