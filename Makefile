@@ -220,7 +220,7 @@ $(PRELOAD): tests/preload/interpose.c tests/preload/interpose.h | $(DEPS_OK)
 
 # libFuzzer harnesses (tests/fuzz/): clang with ASan and UBSan, with objects
 # of their own under $(B)/fuzz/.  make fuzz runs each for FUZZ_SECONDS;
-# make check runs each for a few seconds (tests/cli/fuzz.sh), except under
+# make check runs each for a few seconds (tests/meta/fuzz.sh), except under
 # SANITIZE=1: they are sanitized builds already.
 FUZZ_CC      ?= clang
 FUZZ_FLAGS   := -g -O1 -fno-omit-frame-pointer -fsanitize=address,undefined

@@ -1,5 +1,6 @@
 #!/bin/sh
-# run.sh - every test: the unit-test binary, then each tests/cli/*.sh.
+# run.sh - every test: the unit-test binary, then each shell test of the
+# tiers cmd, fault, service and meta (tests/README.md), then the VM tests.
 # Prints one line per test and a closing "check: N passed, N failed".
 # Usage: tests/run.sh BUILD_DIR
 B=${1:-build}
@@ -43,14 +44,27 @@ else
 	fail=$((fail + f))
 fi
 
-for t in tests/cli/*.sh; do
+# A shell test outside the tiers would never run: one is a failure.
+for t in tests/*.sh tests/*/*.sh; do
+	case $t in
+	tests/run.sh | tests/lib.sh | tests/cmd/* | tests/fault/* | tests/service/* | tests/meta/*) ;;
+	tests/vm/* | tests/bench/* | tests/fuzz/*) ;;
+	*)
+		echo "FAIL $t: not in a tier (tests/README.md says where a test goes)"
+		fail=$((fail + 1))
+		;;
+	esac
+done
+
+for t in tests/cmd/*.sh tests/fault/*.sh tests/service/*.sh tests/meta/*.sh; do
 	[ -e "$t" ] || continue
-	name=$(basename "$t" .sh)
+	name=${t#tests/}
+	name=${name%.sh}
 	if sh "$t" "$B" >"$out" 2>&1; then
-		echo "ok   cli/$name"
+		echo "ok   $name"
 		pass=$((pass + 1))
 	else
-		echo "FAIL cli/$name"
+		echo "FAIL $name"
 		sed 's/^/    /' "$out"
 		fail=$((fail + 1))
 	fi

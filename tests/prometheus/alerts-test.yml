@@ -1,5 +1,5 @@
 # alerts-test.yml - `promtool test rules` for docs/service.md's three
-# alerts (tests/cli/prometheus.sh extracts them into flexrig-alerts.yml
+# alerts (tests/service/prometheus.sh extracts them into flexrig-alerts.yml
 # beside this file): made-up series for two stations, one healthy, and
 # each alert fires on the other when it should and not before.
 rule_files:

@@ -1,4 +1,4 @@
-"""Fixtures of the Python tests (tests/cli/python.sh runs them).
+"""Fixtures of the Python tests (tests/service/python.sh runs them).
 
 The flexrig package is imported from the source tree (python/ first on
 sys.path), the binaries are the build's (FLEXRIG_BIN_DIR, default the

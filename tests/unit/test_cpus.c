@@ -3,7 +3,7 @@
  * config reads and checks them (cfg_cpu_list_parse, the cross-key check),
  * and loop_init's placement against the CPUs the process may use, each
  * case on a thread of its own so that the moves it makes stay there.
- * Which thread lands where in a running flexrigd: tests/cli/cpus.sh.
+ * Which thread lands where in a running flexrigd: tests/service/cpus.sh.
  */
 #include <errno.h>
 #include <pthread.h>

@@ -2,7 +2,7 @@
  * test_page.c - the page layer's memory streams and lost-output count
  * (analysis/page.h): what was written comes back whole, and a stream, a
  * page or a JSON text that lost anything on the way gives nothing.
- * tests/cli/fault-report.sh breaks real allocations under flexrig report.
+ * tests/fault/fault-report.sh breaks real allocations under flexrig report.
  */
 #include <errno.h>
 #include <stdlib.h>

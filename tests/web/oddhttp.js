@@ -1,4 +1,4 @@
-// oddhttp.js - HTTP as no browser sends it, for tests/cli/web-edges.sh,
+// oddhttp.js - HTTP as no browser sends it, for tests/service/web-edges.sh,
 // over raw TCP sockets (Node's own client would not send these).
 //   node tests/web/oddhttp.js raw URL TEXT
 //     sends TEXT (\r\n written as such) and prints one JSON line:
