@@ -51,11 +51,29 @@ start_daemon() {
 }
 # wait_socket LOG: the socket $S is there within 5 s, else fail with LOG
 wait_socket() {
-	for sd_i in $(seq 50); do
-		[ -S "$S" ] && return 0
+	wait_until 5 test -S "$S" || fail "no socket after 5 s: $1: $(cat "$1")"
+}
+# wait_until SECONDS CMD...: run CMD (a command or a function of the
+# test; its output is not redirected) every 0.1 s until it succeeds
+# (return 0), for SECONDS (a whole number) of tries at most (return 1).
+# In place of a fixed sleep: it waits no longer than the condition takes.
+wait_until() {
+	wu_n=$(($1 * 10))
+	shift
+	while :; do
+		"$@" && return 0
+		[ "$wu_n" -gt 0 ] || return 1
+		wu_n=$((wu_n - 1))
 		sleep 0.1
 	done
-	fail "no socket after 5 s: $1: $(cat "$1")"
+}
+# gone PID: no process PID is left (for wait_until)
+gone() {
+	! kill -0 "$1" 2>/dev/null
+}
+# daemon_idle: the daemon on $S says it is idle (for wait_until)
+daemon_idle() {
+	./flexrig status --socket "$S" 2>/dev/null | grep -q '^flexrigd: idle'
 }
 # stop_daemon: flexrig shutdown (its own exit unchecked), then the
 # daemon's exit.  Return: flexrigd's exit status.
@@ -65,4 +83,53 @@ stop_daemon() {
 	sd_status=$?
 	dpid=
 	return $sd_status
+}
+
+# Fault injection, SQLite's way (tests/fault/fault-*.sh).  fault_setup
+# BUILD: $P the interposer of BUILD (tests/preload/libinterpose.so), else a
+# failure; in a sanitizer build (SANITIZE=1) $san=1 and the sanitizers
+# exit with codes of their own (ASan 99, LeakSanitizer 98), UBSan with
+# stacks; otherwise $san is empty.
+fault_setup() {
+	P=$1/preload/libinterpose.so
+	[ -e "$P" ] || fail "no $P (make check builds it)"
+	san=
+	if ldd ./flexrig | grep -q libasan; then
+		san=1
+		export ASAN_OPTIONS=verify_asan_link_order=0:detect_leaks=1:exitcode=99
+		export LSAN_OPTIONS=exitcode=98
+		export UBSAN_OPTIONS=print_stacktrace=1
+	fi
+}
+# fault_loop CLASS FROM STEP RUN CHECK: for N = FROM, FROM+STEP, ...,
+# RUN (a function of the test) runs flexrig as `faulty ./flexrig ...`,
+# which makes flexrig's Nth call of CLASS (alloc, open, read) fail; then,
+# if flexrig made an Nth such call, CHECK (another) judges the N: it
+# fails the test, returns 0 for the next N or non-zero to end the loop
+# (return 1).  The loop ends (return 0) at the first N that broke no
+# call.  For both: $fault_n the N, $fault_code RUN's exit status.  The
+# interposer counts into $fault_rep ($T/fault.rep unless set: one for
+# each loop that runs beside another); $fault_log, if set, is the file
+# whose end a failure shows.
+fault_loop() {
+	fault_class=$1 fault_n=$2 fl_step=$3 fl_run=$4 fl_check=$5
+	fault_rep=${fault_rep:-$T/fault.rep}
+	while :; do
+		: >"$fault_rep"
+		"$fl_run"
+		fault_code=$?
+		fl_hits=
+		read -r _ _ _ fl_hits <"$fault_rep"
+		[ -n "$fl_hits" ] || fail "$fault_class:$fault_n: no report from the interposer" \
+			"(exit $fault_code): $(tail -3 "${fault_log:-/dev/null}")"
+		[ "$fl_hits" -eq 0 ] && return 0
+		"$fl_check" || return 1
+		fault_n=$((fault_n + fl_step))
+	done
+}
+# faulty CMD...: CMD with flexrig's Nth call of CLASS made to fail, as
+# fault_loop has set them
+faulty() {
+	FLEXRIG_FAULT=$fault_class:$fault_n FLEXRIG_FAULT_PROG=flexrig FLEXRIG_FAULT_REPORT=$fault_rep \
+		LD_PRELOAD=$P "$@"
 }

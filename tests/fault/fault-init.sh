@@ -9,60 +9,48 @@
 # for every N (tests/fault/fault-dac.sh).
 . tests/lib.sh
 
-P=$1/preload/libinterpose.so
-[ -e "$P" ] || fail "no $P (make check builds it)"
-if ldd ./flexrig | grep -q libasan; then
-	san=1
-	export ASAN_OPTIONS=verify_asan_link_order=0:detect_leaks=1:exitcode=99
-	export LSAN_OPTIONS=exitcode=98
-	export UBSAN_OPTIONS=print_stacktrace=1
-else
-	san=
-fi
+fault_setup "$1"
 
-# one N: $code, $hits, $T/log
-one() {
-	rm -rf "$T/r" "$T/rep"
-	FLEXRIG_FAULT=$1:$2 FLEXRIG_FAULT_PROG=flexrig FLEXRIG_FAULT_REPORT=$T/rep LD_PRELOAD=$P \
-		./flexrig run config/paper.yaml --out "$T/r" --quiet --set loop.duration_s=0.05 \
+# one N: flexrig run's output in $T/log
+run_one() {
+	rm -rf "$T/r"
+	faulty ./flexrig run config/paper.yaml --out "$T/r" --quiet --set loop.duration_s=0.05 \
 		>"$T/log" 2>&1
-	code=$?
-	hits=$(awk '{ print $4 }' "$T/rep" 2>/dev/null)
+}
+check_one() {
+	n=$fault_n code=$fault_code
+	grep -Eq 'runtime error|AddressSanitizer|LeakSanitizer' \
+		"$T/log" && fail "$cls:$n: $(grep -Em3 'runtime error|Sanitizer' "$T/log")"
+	case $code in
+	0)
+		# a failure that is worked around: the run must be whole
+		jq -e '.end_reason == "completed" and .ticks == 5' "$T/r/summary.json" >/dev/null 2>&1 ||
+			fail "$cls:$n: exit 0 but the run is not whole: $(cat "$T/log")"
+		[ "$(grep -cv '^#' "$T/r/run.csv")" -eq 6 ] || fail "$cls:$n: exit 0, run.csv incomplete"
+		clean=$((clean + 1))
+		;;
+	1 | 78)
+		last=$(tail -1 "$T/log")
+		echo "$last" | grep -Eq "^flexrig run: .*($why)" ||
+			fail "$cls:$n: exit $code, unclear message: $(cat "$T/log")"
+		[ "$(wc -l <"$T/log")" -le 2 ] || fail "$cls:$n: more than one line: $(cat "$T/log")"
+		echo "$last" | grep -q '(null)' && fail "$cls:$n: $last"
+		failed=$((failed + 1))
+		;;
+	*) fail "$cls:$n: exit $code: $(tail -5 "$T/log")" ;;
+	esac
 }
 
+fault_log=$T/log
 for cls in alloc open read; do
 	case $cls in
 	alloc) why='out of memory|Cannot allocate memory|Resource temporarily unavailable' ;;
 	open) why='Too many open files' ;;
 	read) why='cannot read: Input/output error|read error' ;;
 	esac
-	n=1 clean=0 failed=0
-	while :; do
-		one $cls $n
-		[ -n "$hits" ] || fail "$cls:$n: no report from the interposer (exit $code): $(tail -3 "$T/log")"
-		[ "$hits" -eq 0 ] && break
-		grep -Eq 'runtime error|AddressSanitizer|LeakSanitizer' \
-			"$T/log" && fail "$cls:$n: $(grep -Em3 'runtime error|Sanitizer' "$T/log")"
-		case $code in
-		0)
-			# a failure that is worked around: the run must be whole
-			jq -e '.end_reason == "completed" and .ticks == 5' "$T/r/summary.json" >/dev/null 2>&1 ||
-				fail "$cls:$n: exit 0 but the run is not whole: $(cat "$T/log")"
-			[ "$(grep -cv '^#' "$T/r/run.csv")" -eq 6 ] || fail "$cls:$n: exit 0, run.csv incomplete"
-			clean=$((clean + 1))
-			;;
-		1 | 78)
-			last=$(tail -1 "$T/log")
-			echo "$last" | grep -Eq "^flexrig run: .*($why)" ||
-				fail "$cls:$n: exit $code, unclear message: $(cat "$T/log")"
-			[ "$(wc -l <"$T/log")" -le 2 ] || fail "$cls:$n: more than one line: $(cat "$T/log")"
-			echo "$last" | grep -q '(null)' && fail "$cls:$n: $last"
-			failed=$((failed + 1))
-			;;
-		*) fail "$cls:$n: exit $code: $(tail -5 "$T/log")" ;;
-		esac
-		n=$((n + 1))
-	done
+	clean=0 failed=0
+	fault_loop $cls 1 1 run_one check_one
+	n=$fault_n
 	leak="LeakSanitizer on every N"
 	[ -z "$san" ] && leak="no leak check in this build (SANITIZE=1 has one)"
 	echo "fault-init $cls: $((n - 1)) calls broken one at a time: $failed clean failures, $clean worked around; $leak"

@@ -18,12 +18,9 @@
 # exit code none of 0 and 1: LeakSanitizer checks every N's unwind.
 . tests/lib.sh
 
-P=$1/preload/libinterpose.so
-[ -e "$P" ] || fail "no $P (make check builds it)"
-if ldd ./flexrig | grep -q libasan; then
-	export ASAN_OPTIONS=verify_asan_link_order=0:detect_leaks=1:exitcode=99
-	export LSAN_OPTIONS=exitcode=98
-	export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:exitcode=97
+fault_setup "$1"
+if [ -n "$san" ]; then
+	export UBSAN_OPTIONS="$UBSAN_OPTIONS:halt_on_error=1:exitcode=97"
 	step=${FLEXRIG_FAULT_STEP:-4}
 fi
 jobs=${FLEXRIG_FAULT_JOBS:-2} from=${FLEXRIG_FAULT_FROM:-1} step=${step:-${FLEXRIG_FAULT_STEP:-1}}
@@ -39,6 +36,62 @@ PATH=$T/bin:$PATH
 export PATH
 
 ./flexrig run config/paper.yaml --out "$T/run" --quiet >"$T/out" 2>&1 || fail "run: $(cat "$T/out")"
+
+# one N of worker $W: flexrig report of $W/new (odd N) or $W/old (even N)
+run_report() {
+	if [ $((fault_n % 2)) -eq 1 ]; then d=$W/new; else d=$W/old; fi
+	ref=$d.ref
+	faulty ./flexrig report "$d" --quiet >"$W/stdout" 2>"$W/stderr"
+}
+check_report() {
+	n=$fault_n code=$fault_code
+	[ ! -s "$W/stdout" ] || fail "alloc:$n: exit $code, stdout: $(cat "$W/stdout")"
+	for f in "$d"/*.tmp; do
+		[ -e "$f" ] && fail "alloc:$n: exit $code, and $f left"
+	done
+	case $code in
+	0)
+		[ ! -s "$W/stderr" ] || fail "alloc:$n: exit 0, but: $(cat "$W/stderr")"
+		cmp -s "$d/report.html" "$ref.html" ||
+			fail "alloc:$n: exit 0 with a report.html that is not the normal one"
+		cmp -s "$d/metrics.json" "$ref.json" ||
+			fail "alloc:$n: exit 0 with a metrics.json that is not the normal one"
+		if [ "$d" = "$W/new" ]; then
+			rm "$d/report.html" "$d/metrics.json"
+		else # the same bytes in new files: those are the previous ones now
+			rm "$W/old.html" "$W/old.json"
+			ln "$d/report.html" "$W/old.html"
+			ln "$d/metrics.json" "$W/old.json"
+		fi
+		clean=$((clean + 1))
+		;;
+	1)
+		msg='' more=
+		{
+			read -r msg
+			read -r more
+		} <"$W/stderr"
+		[ -z "$more" ] || fail "alloc:$n: exit 1, more than one line: $(cat "$W/stderr")"
+		case $msg in
+		"flexrig: out of memory" | "flexrig: "*": out of memory" | \
+			"flexrig: "*": out of memory while parsing" | \
+			"flexrig: "*": Cannot allocate memory") ;;
+		*) fail "alloc:$n: exit 1, not out of memory: $(cat "$W/stderr")" ;;
+		esac
+		if [ "$d" = "$W/new" ]; then
+			[ -e "$d/report.html" ] && fail "alloc:$n: $msg, and report.html written"
+			[ -e "$d/metrics.json" ] && fail "alloc:$n: $msg, and metrics.json written"
+		else # the same files (flexrig never rewrites one in place: the same bytes)
+			# shellcheck disable=SC3013 # -ef: dash's test and bash's have it
+			[ "$d/report.html" -ef "$W/old.html" ] && [ "$d/metrics.json" -ef "$W/old.json" ] ||
+				fail "alloc:$n: $msg, and the previous report.html or metrics.json replaced"
+		fi
+		failed=$((failed + 1))
+		;;
+	*) fail "alloc:$n: exit $code: $(tail -5 "$W/stderr")" ;;
+	esac
+	[ ! -e "$T/stop" ] # a worker that failed stops the others
+}
 
 # worker W: N = FROM+W, FROM+W+jobs, ... in copies of the run of its own:
 # $W/new never has a report before flexrig's (odd N), $W/old always has
@@ -57,65 +110,9 @@ worker() {
 	cp "$W/old/metrics.json" "$W/old.ref.json"
 	ln "$W/old/report.html" "$W/old.html"
 	ln "$W/old/metrics.json" "$W/old.json"
-	n=$((from + $1 * step)) clean=0 failed=0
-	while [ ! -e "$T/stop" ]; do # a worker that failed stops the others
-		if [ $((n % 2)) -eq 1 ]; then d=$W/new; else d=$W/old; fi
-		ref=$d.ref
-		: >"$W/rep"
-		FLEXRIG_FAULT=alloc:$n FLEXRIG_FAULT_PROG=flexrig FLEXRIG_FAULT_REPORT=$W/rep \
-			LD_PRELOAD=$P ./flexrig report "$d" --quiet >"$W/stdout" 2>"$W/stderr"
-		code=$?
-		hits=
-		read -r _ _ _ hits <"$W/rep"
-		[ -n "$hits" ] || fail "alloc:$n: no report from the interposer (exit $code): $(cat "$W/stderr")"
-		[ "$hits" -eq 0 ] && break
-		[ ! -s "$W/stdout" ] || fail "alloc:$n: exit $code, stdout: $(cat "$W/stdout")"
-		for f in "$d"/*.tmp; do
-			[ -e "$f" ] && fail "alloc:$n: exit $code, and $f left"
-		done
-		case $code in
-		0)
-			[ ! -s "$W/stderr" ] || fail "alloc:$n: exit 0, but: $(cat "$W/stderr")"
-			cmp -s "$d/report.html" "$ref.html" ||
-				fail "alloc:$n: exit 0 with a report.html that is not the normal one"
-			cmp -s "$d/metrics.json" "$ref.json" ||
-				fail "alloc:$n: exit 0 with a metrics.json that is not the normal one"
-			if [ "$d" = "$W/new" ]; then
-				rm "$d/report.html" "$d/metrics.json"
-			else # the same bytes in new files: those are the previous ones now
-				rm "$W/old.html" "$W/old.json"
-				ln "$d/report.html" "$W/old.html"
-				ln "$d/metrics.json" "$W/old.json"
-			fi
-			clean=$((clean + 1))
-			;;
-		1)
-			msg='' more=
-			{
-				read -r msg
-				read -r more
-			} <"$W/stderr"
-			[ -z "$more" ] || fail "alloc:$n: exit 1, more than one line: $(cat "$W/stderr")"
-			case $msg in
-			"flexrig: out of memory" | "flexrig: "*": out of memory" | \
-				"flexrig: "*": out of memory while parsing" | \
-				"flexrig: "*": Cannot allocate memory") ;;
-			*) fail "alloc:$n: exit 1, not out of memory: $(cat "$W/stderr")" ;;
-			esac
-			if [ "$d" = "$W/new" ]; then
-				[ -e "$d/report.html" ] && fail "alloc:$n: $msg, and report.html written"
-				[ -e "$d/metrics.json" ] && fail "alloc:$n: $msg, and metrics.json written"
-			else # the same files (flexrig never rewrites one in place: the same bytes)
-				# shellcheck disable=SC3013 # -ef: dash's test and bash's have it
-				[ "$d/report.html" -ef "$W/old.html" ] && [ "$d/metrics.json" -ef "$W/old.json" ] ||
-					fail "alloc:$n: $msg, and the previous report.html or metrics.json replaced"
-			fi
-			failed=$((failed + 1))
-			;;
-		*) fail "alloc:$n: exit $code: $(tail -5 "$W/stderr")" ;;
-		esac
-		n=$((n + jobs * step))
-	done
+	clean=0 failed=0 fault_rep=$W/rep fault_log=$W/stderr
+	fault_loop alloc $((from + $1 * step)) $((jobs * step)) run_report check_report
+	n=$fault_n
 	cmp -s "$W/old/report.html" "$W/old.ref.html" && cmp -s "$W/old/metrics.json" "$W/old.ref.json" ||
 		fail "the previous report.html or metrics.json changed"
 	[ -e "$T/stop" ] || echo "$n $clean $failed" >"$W/done"

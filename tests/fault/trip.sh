@@ -17,11 +17,12 @@ expect_exit 1 ./flexrig start config/paper.yaml --socket "$S"
 expect_out 'the rig is tripped .*`flexrig reset` first'
 # while the link still rings beyond the limit a reset trips again at once;
 # once it has settled, the reset holds
-for i in $(seq 50); do
-	./flexrig reset --socket "$S" >"$T/out" 2>&1 && break
+reset_holds() {
+	./flexrig reset --socket "$S" >"$T/out" 2>&1 && return 0
 	grep -q 'tripped again at once: supervisor: link 1 deflects' "$T/out" || fail "reset: $(cat "$T/out")"
-	sleep 0.2
-done
+	return 1
+}
+wait_until 10 reset_holds || fail "no reset held in 10 s: $(cat "$T/out")"
 expect_exit 0 ./flexrig status --socket "$S"
 expect_out '^flexrigd: idle'
 grep -q 'flexrigd: tripped: supervisor: link 1 deflects' "$T/daemon.log" || fail "log: $(cat "$T/daemon.log")"

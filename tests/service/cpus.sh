@@ -38,14 +38,12 @@ expect_placement() {
 		fail "a thread is not on $3: $(cat "$T/threads")"
 	fi
 }
-# wait_for FILE: until it exists (5 s at most)
-wait_for() { for i in $(seq 50); do [ -e "$1" ] && return; sleep 0.1; done; }
 
 # flexrig run on the real clock: the RT thread (the main one) and the writer
 ./flexrig run config/paper.yaml --clock real --quiet --set loop.duration_s=3 \
 	--set loop.cpu=$C --set safety.max_consecutive_overruns=0 --out "$T/a" >"$T/a.log" 2>&1 &
 pid=$!
-wait_for "$T/a/run.csv"
+wait_until 5 test -e "$T/a/run.csv" || fail "no run.csv after 5 s: $(cat "$T/a.log")"
 sleep 0.3
 expect_placement $pid "$C" "$OTHERS" 2
 grep -q '^other flexrig-log ' "$T/threads" || fail "no writer thread: $(cat "$T/threads")"
@@ -57,7 +55,7 @@ jq -e '.end_reason == "completed"' "$T/a/summary.json" >/dev/null || fail "run: 
 ./flexrig run config/paper.yaml --clock real --quiet --set loop.duration_s=2 \
 	--set safety.max_consecutive_overruns=0 --out "$T/b" >"$T/b.log" 2>&1 &
 pid=$!
-wait_for "$T/b/run.csv"
+wait_until 5 test -e "$T/b/run.csv" || fail "no run.csv after 5 s: $(cat "$T/b.log")"
 sleep 0.3
 expect_placement $pid "$ALL" "$ALL" 2
 wait $pid
@@ -66,12 +64,12 @@ pid=
 # flexrigd, with its notify thread (a stand-in service manager) and an experiment
 "$L" "$N" --seconds 30 >"$T/notify.log" 2>&1 &
 lpid=$!
-wait_for "$N"
+wait_until 5 test -e "$N" || fail "notifylisten did not bind $N: $(cat "$T/notify.log")"
 NOTIFY_SOCKET=$N ./flexrigd -c config/paper.yaml --socket "$S" --set output.dir="$T/runs" \
 	--set loop.cpu=$C --set loop.other_cpus=0 --set safety.max_consecutive_overruns=0 \
 	>"$T/daemon.log" 2>&1 &
 pid=$!
-wait_for "$S"
+wait_socket "$T/daemon.log"
 expect_exit 0 ./flexrig start config/paper.yaml --socket "$S" --set loop.duration_s=3
 sleep 0.5
 # main (RT), flexrig-ctl, the notify thread, flexrig-log

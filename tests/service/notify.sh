@@ -21,31 +21,34 @@ daemon() {
 listen() {
 	"$L" "$N" --seconds 30 >"$T/notify.log" 2>&1 &
 	lpid=$!
-	for i in $(seq 50); do [ -S "$N" ] && break; sleep 0.1; done
-	[ -S "$N" ] || fail "notifylisten did not bind $N"
+	wait_until 5 test -S "$N" || fail "notifylisten did not bind $N"
 }
 trap 'kill $dpid $lpid 2>/dev/null; kill -9 $dpid 2>/dev/null; rm -rf "$T"' EXIT
 # seconds of the first line matching $1, or nothing
 first() { awk -v re="$1" '$0 ~ re { print $1; exit }' "$T/notify.log"; }
+# idle_after_run: an idle STATUS follows the first running one
+idle_after_run() {
+	r=$(first 'STATUS=running')
+	[ -n "$r" ] && awk -v r="$r" '$1 > r && /STATUS=idle/ { f = 1; exit } END { exit !f }' "$T/notify.log"
+}
+# logged REGEX: the stand-in manager has a line matching it
+logged() { grep -q -- "$1" "$T/notify.log"; }
 
 listen
 daemon
-for i in $(seq 50); do grep -q READY=1 "$T/notify.log" && break; sleep 0.1; done
+wait_until 5 logged READY=1
 grep -q '^[0-9.]* READY=1|STATUS=idle, outputs at 0 V: loop tick' "$T/notify.log" ||
 	fail "no READY=1 with an idle STATUS: $(cat "$T/notify.log" "$T/daemon.log")"
 [ -S "$S" ] || fail "READY=1 before the control socket was there"
 expect_exit 0 ./flexrig start config/paper.yaml --socket "$S" --set loop.duration_s=2 --wait
 expect_out 'paper: completed, 200 ticks'
-sleep 1.2
+wait_until 5 idle_after_run
 grep -Eq 'STATUS=running paper: tick [0-9]+/200, error RMS [0-9.e-]+/[0-9.e-]+ mrad, [0-9.e-]+/[0-9.e-]+ mm, [0-9]+ overruns' \
 	"$T/notify.log" || fail "no running STATUS: $(grep STATUS "$T/notify.log")"
-r=$(first 'STATUS=running')
-i=$(awk -v r="$r" '$1 > r && /STATUS=idle/ { print $1; exit }' "$T/notify.log")
-[ -n "$i" ] || fail "no idle STATUS after the run: $(grep STATUS "$T/notify.log")"
+idle_after_run || fail "no idle STATUS after the run: $(grep STATUS "$T/notify.log")"
 expect_exit 0 ./flexrig shutdown --socket "$S"
 wait $dpid || fail "flexrigd exited $?: $(cat "$T/daemon.log")"
-sleep 0.2
-grep -q 'STOPPING=1' "$T/notify.log" || fail "no STOPPING=1"
+wait_until 2 logged STOPPING=1 || fail "no STOPPING=1"
 # pings: at least 3 a second for the whole life (a look every 250 ms), none after STOPPING
 awk '/READY=1/ { r = $1 } /WATCHDOG=1/ { n++; last = $1 } /STOPPING=1/ { s = $1 }
 	END { span = s - r

@@ -43,7 +43,7 @@ trap 'kill $dpid $wpid $ppid 2>/dev/null; wait 2>/dev/null; rm -rf "$T"' EXIT
 start_daemon config/paper.yaml --set loop.priority=80 --set safety.max_consecutive_overruns=0
 ./flexrig web --socket "$S" --listen 127.0.0.1:0 >"$T/web.log" 2>&1 &
 wpid=$!
-for i in $(seq 50); do grep -q '^flexrig web: http://' "$T/web.log" && break; sleep 0.1; done
+wait_until 5 grep -q '^flexrig web: http://' "$T/web.log"
 W=$(sed -n 's|^flexrig web: http://\([^/]*\)/.*|\1|p' "$T/web.log")
 [ -n "$W" ] || fail "flexrig web did not start: $(cat "$T/web.log")"
 
@@ -56,7 +56,9 @@ check_metrics() {
 		fail "promtool check metrics ($1): $(cat "$T/out")"
 	[ ! -s "$T/out" ] || fail "promtool check metrics warns ($1): $(cat "$T/out")"
 }
-for i in $(seq 20); do curl -sf "http://$W/metrics" | grep -q '^flexrig_up 1$' && break; sleep 0.25; done
+# up: flexrig web has reached flexrigd
+up() { curl -sf "http://$W/metrics" | grep -q '^flexrig_up 1$'; }
+wait_until 5 up
 check_metrics idle
 grep -q '^flexrig_daemon_state{state="idle"} 1$' "$T/metrics.txt" || fail "idle state: $(cat "$T/metrics.txt")"
 grep -q '^flexrig_observer_' "$T/metrics.txt" && fail "observer error while idle: $(grep '^flexrig_observer_' "$T/metrics.txt")"
@@ -82,6 +84,11 @@ scrape_configs:
     static_configs:
       - targets: ['$W']
 EOF
+# ready_or_gone: $P set once Prometheus answers on $port, or it has exited
+ready_or_gone() {
+	curl -sf "http://127.0.0.1:$port/-/ready" >/dev/null 2>&1 && P=127.0.0.1:$port && return 0
+	gone "$ppid"
+}
 P=""
 for try in 1 2 3 4 5; do
 	port=$((20000 + ($$ * 7 + try * 7919) % 30000))
@@ -89,11 +96,7 @@ for try in 1 2 3 4 5; do
 	timeout 120 prometheus --config.file="$T/prometheus.yml" --storage.tsdb.path="$T/tsdb" \
 		--web.listen-address="127.0.0.1:$port" --log.level=warn >"$T/prometheus.log" 2>&1 &
 	ppid=$!
-	for i in $(seq 100); do
-		curl -sf "http://127.0.0.1:$port/-/ready" >/dev/null 2>&1 && P=127.0.0.1:$port && break
-		kill -0 $ppid 2>/dev/null || break
-		sleep 0.2
-	done
+	wait_until 20 ready_or_gone
 	[ -n "$P" ] && break
 	kill $ppid 2>/dev/null
 	wait $ppid 2>/dev/null
@@ -111,16 +114,11 @@ qt() {
 	curl -sf "http://$P/api/v1/query" --data-urlencode "query=$1" |
 		jq -r '.data.result[0].value[0] // empty'
 }
+# has EXPR: EXPR has a value; none EXPR: it has none
+has() { [ -n "$(q "$1")" ]; }
+none() { [ -z "$(q "$1")" ]; }
 # wait_q SECONDS EXPR: until EXPR has a value
-wait_q() {
-	n=$(($1 * 4))
-	while [ $n -gt 0 ]; do
-		[ -n "$(q "$2")" ] && return 0
-		sleep 0.25
-		n=$((n - 1))
-	done
-	return 1
-}
+wait_q() { wait_until "$1" has "$2"; }
 
 wait_q 20 'flexrig_loop_ticks_total' || fail "no flexrig_loop_ticks_total in Prometheus: $(tail -5 "$T/prometheus.log")"
 [ "$(q 'up{job="flexrig"}')" = 1 ] || fail "the scrape target is not up"
@@ -164,8 +162,7 @@ awk -F, -v n="$tick" -v p="$rms1" -v pd="$drms1" '
 		exit !(r > 0 && (r - p < 1e-6 * r && p - r < 1e-6 * r) && (rd - pd < 1e-6 * rd && pd - rd < 1e-6 * rd))
 	}' "$d/run.csv" >"$T/out" || fail "observer error differs: $(cat "$T/out")"
 # no experiment: the observer series are gone, not 0
-sleep 1.5
-[ -z "$(q 'flexrig_observer_angle_error_rms_radians')" ] ||
+wait_until 5 none 'flexrig_observer_angle_error_rms_radians' ||
 	fail "observer error still reported with no experiment: $(q 'flexrig_observer_angle_error_rms_radians')"
 [ "$(q 'flexrig_daemon_state{state="idle"}')" = 1 ] || fail "not idle after the experiment"
 [ "$(q 'flexrig_experiments_started_total')" = 1 ] || fail "experiments started: $(q 'flexrig_experiments_started_total')"
@@ -189,14 +186,12 @@ grep -qF "$reason" "$T/out" && echo "$reason" | grep -q '^supervisor: link 1 def
 [ "$(q 'flexrig_trips_total')" = 1 ] && [ "$(q 'flexrig_experiments_ended_total{end="fault"}')" = 1 ] ||
 	fail "trips $(q 'flexrig_trips_total'), fault endings $(q 'flexrig_experiments_ended_total{end="fault"}')"
 check_metrics tripped
-found=0
-for i in $(seq 20); do
-	curl -sf "http://$P/api/v1/alerts" | jq -e --arg r "$reason" '.data.alerts[] |
-		select(.labels.alertname == "FlexrigTripped" and .labels.reason == $r and .state == "firing")' \
-		>/dev/null && found=1 && break
-	sleep 0.25
-done
-[ $found = 1 ] || fail "FlexrigTripped is not firing: $(curl -sf "http://$P/api/v1/alerts")"
+# alerts JQ-FILTER: one of Prometheus's alerts passes it ($r: the trip's reason)
+alerts() { curl -sf "http://$P/api/v1/alerts" | jq -e --arg r "$reason" ".data.alerts[] | $1" >/dev/null; }
+# shellcheck disable=SC2016 # $r is jq's
+wait_until 5 alerts \
+	'select(.labels.alertname == "FlexrigTripped" and .labels.reason == $r and .state == "firing")' ||
+	fail "FlexrigTripped is not firing: $(curl -sf "http://$P/api/v1/alerts")"
 
 # the daemon goes: flexrig_up 0, and FlexrigDaemonDown's condition holds
 expect_exit 0 ./flexrig shutdown --socket "$S"
@@ -205,11 +200,6 @@ wait_q 10 'flexrig_up == 0' || fail "flexrig_up did not turn 0 after shutdown"
 [ -n "$(q 'up{job="flexrig"} == 0 or flexrig_up{job="flexrig"} == 0')" ] || fail "FlexrigDaemonDown's expression is empty"
 [ -z "$(q 'flexrig_loop_ticks_total')" ] || fail "loop ticks still reported without a daemon"
 # pending (its for: is a minute), from the next rule evaluation on
-found=0
-for i in $(seq 20); do
-	curl -sf "http://$P/api/v1/alerts" | jq -e '.data.alerts[] |
-		select(.labels.alertname == "FlexrigDaemonDown")' >/dev/null && found=1 && break
-	sleep 0.25
-done
-[ $found = 1 ] || fail "FlexrigDaemonDown is not pending: $(curl -sf "http://$P/api/v1/alerts")"
+wait_until 5 alerts 'select(.labels.alertname == "FlexrigDaemonDown")' ||
+	fail "FlexrigDaemonDown is not pending: $(curl -sf "http://$P/api/v1/alerts")"
 check_metrics "no daemon"

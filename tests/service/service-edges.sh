@@ -11,11 +11,7 @@ cp config/paper.yaml "$T/rig.yaml"
 start_daemon "$T/rig.yaml" --set loop.priority=80
 raw() { "$1"/tools/ctlraw "$S" "$2" "$3" >"$T/out" 2>&1 || fail "ctlraw: $(cat "$T/out")"; }
 idle() {
-	for i in $(seq 100); do
-		./flexrig status --socket "$S" | grep -q '^flexrigd: idle' && return 0
-		sleep 0.1
-	done
-	fail "not idle after 10 s: $(./flexrig status --socket "$S" 2>&1 | head -3)"
+	wait_until 10 daemon_idle || fail "not idle after 10 s: $(./flexrig status --socket "$S" 2>&1 | head -3)"
 }
 exp=$(pwd)/config/paper.yaml
 
@@ -53,8 +49,7 @@ expect_exit 0 ./flexrig start config/paper.yaml --socket "$S" --set loop.duratio
 sed 's/^safety:.*//' config/paper.yaml >"$T/rig.yaml"
 printf 'safety:\n  deflection_limit_m: [0.001, 0.05]\n' >>"$T/rig.yaml"
 kill -HUP $dpid
-sleep 0.5
-grep -q "SIGHUP during an experiment: $T/rig.yaml is reloaded when it ends" "$T/daemon.log" ||
+wait_until 5 grep -q "SIGHUP during an experiment: $T/rig.yaml is reloaded when it ends" "$T/daemon.log" ||
 	fail "the SIGHUP was not logged: $(cat "$T/daemon.log")"
 grep -q 'flexrigd: reloaded' "$T/daemon.log" && fail "reloaded during the experiment: $(cat "$T/daemon.log")"
 idle

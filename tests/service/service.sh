@@ -25,13 +25,16 @@ expect_out 'bad.yaml:1:6: rig'
 expect_exit 78 ./flexrig start config/paper-payload-0.1.yaml --socket "$S"
 expect_out 'rig section differs'
 
-# start + subscribe: one record per tick, no gaps
+# start + subscribe: one record per tick, no gaps.  The tail's first
+# record is in the file once it has subscribed (the idle loop's ticks are
+# records too), the experiment's last once a row of another state follows.
+caught_up() { awk -F, '$4 == "running" { r = 1; next } r && NR > 1 { f = 1; exit } END { exit !f }' "$T/tail.csv"; }
 ./flexrig tail --socket "$S" >"$T/tail.csv" 2>&1 &
 tpid=$!
-sleep 0.3
+wait_until 5 test -s "$T/tail.csv" || fail "flexrig tail did not subscribe in 5 s"
 expect_exit 0 ./flexrig start config/paper.yaml --socket "$S" --set loop.duration_s=1 --wait
 expect_out 'paper: completed, 100 ticks'
-sleep 0.2
+wait_until 5 caught_up
 kill $tpid
 wait $tpid 2>/dev/null
 head -1 "$T/tail.csv" | grep -q '^loop_tick,tick,t_s,state,' || fail "tail header: $(head -1 "$T/tail.csv")"
@@ -80,15 +83,14 @@ expect_exit 0 ./flexrig start config/paper.yaml --socket "$S" --set loop.duratio
 sleep 0.2
 expect_exit 0 ./flexrig safe --socket "$S"
 expect_out 'flexrigd on .* cut the outputs to 0 V'
-sleep 0.2
+wait_until 5 daemon_idle
 expect_exit 0 ./flexrig status --socket "$S"
 expect_out '^flexrigd: idle'
 expect_out '^joint 1 .* 0\.000$'
 expect_out 'last experiment: paper: safe at tick'
 
 expect_exit 0 ./flexrig shutdown --socket "$S"
-for i in $(seq 30); do kill -0 $dpid 2>/dev/null || break; sleep 0.1; done
-kill -0 $dpid 2>/dev/null && fail "flexrigd still running 3 s after shutdown"
+wait_until 3 gone $dpid || fail "flexrigd still running 3 s after shutdown"
 wait $dpid
 code=$?
 [ "$code" -eq 0 ] || fail "flexrigd exited $code: $(cat "$T/daemon.log")"

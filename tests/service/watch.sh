@@ -10,8 +10,12 @@ expect_exit 0 ./flexrig start config/paper.yaml --socket "$S" --set loop.duratio
 
 tmux new-session -d -s "$SESSION" -x 80 -y 24 \
 	"LANG=C.UTF-8 ./flexrig watch --socket $S; echo WATCH-EXIT=\$?; sleep 30"
-sleep 1.5
-tmux capture-pane -p -t "$SESSION" >"$T/screen1"
+# shows N REGEX: the terminal, captured into $T/screenN, shows REGEX
+shows() {
+	tmux capture-pane -p -t "$SESSION" >"$T/screen$1"
+	grep -q -- "$2" "$T/screen$1"
+}
+wait_until 5 shows 1 '(tick [0-9]* of'
 sleep 1
 tmux capture-pane -p -t "$SESSION" >"$T/screen2"
 grep -q 'flexrigd: running paper' "$T/screen1" || fail "no running state on screen: $(cat "$T/screen1")"
@@ -29,7 +33,5 @@ while IFS= read -r line; do
 done <"$T/screen1"
 
 tmux send-keys -t "$SESSION" q
-sleep 0.5
-tmux capture-pane -p -t "$SESSION" >"$T/screen3"
-grep -q 'WATCH-EXIT=0' "$T/screen3" || fail "q did not quit cleanly: $(cat "$T/screen3")"
+wait_until 5 shows 3 'WATCH-EXIT=' && grep -q 'WATCH-EXIT=0' "$T/screen3" || fail "q did not quit cleanly: $(cat "$T/screen3")"
 expect_exit 0 ./flexrig shutdown --socket "$S"

@@ -14,7 +14,7 @@ trap 'kill $wpid $dpid 2>/dev/null; rm -rf "$T"' EXIT
 start_daemon config/paper.yaml --set loop.priority=80
 ./flexrig web --socket "$S" --listen 127.0.0.1:0 --allow-control >"$T/web.log" 2>&1 &
 wpid=$!
-for i in $(seq 50); do grep -q '^flexrig web: http://' "$T/web.log" && break; sleep 0.1; done
+wait_until 5 grep -q '^flexrig web: http://' "$T/web.log"
 U=$(sed -n 's|^flexrig web: \(http://[^/]*/\).*|\1|p' "$T/web.log")
 [ -n "$U" ] || fail "flexrig web did not start: $(cat "$T/web.log")"
 port=${U##*:}

@@ -33,7 +33,7 @@ start_web() {
 	shift
 	./flexrig web --socket "$S" --listen 127.0.0.1:0 "$@" >"$T/$name.log" 2>&1 &
 	echo $! >"$T/$name.pid"
-	for i in $(seq 50); do grep -q '^flexrig web: http://' "$T/$name.log" && break; sleep 0.1; done
+	wait_until 5 grep -q '^flexrig web: http://' "$T/$name.log"
 	sed -n 's|^flexrig web: \(http://[^/]*/\).*|\1|p' "$T/$name.log" >"$T/$name.url"
 	[ -s "$T/$name.url" ] || fail "flexrig web ($name) did not start: $(cat "$T/$name.log")"
 }
@@ -122,11 +122,8 @@ expect_exit 0 ./flexrig status --socket "$S"
 expect_out '^flexrigd: running paper'
 req POST "${CTL}api/stop" -H "$json" -d '{}'
 expect_out '^200 \{"ok":true'
-for i in $(seq 30); do
-	./flexrig status --socket "$S" >"$T/out" 2>&1
-	grep -q '^flexrigd: idle' "$T/out" && break
-	sleep 0.1
-done
+wait_until 3 daemon_idle
+expect_exit 0 ./flexrig status --socket "$S"
 expect_out '^flexrigd: idle'
 grep -q '^flexrig web: stop for root (uid 0) at 127.0.0.1:[0-9]*: ok$' "$T/ctl.log" ||
 	fail "the command is not logged: $(cat "$T/ctl.log")"
@@ -171,8 +168,7 @@ grep -q '^200 ' "$T/out" || fail "after the stall: $(head -c 200 "$T/out")"
 for name in ro ctl bp; do
 	pid=$(cat "$T/$name.pid")
 	kill -TERM "$pid"
-	for i in $(seq 30); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-	kill -0 "$pid" 2>/dev/null && fail "flexrig web ($name) still running 3 s after SIGTERM"
+	wait_until 3 gone "$pid" || fail "flexrig web ($name) still running 3 s after SIGTERM"
 	wait "$pid"
 	code=$?
 	[ "$code" -eq 0 ] || fail "flexrig web ($name) exited $code: $(cat "$T/$name.log")"
