@@ -23,18 +23,14 @@ CFLAGS  += -fsanitize=address,undefined -fno-omit-frame-pointer
 LDFLAGS += -fsanitize=address,undefined
 endif
 CPPFLAGS += -I. -D_GNU_SOURCE -MMD -MP
-# GSL is linked statically: flexrigd mlockall()s every page it maps, and
-# the whole shared libgsl would be 2.8 MB of it; the model needs ~0.4 MB.
-# So are SLICOT, LAPACK and BLAS (the Riccati solver of
-# model/lqg.c, init only): measured on flexrigd idle with the LQR preset,
-# locked RSS 7.7 MB static against 20.5 MB with them shared (6.4 MB before
-# they were linked at all); model/lqg.c's own XERBLA and string concatenation
-# keep gfortran's runtime (and its start-up allocation) out of the link.
-# -lgslcblas comes right after -lgsl so that GSL's CBLAS calls stay GSL's
-# own: libblas has a CBLAS too, and its round-off moved the model's
-# eigenvalues; LAPACK takes the Fortran BLAS from -lblas.
-LDLIBS  := -lyaml -ljansson -Wl,-Bstatic -lgsl -lgslcblas -lslicot -llapack -lblas \
-           -Wl,-Bdynamic -lfftw3 -lm -lpthread
+# The library's libraries, once, in link order: the binaries link those
+# between the two switches statically, libmodelref.so all of them shared.
+# What is static, the order and why: docs/performance.md, "Linking".
+LINK_STATIC  := -Wl,-Bstatic
+LINK_DYNAMIC := -Wl,-Bdynamic
+LIB_LDLIBS   := -lyaml -ljansson $(LINK_STATIC) -lgsl -lgslcblas -lslicot -llapack -lblas \
+                $(LINK_DYNAMIC) -lfftw3 -lm
+LDLIBS  := $(LIB_LDLIBS) -lpthread
 # SANITIZE=1 builds into build-san/, binaries included, so that its
 # objects never mix with the plain build's (tests/run.sh runs the suite
 # on whichever build it is given).
@@ -112,8 +108,7 @@ endif
 # its page: npm ci from web/package-lock.json into $(B)/npm, esbuild bundles
 # web/src, web/embed.js makes the bundle C arrays.  Without libmicrohttpd
 # or npm the command is left out (flexrig.c references it weakly).  The
-# library itself is not linked: web/mhd.c opens it when `flexrig web`
-# starts, so that no other command pays for loading it and its TLS stack.
+# library is not linked but opened by web/mhd.c (docs/performance.md, "Linking").
 ifneq ($(HAVE_WEB),)
 NPM_DIR  := $(B)/npm
 WEB_OBJ  := $(B)/web/web.o $(B)/web/assets.o $(B)/web/metrics.o $(B)/web/mhd.o
@@ -122,12 +117,9 @@ endif
 
 # flexrig export (analysis/export.c, cli/cmd_export.c): libhdf5, Debian's
 # serial build (headers under /usr/include/hdf5/serial, found by
-# pkg-config).  Linked into flexrig only: flexrigd mlockall()s every page
-# it maps, and needs no HDF5.  Statically, like GSL: the shared libhdf5
-# brings libcurl, OpenSSL and 22 more libraries into every flexrig
-# command (twice the CPU time of `flexrig status` to start); the archive
-# only what export calls (libsz, libz).  Without libhdf5 the command is
-# left out (flexrig.c references it weakly).
+# pkg-config), statically and into flexrig only (docs/performance.md,
+# "Linking").  Without libhdf5 the command is left out (flexrig.c
+# references it weakly).
 ifneq ($(HAVE_HDF5),)
 HDF5_CFLAGS := $(shell pkg-config --cflags hdf5)
 HDF5_LIBS   := $(shell pkg-config --libs-only-L hdf5) -Wl,-Bstatic -lhdf5 -Wl,-Bdynamic \
@@ -255,9 +247,8 @@ demo: all
 
 # make bench's SciPy reference (tests/bench/scipy/): the observer model's
 # state derivative as a shared object that solve_ivp.py loads with ctypes,
-# built from the same sources with -fPIC (its libraries shared: the static
-# ones are not position-independent; --no-undefined finds a missing one
-# here rather than at dlopen); bench_process runs it, and make check's
+# built from the same sources with -fPIC, its libraries shared
+# (docs/performance.md, "Linking"); bench_process runs it, and make check's
 # tests/python/test_model_np.py checks the NumPy transcription against it.
 REF_SRC := tests/bench/scipy/model_ref.c $(wildcard config/*.c model/*.c) daemon/profile.c
 REF_HDR := $(wildcard config/*.h model/*.h) daemon/profile.h
@@ -265,7 +256,7 @@ $(B)/bench/libmodelref.so: $(REF_SRC) $(REF_HDR) | $(DEPS_OK)
 	$(E) CC $@
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(CC) $(filter-out -MMD -MP,$(CPPFLAGS)) -O2 $(WARN) -fPIC -shared -Wl,--no-undefined \
-		-o $@ $(REF_SRC) -lyaml -ljansson -lgsl -lgslcblas -lslicot -llapack -lblas -lfftw3 -lm
+		-o $@ $(REF_SRC) $(filter-out $(LINK_STATIC) $(LINK_DYNAMIC),$(LIB_LDLIBS))
 
 bench: all $(BENCH_BIN) $(TOOL_BIN) $(B)/bench/libmodelref.so
 	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
