@@ -876,7 +876,7 @@ static int write_summary(const struct runlog *w, const struct run_stats *st,
 	/*
 	 * Not json_dumps: jansson ignores a failed append of an object key,
 	 * so under memory pressure json_dumps can return invalid JSON (a key
-	 * missing its name, found by tests/cli/fault-init.sh).  Our sink
+	 * missing its name, found by tests/fault/fault-init.sh).  Our sink
 	 * remembers any failure.
 	 */
 	if (!b.oom &&

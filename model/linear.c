@@ -68,7 +68,7 @@ int model_coupled_modes(const struct model *m, double theta2_rad, double *lam, d
 	 * Nothing here is allocated: the matrices are views of arrays on the
 	 * stack and the workspace is GSL's public struct over more of them.
 	 * gsl_matrix_alloc and gsl_eigen_symmv_alloc leak what they had got
-	 * when a later allocation of theirs fails (tests/cli/fault-init.sh
+	 * when a later allocation of theirs fails (tests/fault/fault-init.sh
 	 * under LeakSanitizer found both), and GSL's default error handler
 	 * abort()s on any failure; it stays off here all the same.
 	 */
