@@ -28,7 +28,9 @@ expect_out 'rig section differs'
 # start + subscribe: one record per tick, no gaps.  The tail's first
 # record is in the file once it has subscribed (the idle loop's ticks are
 # records too), the experiment's last once a row of another state follows.
-caught_up() { awk -F, '$4 == "running" { r = 1; next } r && NR > 1 { f = 1; exit } END { exit !f }' "$T/tail.csv"; }
+caught_up() {
+	awk -F, '$4 == "running" { r = 1; next } r && NR > 1 { f = 1; exit } END { exit !f }' "$T/tail.csv"
+}
 ./flexrig tail --socket "$S" >"$T/tail.csv" 2>&1 &
 tpid=$!
 wait_until 5 test -s "$T/tail.csv" || fail "flexrig tail did not subscribe in 5 s"

@@ -33,5 +33,6 @@ while IFS= read -r line; do
 done <"$T/screen1"
 
 tmux send-keys -t "$SESSION" q
-wait_until 5 shows 3 'WATCH-EXIT=' && grep -q 'WATCH-EXIT=0' "$T/screen3" || fail "q did not quit cleanly: $(cat "$T/screen3")"
+wait_until 5 shows 3 'WATCH-EXIT=' && grep -q 'WATCH-EXIT=0' "$T/screen3" ||
+	fail "q did not quit cleanly: $(cat "$T/screen3")"
 expect_exit 0 ./flexrig shutdown --socket "$S"
