@@ -160,7 +160,9 @@ static int serve(struct rig *r)
  * cmd_canrig - the `can-rig` subcommand.  Context: init (a whole program).
  * Return: 0 stopped by SIGINT/SIGTERM, 1 failure, 64 usage, 78 bad config.
  */
-int cmd_canrig(int argc, char **argv)
+/* can-rig's options into @over and @r.  Return: -1 to go on, or the exit code. */
+static int canrig_options(int argc, char **argv, struct cfg_override *over, int *n_over,
+			  struct rig *r)
 {
 	static const struct option opts[] = {
 		{"set", required_argument, NULL, 's'},
@@ -174,37 +176,32 @@ int cmd_canrig(int argc, char **argv)
 			     .longopts = opts,
 			     .min_args = 1,
 			     .max_args = 1};
-	struct cfg_override over[OVERRIDES_MAX];
-	int n_over = 0, opt, ret, n_ids = 0;
-	char err[CFG_ERR_MAX], *end;
-	static struct cfg c;
-	struct rig r = {.rng = 0x9e3779b97f4a7c15ULL};
-	uint32_t ids[2 + CFG_JOINTS];
-	struct sigaction sa;
-	double dac[2];
+	char *end;
+	int opt;
 
 	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
 		switch (opt) {
 		case 's':
-			if (n_over == OVERRIDES_MAX || cfg_override_parse(optarg, &over[n_over])) {
+			if (*n_over == OVERRIDES_MAX ||
+			    cfg_override_parse(optarg, &over[*n_over])) {
 				fprintf(stderr, "flexrig can-rig: --set wants KEY=VALUE, got '%s'\n",
 					optarg);
 				return EXIT_USAGE;
 			}
-			n_over++;
+			(*n_over)++;
 			break;
 		case 'f':
 			if (!strcmp(optarg, "silent"))
-				r.fault = RIG_FAULT_SILENT;
+				r->fault = RIG_FAULT_SILENT;
 			else if (!strcmp(optarg, "garbage"))
-				r.fault = RIG_FAULT_GARBAGE;
+				r->fault = RIG_FAULT_GARBAGE;
 			else {
 				fprintf(stderr, "flexrig can-rig: --fault is silent or garbage\n");
 				return EXIT_USAGE;
 			}
 			break;
 		case 'a':
-			r.fault_after = strtoull(optarg, &end, 10);
+			r->fault_after = strtoull(optarg, &end, 10);
 			if (!*optarg || *end) {
 				fprintf(stderr, "flexrig can-rig: --after wants a tick count\n");
 				return EXIT_USAGE;
@@ -212,8 +209,41 @@ int cmd_canrig(int argc, char **argv)
 			break;
 		}
 	}
-	if (cl.code >= 0)
-		return cl.code;
+	return cl.code >= 0 ? cl.code : -1;
+}
+
+/* The CAN ids the rig listens to: SYNC (if used) and each DAC frame's, once each. */
+static int listen_ids(const struct cfg *c, uint32_t *ids)
+{
+	int n_ids = 0;
+
+	if (c->backend.can.sync_id >= 0)
+		ids[n_ids++] = (uint32_t)c->backend.can.sync_id;
+	for (int j = 0; j < CFG_JOINTS; j++) {
+		bool dup = false;
+
+		for (int k = 0; k < n_ids; k++)
+			dup |= ids[k] == (uint32_t)c->backend.can.dac[j].id;
+		if (!dup)
+			ids[n_ids++] = (uint32_t)c->backend.can.dac[j].id;
+	}
+	return n_ids;
+}
+
+int cmd_canrig(int argc, char **argv)
+{
+	struct cfg_override over[OVERRIDES_MAX];
+	int n_over = 0, ret, n_ids;
+	char err[CFG_ERR_MAX];
+	static struct cfg c;
+	struct rig r = {.rng = 0x9e3779b97f4a7c15ULL};
+	uint32_t ids[2 + CFG_JOINTS];
+	struct sigaction sa;
+	double dac[2];
+
+	ret = canrig_options(argc, argv, over, &n_over, &r);
+	if (ret >= 0)
+		return ret;
 	if (!can_socket_open) {
 		fprintf(stderr, "flexrig can-rig: this build has no CAN support\n");
 		return EXIT_FAILURE;
@@ -233,16 +263,7 @@ int cmd_canrig(int argc, char **argv)
 		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
 	}
 	hal_sim_ops.safe(r.sim);
-	if (c.backend.can.sync_id >= 0)
-		ids[n_ids++] = (uint32_t)c.backend.can.sync_id;
-	for (int j = 0; j < CFG_JOINTS; j++) {
-		bool dup = false;
-
-		for (int k = 0; k < n_ids; k++)
-			dup |= ids[k] == (uint32_t)c.backend.can.dac[j].id;
-		if (!dup)
-			ids[n_ids++] = (uint32_t)c.backend.can.dac[j].id;
-	}
+	n_ids = listen_ids(&c, ids);
 	r.fd = can_socket_open(c.backend.can.interface, ids, n_ids, false, err, sizeof(err));
 	if (r.fd < 0) {
 		fprintf(stderr, "flexrig can-rig: %s\n", err);

@@ -13,10 +13,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "config/cfg.h"
-#include "config/cmdline.h"
 #include "cli/client.h"
 #include "cli/cmd.h"
+#include "config/cfg.h"
+#include "config/cmdline.h"
+#include "config/errmsg.h"
 
 #define SAFE_DEFAULT_FILE "/etc/flexrig/rig.yaml"
 #define OVERRIDES_MAX 16
@@ -37,6 +38,36 @@ static const char usage[] =
  * Return: 0 outputs at 0 V (or nothing to do), 1 it failed, 64 usage,
  * 78 bad config.
  */
+/*
+ * The outputs of @c's backend to 0 V without the daemon.  Return: 0, 1 when
+ * the backend drives no hardware (said on stdout), or -errno with @err set.
+ */
+static int zero_backend(const struct cfg *c, const char *file, char *err, size_t errlen)
+{
+	switch (c->backend.type) {
+	case CFG_BACKEND_SIM:
+	case CFG_BACKEND_REPLAY:
+		printf("flexrig safe: %s: backend %s drives no hardware; nothing to do\n", file,
+		       cfg_backend_name(c->backend.type));
+		return 1;
+	case CFG_BACKEND_COMEDI:
+		if (!comedi_zero_outputs) {
+			errmsg(err, errlen, "this build has no Comedi support");
+			return -ENOTSUP;
+		}
+		return comedi_zero_outputs(c, stdout, err, errlen);
+	case CFG_BACKEND_CAN:
+		if (!can_zero_outputs) {
+			errmsg(err, errlen, "this build has no CAN support");
+			return -ENOTSUP;
+		}
+		return can_zero_outputs(c, stdout, err, errlen);
+	default:
+		errmsg(err, errlen, "unknown backend");
+		return -EINVAL;
+	}
+}
+
 int cmd_safe(int argc, char **argv)
 {
 	static const struct option opts[] = {
@@ -91,29 +122,12 @@ int cmd_safe(int argc, char **argv)
 		fprintf(stderr, "flexrig safe: %s\n", err);
 		return EXIT_CONFIG;
 	}
-	switch (c.backend.type) {
-	case CFG_BACKEND_SIM:
-	case CFG_BACKEND_REPLAY:
-		printf("flexrig safe: %s: backend %s drives no hardware; nothing to do\n", file,
-		       cfg_backend_name(c.backend.type));
+	ret = zero_backend(&c, file, err, sizeof(err));
+	if (ret == 1)
 		return 0;
-	case CFG_BACKEND_COMEDI:
-		if (!comedi_zero_outputs) {
-			fprintf(stderr, "flexrig safe: this build has no Comedi support\n");
-			return EXIT_FAILURE;
-		}
-		ret = comedi_zero_outputs(&c, stdout, err, sizeof(err));
-		break;
-	case CFG_BACKEND_CAN:
-		if (!can_zero_outputs) {
-			fprintf(stderr, "flexrig safe: this build has no CAN support\n");
-			return EXIT_FAILURE;
-		}
-		ret = can_zero_outputs(&c, stdout, err, sizeof(err));
-		break;
-	default:
-		ret = -EINVAL;
-		snprintf(err, sizeof(err), "unknown backend");
+	if (ret == -ENOTSUP) {
+		fprintf(stderr, "flexrig safe: %s\n", err);
+		return EXIT_FAILURE;
 	}
 	if (ret) {
 		fprintf(stderr, "flexrig safe: %s\n", err);

@@ -65,6 +65,69 @@ static void sparkline(FILE *f, const struct trace *t, bool utf8)
 	}
 }
 
+/* Does the locale speak UTF-8 (for the sparklines' block characters)? */
+static bool locale_utf8(void)
+{
+	const char *lang;
+
+	setlocale(LC_CTYPE, "");
+	lang = getenv("LC_ALL");
+	if (!lang || !*lang)
+		lang = getenv("LC_CTYPE");
+	if (!lang || !*lang)
+		lang = getenv("LANG");
+	return lang && (strstr(lang, "UTF-8") || strstr(lang, "utf8") || strstr(lang, "UTF8"));
+}
+
+/* The observer's error now, its RMS and maximum over the experiment, and a trace of each. */
+static void draw_errors(json_t *s, struct trace tr[4], bool utf8)
+{
+	static const char *const label[4] = {"angle 1 (mrad)", "angle 2 (mrad)", "defl 1 (mm)   ",
+					     "defl 2 (mm)   "};
+	json_t *last = json_object_get(s, "last"), *exp = json_object_get(s, "experiment");
+
+	printf(EOL "observer error   now       RMS       max   trace" EOL);
+	for (int k = 0; k < 4; k++) {
+		const char *key = k < 2 ? "err_theta_rad" : "err_defl_m";
+		const char *rk = k < 2 ? "rms_angle_error_rad" : "rms_deflection_error_m";
+		const char *mk = k < 2 ? "max_angle_error_rad" : "max_deflection_error_m";
+		double now_v = 1e3 * client_jget(last, key, k % 2);
+		trace_add(&tr[k], now_v);
+		printf("%s %8.3f  %8.3f  %8.3f   ", label[k], now_v,
+		       exp ? 1e3 * client_jget(exp, rk, k % 2) : NAN,
+		       exp ? 1e3 * client_jget(exp, mk, k % 2) : NAN);
+		sparkline(stdout, &tr[k], utf8);
+		fputs(EOL, stdout);
+	}
+}
+
+/* Keys one at a time without echo (ISIG kept for ^C), the alternate screen; @saved to restore. */
+static void screen_enter(struct termios *saved)
+{
+	struct termios raw;
+
+	tcgetattr(STDIN_FILENO, saved);
+	raw = *saved;
+	raw.c_lflag &= ~(tcflag_t)(ICANON | ECHO);
+	raw.c_cc[VMIN] = 0;
+	raw.c_cc[VTIME] = 0;
+	tcsetattr(STDIN_FILENO, TCSANOW, &raw);
+	fputs("\033[?1049h\033[?25l\033[2J", stdout); /* alternate screen, no cursor */
+}
+
+/* Wait up to 100 ms for a key; q, Q or ^C ends the watch. */
+static void read_keys(void)
+{
+	struct pollfd p = {.fd = STDIN_FILENO, .events = POLLIN};
+
+	if (poll(&p, 1, 100) > 0) {
+		char ch;
+		while (read(STDIN_FILENO, &ch, 1) == 1)
+			if (ch == 'q' || ch == 'Q' || ch == 3)
+				quit_flag = 1;
+	}
+}
+
 int cmd_watch(int argc, char **argv)
 {
 	static const struct option opts[] = {
@@ -72,8 +135,8 @@ int cmd_watch(int argc, char **argv)
 		{"help", no_argument, NULL, 'h'},
 		{0, 0, 0, 0},
 	};
-	const char *sock = NULL, *lang;
-	struct termios saved, raw;
+	const char *sock = NULL;
+	struct termios saved;
 	struct trace tr[4] = {{{0}, 0, 0}};
 	char err[512];
 	bool utf8;
@@ -98,25 +161,13 @@ int cmd_watch(int argc, char **argv)
 		fprintf(stderr, "flexrig: %s\n", err);
 		return 1;
 	}
-	setlocale(LC_CTYPE, "");
-	lang = getenv("LC_ALL");
-	if (!lang || !*lang)
-		lang = getenv("LC_CTYPE");
-	if (!lang || !*lang)
-		lang = getenv("LANG");
-	utf8 = lang && (strstr(lang, "UTF-8") || strstr(lang, "utf8") || strstr(lang, "UTF8"));
+	utf8 = locale_utf8();
 
 	struct sigaction sa = {.sa_handler = on_quit};
 	sigaction(SIGINT, &sa, NULL);
 	sigaction(SIGTERM, &sa, NULL);
 	sigaction(SIGHUP, &sa, NULL);
-	tcgetattr(STDIN_FILENO, &saved);
-	raw = saved;
-	raw.c_lflag &= ~(tcflag_t)(ICANON | ECHO); /* keys one at a time; ISIG kept for ^C */
-	raw.c_cc[VMIN] = 0;
-	raw.c_cc[VTIME] = 0;
-	tcsetattr(STDIN_FILENO, TCSANOW, &raw);
-	fputs("\033[?1049h\033[?25l\033[2J", stdout); /* alternate screen, no cursor */
+	screen_enter(&saved);
 
 	while (!quit_flag) {
 		json_t *s = client_request(fd, json_pack("{s:s}", "cmd", "status"), err, sizeof(err),
@@ -134,33 +185,11 @@ int cmd_watch(int argc, char **argv)
 			break;
 		}
 		client_print_status(stdout, s, EOL);
-		json_t *last = json_object_get(s, "last"), *exp = json_object_get(s, "experiment");
-		static const char *const label[4] = {"angle 1 (mrad)", "angle 2 (mrad)",
-						     "defl 1 (mm)   ", "defl 2 (mm)   "};
-		printf(EOL "observer error   now       RMS       max   trace" EOL);
-		for (int k = 0; k < 4; k++) {
-			const char *key = k < 2 ? "err_theta_rad" : "err_defl_m";
-			const char *rk = k < 2 ? "rms_angle_error_rad" : "rms_deflection_error_m";
-			const char *mk = k < 2 ? "max_angle_error_rad" : "max_deflection_error_m";
-			double now_v = 1e3 * client_jget(last, key, k % 2);
-			trace_add(&tr[k], now_v);
-			printf("%s %8.3f  %8.3f  %8.3f   ", label[k], now_v,
-			       exp ? 1e3 * client_jget(exp, rk, k % 2) : NAN,
-			       exp ? 1e3 * client_jget(exp, mk, k % 2) : NAN);
-			sparkline(stdout, &tr[k], utf8);
-			fputs(EOL, stdout);
-		}
+		draw_errors(s, tr, utf8);
 		fputs("\033[J", stdout);
 		fflush(stdout);
 		json_decref(s);
-
-		struct pollfd p = {.fd = STDIN_FILENO, .events = POLLIN};
-		if (poll(&p, 1, 100) > 0) {
-			char ch;
-			while (read(STDIN_FILENO, &ch, 1) == 1)
-				if (ch == 'q' || ch == 'Q' || ch == 3)
-					quit_flag = 1;
-		}
+		read_keys();
 	}
 	fputs("\033[?25h\033[?1049l", stdout); /* cursor back, main screen back */
 	fflush(stdout);
