@@ -615,6 +615,35 @@ static int check_excited(struct fit *f, const gsl_matrix *jz, const gsl_vector *
  * them.  A parameter at its bound has no uncertainty there (dx/dz -> 0):
  * it is left out of the covariance, and the others are judged without it.
  */
+/* Refuse estimates the record does not determine apart (@worst, the largest
+ * correlation, between @wi and @wj) or to within max_rel_sigma. */
+static int refuse_uncertain(struct fit *f, const struct fit_opts *o, double worst, int wi, int wj)
+{
+	if (wi >= 0 && !(worst <= o->max_corr)) {
+		snprintf(f->reason, sizeof(f->reason),
+			 "%s and %s are not identifiable apart from this record: their estimates "
+			 "are correlated at %.4f (limit %g), so the record determines only a "
+			 "combination of them; fit one of them, or use a record that moves them "
+			 "differently",
+			 f->p[wi].key.path, f->p[wj].key.path, f->corr[wi][wj], o->max_corr);
+		return FIT_NOT_IDENTIFIABLE;
+	}
+	for (int j = 0; j < f->np; j++) {
+		struct fit_param *p = &f->p[j];
+		double rel = p->sigma / typical(p, p->x);
+
+		if (!p->at_bound && !(rel <= o->max_rel_sigma)) {
+			snprintf(f->reason, sizeof(f->reason),
+				 "%s is not identifiable from this record: its 1-sigma uncertainty "
+				 "is %.3g %s, %.3g %% of %.6g (limit %g %%)",
+				 p->key.path, p->sigma, p->key.unit, 100 * rel, typical(p, p->x),
+				 100 * o->max_rel_sigma);
+			return FIT_NOT_IDENTIFIABLE;
+		}
+	}
+	return 0;
+}
+
 static int judge(struct fit *f, const struct fit_opts *o, gsl_multifit_nlinear_workspace *w)
 {
 	gsl_matrix *jz = gsl_multifit_nlinear_jac(w), *jf, *cov;
@@ -685,29 +714,7 @@ static int judge(struct fit *f, const struct fit_opts *o, gsl_multifit_nlinear_w
 		}
 	gsl_matrix_free(jf);
 	gsl_matrix_free(cov);
-	if (wi >= 0 && !(worst <= o->max_corr)) {
-		snprintf(f->reason, sizeof(f->reason),
-			 "%s and %s are not identifiable apart from this record: their estimates "
-			 "are correlated at %.4f (limit %g), so the record determines only a "
-			 "combination of them; fit one of them, or use a record that moves them "
-			 "differently",
-			 f->p[wi].key.path, f->p[wj].key.path, f->corr[wi][wj], o->max_corr);
-		return FIT_NOT_IDENTIFIABLE;
-	}
-	for (int j = 0; j < f->np; j++) {
-		struct fit_param *p = &f->p[j];
-		double rel = p->sigma / typical(p, p->x);
-
-		if (!p->at_bound && !(rel <= o->max_rel_sigma)) {
-			snprintf(f->reason, sizeof(f->reason),
-				 "%s is not identifiable from this record: its 1-sigma uncertainty "
-				 "is %.3g %s, %.3g %% of %.6g (limit %g %%)",
-				 p->key.path, p->sigma, p->key.unit, 100 * rel, typical(p, p->x),
-				 100 * o->max_rel_sigma);
-			return FIT_NOT_IDENTIFIABLE;
-		}
-	}
-	return 0;
+	return refuse_uncertain(f, o, worst, wi, wj);
 }
 
 /*
