@@ -6,57 +6,34 @@
  * write.
  */
 #include <errno.h>
-#include <pthread.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "config/errmsg.h"
 #include "analysis/page.h"
+#include "config/errmsg.h"
+#include "config/jbuild.h"
 #include "config/outfile.h"
 
 /* ---------------------------------------------------------------------- */
 /* Lost output                                                            */
 /* ---------------------------------------------------------------------- */
 
-/*
- * Output this thread has lost to a failed allocation.  Per thread and not
- * in a context struct because one of its sources, jansson's allocator, is
- * process-wide and takes no context.
- */
-static _Thread_local unsigned long lost;
-
+/* The count is config/jbuild.c's: a JSON value lost counts as a lost row does. */
 void page_lost(void)
 {
-	lost++;
+	jb_lost();
 }
 
 bool page_lost_since(unsigned long mark)
 {
-	return lost != mark;
-}
-
-/* jansson's malloc: a NULL it returns can end as a member silently left out */
-static void *json_alloc(size_t n)
-{
-	void *p = malloc(n);
-
-	if (!p)
-		page_lost();
-	return p;
-}
-
-static void json_watch(void)
-{
-	json_set_alloc_funcs(json_alloc, free);
+	return jb_lost_since(mark);
 }
 
 unsigned long page_mark(void)
 {
-	static pthread_once_t once = PTHREAD_ONCE_INIT;
-
-	pthread_once(&once, json_watch);
-	return lost;
+	jb_watch();
+	return jb_mark();
 }
 
 /* A page_stream's buffer: open_memstream's, and whether a write was lost. */
@@ -462,21 +439,14 @@ int page_write_stream(FILE *f, char **buf, size_t *len, const char *path, char *
 int page_json_text(const char *path, json_t *o, int precision, unsigned long mark, char **text,
 		   size_t *len, char *err, size_t errlen)
 {
-	FILE *f = page_stream(text, len);
-	int ret = 0;
+	int ret = -ENOMEM;
 
-	if (!f || !o || page_lost_since(mark) ||
-	    json_dumpf(o, f, JSON_INDENT(2) | JSON_REAL_PRECISION(precision)) ||
-	    fputc('\n', f) == EOF)
-		ret = -ENOMEM;
-	if (f && fclose(f))
-		ret = -ENOMEM;
-	if (ret) {
-		free(*text);
-		*text = NULL;
-		*len = 0;
+	*text = NULL;
+	*len = 0;
+	if (o && !page_lost_since(mark))
+		ret = jb_text(o, precision, text, len);
+	if (ret)
 		errmsg(err, errlen, "%s: out of memory", path);
-	}
 	return ret;
 }
 

@@ -74,10 +74,10 @@ void table_free(struct table *t);
 FILE *page_stream(char **buf, size_t *len);
 
 /*
- * page_mark - this thread's count of lost output, for page_lost_since; the
- * first call has every allocation of jansson's counted (json_set_alloc_funcs),
- * since jansson drops a member whose value it could not make without a word.
- * Context: init.
+ * page_mark - this thread's count of lost output (config/jbuild.c's), for
+ * page_lost_since; the first call has every allocation of jansson's
+ * counted (jb_watch), since jansson drops a member whose value it could
+ * not make without a word.  Context: init.
  */
 unsigned long page_mark(void);
 
@@ -154,7 +154,7 @@ int page_write_stream(FILE *f, char **buf, size_t *len, const char *path, char *
 
 /*
  * page_json_text - @o indented, reals to @precision digits, with a final
- * newline, into *@text / *@len (the caller frees *@text).  @mark is
+ * newline (jb_text), into *@text / *@len (the caller frees *@text).  @mark is
  * page_mark() from before @o was built: if a value was lost since (or @o
  * is NULL), there is no text.  Context: init.
  * Return: 0, or -ENOMEM with @err "PATH: out of memory" (@path names the
