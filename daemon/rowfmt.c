@@ -1,15 +1,23 @@
 /*
- * rowfmt.c - see rowfmt.h.  A double's nine significant digits come from
- * exact integer arithmetic on its binary value (m 2^e 10^k in 128 bits,
- * rounded half to even, as glibc's printf rounds), then %g's layout;
- * what that does not cover (infinities, NaN, subnormals, magnitudes
- * below about 1e-14 or from 1e9 up) is left to snprintf itself.  A unit
- * test holds it to snprintf over millions of values.
+ * rowfmt.c - run.csv's rows, formatted (see rowfmt.h).  A double's nine
+ * significant digits come from exact integer arithmetic on its binary
+ * value (m 2^e 10^k in 128 bits, rounded half to even, as glibc's printf
+ * rounds), then %g's layout; what that does not cover (infinities, NaN,
+ * subnormals, magnitudes below about 1e-14 or from 1e9 up) is left to
+ * snprintf itself.  A unit test holds it to snprintf over millions of
+ * values.  A row puts the numbers together in runlog_columns' order.
  */
+#include <inttypes.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "daemon/rowfmt.h"
+#include "daemon/runlog.h"
+
+/* ---------------------------------------------------------------------- */
+/* Numbers                                                                */
+/* ---------------------------------------------------------------------- */
 
 typedef unsigned __int128 u128;
 
@@ -139,4 +147,114 @@ int rowfmt_i64(char *s, int64_t v)
 		return rowfmt_u64(s, (uint64_t)v);
 	s[0] = '-';
 	return 1 + rowfmt_u64(s + 1, -(uint64_t)v);
+}
+
+/* ---------------------------------------------------------------------- */
+/* Whole rows                                                             */
+/* ---------------------------------------------------------------------- */
+
+/*
+ * The shortest of %.15g / %.16g / %.17g that reads back as exactly @v:
+ * for the columns a replay feeds back into the loop (volts), so a replay
+ * of run.csv sees bit-identical inputs.
+ */
+static void fmt_exact(char *s, size_t size, double v)
+{
+	for (int prec = 15; prec < 17; prec++) {
+		snprintf(s, size, "%.*g", prec, v);
+		if (strtod(s, NULL) == v)
+			return;
+	}
+	snprintf(s, size, "%.17g", v);
+}
+
+/* t_ns as seconds with exactly nine decimals, without going through a double. */
+static void fmt_seconds(char *s, size_t size, int64_t t_ns)
+{
+	uint64_t a = t_ns < 0 ? -(uint64_t)t_ns : (uint64_t)t_ns;
+
+	snprintf(s, size, "%s%" PRIu64 ".%09" PRIu64, t_ns < 0 ? "-" : "", a / 1000000000u,
+		 a % 1000000000u);
+}
+
+/* @v as "%.9g" (rowfmt_g9) at @p, then a comma.  Return: the end. */
+static char *put_g9(char *p, double v)
+{
+	p += rowfmt_g9(p, v);
+	*p++ = ',';
+	return p;
+}
+
+static char *put_i64(char *p, int64_t v)
+{
+	p += rowfmt_i64(p, v);
+	*p++ = ',';
+	return p;
+}
+
+static char *put_str(char *p, const char *s)
+{
+	size_t n = strlen(s);
+
+	memcpy(p, s, n);
+	p[n] = ',';
+	return p + n + 1;
+}
+
+/* see rowfmt.h: the numbers by rowfmt, printf's own output without its cost */
+int rowfmt_row(char *p, size_t room, const struct tick_record *r)
+{
+	char t[32], cmd[2][32], br[2][32], row[ROWFMT_ROW_MAX], *q = row;
+	const double mid[] = {r->theta_rad[0],	   r->theta_rad[1],	  r->defl_m[0],
+			      r->defl_m[1],	   r->model_theta_rad[0], r->model_theta_rad[1],
+			      r->model_defl_m[0],  r->model_defl_m[1],	  r->err_theta_rad[0],
+			      r->err_theta_rad[1], r->err_defl_m[0],	  r->err_defl_m[1]};
+	const double tail[] = {r->setpoint_rad[0],
+			       r->setpoint_rad[1],
+			       r->tip_rad[0],
+			       r->tip_rad[1],
+			       r->est_tip_rad[0],
+			       r->est_tip_rad[1],
+			       r->innov[0],
+			       r->innov[1],
+			       r->innov[2],
+			       r->innov[3],
+			       r->nis,
+			       r->true_theta_rad[0],
+			       r->true_theta_rad[1],
+			       r->true_tip_rad[0],
+			       r->true_tip_rad[1]};
+	size_t n;
+
+	/* 39 numbers of at most 24 characters and their commas: within the row */
+	_Static_assert(RUNLOG_NCOLS * 25 < ROWFMT_ROW_MAX, "a row may not fit ROWFMT_ROW_MAX");
+	fmt_seconds(t, sizeof(t), r->t_ns);
+	for (int j = 0; j < 2; j++) {
+		fmt_exact(cmd[j], sizeof(cmd[j]), r->cmd_V[j]);
+		fmt_exact(br[j], sizeof(br[j]), r->bridge_V[j]);
+	}
+	q += rowfmt_u64(q, r->tick);
+	*q++ = ',';
+	q = put_str(q, t);
+	q = put_str(q, cmd[0]);
+	q = put_str(q, cmd[1]);
+	q = put_i64(q, r->enc_counts[0]);
+	q = put_i64(q, r->enc_counts[1]);
+	q = put_str(q, br[0]);
+	q = put_str(q, br[1]);
+	for (size_t i = 0; i < sizeof(mid) / sizeof(mid[0]); i++)
+		q = put_g9(q, mid[i]);
+	q = put_i64(q, r->latency_ns);
+	q = put_i64(q, r->compute_ns);
+	q = put_i64(q, r->faults);
+	q = put_i64(q, r->state);
+	for (size_t i = 0; i < sizeof(tail) / sizeof(tail[0]); i++)
+		q = put_g9(q, tail[i]);
+	q[-1] = '\n'; /* the last comma */
+	n = (size_t)(q - row);
+	if (n >= room)
+		return -1;
+	memcpy(p, row, n);
+	p[n] = '\0';
+	return (int)n;
 }

@@ -16,11 +16,11 @@
 #include <stdio.h>
 
 #include "config/cfg.h"
-#include "config/outfile.h"
+#include "daemon/configsync.h"
 #include "daemon/ring.h"
 
 #define RUNLOG_FLUSH_MS 100 /* run.csv is flushed at least this often */
-#define RUNLOG_NCOLS 39     /* entries of runlog_columns, without the NULL */
+#define RUNLOG_NCOLS	39  /* entries of runlog_columns, without the NULL */
 
 /* What the loop knows at the end, for summary.json. */
 struct run_stats {
@@ -32,8 +32,8 @@ struct run_stats {
 	int64_t latency_p999_ns; /* p99.9: one tick in a thousand wakes later */
 	int64_t compute_p50_ns, compute_p99_ns, compute_max_ns;
 	int64_t compute_p999_ns;
-	double wall_s;      /* wall time of the run */
-	const char *clock;  /* "virtual" or "real" */
+	double wall_s;		/* wall time of the run */
+	const char *clock;	/* "virtual" or "real" */
 	const char *end_reason; /* "completed", "stopped", "fault: ..." */
 };
 
@@ -41,7 +41,7 @@ struct runlog {
 	char dir[CFG_PATH_MAX];
 	char csv_path[CFG_PATH_MAX + 16];
 	FILE *csv;
-	struct ring *ring;       /* drained by the writer: free it only after runlog_close */
+	struct ring *ring; /* drained by the writer: free it only after runlog_close */
 	pthread_t thread;
 	bool thread_started;
 	/* runlog_close -> writer: stop (drain and exit) and the wake-up that
@@ -49,25 +49,21 @@ struct runlog {
 	 * empty and every row written: run.csv can be read back) */
 	pthread_mutex_t lock;
 	pthread_cond_t wake, drained_cv;
-	bool drained;            /* under lock */
-	_Atomic bool stop;       /* set by runlog_close (under lock) */
-	_Atomic uint64_t rows;   /* rows written */
-	_Atomic int io_error;    /* first write error (-errno), 0 if none */
-	const struct cfg *cfg;   /* must stay valid until runlog_close */
+	bool drained;	       /* under lock */
+	_Atomic bool stop;     /* set by runlog_close (under lock) */
+	_Atomic uint64_t rows; /* rows written */
+	_Atomic int io_error;  /* first write error (-errno), 0 if none */
+	const struct cfg *cfg; /* must stay valid until runlog_close */
 	/* config.yaml: written by runlog_open, synced and renamed into place
 	 * by a thread of its own while the experiment starts (joined by
 	 * runlog_close, which reports its error) */
-	struct outfile cfg_out;
-	pthread_t cfg_thread;
-	bool cfg_thread_started;
-	int cfg_error; /* that thread's result: 0 or -errno, with cfg_msg */
-	char cfg_msg[CFG_ERR_MAX];
+	struct configsync config;
 	/* Owned by the writer thread (by runlog_close once it is joined): */
-	char *buf;               /* whole rows not yet written to run.csv */
-	size_t buf_len, buf_cap; /* bytes */
-	uint64_t buf_rows;       /* rows in buf */
-	int64_t file_bytes;      /* run.csv length up to the last whole row */
-	int64_t last_flush_ns;   /* CLOCK_MONOTONIC of the last write(2) */
+	char *buf;		    /* whole rows not yet written to run.csv */
+	size_t buf_len, buf_cap;    /* bytes */
+	uint64_t buf_rows;	    /* rows in buf */
+	int64_t file_bytes;	    /* run.csv length up to the last whole row */
+	int64_t last_flush_ns;	    /* CLOCK_MONOTONIC of the last write(2) */
 	_Atomic uint64_t rows_lost; /* rows popped but not written (after an I/O error) */
 };
 

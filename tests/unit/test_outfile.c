@@ -94,7 +94,7 @@ static void first_line(const char *path, char *got, size_t len)
 
 /*
  * outfile_begin + outfile_commit is outfile_write in two halves, which a
- * caller may split across threads (runlog.c: config.yaml is synced while
+ * caller may split across threads (configsync.c: config.yaml is synced while
  * the experiment starts): until the commit the old file is there and the
  * new one waits beside it; the commit puts it in place, the abort
  * removes it, and neither leaves a temporary behind.
