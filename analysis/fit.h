@@ -119,7 +119,7 @@ int fit_replay(struct fit *f, const double *x, double *out);
  */
 int fit_run(struct fit *f, const struct fit_opts *o, char *err, size_t errlen);
 
-/* fit_json - fit.json's object.  Context: init.  Return: a new reference. */
+/* fit_json - fit.json's object.  Context: init.  Return: a new reference, or NULL (no memory). */
 json_t *fit_json(const struct fit *f);
 
 /*

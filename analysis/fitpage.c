@@ -10,91 +10,106 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "config/errmsg.h"
-#include "config/jnum.h"
 #include "analysis/fit.h"
 #include "analysis/page.h"
 #include "analysis/plot.h"
+#include "config/errmsg.h"
+#include "config/jbuild.h"
 
 #include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
-static const char *const signal_label[FIT_SIGNALS] = {"hub angle 1", "hub angle 2",
-						      "deflection 1", "deflection 2"};
+static const char *const signal_label[FIT_SIGNALS] = {"hub angle 1", "hub angle 2", "deflection 1",
+						      "deflection 2"};
 static const char *const signal_unit[FIT_SIGNALS] = {"rad", "rad", "m", "m"};
-
-static json_t *jvec(const double *v, int n)
-{
-	json_t *a = json_array();
-
-	for (int i = 0; i < n; i++)
-		json_array_append_new(a, jnum(v[i]));
-	return a;
-}
 
 static bool fitted(const struct fit *f)
 {
 	return !strcmp(f->status, "converged");
 }
 
+/* One fitted parameter: its key, bounds, start, value and how well it is known. */
+static json_t *param_json(struct jb *b, const struct fit_param *p)
+{
+	json_t *q = json_object();
+
+	jb_set_str(b, q, "key", p->key.path);
+	jb_set_str(b, q, "given", p->given);
+	jb_set_str(b, q, "unit", p->key.unit);
+	jb_set(b, q, "lo", jnum(p->lo));
+	jb_set(b, q, "hi", jnum(p->hi));
+	jb_set(b, q, "initial", jnum(p->x0));
+	jb_set(b, q, "start", jnum(p->start));
+	jb_set(b, q, "value", jnum(p->x));
+	jb_set(b, q, "sigma", jnum(p->sigma));
+	jb_set(b, q, "sensitivity", jnum(p->col_norm));
+	jb_set(b, q, "at_bound", json_boolean(p->at_bound));
+	return q;
+}
+
+/* The replay of the run with its own config: does it reproduce run.csv? */
+static json_t *replay_json(struct jb *b, const struct fit *f)
+{
+	json_t *r = json_object();
+
+	jb_set(b, r, "max_abs_diff", jb_vec(b, f->replay_diff, FIT_SIGNALS, 1));
+	jb_set(b, r, "reproduces_run", json_boolean(f->replay_ok));
+	return r;
+}
+
+static json_t *method_json(struct jb *b, const struct fit *f)
+{
+	json_t *m = json_object();
+
+	jb_set(b, m, "solver",
+	       json_string("GSL multifit_nlinear, trust region "
+			   "Levenberg-Marquardt, Levenberg scaling, QR"));
+	jb_set(b, m, "bounds", json_string("x = lo + (hi - lo) / (1 + exp(-z))"));
+	jb_set(b, m, "residual",
+	       json_string("(model - rig) / scale, per signal "
+			   "and tick; cost = mean square"));
+	jb_set(b, m, "substeps", json_integer(f->base.model.substeps));
+	return m;
+}
+
 json_t *fit_json(const struct fit *f)
 {
-	json_t *o = json_object(), *ps = json_array(), *corr = json_array(), *sig = json_array();
+	struct jb b;
+	json_t *o, *ps, *corr, *sig;
 
-	json_object_set_new(o, "run", json_string(f->dir));
-	json_object_set_new(o, "name", json_string(f->name));
-	json_object_set_new(o, "status", json_string(f->status));
-	json_object_set_new(o, "reason", json_string(f->reason));
-	json_object_set_new(o, "record", runrec_json(&f->recinfo));
+	jb_begin(&b);
+	o = json_object();
+	ps = json_array();
+	corr = json_array();
+	sig = json_array();
+	jb_set_str(&b, o, "run", f->dir);
+	jb_set_str(&b, o, "name", f->name);
+	jb_set_str(&b, o, "status", f->status);
+	jb_set_str(&b, o, "reason", f->reason);
+	jb_set(&b, o, "record", runrec_json(&f->recinfo));
 	for (int j = 0; j < f->np; j++) {
-		const struct fit_param *p = &f->p[j];
-		json_t *q = json_object();
-
-		json_object_set_new(q, "key", json_string(p->key.path));
-		json_object_set_new(q, "given", json_string(p->given));
-		json_object_set_new(q, "unit", json_string(p->key.unit));
-		json_object_set_new(q, "lo", jnum(p->lo));
-		json_object_set_new(q, "hi", jnum(p->hi));
-		json_object_set_new(q, "initial", jnum(p->x0));
-		json_object_set_new(q, "start", jnum(p->start));
-		json_object_set_new(q, "value", jnum(p->x));
-		json_object_set_new(q, "sigma", jnum(p->sigma));
-		json_object_set_new(q, "sensitivity", jnum(p->col_norm));
-		json_object_set_new(q, "at_bound", json_boolean(p->at_bound));
-		json_array_append_new(ps, q);
-		json_array_append_new(corr, jvec(f->corr[j], f->np));
+		jb_push(&b, ps, param_json(&b, &f->p[j]));
+		jb_push(&b, corr, jb_vec(&b, f->corr[j], f->np, 1));
 	}
-	json_object_set_new(o, "params", ps);
-	json_object_set_new(o, "correlation", corr);
+	jb_set(&b, o, "params", ps);
+	jb_set(&b, o, "correlation", corr);
 	for (int s = 0; s < FIT_SIGNALS; s++)
-		json_array_append_new(sig, json_string(fit_signal_names[s]));
-	json_object_set_new(o, "signals", sig);
-	json_object_set_new(o, "scale", jvec(f->scale, FIT_SIGNALS));
-	json_object_set_new(o, "rms_before", jvec(f->rms_before, FIT_SIGNALS));
-	json_object_set_new(o, "rms_after", jvec(f->rms_after, FIT_SIGNALS));
-	json_object_set_new(o, "cost_before", jnum(f->cost_before));
-	json_object_set_new(o, "cost_after", jnum(f->cost_after));
-	json_object_set_new(o, "ticks", json_integer((json_int_t)f->rec.n));
-	json_object_set_new(o, "iterations", json_integer(f->iterations));
-	json_object_set_new(o, "passes", json_integer(f->passes));
-	json_object_set_new(o, "evaluations", json_integer(f->evaluations));
-	json_object_set_new(o, "wall_s", jnum(f->wall_s));
-	{
-		json_t *r = json_object();
-
-		json_object_set_new(r, "max_abs_diff", jvec(f->replay_diff, FIT_SIGNALS));
-		json_object_set_new(r, "reproduces_run", json_boolean(f->replay_ok));
-		json_object_set_new(o, "replay", r);
-	}
-	{
-		json_t *m = json_object();
-
-		json_object_set_new(m, "solver", json_string("GSL multifit_nlinear, trust region "
-							     "Levenberg-Marquardt, Levenberg scaling, QR"));
-		json_object_set_new(m, "bounds", json_string("x = lo + (hi - lo) / (1 + exp(-z))"));
-		json_object_set_new(m, "residual", json_string("(model - rig) / scale, per signal "
-							       "and tick; cost = mean square"));
-		json_object_set_new(m, "substeps", json_integer(f->base.model.substeps));
-		json_object_set_new(o, "method", m);
+		jb_push(&b, sig, json_string(fit_signal_names[s]));
+	jb_set(&b, o, "signals", sig);
+	jb_set(&b, o, "scale", jb_vec(&b, f->scale, FIT_SIGNALS, 1));
+	jb_set(&b, o, "rms_before", jb_vec(&b, f->rms_before, FIT_SIGNALS, 1));
+	jb_set(&b, o, "rms_after", jb_vec(&b, f->rms_after, FIT_SIGNALS, 1));
+	jb_set(&b, o, "cost_before", jnum(f->cost_before));
+	jb_set(&b, o, "cost_after", jnum(f->cost_after));
+	jb_set(&b, o, "ticks", json_integer((json_int_t)f->rec.n));
+	jb_set(&b, o, "iterations", json_integer(f->iterations));
+	jb_set(&b, o, "passes", json_integer(f->passes));
+	jb_set(&b, o, "evaluations", json_integer(f->evaluations));
+	jb_set(&b, o, "wall_s", jnum(f->wall_s));
+	jb_set(&b, o, "replay", replay_json(&b, f));
+	jb_set(&b, o, "method", method_json(&b, f));
+	if (jb_failed(&b)) {
+		json_decref(o);
+		return NULL;
 	}
 	return o;
 }
@@ -145,7 +160,8 @@ static int write_yaml(const struct fit *f, const char *dir, char *err, size_t er
 
 	if (!out) {
 		free(c);
-		errmsg(err, errlen, "%s: out of memory", out_path(path, sizeof(path), dir, "fit.yaml"));
+		errmsg(err, errlen, "%s: out of memory",
+		       out_path(path, sizeof(path), dir, "fit.yaml"));
 		return -ENOMEM;
 	}
 	*c = f->base;
@@ -170,8 +186,7 @@ static int write_yaml(const struct fit *f, const char *dir, char *err, size_t er
 	for (int s = 0; s < FIT_SIGNALS; s++)
 		fprintf(out, "#   %-12s %.4g -> %.4g %s\n", signal_label[s], f->rms_before[s],
 			f->rms_after[s], signal_unit[s]);
-	fprintf(out, "# weighted cost (mean square) %.4g -> %.4g\n", f->cost_before,
-		f->cost_after);
+	fprintf(out, "# weighted cost (mean square) %.4g -> %.4g\n", f->cost_before, f->cost_after);
 	fprintf(out, "# Merge into the config: a sequence below (both joints) replaces the "
 		     "config's,\n# a mapping's keys replace its keys.  The same as:\n#  ");
 	for (int j = 0; j < f->np; j++) {
@@ -189,8 +204,8 @@ static int write_yaml(const struct fit *f, const char *dir, char *err, size_t er
 	fputc('\n', out);
 	cfg_print_params(c, keys, np, f->np, out);
 	free(c);
-	ret = page_write_stream(out, &text, &len, out_path(path, sizeof(path), dir, "fit.yaml"), err,
-				errlen);
+	ret = page_write_stream(out, &text, &len, out_path(path, sizeof(path), dir, "fit.yaml"),
+				err, errlen);
 	if (ret == -ENOMEM)
 		errmsg(err, errlen, "%s: out of memory", path);
 	return ret;
@@ -237,8 +252,9 @@ static void figures(struct plot *p, const struct fit *f, const char *rig, int id
 	data_fit(gp, f);
 	for (int fig = 0; fig < 2; fig++) {
 		idx[fig] = plot_figure(p, fig ? "fit-deflections" : "fit-angles", 1000, 400);
-		fprintf(gp, "set multiplot layout 1,2\nset xlabel 'time (s)'\nset ylabel '%s'\n"
-			    "set xrange [0:%g]\nset key top right\n",
+		fprintf(gp,
+			"set multiplot layout 1,2\nset xlabel 'time (s)'\nset ylabel '%s'\n"
+			"set xrange [0:%g]\nset key top right\n",
 			fig ? "deflection at the gauge (mm)" : "hub angle (rad)", tmax);
 		for (int j = 0; j < 2; j++) {
 			int c = 2 + 3 * (2 * fig + j);
@@ -252,8 +268,9 @@ static void figures(struct plot *p, const struct fit *f, const char *rig, int id
 		fputs("unset multiplot\n", gp);
 	}
 	idx[FIG_ERR] = plot_figure(p, "fit-error", 1000, 400);
-	fprintf(gp, "set multiplot layout 1,2\nset xlabel 'time (s)'\nset xrange [0:%g]\n"
-		    "set key top right\n",
+	fprintf(gp,
+		"set multiplot layout 1,2\nset xlabel 'time (s)'\nset xrange [0:%g]\n"
+		"set key top right\n",
 		tmax);
 	fprintf(gp, "set title '(a) hub angles'\nset ylabel 'model - rig (mrad)'\n"
 		    "plot $fit u 1:(1e3*($3-$2)) w l lt 7 dt 2 t 'link 1 before', "
@@ -270,8 +287,8 @@ static void figures(struct plot *p, const struct fit *f, const char *rig, int id
 
 static void tables(FILE *h, const struct fit *f)
 {
-	static const char *const param_heads[] = {"key",    "unit",    "bounds",       "run's value",
-						  "fitted", "1 sigma", "sigma / value"};
+	static const char *const param_heads[] = {
+	    "key", "unit", "bounds", "run's value", "fitted", "1 sigma", "sigma / value"};
 	static const char *const rms_heads[] = {"signal", "unit", "before", "fitted",
 						"weight scale"};
 	struct table t;

@@ -1,7 +1,7 @@
 /*
  * runmetrics.c - one run's characterisation from its run.csv columns.
  * Step metrics, peak deflection and the observer's RMS and max are the
- * calls runlog.c makes for summary.json, on the same columns, so the two
+ * calls daemon/summary.c makes for summary.json, on the same columns, so the two
  * files agree to the last digit; the resonances come from model/spectrum.c.
  */
 #include <errno.h>
@@ -10,9 +10,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "config/errmsg.h"
-#include "config/jnum.h"
 #include "analysis/runmetrics.h"
+#include "config/errmsg.h"
+#include "config/jbuild.h"
 
 static const char *const err_names[RM_ERRS] = {
     "err_theta1_rad",
@@ -278,37 +278,21 @@ void runmetrics_free(struct runmetrics *m)
 /* metrics.json                                                           */
 /* ---------------------------------------------------------------------- */
 
-struct jb {
-	bool oom;
-};
-
-static void jset(struct jb *b, json_t *obj, const char *key, json_t *v)
-{
-	if (!v || json_object_set_new(obj, key, v))
-		b->oom = true;
-}
-
-static void jpush(struct jb *b, json_t *arr, json_t *v)
-{
-	if (!v || json_array_append_new(arr, v))
-		b->oom = true;
-}
-
 static json_t *link_json(struct jb *b, const struct runmetrics_link *lk)
 {
 	json_t *o = json_object(), *hz = json_array(), *amp = json_array();
 
-	jset(b, o, "steady_state_rad", jnum(lk->step.steady_state));
-	jset(b, o, "settling_time_s", jnum(lk->step.settling_time_s));
-	jset(b, o, "settled", lk->step_ok ? json_boolean(lk->step.settled) : json_null());
-	jset(b, o, "overshoot_pct", jnum(lk->step.overshoot_pct));
-	jset(b, o, "max_deflection_mm", jnum(lk->max_deflection_mm));
+	jb_set(b, o, "steady_state_rad", jnum(lk->step.steady_state));
+	jb_set(b, o, "settling_time_s", jnum(lk->step.settling_time_s));
+	jb_set(b, o, "settled", lk->step_ok ? json_boolean(lk->step.settled) : json_null());
+	jb_set(b, o, "overshoot_pct", jnum(lk->step.overshoot_pct));
+	jb_set(b, o, "max_deflection_mm", jnum(lk->max_deflection_mm));
 	for (int k = 0; k < RUNMETRICS_RES_MAX; k++) {
-		jpush(b, hz, jnum(lk->resonance_hz[k]));
-		jpush(b, amp, jnum(lk->resonance_amp_mm[k]));
+		jb_push(b, hz, jnum(lk->resonance_hz[k]));
+		jb_push(b, amp, jnum(lk->resonance_amp_mm[k]));
 	}
-	jset(b, o, "resonance_hz", hz);
-	jset(b, o, "resonance_amplitude_mm", amp);
+	jb_set(b, o, "resonance_hz", hz);
+	jb_set(b, o, "resonance_amplitude_mm", amp);
 	return o;
 }
 
@@ -317,48 +301,33 @@ static json_t *side_json(struct jb *b, const struct runmetrics *m, int side)
 	json_t *o = json_object(), *links = json_array();
 
 	for (int j = 0; j < 2; j++)
-		jpush(b, links, link_json(b, &m->link[side][j]));
-	jset(b, o, "links", links);
+		jb_push(b, links, link_json(b, &m->link[side][j]));
+	jb_set(b, o, "links", links);
 	return o;
-}
-
-/* [joint 1, joint 2] of @v[k0], @v[k0 + 1], times @scale. */
-static json_t *pair(struct jb *b, const double *v, int k0, double scale)
-{
-	json_t *a = json_array();
-
-	jpush(b, a, jnum(scale * v[k0]));
-	jpush(b, a, jnum(scale * v[k0 + 1]));
-	return a;
-}
-
-static json_t *series(struct jb *b, const double *v, int n, double scale)
-{
-	json_t *a = json_array();
-
-	for (int i = 0; i < n; i++)
-		jpush(b, a, jnum(scale * v[i]));
-	return a;
 }
 
 static json_t *observer_json(struct jb *b, const struct runmetrics *m)
 {
 	json_t *o = json_object(), *ot = json_object(), *ra = json_array(), *rd = json_array();
 
-	jset(b, o, "sign", json_string("rig - model"));
-	jset(b, o, "rms_angle_error_rad", pair(b, m->err_rms, RM_ERR_THETA1, 1));
-	jset(b, o, "max_angle_error_rad", pair(b, m->err_max, RM_ERR_THETA1, 1));
-	jset(b, o, "rms_deflection_error_mm", pair(b, m->err_rms, RM_ERR_DEFL1, 1e3));
-	jset(b, o, "max_deflection_error_mm", pair(b, m->err_max, RM_ERR_DEFL1, 1e3));
-	jset(b, ot, "window_s", jnum(m->window_s));
-	jset(b, ot, "t_s", series(b, m->win_t_s, m->n_windows, 1));
-	jpush(b, ra, series(b, m->win_rms[RM_ERR_THETA1], m->n_windows, 1));
-	jpush(b, ra, series(b, m->win_rms[RM_ERR_THETA2], m->n_windows, 1));
-	jpush(b, rd, series(b, m->win_rms[RM_ERR_DEFL1], m->n_windows, 1e3));
-	jpush(b, rd, series(b, m->win_rms[RM_ERR_DEFL2], m->n_windows, 1e3));
-	jset(b, ot, "rms_angle_error_rad", ra);
-	jset(b, ot, "rms_deflection_error_mm", rd);
-	jset(b, o, "over_time", ot);
+	jb_set(b, o, "sign", json_string("rig - model"));
+	jb_set(b, o, "rms_angle_error_rad",
+	       jb_pair(b, m->err_rms[RM_ERR_THETA1], m->err_rms[RM_ERR_THETA2]));
+	jb_set(b, o, "max_angle_error_rad",
+	       jb_pair(b, m->err_max[RM_ERR_THETA1], m->err_max[RM_ERR_THETA2]));
+	jb_set(b, o, "rms_deflection_error_mm",
+	       jb_pair(b, 1e3 * m->err_rms[RM_ERR_DEFL1], 1e3 * m->err_rms[RM_ERR_DEFL2]));
+	jb_set(b, o, "max_deflection_error_mm",
+	       jb_pair(b, 1e3 * m->err_max[RM_ERR_DEFL1], 1e3 * m->err_max[RM_ERR_DEFL2]));
+	jb_set(b, ot, "window_s", jnum(m->window_s));
+	jb_set(b, ot, "t_s", jb_vec(b, m->win_t_s, m->n_windows, 1));
+	jb_push(b, ra, jb_vec(b, m->win_rms[RM_ERR_THETA1], m->n_windows, 1));
+	jb_push(b, ra, jb_vec(b, m->win_rms[RM_ERR_THETA2], m->n_windows, 1));
+	jb_push(b, rd, jb_vec(b, m->win_rms[RM_ERR_DEFL1], m->n_windows, 1e3));
+	jb_push(b, rd, jb_vec(b, m->win_rms[RM_ERR_DEFL2], m->n_windows, 1e3));
+	jb_set(b, ot, "rms_angle_error_rad", ra);
+	jb_set(b, ot, "rms_deflection_error_mm", rd);
+	jb_set(b, o, "over_time", ot);
 	return o;
 }
 
@@ -369,41 +338,44 @@ static json_t *method_json(struct jb *b, const struct runmetrics *m)
 
 	if (!s->amp)
 		s = &m->link[RM_MODEL][0].spec;
-	jset(b, o, "settling_band_pct", json_real(100.0 * METRICS_SETTLING_BAND));
-	jset(b, o, "steady_state", json_string("mean of the last 10 % of the record"));
-	jset(b, o, "overshoot",
-	     json_string("largest excursion beyond the steady state, % of |steady state|"));
-	jset(b, sp, "signal", json_string("gauge deflection"));
-	jset(b, sp, "segment",
-	     json_string(m->free_decay ? "free decay after the last command change"
-				       : "whole record"));
-	jset(b, sp, "t0_s", jnum(m->seg_t0_s));
-	jset(b, sp, "samples", json_integer((json_int_t)m->seg_n));
-	jset(b, sp, "dt_s", jnum(m->dt_s));
-	jset(b, sp, "window", json_string(spectrum_window_name(m->sopts.window)));
-	jset(b, sp, "zero_padding", json_integer(m->sopts.pad_factor));
-	jset(b, sp, "nfft", json_integer((json_int_t)s->nfft));
-	jset(b, sp, "grid_hz", jnum(s->df_hz));
-	jset(b, sp, "resolution_hz", jnum(s->resolution_hz));
-	jset(b, sp, "fmin_hz", jnum(m->sopts.fmin_hz));
-	jset(b, sp, "rel_threshold", jnum(m->sopts.rel_threshold));
-	jset(b, sp, "min_snr", jnum(m->sopts.min_snr));
-	jset(b, sp, "min_prominence", jnum(m->sopts.min_prominence));
-	jset(b, sp, "interpolation", json_string("Gaussian: parabola through the log amplitudes"));
-	jset(b, o, "spectrum", sp);
+	jb_set(b, o, "settling_band_pct", json_real(100.0 * METRICS_SETTLING_BAND));
+	jb_set(b, o, "steady_state", json_string("mean of the last 10 % of the record"));
+	jb_set(b, o, "overshoot",
+	       json_string("largest excursion beyond the steady state, % of |steady state|"));
+	jb_set(b, sp, "signal", json_string("gauge deflection"));
+	jb_set(b, sp, "segment",
+	       json_string(m->free_decay ? "free decay after the last command change"
+					 : "whole record"));
+	jb_set(b, sp, "t0_s", jnum(m->seg_t0_s));
+	jb_set(b, sp, "samples", json_integer((json_int_t)m->seg_n));
+	jb_set(b, sp, "dt_s", jnum(m->dt_s));
+	jb_set(b, sp, "window", json_string(spectrum_window_name(m->sopts.window)));
+	jb_set(b, sp, "zero_padding", json_integer(m->sopts.pad_factor));
+	jb_set(b, sp, "nfft", json_integer((json_int_t)s->nfft));
+	jb_set(b, sp, "grid_hz", jnum(s->df_hz));
+	jb_set(b, sp, "resolution_hz", jnum(s->resolution_hz));
+	jb_set(b, sp, "fmin_hz", jnum(m->sopts.fmin_hz));
+	jb_set(b, sp, "rel_threshold", jnum(m->sopts.rel_threshold));
+	jb_set(b, sp, "min_snr", jnum(m->sopts.min_snr));
+	jb_set(b, sp, "min_prominence", jnum(m->sopts.min_prominence));
+	jb_set(b, sp, "interpolation",
+	       json_string("Gaussian: parabola through the log amplitudes"));
+	jb_set(b, o, "spectrum", sp);
 	return o;
 }
 
 json_t *runmetrics_json(const struct runmetrics *m)
 {
-	struct jb b = {.oom = false};
+	struct jb b;
 	json_t *o = json_object();
 
-	jset(&b, o, "rig", side_json(&b, m, RM_RIG));
-	jset(&b, o, "model", side_json(&b, m, RM_MODEL));
-	jset(&b, o, "observer", observer_json(&b, m));
-	jset(&b, o, "method", method_json(&b, m));
-	if (b.oom) {
+	jb_begin(&b);
+
+	jb_set(&b, o, "rig", side_json(&b, m, RM_RIG));
+	jb_set(&b, o, "model", side_json(&b, m, RM_MODEL));
+	jb_set(&b, o, "observer", observer_json(&b, m));
+	jb_set(&b, o, "method", method_json(&b, m));
+	if (jb_failed(&b)) {
 		json_decref(o);
 		return NULL;
 	}
@@ -505,31 +477,35 @@ out:
 
 json_t *runmetrics_residual_json(const struct runmetrics_residual *r)
 {
+	struct jb b;
 	json_t *o, *modes, *bands, *gauges;
 
 	if (!r->ok)
 		return json_null();
+	jb_begin(&b);
 	o = json_object();
 	modes = json_array();
 	bands = json_array();
 	gauges = json_array();
 	for (int k = 0; k < r->n_modes; k++) {
-		json_array_append_new(modes, jnum(r->mode_hz[k]));
-		json_array_append_new(bands, json_pack("[f, f]", r->band_hz[k][0], r->band_hz[k][1]));
+		jb_push(&b, modes, jnum(r->mode_hz[k]));
+		jb_push(&b, bands, jb_pair(&b, r->band_hz[k][0], r->band_hz[k][1]));
 	}
 	for (int j = 0; j < 2; j++) {
-		json_t *g = json_object(), *mr = json_array();
+		json_t *g = json_object();
 
-		for (int k = 0; k < r->n_modes; k++)
-			json_array_append_new(mr, jnum(r->mode_rms_m[j][k]));
-		json_object_set_new(g, "rms_m", jnum(r->rms_m[j]));
-		json_object_set_new(g, "mode_rms_m", mr);
-		json_array_append_new(gauges, g);
+		jb_set(&b, g, "rms_m", jnum(r->rms_m[j]));
+		jb_set(&b, g, "mode_rms_m", jb_vec(&b, r->mode_rms_m[j], r->n_modes, 1));
+		jb_push(&b, gauges, g);
 	}
-	json_object_set_new(o, "t0_s", jnum(r->t0_s));
-	json_object_set_new(o, "t1_s", jnum(r->t1_s));
-	json_object_set_new(o, "mode_hz", modes);
-	json_object_set_new(o, "band_hz", bands);
-	json_object_set_new(o, "gauges", gauges);
+	jb_set(&b, o, "t0_s", jnum(r->t0_s));
+	jb_set(&b, o, "t1_s", jnum(r->t1_s));
+	jb_set(&b, o, "mode_hz", modes);
+	jb_set(&b, o, "band_hz", bands);
+	jb_set(&b, o, "gauges", gauges);
+	if (jb_failed(&b)) {
+		json_decref(o);
+		return NULL;
+	}
 	return o;
 }

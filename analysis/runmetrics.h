@@ -57,7 +57,7 @@ struct runmetrics {
 	double *win_rms[RM_ERRS]; /* RMS in each window */
 };
 
-#define RUNMETRICS_MODES_MAX 8 /* coupled modes whose residual bands are reported */
+#define RUNMETRICS_MODES_MAX 8	  /* coupled modes whose residual bands are reported */
 #define RUNMETRICS_BAND_REL  0.15 /* a mode's band reaches at most this far from it, relative */
 
 /*
@@ -77,7 +77,7 @@ struct runmetrics_residual {
 	int n_modes;
 	double mode_hz[RUNMETRICS_MODES_MAX];
 	double band_hz[RUNMETRICS_MODES_MAX][2];
-	double rms_m[2];                          /* per gauge, link 1 first */
+	double rms_m[2]; /* per gauge, link 1 first */
 	double mode_rms_m[2][RUNMETRICS_MODES_MAX];
 };
 
@@ -98,7 +98,11 @@ double runmetrics_move_end_s(const struct runcsv *csv);
 int runmetrics_residual(const struct runcsv *csv, const double *mode_hz, int n_modes, double t0_s,
 			struct runmetrics_residual *r, char *err, size_t errlen);
 
-/* runmetrics_residual_json - the "residual" object of metrics.json.  Context: init. */
+/*
+ * runmetrics_residual_json - the "residual" object of metrics.json (null
+ * without a residual).  Context: init.
+ * Return: a new reference, or NULL (out of memory).
+ */
 json_t *runmetrics_residual_json(const struct runmetrics_residual *r);
 
 /*

@@ -6,13 +6,14 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "config/jnum.h"
 #include "analysis/tracking.h"
+#include "config/jbuild.h"
 #include "model/metrics.h"
 
 /* Overshoot, settling and final error of column @kth against target @o->target_rad. */
-static void step(const struct runcsv *c, int kt, int kth, double start, const struct tracking_joint *o,
-		 double *overshoot, double *settling, double *final, bool *settled)
+static void step(const struct runcsv *c, int kt, int kth, double start,
+		 const struct tracking_joint *o, double *overshoot, double *settling, double *final,
+		 bool *settled)
 {
 	size_t n = c->rows;
 	double span = o->target_rad - start, band = METRICS_SETTLING_BAND * fabs(span), peak = 0;
@@ -112,7 +113,8 @@ static void residual(const struct runcsv *c, int kt, struct tracking *t)
 
 	for (int j = 0; j < 2; j++) {
 		const struct tracking_joint *o = &t->j[j];
-		double ts = o->truth && o->true_settled ? o->true_settling_time_s : o->settling_time_s;
+		double ts =
+		    o->truth && o->true_settled ? o->true_settling_time_s : o->settling_time_s;
 
 		t->j[j].residual_bend_rms_rad = NAN;
 		if (!o->moved)
@@ -173,33 +175,49 @@ int tracking_compute(const struct runcsv *csv, struct tracking *t)
 	return 0;
 }
 
+/* One joint: its move's step measures and errors, then its peak command and the truth's. */
+static json_t *joint_json(struct jb *b, const struct tracking_joint *q)
+{
+	json_t *o = json_object();
+
+	jb_set(b, o, "moved", json_boolean(q->moved));
+	jb_set(b, o, "start_rad", jnum(q->start_rad));
+	jb_set(b, o, "target_rad", jnum(q->target_rad));
+	jb_set(b, o, "move_t_s", jnum(q->move_t_s));
+	jb_set(b, o, "overshoot_pct", jnum(q->overshoot_pct));
+	jb_set(b, o, "settling_time_s", jnum(q->settling_time_s));
+	jb_set(b, o, "settled", json_boolean(q->settled));
+	jb_set(b, o, "final_error_rad", jnum(q->final_error_rad));
+	jb_set(b, o, "hub_error_rms_rad", jnum(q->hub_rms_rad));
+	jb_set(b, o, "hub_error_max_rad", jnum(q->hub_max_rad));
+	jb_set(b, o, "tip_error_rms_rad", jnum(q->tip_rms_rad));
+	jb_set(b, o, "tip_error_max_rad", jnum(q->tip_max_rad));
+	jb_set(b, o, "peak_cmd_V", jnum(q->peak_cmd_V));
+	jb_set(b, o, "truth", json_boolean(q->truth));
+	jb_set(b, o, "true_overshoot_pct", jnum(q->true_overshoot_pct));
+	jb_set(b, o, "true_settling_time_s", jnum(q->true_settling_time_s));
+	jb_set(b, o, "true_final_error_rad", jnum(q->true_final_error_rad));
+	jb_set(b, o, "true_settled", json_boolean(q->true_settled));
+	jb_set(b, o, "residual_bend_rms_rad", jnum(q->residual_bend_rms_rad));
+	return o;
+}
+
 json_t *tracking_json(const struct tracking *t)
 {
-	json_t *o = json_object(), *a = json_array();
+	struct jb b;
+	json_t *o, *a;
 
-	for (int j = 0; j < 2; j++) {
-		const struct tracking_joint *q = &t->j[j];
-
-		json_array_append_new(
-		    a, json_pack("{s:b, s:o, s:o, s:o, s:o, s:o, s:b, s:o, s:o, s:o, s:o, s:o}",
-				 "moved", q->moved, "start_rad", jnum(q->start_rad), "target_rad",
-				 jnum(q->target_rad), "move_t_s", jnum(q->move_t_s), "overshoot_pct",
-				 jnum(q->overshoot_pct), "settling_time_s", jnum(q->settling_time_s),
-				 "settled", q->settled, "final_error_rad", jnum(q->final_error_rad),
-				 "hub_error_rms_rad", jnum(q->hub_rms_rad), "hub_error_max_rad",
-				 jnum(q->hub_max_rad), "tip_error_rms_rad", jnum(q->tip_rms_rad),
-				 "tip_error_max_rad", jnum(q->tip_max_rad)));
-		json_object_update_new(
-		    json_array_get(a, (size_t)j),
-		    json_pack("{s:o, s:b, s:o, s:o, s:o, s:b, s:o}", "peak_cmd_V", jnum(q->peak_cmd_V),
-			      "truth", q->truth, "true_overshoot_pct", jnum(q->true_overshoot_pct),
-			      "true_settling_time_s", jnum(q->true_settling_time_s),
-			      "true_final_error_rad", jnum(q->true_final_error_rad), "true_settled",
-			      q->true_settled, "residual_bend_rms_rad",
-			      jnum(q->residual_bend_rms_rad)));
+	jb_begin(&b);
+	o = json_object();
+	a = json_array();
+	for (int j = 0; j < 2; j++)
+		jb_push(&b, a, joint_json(&b, &t->j[j]));
+	jb_set(&b, o, "joints", a);
+	jb_set(&b, o, "band", json_real(METRICS_SETTLING_BAND));
+	jb_set(&b, o, "error", json_string("setpoint - measured (hub) or - estimate (tip)"));
+	if (jb_failed(&b)) {
+		json_decref(o);
+		return NULL;
 	}
-	json_object_set_new(o, "joints", a);
-	json_object_set_new(o, "band", json_real(METRICS_SETTLING_BAND));
-	json_object_set_new(o, "error", json_string("setpoint - measured (hub) or - estimate (tip)"));
 	return o;
 }

@@ -18,17 +18,17 @@
 #include "hal/runcsv.h"
 
 struct tracking_joint {
-	bool moved;             /* the setpoint changed: the step measures below apply */
-	double start_rad;       /* hub angle at the first sample */
-	double target_rad;      /* the last setpoint */
-	double move_t_s;        /* when the setpoint first left its start value */
-	double overshoot_pct;   /* peak beyond target, % of |target - start|; 0 if none */
+	bool moved;		/* the setpoint changed: the step measures below apply */
+	double start_rad;	/* hub angle at the first sample */
+	double target_rad;	/* the last setpoint */
+	double move_t_s;	/* when the setpoint first left its start value */
+	double overshoot_pct;	/* peak beyond target, % of |target - start|; 0 if none */
 	double settling_time_s; /* from move_t_s to the last exit from +/-2 % of |target - start| */
-	bool settled;           /* the last sample is inside that band */
+	bool settled;		/* the last sample is inside that band */
 	double final_error_rad; /* target - hub angle, last sample */
 	double hub_rms_rad, hub_max_rad; /* setpoint - hub angle, whole record */
 	double tip_rms_rad, tip_max_rad; /* setpoint - tip estimate, whole record */
-	double peak_cmd_V;      /* largest |command| */
+	double peak_cmd_V;		 /* largest |command| */
 	/* on a rig that records its true angles (the sim): the step measures of the true hub,
 	 * its final error the mean over the last 10 % of the record */
 	bool truth;
@@ -49,7 +49,10 @@ struct tracking {
  */
 int tracking_compute(const struct runcsv *csv, struct tracking *t);
 
-/* tracking_json - {"joints": [{...}, {...}], "band": 0.02}.  Context: init.  Return: new ref. */
+/*
+ * tracking_json - {"joints": [{...}, {...}], "band": 0.02}.  Context: init.
+ * Return: a new reference, or NULL (out of memory).
+ */
 json_t *tracking_json(const struct tracking *t);
 
 #endif
