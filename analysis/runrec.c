@@ -1,6 +1,6 @@
 /*
  * runrec.c - see runrec.h.  summary.json is written last, atomically, by
- * the run log (daemon/runlog.c) with the count of rows it wrote: the
+ * the run log (daemon/summary.c) with the count of rows it wrote: the
  * record is whole when run.csv reads back exactly that many whole rows.
  */
 #include <errno.h>
@@ -15,6 +15,7 @@
 #include "analysis/runrec.h"
 #include "config/errmsg.h"
 #include "config/cfg.h"
+#include "config/jbuild.h"
 #include "config/openfile.h"
 
 /* One more reason the record is partial, after the others. */
@@ -152,19 +153,25 @@ int runrec_load(const char *dir, struct runcsv *csv, struct runrec *rec, char *e
 
 json_t *runrec_json(const struct runrec *rec)
 {
-	json_t *o = json_object();
+	struct jb b;
+	json_t *o;
 
-	if (!o)
+	jb_begin(&b);
+	o = json_object();
+	jb_set(&b, o, "partial", json_boolean(rec->partial));
+	jb_set(&b, o, "rows", jb_int((int64_t)rec->rows));
+	jb_set(&b, o, "ticks", rec->ticks >= 0 ? jb_int(rec->ticks) : json_null());
+	jb_set(&b, o, "rows_written",
+	       rec->rows_written >= 0 ? jb_int(rec->rows_written) : json_null());
+	jb_set(&b, o, "torn", json_boolean(rec->torn));
+	if (rec->partial)
+		jb_set_str(&b, o, "why", rec->why);
+	else
+		jb_set(&b, o, "why", json_null());
+	if (jb_failed(&b)) {
+		json_decref(o);
 		return NULL;
-	json_object_set_new(o, "partial", json_boolean(rec->partial));
-	json_object_set_new(o, "rows", json_integer((json_int_t)rec->rows));
-	json_object_set_new(o, "ticks",
-			    rec->ticks >= 0 ? json_integer((json_int_t)rec->ticks) : json_null());
-	json_object_set_new(o, "rows_written", rec->rows_written >= 0
-						   ? json_integer((json_int_t)rec->rows_written)
-						   : json_null());
-	json_object_set_new(o, "torn", json_boolean(rec->torn));
-	json_object_set_new(o, "why", rec->partial ? json_string(rec->why) : json_null());
+	}
 	return o;
 }
 
