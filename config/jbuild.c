@@ -84,6 +84,22 @@ void jb_set(struct jb *b, json_t *obj, const char *key, json_t *v)
 		b->oom = true;
 }
 
+/* How many bytes follow @c in a UTF-8 sequence; -1 if none may start with it. */
+static int utf8_tail(unsigned c)
+{
+	if (c < 0x80)
+		return 0;
+	if (c < 0xc2) /* a continuation byte, or an overlong two-byte form */
+		return -1;
+	if (c < 0xe0)
+		return 1;
+	if (c < 0xf0)
+		return 2;
+	if (c < 0xf5)
+		return 3;
+	return -1; /* past U+10FFFF */
+}
+
 /* Whether @s is UTF-8 as json_string checks it: no overlong form, surrogate or code past U+10FFFF.
  */
 static bool utf8(const char *s)
@@ -92,16 +108,11 @@ static bool utf8(const char *s)
 
 	while (*p) {
 		unsigned c = *p++;
-		int n = c < 0x80   ? 0
-			: c < 0xc2 ? -1
-			: c < 0xe0 ? 1
-			: c < 0xf0 ? 2
-			: c < 0xf5 ? 3
-				   : -1;
+		int n = utf8_tail(c);
 
 		if (n < 0)
 			return false;
-		c &= n == 1 ? 0x1f : n == 2 ? 0x0f : 0x07;
+		c &= 0x3fu >> n; /* the lead byte's value bits */
 		for (int i = 0; i < n; i++, p++) {
 			if ((*p & 0xc0) != 0x80)
 				return false;
