@@ -22,8 +22,8 @@
 
 #include "config/cfg.h"
 #include "daemon/ring.h"
-#include "hal/runcsv.h"
 #include "daemon/runlog.h"
+#include "hal/runcsv.h"
 #include "test.h"
 
 #define PERIOD_NS 1000000 /* 1 ms */
@@ -206,58 +206,16 @@ static const char *jstr_at(json_t *root, const char *path)
 
 #define N_ROWS 3000
 
-TEST(runlog_writes_run_csv_and_summary)
+/* config.yaml is exactly cfg_print of the config */
+static void check_config_yaml(const char *dir, const struct cfg *c)
 {
-	static struct tick_record recs[N_ROWS];
-	char tmp[64], dir[128], path[192], err[CFG_ERR_MAX], line_want[1024] = "";
-	struct cfg c;
-	struct ring ring;
-	struct runlog w;
-	struct runcsv csv;
-	struct run_stats st = {
-	    .ticks = N_ROWS,
-	    .overruns = 3,
-	    .dropped_records = 0,
-	    .period_ns = PERIOD_NS,
-	    .latency_p50_ns = 2500,
-	    .latency_p99_ns = 4950,
-	    .latency_p999_ns = 4995,
-	    .latency_max_ns = 4999,
-	    .compute_p50_ns = 1003,
-	    .compute_p99_ns = 1006,
-	    .compute_max_ns = 1006,
-	    .wall_s = 3.25,
-	    .clock = "virtual",
-	    .end_reason = "completed",
-	};
-	char *line = NULL, *yaml = NULL;
-	size_t cap = 0, yaml_len = 0;
-	int comments = 0, rows = 0, header_lines = 0;
-	bool saw_title = false, saw_name = false, saw_hash = false, saw_time = false;
-	bool saw_period = false, saw_units = false;
+	char path[192], *yaml = NULL;
+	size_t yaml_len = 0;
 	FILE *f;
-	json_t *sum;
-	json_error_t jerr;
 
-	make_tmpdir(tmp, sizeof(tmp));
-	CHECK(tmp[0]);
-	snprintf(dir, sizeof(dir), "%s/runs/a/b", tmp); /* parents created too */
-	cfg_for_test(&c, "unit-step");
-	CHECK(ring_init(&ring, 64) == 0); /* small: the writer must keep up */
-	CHECK_MSG(runlog_open(&w, &c, dir, &ring, NULL, err, sizeof(err)) == 0, "%s", err);
-
-	for (uint64_t i = 0; i < N_ROWS; i++) {
-		make_rec(&recs[i], i);
-		push_wait(&ring, &recs[i]);
-	}
-	CHECK_MSG(runlog_close(&w, &st, err, sizeof(err)) == 0, "%s", err);
-	CHECK(atomic_load(&w.rows) == N_ROWS); /* push_wait's refused pushes count as drops */
-	CHECK(ring_used(&ring) == 0);
-
-	/* config.yaml is exactly cfg_print of the config */
 	snprintf(path, sizeof(path), "%s/config.yaml", dir);
 	f = open_memstream(&yaml, &yaml_len);
-	cfg_print(&c, f);
+	cfg_print(c, f);
 	fclose(f);
 	f = fopen(path, "r");
 	CHECK(f != NULL);
@@ -270,8 +228,18 @@ TEST(runlog_writes_run_csv_and_summary)
 		fclose(f);
 	}
 	free(yaml);
+}
 
-	/* run.csv as text: the comment block, one exact column line, N rows */
+/* run.csv as text: the comment block, one exact column line, N rows */
+static void check_csv_text(const char *dir, const struct cfg *c)
+{
+	char path[192], line_want[1024] = "", *line = NULL;
+	size_t cap = 0;
+	int comments = 0, rows = 0, header_lines = 0;
+	bool saw_title = false, saw_name = false, saw_hash = false, saw_time = false;
+	bool saw_period = false, saw_units = false;
+	FILE *f;
+
 	for (size_t k = 0; k < sizeof(expect_cols) / sizeof(expect_cols[0]); k++) {
 		strcat(line_want, k ? "," : "");
 		strcat(line_want, expect_cols[k]);
@@ -289,7 +257,7 @@ TEST(runlog_writes_run_csv_and_summary)
 			saw_title |= !strcmp(line, "# flexrig run log\n") && comments == 1;
 			saw_name |= !strcmp(line, "# name: unit-step\n");
 			snprintf(want, sizeof(want), "# config_hash: %016" PRIx64 "\n",
-				 cfg_hash(&c));
+				 cfg_hash(c));
 			saw_hash |= !strcmp(line, want);
 			saw_period |= !strcmp(line, "# period_ns: 1000000\n");
 			saw_units |= !strncmp(line, "# units: ", 9);
@@ -319,107 +287,167 @@ TEST(runlog_writes_run_csv_and_summary)
 	for (size_t k = 0; k < RUNLOG_NCOLS; k++)
 		CHECK(runlog_columns[k] && !strcmp(runlog_columns[k], expect_cols[k]));
 	CHECK(runlog_columns[RUNLOG_NCOLS] == NULL);
+}
 
-	/* values round-trip through runcsv_load */
+/* Row @v of run.csv read back is the record @r: volts exact, the rest to %.9g. */
+static bool row_round_trips(const double *v, const struct tick_record *r)
+{
+	bool ok = v[0] == (double)r->tick && llround(v[1] * 1e9) == r->t_ns &&
+		  v[2] == r->cmd_V[0] && v[3] == r->cmd_V[1] && /* exact */
+		  v[4] == (double)r->enc_counts[0] && v[5] == (double)r->enc_counts[1] &&
+		  v[6] == r->bridge_V[0] && v[7] == r->bridge_V[1] && /* exact */
+		  v[20] == (double)r->latency_ns && v[21] == (double)r->compute_ns &&
+		  v[22] == (double)r->faults && v[23] == (double)r->state;
+	const double *phys[12] = {
+	    &r->theta_rad[0],	  &r->theta_rad[1],	  &r->defl_m[0],
+	    &r->defl_m[1],	  &r->model_theta_rad[0], &r->model_theta_rad[1],
+	    &r->model_defl_m[0],  &r->model_defl_m[1],	  &r->err_theta_rad[0],
+	    &r->err_theta_rad[1], &r->err_defl_m[0],	  &r->err_defl_m[1],
+	};
+	const double *est[7] = {&r->est_tip_rad[0], &r->est_tip_rad[1], &r->innov[0], &r->innov[1],
+				&r->innov[2],	    &r->innov[3],	&r->nis};
+
+	for (int k = 0; k < 12; k++)
+		ok = ok && near_rel(v[8 + k], *phys[k], 6e-9); /* %.9g */
+	for (int j = 0; j < 2; j++)
+		ok = ok && near_rel(v[24 + j], r->setpoint_rad[j], 6e-9) &&
+		     near_rel(v[26 + j], r->tip_rad[j], 6e-9) &&
+		     near_rel(v[35 + j], r->true_theta_rad[j], 6e-9) &&
+		     near_rel(v[37 + j], r->true_tip_rad[j], 6e-9);
+	/* NaN (no estimator) reads back as NaN, numbers as themselves */
+	for (int k = 0; k < 7; k++)
+		ok = ok && (isnan(*est[k]) ? isnan(v[28 + k]) : near_rel(v[28 + k], *est[k], 6e-9));
+	return ok;
+}
+
+/* values round-trip through runcsv_load */
+static void check_csv_values(const char *dir, const struct cfg *c, const struct tick_record *recs)
+{
+	char path[192], err[CFG_ERR_MAX];
+	struct runcsv csv;
+
+	snprintf(path, sizeof(path), "%s/run.csv", dir);
 	CHECK_MSG(runcsv_load(path, &csv, err, sizeof(err)) == 0, "%s", err);
 	CHECK(csv.rows == N_ROWS);
 	CHECK(csv.cols == RUNLOG_NCOLS);
 	for (size_t k = 0; k < csv.cols && k < RUNLOG_NCOLS; k++)
 		CHECK(!strcmp(csv.names[k], expect_cols[k]));
-	CHECK(csv.config_hash == cfg_hash(&c));
+	CHECK(csv.config_hash == cfg_hash(c));
 	CHECK(!strcmp(csv.name, "unit-step"));
 	CHECK(!strncmp(csv.start_time, "20", 2) && strchr(csv.start_time, 'Z'));
 	for (size_t i = 0; i < csv.rows && i < N_ROWS; i++) {
-		const struct tick_record *r = &recs[i];
-		const double *v = &csv.data[i * csv.cols];
-		bool ok = v[0] == (double)r->tick && llround(v[1] * 1e9) == r->t_ns &&
-			  v[2] == r->cmd_V[0] && v[3] == r->cmd_V[1] && /* exact */
-			  v[4] == (double)r->enc_counts[0] && v[5] == (double)r->enc_counts[1] &&
-			  v[6] == r->bridge_V[0] && v[7] == r->bridge_V[1] && /* exact */
-			  v[20] == (double)r->latency_ns && v[21] == (double)r->compute_ns &&
-			  v[22] == (double)r->faults && v[23] == (double)r->state;
-		const double *phys[12] = {
-		    &r->theta_rad[0],	  &r->theta_rad[1],	  &r->defl_m[0],
-		    &r->defl_m[1],	  &r->model_theta_rad[0], &r->model_theta_rad[1],
-		    &r->model_defl_m[0],  &r->model_defl_m[1],	  &r->err_theta_rad[0],
-		    &r->err_theta_rad[1], &r->err_defl_m[0],	  &r->err_defl_m[1],
-		};
+		bool ok = row_round_trips(&csv.data[i * csv.cols], &recs[i]);
 
-		for (int k = 0; k < 12; k++)
-			ok = ok && near_rel(v[8 + k], *phys[k], 6e-9); /* %.9g */
-		for (int j = 0; j < 2; j++)
-			ok = ok && near_rel(v[24 + j], r->setpoint_rad[j], 6e-9) &&
-			     near_rel(v[26 + j], r->tip_rad[j], 6e-9) &&
-			     near_rel(v[35 + j], r->true_theta_rad[j], 6e-9) &&
-			     near_rel(v[37 + j], r->true_tip_rad[j], 6e-9);
-		/* NaN (no estimator) reads back as NaN, numbers as themselves */
-		{
-			const double *est[7] = {&r->est_tip_rad[0], &r->est_tip_rad[1], &r->innov[0],
-						&r->innov[1],	    &r->innov[2],	 &r->innov[3],
-						&r->nis};
-			for (int k = 0; k < 7; k++)
-				ok = ok && (isnan(*est[k]) ? isnan(v[28 + k])
-							   : near_rel(v[28 + k], *est[k], 6e-9));
-		}
 		CHECK_MSG(ok, "row %zu does not round-trip", i);
 		if (!ok)
 			break;
 	}
 	runcsv_free(&csv);
+}
 
-	/* summary.json */
+/* summary.json: the run's figures as given, the metrics as the records make them */
+static void check_summary(const char *dir, const struct tick_record *recs)
+{
+	char path[192];
+	double rms_e1 = 0, max_e1 = 0, max_d1 = 0, max_ed2 = 0;
+	json_error_t jerr;
+	json_t *sum;
+
 	snprintf(path, sizeof(path), "%s/summary.json.tmp", dir);
 	CHECK(access(path, F_OK) != 0);
 	snprintf(path, sizeof(path), "%s/summary.json", dir);
 	sum = json_load_file(path, 0, &jerr);
 	CHECK_MSG(sum != NULL, "summary.json: %s", jerr.text);
-	if (sum) {
-		double rms_e1 = 0, max_e1 = 0, max_d1 = 0, max_ed2 = 0;
-
-		for (int i = 0; i < N_ROWS; i++) {
-			rms_e1 += recs[i].err_theta_rad[0] * recs[i].err_theta_rad[0];
-			max_e1 = fmax(max_e1, fabs(recs[i].err_theta_rad[0]));
-			max_d1 = fmax(max_d1, fabs(recs[i].defl_m[0]));
-			max_ed2 = fmax(max_ed2, fabs(recs[i].err_defl_m[1]));
-		}
-		rms_e1 = sqrt(rms_e1 / N_ROWS);
-
-		CHECK(!strcmp(jstr_at(sum, "name"), "unit-step"));
-		CHECK(jnum_at(sum, "ticks") == N_ROWS);
-		CHECK(jnum_at(sum, "overruns") == 3);
-		CHECK(jnum_at(sum, "dropped_records") == 0);
-		CHECK(jnum_at(sum, "rows_written") == N_ROWS);
-		CHECK(!strcmp(jstr_at(sum, "end_reason"), "completed"));
-		CHECK(!strcmp(jstr_at(sum, "clock"), "virtual"));
-		CHECK(jnum_at(sum, "wall_s") == 3.25);
-
-		/* theta1 = 1 - exp(-t/0.2): steady 1, settles at 0.2 ln 50 = 0.782 s */
-		CHECK_NEAR(jnum_at(sum, "rig.links.0.steady_state_rad"), 1.0, 1e-5);
-		CHECK_NEAR(jnum_at(sum, "rig.links.0.settling_time_s"), TAU1_S * log(50.0), 1e-3);
-		CHECK_NEAR(jnum_at(sum, "rig.links.0.overshoot_pct"), 0.0, 1e-3);
-		CHECK_NEAR(jnum_at(sum, "rig.links.0.max_deflection_mm"), 1e3 * max_d1, 1e-7);
-		CHECK_NEAR(jnum_at(sum, "rig.links.1.steady_state_rad"), -0.5, 1e-6);
-		CHECK_NEAR(jnum_at(sum, "rig.links.1.settling_time_s"), TAU2_S * log(50.0), 1e-3);
-		CHECK(jat(sum, "rig.links.2") == NULL);
-		/* the model is 0.9 x the rig: same settling, steady 0.9 */
-		CHECK_NEAR(jnum_at(sum, "model.links.0.steady_state_rad"), 0.9, 1e-5);
-		CHECK_NEAR(jnum_at(sum, "model.links.0.settling_time_s"), TAU1_S * log(50.0), 1e-3);
-		CHECK_NEAR(jnum_at(sum, "model.links.0.max_deflection_mm"), 0.5e3 * max_d1, 1e-7);
-		/* observer error = 0.1 theta, 0.5 defl */
-		CHECK_NEAR(jnum_at(sum, "observer.rms_angle_error_rad.0"), rms_e1, 1e-8);
-		CHECK_NEAR(jnum_at(sum, "observer.max_angle_error_rad.0"), max_e1, 1e-8);
-		CHECK_NEAR(jnum_at(sum, "observer.max_deflection_error_mm.1"), 1e3 * max_ed2, 1e-7);
-		CHECK(jnum_at(sum, "observer.rms_deflection_error_mm.0") > 0);
-		CHECK(json_array_size(jat(sum, "observer.rms_angle_error_rad")) == 2);
-		CHECK(jnum_at(sum, "loop.period_ns") == PERIOD_NS);
-		CHECK(jnum_at(sum, "loop.latency_ns.p50") == 2500);
-		CHECK(jnum_at(sum, "loop.latency_ns.p99") == 4950);
-		CHECK(jnum_at(sum, "loop.latency_ns.p999") == 4995);
-		CHECK(jnum_at(sum, "loop.latency_ns.max") == 4999);
-		CHECK(jnum_at(sum, "loop.compute_ns.p50") == 1003);
-		CHECK(jnum_at(sum, "loop.compute_ns.max") == 1006);
-		json_decref(sum);
+	if (!sum)
+		return;
+	for (int i = 0; i < N_ROWS; i++) {
+		rms_e1 += recs[i].err_theta_rad[0] * recs[i].err_theta_rad[0];
+		max_e1 = fmax(max_e1, fabs(recs[i].err_theta_rad[0]));
+		max_d1 = fmax(max_d1, fabs(recs[i].defl_m[0]));
+		max_ed2 = fmax(max_ed2, fabs(recs[i].err_defl_m[1]));
 	}
+	rms_e1 = sqrt(rms_e1 / N_ROWS);
+
+	CHECK(!strcmp(jstr_at(sum, "name"), "unit-step"));
+	CHECK(jnum_at(sum, "ticks") == N_ROWS);
+	CHECK(jnum_at(sum, "overruns") == 3);
+	CHECK(jnum_at(sum, "dropped_records") == 0);
+	CHECK(jnum_at(sum, "rows_written") == N_ROWS);
+	CHECK(!strcmp(jstr_at(sum, "end_reason"), "completed"));
+	CHECK(!strcmp(jstr_at(sum, "clock"), "virtual"));
+	CHECK(jnum_at(sum, "wall_s") == 3.25);
+
+	/* theta1 = 1 - exp(-t/0.2): steady 1, settles at 0.2 ln 50 = 0.782 s */
+	CHECK_NEAR(jnum_at(sum, "rig.links.0.steady_state_rad"), 1.0, 1e-5);
+	CHECK_NEAR(jnum_at(sum, "rig.links.0.settling_time_s"), TAU1_S * log(50.0), 1e-3);
+	CHECK_NEAR(jnum_at(sum, "rig.links.0.overshoot_pct"), 0.0, 1e-3);
+	CHECK_NEAR(jnum_at(sum, "rig.links.0.max_deflection_mm"), 1e3 * max_d1, 1e-7);
+	CHECK_NEAR(jnum_at(sum, "rig.links.1.steady_state_rad"), -0.5, 1e-6);
+	CHECK_NEAR(jnum_at(sum, "rig.links.1.settling_time_s"), TAU2_S * log(50.0), 1e-3);
+	CHECK(jat(sum, "rig.links.2") == NULL);
+	/* the model is 0.9 x the rig: same settling, steady 0.9 */
+	CHECK_NEAR(jnum_at(sum, "model.links.0.steady_state_rad"), 0.9, 1e-5);
+	CHECK_NEAR(jnum_at(sum, "model.links.0.settling_time_s"), TAU1_S * log(50.0), 1e-3);
+	CHECK_NEAR(jnum_at(sum, "model.links.0.max_deflection_mm"), 0.5e3 * max_d1, 1e-7);
+	/* observer error = 0.1 theta, 0.5 defl */
+	CHECK_NEAR(jnum_at(sum, "observer.rms_angle_error_rad.0"), rms_e1, 1e-8);
+	CHECK_NEAR(jnum_at(sum, "observer.max_angle_error_rad.0"), max_e1, 1e-8);
+	CHECK_NEAR(jnum_at(sum, "observer.max_deflection_error_mm.1"), 1e3 * max_ed2, 1e-7);
+	CHECK(jnum_at(sum, "observer.rms_deflection_error_mm.0") > 0);
+	CHECK(json_array_size(jat(sum, "observer.rms_angle_error_rad")) == 2);
+	CHECK(jnum_at(sum, "loop.period_ns") == PERIOD_NS);
+	CHECK(jnum_at(sum, "loop.latency_ns.p50") == 2500);
+	CHECK(jnum_at(sum, "loop.latency_ns.p99") == 4950);
+	CHECK(jnum_at(sum, "loop.latency_ns.p999") == 4995);
+	CHECK(jnum_at(sum, "loop.latency_ns.max") == 4999);
+	CHECK(jnum_at(sum, "loop.compute_ns.p50") == 1003);
+	CHECK(jnum_at(sum, "loop.compute_ns.max") == 1006);
+	json_decref(sum);
+}
+
+TEST(runlog_writes_run_csv_and_summary)
+{
+	static struct tick_record recs[N_ROWS];
+	char tmp[64], dir[128], err[CFG_ERR_MAX];
+	struct cfg c;
+	struct ring ring;
+	struct runlog w;
+	struct run_stats st = {
+	    .ticks = N_ROWS,
+	    .overruns = 3,
+	    .dropped_records = 0,
+	    .period_ns = PERIOD_NS,
+	    .latency_p50_ns = 2500,
+	    .latency_p99_ns = 4950,
+	    .latency_p999_ns = 4995,
+	    .latency_max_ns = 4999,
+	    .compute_p50_ns = 1003,
+	    .compute_p99_ns = 1006,
+	    .compute_max_ns = 1006,
+	    .wall_s = 3.25,
+	    .clock = "virtual",
+	    .end_reason = "completed",
+	};
+
+	make_tmpdir(tmp, sizeof(tmp));
+	CHECK(tmp[0]);
+	snprintf(dir, sizeof(dir), "%s/runs/a/b", tmp); /* parents created too */
+	cfg_for_test(&c, "unit-step");
+	CHECK(ring_init(&ring, 64) == 0); /* small: the writer must keep up */
+	CHECK_MSG(runlog_open(&w, &c, dir, &ring, NULL, err, sizeof(err)) == 0, "%s", err);
+
+	for (uint64_t i = 0; i < N_ROWS; i++) {
+		make_rec(&recs[i], i);
+		push_wait(&ring, &recs[i]);
+	}
+	CHECK_MSG(runlog_close(&w, &st, err, sizeof(err)) == 0, "%s", err);
+	CHECK(atomic_load(&w.rows) == N_ROWS); /* push_wait's refused pushes count as drops */
+	CHECK(ring_used(&ring) == 0);
+
+	check_config_yaml(dir, &c);
+	check_csv_text(dir, &c);
+	check_csv_values(dir, &c, recs);
+	check_summary(dir, recs);
 
 	/* closing again is a no-op */
 	CHECK(runlog_close(&w, &st, err, sizeof(err)) == 0);
