@@ -5,7 +5,7 @@
  * rounds), then %g's layout; what that does not cover (infinities, NaN,
  * subnormals, magnitudes below about 1e-14 or from 1e9 up) is left to
  * snprintf itself.  A unit test holds it to snprintf over millions of
- * values.  A row puts the numbers together in runlog_columns' order.
+ * values.  A row puts the numbers together in the order of run.csv's column table (hal/runcols.c).
  */
 #include <inttypes.h>
 #include <stdio.h>

@@ -27,7 +27,7 @@ int rowfmt_i64(char *s, int64_t v);
 
 /*
  * rowfmt_row - one row of @r, with its newline, into @p: the columns of
- * runlog_columns, as "%" PRIu64 ",%s,%s,%s,%" PRId64 ",...,%.9g\n" would
+ * run.csv's columns (hal/runcols.c), as "%" PRIu64 ",%s,%s,%s,%" PRId64 ",...,%.9g\n" would
  * write them (volts as the shortest %g that reads back exactly, so that
  * a replay sees bit-identical inputs; t_s with nine decimals).
  * Context: the writer thread (any but the RT thread).

@@ -53,6 +53,7 @@
 #include "daemon/runlog_internal.h"
 #include "daemon/thread.h"
 #include "hal/clock.h"
+#include "hal/runcols.h"
 #include "hal/runcsv.h"
 
 #define RUNLOG_BUF_BYTES (256 * 1024) /* rows between two write(2)s */
@@ -61,50 +62,6 @@
 #define RUNLOG_MANY_ROWS 64	      /* more than a real clock makes in 20 ms */
 #define NS_PER_MS	 1000000LL
 
-const char *const runlog_columns[] = {
-    "tick",
-    "t_s",
-    "cmd1_V",
-    "cmd2_V",
-    "enc1_counts",
-    "enc2_counts",
-    "bridge1_V",
-    "bridge2_V",
-    "theta1_rad",
-    "theta2_rad",
-    "defl1_m",
-    "defl2_m",
-    "model_theta1_rad",
-    "model_theta2_rad",
-    "model_defl1_m",
-    "model_defl2_m",
-    "err_theta1_rad",
-    "err_theta2_rad",
-    "err_defl1_m",
-    "err_defl2_m",
-    "latency_ns",
-    "compute_ns",
-    "faults",
-    "state",
-    "setpoint1_rad",
-    "setpoint2_rad",
-    "tip1_rad",
-    "tip2_rad",
-    "est_tip1_rad",
-    "est_tip2_rad",
-    "innov_theta1_rad",
-    "innov_theta2_rad",
-    "innov_defl1_m",
-    "innov_defl2_m",
-    "nis",
-    "true_theta1_rad",
-    "true_theta2_rad",
-    "true_tip1_rad",
-    "true_tip2_rad",
-    NULL,
-};
-_Static_assert(sizeof(runlog_columns) / sizeof(runlog_columns[0]) == RUNLOG_NCOLS + 1,
-	       "runlog_columns and RUNLOG_NCOLS disagree");
 _Static_assert(CFG_JOINTS == 2, "run.csv has two columns per joint");
 
 /* ---------------------------------------------------------------------- */
@@ -305,8 +262,8 @@ static int write_header(struct runlog *w, const struct cfg *c)
 		"# flush: whole rows at least every %d ms; after a crash only the last "
 		"line can be torn\n",
 		RUNLOG_FLUSH_MS);
-	for (int i = 0; runlog_columns[i]; i++)
-		fprintf(f, "%s%s", i ? "," : "", runlog_columns[i]);
+	for (int i = 0; i < RUNCOLS_N; i++)
+		fprintf(f, "%s%s", i ? "," : "", runcols[i].name);
 	fputc('\n', f);
 	if (fflush(f) || ferror(f))
 		return -(errno ? errno : EIO);

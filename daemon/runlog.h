@@ -18,9 +18,10 @@
 #include "config/cfg.h"
 #include "daemon/configsync.h"
 #include "daemon/ring.h"
+#include "hal/runcols.h"
 
 #define RUNLOG_FLUSH_MS 100 /* run.csv is flushed at least this often */
-#define RUNLOG_NCOLS	39  /* entries of runlog_columns, without the NULL */
+#define RUNLOG_NCOLS	RUNCOLS_N /* run.csv's columns: the table of hal/runcols.c */
 
 /* What the loop knows at the end, for summary.json. */
 struct run_stats {
@@ -83,8 +84,5 @@ int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct r
  * zeroed struct.  Context: init.  Return: 0 or -errno with @err set.
  */
 int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t errlen);
-
-/* The run.csv columns, in order, with units: "t_s", "cmd1_V", ... (NULL-terminated). */
-extern const char *const runlog_columns[];
 
 #endif

@@ -101,7 +101,6 @@ TEST(runcols_meta_outside_the_table)
 /*
  * The run log's writer, run for one record: the column line of its
  * run.csv is the table's names in order, and its row has as many fields.
- * (daemon/runlog.c keeps a list of its own, runlog_columns: held equal here.)
  */
 TEST(runcols_are_the_writers_columns)
 {
@@ -116,10 +115,6 @@ TEST(runcols_are_the_writers_columns)
 	char *text, *line;
 
 	CHECK(RUNLOG_NCOLS == RUNCOLS_N);
-	for (size_t i = 0; i < RUNCOLS_N; i++)
-		CHECK_MSG(runlog_columns[i] && !strcmp(runlog_columns[i], runcols[i].name),
-			  "column %zu: %s, the table says %s", i, runlog_columns[i],
-			  runcols[i].name);
 	test_tmpdir(dir, sizeof(dir));
 	CHECK(dir[0]);
 	cfg_defaults(&c);

@@ -30,48 +30,6 @@
 #define TAU1_S	  0.2
 #define TAU2_S	  0.1
 
-static const char *const expect_cols[] = {
-    "tick",
-    "t_s",
-    "cmd1_V",
-    "cmd2_V",
-    "enc1_counts",
-    "enc2_counts",
-    "bridge1_V",
-    "bridge2_V",
-    "theta1_rad",
-    "theta2_rad",
-    "defl1_m",
-    "defl2_m",
-    "model_theta1_rad",
-    "model_theta2_rad",
-    "model_defl1_m",
-    "model_defl2_m",
-    "err_theta1_rad",
-    "err_theta2_rad",
-    "err_defl1_m",
-    "err_defl2_m",
-    "latency_ns",
-    "compute_ns",
-    "faults",
-    "state",
-    "setpoint1_rad",
-    "setpoint2_rad",
-    "tip1_rad",
-    "tip2_rad",
-    "est_tip1_rad",
-    "est_tip2_rad",
-    "innov_theta1_rad",
-    "innov_theta2_rad",
-    "innov_defl1_m",
-    "innov_defl2_m",
-    "nis",
-    "true_theta1_rad",
-    "true_theta2_rad",
-    "true_tip1_rad",
-    "true_tip2_rad",
-};
-
 /* ---------------------------------------------------------------------- */
 /* Helpers                                                                */
 /* ---------------------------------------------------------------------- */
@@ -240,9 +198,9 @@ static void check_csv_text(const char *dir, const struct cfg *c)
 	bool saw_period = false, saw_units = false;
 	FILE *f;
 
-	for (size_t k = 0; k < sizeof(expect_cols) / sizeof(expect_cols[0]); k++) {
+	for (size_t k = 0; k < RUNCOLS_N; k++) {
 		strcat(line_want, k ? "," : "");
-		strcat(line_want, expect_cols[k]);
+		strcat(line_want, runcols[k].name);
 	}
 	strcat(line_want, "\n");
 	snprintf(path, sizeof(path), "%s/run.csv", dir);
@@ -282,11 +240,6 @@ static void check_csv_text(const char *dir, const struct cfg *c)
 	CHECK(saw_title && saw_name && saw_hash && saw_time && saw_period && saw_units);
 	CHECK(header_lines == 1);
 	CHECK_MSG(rows == N_ROWS, "%d rows", rows);
-
-	/* runlog_columns is the same list */
-	for (size_t k = 0; k < RUNLOG_NCOLS; k++)
-		CHECK(runlog_columns[k] && !strcmp(runlog_columns[k], expect_cols[k]));
-	CHECK(runlog_columns[RUNLOG_NCOLS] == NULL);
 }
 
 /* Row @v of run.csv read back is the record @r: volts exact, the rest to %.9g. */
@@ -331,7 +284,7 @@ static void check_csv_values(const char *dir, const struct cfg *c, const struct 
 	CHECK(csv.rows == N_ROWS);
 	CHECK(csv.cols == RUNLOG_NCOLS);
 	for (size_t k = 0; k < csv.cols && k < RUNLOG_NCOLS; k++)
-		CHECK(!strcmp(csv.names[k], expect_cols[k]));
+		CHECK(!strcmp(csv.names[k], runcols[k].name));
 	CHECK(csv.config_hash == cfg_hash(c));
 	CHECK(!strcmp(csv.name, "unit-step"));
 	CHECK(!strncmp(csv.start_time, "20", 2) && strchr(csv.start_time, 'Z'));
