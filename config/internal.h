@@ -1,8 +1,10 @@
 /*
  * internal.h - what config/'s files share, and nothing outside config/
  * includes: questions asked of the key table (schema.c), the load context
- * with its error reports (cfg.c), and the checks (check.c).  Functions
- * with external linkage carry the cfg_ prefix; they are still private.
+ * with its error reports (cfgerr.c), applying a value (apply.c), the
+ * overrides (override.c), the pre-scan (prescan.c) and the checks
+ * (check.c).  Functions with external linkage carry the cfg_ prefix; they
+ * are still private.
  */
 #ifndef FLEXRIG_CFG_INTERNAL_H
 #define FLEXRIG_CFG_INTERNAL_H
@@ -114,6 +116,16 @@ const char *cfg_suggest_name(const char *const *names, const char *typed);
 /* "bang-bang, segments": the profile types in @kinds (PK_*). */
 void cfg_kinds_str(unsigned kinds, char *buf, size_t len);
 
+/* The table path whose children group key @gk's mapping holds ("" for -1). */
+void cfg_group_prefix(int gk, char *prefix, size_t len);
+
+/*
+ * The key @name of a mapping whose keys are @prefix's children (@root:
+ * the document's): its index in the table, or -1 if the schema has no
+ * such key.  A name with '.' or '[' is never a key.
+ */
+int cfg_key_lookup(const char *prefix, bool root, const char *name);
+
 /* Key @k, instance @idx of @c, back to its default (from the table). */
 void cfg_set_default(struct cfg *c, const struct key *k, int idx);
 
@@ -126,7 +138,7 @@ int cfg_resolve_key(const char *key, int *kp, int *idxp, int *elemp, char *shown
 		    char *msg, size_t msglen);
 
 /* ---------------------------------------------------------------------- */
-/* The load context (cfg.c)                                               */
+/* The load context and its error reports (cfgerr.c)                      */
 /* ---------------------------------------------------------------------- */
 
 /* Where a value came from: a place in the file, or a --set. */
@@ -178,6 +190,83 @@ struct ctx *cfg_ctx_new(struct cfg *c, const char *file, char *err, size_t errle
 __attribute__((format(printf, 6, 7))) int cfg_report_key(struct ctx *x, const struct origin *o,
 							 int k, int idx, const char *sub,
 							 const char *fmt, ...);
+
+/*
+ * cfg_report - "FILE:LINE:COL: PATH: msg", "--set KEY=VALUE: [PATH: ]msg"
+ * or, with no place, "FILE: PATH: msg" into the context's buffer; @path
+ * NULL: no PATH.  Return: -EINVAL.
+ */
+__attribute__((format(printf, 4, 5))) int cfg_report(struct ctx *x, const struct origin *o,
+						     const char *path, const char *fmt, ...);
+
+/* "out of memory" as cfg_report() words it.  Return: -ENOMEM, not a config error. */
+int cfg_report_oom(struct ctx *x, const struct origin *o, const char *path);
+
+/* Mark (@k, @idx) and every absent ancestor as present, from @o. */
+void cfg_mark_present(struct ctx *x, int k, int idx, const struct origin *o);
+
+/*
+ * Report the unknown key @name at @ko: in mapping @here, at instance path
+ * @child, with the nearest key of @prefix's children if one is near.
+ * Return: -EINVAL.
+ */
+int cfg_unknown_key(struct ctx *x, const struct origin *ko, const char *prefix, const char *here,
+		    const char *child, const char *name);
+
+/*
+ * The error of parser @p, which failed on the context's text, with the
+ * key path it stopped at.  Return: -EINVAL, or -ENOMEM / -errno when it
+ * was no syntax error (out of memory, a failed read).
+ */
+int cfg_report_syntax(struct ctx *x, yaml_parser_t *p);
+
+/* ---------------------------------------------------------------------- */
+/* Applying values (apply.c)                                              */
+/* ---------------------------------------------------------------------- */
+
+static inline yaml_node_t *seq_item(struct ctx *x, yaml_node_t *seq, int i)
+{
+	return yaml_document_get_node(x->doc, seq->data.sequence.items.start[i]);
+}
+
+static inline int seq_len(const yaml_node_t *seq)
+{
+	return (int)(seq->data.sequence.items.top - seq->data.sequence.items.start);
+}
+
+/* "a sequence", "a mapping" or the scalar as quoted in messages, in @buf. */
+const char *cfg_node_desc(const yaml_node_t *n, char *buf, size_t len);
+
+/*
+ * One number @s (@plain: not quoted) for key @k at instance @idx (element
+ * @sub for K_PAIR), range-checked, into *@dst.  Return: 0 or -EINVAL.
+ */
+int cfg_apply_number(struct ctx *x, int k, int idx, const char *sub, const char *s, bool plain,
+		     const struct origin *o, double *dst);
+
+/* A scalar for key @k, instance @idx, from the file or a --set.  Return: 0 or -EINVAL. */
+int cfg_apply_scalar(struct ctx *x, int k, int idx, const char *s, bool plain,
+		     const struct origin *o);
+
+/*
+ * The value node @n of leaf key @k, instance @idx; @o is where it came
+ * from.  The key is marked present.  Return: 0 or -EINVAL.
+ */
+int cfg_apply_node(struct ctx *x, int k, int idx, yaml_node_t *n, const struct origin *o);
+
+/* ---------------------------------------------------------------------- */
+/* Overrides (override.c) and the pre-scan (prescan.c)                    */
+/* ---------------------------------------------------------------------- */
+
+/* Apply --set number @i of the context.  Return: 0, -EINVAL or -ENOMEM. */
+int cfg_apply_override(struct ctx *x, int i);
+
+/*
+ * Before the document is built: nesting deeper than CFG_DEPTH_MAX, and the
+ * first unknown key, refused on the event stream of the context's text.
+ * Return: 0, -EINVAL or -ENOMEM.
+ */
+int cfg_prescan(struct ctx *x);
 
 /* ---------------------------------------------------------------------- */
 /* Checks (check.c)                                                       */

@@ -27,6 +27,32 @@ int cfg_key_find(const char *pattern)
 	return -1;
 }
 
+/* The table path whose children group key @gk's mapping holds ("" for -1). */
+void cfg_group_prefix(int gk, char *prefix, size_t len)
+{
+	if (gk < 0)
+		prefix[0] = '\0';
+	else
+		snprintf(prefix, len, "%s%s", cfg_keys[gk].path,
+			 cfg_keys[gk].type == K_SEQ ? "[]" : "");
+}
+
+/*
+ * The key @name of a mapping whose keys are @prefix's children (@root:
+ * the document's): its index in the table, or -1 if the schema has no
+ * such key.  A name with '.' or '[' is never a key, though it may spell
+ * one's path.
+ */
+int cfg_key_lookup(const char *prefix, bool root, const char *name)
+{
+	char pattern[KEYPATH_MAX];
+
+	if (strchr(name, '.') || strchr(name, '['))
+		return -1;
+	snprintf(pattern, sizeof(pattern), "%s%s%s", prefix, root ? "" : ".", name);
+	return cfg_key_find(pattern);
+}
+
 /* The group holding key @k, and which of its instances holds instance @idx; -1 = root. */
 int cfg_parent_key(int k, int idx, int *pidx)
 {
