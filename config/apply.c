@@ -71,101 +71,128 @@ int cfg_apply_number(struct ctx *x, int k, int idx, const char *sub, const char 
 	return 0;
 }
 
+/* An integer for K_INT key @k, instance @idx, range-checked. */
+static int apply_int(struct ctx *x, int k, int idx, const char *s, bool plain,
+		     const struct origin *o, int *dst)
+{
+	const struct key *kk = &cfg_keys[k];
+	char g[64], msg[160];
+	char *end = NULL;
+	long v = 0;
+	double dv;
+
+	if (plain && *s && !strchr(" \t\n\r\f\v", *s)) {
+		errno = 0;
+		v = strtol(s, &end, 10);
+	}
+	if (!end || *end)
+		return cfg_report_key(x, o, k, idx, NULL, "expected an integer, got %s",
+				      got(s, plain, g, sizeof(g)));
+	dv = (double)v;
+	if (errno == ERANGE || !cfg_in_range(kk, dv)) {
+		cfg_range_msg(kk, errno == ERANGE ? NULL : &dv, s, msg, sizeof(msg));
+		return cfg_report_key(x, o, k, idx, NULL, "%s", msg);
+	}
+	*dst = (int)v;
+	return 0;
+}
+
+/* A non-negative integer for K_U64 key @k, instance @idx. */
+static int apply_u64(struct ctx *x, int k, int idx, const char *s, bool plain,
+		     const struct origin *o, uint64_t *dst)
+{
+	char g[64];
+	char *end;
+	unsigned long long v;
+
+	if (!plain || !*s || *s < '0' || *s > '9')
+		return cfg_report_key(x, o, k, idx, NULL, "expected a non-negative integer, got %s",
+				      got(s, plain, g, sizeof(g)));
+	errno = 0;
+	v = strtoull(s, &end, 10);
+	if (*end)
+		return cfg_report_key(x, o, k, idx, NULL, "expected a non-negative integer, got %s",
+				      got(s, plain, g, sizeof(g)));
+	if (errno == ERANGE)
+		return cfg_report_key(x, o, k, idx, NULL, "must be at most %" PRIu64 ", got %s",
+				      UINT64_MAX, s);
+	*dst = (uint64_t)v;
+	return 0;
+}
+
+/* One of K_ENUM key @k's names, as its index; a typo gets the name it meant. */
+static int apply_enum(struct ctx *x, int k, int idx, const char *s, bool plain,
+		      const struct origin *o, int *dst)
+{
+	const struct key *kk = &cfg_keys[k];
+	char g[64], r[96];
+	const char *near;
+
+	for (int i = 0; kk->names[i]; i++) {
+		if (!strcmp(s, kk->names[i])) {
+			*dst = i;
+			return 0;
+		}
+	}
+	near = cfg_suggest_name(kk->names, s);
+	if (near)
+		return cfg_report_key(
+		    x, o, k, idx, NULL, "expected one of %s, got %s (did you mean %s?)",
+		    cfg_range_str(kk, NULL, r, sizeof(r)), got(s, plain, g, sizeof(g)), near);
+	return cfg_report_key(x, o, k, idx, NULL, "expected one of %s, got %s",
+			      cfg_range_str(kk, NULL, r, sizeof(r)), got(s, plain, g, sizeof(g)));
+}
+
+/*
+ * A string for K_STR or K_PATH key @k, instance @idx; a relative path is
+ * taken from the file's directory, or for a --set the current one.
+ */
+static int apply_text(struct ctx *x, int k, int idx, const char *s, const struct origin *o,
+		      char *dst)
+{
+	const struct key *kk = &cfg_keys[k];
+	size_t n = strlen(s);
+	const char *base = o->over >= 0 ? x->cwd : x->dir;
+
+	if ((kk->flags & KF_NONEMPTY) && !n)
+		return cfg_report_key(x, o, k, idx, NULL, "must not be empty");
+	/* whole buffer: equal configs are equal bytes (memcmp) */
+	memset(dst, 0, kk->size);
+	/* an empty path stays empty: "none given" */
+	if (kk->type == K_PATH && n && s[0] != '/' && base[0]) {
+		if (strlen(base) + 1 + n >= kk->size)
+			return cfg_report_key(x, o, k, idx, NULL,
+					      "path too long (at most %zu characters)",
+					      kk->size - 1);
+		snprintf(dst, kk->size, "%s/%s", base, s);
+		return 0;
+	}
+	if (n >= kk->size)
+		return cfg_report_key(x, o, k, idx, NULL, "too long (at most %zu characters)",
+				      kk->size - 1);
+	memcpy(dst, s, n + 1);
+	return 0;
+}
+
 /* A scalar for key @k, instance @idx, from the file or a --set. */
 int cfg_apply_scalar(struct ctx *x, int k, int idx, const char *s, bool plain,
 		     const struct origin *o)
 {
 	const struct key *kk = &cfg_keys[k];
 	void *dst = field(x->c, kk, idx);
-	char g[64], r[96], msg[160];
 
 	switch (kk->type) {
 	case K_NUM:
 		return cfg_apply_number(x, k, idx, NULL, s, plain, o, dst);
-	case K_INT: {
-		char *end = NULL;
-		long v = 0;
-		double dv;
-
-		if (plain && *s && !strchr(" \t\n\r\f\v", *s)) {
-			errno = 0;
-			v = strtol(s, &end, 10);
-		}
-		if (!end || *end)
-			return cfg_report_key(x, o, k, idx, NULL, "expected an integer, got %s",
-					      got(s, plain, g, sizeof(g)));
-		dv = (double)v;
-		if (errno == ERANGE || !cfg_in_range(kk, dv)) {
-			cfg_range_msg(kk, errno == ERANGE ? NULL : &dv, s, msg, sizeof(msg));
-			return cfg_report_key(x, o, k, idx, NULL, "%s", msg);
-		}
-		*(int *)dst = (int)v;
-		return 0;
-	}
-	case K_U64: {
-		char *end;
-		unsigned long long v;
-
-		if (!plain || !*s || *s < '0' || *s > '9')
-			return cfg_report_key(x, o, k, idx, NULL,
-					      "expected a non-negative integer, got %s",
-					      got(s, plain, g, sizeof(g)));
-		errno = 0;
-		v = strtoull(s, &end, 10);
-		if (*end)
-			return cfg_report_key(x, o, k, idx, NULL,
-					      "expected a non-negative integer, got %s",
-					      got(s, plain, g, sizeof(g)));
-		if (errno == ERANGE)
-			return cfg_report_key(x, o, k, idx, NULL,
-					      "must be at most %" PRIu64 ", got %s", UINT64_MAX, s);
-		*(uint64_t *)dst = (uint64_t)v;
-		return 0;
-	}
+	case K_INT:
+		return apply_int(x, k, idx, s, plain, o, dst);
+	case K_U64:
+		return apply_u64(x, k, idx, s, plain, o, dst);
 	case K_ENUM:
-		for (int i = 0; kk->names[i]; i++) {
-			if (!strcmp(s, kk->names[i])) {
-				*(int *)dst = i;
-				return 0;
-			}
-		}
-		{
-			const char *near = cfg_suggest_name(kk->names, s);
-
-			if (near)
-				return cfg_report_key(
-				    x, o, k, idx, NULL,
-				    "expected one of %s, got %s (did you mean %s?)",
-				    cfg_range_str(kk, NULL, r, sizeof(r)),
-				    got(s, plain, g, sizeof(g)), near);
-			return cfg_report_key(x, o, k, idx, NULL, "expected one of %s, got %s",
-					      cfg_range_str(kk, NULL, r, sizeof(r)),
-					      got(s, plain, g, sizeof(g)));
-		}
+		return apply_enum(x, k, idx, s, plain, o, dst);
 	case K_STR:
-	case K_PATH: {
-		size_t n = strlen(s);
-		const char *base = o->over >= 0 ? x->cwd : x->dir;
-
-		if ((kk->flags & KF_NONEMPTY) && !n)
-			return cfg_report_key(x, o, k, idx, NULL, "must not be empty");
-		/* whole buffer: equal configs are equal bytes (memcmp) */
-		memset(dst, 0, kk->size);
-		/* an empty path stays empty: "none given" */
-		if (kk->type == K_PATH && n && s[0] != '/' && base[0]) {
-			if (strlen(base) + 1 + n >= kk->size)
-				return cfg_report_key(x, o, k, idx, NULL,
-						      "path too long (at most %zu characters)",
-						      kk->size - 1);
-			snprintf(dst, kk->size, "%s/%s", base, s);
-			return 0;
-		}
-		if (n >= kk->size)
-			return cfg_report_key(x, o, k, idx, NULL,
-					      "too long (at most %zu characters)", kk->size - 1);
-		memcpy(dst, s, n + 1);
-		return 0;
-	}
+	case K_PATH:
+		return apply_text(x, k, idx, s, o, dst);
 	default:
 		return cfg_report_key(x, o, k, idx, NULL, "internal error: not a scalar key");
 	}

@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "config/internal.h"
 
 /* ---------------------------------------------------------------------- */
@@ -158,11 +159,11 @@ void cfg_range_msg(const struct key *k, const double *v, const char *s, char *bu
 	if (v)
 		s = cfg_fmt_num(*v, g, sizeof(g));
 	if (k->flags & KF_SIGN)
-		snprintf(buf, len, "must be +1 or -1, got %s", s);
+		errmsg(buf, len, "must be +1 or -1, got %s", s);
 	else
-		snprintf(buf, len, "must be %sin %s, got %s",
-			 (k->flags & KF_INTEGRAL) ? "a whole number " : "",
-			 cfg_range_str(k, unit_of(k), r, sizeof(r)), s);
+		errmsg(buf, len, "must be %sin %s, got %s",
+		       (k->flags & KF_INTEGRAL) ? "a whole number " : "",
+		       cfg_range_str(k, unit_of(k), r, sizeof(r)), s);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -300,6 +301,102 @@ void cfg_defaults(struct cfg *c)
 /* Keys as typed: --set, cfg_param_find                                   */
 /* ---------------------------------------------------------------------- */
 
+/* A key as typed being resolved, one segment at a time (cfg_resolve_key). */
+struct resolve {
+	char pattern[KEYPATH_MAX]; /* the table path so far, "rig.links[]" */
+	char *shown;		   /* the path as typed so far, normalised */
+	size_t shownlen;
+	char *msg;
+	size_t msglen;
+	int k, idx, elem;
+	bool want_index; /* a K_SEQ's joint index comes next */
+};
+
+/* rig.links[1].mass_kg -> rig.links.1.mass_kg, into @norm (as long as @key) */
+static void normalise_key(const char *key, char *norm)
+{
+	size_t n = 0;
+
+	for (const char *s = key; *s; s++)
+		if (*s != ']')
+			norm[n++] = *s == '[' ? '.' : *s;
+	norm[n] = '\0';
+}
+
+/* A number segment @seg: a K_SEQ's joint index, or one element of a K_PAIR. */
+static int resolve_index(struct resolve *r, const char *seg)
+{
+	size_t pl = strlen(r->pattern), sl = strlen(r->shown);
+	char *end;
+	long v = strtol(seg, &end, 10);
+
+	if (!*seg || *end || v < 0 || v >= CFG_JOINTS) {
+		errmsg(r->msg, r->msglen, "expected a joint index 0 or 1 after %s, got '%s'",
+		       r->shown, seg);
+		return -EINVAL;
+	}
+	if (r->want_index) {
+		snprintf(r->pattern + pl, sizeof(r->pattern) - pl, "[]");
+		r->idx = (int)v;
+		r->want_index = false;
+	} else if (r->elem >= 0) {
+		errmsg(r->msg, r->msglen, "%s is a single number", r->shown);
+		return -EINVAL;
+	} else {
+		r->elem = (int)v;
+	}
+	snprintf(r->shown + sl, r->shownlen - sl, "[%ld]", v);
+	return 0;
+}
+
+/* A name segment @seg: a child of the group so far, or the nearest name in the reason. */
+static int resolve_name(struct resolve *r, const char *seg)
+{
+	size_t pl = strlen(r->pattern), sl = strlen(r->shown);
+	char prefix[KEYPATH_MAX], before[KEYPATH_MAX];
+
+	if (r->k >= 0 && !is_group(&cfg_keys[r->k])) {
+		errmsg(r->msg, r->msglen, "%s is a value, it has no key '%s'", r->shown, seg);
+		return -EINVAL;
+	}
+	snprintf(prefix, sizeof(prefix), "%s", r->pattern);
+	snprintf(before, sizeof(before), "%s", r->shown);
+	snprintf(r->pattern + pl, sizeof(r->pattern) - pl, "%s%s", pl ? "." : "", seg);
+	snprintf(r->shown + sl, r->shownlen - sl, "%s%s", sl ? "." : "", seg);
+	r->k = cfg_key_find(r->pattern);
+	if (r->k < 0) {
+		const char *near = cfg_suggest_key(prefix, seg);
+
+		if (near)
+			errmsg(r->msg, r->msglen, "unknown key %s (did you mean %s%s%s?)", r->shown,
+			       before, sl ? "." : "", near);
+		else
+			errmsg(r->msg, r->msglen, "unknown key %s", r->shown);
+		return -EINVAL;
+	}
+	r->want_index = cfg_keys[r->k].type == K_SEQ;
+	return 0;
+}
+
+/* The last segment read: a key that takes a value, its joint given if it has joints. */
+static int resolve_end(const struct resolve *r)
+{
+	if (r->k < 0) {
+		errmsg(r->msg, r->msglen, "empty key");
+		return -EINVAL;
+	}
+	if (r->want_index) {
+		errmsg(r->msg, r->msglen, "%s needs a joint index, e.g. %s.0.<key>", r->shown,
+		       r->shown);
+		return -EINVAL;
+	}
+	if (cfg_keys[r->k].type == K_MAP) {
+		errmsg(r->msg, r->msglen, "%s is a mapping; set one of its keys", r->shown);
+		return -EINVAL;
+	}
+	return 0;
+}
+
 /*
  * Resolve a dotted key, "rig.links.1.mass_kg" or "rig.links[1].mass_kg",
  * to table key *@k, joint *@idx and, for one element of a [j1, j2] key,
@@ -309,92 +406,35 @@ void cfg_defaults(struct cfg *c)
 int cfg_resolve_key(const char *key, int *kp, int *idxp, int *elemp, char *shown, size_t shownlen,
 		    char *msg, size_t msglen)
 {
-	char norm[KEYPATH_MAX], pattern[KEYPATH_MAX] = "";
-	char *save, *seg;
-	int k = -1, idx = 0, elem = -1;
-	bool want_index = false;
+	struct resolve r = {.shown = shown,
+			    .shownlen = shownlen,
+			    .msg = msg,
+			    .msglen = msglen,
+			    .k = -1,
+			    .elem = -1};
+	char norm[KEYPATH_MAX], *save, *seg;
+	int ret;
 
 	shown[0] = '\0';
 	if (strlen(key) >= sizeof(norm)) {
-		snprintf(msg, msglen, "key too long");
+		errmsg(msg, msglen, "key too long");
 		return -EINVAL;
 	}
-	/* rig.links[1].mass_kg -> rig.links.1.mass_kg */
-	{
-		size_t n = 0;
-
-		for (const char *s = key; *s; s++)
-			if (*s != ']')
-				norm[n++] = *s == '[' ? '.' : *s;
-		norm[n] = '\0';
-	}
+	normalise_key(key, norm);
 	for (seg = strtok_r(norm, ".", &save); seg; seg = strtok_r(NULL, ".", &save)) {
-		size_t pl = strlen(pattern), sl = strlen(shown);
-
-		if (want_index || (k >= 0 && cfg_keys[k].type == K_PAIR)) {
-			char *end;
-			long v = strtol(seg, &end, 10);
-
-			if (!*seg || *end || v < 0 || v >= CFG_JOINTS) {
-				snprintf(msg, msglen,
-					 "expected a joint index 0 or 1 after %s, got '%s'", shown,
-					 seg);
-				return -EINVAL;
-			}
-			if (want_index) {
-				snprintf(pattern + pl, sizeof(pattern) - pl, "[]");
-				idx = (int)v;
-				want_index = false;
-			} else if (elem >= 0) {
-				snprintf(msg, msglen, "%s is a single number", shown);
-				return -EINVAL;
-			} else {
-				elem = (int)v;
-			}
-			snprintf(shown + sl, shownlen - sl, "[%ld]", v);
-			continue;
-		}
-		if (k >= 0 && !is_group(&cfg_keys[k])) {
-			snprintf(msg, msglen, "%s is a value, it has no key '%s'", shown, seg);
-			return -EINVAL;
-		}
-		{
-			char prefix[KEYPATH_MAX], before[KEYPATH_MAX];
-
-			snprintf(prefix, sizeof(prefix), "%s", pattern);
-			snprintf(before, sizeof(before), "%s", shown);
-			snprintf(pattern + pl, sizeof(pattern) - pl, "%s%s", pl ? "." : "", seg);
-			snprintf(shown + sl, shownlen - sl, "%s%s", sl ? "." : "", seg);
-			k = cfg_key_find(pattern);
-			if (k < 0) {
-				const char *near = cfg_suggest_key(prefix, seg);
-
-				if (near)
-					snprintf(msg, msglen,
-						 "unknown key %s (did you mean %s%s%s?)", shown,
-						 before, sl ? "." : "", near);
-				else
-					snprintf(msg, msglen, "unknown key %s", shown);
-				return -EINVAL;
-			}
-		}
-		want_index = cfg_keys[k].type == K_SEQ;
+		if (r.want_index || (r.k >= 0 && cfg_keys[r.k].type == K_PAIR))
+			ret = resolve_index(&r, seg);
+		else
+			ret = resolve_name(&r, seg);
+		if (ret)
+			return ret;
 	}
-	if (k < 0) {
-		snprintf(msg, msglen, "empty key");
-		return -EINVAL;
-	}
-	if (want_index) {
-		snprintf(msg, msglen, "%s needs a joint index, e.g. %s.0.<key>", shown, shown);
-		return -EINVAL;
-	}
-	if (cfg_keys[k].type == K_MAP) {
-		snprintf(msg, msglen, "%s is a mapping; set one of its keys", shown);
-		return -EINVAL;
-	}
-	*kp = k;
-	*idxp = idx;
-	*elemp = elem;
+	ret = resolve_end(&r);
+	if (ret)
+		return ret;
+	*kp = r.k;
+	*idxp = r.idx;
+	*elemp = r.elem;
 	return 0;
 }
 
@@ -406,26 +446,25 @@ int cfg_param_find(const char *key, struct cfg_param *p, char *err, size_t errle
 
 	memset(p, 0, sizeof(*p));
 	if (cfg_resolve_key(key, &k, &idx, &elem, shown, sizeof(shown), msg, sizeof(msg))) {
-		snprintf(err, errlen, "%s", msg);
+		errmsg(err, errlen, "%s", msg);
 		return -EINVAL;
 	}
 	kk = &cfg_keys[k];
 	if (kk->type == K_PAIR && elem < 0) {
-		snprintf(err, errlen,
-			 "%s is a pair [joint 1, joint 2]; name one element, e.g. %s.0", shown,
-			 shown);
+		errmsg(err, errlen, "%s is a pair [joint 1, joint 2]; name one element, e.g. %s.0",
+		       shown, shown);
 		return -EINVAL;
 	}
 	if (kk->type != K_NUM && kk->type != K_PAIR) {
-		snprintf(err, errlen, "%s is not a real number (%s)", shown,
-			 kk->type == K_INT || kk->type == K_U64 ? "an integer"
-			 : kk->type == K_ENUM			? "a name"
-			 : kk->type == K_POINTS			? "a list of points"
-								: "a string");
+		errmsg(err, errlen, "%s is not a real number (%s)", shown,
+		       kk->type == K_INT || kk->type == K_U64 ? "an integer"
+		       : kk->type == K_ENUM		      ? "a name"
+		       : kk->type == K_POINTS		      ? "a list of points"
+							      : "a string");
 		return -EINVAL;
 	}
 	if (kk->flags & (KF_SIGN | KF_INTEGRAL)) {
-		snprintf(err, errlen, "%s takes whole values only", shown);
+		errmsg(err, errlen, "%s takes whole values only", shown);
 		return -EINVAL;
 	}
 	p->key = k;
