@@ -169,7 +169,7 @@ static int read_text(struct ctx *x, const char *path, unsigned char **buf, size_
 	*buf = malloc(CFG_FILE_MAX + 1);
 	if (!*buf) {
 		close(fd);
-		snprintf(x->err, x->errlen, "%s: out of memory", path);
+		errmsg(x->err, x->errlen, "%s: out of memory", path);
 		return -ENOMEM;
 	}
 	for (;;) {
@@ -179,7 +179,7 @@ static int read_text(struct ctx *x, const char *path, unsigned char **buf, size_
 			continue;
 		if (r < 0) {
 			ret = -errno;
-			snprintf(x->err, x->errlen, "%s: cannot read: %s", path, strerror(errno));
+			errmsg(x->err, x->errlen, "%s: cannot read: %s", path, strerror(errno));
 			break;
 		}
 		if (r == 0)
@@ -187,9 +187,9 @@ static int read_text(struct ctx *x, const char *path, unsigned char **buf, size_
 		n += (size_t)r;
 		if (n > CFG_FILE_MAX) { /* a file that grew, or one of /proc that says 0 bytes */
 			ret = -EFBIG;
-			snprintf(x->err, x->errlen,
-				 "%s: more than the %d bytes an experiment file may have", path,
-				 CFG_FILE_MAX);
+			errmsg(x->err, x->errlen,
+			       "%s: more than the %d bytes an experiment file may have", path,
+			       CFG_FILE_MAX);
 			break;
 		}
 	}

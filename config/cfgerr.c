@@ -12,6 +12,7 @@
 
 #include <yaml.h>
 
+#include "config/errmsg.h"
 #include "config/internal.h"
 
 /* ---------------------------------------------------------------------- */
@@ -45,7 +46,7 @@ struct ctx *cfg_ctx_new(struct cfg *c, const char *file, char *err, size_t errle
 	struct ctx *x = malloc(ctx_size());
 
 	if (!x) {
-		snprintf(err, errlen, "%s: out of memory", file);
+		errmsg(err, errlen, "%s: out of memory", file);
 		return NULL;
 	}
 	ctx_init(x, c, file, err, errlen);
@@ -60,25 +61,23 @@ struct ctx *cfg_ctx_new(struct cfg *c, const char *file, char *err, size_t errle
 __attribute__((format(printf, 4, 0))) static int
 vreport(struct ctx *x, const struct origin *o, const char *path, const char *fmt, va_list ap)
 {
-	size_t n = 0;
-	int w;
+	size_t n;
 
 	if (!x->errlen)
 		return -EINVAL;
 	if (o && o->over >= 0)
-		w = snprintf(x->err, x->errlen, "--set %s=%s: ", x->over[o->over].key,
-			     x->over[o->over].value);
+		errmsg(x->err, x->errlen, "--set %s=%s: ", x->over[o->over].key,
+		       x->over[o->over].value);
 	else if (o && o->line > 0)
-		w = snprintf(x->err, x->errlen, "%s:%d:%d: ", x->file, o->line, o->col);
+		errmsg(x->err, x->errlen, "%s:%d:%d: ", x->file, o->line, o->col);
 	else
-		w = snprintf(x->err, x->errlen, "%s: ", x->file);
-	n = w > 0 ? (size_t)w : 0;
-	if (path && n < x->errlen) {
-		w = snprintf(x->err + n, x->errlen - n, "%s: ", path);
-		n += w > 0 ? (size_t)w : 0;
-	}
-	if (n < x->errlen)
-		vsnprintf(x->err + n, x->errlen - n, fmt, ap);
+		errmsg(x->err, x->errlen, "%s: ", x->file);
+	/* each part after the last; a part cut short leaves no room for the next */
+	n = strlen(x->err);
+	if (path)
+		errmsg(x->err + n, x->errlen - n, "%s: ", path);
+	n = strlen(x->err);
+	verrmsg(x->err + n, x->errlen - n, fmt, ap);
 	return -EINVAL;
 }
 

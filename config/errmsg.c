@@ -6,13 +6,18 @@
 
 #include "config/errmsg.h"
 
+void verrmsg(char *err, size_t errlen, const char *fmt, va_list ap)
+{
+	if (!err || !errlen)
+		return;
+	vsnprintf(err, errlen, fmt, ap);
+}
+
 void errmsg(char *err, size_t errlen, const char *fmt, ...)
 {
 	va_list ap;
 
-	if (!err || !errlen)
-		return;
 	va_start(ap, fmt);
-	vsnprintf(err, errlen, fmt, ap);
+	verrmsg(err, errlen, fmt, ap);
 	va_end(ap);
 }

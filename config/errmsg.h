@@ -8,9 +8,14 @@
 #ifndef FLEXRIG_ERRMSG_H
 #define FLEXRIG_ERRMSG_H
 
+#include <stdarg.h>
 #include <stddef.h>
 
 /* errmsg - vsnprintf into @err.  Context: any (not async-signal-safe). */
 void errmsg(char *err, size_t errlen, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
+/* verrmsg - errmsg with a va_list, for a function that takes a format of its own. */
+void verrmsg(char *err, size_t errlen, const char *fmt, va_list ap)
+    __attribute__((format(printf, 3, 0)));
 
 #endif
