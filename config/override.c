@@ -10,9 +10,18 @@
 
 #include "config/internal.h"
 
-/* ---------------------------------------------------------------------- */
-/* Overrides                                                              */
-/* ---------------------------------------------------------------------- */
+/* "KEY=VALUE" split in place at the first '='. */
+int cfg_override_parse(char *arg, struct cfg_override *o)
+{
+	char *eq = strchr(arg, '=');
+
+	if (!eq || eq == arg)
+		return -EINVAL;
+	*eq = '\0';
+	o->key = arg;
+	o->value = eq + 1;
+	return 0;
+}
 
 /* A --set value for a K_PAIR or K_POINTS key is a YAML flow sequence. */
 static int apply_yaml_value(struct ctx *x, int k, int idx, const char *value,
@@ -51,7 +60,7 @@ int cfg_apply_override(struct ctx *x, int i)
 	const struct cfg_override *ov = &x->over[i];
 	struct origin o = {.seen = true, .over = i};
 	char shown[KEYPATH_MAX], msg[2 * KEYPATH_MAX + 64];
-	int k, idx, elem;
+	int k, idx, elem, ret;
 
 	if (!ov->key || !ov->value)
 		return cfg_report(x, &o, NULL, "missing key or value");
@@ -62,7 +71,6 @@ int cfg_apply_override(struct ctx *x, int i)
 	if (cfg_keys[k].type == K_PAIR && elem >= 0) {
 		double *dst = field(x->c, &cfg_keys[k], 0);
 		char sub[16];
-		int ret;
 
 		snprintf(sub, sizeof(sub), "[%d]", elem);
 		ret = cfg_apply_number(x, k, 0, sub, ov->value, true, &o, &dst[elem]);
@@ -72,27 +80,8 @@ int cfg_apply_override(struct ctx *x, int i)
 	}
 	if (cfg_keys[k].type == K_PAIR || cfg_keys[k].type == K_POINTS)
 		return apply_yaml_value(x, k, idx, ov->value, &o);
-	{
-		int ret = cfg_apply_scalar(x, k, idx, ov->value, true, &o);
-
-		if (!ret)
-			cfg_mark_present(x, k, idx, &o);
-		return ret;
-	}
-}
-
-/* ---------------------------------------------------------------------- */
-/* Public: load                                                           */
-/* ---------------------------------------------------------------------- */
-
-int cfg_override_parse(char *arg, struct cfg_override *o)
-{
-	char *eq = strchr(arg, '=');
-
-	if (!eq || eq == arg)
-		return -EINVAL;
-	*eq = '\0';
-	o->key = arg;
-	o->value = eq + 1;
-	return 0;
+	ret = cfg_apply_scalar(x, k, idx, ov->value, true, &o);
+	if (!ret)
+		cfg_mark_present(x, k, idx, &o);
+	return ret;
 }
