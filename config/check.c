@@ -14,6 +14,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "config/errmsg.h"
 #include "config/internal.h"
 
 /* ---------------------------------------------------------------------- */
@@ -27,31 +28,31 @@
  */
 int cfg_points_problem(const struct key *k, const struct cfg_profile *p, char *msg, size_t len)
 {
-	char a[32], b[32];
+	char a[32], b[32], c[32];
 
 	if (p->n_points < 2 || p->n_points > CFG_SEGMENTS_MAX) {
-		snprintf(msg, len, "expected 2..%d points [t_s, V], got %d", CFG_SEGMENTS_MAX,
-			 p->n_points);
+		errmsg(msg, len, "expected 2..%d points [t_s, V], got %d", CFG_SEGMENTS_MAX,
+		       p->n_points);
 		return -1;
 	}
 	for (int i = 0; i < p->n_points; i++) {
 		double t = p->points[i].t_s, v = p->points[i].volts;
 
 		if (!isfinite(t) || !isfinite(v)) {
-			snprintf(msg, len, "must be finite numbers");
+			errmsg(msg, len, "must be finite numbers");
 			return i;
 		}
 		if (t < k->lo || t > k->hi) {
-			snprintf(msg, len, "t_s must be in [%s, %s] s, got %s",
-				 cfg_fmt_num(k->lo, a, sizeof(a)), cfg_fmt_num(k->hi, b, sizeof(b)),
-				 cfg_fmt_num(t, a, sizeof(a)));
+			errmsg(msg, len, "t_s must be in [%s, %s] s, got %s",
+			       cfg_fmt_num(k->lo, a, sizeof(a)), cfg_fmt_num(k->hi, b, sizeof(b)),
+			       cfg_fmt_num(t, c, sizeof(c)));
 			return i;
 		}
 		if (i && !(t > p->points[i - 1].t_s)) {
-			snprintf(msg, len,
-				 "t_s must be greater than the previous point's (%s s), got %s",
-				 cfg_fmt_num(p->points[i - 1].t_s, a, sizeof(a)),
-				 cfg_fmt_num(t, b, sizeof(b)));
+			errmsg(msg, len,
+			       "t_s must be greater than the previous point's (%s s), got %s",
+			       cfg_fmt_num(p->points[i - 1].t_s, a, sizeof(a)),
+			       cfg_fmt_num(t, b, sizeof(b)));
 			return i;
 		}
 	}

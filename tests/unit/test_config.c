@@ -755,6 +755,10 @@ TEST(config_err_cross)
 		   "    - {type: zero}\n",
 		   "8:49", "profile.joints[0].points[2]",
 		   "t_s must be greater than the previous point's (1 s), got 1");
+	/* the time out of range is the one printed, not the range's low end */
+	EXPECT_ERR(BASE "profile:\n  joints:\n    - {type: segments, points: [[0, 0], [99999, 1]]}\n"
+			"    - {type: zero}\n",
+		   "8:41", "profile.joints[0].points[1]", "t_s must be in [0, 86400] s, got 99999");
 	EXPECT_ERR(BASE "loop: {period_ms: 100, duration_s: 0.05}\n", "6:36", "loop.duration_s",
 		   "must be at least one loop period (100 ms), got 0.05");
 	EXPECT_ERR(BASE "name: a/b\n", "6:7", "name", "must not contain '/', got 'a/b'");
