@@ -4,14 +4,16 @@
 # the file, the line and the rule.
 . tests/lib.sh
 
-# room: the rooms its C files may include from (besides its own)
-rules='config:
-model:config
-hal:config model
-daemon:config model hal
-analysis:config model hal
-cli:config model hal daemon analysis
-web:config model hal cli'
+# room: the rooms its C files may include from (besides its own); every
+# room may include include/, the public headers (the plugin ABI), which
+# include nothing of the project
+rules='config:include
+model:config include
+hal:config model include
+daemon:config model hal include
+analysis:config model hal include
+cli:config model hal daemon analysis include
+web:config model hal cli include'
 
 echo "$rules" | while IFS=: read -r room may; do
 	ls "$room"/*.c "$room"/*.h >/dev/null 2>&1 || { echo "no sources in $room/"; exit 1; }
@@ -23,10 +25,12 @@ echo "$rules" | while IFS=: read -r room may; do
 			echo "$hit: $room/ may not include $dep/ (it may use: ${may:-nothing})"
 		done
 done >"$T/violations"
+# include/: system headers alone, so that a plugin builds against it out of tree
+grep -Hn '^#include "' include/*/*.h >>"$T/violations"
 [ -s "$T/violations" ] && { cat "$T/violations"; fail "include rules broken"; }
 
 # every C source of the project lives in one of the rooms above (or tests/, tools/)
-git ls-files '*.c' '*.h' 2>/dev/null | grep -Ev '^(config|model|hal|daemon|analysis|cli|web|tests|tools)/' >"$T/stray"
+git ls-files '*.c' '*.h' 2>/dev/null | grep -Ev '^(config|model|hal|daemon|analysis|cli|web|include|examples|tests|tools)/' >"$T/stray"
 [ -s "$T/stray" ] && { cat "$T/stray"; fail "C sources outside the rooms"; }
 
 # the two mains are where the README says
