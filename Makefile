@@ -82,8 +82,13 @@ BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(B)/bench/%)
 
 DEPS_OK := $(B)/.deps-ok
 
+# The example control plugins (examples/controllers/, docs/controllers.md),
+# built as a user builds one: against the public header alone.
+PLUGIN_SRC := $(wildcard examples/controllers/*.c)
+PLUGIN_SO  := $(PLUGIN_SRC:examples/controllers/%.c=$(B)/examples/controllers/%.so)
+
 .PHONY: all check demo bench deps clean
-all: $(BIN)/flexrigd $(BIN)/flexrig
+all: $(BIN)/flexrigd $(BIN)/flexrig $(PLUGIN_SO)
 
 # Backends whose library or headers are missing are left out (hal.c finds
 # them through weak symbols).  Decided once the packages are installed:
@@ -200,6 +205,11 @@ $(B)/tools/%: $(B)/tests/tools/%.o $(HAL_OBJ) $(LIB)
 	$(E) LD $@
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+$(B)/examples/controllers/%.so: examples/controllers/%.c include/flexrig/controller.h | $(DEPS_OK)
+	$(E) CC $@
+	$(Q)mkdir -p $(dir $@)
+	$(Q)$(CC) -O2 -g $(WARN) -fPIC -shared -Iinclude/flexrig -o $@ $<
 
 # The tests' LD_PRELOAD library (tests/preload/): counts a thread's heap
 # calls, makes the Nth allocation, open or read fail.  Never sanitized: it

@@ -146,6 +146,9 @@ int cmd_check(int argc, char **argv)
 	char err[CFG_ERR_MAX];
 	struct shaping sh;
 	struct cfg *c;
+	char *plugin_out = NULL;
+	size_t plugin_len = 0;
+	FILE *plugin_f;
 	int n_over = 0, ret;
 
 	over = calloc((size_t)argc + 1, sizeof(*over));
@@ -167,11 +170,27 @@ int cmd_check(int argc, char **argv)
 	ret = check_profiles(c, file);
 	if (ret)
 		goto out;
+	/* the plugin loaded and its init run before anything is said to be ok */
+	plugin_f = open_memstream(&plugin_out, &plugin_len);
+	if (!plugin_f) {
+		fprintf(stderr, "flexrig: out of memory\n");
+		ret = EXIT_FAILURE;
+		goto out;
+	}
+	ret = exp_check_plugin(c, plugin_f, err, sizeof(err));
+	if (fclose(plugin_f) && !ret)
+		ret = -ENOMEM;
+	if (ret) {
+		fprintf(stderr, "flexrig: %s: %s\n", file, err);
+		ret = ret == -ENOMEM ? EXIT_FAILURE : EXIT_CONFIG;
+		goto out;
+	}
 	printf("%s: ok\n", file);
 	cfg_print(c, stdout);
 	if (c->shaper.type != CFG_SHAPER_NONE && !shaping_design(&sh, c, NULL, err, sizeof(err)))
 		shaping_print(&sh, stdout);
 	exp_print_design(c, stdout);
+	fputs(plugin_out ? plugin_out : "", stdout);
 	ret = fflush(stdout) ? EXIT_FAILURE : 0;
 out:
 	for (int i = 0; bufs && i < n_over; i++)
@@ -179,5 +198,6 @@ out:
 	free(bufs);
 	free(over);
 	free(c);
+	free(plugin_out);
 	return ret;
 }

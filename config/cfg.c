@@ -307,7 +307,8 @@ static int apply_scalar(struct ctx *x, int k, int idx, const char *s, bool plain
 		/* whole buffer: equal configs are equal bytes (memcmp) */
 		memset(dst, 0, kk->size);
 		/* an empty path stays empty: "none given" */
-		if (kk->type == K_PATH && n && s[0] != '/' && base[0]) {
+		if (kk->type == K_PATH && n && s[0] != '/' && base[0] &&
+		    !((kk->flags & KF_BARE) && !strchr(s, '/'))) {
 			if (strlen(base) + 1 + n >= kk->size)
 				return cfg_report_key(x, o, k, idx, NULL,
 						      "path too long (at most %zu characters)",
@@ -456,6 +457,71 @@ static int apply_pair(struct ctx *x, int k, yaml_node_t *n, const struct origin 
 	return 0;
 }
 
+/*
+ * A K_KV mapping (control.plugin.params): each key and scalar value kept
+ * as text, in order, for the plugin to read.
+ */
+static int apply_kv(struct ctx *x, int k, yaml_node_t *n, const struct origin *o)
+{
+	struct cfg_params *dst = field(x->c, &cfg_keys[k], 0);
+	char g[64], sub[80];
+
+	if (n->type != YAML_MAPPING_NODE)
+		return cfg_report_key(x, o, k, 0, NULL,
+				      "expected a mapping of names to values, got %s",
+				      node_desc(n, g, sizeof(g)));
+	memset(dst, 0, sizeof(*dst));
+	for (yaml_node_pair_t *p = n->data.mapping.pairs.start; p < n->data.mapping.pairs.top;
+	     p++) {
+		yaml_node_t *kn = yaml_document_get_node(x->doc, p->key);
+		yaml_node_t *vn = yaml_document_get_node(x->doc, p->value);
+		struct origin ko = o->over >= 0 ? *o : mark_origin(kn->start_mark, k, 0);
+		struct origin vo = o->over >= 0 ? *o : mark_origin(vn->start_mark, k, 0);
+		const char *key, *val;
+
+		if (kn->type != YAML_SCALAR_NODE || !kn->data.scalar.length ||
+		    strlen((const char *)kn->data.scalar.value) != kn->data.scalar.length)
+			return cfg_report_key(x, &ko, k, 0, NULL,
+					      "keys must be plain names, got %s",
+					      node_desc(kn, g, sizeof(g)));
+		key = (const char *)kn->data.scalar.value;
+		snprintf(sub, sizeof(sub), ".%.60s", key);
+		if (key[strspn(key,
+			       "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")])
+			return cfg_report_key(
+			    x, &ko, k, 0, NULL,
+			    "'%.60s': a parameter's name is letters, digits, _ and -", key);
+		if (strlen(key) >= sizeof(dst->p[0].key))
+			return cfg_report_key(x, &ko, k, 0, sub,
+					      "name too long (at most %zu characters)",
+					      sizeof(dst->p[0].key) - 1);
+		for (int i = 0; i < dst->n; i++)
+			if (!strcmp(dst->p[i].key, key))
+				return cfg_report_key(x, &ko, k, 0, sub, "duplicate parameter");
+		if (vn->type != YAML_SCALAR_NODE)
+			return cfg_report_key(x, &vo, k, 0, sub, "expected a scalar, got %s",
+					      node_desc(vn, g, sizeof(g)));
+		val = (const char *)vn->data.scalar.value;
+		if (strlen(val) != vn->data.scalar.length)
+			return cfg_report_key(x, &vo, k, 0, sub, "contains a NUL character (\\0)");
+		if (strlen(val) >= sizeof(dst->p[0].value))
+			return cfg_report_key(x, &vo, k, 0, sub,
+					      "too long (at most %zu characters)",
+					      sizeof(dst->p[0].value) - 1);
+		for (const char *c = val; *c; c++)
+			if ((unsigned char)*c < 0x20)
+				return cfg_report_key(x, &vo, k, 0, sub,
+						      "must not contain control characters");
+		if (dst->n == CFG_PARAMS_MAX)
+			return cfg_report_key(x, &ko, k, 0, NULL, "more than %d parameters",
+					      CFG_PARAMS_MAX);
+		memcpy(dst->p[dst->n].key, key, strlen(key) + 1);
+		memcpy(dst->p[dst->n].value, val, strlen(val) + 1);
+		dst->n++;
+	}
+	return 0;
+}
+
 /* The value node @n of leaf key @k, instance @idx; @o is where it came from. */
 static int apply_node(struct ctx *x, int k, int idx, yaml_node_t *n, const struct origin *o)
 {
@@ -467,6 +533,8 @@ static int apply_node(struct ctx *x, int k, int idx, yaml_node_t *n, const struc
 		ret = apply_pair(x, k, n, o);
 	else if (kk->type == K_POINTS)
 		ret = apply_points(x, k, idx, n, o);
+	else if (kk->type == K_KV)
+		ret = apply_kv(x, k, n, o);
 	else if (n->type != YAML_SCALAR_NODE)
 		ret = cfg_report_key(x, o, k, idx, NULL, "expected %s, got %s",
 				     kk->type == K_NUM	  ? "a number"
@@ -759,7 +827,7 @@ static int report_syntax(struct ctx *x, yaml_parser_t *p)
 /* Overrides                                                              */
 /* ---------------------------------------------------------------------- */
 
-/* A --set value for a K_PAIR or K_POINTS key is a YAML flow sequence. */
+/* A --set value for a K_PAIR or K_POINTS key is a YAML flow sequence, a K_KV's a flow mapping. */
 static int apply_yaml_value(struct ctx *x, int k, int idx, const char *value,
 			    const struct origin *o)
 {
@@ -815,7 +883,7 @@ static int apply_override(struct ctx *x, int i)
 			mark_present(x, k, 0, &o);
 		return ret;
 	}
-	if (cfg_keys[k].type == K_PAIR || cfg_keys[k].type == K_POINTS)
+	if (cfg_keys[k].type == K_PAIR || cfg_keys[k].type == K_POINTS || cfg_keys[k].type == K_KV)
 		return apply_yaml_value(x, k, idx, ov->value, &o);
 	{
 		int ret = apply_scalar(x, k, idx, ov->value, true, &o);

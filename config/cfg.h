@@ -304,7 +304,7 @@ struct cfg_estimator {
  * per joint on the hub angle, or on the tip estimate, or full-state
  * feedback (LQR) from the Kalman estimate, inside the tick.
  */
-enum cfg_control_type { CFG_CONTROL_OPEN, CFG_CONTROL_PID, CFG_CONTROL_LQR };
+enum cfg_control_type { CFG_CONTROL_OPEN, CFG_CONTROL_PID, CFG_CONTROL_LQR, CFG_CONTROL_PLUGIN };
 enum cfg_feedback { CFG_FEEDBACK_HUB, CFG_FEEDBACK_TIP };
 
 struct cfg_servo {
@@ -331,18 +331,38 @@ struct cfg_lqr {
 	double payload_margin;                  /* design for the payload * (1 - this) */
 };
 
+/* control.plugin.params: a free mapping of scalars, kept as the text written. */
+#define CFG_PARAMS_MAX 32
+struct cfg_params {
+	int n;
+	struct {
+		char key[64];
+		char value[128];
+	} p[CFG_PARAMS_MAX];
+};
+
+/* control.type plugin: a control law in a shared object (docs/controllers.md). */
+struct cfg_plugin {
+	char path[CFG_PATH_MAX];  /* a .so; a bare name is looked up in daemon.plugin_dirs */
+	struct cfg_params params; /* passed to its init */
+	int max_bad_outputs;	  /* non-finite or out-of-range outputs in a row that trip */
+	double max_step_share;	  /* of the period: a longer step trips */
+};
+
 struct cfg_control {
 	enum cfg_control_type type;
 	enum cfg_feedback feedback;
 	int design_modes;          /* coupled flexible modes the LQR is designed on; 0 = all */
 	struct cfg_servo joints[CFG_JOINTS];
 	struct cfg_lqr lqr;
+	struct cfg_plugin plugin;
 };
 
 /* flexrigd in service mode. */
 struct cfg_daemon {
 	char socket_path[108]; /* sun_path's size */
 	char group[64];
+	char plugin_dirs[1024]; /* ':'-separated: a client's plugins come from these */
 };
 
 struct cfg {

@@ -270,10 +270,11 @@ static int check_control(struct ctx *x, const struct cfg *c, int j)
 
 	if (c->control.type == CFG_CONTROL_OPEN) {
 		if (is_setpoint_kind(p->kind))
-			return vfail(x, "profile.joints[].type", j, NULL,
-				     "%s is a hub-angle setpoint: it needs control.type pid or lqr "
-				     "(open loop takes bang-bang, segments or csv volts)",
-				     cfg_kind_names[p->kind]);
+			return vfail(
+			    x, "profile.joints[].type", j, NULL,
+			    "%s is a hub-angle setpoint: it needs control.type pid, lqr or plugin "
+			    "(open loop takes bang-bang, segments or csv volts)",
+			    cfg_kind_names[p->kind]);
 		return 0;
 	}
 	if (p->kind != CFG_PROFILE_ZERO && !is_setpoint_kind(p->kind))
@@ -290,6 +291,9 @@ static int check_control(struct ctx *x, const struct cfg *c, int j)
 			     "the model has %d coupled flexible modes (2 * model.modes_per_link), "
 			     "got %d",
 			     2 * c->model.modes_per_link, c->control.design_modes);
+	if (c->control.type == CFG_CONTROL_PLUGIN && !c->control.plugin.path[0])
+		return vfail(x, "control.plugin.path", 0, NULL,
+			     "control.type plugin needs the plugin's file (a .so) or name");
 	if (c->control.type == CFG_CONTROL_PID && !(sv->kp_V_per_rad > 0))
 		return vfail(x, "control.joints[].kp_V_per_rad", j, NULL,
 			     "must be greater than 0 with control.type pid, got %s",

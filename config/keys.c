@@ -18,7 +18,7 @@ static const char *const bool_names[] = {"false", "true", NULL};
 static const char *const backend_names[] = {"sim", "comedi", "can", "replay", NULL};
 const char *const cfg_kind_names[] = {"zero", "bang-bang", "segments", "csv",
 				      "step", "trapezoid", "min-jerk", NULL};
-static const char *const control_names[] = {"open", "pid", "lqr", NULL};
+static const char *const control_names[] = {"open", "pid", "lqr", "plugin", NULL};
 static const char *const estimator_names[] = {"none", "kalman", NULL};
 static const char *const feedback_names[] = {"hub", "tip", NULL};
 static const char *const interp_names[] = {"linear", "hold", NULL};
@@ -102,6 +102,7 @@ _Static_assert(CFG_JOINTS == 2, "the YAML layout and docs assume two joints");
 	{.path = (p), .type = K_ENUM, f, .names = (nm), .flags = (fl), .def = {df}, .doc = (d)}
 #define STR(p, f, fl, sd, d) {.path = (p), .type = K_STR, f, .flags = (fl), .sdef = (sd), .doc = (d)}
 #define PATH(p, f, fl, d)    {.path = (p), .type = K_PATH, f, .flags = (fl), .doc = (d)}
+#define KV(p, f, d)	     {.path = (p), .type = K_KV, f, .doc = (d)}
 #define POINTS(p, f, u, l, h, fl, d) /* [[t_s, V], ...]: the lo..hi bounds are t_s's */         \
 	{.path = (p), .type = K_POINTS, f, .unit = (u), .lo = (l), .hi = (h), .flags = (fl),        \
 	 .doc = (d)}
@@ -388,9 +389,9 @@ const struct key cfg_keys[] = {
 	       "share of move_s spent accelerating, and again braking; 0.5 = a triangle"),
 
 	MAP( "control",                              0,
-	     "closed loop: a PID per joint, or an LQR, inside the tick; absent = open loop"),
+	     "closed loop: a PID per joint, an LQR or a plugin, inside the tick; absent = open loop"),
 	ENUM("control.type",                         OFF(control.type),          control_names,          0,          0,
-	     "open: profiles are volts; pid, lqr: profiles are hub-angle setpoints (lqr needs estimator.type kalman)"),
+	     "open: profiles are volts; pid, lqr, plugin: profiles are hub-angle setpoints (lqr needs estimator.type kalman; plugin: docs/controllers.md)"),
 	ENUM("control.feedback",                     OFF(control.feedback),      feedback_names,         0,          0,
 	     "hub: the encoder angle; tip: it plus the observer's tip deflection / length (lqr: the estimate's tip angle)"),
 	INT( "control.design_modes",                 OFF(control.design_modes),  "modes",     0,    2 * CFG_MODES_MAX, 0, 0,
@@ -413,6 +414,16 @@ const struct key cfg_keys[] = {
 	     "a design whose closed loop on the observer model has a pole per tick beyond this is refused"),
 	NUM( "control.lqr.payload_margin",           OFF(control.lqr.payload_margin),     "-",     0, 1,   KF_HI_OPEN, 0,
 	     "the estimator and the design assume rig.payload.mass_kg * (1 - this): never more payload than is there"),
+	MAP( "control.plugin",                       0,
+	     "control.type plugin: a control law in a shared object, called every tick (docs/controllers.md)"),
+	PATH("control.plugin.path",                  OFF(control.plugin.path),                                   KF_BARE,
+	     "the plugin (.so); a bare name is looked up in daemon.plugin_dirs; flexrigd's clients may load only from those"),
+	KV(  "control.plugin.params",                OFF(control.plugin.params),
+	     "the plugin's own parameters: a mapping of scalars, passed to its init as key/value text; each must be taken"),
+	INT( "control.plugin.max_bad_outputs",       OFF(control.plugin.max_bad_outputs), "ticks", 1, 1000000, 0,  3,
+	     "a non-finite or out-of-range output is clamped and counted; this many ticks in a row trip the rig"),
+	NUM( "control.plugin.max_step_share",        OFF(control.plugin.max_step_share),  "-",     0, 1,       KF_LO_OPEN, 0.5,
+	     "a step that takes longer than this share of loop.period_ms trips the rig"),
 	SEQ( "control.joints",                       0, "one controller per joint, joint 1 first"),
 	NUM( "control.joints[].kp_V_per_rad",        SERVO(kp_V_per_rad),        "V/rad",     0,    1e4, 0,          0,
 	     "proportional gain on setpoint - feedback; > 0 with control.type pid"),
@@ -474,6 +485,8 @@ const struct key cfg_keys[] = {
 	    "the socket's path (flexrigd --socket overrides it)"),
 	STR("daemon.group",       OFF(daemon.group),          0, "flexrig",
 	    "group whose members may start, stop and reset (others may only read)"),
+	STR("daemon.plugin_dirs", OFF(daemon.plugin_dirs),    0, "/usr/lib/flexrig/controllers:/etc/flexrig/controllers",
+	    "`:`-separated directories a client's experiment may load control plugins from; each, and every directory above it, owned by root and not writable by group or others"),
 };
 /* clang-format on */
 

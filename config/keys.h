@@ -23,6 +23,7 @@ enum key_type {
 	K_PATH,	  /* char[.size], resolved against the YAML file's directory */
 	K_PAIR,	  /* double[CFG_JOINTS], written [joint 1, joint 2] */
 	K_POINTS, /* struct cfg_profile .points/.n_points, written [[t_s, V], ...] */
+	K_KV,	  /* struct cfg_params: a mapping of scalars, kept as text */
 };
 
 #define KF_REQ	    0x01 /* required when its parent is present (and the profile type fits) */
@@ -33,6 +34,7 @@ enum key_type {
 #define KF_INTEGRAL 0x20 /* a whole number, though stored as a double */
 #define KF_NONZERO  0x40 /* 0 excluded from the range */
 #define KF_NONEMPTY 0x80 /* strings: "" rejected */
+#define KF_BARE	    0x100 /* K_PATH: a bare name (no '/') stays a name, unresolved */
 
 /* Profile types a key belongs to; 0 = every type. */
 #define PK(k)	(1u << (k))

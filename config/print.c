@@ -200,6 +200,18 @@ static void print_key(struct sink *s, const struct cfg *c, int k, int idx, int i
 		snprintf(r, sizeof(r), "%s, [joint 1, joint 2]", kk->unit);
 		put_line(s, indent, dash, leaf_name(kk), v, note ? note : r);
 		return;
+	case K_KV: {
+		const struct cfg_params *kv = p;
+
+		put_line(s, indent, dash, leaf_name(kk), kv->n ? NULL : "{}", NULL);
+		for (int i = 0; i < kv->n && i < CFG_PARAMS_MAX; i++) {
+			bool no = false;
+
+			quote(kv->p[i].value, v, sizeof(v));
+			put_line(s, indent + 2, &no, kv->p[i].key, v, NULL);
+		}
+		return;
+	}
 	case K_POINTS: {
 		const struct cfg_profile *prof = &c->profile[idx];
 

@@ -251,6 +251,9 @@ void cfg_set_default(struct cfg *c, const struct key *k, int idx)
 		if (k->sdef)
 			snprintf(p, k->size, "%s", k->sdef);
 		break;
+	case K_KV:
+		memset(p, 0, k->size);
+		break;
 	case K_POINTS:
 		memset(c->profile[idx].points, 0, sizeof(c->profile[idx].points));
 		c->profile[idx].n_points = 0;
@@ -453,6 +456,8 @@ static const char *type_name(const struct key *k)
 		return "[j1, j2]";
 	case K_POINTS:
 		return "[[t, V], ...]";
+	case K_KV:
+		return "mapping of scalars";
 	}
 	return "?";
 }
@@ -482,6 +487,7 @@ static void default_str(const struct key *k, char *buf, size_t len)
 	case K_ENUM:
 		snprintf(buf, len, "`%s`", k->names[(int)k->def[0]]);
 		return;
+	case K_KV:
 	case K_STR:
 	case K_PATH:
 		if (k->sdef)

@@ -302,26 +302,63 @@ static void setpoint_derivs(struct profile *p, double t_s, double period_s, doub
 }
 
 /*
+ * The plugin's inputs for this tick (its setpoints into @setpoint_rad),
+ * then its step into @out.  Context: RT.  Return: true if it must trip
+ * the rig, with @msg (@len bytes) saying why.
+ */
+static bool control_plugin(const struct loop *l, struct exp *e, const struct hal_in *in,
+			   const double tip_rad[2], double t_s, double setpoint_rad[2],
+			   struct hal_out *out, char *msg, size_t len)
+{
+	struct flexrig_ctl_input *pi = &e->plug.in;
+	double sp[4], period_s = (double)l->period_ns * 1e-9;
+
+	pi->t_s = t_s;
+	pi->tick = e->tick;
+	pi->have_estimate = e->kalman;
+	pi->xhat = e->kalman ? e->est.x : NULL;
+	for (int j = 0; j < 2; j++) {
+		setpoint_derivs(&e->prof[j], t_s, period_s, sp);
+		setpoint_rad[j] = sp[0];
+		pi->sp_rad[j] = sp[0];
+		pi->sp_rate_rad_per_s[j] = sp[1];
+		pi->sp_acc_rad_per_s2[j] = sp[2];
+		pi->sp_jerk_rad_per_s3[j] = sp[3];
+		pi->hub_rad[j] = in->theta_rad[j];
+		pi->defl_m[j] = in->defl_m[j];
+		pi->tip_rad[j] = tip_rad[j];
+		pi->est_tip_rad[j] = e->kalman ? e->est.tip_rad[j] : NAN;
+		pi->prev_V[j] = l->hal.last.dac_V[j];
+	}
+	return plugin_step(&e->plug, out->dac_V, msg, len) != PLUGIN_OK;
+}
+
+/*
  * Stage 4, control: both joints' volts @out.  Open loop, the profiles;
  * closed loop, each servo on its setpoint profile (@setpoint_rad out),
  * fed back the hub angle or the tip estimate; while stopping, the ramp to
- * 0 V.  A recording supplies the volts that were commanded then.
- * Context: RT.
+ * 0 V.  A recording supplies the volts that were commanded then.  A
+ * plugin's law that misbehaves (control_plugin) leaves its reason in
+ * @msg.  Context: RT.  Return: true if the rig must trip.
  */
-static void control(const struct loop *l, struct exp *e, int state, const struct hal_in *in,
-		    const double tip_rad[2], double setpoint_rad[2], struct hal_out *out)
+static bool control(const struct loop *l, struct exp *e, int state, const struct hal_in *in,
+		    const double tip_rad[2], double setpoint_rad[2], struct hal_out *out, char *msg,
+		    size_t len)
 {
 	double t_s = (double)e->tick * (double)l->period_ns * 1e-9;
 
 	if (e->closed && e->tick == 0) {
 		for (int j = 0; j < 2; j++) {
-			double tip = e->lqr ? e->est.tip_rad[j] : tip_rad[j];
+			double tip =
+			    e->lqr || (e->plugin && e->kalman) ? e->est.tip_rad[j] : tip_rad[j];
 
 			servo_reset(&e->servo[j]);
 			profile_set_origin(&e->prof[j], e->tip_feedback ? tip : in->theta_rad[j]);
 		}
 		if (e->lqr)
 			lqr_reset(&e->lqr_ctl);
+		if (e->plugin)
+			plugin_reset(&e->plug);
 	}
 	if (state == LOOP_STOPPING) {
 		double f = (double)(e->ramp_left - 1) / (double)e->ramp_ticks;
@@ -335,6 +372,9 @@ static void control(const struct loop *l, struct exp *e, int state, const struct
 			setpoint_rad[j] = sp[j][0];
 		}
 		lqr_step(&e->lqr_ctl, e->est.x, l->hal.last.dac_V, sp, out->dac_V);
+	} else if (e->plugin) {
+		if (control_plugin(l, e, in, tip_rad, t_s, setpoint_rad, out, msg, len))
+			return true;
 	} else if (e->closed) {
 		for (int j = 0; j < 2; j++) {
 			setpoint_rad[j] = profile_volts(&e->prof[j], t_s);
@@ -349,6 +389,7 @@ static void control(const struct loop *l, struct exp *e, int state, const struct
 	}
 	if (in->have_cmd)
 		memcpy(out->dac_V, in->cmd_V, sizeof(out->dac_V));
+	return false;
 }
 
 /*
@@ -485,7 +526,12 @@ static void tick(struct loop *l, int64_t wake_ns, int64_t latency_ns)
 	}
 	if (e) {
 		estimate(l, e, &in, &mo, tip_rad);
-		control(l, e, state, &in, tip_rad, setpoint_rad, &out);
+		if (control(l, e, state, &in, tip_rad, setpoint_rad, &out, l->trip_msg,
+			    sizeof(l->trip_msg))) {
+			loop_trip(l, "plugin", 0, 0, l->trip_msg);
+			state = LOOP_TRIPPED, e = NULL;
+			out = (struct hal_out){{0, 0}};
+		}
 	}
 	if (state != LOOP_TRIPPED && supervise(l, e, &in, e ? out.dac_V : NULL)) {
 		state = LOOP_TRIPPED, e = NULL;

@@ -30,6 +30,7 @@
 #include "daemon/estimator.h"
 #include "daemon/hist.h"
 #include "daemon/lqr.h"
+#include "daemon/plugin.h"
 #include "daemon/profile.h"
 #include "daemon/record.h"
 #include "daemon/ring.h"
@@ -78,13 +79,17 @@ struct exp {
 	struct cfg cfg;	  /* its own copy */
 	struct model obs; /* the observer: the AMM model in lockstep */
 	struct profile prof[2];
-	bool closed;	   /* control.type pid or lqr: profiles are setpoints */
+	bool closed;	   /* control.type pid, lqr or plugin: profiles are setpoints */
 	bool tip_feedback; /* control.feedback tip */
 	struct servo servo[2];
 	bool kalman; /* estimator.type kalman: the filter runs beside the observer */
 	struct estimator est;
 	bool lqr; /* control.type lqr: state feedback from the filter's estimate */
 	struct lqr lqr_ctl;
+	bool plugin;	  /* control.type plugin: the law is a plugin's (daemon/plugin.c) */
+	bool plugin_lqr;  /* and the LQR design in lqr_ctl is its to use */
+	bool plugin_open; /* plug is loaded: plugin_close it */
+	struct plugin plug;
 	double inv_len_per_m[2]; /* 1 / link length: tip deflection -> angle */
 	struct ring ring;	 /* records to the writer thread */
 	struct runlog log;
@@ -143,6 +148,12 @@ struct loop {
 	uint32_t trip_flags;
 	const char *trip_where;
 	char trip_msg[192];   /* why the rig tripped, in a person's words */
+	/*
+	 * Where an experiment's control plugin may come from: NULL, any path
+	 * (flexrig run, the user's own process); in service mode the rig
+	 * config's daemon.plugin_dirs, and only from there (plugin_open).
+	 */
+	const char *plugin_dirs;
 	bool pinned;	      /* loop.cpu on the real clock: that CPU is the RT thread's */
 	cpu_set_t other_cpus; /* then: every other thread's CPUs */
 };
@@ -253,6 +264,15 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
  * Context: init.  Return: 0 or nonzero with @key and @msg set.
  */
 int exp_check(const struct cfg *c, const char **key, char *msg, size_t len);
+
+/*
+ * exp_check_plugin - with control.type plugin, the plugin of @c loaded
+ * (any path: the caller's own process), its ABI and symbols checked, its
+ * init called in a dry run and what it reported (name, version, the
+ * parameters it took) printed to @f as '#' lines; nothing otherwise.
+ * Context: init.  Return: 0, or -EINVAL / -ENOMEM with @err set.
+ */
+int exp_check_plugin(const struct cfg *c, FILE *f, char *err, size_t errlen);
 
 /*
  * exp_print_design - the Kalman filter's and the LQR's designs of @c as

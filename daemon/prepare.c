@@ -47,6 +47,7 @@ static int exp_design(struct exp *e, double period_s, char *err, size_t errlen)
 
 	e->kalman = c->estimator.type == CFG_ESTIMATOR_KALMAN;
 	e->lqr = c->control.type == CFG_CONTROL_LQR;
+	e->plugin = c->control.type == CFG_CONTROL_PLUGIN;
 	if (!e->kalman)
 		return 0;
 	dm = malloc(sizeof(*dm));
@@ -59,6 +60,17 @@ static int exp_design(struct exp *e, double period_s, char *err, size_t errlen)
 		ret = estimator_init(&e->est, dm, c, period_s, err, errlen);
 	if (!ret && e->lqr)
 		ret = lqr_init(&e->lqr_ctl, &e->est.k, dm, &e->obs, c, err, errlen);
+	if (!ret && e->plugin) {
+		char why[CFG_ERR_MAX];
+
+		/* the LQR a plugin may use: one the design refuses is just not there */
+		ret = lqr_init(&e->lqr_ctl, &e->est.k, dm, &e->obs, c, why, sizeof(why));
+		e->plugin_lqr = !ret;
+		if (ret != -ENOMEM)
+			ret = 0;
+		else
+			errmsg(err, errlen, "%s", why);
+	}
 	free(dm);
 	/* a design refused is the config's problem */
 	return ret == -EDOM ? -EINVAL : ret;
@@ -100,6 +112,41 @@ int exp_check(const struct cfg *c, const char **key, char *msg, size_t len)
 	ret = scratch_design(c, &e, key, msg, len);
 	free(e);
 	return ret;
+}
+
+/*
+ * The plugin of experiment @e loaded from @dirs (only from there with
+ * @trusted_only) and initialised.  Context: init.
+ */
+static int exp_plugin(struct exp *e, const char *dirs, bool trusted_only, bool dry_run, char *err,
+		      size_t errlen)
+{
+	int ret = plugin_open(&e->plug, &e->cfg, dirs, trusted_only, err, errlen);
+
+	if (ret)
+		return ret;
+	e->plugin_open = true;
+	return plugin_init(&e->plug, &e->cfg, &e->obs, e->kalman ? e->est.k.m : NULL,
+			   e->plugin_lqr ? &e->lqr_ctl.g : NULL, dry_run, err, errlen);
+}
+
+int exp_check_plugin(const struct cfg *c, FILE *f, char *err, size_t errlen)
+{
+	struct exp *e = NULL;
+	const char *key;
+	int ret;
+
+	if (c->control.type != CFG_CONTROL_PLUGIN)
+		return 0;
+	ret = scratch_design(c, &e, &key, err, errlen);
+	if (!ret)
+		ret = exp_plugin(e, c->daemon.plugin_dirs, false, true, err, errlen);
+	if (!ret)
+		plugin_print(&e->plug, f);
+	if (e && e->plugin_open)
+		plugin_close(&e->plug);
+	free(e);
+	return ret == -ENOMEM ? ret : ret ? -EINVAL : 0;
 }
 
 int exp_print_design(const struct cfg *c, FILE *f)
@@ -152,7 +199,7 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 			goto err_profiles;
 		}
 	}
-	e->closed = c->control.type == CFG_CONTROL_PID || c->control.type == CFG_CONTROL_LQR;
+	e->closed = c->control.type != CFG_CONTROL_OPEN;
 	e->tip_feedback = c->control.feedback == CFG_FEEDBACK_TIP;
 	ret = exp_design(e, (double)l->period_ns * 1e-9, err, errlen);
 	if (ret)
@@ -160,6 +207,12 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 	for (int j = 0; j < 2; j++) {
 		servo_init(&e->servo[j], &e->cfg, j, (double)l->period_ns * 1e-9);
 		e->inv_len_per_m[j] = 1.0 / c->rig.links[j].length_m;
+	}
+	if (e->plugin) {
+		ret = exp_plugin(e, l->plugin_dirs ? l->plugin_dirs : c->daemon.plugin_dirs,
+				 l->plugin_dirs != NULL, false, err, errlen);
+		if (ret)
+			goto err_plugin;
 	}
 	/* no more slots than the experiment can push (its ticks and a stop
 	 * ramp): a short run does not allocate and prefault a long one's ring */
@@ -170,7 +223,7 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 	if (ret) {
 		errmsg(err, errlen, "out of memory for a ring of %zu records", ring_cap);
 		ret = -ENOMEM;
-		goto err_profiles;
+		goto err_plugin;
 	}
 	ret = runlog_open(&e->log, &e->cfg, dir, &e->ring, loop_other_cpus(l), err, errlen);
 	if (ret)
@@ -180,6 +233,9 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 
 err_ring:
 	ring_free(&e->ring);
+err_plugin:
+	if (e->plugin_open)
+		plugin_close(&e->plug);
 err_profiles:
 	for (int j = 0; j < 2; j++)
 		profile_free(&e->prof[j]);
@@ -223,6 +279,8 @@ int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *
 	if (e->log_open)
 		ret = runlog_close(&e->log, st, err, errlen);
 	ring_free(&e->ring);
+	if (e->plugin_open)
+		plugin_close(&e->plug);
 	for (int j = 0; j < 2; j++)
 		profile_free(&e->prof[j]);
 	free(e);

@@ -161,6 +161,8 @@ static int start_service(const struct service_args *a, struct service *s)
 		fprintf(stderr, "flexrigd: %s\n", err);
 		return ret == -EINVAL ? EXIT_CONFIG : EXIT_FAILURE;
 	}
+	/* a client's control plugins: only from the daemon's own config's directories */
+	s->loop.plugin_dirs = s->cfg.daemon.plugin_dirs;
 	make_parent(a->sock);
 	ret = sock_open(&s->srv, &s->loop, &s->cfg, a->sock, s->cfg.daemon.group, err, sizeof(err));
 	if (ret) {
