@@ -407,7 +407,7 @@ enum plugin_result plugin_step(struct plugin *p, double out_V[2], char *msg, siz
 	if (dt > p->max_step_ns) {
 		out_V[0] = out_V[1] = 0;
 		snprintf(msg, len,
-			 "plugin %s: a step took %.3g ms, beyond control.plugin.max_step_share "
+			 "%s: a step took %.3g ms, beyond control.plugin.max_step_share "
 			 "(%.3g ms of the period)",
 			 p->d->name ? p->d->name : "?", (double)dt * 1e-6,
 			 (double)p->max_step_ns * 1e-6);
@@ -422,7 +422,7 @@ enum plugin_result plugin_step(struct plugin *p, double out_V[2], char *msg, siz
 		return PLUGIN_OK;
 	out_V[0] = out_V[1] = 0;
 	snprintf(msg, len,
-		 "plugin %s: %d outputs in a row not finite or outside the limits "
+		 "%s: %d outputs in a row not finite or outside the limits "
 		 "(last: %.4g V, %.4g V; limits [%.4g, %.4g] V, [%.4g, %.4g] V)",
 		 p->d->name ? p->d->name : "?", p->bad_in_a_row, v[0], v[1], p->lo_V[0], p->hi_V[0],
 		 p->lo_V[1], p->hi_V[1]);

@@ -276,6 +276,13 @@ int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *
 			 (unsigned long long)e->tick);
 	}
 	st->end_reason = reason;
+	if (e->plugin_open) {
+		st->plugin_name = e->plug.d->name ? e->plug.d->name : "?";
+		st->plugin_version = e->plug.d->version;
+		st->plugin_path = e->plug.path;
+		st->plugin_clamped = e->plug.bad_total;
+		st->plugin_step_max_ns = e->plug.step_max_ns;
+	}
 	if (e->log_open)
 		ret = runlog_close(&e->log, st, err, errlen);
 	ring_free(&e->ring);

@@ -813,6 +813,16 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 	jset(b, root, "observer", observer_json(b, csv));
 	jset(b, root, "estimator", estimator_json(b, csv));
 	jset(b, root, "shaper", shaper_json(c));
+	if (st && st->plugin_name) {
+		json_t *pl = json_object();
+
+		jset(b, pl, "name", json_string(st->plugin_name));
+		jset(b, pl, "version", json_string(st->plugin_version ? st->plugin_version : ""));
+		jset(b, pl, "path", json_string(st->plugin_path ? st->plugin_path : ""));
+		jset(b, pl, "outputs_clamped", jint((int64_t)st->plugin_clamped));
+		jset(b, pl, "step_max_ns", jint(st->plugin_step_max_ns));
+		jset(b, root, "plugin", pl);
+	}
 
 	jset(b, loop, "period_ns",
 	     jint(st ? st->period_ns : (int64_t)llround(c->loop.period_ms * 1e6)));

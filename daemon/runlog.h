@@ -35,6 +35,10 @@ struct run_stats {
 	double wall_s;      /* wall time of the run */
 	const char *clock;  /* "virtual" or "real" */
 	const char *end_reason; /* "completed", "stopped", "fault: ..." */
+	/* control.type plugin: who, and how it behaved (NULL name: none) */
+	const char *plugin_name, *plugin_version, *plugin_path;
+	uint64_t plugin_clamped;    /* outputs clamped (not finite, or beyond the limits) */
+	int64_t plugin_step_max_ns; /* its longest step */
 };
 
 struct runlog {

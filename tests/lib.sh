@@ -133,3 +133,12 @@ faulty() {
 	FLEXRIG_FAULT=$fault_class:$fault_n FLEXRIG_FAULT_PROG=flexrig FLEXRIG_FAULT_REPORT=$fault_rep \
 		LD_PRELOAD=$P "$@"
 }
+# plugin_cc OUT.so SRC [CFLAG...]: a control plugin built as a user builds
+# one, against the public header alone (docs/controllers.md); fails the
+# test if it does not compile
+plugin_cc() {
+	pc_out=$1 pc_src=$2
+	shift 2
+	cc -shared -fPIC -O2 -Wall -Wextra -Werror -Iinclude/flexrig "$@" -o "$pc_out" "$pc_src" ||
+		fail "cannot build $pc_src into $pc_out"
+}

@@ -10,7 +10,9 @@
  * Parameters (control.plugin.params): kp1, kp2 (V/rad), kd1, kd2
  * (V s/rad), ks1, ks2 (V/m), tau (s, the rate filter); the defaults are
  * config/paper-pid.yaml's gains with 300 V/m of strain feedback on link 1
- * (docs/closed-loop.md).  Output limits are the daemon's.
+ * (docs/closed-loop.md).  The output is clipped to the daemon's limits
+ * (out_lo_V, out_hi_V): a law that saturates says so itself, and one that
+ * keeps asking for more than the limits is stopped.
  *
  * Build: cc -shared -fPIC -O2 -I/usr/include/flexrig -o pd_strain.so pd_strain.c
  */
@@ -19,7 +21,7 @@
 #include "controller.h"
 
 struct pd {
-	double kp[2], kd[2], ks[2], alpha, dt;
+	double kp[2], kd[2], ks[2], alpha, dt, lo[2], hi[2];
 	int primed;
 	double prev[2], rate[2];
 };
@@ -45,6 +47,10 @@ static int pd_init(const struct flexrig_ctl_setup *s, void **state, char *err, s
 	if (tau < 0 || p->kp[0] <= 0 || p->kp[1] <= 0) {
 		snprintf(err, errlen, "kp1 and kp2 must be > 0 and tau >= 0");
 		goto fail;
+	}
+	for (int j = 0; j < 2; j++) {
+		p->lo[j] = s->out_lo_V[j];
+		p->hi[j] = s->out_hi_V[j];
 	}
 	p->dt = s->period_s;
 	p->alpha = s->period_s / (tau + s->period_s);
@@ -72,9 +78,11 @@ static void pd_step(void *state, const struct flexrig_ctl_input *in, double out_
 
 		p->rate[j] += p->alpha * (raw - p->rate[j]);
 		p->prev[j] = in->hub_rad[j];
-		out_V[j] = p->kp[j] * (in->sp_rad[j] - in->hub_rad[j]) +
+		double u = p->kp[j] * (in->sp_rad[j] - in->hub_rad[j]) +
 			   p->kd[j] * (in->sp_rate_rad_per_s[j] - p->rate[j]) +
 			   p->ks[j] * in->defl_m[j];
+
+		out_V[j] = u < p->lo[j] ? p->lo[j] : u > p->hi[j] ? p->hi[j] : u;
 	}
 	p->primed = 1;
 }

@@ -14,8 +14,11 @@
  *
  * Prints one line per loop and exits 0 only if the RT thread made no heap
  * call at all, from arming (before the first experiment is taken) to the
- * return of loop_run (after the last one ended).
- * Usage: LD_PRELOAD=build/preload/libinterpose.so alloccount [TMPDIR]
+ * return of loop_run (after the last one ended).  With PLUGIN, one loop
+ * instead, on config/paper-lqr.yaml with control.type plugin: that
+ * plugin's step (control.plugin.params PARAMS, a YAML flow mapping) is
+ * held to the same rule.
+ * Usage: LD_PRELOAD=build/preload/libinterpose.so alloccount [TMPDIR [PLUGIN [PARAMS]]]
  */
 #include <errno.h>
 #include <signal.h>
@@ -30,6 +33,9 @@
 #include "daemon/thread.h"
 #include "hal/sim.h"
 #include "tests/preload/interpose.h"
+
+/* alloccount TMPDIR PLUGIN: one experiment with that control plugin, nothing else */
+static bool plugin_only;
 
 struct driver {
 	struct loop *loop;
@@ -184,8 +190,8 @@ static void *driver_main(void *arg)
 		fprintf(f, "%.2f,%.4f\n", i * 0.01, i < 50 ? -0.1 : 0.1);
 	fclose(f);
 
-	if (d->replay) {
-		d->failures += run_one(d, "replay", paper, 1) != 0;
+	if (d->replay || plugin_only) {
+		d->failures += run_one(d, d->replay ? "replay" : "plugin", paper, 1) != 0;
 		goto out;
 	}
 	/* the closed loops first, from rest, as their gains were set for */
@@ -282,6 +288,11 @@ int main(int argc, char **argv)
 	struct cfg_override replay[] = {{"loop.clock", "virtual"},
 					{"backend.type", "replay"},
 					{"backend.replay.file", rec}};
+	struct cfg_override plugin[] = {{"loop.clock", "virtual"},
+					{"safety.theta_limit_rad", "[1e6, 1e6]"},
+					{"control.type", "plugin"},
+					{"control.plugin.path", argc > 2 ? argv[2] : ""},
+					{"control.plugin.params", argc > 3 ? argv[3] : "{}"}};
 	int bad = 0;
 
 	if (!interpose_count_arm || !interpose_count_read) {
@@ -304,12 +315,19 @@ int main(int argc, char **argv)
 		perror("alloccount: mkdtemp");
 		return 2;
 	}
+	if (argc > 2) {
+		plugin_only = true;
+		bad |= one_loop("plugin, sim, virtual clock", "config/paper-lqr.yaml", plugin, 5,
+				false, tmp);
+		goto done;
+	}
 	bad |= one_loop("sim, virtual clock", "config/paper.yaml", virt, 2, false, tmp);
 	bad |= one_loop("sim, real clock, 2 ms", "config/paper.yaml", real, 3, false, tmp);
 	/* the replay backend plays back the paper preset's run.csv: the sim
 	 * loop's third experiment (serial 2, after the closed loops) */
 	snprintf(rec, sizeof(rec), "%s/paper-2/run.csv", tmp);
 	bad |= one_loop("replay, virtual clock", "config/paper.yaml", replay, 3, true, tmp);
+done:
 	snprintf(cmd, sizeof(cmd), "rm -rf '%s'", tmp);
 	if (system(cmd))
 		fprintf(stderr, "alloccount: could not remove %s\n", tmp);
