@@ -37,8 +37,9 @@ static void tracking_section(FILE *f, const struct report_run *r, const char *fi
 		    "the observer's tip deflection over the link length). Settling: from the "
 		    "start of the setpoint's move to the last exit from ±2 %% of the move "
 		    "about the target.",
-		    r->cfg.control.type == CFG_CONTROL_LQR ? "LQR on the Kalman estimate"
-							    : "PID per joint",
+		    r->cfg.control.type == CFG_CONTROL_LQR	? "LQR on the Kalman estimate"
+		    : r->cfg.control.type == CFG_CONTROL_PLUGIN ? "a control plugin"
+								: "PID per joint",
 		    r->cfg.control.feedback == CFG_FEEDBACK_TIP ? "tip estimate" : "hub angle");
 	fputs("</p>\n", f);
 	table_init(&t, "Setpoint tracking", 7);

@@ -82,5 +82,16 @@ expect_out 'completed, 50 ticks'
 expect_exit 78 ./flexrig run config/paper-lqr.yaml --set control.type=plugin \
 	--set daemon.plugin_dirs="$T/none" --set control.plugin.path=lqr.so --out "$T/bare2"
 expect_out "control.plugin.path: plugin lqr.so: lqr.so: no such plugin in daemon.plugin_dirs \\($T/none\\)"
+# docs/controllers.md's tutorial, as written: its C builds, checks and runs
+awk '/^```c$/ { on = 1; next } /^```$/ && on { exit } on' docs/controllers.md >"$T/hold.c"
+[ "$(wc -l <"$T/hold.c")" -ge 30 ] || fail "no tutorial code in docs/controllers.md"
+plugin_cc "$T/hold.so" "$T/hold.c"
+expect_exit 0 ./flexrig check config/paper-pid.yaml --set control.type=plugin \
+	--set control.plugin.path="$T/hold.so" --set 'control.plugin.params={kp: 1.2}'
+expect_out '^# plugin: hold, version 0.1, controller ABI 1'
+expect_out '^# plugin parameters taken: kp = 1.2$'
+expect_exit 0 ./flexrig run config/paper-pid.yaml --set control.type=plugin \
+	--set control.plugin.path="$T/hold.so" --set 'control.plugin.params={kp: 1.2}' --out "$T/hold"
+expect_out 'paper-pid: completed, 2000 ticks'
 echo "plugin: the LQR plugin = the built-in LQR, pd-strain = the built-in PID (run.csv, timing aside)"
 exit 0
