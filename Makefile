@@ -3,7 +3,8 @@
 #   make check    every test (installs missing Debian packages first)
 #   make demo     the paper's experiment
 #   make bench    benchmarks (not tests)
-#   make install  binaries, systemd units, configs, man pages (PREFIX, DESTDIR);
+#   make install  binaries, systemd units, configs, man pages, the plugin header
+#                 and examples (PREFIX, DESTDIR);
 #                 make uninstall removes them (docs/service.md)
 #   make deb      the Debian package, build/deb/flexrig_VERSION_ARCH.deb
 #   NODEPS=1      install no Debian packages (a package build: Build-Depends)
@@ -288,7 +289,10 @@ UNITDIR      ?= $(SYSTEMDLIB)/systemd/system
 SYSUSERSDIR  ?= $(SYSTEMDLIB)/sysusers.d
 TMPFILESDIR  ?= $(SYSTEMDLIB)/tmpfiles.d
 UDEVRULESDIR ?= $(SYSTEMDLIB)/udev/rules.d
+INCLUDEDIR   ?= $(PREFIX)/include
+PLUGINDIR    ?= $(PREFIX)/lib/flexrig/controllers
 INSTALL_ENV = DESTDIR='$(DESTDIR)' PREFIX='$(PREFIX)' BINSRC='$(BIN)' BINDIR='$(BINDIR)' MANDIR='$(MANDIR)' \
+	INCLUDEDIR='$(INCLUDEDIR)' PLUGINDIR='$(PLUGINDIR)' PLUGINSRC='$(B)/examples/controllers' \
 	DOCDIR='$(DOCDIR)' SYSCONFDIR='$(SYSCONFDIR)' UNITDIR='$(UNITDIR)' \
 	SYSUSERSDIR='$(SYSUSERSDIR)' TMPFILESDIR='$(TMPFILESDIR)' UDEVRULESDIR='$(UDEVRULESDIR)'
 .PHONY: install uninstall

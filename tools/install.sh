@@ -2,7 +2,10 @@
 # install.sh - `make install` and `make uninstall`: binaries, the systemd
 # units (flexrigd, flexrig-web), sysusers.d / tmpfiles.d / udev files, /etc/flexrig/rig.yaml (the
 # paper preset set up for the service) with the presets as examples, man
-# pages and docs.  Directories come from the environment (the Makefile
+# pages and docs, the controller plugin header (INCLUDEDIR/flexrig/), the
+# example plugins' sources (DOCDIR/examples/controllers/) and, built, in
+# PLUGINDIR, the daemon's trusted plugin directory, which rig.yaml names
+# beside /etc/flexrig/controllers.  Directories come from the environment (the Makefile
 # passes them, and BINSRC, the directory of the built binaries); every
 # path is prefixed with $DESTDIR.  Config files an
 # administrator has changed are never overwritten or removed.
@@ -14,6 +17,8 @@ cd "$(dirname "$0")/.."
 : "${SYSTEMDLIB:=$PREFIX/lib}" "${BINSRC:=.}"
 : "${UNITDIR:=$SYSTEMDLIB/systemd/system}" "${SYSUSERSDIR:=$SYSTEMDLIB/sysusers.d}"
 : "${TMPFILESDIR:=$SYSTEMDLIB/tmpfiles.d}" "${UDEVRULESDIR:=$SYSTEMDLIB/udev/rules.d}"
+: "${INCLUDEDIR:=$PREFIX/include}" "${PLUGINDIR:=$PREFIX/lib/flexrig/controllers}"
+: "${PLUGINSRC:=build/examples/controllers}"
 ETC=$SYSCONFDIR/flexrig
 D=$DESTDIR
 VERSION=$(cat VERSION)
@@ -44,6 +49,8 @@ rig_yaml() {
 		daemon:
 		  socket_path: /run/flexrig/flexrigd.sock
 		  group: flexrig                    # members may start, stop, reset
+		  # the only places a client's control plugin may come from (root's)
+		  plugin_dirs: "$PLUGINDIR:$ETC/controllers"
 		EOF
 	} >"$1"
 	"$BINSRC/flexrig" check "$1" >"$1.check" || {
@@ -52,7 +59,7 @@ rig_yaml() {
 		exit 1
 	}
 	for want in 'dir: "*/var/lib/flexrig/runs' 'socket_path: "*/run/flexrig/flexrigd.sock' \
-		'priority: 80'; do
+		'priority: 80' "plugin_dirs: \"$PLUGINDIR:$ETC/controllers\""; do
 		grep -q "$want" "$1.check" || {
 			echo "install: rig.yaml lost '$want' (has config/paper.yaml changed shape?)" >&2
 			exit 1
@@ -84,8 +91,16 @@ do_install() {
 	unit flexrigd.service >"$tmp/flexrigd.service"
 	unit flexrig-web.service >"$tmp/flexrig-web.service"
 	install -d "$D$BINDIR" "$D$UNITDIR" "$D$SYSUSERSDIR" "$D$TMPFILESDIR" "$D$UDEVRULESDIR" \
-		"$D$ETC/examples" "$D$MANDIR/man1" "$D$MANDIR/man5" "$D$MANDIR/man8" "$D$DOCDIR"
+		"$D$ETC/examples" "$D$MANDIR/man1" "$D$MANDIR/man5" "$D$MANDIR/man8" "$D$DOCDIR" \
+		"$D$INCLUDEDIR/flexrig" "$D$DOCDIR/examples/controllers" "$D$PLUGINDIR" "$D$ETC/controllers"
 	install -m 755 "$BINSRC/flexrigd" "$BINSRC/flexrig" "$D$BINDIR/"
+	install -m 644 include/flexrig/controller.h "$D$INCLUDEDIR/flexrig/"
+	install -m 644 examples/controllers/*.c "$D$DOCDIR/examples/controllers/"
+	for f in examples/controllers/*.c; do
+		so=$(basename "$f" .c).so
+		[ -f "$PLUGINSRC/$so" ] || { echo "install: no $PLUGINSRC/$so (make builds it)" >&2; exit 1; }
+		install -m 644 "$PLUGINSRC/$so" "$D$PLUGINDIR/"
+	done
 	install -m 644 "$tmp/flexrigd.service" "$tmp/flexrig-web.service" "$D$UNITDIR/"
 	install -m 644 systemd/flexrig.sysusers "$D$SYSUSERSDIR/flexrig.conf"
 	install -m 644 systemd/flexrig.tmpfiles "$D$TMPFILESDIR/flexrig.conf"
@@ -136,6 +151,14 @@ do_uninstall() {
 	for f in docs/*.md; do
 		rm -f "$D$DOCDIR/$(basename "$f")"
 	done
+	rm -f "$D$INCLUDEDIR/flexrig/controller.h"
+	for f in examples/controllers/*.c; do
+		rm -f "$D$DOCDIR/examples/controllers/$(basename "$f")" \
+			"$D$PLUGINDIR/$(basename "$f" .c).so"
+	done
+	rmdir "$D$INCLUDEDIR/flexrig" "$D$DOCDIR/examples/controllers" "$D$DOCDIR/examples" \
+		"$D$PLUGINDIR" "$D$ETC/controllers" 2>/dev/null || true
+	rmdir "$(dirname "$D$PLUGINDIR")" 2>/dev/null || true
 	remove_conf "$tmp/rig.yaml" "$D$ETC/rig.yaml"
 	rmdir "$D$ETC/examples" "$D$ETC" "$D$DOCDIR" 2>/dev/null || true
 	say "removed flexrig from ${D:-/}; runs in /var/lib/flexrig and the user flexrig are left alone"

@@ -4,6 +4,9 @@
 # 2.5 ("OK") in `systemd-analyze security --offline`; the man pages format
 # without warnings, carry the version of the file VERSION (as both
 # binaries' --version do) and flexrig(1) has every subcommand of `flexrig --help`;
+# the controller plugin header, the example plugins' sources and, built,
+# in the trusted plugin directory rig.yaml names: a plugin builds against
+# the installed header alone and loads;
 # uninstall removes everything but a config file that was changed.
 . tests/lib.sh
 
@@ -15,7 +18,11 @@ for f in usr/bin/flexrigd usr/bin/flexrig usr/lib/systemd/system/flexrigd.servic
 	usr/lib/udev/rules.d/95-flexrig.rules etc/flexrig/rig.yaml \
 	etc/flexrig/examples/paper.yaml usr/share/man/man1/flexrig.1 \
 	usr/share/man/man5/flexrig.yaml.5 usr/share/man/man8/flexrigd.8 \
-	usr/share/doc/flexrig/service.md usr/share/doc/flexrig/safety.md; do
+	usr/share/doc/flexrig/service.md usr/share/doc/flexrig/safety.md \
+	usr/include/flexrig/controller.h usr/share/doc/flexrig/controllers.md \
+	usr/share/doc/flexrig/examples/controllers/pd_strain.c \
+	usr/share/doc/flexrig/examples/controllers/lqr.c \
+	usr/lib/flexrig/controllers/pd_strain.so usr/lib/flexrig/controllers/lqr.so; do
 	[ -f "$R/$f" ] || fail "make install did not install /$f"
 done
 [ -x "$R/usr/bin/flexrigd" ] || fail "flexrigd not executable"
@@ -41,6 +48,13 @@ expect_out '^name: "?paper'
 expect_out 'dir: "/var/lib/flexrig/runs"'
 expect_out 'socket_path: "/run/flexrig/flexrigd.sock"'
 expect_out 'priority: 80'
+expect_out 'plugin_dirs: "/usr/lib/flexrig/controllers:/etc/flexrig/controllers"'
+[ -d "$R/etc/flexrig/controllers" ] || fail "no /etc/flexrig/controllers"
+# a plugin from the installed example's source and header alone, as docs/controllers.md builds one
+cc -shared -fPIC -O2 -Wall -Werror -I"$R/usr/include/flexrig" -o "$T/pd.so" \
+	"$R/usr/share/doc/flexrig/examples/controllers/pd_strain.c" || fail "the installed example does not build"
+expect_exit 0 ./flexrig check config/paper-pid.yaml --set control.type=plugin --set control.plugin.path="$T/pd.so"
+expect_out '^# plugin: pd-strain, version 1.0, controller ABI 1'
 ./flexrig check config/paper.yaml | sed -n '/^rig:/,/^loop:/p' >"$T/paper.rig"
 sed -n '/^rig:/,/^loop:/p' "$T/out" >"$T/installed.rig"
 cmp -s "$T/paper.rig" "$T/installed.rig" || fail "installed rig: section differs from config/paper.yaml"
