@@ -271,7 +271,7 @@ $(B)/bench/libmodelref.so: $(REF_SRC) $(REF_HDR) | $(DEPS_OK)
 		-o $@ $(REF_SRC) $(filter-out $(LINK_STATIC) $(LINK_DYNAMIC),$(LIB_LDLIBS))
 
 bench: all $(BENCH_BIN) $(TOOL_BIN) $(B)/bench/libmodelref.so
-	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
+	$(Q)for b in $(BENCH_BIN); do $$b $(B) || exit 1; done
 	$(Q)sh tests/bench/socket-load.sh $(B)
 	$(Q)sh tests/bench/timing.sh $(B)
 	$(Q)sh tests/bench/footprint.sh $(B)
