@@ -1014,3 +1014,68 @@ TEST(config_print_params)
 	CHECK_NEAR(d.rig.payload_mass_kg, 0.05, 0);
 	free(text);
 }
+
+/* control.plugin: params kept as text in order, a bare name kept, a path resolved, round trip. */
+TEST(config_plugin_params)
+{
+	static struct cfg c;
+	char err[CFG_ERR_MAX], yaml[8192];
+	const struct cfg_params *p = &c.control.plugin.params;
+
+	CHECK(load_text(BASE "control:\n  type: plugin\n  plugin:\n    path: my.so\n"
+			     "    params: {kp: 1.5, label: 'a \"b\" c', on: true, n: 007}\n",
+			NULL, 0, &c, err, sizeof(err)) == 0);
+	if (err[0])
+		printf("    %s\n", err);
+	CHECK(c.control.type == CFG_CONTROL_PLUGIN);
+	CHECK_MSG(!strcmp(c.control.plugin.path, "my.so"), "path '%s'", c.control.plugin.path);
+	CHECK(p->n == 4);
+	CHECK(!strcmp(p->p[0].key, "kp") && !strcmp(p->p[0].value, "1.5"));
+	CHECK(!strcmp(p->p[1].key, "label") && !strcmp(p->p[1].value, "a \"b\" c"));
+	CHECK(!strcmp(p->p[2].value, "true") && !strcmp(p->p[3].value, "007"));
+	CHECK(c.control.plugin.max_bad_outputs == 3);
+	CHECK_NEAR(c.control.plugin.max_step_share, 0.5, 0);
+	check_round_trip(__FILE__, __LINE__, &c);
+
+	/* a path with a '/' is the file's directory's; no params: empty */
+	CHECK(load_text(BASE "control: {type: plugin, plugin: {path: lib/my.so}}\n", NULL, 0, &c,
+			err, sizeof(err)) == 0);
+	CHECK_MSG(
+	    c.control.plugin.path[0] == '/' &&
+		!strcmp(c.control.plugin.path + strlen(c.control.plugin.path) - 10, "/lib/my.so"),
+	    "path '%s'", c.control.plugin.path);
+	CHECK(p->n == 0);
+	check_round_trip(__FILE__, __LINE__, &c);
+
+	/* --set: a flow mapping replaces the file's */
+	{
+		static const struct cfg_override over[] = {
+		    {"control.plugin.params", "{a: 1, b: x}"}};
+
+		CHECK(load_text(
+			  BASE "control:\n  type: plugin\n  plugin: {path: x.so, params: {c: 3}}\n",
+			  over, 1, &c, err, sizeof(err)) == 0);
+		CHECK(p->n == 2 && !strcmp(p->p[1].key, "b") && !strcmp(p->p[1].value, "x"));
+	}
+
+	/* the shapes refused */
+	EXPECT_ERR(BASE "control: {type: plugin, plugin: {path: x.so, params: [1, 2]}}\n", "6:54",
+		   "control.plugin.params",
+		   "expected a mapping of names to values, got a sequence");
+	EXPECT_ERR(BASE "control: {type: plugin, plugin: {path: x.so, params: {a: [1]}}}\n", "6:58",
+		   "control.plugin.params.a", "expected a scalar, got a sequence");
+	EXPECT_ERR(BASE "control: {type: plugin, plugin: {path: x.so, params: {a: 1, a: 2}}}\n",
+		   "6:61", "control.plugin.params.a", "duplicate parameter");
+	EXPECT_ERR(BASE "control: {type: plugin, plugin: {path: x.so, params: {'a b': 1}}}\n",
+		   "6:55", "control.plugin.params",
+		   "a parameter's name is letters, digits, _ and -");
+	EXPECT_ERR(BASE "control: {type: plugin}\n", "", "", "control.type plugin needs");
+	snprintf(yaml, sizeof(yaml), "%scontrol: {type: plugin, plugin: {path: x.so, params: {",
+		 BASE);
+	for (int i = 0; i <= CFG_PARAMS_MAX; i++)
+		snprintf(yaml + strlen(yaml), sizeof(yaml) - strlen(yaml), "%sk%d: %d",
+			 i ? ", " : "", i, i);
+	snprintf(yaml + strlen(yaml), sizeof(yaml) - strlen(yaml), "}}}\n");
+	CHECK(load_text(yaml, NULL, 0, &c, err, sizeof(err)) == -EINVAL);
+	CHECK_MSG(strstr(err, "more than 32 parameters"), "err '%s'", err);
+}
