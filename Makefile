@@ -84,7 +84,9 @@ BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(B)/bench/%)
 DEPS_OK := $(B)/.deps-ok
 
 # The example control plugins (examples/controllers/, docs/controllers.md),
-# built as a user builds one: against the public header alone.
+# built as a user builds one: against the public header alone (with the
+# build's flags, Debian's hardening among them; never sanitized: a
+# plugin is loaded into whichever flexrigd names it).
 PLUGIN_SRC := $(wildcard examples/controllers/*.c)
 PLUGIN_SO  := $(PLUGIN_SRC:examples/controllers/%.c=$(B)/examples/controllers/%.so)
 
@@ -210,7 +212,8 @@ $(B)/tools/%: $(B)/tests/tools/%.o $(HAL_OBJ) $(LIB)
 $(B)/examples/controllers/%.so: examples/controllers/%.c include/flexrig/controller.h | $(DEPS_OK)
 	$(E) CC $@
 	$(Q)mkdir -p $(dir $@)
-	$(Q)$(CC) -O2 -g $(WARN) -fPIC -shared -Iinclude/flexrig -o $@ $<
+	$(Q)$(CC) $(filter-out -fsanitize%,$(CFLAGS) $(LDFLAGS)) $(WARN) -fPIC -shared \
+		-Iinclude/flexrig -o $@ $<
 
 # The tests' LD_PRELOAD library (tests/preload/): counts a thread's heap
 # calls, makes the Nth allocation, open or read fail.  Never sanitized: it

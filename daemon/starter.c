@@ -84,6 +84,16 @@ static void prep_work(struct sock *c)
 			return;
 		}
 	}
+	/* a plugin named by path: from daemon.plugin_dirs alone (plugin_open), and one the client
+	 * could read */
+	if (p->cfg->control.type == CFG_CONTROL_PLUGIN && p->cfg->control.plugin.path[0] == '/' &&
+	    !peer_may_read(&p->who, p->cfg->control.plugin.path)) {
+		errmsg(p->msg, sizeof(p->msg),
+		       "%s: control.plugin.path: uid %u could not read %s, so the daemon does not "
+		       "load it either",
+		       req->file, (unsigned)p->who.uid, p->cfg->control.plugin.path);
+		return;
+	}
 	if (!same_rig(p->cfg, c->rig, err, sizeof(err))) {
 		errmsg(p->msg, sizeof(p->msg), "%s: %s", req->file, err);
 		return;

@@ -7,8 +7,10 @@
 # socket, a plugin named by its bare name there runs; one outside them
 # (by path, through .., through a symlink out of them), one that is
 # group-writable, one in a world-writable directory, and one the
-# client's own file claims is trusted (its daemon.plugin_dirs) are each
-# refused with exit 78 and the reason, and the daemon carries on.  A
+# client's own file claims is trusted (its daemon.plugin_dirs), and one
+# there the client could not read itself (0600, for a member of
+# daemon.group who is not root) are each refused with exit 78 and the
+# reason, and the daemon carries on.  A
 # plugin that crashes takes flexrigd down with SIGSEGV, for the service
 # manager's ExecStopPost=flexrig safe (docs/safety.md), which then runs.
 . tests/lib.sh
@@ -16,20 +18,27 @@
 [ "$(id -u)" -eq 0 ] || fail "needs root (the trusted directory is root's)"
 X=$1/examples/controllers
 D=$(cd "$1" && pwd)/plugin-trust.$$
-trap '[ -z "$dpid" ] || kill $dpid 2>/dev/null; rm -rf "$T" "$D"' EXIT
+G=frp$$g
+U=frp$$u
+groupadd "$G" || fail "groupadd $G"
+useradd -M -N -g nogroup -G "$G" -s /usr/sbin/nologin "$U" || fail "useradd $U"
+trap '[ -z "$dpid" ] || kill $dpid 2>/dev/null; userdel "$U"; groupdel "$G"; rm -rf "$T" "$D"' EXIT
 mkdir -m 755 "$D" "$D/open" || fail "mkdir $D"
 chmod 777 "$D/open"
 cp "$X/pd_strain.so" "$D/pd.so"
 cp "$X/pd_strain.so" "$D/groupw.so"
 chmod 664 "$D/groupw.so"
 cp "$X/pd_strain.so" "$D/open/pd.so"
+cp "$X/pd_strain.so" "$D/private.so"
+chmod 600 "$D/private.so"
 plugin_cc "$D/crash.so" tests/plugins/misbehave.c
 cp "$X/pd_strain.so" "$T/pd.so"
 ln -s "$T/pd.so" "$D/link.so"
 chmod 755 "$T"
+cp config/paper-pid.yaml "$T/pid.yaml" && chmod 644 "$T/pid.yaml"
 
 S=$T/flexrigd.sock
-start_daemon config/paper-pid.yaml --set daemon.plugin_dirs="$D:$D/open" \
+start_daemon config/paper-pid.yaml --set daemon.plugin_dirs="$D:$D/open" --set daemon.group="$G" \
 	--set safety.max_consecutive_overruns=0
 # start PATH [ARG...]: the paper PID with the plugin PATH, 0.4 s
 start() {
@@ -63,6 +72,15 @@ refused "file $D/groupw.so is writable by its group" groupw.so
 refused "directory $D/open is writable by others" "$D/open/pd.so"
 # the client's own daemon.plugin_dirs is its file's, not the daemon's: it changes nothing
 refused "outside daemon.plugin_dirs \\($D:$D/open\\)" "$T/pd.so" --set daemon.plugin_dirs="$T"
+# a member of the group who could not read the file: the daemon does not load it for them
+setpriv --reuid="$U" --regid=nogroup --init-groups ./flexrig start "$T/pid.yaml" --socket "$S" \
+	--set control.type=plugin --set control.plugin.path="$D/private.so" >"$T/out" 2>&1
+code=$?
+[ $code -eq 78 ] || fail "private.so as $U: exit $code, expected 78: $(cat "$T/out")"
+expect_out "control.plugin.path: uid [0-9]+ could not read $D/private.so, so the daemon does not load it either"
+# root (who may read it) may
+start "$D/private.so" --wait || fail "$D/private.so as root: $(cat "$T/out")"
+expect_out 'paper-pid: completed, 200 ticks'
 # flexrig run, the user's own process, loads what the user names
 expect_exit 0 ./flexrig run config/paper-pid.yaml --set loop.duration_s=0.4 --set control.type=plugin \
 	--set control.plugin.path="$T/pd.so" --out "$T/own"
@@ -76,5 +94,5 @@ dpid=
 [ $code -eq 139 ] || fail "flexrigd exited $code after its plugin crashed, expected 139 (SIGSEGV)"
 # what the unit's ExecStopPost runs then (here: the sim drives nothing)
 expect_exit 0 ./flexrig safe config/paper-pid.yaml
-echo "plugin-trust: 2 trusted starts, 7 refusals, the crash left to the service manager"
+echo "plugin-trust: 3 trusted starts, 8 refusals, the crash left to the service manager"
 exit 0
