@@ -30,6 +30,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* The ABI this header describes; a plugin built for another is refused. */
 #define FLEXRIG_CONTROLLER_ABI 1
 /* The descriptor's symbol name, as dlsym looks it up. */
@@ -199,5 +203,9 @@ static inline const char *flexrig_param_string(const struct flexrig_ctl_setup *s
 	}
 	return def;
 }
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

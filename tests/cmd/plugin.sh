@@ -9,7 +9,8 @@
 # the built-in PID's with the same gains as exactly, brings both hubs to
 # their setpoints, and its strain feedback damps link 1; flexrig check
 # loads a plugin and prints its name, version and the parameters it took;
-# a bare name is looked up in daemon.plugin_dirs; summary.json names it.
+# a bare name is looked up in daemon.plugin_dirs; summary.json names it;
+# the tutorial of docs/controllers.md and a plugin in C++ build and load.
 . tests/lib.sh
 
 X=$1/examples/controllers
@@ -93,5 +94,28 @@ expect_out '^# plugin parameters taken: kp = 1.2$'
 expect_exit 0 ./flexrig run config/paper-pid.yaml --set control.type=plugin \
 	--set control.plugin.path="$T/hold.so" --set 'control.plugin.params={kp: 1.2}' --out "$T/hold"
 expect_out 'paper-pid: completed, 2000 ticks'
+# the header is C++'s too (build-essential's g++): a plugin in C++ loads
+cat >"$T/cpp.cc" <<'CPP'
+#include "controller.h"
+static int init(const flexrig_ctl_setup *s, void **st, char *err, size_t n)
+{
+	double k;
+
+	*st = nullptr;
+	return flexrig_param_double(s, "k", 1, &k, err, n);
+}
+static void step(void *, const flexrig_ctl_input *in, double out[2])
+{
+	out[0] = -in->hub_rad[0];
+	out[1] = 0;
+}
+extern "C" FLEXRIG_CONTROLLER_EXPORT const flexrig_controller flexrig_controller = {
+	FLEXRIG_CONTROLLER_ABI, "cpp", "0", init, nullptr, step, nullptr};
+CPP
+g++ -shared -fPIC -O2 -Wall -Wextra -Werror -Iinclude/flexrig -o "$T/cpp.so" "$T/cpp.cc" ||
+	fail "a C++ plugin does not build against controller.h"
+expect_exit 0 ./flexrig check config/paper-pid.yaml --set control.type=plugin \
+	--set control.plugin.path="$T/cpp.so" --set 'control.plugin.params={k: 2}'
+expect_out '^# plugin: cpp, version 0, controller ABI 1'
 echo "plugin: the LQR plugin = the built-in LQR, pd-strain = the built-in PID (run.csv, timing aside)"
 exit 0
