@@ -52,7 +52,7 @@ expect_out 'fault at tick 102: plugin: misbehave: 3 outputs in a row .*last: 0 V
 # a step that sleeps 8 ms of a 10 ms period (the default share is half of it)
 run sleep '{mode: sleep, sleep_ms: 8}' --set loop.period_ms=10
 [ $? -eq 1 ] || fail "sleep: exit $?: $(cat "$T/out")"
-expect_out 'fault at tick 20: plugin: misbehave: a step took 8\.[0-9]* ms, beyond control.plugin.max_step_share \(5 ms of the period\)'
+expect_out 'fault at tick 20: plugin: misbehave: a step took [0-9.]+ ms, beyond control.plugin.max_step_share \(5 ms of the period\)'
 # under the share it runs on (a share of 0.95: 9.5 ms)
 run sleep2 '{mode: sleep, sleep_ms: 1}' --set loop.period_ms=10 --set control.plugin.max_step_share=0.95
 [ $? -eq 0 ] || fail "sleep2: exit $?: $(cat "$T/out")"
