@@ -3,7 +3,8 @@
 #   make check    every test (installs missing Debian packages first)
 #   make demo     the paper's experiment
 #   make bench    benchmarks (not tests)
-#   make install  binaries, systemd units, configs, man pages (PREFIX, DESTDIR);
+#   make install  binaries, systemd units, configs, man pages, the plugin header
+#                 and examples (PREFIX, DESTDIR);
 #                 make uninstall removes them (docs/service.md)
 #   make deb      the Debian package, build/deb/flexrig_VERSION_ARCH.deb
 #   NODEPS=1      install no Debian packages (a package build: Build-Depends)
@@ -82,8 +83,15 @@ BENCH_BIN := $(BENCH_SRC:tests/bench/%.c=$(B)/bench/%)
 
 DEPS_OK := $(B)/.deps-ok
 
+# The example control plugins (examples/controllers/, docs/controllers.md),
+# built as a user builds one: against the public header alone (with the
+# build's flags, Debian's hardening among them; never sanitized: a
+# plugin is loaded into whichever flexrigd names it).
+PLUGIN_SRC := $(wildcard examples/controllers/*.c)
+PLUGIN_SO  := $(PLUGIN_SRC:examples/controllers/%.c=$(B)/examples/controllers/%.so)
+
 .PHONY: all check demo bench deps clean
-all: $(BIN)/flexrigd $(BIN)/flexrig
+all: $(BIN)/flexrigd $(BIN)/flexrig $(PLUGIN_SO)
 
 # Backends whose library or headers are missing are left out (hal.c finds
 # them through weak symbols).  Decided once the packages are installed:
@@ -201,6 +209,12 @@ $(B)/tools/%: $(B)/tests/tools/%.o $(HAL_OBJ) $(LIB)
 	$(Q)mkdir -p $(dir $@)
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
+$(B)/examples/controllers/%.so: examples/controllers/%.c include/flexrig/controller.h | $(DEPS_OK)
+	$(E) CC $@
+	$(Q)mkdir -p $(dir $@)
+	$(Q)$(CC) $(filter-out -fsanitize%,$(CFLAGS) $(LDFLAGS)) $(WARN) -fPIC -shared \
+		-Iinclude/flexrig -o $@ $<
+
 # The tests' LD_PRELOAD library (tests/preload/): counts a thread's heap
 # calls, makes the Nth allocation, open or read fail.  Never sanitized: it
 # sits in front of ASan's allocator.
@@ -260,7 +274,7 @@ $(B)/bench/libmodelref.so: $(REF_SRC) $(REF_HDR) | $(DEPS_OK)
 		-o $@ $(REF_SRC) $(filter-out $(LINK_STATIC) $(LINK_DYNAMIC),$(LIB_LDLIBS))
 
 bench: all $(BENCH_BIN) $(TOOL_BIN) $(B)/bench/libmodelref.so
-	$(Q)for b in $(BENCH_BIN); do $$b || exit 1; done
+	$(Q)for b in $(BENCH_BIN); do $$b $(B) || exit 1; done
 	$(Q)sh tests/bench/socket-load.sh $(B)
 	$(Q)sh tests/bench/timing.sh $(B)
 	$(Q)sh tests/bench/footprint.sh $(B)
@@ -278,7 +292,10 @@ UNITDIR      ?= $(SYSTEMDLIB)/systemd/system
 SYSUSERSDIR  ?= $(SYSTEMDLIB)/sysusers.d
 TMPFILESDIR  ?= $(SYSTEMDLIB)/tmpfiles.d
 UDEVRULESDIR ?= $(SYSTEMDLIB)/udev/rules.d
+INCLUDEDIR   ?= $(PREFIX)/include
+PLUGINDIR    ?= $(PREFIX)/lib/flexrig/controllers
 INSTALL_ENV = DESTDIR='$(DESTDIR)' PREFIX='$(PREFIX)' BINSRC='$(BIN)' BINDIR='$(BINDIR)' MANDIR='$(MANDIR)' \
+	INCLUDEDIR='$(INCLUDEDIR)' PLUGINDIR='$(PLUGINDIR)' PLUGINSRC='$(B)/examples/controllers' \
 	DOCDIR='$(DOCDIR)' SYSCONFDIR='$(SYSCONFDIR)' UNITDIR='$(UNITDIR)' \
 	SYSUSERSDIR='$(SYSUSERSDIR)' TMPFILESDIR='$(TMPFILESDIR)' UDEVRULESDIR='$(UDEVRULESDIR)'
 .PHONY: install uninstall

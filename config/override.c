@@ -23,7 +23,7 @@ int cfg_override_parse(char *arg, struct cfg_override *o)
 	return 0;
 }
 
-/* A --set value for a K_PAIR or K_POINTS key is a YAML flow sequence. */
+/* A --set value for a K_PAIR or K_POINTS key is a YAML flow sequence, a K_KV's a flow mapping. */
 static int apply_yaml_value(struct ctx *x, int k, int idx, const char *value,
 			    const struct origin *o)
 {
@@ -78,7 +78,7 @@ int cfg_apply_override(struct ctx *x, int i)
 			cfg_mark_present(x, k, 0, &o);
 		return ret;
 	}
-	if (cfg_keys[k].type == K_PAIR || cfg_keys[k].type == K_POINTS)
+	if (cfg_keys[k].type == K_PAIR || cfg_keys[k].type == K_POINTS || cfg_keys[k].type == K_KV)
 		return apply_yaml_value(x, k, idx, ov->value, &o);
 	ret = cfg_apply_scalar(x, k, idx, ov->value, true, &o);
 	if (!ret)

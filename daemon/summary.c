@@ -218,6 +218,16 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 	jb_set(b, root, "observer", observer_json(b, csv));
 	jb_set(b, root, "estimator", estimator_json(b, csv));
 	jb_set(b, root, "shaper", shaper_json(c));
+	if (st && st->plugin_name) {
+		json_t *pl = json_object();
+
+		jb_set_str(b, pl, "name", st->plugin_name);
+		jb_set_str(b, pl, "version", st->plugin_version ? st->plugin_version : "");
+		jb_set_str(b, pl, "path", st->plugin_path ? st->plugin_path : "");
+		jb_set(b, pl, "outputs_clamped", jb_int((int64_t)st->plugin_clamped));
+		jb_set(b, pl, "step_max_ns", jb_int(st->plugin_step_max_ns));
+		jb_set(b, root, "plugin", pl);
+	}
 
 	jb_set(b, loop, "period_ns",
 	       jb_int(st ? st->period_ns : (int64_t)llround(c->loop.period_ms * 1e6)));
