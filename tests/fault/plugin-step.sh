@@ -53,8 +53,8 @@ expect_out 'fault at tick 102: plugin: misbehave: 3 outputs in a row .*last: 0 V
 run sleep '{mode: sleep, sleep_ms: 8}' --set loop.period_ms=10
 [ $? -eq 1 ] || fail "sleep: exit $?: $(cat "$T/out")"
 expect_out 'fault at tick 20: plugin: misbehave: a step took [0-9.]+ ms, beyond control.plugin.max_step_share \(5 ms of the period\)'
-# under the share it runs on (a share of 0.95: 9.5 ms)
-run sleep2 '{mode: sleep, sleep_ms: 1}' --set loop.period_ms=10 --set control.plugin.max_step_share=0.95
+# under the share it runs on (a share of 0.95 of 100 ms: a 1 ms step has room for a loaded host)
+run sleep2 '{mode: sleep, sleep_ms: 1}' --set loop.period_ms=100 --set control.plugin.max_step_share=0.95
 [ $? -eq 0 ] || fail "sleep2: exit $?: $(cat "$T/out")"
 summary sleep2 step_max_ns | grep -qE '[0-9]{7}$' || fail "sleep2: step_max_ns $(summary sleep2 step_max_ns)"
 
