@@ -429,10 +429,20 @@ static int apply_pair(struct ctx *x, int k, yaml_node_t *n, const struct origin 
 	char g[64], sub[16];
 	int ret;
 
+	if (n->type == YAML_SCALAR_NODE && (cfg_keys[k].flags & KF_BOTH)) {
+		/* one number for both: checked once, as joint 1's */
+		ret = apply_number(x, k, 0, NULL, (const char *)n->data.scalar.value,
+				   scalar_plain(n), o, &dst[0]);
+		if (!ret)
+			dst[1] = dst[0];
+		return ret;
+	}
 	if (n->type != YAML_SEQUENCE_NODE)
 		return cfg_report_key(
 		    x, o, k, 0, NULL,
-		    "expected [joint 1, joint 2], a sequence of 2 numbers, got %s",
+		    (cfg_keys[k].flags & KF_BOTH)
+			? "expected a number or [joint 1, joint 2], a sequence of 2 numbers, got %s"
+			: "expected [joint 1, joint 2], a sequence of 2 numbers, got %s",
 		    node_desc(n, g, sizeof(g)));
 	if (seq_len(n) != CFG_JOINTS)
 		return cfg_report_key(

@@ -18,6 +18,7 @@
 #define CFG_JOINTS 2          /* two links, two hubs, two drives */
 #define CFG_MODES_MAX 4       /* assumed modes per link, at most */
 #define CFG_SEGMENTS_MAX 64   /* points of a `segments` profile */
+#define CFG_SIM_DELAY_MAX 100 /* backend.sim.dac_delay_ticks, at most */
 #define CFG_PATH_MAX 512
 #define CFG_NAME_MAX 128
 #define CFG_ERR_MAX 512
@@ -118,8 +119,12 @@ struct cfg_sim {
 	enum cfg_bool foreshortening; /* plant kinematics, as model.foreshortening */
 	double payload_mass_kg;       /* true payload; < 0 = same as rig */
 	double payload_inertia_kgm2;  /* < 0 = same as rig */
-	double ei_scale;              /* true EI = rig EI * this */
-	double drive_gain_scale;      /* true drive gain = rig gain * this */
+	double ei_scale[CFG_JOINTS];  /* true EI = rig EI * this, per link */
+	double drive_gain_scale[CFG_JOINTS]; /* true drive gain = rig gain * this, per joint */
+	double damping_ratio;         /* the plant's modal damping ratio; < 0 = the model's */
+	double stiction_Nm[CFG_JOINTS]; /* breakaway torque of a hub at rest; 0 = none */
+	int dac_delay_ticks;          /* the plant gets the command written this many ticks earlier */
+	double bridge_gain_scale[CFG_JOINTS]; /* true bridge gain = the sim's chain * this */
 	double hub_viscous_Nms_per_rad[CFG_JOINTS]; /* extra true friction */
 	double hub_coulomb_Nm[CFG_JOINTS];
 	double amp_limit_V[CFG_JOINTS]; /* amplifier saturation */

@@ -33,6 +33,7 @@ enum key_type {
 #define KF_INTEGRAL 0x20 /* a whole number, though stored as a double */
 #define KF_NONZERO  0x40 /* 0 excluded from the range */
 #define KF_NONEMPTY 0x80 /* strings: "" rejected */
+#define KF_BOTH	    0x100 /* K_PAIR: a single number is both joints' value */
 
 /* Profile types a key belongs to; 0 = every type. */
 #define PK(k)	(1u << (k))

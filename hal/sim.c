@@ -23,6 +23,7 @@
 #include "model/model.h"
 
 #define SIM_AUTO_WH 2.0 /* omega_max h of the automatic step */
+#define SIM_REST_RAD_S 1e-3 /* a hub slower than this may stick (backend.sim.stiction_Nm) */
 
 struct sim {
 	struct model plant;
@@ -41,6 +42,13 @@ struct sim {
 	uint32_t fault_at_mask; /* backend.sim.fault as SIM_FAULT_* */
 	int64_t period_ns;
 	int plant_error;
+	/* backend.sim.dac_delay_ticks: the commands on their way to the plant */
+	double delay_V[CFG_SIM_DELAY_MAX][HAL_JOINTS];
+	int delay_at;
+	/* backend.sim.stiction_Nm: a hub held by its bearing, where, and its last rate */
+	bool stuck[HAL_JOINTS];
+	double stuck_rad[HAL_JOINTS];
+	double last_rate[HAL_JOINTS];
 };
 
 static uint64_t rotl(uint64_t x, int k)
@@ -104,12 +112,13 @@ static void sim_truth(struct sim *s, const struct cfg *cfg, struct cfg_rig *trut
 	if (cs->payload_inertia_kgm2 >= 0)
 		truth->payload_inertia_kgm2 = cs->payload_inertia_kgm2;
 	for (int j = 0; j < HAL_JOINTS; j++) {
-		truth->links[j].flexural_rigidity_Nm2 *= cs->ei_scale;
-		truth->drive[j].gain_Nm_per_V *= cs->drive_gain_scale;
+		truth->links[j].flexural_rigidity_Nm2 *= cs->ei_scale[j];
+		truth->drive[j].gain_Nm_per_V *= cs->drive_gain_scale[j];
 		truth->drive[j].viscous_Nms_per_rad += cs->hub_viscous_Nms_per_rad[j];
 		truth->drive[j].coulomb_Nm += cs->hub_coulomb_Nm[j];
 		/* quarter bridge: V = Vexc GF strain / 4, then the amplifier */
-		s->strain_to_V[j] = cs->excitation_V * cs->gauge_factor / 4 * cs->amp_gain;
+		s->strain_to_V[j] = cs->excitation_V * cs->gauge_factor / 4 * cs->amp_gain *
+				    cs->bridge_gain_scale[j];
 	}
 }
 
@@ -200,6 +209,10 @@ static int sim_open(const struct cfg *cfg, void **priv, char *err, size_t errlen
 	mc.substeps = cs->substeps;
 	mc.stiffness = CFG_STIFFNESS_CONSISTENT;
 	mc.foreshortening = cs->foreshortening;
+	if (cs->damping_ratio >= 0) { /* the rig's own damping, modal */
+		mc.damping = CFG_DAMPING_MODAL;
+		mc.damping_ratio = cs->damping_ratio;
+	}
 	ret = model_init(&s->plant, &truth, &mc, cfg->loop.period_ms * 1e-3, err, errlen);
 	if (!ret && cs->substeps == 0)
 		ret = sim_auto_step(s, cfg, err, errlen);
@@ -292,11 +305,57 @@ static int sim_read(void *priv, int64_t now_ns, struct hal_in *in)
 	return ret;
 }
 
+/*
+ * The hubs' stick (backend.sim.stiction_Nm): a hub at rest, or whose rate
+ * just changed sign, stays where it is while the torque that holds it
+ * there is at most its breakaway torque.  That torque is the one that
+ * zeroes the hub's acceleration under @volts, everything else of the arm
+ * (its links' bending, the other joint, the drive) as it is: the plant is
+ * linear in a hub's torque at a given state, so two derivatives give it.
+ * A held hub gets it as extra volts for the period (the bearing's force)
+ * and is put back at its angle, at rest, after the step.  Context: RT.
+ */
+static void sim_stick(struct sim *s, double volts[HAL_JOINTS])
+{
+	struct model *m = &s->plant;
+	const int n = m->n;
+
+	for (int j = 0; j < HAL_JOINTS; j++) {
+		double w = m->x[n + j], a0[MODEL_X_MAX], a1[MODEL_X_MAX], v1[HAL_JOINTS];
+		bool was = s->stuck[j];
+
+		s->stuck[j] = false;
+		if (!(s->cs.stiction_Nm[j] > 0) ||
+		    !(was || fabs(w) < SIM_REST_RAD_S || w * s->last_rate[j] < 0))
+			continue;
+		double held = m->x[n + j];
+		m->x[n + j] = 0;
+		v1[0] = volts[0];
+		v1[1] = volts[1];
+		v1[j] += 1;
+		if (model_deriv(m, m->x, volts, a0) || model_deriv(m, m->x, v1, a1) ||
+		    !(a1[n + j] != a0[n + j])) {
+			m->x[n + j] = held;
+			continue;
+		}
+		double hold_V = -a0[n + j] / (a1[n + j] - a0[n + j]);
+		if (fabs(hold_V * m->drive[j].gain_Nm_per_V) > s->cs.stiction_Nm[j]) {
+			m->x[n + j] = held; /* it breaks away, or keeps going */
+			continue;
+		}
+		if (!was)
+			s->stuck_rad[j] = m->x[j];
+		s->stuck[j] = true;
+		volts[j] += hold_V;
+	}
+}
+
 /* The DACs hold @out for one period: the plant moves under it. */
 static int sim_write(void *priv, const struct hal_out *out)
 {
 	struct sim *s = priv;
 	double applied[HAL_JOINTS];
+	int d = s->cs.dac_delay_ticks;
 
 	if (s->faults & SIM_FAULT_DAC_ERROR)
 		return -EIO;
@@ -307,8 +366,24 @@ static int sim_write(void *priv, const struct hal_out *out)
 				       s->cs.dac_bits);
 		applied[j] = s->dac_V[j] > lim ? lim : s->dac_V[j] < -lim ? -lim : s->dac_V[j];
 	}
+	if (d > 0) { /* the plant gets what was written d periods ago */
+		for (int j = 0; j < HAL_JOINTS; j++) {
+			double v = s->delay_V[s->delay_at][j];
+			s->delay_V[s->delay_at][j] = applied[j];
+			applied[j] = v;
+		}
+		s->delay_at = (s->delay_at + 1) % d;
+	}
+	sim_stick(s, applied);
 	if (model_step(&s->plant, applied))
 		s->plant_error = -EDOM;
+	for (int j = 0; j < HAL_JOINTS; j++) {
+		if (s->stuck[j]) {
+			s->plant.x[j] = s->stuck_rad[j];
+			s->plant.x[s->plant.n + j] = 0;
+		}
+		s->last_rate[j] = s->plant.x[s->plant.n + j];
+	}
 	return 0;
 }
 
@@ -347,6 +422,7 @@ static void sim_reset(void *priv, const struct cfg *rig)
 		return;
 	model_reset(&s->plant, 0.0);
 	s->plant_error = 0;
+	memset(s->stuck, 0, sizeof(s->stuck));
 }
 
 const struct hal_ops hal_sim_ops = {

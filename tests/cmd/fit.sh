@@ -147,7 +147,7 @@ expect_exit 78 ./flexrig fit "$T/g" --params model.modes_per_link
 expect_out 'not a real number \(an integer\)'
 expect_exit 78 ./flexrig fit "$T/g" --params model.stiffness
 expect_out 'not a real number \(a name\)'
-expect_exit 78 ./flexrig fit "$T/g" --params backend.sim.ei_scale
+expect_exit 78 ./flexrig fit "$T/g" --params backend.sim.ei_scale.0
 expect_out 'not a parameter of the model'
 expect_exit 78 ./flexrig fit "$T/g" --params rig.payload.mass_kg=0.2:0.1
 expect_out 'bounds must satisfy LO < HI'

@@ -476,6 +476,35 @@ TEST(config_overrides)
 	check_round_trip(__FILE__, __LINE__, &c);
 }
 
+/* The sim's per-joint mismatch: one number is both joints', a pair each one's. */
+TEST(config_pair_or_one)
+{
+	static struct cfg c;
+	static const struct cfg_override over[] = {
+	    {"backend.sim.drive_gain_scale", "1.2"},
+	    {"backend.sim.ei_scale", "[0.85, 1.15]"},
+	    {"backend.sim.stiction_Nm.1", "0.005"},
+	};
+
+	CHECK(load_ok("config/paper.yaml", over, sizeof(over) / sizeof(over[0]), &c) == 0);
+	CHECK_NEAR(c.backend.sim.drive_gain_scale[0], 1.2, 0);
+	CHECK_NEAR(c.backend.sim.drive_gain_scale[1], 1.2, 0);
+	CHECK_NEAR(c.backend.sim.ei_scale[0], 0.85, 0);
+	CHECK_NEAR(c.backend.sim.ei_scale[1], 1.15, 0);
+	CHECK_NEAR(c.backend.sim.stiction_Nm[0], 0, 0);
+	CHECK_NEAR(c.backend.sim.stiction_Nm[1], 0.005, 0);
+	CHECK_NEAR(c.backend.sim.damping_ratio, -1, 0);
+	CHECK(c.backend.sim.dac_delay_ticks == 0);
+	check_round_trip(__FILE__, __LINE__, &c);
+	EXPECT_ERR(BASE "backend: {sim: {ei_scale: 0}}\n", "6:27", "backend.sim.ei_scale",
+		   "must be in (0, 100], got 0");
+	EXPECT_ERR(BASE "backend: {sim: {drive_gain_scale: [1, 2, 3]}}\n", "6:35",
+		   "backend.sim.drive_gain_scale", "expected [joint 1, joint 2]");
+	/* a pair that has no one-for-both meaning still wants two */
+	EXPECT_ERR(BASE "backend: {sim: {amp_limit_V: 5}}\n", "6:30", "backend.sim.amp_limit_V",
+		   "expected [joint 1, joint 2], a sequence of 2 numbers, got");
+}
+
 /* A file without a profile: --set can build one joint's, the other stays zero. */
 TEST(config_overrides_new_profile)
 {
