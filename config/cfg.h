@@ -19,6 +19,7 @@
 #define CFG_MODES_MAX 4       /* assumed modes per link, at most */
 #define CFG_SEGMENTS_MAX 64   /* points of a `segments` profile */
 #define CFG_SIM_DELAY_MAX 100 /* backend.sim.dac_delay_ticks, at most */
+#define CFG_OSC_REVERSALS_MAX 64 /* safety.oscillation_reversals, at most */
 #define CFG_PATH_MAX 512
 #define CFG_NAME_MAX 128
 #define CFG_ERR_MAX 512
@@ -283,6 +284,10 @@ struct cfg_safety {
 	int max_consecutive_overruns;            /* more in a row trips; 0 = never */
 	double stale_s;                          /* a sensor frozen this long trips; 0 = never */
 	double stale_min_V;                      /* encoders count as frozen only under at least this command */
+	double oscillation_s;                    /* window of the oscillation trip; 0 = never */
+	int oscillation_reversals;               /* this many swings within it trip */
+	double oscillation_command_fraction;     /* a command's swing: from one limit's fraction to the other's */
+	double oscillation_tip_m[CFG_JOINTS];    /* an estimated tip's swing: from +this to -this */
 };
 
 /*

@@ -107,6 +107,17 @@ struct exp {
 
 #define SV_HIST 5 /* ticks over which the supervisor differentiates hub angles */
 
+/*
+ * One signal's swings, for the oscillation trip: the side of its band it
+ * was last beyond (-1, +1; 0 = neither yet) and the ticks of its latest
+ * swings from one side to the other, a ring.
+ */
+struct sv_swing {
+	int side;
+	int n;
+	uint64_t at[CFG_OSC_REVERSALS_MAX];
+};
+
 /* The safety supervisor's memory (RT-owned; supervise.c alone touches it). */
 struct supervisor {
 	bool enabled;
@@ -117,6 +128,8 @@ struct supervisor {
 	int enc_same[2], bridge_same[2];
 	int stale_ticks; /* safety.stale_s in ticks; 0 = never */
 	int overruns_in_a_row;
+	int osc_ticks;		  /* safety.oscillation_s in ticks; 0 = never */
+	struct sv_swing swing[4]; /* the commands, then the estimated tips, this experiment's */
 };
 
 struct loop {

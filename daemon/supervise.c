@@ -1,7 +1,8 @@
 /*
  * supervise.c - the safety supervisor: the checks that trip the rig from
- * inside the tick (hub angle, rate, gauge deflection and command against
- * their limits, an encoder's jump, frozen sensors, a diverged estimate)
+ * inside the tick (hub angle, rate, gauge and estimated tip deflection
+ * and command against their limits, an encoder's jump, frozen sensors, a
+ * diverged estimate, a sustained oscillation)
  * and, after each tick, the overrun rule.  Its memory, struct supervisor,
  * is the RT thread's and no other file of the loop touches it.  What
  * trips and why: docs/safety.md.
@@ -10,6 +11,7 @@
 #include <stdarg.h>
 #include <stdatomic.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "daemon/loop.h"
 #include "daemon/loop_internal.h"
@@ -18,6 +20,14 @@
 static int stale_ticks(const struct cfg *c, int64_t period_ns)
 {
 	return (int)ceil(c->safety.stale_s * 1e9 / (double)period_ns);
+}
+
+/* safety.oscillation_s in ticks of @period_ns, at least one; 0 = never. */
+static int osc_ticks(const struct cfg *c, int64_t period_ns)
+{
+	int t = (int)ceil(c->safety.oscillation_s * 1e9 / (double)period_ns - 1e-9);
+
+	return c->safety.oscillation_s > 0 && t < 1 ? 1 : t;
 }
 
 /*
@@ -107,6 +117,87 @@ static bool sv_stale(struct loop *l, int j, const struct hal_in *in, const doubl
 }
 
 /*
+ * Link @j's tip deflection as the Kalman filter estimates it (its tip
+ * angle less its hub angle, over the link's length) against the same
+ * limit as the gauge's: a link can swing wide at its tip while its gauge,
+ * near the hub, reads a few millimetres.  Context: RT.
+ */
+static bool sv_tip(struct loop *l, const struct exp *e, int j)
+{
+	double d = (e->est.tip_rad[j] - e->est.x[j]) / e->inv_len_per_m[j];
+	double lim = l->cfg->safety.deflection_limit_m[j];
+
+	if (!(fabs(d) > lim))
+		return false;
+	return sv_trip(l, 0,
+		       "link %d deflects %.4g mm at its tip by the estimate, beyond +/-%.4g mm",
+		       j + 1, d * 1e3, lim * 1e3);
+}
+
+/*
+ * Swing @w of a signal at @v, in a band of +/-@band: a swing is a move
+ * from beyond one side to beyond the other.  Return: true when the
+ * latest safety.oscillation_reversals of them fell within
+ * safety.oscillation_s.  Context: RT.
+ */
+static bool sv_swung(const struct supervisor *sv, struct sv_swing *w, double v, double band,
+		     int need)
+{
+	int side = v >= band ? 1 : v <= -band ? -1 : 0;
+
+	if (!side || side == w->side)
+		return false;
+	if (w->side) {
+		w->at[w->n % CFG_OSC_REVERSALS_MAX] = sv->n;
+		w->n++;
+	}
+	w->side = side;
+	return w->n >= need &&
+	       sv->n - w->at[(w->n - need) % CFG_OSC_REVERSALS_MAX] < (uint64_t)sv->osc_ticks;
+}
+
+/*
+ * A closed loop's sustained oscillation: its command swinging from near
+ * one limit to near the other (a limit cycle at the clip, or a command
+ * chattering from tick to tick), or the Kalman filter's tip deflection
+ * swinging wide, safety.oscillation_reversals times within
+ * safety.oscillation_s.  One mechanism for both; an open-loop profile's
+ * volts are the experimenter's, never taken for one.  Context: RT.
+ */
+static bool sv_oscillation(struct loop *l, const struct exp *e, const double *cmd_V)
+{
+	const struct cfg_safety *sf = &l->cfg->safety;
+	struct supervisor *sv = &l->sv;
+	int need = sf->oscillation_reversals;
+
+	if (!sv->osc_ticks || !e || !e->closed)
+		return false;
+	if (e->tick == 0) /* a new experiment: nothing has swung yet */
+		memset(sv->swing, 0, sizeof(sv->swing));
+	for (int j = 0; cmd_V && j < 2; j++) {
+		double lim = fmin(e->cfg.control.joints[j].limit_V, sf->dac_limit_V[j]);
+		double band = sf->oscillation_command_fraction * lim;
+
+		if (sv_swung(sv, &sv->swing[j], cmd_V[j], band, need))
+			return sv_trip(l, 0,
+				       "oscillation: joint %d's command swung between +/-%.3g V "
+				       "(its limit %.3g V) %d times within %.3g s",
+				       j + 1, band, lim, need, sf->oscillation_s);
+	}
+	for (int j = 0; e->kalman && j < 2; j++) {
+		double d = (e->est.tip_rad[j] - e->est.x[j]) / e->inv_len_per_m[j];
+
+		if (sv_swung(sv, &sv->swing[2 + j], d, sf->oscillation_tip_m[j], need))
+			return sv_trip(
+			    l, 0,
+			    "oscillation: link %d's estimated tip swung beyond +/-%.3g mm "
+			    "%d times within %.3g s",
+			    j + 1, sf->oscillation_tip_m[j] * 1e3, need, sf->oscillation_s);
+	}
+	return false;
+}
+
+/*
  * The Kalman estimate lost: an innovation beyond estimator.divergence_sigma
  * of its own sigma on every tick for estimator.divergence_s.  Context: RT.
  */
@@ -136,11 +227,13 @@ bool supervise(struct loop *l, const struct exp *e, const struct hal_in *in, con
 	if (e && e->kalman && sv_estimate(l, &e->est))
 		return true;
 	for (int j = 0; j < 2; j++) {
-		if (sv_limits(l, j, in, cmd_V) || sv_motion(l, j, in->theta_rad[j]) ||
-		    sv_stale(l, j, in, cmd_V))
+		if (sv_limits(l, j, in, cmd_V) || (e && e->kalman && sv_tip(l, e, j)) ||
+		    sv_motion(l, j, in->theta_rad[j]) || sv_stale(l, j, in, cmd_V))
 			return true;
 		sv->theta[sv->n % SV_HIST][j] = in->theta_rad[j];
 	}
+	if (sv_oscillation(l, e, cmd_V))
+		return true;
 	sv->n++;
 	return false;
 }
@@ -150,11 +243,13 @@ void sv_init(struct loop *l)
 	/* a recording cannot be harmed: only a rig is supervised */
 	l->sv.enabled = l->cfg->backend.type != CFG_BACKEND_REPLAY;
 	l->sv.stale_ticks = stale_ticks(l->cfg, l->period_ns);
+	l->sv.osc_ticks = osc_ticks(l->cfg, l->period_ns);
 }
 
 void sv_reload(struct loop *l)
 {
 	l->sv.stale_ticks = stale_ticks(l->cfg, l->period_ns);
+	l->sv.osc_ticks = osc_ticks(l->cfg, l->period_ns);
 }
 
 void sv_reset(struct loop *l)

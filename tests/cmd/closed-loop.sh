@@ -50,9 +50,12 @@ done
 
 # a saturating command (limit 0.1 V) with a large integral gain: the
 # integral stops while clipped, so no wind-up overshoot (without the
-# anti-windup this run overshoots 146 % and does not settle in 6 s)
+# anti-windup this run overshoots 146 % and does not settle in 6 s).  One
+# encoder count (3.1 mrad) kicks the derivative by 0.7 V, beyond the 0.1 V
+# limit: once there the command chatters from limit to limit, which the
+# oscillation trip (docs/safety.md) would end; it is off here
 run windup --set control.joints.0.ki_V_per_rad_s=2 --set control.joints.0.limit_V=0.1 \
-	--set profile.joints.1.type=zero --set loop.duration_s=6
+	--set profile.joints.1.type=zero --set loop.duration_s=6 --set safety.oscillation_s=0
 jt windup '$j[0].settled and $j[0].overshoot_pct <= 25'
 awk -F, '!/^#/ && $2 + 0 > 0.2 && $2 + 0 < 1 && ($3 > 0.1 + 1e-9 || $3 < -0.1 - 1e-9) { bad = 1 } END { exit bad }' \
 	"$T/windup/run.csv" || fail "the command left the 0.1 V limit"

@@ -91,11 +91,17 @@ jt unknown 'all($s.estimator.tip_error_rms_rad[]; . <= 0.002)
 # none, the loop is unstable on it (the design check cannot see a payload
 # it is not told of): the estimate runs away and the supervisor trips; a
 # 2 s open-loop move, flexrig fit of the payload, and the LQR designed for
-# the fitted value less 10 % meet the step targets.
+# the fitted value less 10 % meet the step targets.  (The tip's swing
+# trips the rig first, as an oscillation; with that trip off, its
+# deflection beyond the limit.)
 expect_exit 1 ./flexrig run "$P" --out "$T/blind" --set loop.duration_s=6 \
 	--set backend.sim.payload_mass_kg=0.05
-jq -e '.end_reason | test("estimate diverged")' "$T/blind/summary.json" >/dev/null ||
-	fail "designed for no payload on 0.05 kg, the loop did not lose its estimate: the test proves nothing"
+jq -e '.end_reason | test("oscillation: link 2.s estimated tip swung")' "$T/blind/summary.json" >/dev/null ||
+	fail "designed for no payload on 0.05 kg, the loop did not oscillate: the test proves nothing"
+expect_exit 1 ./flexrig run "$P" --out "$T/blind0" --set loop.duration_s=6 \
+	--set backend.sim.payload_mass_kg=0.05 --set safety.oscillation_s=0
+jq -e '.end_reason | test("link 2 deflects .* mm at its tip by the estimate")' "$T/blind0/summary.json" \
+	>/dev/null || fail "blind0: $(jq .end_reason "$T/blind0/summary.json")"
 expect_exit 0 ./flexrig run config/paper.yaml --out "$T/ident" --set loop.duration_s=2 \
 	--set backend.sim.payload_mass_kg=0.05
 expect_exit 0 ./flexrig fit "$T/ident" --params rig.payload.mass_kg=0:0.2 --quiet
@@ -119,13 +125,15 @@ expect_out 'control.design_modes.*4 coupled flexible modes'
 [ ! -e "$T/r1" ] && [ ! -e "$T/r3" ] || fail "a refused design left a run directory"
 
 # a diverging estimate trips the rig with its own reason: bridge 1 wired
-# the wrong way round (its deflection reads with the wrong sign)
-expect_exit 1 ./flexrig run "$P" --out "$T/div" --set backend.bridges.0.m_per_V=-4.444e-3
+# the wrong way round (its deflection reads with the wrong sign); the
+# estimated tip's limit and swing, which trip it sooner, out of the way
+NOTIP="--set safety.deflection_limit_m=[10,10] --set safety.oscillation_s=0"
+expect_exit 1 ./flexrig run "$P" --out "$T/div" --set backend.bridges.0.m_per_V=-4.444e-3 $NOTIP
 expect_out 'supervisor: the estimate diverged: (gauge|encoder) [12].s innovation beyond 50 sigma for 10 ticks'
 jq -e '.end_reason | test("estimate diverged")' "$T/div/summary.json" >/dev/null ||
 	fail "summary.json does not say the estimate diverged"
 # ... and with the bound off it does not trip for that reason
-./flexrig run "$P" --out "$T/div0" --set backend.bridges.0.m_per_V=-4.444e-3 \
+./flexrig run "$P" --out "$T/div0" --set backend.bridges.0.m_per_V=-4.444e-3 $NOTIP \
 	--set estimator.divergence_s=0 >"$T/out" 2>&1
 grep -q 'estimate diverged' "$T/out" && fail "divergence_s 0 still tripped on the estimate"
 exit 0
