@@ -76,6 +76,11 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 		r->paper = paper_match(&r->cfg);
 	if (r->cfg_ok && r->cfg.control.type != CFG_CONTROL_OPEN)
 		tracking_compute(&r->csv, &r->trk); /* a run.csv without the columns: no section */
+	if (r->cfg_ok) { /* the design as the run made it; one refused is no section */
+		char merr[CFG_ERR_MAX];
+		if (lqg_design_margins(&r->cfg, &r->margins, merr, sizeof(merr)) == -ENOMEM)
+			goto err_oom;
+	}
 	snprintf(path, sizeof(path), "%s/run.csv", dir);
 	if (estimation(r))
 		goto err_oom;

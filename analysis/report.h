@@ -12,6 +12,7 @@
 
 #include "config/cfg.h"
 #include "analysis/paper.h"
+#include "model/lqgdesign.h"
 #include "model/shaping.h"
 #include "analysis/runmetrics.h"
 #include "analysis/runrec.h"
@@ -46,6 +47,7 @@ struct report_run {
 	const struct paper_case *paper; /* the paper case this run reproduces, or NULL */
 	struct tracking trk;            /* closed-loop runs: setpoint tracking (trk.ok) */
 	struct metrics_estimation est;  /* the Kalman filter's statistics, the truth's (sim) */
+	struct lqg_margins margins;     /* the LQR's, designed from config.yaml (valid false: none) */
 	/* residual vibration after the move (docs/shaping.md) */
 	struct shaping shaping;          /* designed from config.yaml; type none without it */
 	int target_mode;                 /* 1-based: the shaper's, else the baseline's, else 1 */

@@ -116,6 +116,58 @@ static void estimator_section(FILE *f, const struct report_run *r)
 	table_free(&t);
 }
 
+/* A gain factor and its dB, or "none" (none found within a factor of 1000). */
+static void gain_cell(struct table *t, int row, int col, double k)
+{
+	if (k == 0 || isinf(k))
+		table_set(t, row, col, "none");
+	else
+		table_set(t, row, col, "x%.3g (%+.2f dB)", k, 20 * log10(k));
+}
+
+/* The LQG's stability margins at the plant inputs, as designed (docs/closed-loop.md). */
+static void margins_section(FILE *f, const struct lqg_margins *mg)
+{
+	static const char *const heads[] = {"input",	    "gain down to", "gain up to",
+					    "phase margin", "delay margin", "disk margin"};
+	struct table t;
+
+	fputs("<h2>Stability margins</h2>\n<p>", f);
+	page_printf(f, "The whole LQG (Kalman filter and LQR) on the observer model, the loop "
+		       "broken at one plant input (the DAC) with the other closed; the last row "
+		       "perturbs both inputs at once (a disk margin bound).");
+	fputs("</p>\n", f);
+	table_init(&t, "Stability margins", 6);
+	table_heads(&t, heads);
+	for (int i = 0; i < LQG_NU; i++) {
+		const struct lqg_margin *m = &mg->in[i];
+		int row = table_row(&t);
+
+		table_set(&t, row, 0, "joint %d", i + 1);
+		gain_cell(&t, row, 1, m->gm_down);
+		gain_cell(&t, row, 2, m->gm_up);
+		if (isinf(m->pm_deg)) {
+			table_set(&t, row, 3, "no crossover");
+			table_set(&t, row, 4, "—");
+		} else {
+			table_set(&t, row, 3, "%.1f deg at %.2f Hz", m->pm_deg, m->pm_hz);
+			table_set(&t, row, 4, "%.2f ticks", m->delay_ticks);
+		}
+		table_set(&t, row, 5, "%.3f (x%.3g to x%.3g, +/-%.1f deg)", m->disk_alpha,
+			  m->disk_gain_lo, m->disk_gain_hi, m->disk_phase_deg);
+	}
+	{
+		int row = table_row(&t);
+		table_set(&t, row, 0, "both at once");
+		for (int c = 1; c < 5; c++)
+			table_set(&t, row, c, "—");
+		table_set(&t, row, 5, "%.3f (x%.3g to x%.3g, +/-%.1f deg)", mg->all.disk_alpha,
+			  mg->all.disk_gain_lo, mg->all.disk_gain_hi, mg->all.disk_phase_deg);
+	}
+	table_html(&t, f);
+	table_free(&t);
+}
+
 static void fact(FILE *f, const char *k, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
@@ -550,6 +602,8 @@ static void sections(FILE *f, const struct report_run *r, const struct drawn *d)
 		tracking_section(f, r, d->plot_ret ? NULL : fig_path(d, FIG_TRACK));
 	if (r->est.have_estimate || r->est.have_truth)
 		estimator_section(f, r);
+	if (r->margins.valid)
+		margins_section(f, &r->margins);
 	spectrum_method(f, &r->m);
 	observer_tables(f, &r->m);
 	kinematics_section(f, r);

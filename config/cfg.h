@@ -339,6 +339,9 @@ struct cfg_lqr {
 	double volts_rate_V_per_s[CFG_JOINTS];  /* how fast the command changes */
 	double max_pole_radius;                 /* closed loop per tick, at most */
 	double payload_margin;                  /* design for the payload * (1 - this) */
+	double min_gain_margin_dB;              /* at each plant input, both ways; 0 = none */
+	double min_phase_margin_deg;            /* 0 = none */
+	double min_disk_margin;                 /* alpha; 0 = none */
 };
 
 struct cfg_control {

@@ -51,6 +51,7 @@
 #include "config/jnum.h"
 #include "daemon/runlog.h"
 #include "daemon/rowfmt.h"
+#include "model/lqgdesign.h"
 #include "model/shaping.h"
 #include "daemon/thread.h"
 #include "model/metrics.h"
@@ -781,6 +782,17 @@ static json_t *shaper_json(const struct cfg *c)
 	return shaping_json(&sh);
 }
 
+/* The LQR's margins (designed the same way at start, so it succeeds), or null. */
+static json_t *margins_json(const struct cfg *c)
+{
+	struct lqg_margins mg;
+	char err[CFG_ERR_MAX];
+
+	if (lqg_design_margins(c, &mg, err, sizeof(err)))
+		return json_pack("{s:s}", "error", err);
+	return lqg_margins_json(&mg);
+}
+
 static json_t *summary_json(struct jb *b, const struct runlog *w, const struct run_stats *st,
 			    const struct runcsv *csv)
 {
@@ -813,6 +825,7 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 	jset(b, root, "observer", observer_json(b, csv));
 	jset(b, root, "estimator", estimator_json(b, csv));
 	jset(b, root, "shaper", shaper_json(c));
+	jset(b, root, "margins", margins_json(c));
 
 	jset(b, loop, "period_ns",
 	     jint(st ? st->period_ns : (int64_t)llround(c->loop.period_ms * 1e6)));

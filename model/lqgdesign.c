@@ -510,6 +510,42 @@ static int ctl_gains(struct lqg_ctl *g, struct ctl_work *wk, char *err, size_t e
 	return ret;
 }
 
+/* The margins against control.lqr's minimums (0 = none): -EDOM with @err naming the first short. */
+static int ctl_margins_check(const struct lqg_margins *mg, const struct cfg_lqr *w, char *err,
+			     size_t errlen)
+{
+	for (int i = 0; i < LQG_NU; i++) {
+		const struct lqg_margin *m = &mg->in[i];
+		double up_db = 20 * log10(m->gm_up), down_db = -20 * log10(m->gm_down);
+
+		if (w->min_gain_margin_dB > 0 && !(fmin(up_db, down_db) >= w->min_gain_margin_dB)) {
+			errmsg(err, errlen,
+			       "the loop broken at joint %d's input has a gain margin of %s%.3g dB "
+			       "(x%.4g), below control.lqr.min_gain_margin_dB %.3g",
+			       i + 1, up_db <= down_db ? "+" : "-", fmin(up_db, down_db),
+			       up_db <= down_db ? m->gm_up : m->gm_down, w->min_gain_margin_dB);
+			return -EDOM;
+		}
+		if (w->min_phase_margin_deg > 0 && !(m->pm_deg >= w->min_phase_margin_deg)) {
+			errmsg(err, errlen,
+			       "the loop broken at joint %d's input has a phase margin of %.3g deg "
+			       "at %.3g Hz, below control.lqr.min_phase_margin_deg %.3g",
+			       i + 1, m->pm_deg, m->pm_hz, w->min_phase_margin_deg);
+			return -EDOM;
+		}
+		if (w->min_disk_margin > 0 && !(m->disk_alpha >= w->min_disk_margin)) {
+			errmsg(err, errlen,
+			       "the loop broken at joint %d's input has a disk margin of %.3g "
+			       "(gain x%.3g to x%.3g, phase +/-%.3g deg), below "
+			       "control.lqr.min_disk_margin %.3g",
+			       i + 1, m->disk_alpha, m->disk_gain_lo, m->disk_gain_hi,
+			       m->disk_phase_deg, w->min_disk_margin);
+			return -EDOM;
+		}
+	}
+	return 0;
+}
+
 /* The same estimator and gains on the observer model: its closed loop must be stable enough. */
 static int ctl_on_observer(struct lqg_ctl *g, const struct lqg_est *k, const struct model *dm,
 			   const struct model *om, const struct cfg *c, char *err, size_t errlen)
@@ -529,6 +565,8 @@ static int ctl_on_observer(struct lqg_ctl *g, const struct lqg_est *k, const str
 		ret = observer_loop(op, k, g, cl, &g->n_obs_radii);
 	if (!ret)
 		ret = lqg_radii(g->n_obs_radii, cl, g->obs_radii);
+	if (!ret && g->obs_radii[0] < 1)
+		ret = lqg_margins_of(&g->margins, cl, g->n_obs_radii, op->n, t, op->gam);
 	free(op);
 	if (ret) {
 		errmsg(err, errlen, "the closed loop on the observer model: %s", strerror(-ret));
@@ -550,7 +588,7 @@ static int ctl_on_observer(struct lqg_ctl *g, const struct lqg_est *k, const str
 		       g->obs_radii[0], w->max_pole_radius, -t / log(g->obs_radii[0]));
 		return -EDOM;
 	}
-	return 0;
+	return ctl_margins_check(&g->margins, w, err, errlen);
 }
 
 int lqg_ctl_design(struct lqg_ctl *g, const struct lqg_est *k, const struct model *dm,
@@ -582,6 +620,37 @@ int lqg_ctl_design(struct lqg_ctl *g, const struct lqg_est *k, const struct mode
 	}
 	if (!ret)
 		ret = ctl_on_observer(g, k, dm, om, c, err, errlen);
+	return ret;
+}
+
+int lqg_design_margins(const struct cfg *c, struct lqg_margins *mg, char *err, size_t errlen)
+{
+	struct {
+		struct model om, dm;
+		struct lqg_est k;
+		struct lqg_ctl g;
+	} * w;
+	double period_s = c->loop.period_ms * 1e-3;
+	int ret;
+
+	memset(mg, 0, sizeof(*mg));
+	if (c->control.type != CFG_CONTROL_LQR || c->estimator.type != CFG_ESTIMATOR_KALMAN)
+		return 0;
+	w = malloc(sizeof(*w));
+	if (!w) {
+		errmsg(err, errlen, "out of memory");
+		return -ENOMEM;
+	}
+	ret = model_init(&w->om, &c->rig, &c->model, period_s, err, errlen);
+	if (!ret)
+		ret = lqg_design_model_init(&w->dm, c, period_s, err, errlen);
+	if (!ret)
+		ret = lqg_est_design(&w->k, &w->dm, c, err, errlen);
+	if (!ret)
+		ret = lqg_ctl_design(&w->g, &w->k, &w->dm, &w->om, c, err, errlen);
+	if (!ret)
+		*mg = w->g.margins;
+	free(w);
 	return ret;
 }
 
@@ -644,4 +713,40 @@ void lqg_ctl_print(const struct lqg_ctl *g, FILE *f)
 		    g->n_design_radii);
 	print_radii(f, "closed-loop pole radii per tick, observer model with the estimator",
 		    g->obs_radii, g->n_obs_radii);
+	lqg_margins_print(&g->margins, f);
+}
+
+/* A gain factor as "x1.15 (+1.2 dB)"; infinity and 0 as "none". */
+static void print_gain(FILE *f, double k)
+{
+	if (k == 0 || isinf(k))
+		fprintf(f, "none");
+	else
+		fprintf(f, "x%.3g (%+.3g dB)", k, 20 * log10(k));
+}
+
+void lqg_margins_print(const struct lqg_margins *mg, FILE *f)
+{
+	if (!mg->valid)
+		return;
+	fprintf(f, "#   margins at the plant inputs (the whole LQG on the observer model, the loop "
+		   "broken at one DAC, the other closed):\n");
+	for (int i = 0; i < LQG_NU; i++) {
+		const struct lqg_margin *m = &mg->in[i];
+
+		fprintf(f, "#     joint %d: gain down to ", i + 1);
+		print_gain(f, m->gm_down);
+		fprintf(f, ", up to ");
+		print_gain(f, m->gm_up);
+		if (isinf(m->pm_deg))
+			fprintf(f, "; phase: no crossover");
+		else
+			fprintf(f, "; phase %.3g deg at %.3g Hz; delay %.3g ticks", m->pm_deg,
+				m->pm_hz, m->delay_ticks);
+		fprintf(f, "; disk %.3g (gain x%.3g to x%.3g, phase +/-%.3g deg)\n", m->disk_alpha,
+			m->disk_gain_lo, m->disk_gain_hi, m->disk_phase_deg);
+	}
+	fprintf(
+	    f, "#     both inputs at once: disk %.3g (gain x%.3g to x%.3g, phase +/-%.3g deg)\n",
+	    mg->all.disk_alpha, mg->all.disk_gain_lo, mg->all.disk_gain_hi, mg->all.disk_phase_deg);
 }

@@ -11,6 +11,8 @@
 
 #include <stdio.h>
 
+#include <jansson.h>
+
 #include "config/cfg.h"
 #include "model/lqg.h"
 #include "model/model.h"
@@ -40,6 +42,38 @@ struct lqg_est {
 	double radii[MODEL_X_MAX];            /* of (I - m c) phi, largest first */
 };
 
+/*
+ * A loop's stability margins at a plant input (docs/closed-loop.md,
+ * "Margins"): the loop broken at that input, the other closed.  Gains
+ * are factors on the input: the loop is stable for gm_down < k < gm_up.
+ * The disk margin alpha is the symmetric one (Blight, Dailey and Gangsaas;
+ * Seiler, Packard and Gahinet): stable for any simultaneous gain in
+ * [disk_gain_lo, disk_gain_hi] and phase within +/-disk_phase_deg.
+ */
+struct lqg_margin {
+	double gm_up, gm_down;            /* INFINITY, 0: none found within a factor of 1000 */
+	double pm_deg, pm_hz;             /* the smallest phase margin, at its crossover */
+	double delay_ticks;               /* the smallest delay, in periods, that turns a crossover's
+					     phase by its margin */
+	double disk_alpha, disk_gain_lo, disk_gain_hi, disk_phase_deg;
+};
+
+struct lqg_margins {
+	bool valid;
+	struct lqg_margin in[LQG_NU];     /* at joint 1's and joint 2's input */
+	struct lqg_margin all;            /* disk margin of both inputs at once (a bound: any complex
+					     perturbation, not only one per input) */
+};
+
+/*
+ * lqg_margins_of - the margins of closed loop @cl (n x n, the plant's @no
+ * states first, the previous volts, u(k-1), last: their update is the
+ * command), whose plant has input matrix @gam_o (no x 2), at @period_s.
+ * Context: init.  Return: 0, -EINVAL, -ENOMEM, -EDOM.
+ */
+int lqg_margins_of(struct lqg_margins *mg, const double *cl, int n, int no, double period_s,
+		   const double *gam_o);
+
 /* The LQR and its feed-forward (docs/closed-loop.md, "LQR"). */
 struct lqg_ctl {
 	int n;                                /* the estimate's state, 2 N */
@@ -64,6 +98,7 @@ struct lqg_ctl {
 	int n_obs_radii;
 	double dare_residual;
 	double design_payload_kg;
+	struct lqg_margins margins;           /* the whole LQG at the plant inputs, observer model */
 };
 
 /*
@@ -112,6 +147,25 @@ int lqg_ctl_design(struct lqg_ctl *g, const struct lqg_est *k, const struct mode
  */
 int lqg_design_model_init(struct model *m, const struct cfg *c, double period_s, char *err,
 			  size_t errlen);
+
+/*
+ * lqg_design_margins - @c's whole design (the Kalman filter and the LQR,
+ * as a run makes them) and its margins into @mg; mg->valid false, and 0,
+ * when @c has no LQR.  For what reads a run back (summary.json, the
+ * report): the design is a function of the config.  Context: init
+ * (allocates).  Return: 0 or -errno with @err.
+ */
+int lqg_design_margins(const struct cfg *c, struct lqg_margins *mg, char *err, size_t errlen);
+
+/*
+ * lqg_margins_json - {"inputs": [{"gain_down", "gain_up", "gain_down_dB", "gain_up_dB",
+ * "phase_deg", "phase_hz", "delay_ticks", "disk", "disk_gain", "disk_phase_deg"}, ...],
+ * "both": {"disk", ...}}, or null when not valid; none found = null.  Context: init.
+ */
+json_t *lqg_margins_json(const struct lqg_margins *mg);
+
+/* lqg_margins_print - @mg as '#' comment lines.  Context: init. */
+void lqg_margins_print(const struct lqg_margins *mg, FILE *f);
 
 /* lqg_est_print, lqg_ctl_print - the design as '#' comment lines.  Context: init. */
 void lqg_est_print(const struct lqg_est *k, FILE *f);

@@ -47,6 +47,18 @@ expect_out 'joint 1 gains: on theta1, theta2'
 expect_out 'closed-loop pole radii per tick, design model'
 awk '/observer model with the estimator/ { getline; if ($2 + 0 >= 0.999 || $2 + 0 <= 0) bad = 1; seen = 1 }
 	END { exit bad || !seen }' "$T/out" || fail "no stable observer-model radii in: $(cat "$T/out")"
+# ... with its margins at each plant input (docs/closed-loop.md, "Margins")
+expect_out '^#   margins at the plant inputs \(the whole LQG on the observer model, the loop broken at one DAC'
+expect_out '^#     joint 1: gain down to (none|x0\.[0-9]+ \(-[0-9.]+ dB\)), up to x1\.[0-9]+ \(\+[0-9.]+ dB\); phase [0-9.]+ deg at [0-9.]+ Hz; delay [0-9.]+ ticks; disk 0\.[0-9]+'
+expect_out '^#     joint 2: gain down to'
+expect_out '^#     both inputs at once: disk 0\.[0-9]+ \(gain x0\.[0-9]+ to x[0-9.]+, phase \+/-[0-9.]+ deg\)'
+# a design below a configured minimum margin is refused, naming it
+for m in 'min_gain_margin_dB=40:gain margin of [+-][0-9.]+ dB \(x[0-9.]+\), below control.lqr.min_gain_margin_dB 40' \
+	'min_phase_margin_deg=89:phase margin of [0-9.]+ deg at [0-9.]+ Hz, below control.lqr.min_phase_margin_deg 89' \
+	'min_disk_margin=1.9:disk margin of [0-9.]+ \(gain .*\), below control.lqr.min_disk_margin 1.9'; do
+	expect_exit 78 ./flexrig check "$P" --set "control.lqr.${m%%:*}"
+	expect_out "control.lqr: the loop broken at joint [12].s input has a ${m#*:}"
+done
 
 # steps with each payload's own design, hub and tip feedback
 for m in 0 0.05 0.1; do
@@ -57,6 +69,10 @@ for m in 0 0.05 0.1; do
 	jt "tip$m" "$STEP"
 	jt "tip$m" "$EST"
 done
+# summary.json and the report carry the margins the design had
+jt step0 '($s.margins.inputs | length) == 2 and all($s.margins.inputs[]; .gain_up > 1 and .phase_deg > 0
+	and .disk > 0 and .disk_gain[0] < 1 and .disk_gain[1] > 1) and $s.margins.both.disk > 0'
+grep -q '<h2>Stability margins</h2>' "$T/step0/report.html" || fail "no margins section in report.html"
 # the measured hub angles agree to the encoder's quantisation (a count is 3.1 mrad)
 jt step0 'all($j[]; .overshoot_pct <= 4 and .settling_time_s <= 2.0 and (.final_error_rad | fabs) <= 0.005)'
 grep -q 'Closed loop: setpoint tracking' "$T/step0/report.html" || fail "no tracking section"

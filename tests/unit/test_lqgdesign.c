@@ -252,3 +252,40 @@ TEST(lqgdesign_lqr_truncates_and_is_stable)
 	CHECK(lqg_ctl_design(&g, &k, &m, &om, &c, err, sizeof(err)) == -EDOM);
 	CHECK_MSG(strstr(err, "too close to the unit circle") != NULL, "%s", err);
 }
+
+/*
+ * The margins of two decoupled discrete integrators, x+ = x + u, under
+ * u = -k x (k 0.5 and 1), whose loops L = k / (z - 1) have them in closed
+ * form: stable for 0 < gain k < 2, so the gain margin is 2 / k up and
+ * none down; |L| = 1 at w = 2 asin(k / 2), where the phase margin is
+ * pi / 2 - w / 2; |S - 1/2| peaks at Nyquist, alpha = 2 (2 - k) / (2 + k),
+ * whose disk reaches the gain margin exactly.
+ */
+TEST(lqgdesign_margins_of_an_integrator_loop)
+{
+	/* [x1, x2, v1, v2]: x+ = x + u_c, v+ = u_c = -k x */
+	const double kk[2] = {0.5, 1.0};
+	double cl[16] = {0}, gam[4] = {1, 0, 0, 1};
+	struct lqg_margins mg;
+
+	for (int i = 0; i < 2; i++) {
+		cl[i * 4 + i] = 1 - kk[i];
+		cl[(2 + i) * 4 + i] = -kk[i];
+	}
+	CHECK(lqg_margins_of(&mg, cl, 4, 2, 0.01, gam) == 0);
+	CHECK(mg.valid);
+	for (int i = 0; i < 2; i++) {
+		double wc = 2 * asin(kk[i] / 2), pm = M_PI / 2 - wc / 2;
+		double alpha = 2 * (2 - kk[i]) / (2 + kk[i]);
+
+		CHECK_NEAR(mg.in[i].gm_up, 2 / kk[i], 1e-6);
+		CHECK(mg.in[i].gm_down == 0);
+		CHECK_NEAR(mg.in[i].pm_deg, pm * 180 / M_PI, 1e-6);
+		CHECK_NEAR(mg.in[i].pm_hz, wc / (2 * M_PI * 0.01), 1e-6);
+		CHECK_NEAR(mg.in[i].delay_ticks, pm / wc, 1e-6);
+		CHECK_NEAR(mg.in[i].disk_alpha, alpha, 1e-6);
+		CHECK_NEAR(mg.in[i].disk_gain_hi, 2 / kk[i], 1e-5);
+	}
+	/* decoupled: both at once is the worse of the two */
+	CHECK_NEAR(mg.all.disk_alpha, 2.0 / 3, 1e-6);
+}
