@@ -342,6 +342,8 @@ struct cfg_lqr {
 	double min_gain_margin_dB;              /* at each plant input, both ways; 0 = none */
 	double min_phase_margin_deg;            /* 0 = none */
 	double min_disk_margin;                 /* alpha; 0 = none */
+	double integral_rad_s[CFG_JOINTS];      /* size of the angle error's integral; 0 = none */
+	double integral_band_rad;               /* the error integrated is clipped to +/- this */
 };
 
 struct cfg_control {

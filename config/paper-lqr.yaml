@@ -78,6 +78,12 @@ control:
     volts_rate_V_per_s: [0.3, 0.3]    # V/s: rolls the command off above the rigid motion
     max_pole_radius: 0.999            # per tick, on the observer model
     payload_margin: 0
+    # integral action on the tracked angle: a bearing's stick, a drive's
+    # offset or a wrong gain leave no error at rest (docs/closed-loop.md,
+    # "Offset-free"); the integral takes the error clipped to +/-5 mrad,
+    # and holds while a command is at its limit
+    integral_rad_s: [0.01, 0.01]      # rad s
+    integral_band_rad: 0.005          # rad
   joints:
     - limit_V: 0.5                    # V
     - limit_V: 0.5

@@ -15,6 +15,8 @@ int lqr_init(struct lqr *s, const struct lqg_est *k, const struct model *dm,
 	ret = lqg_ctl_design(&s->g, k, dm, om, c, err, errlen);
 	if (ret)
 		return ret;
+	s->t_s = c->loop.period_ms * 1e-3;
+	s->band_rad = c->control.lqr.integral_band_rad;
 	for (int j = 0; j < 2; j++) {
 		double lim = fmin(c->control.joints[j].limit_V, c->safety.dac_limit_V[j]);
 
@@ -27,6 +29,7 @@ int lqr_init(struct lqr *s, const struct lqg_est *k, const struct model *dm,
 void lqr_reset(struct lqr *s)
 {
 	s->uff_prev_V[0] = s->uff_prev_V[1] = 0;
+	s->z[0] = s->z[1] = 0;
 }
 
 void lqr_step(struct lqr *s, const double *xhat, const double u_prev_V[2], const double sp[2][4],
@@ -35,7 +38,7 @@ void lqr_step(struct lqr *s, const double *xhat, const double u_prev_V[2], const
 	const struct lqg_ctl *g = &s->g;
 	const int n = g->n / 2;
 	double acc[2] = {sp[0][2], sp[1][2]}, jerk[2] = {sp[0][3], sp[1][3]};
-	bool ok = true;
+	bool ok = true, clipped = false;
 
 	/* the reference: the links bent as the planned acceleration bends them */
 	for (int q = 0; q < n; q++) {
@@ -62,6 +65,8 @@ void lqr_step(struct lqr *s, const double *xhat, const double u_prev_V[2], const
 			u -= g->kx[i][j] * (xhat[j] - s->xref[j]);
 		for (int j = 0; j < 2; j++)
 			u -= g->ku[i][j] * (u_prev_V[j] - s->uff_prev_V[j]);
+		for (int j = 0; j < g->ni; j++)
+			u -= g->ki[i][j] * s->z[j];
 		out_V[i] = u;
 		if (!isfinite(u))
 			ok = false;
@@ -69,6 +74,15 @@ void lqr_step(struct lqr *s, const double *xhat, const double u_prev_V[2], const
 	for (int i = 0; i < 2; i++) {
 		double u = ok ? out_V[i] : 0;
 		out_V[i] = u < s->lo_V[i] ? s->lo_V[i] : u > s->hi_V[i] ? s->hi_V[i] : u;
+		if (out_V[i] != u)
+			clipped = true;
 		s->uff_prev_V[i] = s->uff_V[i];
+	}
+	for (int j = 0; ok && !clipped && j < g->ni; j++) {
+		double e = -s->xref[j]; /* the hub's target (the tip's less its bending) */
+		for (int q = 0; q < g->n; q++)
+			e += g->ang[j][q] * xhat[q];
+		e = e < -s->band_rad ? -s->band_rad : e > s->band_rad ? s->band_rad : e;
+		s->z[j] += s->t_s * e;
 	}
 }

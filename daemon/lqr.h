@@ -15,7 +15,9 @@
 struct lqr {
 	struct lqg_ctl g;              /* the design (init) */
 	double lo_V[2], hi_V[2];       /* output limits */
+	double t_s, band_rad;          /* the period; the integrals' error clip */
 	/* state (RT) */
+	double z[2];                   /* the tracked angles' error integrals (integral action) */
 	double uff_prev_V[2];          /* the feed-forward of the last tick */
 	double xref[MODEL_X_MAX];      /* this tick's reference state */
 	double uff_V[2];               /* and feed-forward */
@@ -39,8 +41,12 @@ void lqr_reset(struct lqr *s);
  * volts held over the last period @u_prev_V and each joint's setpoint
  * @sp[j] = (angle, rate, acceleration, jerk) of the hub, or of the tip
  * with control.feedback tip:
- *   u = uff - Kx (xhat - xref) - Ku (u_prev - uff_prev),
- * clipped to the limits; 0 V if anything is not finite.  Context: RT.
+ *   u = uff - Kx (xhat - xref) - Ki z - Ku (u_prev - uff_prev),
+ * clipped to the limits; 0 V if anything is not finite.  With integral
+ * action z then takes this tick's error of the tracked angle (hub or tip),
+ * clipped to +/-control.lqr.integral_band_rad, unless an output is at its
+ * limit (anti-windup: the integrals hold while the command saturates).
+ * Context: RT.
  */
 void lqr_step(struct lqr *s, const double *xhat, const double u_prev_V[2], const double sp[2][4],
 	      double out_V[2]);

@@ -14,10 +14,10 @@
 
 #define LQG_NU 2 /* inputs: the two drives' volts */
 #define LQG_NY 4 /* measurements: two encoder angles, two gauge deflections */
-/* the largest state: the observer's, plus the previous volts of the design */
-#define LQG_N_MAX (MODEL_X_MAX + LQG_NU)
-/* the largest closed loop checked: plant, estimate and previous volts */
-#define LQG_CL_MAX (2 * MODEL_X_MAX + LQG_NU)
+/* the largest state: the observer's, plus the design's integrals and previous volts */
+#define LQG_N_MAX (MODEL_X_MAX + 2 * LQG_NU)
+/* the largest closed loop checked: plant, estimate, integrals and previous volts */
+#define LQG_CL_MAX (2 * MODEL_X_MAX + 2 * LQG_NU)
 
 /* lqg_matmul - C = A B, @a n x k times @b k x m into @c (n x m), row-major.  Context: init. */
 void lqg_matmul(int n, int k, int m, const double *a, const double *b, double *c);

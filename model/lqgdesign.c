@@ -254,11 +254,16 @@ static int reference(struct lqg_ctl *g, const struct model *m, const struct cfg 
 	return 0;
 }
 
-/* The closed loop on plant @o with Kalman filter @k and gains @g: [x; x(k|k-1); u(k-1)]. */
+/*
+ * The closed loop on plant @o with Kalman filter @k and gains @g:
+ * [x; x(k|k-1); z; u(k-1)], z the integrals of the tracked angles (none
+ * without integral action).
+ */
 static int observer_loop(const struct lqg_plant *o, const struct lqg_est *k,
 			 const struct lqg_ctl *g, double *cl, int *ncl)
 {
-	int no = o->n, nk = k->p.n, n = no + nk + LQG_NU;
+	int no = o->n, nk = k->p.n, ni = g->ni, iz = no + nk, iv = no + nk + ni;
+	int n = no + nk + ni + LQG_NU;
 	double e[NX * NX], mco[NX * NX], ux[LQG_NU * NX], up[LQG_NU * NX], uv[LQG_NU * LQG_NU];
 	double kx[LQG_NU * NX], t1[NX * NX];
 
@@ -311,7 +316,13 @@ static int observer_loop(const struct lqg_plant *o, const struct lqg_est *k,
 			double s = 0;
 			for (int t = 0; t < LQG_NU; t++)
 				s += o->gam[i * LQG_NU + t] * uv[t * LQG_NU + j];
-			cl[i * n + no + nk + j] = s;
+			cl[i * n + iv + j] = s;
+		}
+		for (int j = 0; j < ni; j++) {
+			double s = 0;
+			for (int t = 0; t < LQG_NU; t++)
+				s -= o->gam[i * LQG_NU + t] * g->ki[t][j];
+			cl[i * n + iz + j] = s;
 		}
 	}
 	/* p+ = Phi_k (E p + M Co x) + Gam_k u */
@@ -338,18 +349,43 @@ static int observer_loop(const struct lqg_plant *o, const struct lqg_est *k,
 			double s = 0;
 			for (int t = 0; t < LQG_NU; t++)
 				s += k->p.gam[i * LQG_NU + t] * uv[t * LQG_NU + j];
-			cl[r * n + no + nk + j] = s;
+			cl[r * n + iv + j] = s;
 		}
+		for (int j = 0; j < ni; j++) {
+			double s = 0;
+			for (int t = 0; t < LQG_NU; t++)
+				s -= k->p.gam[i * LQG_NU + t] * g->ki[t][j];
+			cl[r * n + iz + j] = s;
+		}
+	}
+	/* z+ = z + T ang (E p + M Co x) */
+	for (int i = 0; i < ni; i++) {
+		int r = iz + i;
+		for (int j = 0; j < no; j++) {
+			double s = 0;
+			for (int t = 0; t < nk; t++)
+				s += g->ang[i][t] * mco[t * no + j];
+			cl[r * n + j] = o->period_s * s;
+		}
+		for (int j = 0; j < nk; j++) {
+			double s = 0;
+			for (int t = 0; t < nk; t++)
+				s += g->ang[i][t] * e[t * nk + j];
+			cl[r * n + no + j] = o->period_s * s;
+		}
+		cl[r * n + r] = 1;
 	}
 	/* v+ = u */
 	for (int i = 0; i < LQG_NU; i++) {
-		int r = no + nk + i;
+		int r = iv + i;
 		for (int j = 0; j < no; j++)
 			cl[r * n + j] = ux[i * no + j];
 		for (int j = 0; j < nk; j++)
 			cl[r * n + no + j] = up[i * nk + j];
+		for (int j = 0; j < ni; j++)
+			cl[r * n + iz + j] = -g->ki[i][j];
 		for (int j = 0; j < LQG_NU; j++)
-			cl[r * n + no + nk + j] = uv[i * LQG_NU + j];
+			cl[r * n + iv + j] = uv[i * LQG_NU + j];
 	}
 	*ncl = n;
 	return 0;
@@ -357,7 +393,7 @@ static int observer_loop(const struct lqg_plant *o, const struct lqg_est *k,
 
 /* The regulator's design, step by step: its matrices, sized for the largest model. */
 struct ctl_work {
-	int n, nx, nq, nr, na;
+	int n, nx, nq, nr, ni, na;
 	double eb[NX * LQG_N_MAX], pb[LQG_N_MAX * NX];		      /* q = E eta, eta = P q */
 	double phir[LQG_N_MAX * LQG_N_MAX], gamr[LQG_N_MAX * LQG_NU]; /* reduced, discrete */
 	double czr[8 * LQG_N_MAX], wz[8]; /* weighted outputs, weights */
@@ -437,11 +473,15 @@ static void ctl_outputs(const struct lqg_ctl *g, struct ctl_work *wk, const stru
  * The previous volts join the state so that their change costs too:
  * [eta; v]+ = [Phi 0; 0 0] [eta; v] + [Gam; I] u, with the cost
  * z'Wz + u'Ru + (u - v)'S(u - v), i.e. Q = diag(Cz'WCz, S), R + S and
- * the cross term L = [0; -S].
+ * the cross term L = [0; -S].  With integral action the hub angles'
+ * integrals i join between them, i+ = i + T Ch eta, weighted
+ * 1 / control.lqr.integral_rad_s^2: at rest the tip is where the hub
+ * is, and the hub's estimate is the encoder's, not the gauges' noisier
+ * bending, so tip feedback integrates the hub's error too.
  */
 static void ctl_augment(struct ctl_work *wk, const struct cfg_lqr *w, double t)
 {
-	int nr = wk->nr, na = wk->na;
+	int nr = wk->nr, na = wk->na, ni = wk->ni, iv = nr + ni;
 
 	zero(wk->aa, na * na);
 	zero(wk->ba, na * LQG_NU);
@@ -459,19 +499,26 @@ static void ctl_augment(struct ctl_work *wk, const struct cfg_lqr *w, double t)
 		for (int j = 0; j < LQG_NU; j++)
 			wk->ba[i * LQG_NU + j] = wk->gamr[i * LQG_NU + j];
 	}
+	for (int j = 0; j < ni; j++) {
+		int r = nr + j;
+		wk->aa[r * na + r] = 1;
+		for (int c = 0; c < nr; c++) /* the hub angle: its row of q = E eta */
+			wk->aa[r * na + c] = t * wk->eb[j * nr + c];
+		wk->qa[r * na + r] = 1 / (w->integral_rad_s[j] * w->integral_rad_s[j]);
+	}
 	for (int j = 0; j < LQG_NU; j++) {
 		double rate = w->volts_rate_V_per_s[j] * t, s = 1 / (rate * rate);
-		wk->ba[(nr + j) * LQG_NU + j] = 1;
-		wk->qa[(nr + j) * na + nr + j] = s;
+		wk->ba[(iv + j) * LQG_NU + j] = 1;
+		wk->qa[(iv + j) * na + iv + j] = s;
 		wk->ra[j * LQG_NU + j] = 1 / (w->volts_V[j] * w->volts_V[j]) + s;
-		wk->la[(nr + j) * LQG_NU + j] = -s;
+		wk->la[(iv + j) * LQG_NU + j] = -s;
 	}
 }
 
 /* The LQR on the augmented design, its gains on the reduced and the full state, its poles. */
 static int ctl_gains(struct lqg_ctl *g, struct ctl_work *wk, char *err, size_t errlen)
 {
-	int nx = wk->nx, nr = wk->nr, na = wk->na, ret;
+	int nx = wk->nx, nr = wk->nr, na = wk->na, iv = nr + wk->ni, ret;
 	char why[256];
 
 	ret = lqg_dlqr(na, LQG_NU, wk->aa, wk->ba, wk->qa, wk->ra, wk->la, wk->ka, wk->xa, why,
@@ -486,7 +533,9 @@ static int ctl_gains(struct lqg_ctl *g, struct ctl_work *wk, char *err, size_t e
 		for (int j = 0; j < nr; j++)
 			g->kz[i][j] = wk->ka[i * na + j];
 		for (int j = 0; j < LQG_NU; j++)
-			g->ku[i][j] = wk->ka[i * na + nr + j];
+			g->ku[i][j] = wk->ka[i * na + iv + j];
+		for (int j = 0; j < wk->ni; j++)
+			g->ki[i][j] = wk->ka[i * na + nr + j];
 		/* on the estimate: kx = kz P */
 		for (int j = 0; j < nx; j++) {
 			double s = 0;
@@ -611,8 +660,20 @@ int lqg_ctl_design(struct lqg_ctl *g, const struct lqg_est *k, const struct mode
 	wk->nx = 2 * dm->n;
 	wk->nq = 2 + g->modes;
 	wk->nr = g->nr = 2 * wk->nq;
-	wk->na = wk->nr + LQG_NU;
+	wk->ni = g->ni =
+	    c->control.lqr.integral_rad_s[0] > 0 || c->control.lqr.integral_rad_s[1] > 0 ? 2 : 0;
+	for (int j = 0; j < g->ni; j++)
+		if (!(c->control.lqr.integral_rad_s[j] > 0)) {
+			errmsg(err, errlen,
+			       "control.lqr.integral_rad_s: integral action on one joint "
+			       "needs it on both (joint %d has 0)",
+			       j + 1);
+			return -EINVAL;
+		}
+	wk->na = wk->nr + wk->ni + LQG_NU;
 	ret = ctl_reduce(g, wk, dm, c, err, errlen);
+	for (int j = 0; !ret && j < 2; j++)
+		g->ang[j][j] = 1;
 	if (!ret) {
 		ctl_outputs(g, wk, dm, &c->control.lqr);
 		ctl_augment(wk, &c->control.lqr, dm->period_s);

@@ -82,9 +82,12 @@ struct lqg_ctl {
 	double kept_hz[2 * MODEL_MODES_MAX];  /* their frequencies */
 	double dropped_hz[2 * MODEL_MODES_MAX];
 	int n_dropped;
-	/* u = uff - kx (xhat - xref) - ku (u(k-1) - uff(k-1)) */
+	/* u = uff - kx (xhat - xref) - ki z - ku (u(k-1) - uff(k-1)) */
 	double kx[LQG_NU][MODEL_X_MAX];
 	double ku[LQG_NU][LQG_NU];
+	int ni;                               /* integrals: 0, or 2 (control.lqr.integral_rad_s) */
+	double ki[LQG_NU][LQG_NU];            /* on z, z+ = z + T clip(hub angle - its target) */
+	double ang[LQG_NU][MODEL_X_MAX];      /* the integrated angle, the hub's = ang[j] . xhat */
 	double kz[LQG_NU][LQG_N_MAX];         /* the gain on the design's own state */
 	/* the reference: q_flex = fq hub_acc, uff = fu hub_acc + fv hub_rate */
 	double fq[MODEL_N_MAX][LQG_NU];       /* m per rad/s^2 (rows of theta: 0) */

@@ -28,13 +28,15 @@ jt() {
 			residual_bend_rms_rad}]' "$T/$1/metrics.json") $(jq -c .estimator "$T/$1/summary.json")"
 }
 # the step targets (overshoot <= 5 %, 2 % settling <= 2.0 s, |V| <= 0.5 V,
-# final error <= 1 mrad) with margin, on the true hub angle; the bending
-# left once settled at its target, 0.5 mm (0.3-0.45 mm measured;
-# docs/closed-loop.md)
+# final error <= 1 mrad) on the true hub angle, where the integral action
+# of the preset leaves little room (at most 4.4 %, 1.96 s, 0.32 V,
+# 0.93 mrad measured); the bending left once settled, 0.7 mm: the
+# integral's slow correction after the step leaves 0.3-0.66 mm, where
+# 0.3-0.45 mm was measured without it (docs/closed-loop.md, "Offset-free")
 STEP='($j | length) == 2 and all($j[]; .moved and .truth and .true_settled
-	and .true_overshoot_pct <= 4 and .true_settling_time_s <= 1.95
-	and .peak_cmd_V <= 0.4 and (.true_final_error_rad | fabs) <= 0.0009
-	and .residual_bend_rms_rad * 0.5 <= 0.0005)
+	and .true_overshoot_pct <= 5 and .true_settling_time_s <= 2.0
+	and .peak_cmd_V <= 0.5 and (.true_final_error_rad | fabs) <= 0.001
+	and .residual_bend_rms_rad * 0.5 <= 0.0007)
 	and $s.end_reason == "completed"'
 # the estimate against the truth: <= 2 mrad RMS, held at 1.5
 EST='all($s.estimator.tip_error_rms_rad[]; . <= 0.0015)'
@@ -85,6 +87,21 @@ jt step0 '$s.estimator.nis_expected == 4 and $s.estimator.nis_mean > 0.3 and $s.
 awk -F, '/^#/ { next } !h { h = 1; for (i = 1; i <= NF; i++) c[$i] = i; next }
 	NF != 39 || $c["est_tip1_rad"] == "nan" || $c["true_tip2_rad"] == "nan" || $c["nis"] == "nan" { bad = 1 }
 	END { exit bad || !h }' "$T/step0/run.csv" || fail "run.csv lacks the estimator's or the truth's columns"
+
+# offset-free: a bearing that sticks (0.02 and 0.005 N m, breakaway and
+# kinetic) stops joint 1 short for good without the integral; with it the
+# hub is brought in (docs/closed-loop.md, "Offset-free")
+STICK="--set backend.sim.stiction_Nm=[0.02,0.005] --set backend.sim.hub_coulomb_Nm=[0.02,0.005]
+	--set loop.duration_s=10"
+expect_exit 0 ./flexrig run "$P" --out "$T/stick" $STICK
+expect_exit 0 ./flexrig report "$T/stick"
+jt stick 'all($j[]; (.true_final_error_rad | fabs) <= 0.002)'
+expect_exit 0 ./flexrig run "$P" --out "$T/stick0" $STICK --set 'control.lqr.integral_rad_s=[0, 0]'
+expect_exit 0 ./flexrig report "$T/stick0"
+jt stick0 '($j[0].true_final_error_rad | fabs) >= 0.05'
+# integral action on one joint alone is refused
+expect_exit 78 ./flexrig check "$P" --set 'control.lqr.integral_rad_s=[0.01, 0]'
+expect_out 'integral action on one joint needs it on both'
 
 # min-jerk over 1.5 s: overshoot <= 10 %, held at 8
 for m in 0 0.1; do

@@ -155,12 +155,13 @@ static void *driver_main(void *arg)
 		{"profile.joints.1.target_rad", "0.05"},
 		{"profile.joints.1.move_s", "0.5"},
 	};
-	/* state feedback: the Kalman filter and the LQR, a step and a min-jerk move, tip feedback */
+	/* state feedback: the Kalman filter and the LQR with its integrals, a step and a min-jerk move, tip feedback */
 	static const struct cfg_override lqr[] = {
 		{"loop.duration_s", "1"},
 		{"control.type", "lqr"},
 		{"control.design_modes", "2"},
 		{"control.feedback", "tip"},
+		{"control.lqr.integral_rad_s", "[0.01, 0.01]"},
 		{"estimator.type", "kalman"},
 		{"control.joints.0.limit_V", "0.5"},
 		{"control.joints.1.limit_V", "0.5"},
