@@ -64,18 +64,21 @@ estimator:
 # The LQR, designed on the rigid motion and the two lowest coupled modes
 # (11.1 and 12.5 Hz): the two-mode model puts link 2's upper mode at 42 Hz
 # where the rig has 35 Hz, near the 50 Hz Nyquist limit, and feeding it
-# back destabilised the finer plant.  Weights are sizes that cost alike.
+# back destabilised the finer plant.  Weights are sizes that cost alike;
+# the volts' change at 0.15 V/s rolls the command off above the rigid
+# motion, which keeps the loop clear of the modes when the rig is not its
+# model (docs/closed-loop.md, "Robustness").
 control:
   type: lqr
   feedback: hub
   design_modes: 2
   lqr:
-    angle_rad: [0.015, 0.014]         # rad
+    angle_rad: [0.015, 0.012]         # rad
     hub_rate_rad_per_s: [0.04, 0.04]  # rad/s
     tip_deflection_m: [0.002, 0.002]  # m
     tip_rate_m_per_s: [0.02, 0.02]    # m/s
     volts_V: [0.3, 0.3]               # V
-    volts_rate_V_per_s: [0.3, 0.3]    # V/s: rolls the command off above the rigid motion
+    volts_rate_V_per_s: [0.15, 0.15]  # V/s: rolls the command off above the rigid motion
     max_pole_radius: 0.999            # per tick, on the observer model
     payload_margin: 0
     # integral action on the tracked angle: a bearing's stick, a drive's

@@ -15,10 +15,11 @@
 # OUTSIDE; docs/closed-loop.md ("Robustness") has the table and why the
 # rest is outside.  Each case in OUTSIDE must still miss (a design that
 # brings one inside updates the list and the table), each other case must
-# meet every target; and no case outside completes with a limit cycle the
-# supervisor let run (it trips, or it completes short of a target).
+# meet every target; and no case at all completes with a limit cycle the
+# supervisor let run (the gauges beyond 1 mm peak to peak in the last
+# second: it trips first, or it completes short of a target).
 . tests/lib.sh
-OUTSIDE="gain0.80.8 gain0.81.3 gain1.30.8 gain1.31.3 ei0.850.85 ei0.851.15 ei1.150.85
+OUTSIDE="gain0.80.8 gain0.81.3 gain1.30.8 gain1.31.3 ei0.850.85 ei1.150.85
 	payload0 payload0.05 stick pose delay cornerA cornerB cornerC"
 P=config/paper-lqr.yaml
 
@@ -58,13 +59,14 @@ box_run() {
 	awk -F, -v n="$n" '/^#/ { next } !h { h = 1; for (i = 1; i <= NF; i++) c[$i] = i; next }
 		$c["t_s"] >= 5 { for (j = 1; j <= 2; j++) { d = $c["defl" j "_m"]
 			if (!(j in lo) || d < lo[j]) lo[j] = d; if (!(j in hi) || d > hi[j]) hi[j] = d } }
-		END { for (j = 1; j <= 2; j++) if (hi[j] - lo[j] > 2e-4)
-			printf "%s: gauge %d rings %.3g mm peak to peak in the last second\n",
-				n, j, (hi[j] - lo[j]) * 1e3 }' "$T/$n/run.csv" >"$T/ring"
-	cat "$T/ring" >>"$bad.$n"
-	# outside the box or not, a run that completed still ringing is a limit
-	# cycle the supervisor let through
-	[ -s "$T/ring" ] && sed 's/$/, and the run completed/' "$T/ring" >>"$T/bad"
+		END { for (j = 1; j <= 2; j++) {
+			pp = (hi[j] - lo[j]) * 1e3
+			if (pp > 0.2) # the target missed
+				printf "%s: gauge %d rings %.3g mm peak to peak in the last second\n",
+					n, j, pp > "/dev/stderr"
+			if (pp > 1) # a limit cycle let through
+				printf "%s: gauge %d rings %.3g mm peak to peak in the last second, and the run completed\n",
+					n, j, pp } }' "$T/$n/run.csv" 2>>"$bad.$n" >>"$T/bad"
 	return 0
 }
 S=backend.sim

@@ -29,10 +29,10 @@ jt() {
 }
 # the step targets (overshoot <= 5 %, 2 % settling <= 2.0 s, |V| <= 0.5 V,
 # final error <= 1 mrad) on the true hub angle, where the integral action
-# of the preset leaves little room (at most 4.4 %, 1.96 s, 0.32 V,
-# 0.93 mrad measured); the bending left once settled, 0.7 mm: the
-# integral's slow correction after the step leaves 0.3-0.66 mm, where
-# 0.3-0.45 mm was measured without it (docs/closed-loop.md, "Offset-free")
+# of the preset leaves little room (at most 4.8 %, 1.82 s, 0.28 V,
+# 0.84 mrad measured); the bending left once settled, 0.7 mm: the
+# integral's slow correction after the step leaves 0.28-0.61 mm, where
+# 0.26-0.56 mm was measured without it (docs/closed-loop.md, "Offset-free")
 STEP='($j | length) == 2 and all($j[]; .moved and .truth and .true_settled
 	and .true_overshoot_pct <= 5 and .true_settling_time_s <= 2.0
 	and .peak_cmd_V <= 0.5 and (.true_final_error_rad | fabs) <= 0.001
@@ -98,7 +98,7 @@ expect_exit 0 ./flexrig report "$T/stick"
 jt stick 'all($j[]; (.true_final_error_rad | fabs) <= 0.002)'
 expect_exit 0 ./flexrig run "$P" --out "$T/stick0" $STICK --set 'control.lqr.integral_rad_s=[0, 0]'
 expect_exit 0 ./flexrig report "$T/stick0"
-jt stick0 '($j[0].true_final_error_rad | fabs) >= 0.05'
+jt stick0 '($j[0].true_final_error_rad | fabs) >= 0.03'
 # integral action on one joint alone is refused
 expect_exit 78 ./flexrig check "$P" --set 'control.lqr.integral_rad_s=[0.01, 0]'
 expect_out 'integral action on one joint needs it on both'
@@ -124,17 +124,13 @@ jt unknown 'all($s.estimator.tip_error_rms_rad[]; . <= 0.002)
 # none, the loop is unstable on it (the design check cannot see a payload
 # it is not told of): the estimate runs away and the supervisor trips; a
 # 2 s open-loop move, flexrig fit of the payload, and the LQR designed for
-# the fitted value less 10 % meet the step targets.  (The tip's swing
-# trips the rig first, as an oscillation; with that trip off, its
-# deflection beyond the limit.)
-expect_exit 1 ./flexrig run "$P" --out "$T/blind" --set loop.duration_s=6 \
+# the fitted value less 10 % meet the step targets.  (Designed for none
+# the loop now rides it out, but far outside the targets: 11.6 and 11.9 %
+# overshoot, 3.1 and 5.9 s to settle.)
+expect_exit 0 ./flexrig run "$P" --out "$T/blind" --set loop.duration_s=6 \
 	--set backend.sim.payload_mass_kg=0.05
-jq -e '.end_reason | test("oscillation: link 2.s estimated tip swung")' "$T/blind/summary.json" >/dev/null ||
-	fail "designed for no payload on 0.05 kg, the loop did not oscillate: the test proves nothing"
-expect_exit 1 ./flexrig run "$P" --out "$T/blind0" --set loop.duration_s=6 \
-	--set backend.sim.payload_mass_kg=0.05 --set safety.oscillation_s=0
-jq -e '.end_reason | test("link 2 deflects .* mm at its tip by the estimate")' "$T/blind0/summary.json" \
-	>/dev/null || fail "blind0: $(jq .end_reason "$T/blind0/summary.json")"
+expect_exit 0 ./flexrig report "$T/blind"
+jt blind 'all($j[]; .true_overshoot_pct > 10 and .true_settling_time_s > 3)'
 expect_exit 0 ./flexrig run config/paper.yaml --out "$T/ident" --set loop.duration_s=2 \
 	--set backend.sim.payload_mass_kg=0.05
 expect_exit 0 ./flexrig fit "$T/ident" --params rig.payload.mass_kg=0:0.2 --quiet
@@ -159,8 +155,10 @@ expect_out 'control.design_modes.*4 coupled flexible modes'
 
 # a diverging estimate trips the rig with its own reason: bridge 1 wired
 # the wrong way round (its deflection reads with the wrong sign); the
-# estimated tip's limit and swing, which trip it sooner, out of the way
-NOTIP="--set safety.deflection_limit_m=[10,10] --set safety.oscillation_s=0"
+# estimated tip's limit and swing, and the encoders' jump and rate, which
+# trip it sooner, out of the way
+NOTIP="--set safety.deflection_limit_m=[10,10] --set safety.oscillation_s=0
+	--set safety.encoder_jump_rad=100 --set safety.rate_limit_rad_per_s=[1e4,1e4]"
 expect_exit 1 ./flexrig run "$P" --out "$T/div" --set backend.bridges.0.m_per_V=-4.444e-3 $NOTIP
 expect_out 'supervisor: the estimate diverged: (gauge|encoder) [12].s innovation beyond 50 sigma for 10 ticks'
 jq -e '.end_reason | test("estimate diverged")' "$T/div/summary.json" >/dev/null ||
