@@ -18,6 +18,8 @@
 #define CFG_JOINTS 2          /* two links, two hubs, two drives */
 #define CFG_MODES_MAX 4       /* assumed modes per link, at most */
 #define CFG_SEGMENTS_MAX 64   /* points of a `segments` profile */
+#define CFG_SIM_DELAY_MAX     100  /* backend.sim.dac_delay_ticks, at most */
+#define CFG_OSC_REVERSALS_MAX 64   /* safety.oscillation_reversals, at most */
 #define CFG_PATH_MAX 512
 #define CFG_NAME_MAX 128
 #define CFG_ERR_MAX 512
@@ -118,8 +120,12 @@ struct cfg_sim {
 	enum cfg_bool foreshortening; /* plant kinematics, as model.foreshortening */
 	double payload_mass_kg;       /* true payload; < 0 = same as rig */
 	double payload_inertia_kgm2;  /* < 0 = same as rig */
-	double ei_scale;              /* true EI = rig EI * this */
-	double drive_gain_scale;      /* true drive gain = rig gain * this */
+	double ei_scale[CFG_JOINTS];  /* true EI = rig EI * this, per link */
+	double drive_gain_scale[CFG_JOINTS]; /* true drive gain = rig gain * this, per joint */
+	double damping_ratio;		/* the plant's modal damping ratio; < 0 = the model's */
+	double stiction_Nm[CFG_JOINTS]; /* breakaway torque of a hub at rest; 0 = none */
+	int dac_delay_ticks; /* the plant gets the command written this many ticks earlier */
+	double bridge_gain_scale[CFG_JOINTS];	    /* true bridge gain = the sim's chain * this */
 	double hub_viscous_Nms_per_rad[CFG_JOINTS]; /* extra true friction */
 	double hub_coulomb_Nm[CFG_JOINTS];
 	double amp_limit_V[CFG_JOINTS]; /* amplifier saturation */
@@ -278,6 +284,11 @@ struct cfg_safety {
 	int max_consecutive_overruns;            /* more in a row trips; 0 = never */
 	double stale_s;                          /* a sensor frozen this long trips; 0 = never */
 	double stale_min_V;                      /* encoders count as frozen only under at least this command */
+	double oscillation_s;			 /* window of the oscillation trip; 0 = never */
+	int oscillation_reversals;		 /* this many swings within it trip */
+	double oscillation_command_fraction;  /* a command's swing: from one limit's fraction to the
+						 other's */
+	double oscillation_tip_m[CFG_JOINTS]; /* an estimated tip's swing: from +this to -this */
 };
 
 /*
@@ -329,6 +340,11 @@ struct cfg_lqr {
 	double volts_rate_V_per_s[CFG_JOINTS];  /* how fast the command changes */
 	double max_pole_radius;                 /* closed loop per tick, at most */
 	double payload_margin;                  /* design for the payload * (1 - this) */
+	double min_gain_margin_dB;		/* at each plant input, both ways; 0 = none */
+	double min_phase_margin_deg;		/* 0 = none */
+	double min_disk_margin;			/* alpha; 0 = none */
+	double integral_rad_s[CFG_JOINTS];	/* size of the angle error's integral; 0 = none */
+	double integral_band_rad;		/* the error integrated is clipped to +/- this */
 };
 
 /* control.plugin.params: a free mapping of scalars, kept as the text written. */

@@ -35,6 +35,7 @@ enum key_type {
 #define KF_NONZERO  0x40 /* 0 excluded from the range */
 #define KF_NONEMPTY 0x80 /* strings: "" rejected */
 #define KF_BARE	    0x100 /* K_PATH: a bare name (no '/') stays a name, unresolved */
+#define KF_BOTH	    0x200 /* K_PAIR: a single number is both joints' value */
 
 /* Profile types a key belongs to; 0 = every type. */
 #define PK(k)	(1u << (k))

@@ -16,6 +16,7 @@
 #include "config/jbuild.h"
 #include "config/outfile.h"
 #include "daemon/runlog_internal.h"
+#include "model/lqgdesign.h"
 #include "model/metrics.h"
 #include "model/shaping.h"
 #include "version.h"
@@ -185,6 +186,17 @@ static json_t *shaper_json(const struct cfg *c)
 	return shaping_json(&sh);
 }
 
+/* The LQR's margins (designed the same way at start, so it succeeds), or null. */
+static json_t *margins_json(const struct cfg *c)
+{
+	struct lqg_margins mg;
+	char err[CFG_ERR_MAX];
+
+	if (lqg_design_margins(c, &mg, err, sizeof(err)))
+		return json_pack("{s:s}", "error", err);
+	return lqg_margins_json(&mg);
+}
+
 static json_t *summary_json(struct jb *b, const struct runlog *w, const struct run_stats *st,
 			    const struct runcsv *csv)
 {
@@ -218,6 +230,7 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 	jb_set(b, root, "observer", observer_json(b, csv));
 	jb_set(b, root, "estimator", estimator_json(b, csv));
 	jb_set(b, root, "shaper", shaper_json(c));
+	jb_set(b, root, "margins", margins_json(c));
 	if (st && st->plugin_name) {
 		json_t *pl = json_object();
 

@@ -161,20 +161,22 @@ static void *driver_main(void *arg)
 		{"profile.joints.1.target_rad", "0.05"},
 		{"profile.joints.1.move_s", "0.5"},
 	};
-	/* state feedback: the Kalman filter and the LQR, a step and a min-jerk move, tip feedback */
+	/* state feedback: the Kalman filter and the LQR with its integrals, a step and a min-jerk
+	 * move, tip feedback */
 	static const struct cfg_override lqr[] = {
-		{"loop.duration_s", "1"},
-		{"control.type", "lqr"},
-		{"control.design_modes", "2"},
-		{"control.feedback", "tip"},
-		{"estimator.type", "kalman"},
-		{"control.joints.0.limit_V", "0.5"},
-		{"control.joints.1.limit_V", "0.5"},
-		{"profile.joints.0.type", "min-jerk"},
-		{"profile.joints.0.target_rad", "-0.1"},
-		{"profile.joints.0.move_s", "0.5"},
-		{"profile.joints.1.type", "step"},
-		{"profile.joints.1.target_rad", "0.05"},
+	    {"loop.duration_s", "1"},
+	    {"control.type", "lqr"},
+	    {"control.design_modes", "2"},
+	    {"control.feedback", "tip"},
+	    {"control.lqr.integral_rad_s", "[0.01, 0.01]"},
+	    {"estimator.type", "kalman"},
+	    {"control.joints.0.limit_V", "0.5"},
+	    {"control.joints.1.limit_V", "0.5"},
+	    {"profile.joints.0.type", "min-jerk"},
+	    {"profile.joints.0.target_rad", "-0.1"},
+	    {"profile.joints.0.move_s", "0.5"},
+	    {"profile.joints.1.type", "step"},
+	    {"profile.joints.1.target_rad", "0.05"},
 	};
 	static const struct cfg_override ramp[] = {{"loop.duration_s", "5"},
 						   {"loop.stop_ramp_s", "0.2"}};
