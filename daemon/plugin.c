@@ -263,7 +263,7 @@ static char *config_text(const struct cfg *c)
 }
 
 /* The setup's LQR part, from design @g, copied row-major without padding. */
-static void setup_lqr(struct plugin *p, const struct lqg_ctl *g)
+static void setup_lqr(struct plugin *p, const struct lqg_ctl *g, double band_rad)
 {
 	struct flexrig_ctl_setup *s = &p->setup;
 	int nx = g->n, nq = g->n / 2;
@@ -283,6 +283,12 @@ static void setup_lqr(struct plugin *p, const struct lqg_ctl *g)
 	for (int j = 0; j < 2; j++)
 		for (int q = 0; q < nq; q++)
 			p->tip_q[j * nq + q] = g->tip_q[j][q];
+	for (int j = 0; j < g->ni; j++) {
+		for (int i = 0; i < LQG_NU; i++)
+			p->ki[i * g->ni + j] = g->ki[i][j];
+		for (int q = 0; q < nx; q++)
+			p->ang[j * nx + q] = g->ang[j][q];
+	}
 	s->have_lqr = 1;
 	s->lqr_tip = g->tip;
 	s->lqr_kx = p->kx;
@@ -291,6 +297,10 @@ static void setup_lqr(struct plugin *p, const struct lqg_ctl *g)
 	s->lqr_fu = p->fu;
 	s->lqr_fv = p->fv;
 	s->lqr_tip_q = p->tip_q;
+	s->lqr_ni = g->ni;
+	s->lqr_ki = p->ki;
+	s->lqr_ang = p->ang;
+	s->lqr_integral_band_rad = band_rad;
 }
 
 int plugin_init(struct plugin *p, const struct cfg *c, const struct model *obs,
@@ -343,7 +353,7 @@ int plugin_init(struct plugin *p, const struct cfg *c, const struct model *obs,
 	s->have_estimator = kalman_m != NULL;
 	s->kalman_m = kalman_m;
 	if (g)
-		setup_lqr(p, g);
+		setup_lqr(p, g, c->control.lqr.integral_band_rad);
 	for (int i = 0; i < c->control.plugin.params.n; i++) {
 		p->params[i].key = c->control.plugin.params.p[i].key;
 		p->params[i].value = c->control.plugin.params.p[i].value;

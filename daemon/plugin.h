@@ -33,7 +33,8 @@ struct plugin {
 	char *config_yaml;
 	struct lqg_plant plant;
 	double kx[LQG_NU * MODEL_X_MAX], ku[LQG_NU * LQG_NU], fq[MODEL_N_MAX * LQG_NU],
-	    fu[LQG_NU * LQG_NU], fv[LQG_NU], tip_q[2 * MODEL_N_MAX], tip[2 * MODEL_X_MAX];
+	    fu[LQG_NU * LQG_NU], fv[LQG_NU], tip_q[2 * MODEL_N_MAX], tip[2 * MODEL_X_MAX],
+	    ki[LQG_NU * LQG_NU], ang[LQG_NU * MODEL_X_MAX];
 	double lo_V[2], hi_V[2];
 	int64_t max_step_ns; /* control.plugin.max_step_share of the period */
 	int max_bad;	     /* control.plugin.max_bad_outputs */

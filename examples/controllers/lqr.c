@@ -20,7 +20,7 @@
 
 struct lqr {
 	const struct flexrig_ctl_setup *s;
-	double uff_prev[2], uff[2];
+	double uff_prev[2], uff[2], z[2]; /* z: the integrals of the angle errors, rad s */
 	double *xref;
 };
 
@@ -54,6 +54,7 @@ static void lqr_reset(void *state)
 	struct lqr *p = state;
 
 	p->uff_prev[0] = p->uff_prev[1] = 0;
+	p->z[0] = p->z[1] = 0;
 }
 
 static void lqr_step(void *state, const struct flexrig_ctl_input *in, double out_V[2])
@@ -63,7 +64,7 @@ static void lqr_step(void *state, const struct flexrig_ctl_input *in, double out
 	const int nx = s->nx, n = nx / 2;
 	const double *acc = in->sp_acc_rad_per_s2, *jerk = in->sp_jerk_rad_per_s3;
 	double *xref = p->xref;
-	int ok = 1;
+	int ok = 1, clipped = 0;
 
 	for (int q = 0; q < n; q++) {
 		xref[q] = s->lqr_fq[q * 2] * acc[0] + s->lqr_fq[q * 2 + 1] * acc[1];
@@ -90,6 +91,8 @@ static void lqr_step(void *state, const struct flexrig_ctl_input *in, double out
 			u -= s->lqr_kx[i * nx + j] * (in->xhat[j] - xref[j]);
 		for (int j = 0; j < 2; j++)
 			u -= s->lqr_ku[i * 2 + j] * (in->prev_V[j] - p->uff_prev[j]);
+		for (int j = 0; j < s->lqr_ni; j++)
+			u -= s->lqr_ki[i * s->lqr_ni + j] * p->z[j];
 		out_V[i] = u;
 		if (!isfinite(u))
 			ok = 0;
@@ -100,7 +103,18 @@ static void lqr_step(void *state, const struct flexrig_ctl_input *in, double out
 		out_V[i] = u < s->out_lo_V[i]	? s->out_lo_V[i]
 			   : u > s->out_hi_V[i] ? s->out_hi_V[i]
 						: u;
+		if (out_V[i] != u)
+			clipped = 1;
 		p->uff_prev[i] = p->uff[i];
+	}
+	/* the integrals, on a tick that was not clipped: the hub's angle against its target */
+	for (int j = 0; ok && !clipped && j < s->lqr_ni; j++) {
+		double e = -xref[j], band = s->lqr_integral_band_rad;
+
+		for (int q = 0; q < nx; q++)
+			e += s->lqr_ang[j * nx + q] * in->xhat[q];
+		e = e < -band ? -band : e > band ? band : e;
+		p->z[j] += s->period_s * e;
 	}
 }
 

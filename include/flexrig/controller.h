@@ -98,8 +98,11 @@ struct flexrig_ctl_setup {
 	 * The LQR the config's control.lqr weights design on the estimator's
 	 * model (as control.type lqr would), when the estimator runs and the
 	 * design is accepted; else 0 / NULL.
-	 *   u = uff - kx (xhat - xref) - ku (u_prev - uff_prev)
+	 *   u = uff - kx (xhat - xref) - ku (u_prev - uff_prev) - ki z
 	 *   q_flex ref = fq acc (and fq jerk for its rate), uff = fu acc + fv rate_ref
+	 * With integral action (control.lqr.integral_rad_s, lqr_ni = 2), after a
+	 * tick whose outputs were all finite and none clipped:
+	 *   z[j] += period_s * clip(ang[j] . xhat - xref[j], +/- lqr_integral_band_rad)
 	 */
 	int have_lqr;
 	int lqr_tip;		 /* the angle weighted is the tip's */
@@ -109,6 +112,10 @@ struct flexrig_ctl_setup {
 	const double *lqr_fu;	 /* nu x nu: V per rad/s^2 */
 	const double *lqr_fv;	 /* nu: V per rad/s */
 	const double *lqr_tip_q; /* 2 x (nx / 2): tip angle - hub angle per coordinate, rad/m */
+	int lqr_ni;		 /* integrals: 0, or 2 (one per joint) */
+	const double *lqr_ki;	 /* nu x lqr_ni: V per rad s */
+	const double *lqr_ang;	 /* lqr_ni x nx: the integrated angle j = lqr_ang[j] . xhat, rad */
+	double lqr_integral_band_rad; /* the error integrated is clipped to +/- this, rad */
 
 	/* control.plugin.params, in the file's order */
 	struct flexrig_ctl_param *params;

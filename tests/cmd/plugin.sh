@@ -88,11 +88,11 @@ awk '/^```c$/ { on = 1; next } /^```$/ && on { exit } on' docs/controllers.md >"
 [ "$(wc -l <"$T/hold.c")" -ge 30 ] || fail "no tutorial code in docs/controllers.md"
 plugin_cc "$T/hold.so" "$T/hold.c"
 expect_exit 0 ./flexrig check config/paper-pid.yaml --set control.type=plugin \
-	--set control.plugin.path="$T/hold.so" --set 'control.plugin.params={kp: 1.2}'
+	--set control.plugin.path="$T/hold.so" --set 'control.plugin.params={kp: 0.7}'
 expect_out '^# plugin: hold, version 0.1, controller ABI 1'
-expect_out '^# plugin parameters taken: kp = 1.2$'
+expect_out '^# plugin parameters taken: kp = 0.7$'
 expect_exit 0 ./flexrig run config/paper-pid.yaml --set control.type=plugin \
-	--set control.plugin.path="$T/hold.so" --set 'control.plugin.params={kp: 1.2}' --out "$T/hold"
+	--set control.plugin.path="$T/hold.so" --set 'control.plugin.params={kp: 0.7}' --out "$T/hold"
 expect_out 'paper-pid: completed, 2000 ticks'
 # the header is C++'s too (build-essential's g++): a plugin in C++ loads
 cat >"$T/cpp.cc" <<'CPP'
