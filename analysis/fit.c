@@ -132,33 +132,52 @@ static int alloc_rec(struct fit *f, size_t n, char *err, size_t errlen)
 static int copy_rec(struct fit *f, const struct runcsv *csv, const struct rec_cols *k,
 		    const char *path, char *err, size_t errlen)
 {
-	for (size_t t = 0; t < f->rec.n; t++) {
+	size_t base = f->rec.nseg ? f->rec.seg_start[f->rec.nseg - 1] : 0;
+
+	for (size_t t = 0; t + base < f->rec.n; t++) {
 		if (runcsv_get(csv, t, k->kt) != (double)t) {
 			errmsg(err, errlen, "%s: row %zu is tick %.17g: the record skips ticks",
 			       path, t + 1, runcsv_get(csv, t, k->kt));
 			return -ENODATA;
 		}
+		double *cmd = f->rec.cmd_V + (base + t) * 2;
+		double *meas = f->rec.meas + (base + t) * FIT_SIGNALS;
+
 		for (int j = 0; j < 2; j++)
-			f->rec.cmd_V[t * 2 + j] = runcsv_get(csv, t, k->kc[j]);
+			cmd[j] = runcsv_get(csv, t, k->kc[j]);
 		for (int s = 0; s < FIT_SIGNALS; s++) {
-			f->rec.meas[t * FIT_SIGNALS + s] = runcsv_get(csv, t, k->ks[s]);
-			f->rec.model_csv[t * FIT_SIGNALS + s] =
+			meas[s] = runcsv_get(csv, t, k->ks[s]);
+			f->rec.model_csv[(base + t) * FIT_SIGNALS + s] =
 			    k->km[s] >= 0 ? runcsv_get(csv, t, k->km[s]) : NAN;
 		}
 		for (int j = 0; j < 2; j++)
-			if (!isfinite(f->rec.cmd_V[t * 2 + j])) {
+			if (!isfinite(cmd[j])) {
 				errmsg(err, errlen, "%s: tick %zu: %s is not finite", path, t,
 				       cmd_cols[j]);
 				return -ENODATA;
 			}
 		for (int s = 0; s < FIT_SIGNALS; s++)
-			if (!isfinite(f->rec.meas[t * FIT_SIGNALS + s])) {
+			if (!isfinite(meas[s])) {
 				errmsg(err, errlen, "%s: tick %zu: %s is not finite", path, t,
 				       fit_signal_names[s]);
 				return -ENODATA;
 			}
 	}
 	return 0;
+}
+
+/* The hub angles at a run's first tick, stored at row @row: from the counts where they agree. */
+static void start_angles(const struct fit *f, const struct runcsv *csv, const struct rec_cols *k,
+			 size_t row, double theta0[CFG_JOINTS])
+{
+	for (int j = 0; j < 2; j++) {
+		double col = f->rec.meas[row * FIT_SIGNALS + j], exact = NAN;
+
+		if (k->ke[j] >= 0)
+			exact = hal_counts_to_rad(&f->base.backend.encoders[j],
+						  (int64_t)llround(runcsv_get(csv, 0, k->ke[j])));
+		theta0[j] = fabs(exact - col) <= 1e-8 * fmax(1, fabs(col)) ? exact : col;
+	}
 }
 
 /* The replay's start (hub angles, period) and the run's observer model at its own step. */
@@ -173,14 +192,10 @@ static int replay_model(struct fit *f, const struct runcsv *csv, const struct re
 	 * prints to 9 digits; the counts give them exactly (a recording that
 	 * supplied angles, not counts, does not agree: its column is used).
 	 */
-	for (int j = 0; j < 2; j++) {
-		double col = f->rec.meas[j], exact = NAN;
-
-		if (k->ke[j] >= 0)
-			exact = hal_counts_to_rad(&f->base.backend.encoders[j],
-						  (int64_t)llround(runcsv_get(csv, 0, k->ke[j])));
-		f->rec.theta0_rad[j] = fabs(exact - col) <= 1e-8 * fmax(1, fabs(col)) ? exact : col;
-	}
+	start_angles(f, csv, k, 0, f->rec.theta0_rad);
+	f->rec.nseg = 1;
+	f->rec.seg_start[0] = 0;
+	memcpy(f->rec.seg_theta0[0], f->rec.theta0_rad, sizeof(f->rec.theta0_rad));
 	f->rec.period_s = (double)llround(f->base.loop.period_ms * 1e6) * 1e-9;
 	/*
 	 * The step the run's observer took, kept for every candidate: an
@@ -234,6 +249,70 @@ out:
 	runcsv_free(&csv);
 	if (ret)
 		fit_free(f); /* what was allocated before the failure; @err survives */
+	return ret;
+}
+
+/* Room for @add more ticks in every per-tick array.  Return: 0 or -ENOMEM (the arrays kept). */
+static int grow_rec(struct fit *f, size_t add)
+{
+	size_t n = f->rec.n + add;
+	double **arr[] = {&f->rec.meas, &f->rec.model_csv, &f->out_before, &f->out_after};
+	double *p = realloc(f->rec.cmd_V, n * 2 * sizeof(double));
+
+	if (!p)
+		return -ENOMEM;
+	f->rec.cmd_V = p;
+	for (size_t i = 0; i < sizeof(arr) / sizeof(arr[0]); i++) {
+		p = realloc(*arr[i], n * FIT_SIGNALS * sizeof(double));
+		if (!p)
+			return -ENOMEM;
+		*arr[i] = p;
+	}
+	return 0;
+}
+
+int fit_append(struct fit *f, const char *dir, char *err, size_t errlen)
+{
+	char path[CFG_PATH_MAX + 32];
+	struct runrec info;
+	struct rec_cols k;
+	struct runcsv csv;
+	size_t n0 = f->rec.n;
+	int ret;
+
+	if (f->rec.nseg >= FIT_SEGS_MAX) {
+		errmsg(err, errlen, "%s: at most %d runs are fitted together", dir, FIT_SEGS_MAX);
+		return -EINVAL;
+	}
+	snprintf(path, sizeof(path), "%s/run.csv", dir);
+	ret = runrec_load(dir, &csv, &info, err, errlen);
+	if (ret)
+		return ret == -EINVAL ? -ENODATA : ret;
+	ret = find_cols(&csv, &k, path, err, errlen);
+	if (!ret && csv.rows < 2) {
+		errmsg(err, errlen, "%s: %s", path,
+		       csv.rows ? "one tick is not a record to fit"
+				: "no ticks recorded (an empty record)");
+		ret = -ENODATA;
+	}
+	if (!ret && grow_rec(f, csv.rows)) {
+		errmsg(err, errlen, "out of memory for %zu ticks", n0 + csv.rows);
+		ret = -ENOMEM;
+	}
+	if (!ret) {
+		f->rec.seg_start[f->rec.nseg++] = n0;
+		f->rec.n = n0 + csv.rows;
+		ret = copy_rec(f, &csv, &k, path, err, errlen);
+		if (ret) {
+			f->rec.n = n0;
+			f->rec.nseg--;
+		} else {
+			start_angles(f, &csv, &k, n0, f->rec.seg_theta0[f->rec.nseg - 1]);
+			if (info.partial && !f->recinfo.partial)
+				f->recinfo = info;
+		}
+	}
+	runcsv_free(&csv);
 	return ret;
 }
 
@@ -407,11 +486,16 @@ int fit_replay(struct fit *f, const double *x, double *out)
 	/* daemon/loop.c: at tick 0 the observer is put at the measured hub
 	 * angles, rates and modes 0; the outputs at tick k are compared with
 	 * the rig's at tick k, then the model steps with tick k's volts */
-	m->x[0] = r->theta0_rad[0];
-	m->x[1] = r->theta0_rad[1];
-	for (size_t k = 0; k < r->n; k++) {
+	for (size_t k = 0, seg = 0; k < r->n; k++) {
 		double *o = out + k * FIT_SIGNALS;
 
+		/* each run fitted together starts again at rest, as it did */
+		if (seg < (size_t)r->nseg && k == r->seg_start[seg]) {
+			memset(m->x, 0, sizeof(m->x));
+			m->x[0] = r->seg_theta0[seg][0];
+			m->x[1] = r->seg_theta0[seg][1];
+			seg++;
+		}
 		model_outputs(m, m->x, &mo);
 		o[0] = mo.theta_rad[0];
 		o[1] = mo.theta_rad[1];

@@ -20,6 +20,7 @@
 
 #define FIT_PARAMS_MAX 8
 #define FIT_SIGNALS    4 /* theta1, theta2 (rad), defl1, defl2 (m) */
+#define FIT_SEGS_MAX   16 /* runs fitted together (fit_append) */
 /* the replay is the run's observer if it agrees to this, relative to each signal's peak */
 #define FIT_REPLAY_REL_TOL 1e-8
 
@@ -50,6 +51,11 @@ struct fit_record {
 	double *model_csv;	      /* n x FIT_SIGNALS, run.csv's model columns (NaN: absent) */
 	double theta0_rad[CFG_JOINTS]; /* the observer's start */
 	double period_s;
+	/* runs fitted together: segment i starts at tick seg_start[i], the
+	 * observer put back at rest at seg_theta0[i] there (fit_append) */
+	int nseg;
+	size_t seg_start[FIT_SEGS_MAX];
+	double seg_theta0[FIT_SEGS_MAX][CFG_JOINTS];
 };
 
 struct fit_opts {
@@ -95,6 +101,17 @@ struct fit {
  */
 int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, int n_over,
 	     char *err, size_t errlen);
+
+/*
+ * fit_append - another run of the same rig, DIR/run.csv, fitted together
+ * with those loaded: its ticks follow theirs, and at its first tick the
+ * replay puts the observer back at rest at its measured hub angles.  The
+ * parameters are the first run's config's (DIR/config.yaml is not read:
+ * a run of another file with the same rig is the caller's to ensure).
+ * Call before fit_add_param.  Context: init.  Return: as fit_load; on
+ * failure @f is as it was.
+ */
+int fit_append(struct fit *f, const char *dir, char *err, size_t errlen);
 
 /*
  * fit_add_param - one parameter, "KEY" or "KEY=LO:HI" (bounds within the

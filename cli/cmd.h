@@ -14,6 +14,7 @@ int cmd_check(int argc, char **argv);
 int cmd_modes(int argc, char **argv);
 int cmd_report(int argc, char **argv);
 int cmd_fit(int argc, char **argv);
+int cmd_commission(int argc, char **argv);
 int cmd_sweep(int argc, char **argv);
 int cmd_safe(int argc, char **argv);
 int cmd_probe(int argc, char **argv);

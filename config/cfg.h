@@ -471,6 +471,14 @@ void cfg_print_params(const struct cfg *c, const struct cfg_param *p, const char
 		      int n, FILE *out);
 
 /*
+ * cfg_print_noted - cfg_print's YAML (without its header line), each of
+ * the @n parameters @p commented with @notes[i] instead of its unit.
+ * Context: init.
+ */
+void cfg_print_noted(const struct cfg *c, const struct cfg_param *p, const char *const *notes,
+		     int n, FILE *out);
+
+/*
  * cfg_schema_print - every key with its type, unit, default and allowed
  * values, as the markdown tables of docs/config.md (`flexrig check --schema`).
  * Context: init.

@@ -244,6 +244,16 @@ void cfg_print(const struct cfg *c, FILE *out)
 	print_all(&s, c);
 }
 
+void cfg_print_noted(const struct cfg *c, const struct cfg_param *p, const char *const *notes,
+		     int n, FILE *out)
+{
+	/* whole > 0: every key printed, the selected ones with their notes */
+	struct sink s = {
+	    .f = out, .comments = true, .sel = p, .notes = notes, .n_sel = n, .whole = 1};
+
+	print_all(&s, c);
+}
+
 uint64_t cfg_hash(const struct cfg *c)
 {
 	struct sink s = {.f = NULL, .comments = false, .h = FNV64_OFFSET};
