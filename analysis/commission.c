@@ -19,11 +19,13 @@
 /* pulse widths of the excitation, s: edges for the modes, long pulses for the rigid motion */
 static const double widths_s[] = {0.03, 0.05, 0.08, 0.12, 0.18, 0.25};
 #define N_WIDTHS    (sizeof(widths_s) / sizeof(widths_s[0]))
+/* joint 2 turns a fifth of joint 1's inertia: shorter pulses, more volts, for the same angles */
+#define EXC_J2_WIDTH 1.0
 #define EXC_START_S 0.2	 /* at rest before the first pulse */
 #define EXC_GAP_S   0.35 /* 0 V between blocks: the modes ring down freely */
 #define EXC_REST_S  1.0	 /* 0 V at the end: the record ends at rest */
 /* the hub excursion the design allows at most, whatever the safety limits, rad */
-#define EXC_MAX_RAD 0.6
+#define EXC_MAX_RAD 1.5
 /* an excited hub must move by this many encoder counts at least */
 #define EXC_MIN_COUNTS 25
 /* the amplitude the model is first predicted at, V: small enough to be linear */
@@ -49,13 +51,12 @@ double comm_excitation(const struct comm_exp *e, int j, double amp_V, double t_s
 	if (!e->drive[j] || t_s < t)
 		return 0;
 	for (;;) {
-		double w = widths_s[lcg(&s) % N_WIDTHS];
+		double w = widths_s[lcg(&s) % N_WIDTHS] * (j ? EXC_J2_WIDTH : 1);
 
 		if (t + 4 * w > end)
 			return 0;
 		if (t_s < t + 4 * w) {
 			int k = (int)((t_s - t) / w);
-
 			return k == 0 || k == 3 ? amp_V : -amp_V;
 		}
 		t += 4 * w + EXC_GAP_S;
@@ -99,7 +100,7 @@ static void plan_experiments(struct commission *c)
  * Experiment @e on the file's model at amplitudes @amp: the peaks of
  * |hub angle|, |hub rate| and |gauge deflection|.  Return: 0 or -errno.
  */
-static int predict(const struct commission *c, struct comm_exp *e, const double amp[CFG_JOINTS])
+static int predict(const struct commission *c, struct comm_exp *e)
 {
 	double period = c->base.loop.period_ms * 1e-3;
 	struct model *m = malloc(sizeof(*m));
@@ -125,7 +126,7 @@ static int predict(const struct commission *c, struct comm_exp *e, const double 
 			e->peak_rad[j] = fmax(e->peak_rad[j], fabs(o.theta_rad[j]));
 			e->peak_rate[j] = fmax(e->peak_rate[j], fabs(o.omega_rad_s[j]));
 			e->peak_defl_m[j] = fmax(e->peak_defl_m[j], fabs(o.gauge_defl_m[j]));
-			v[j] = comm_excitation(e, j, amp[j], (double)k * period);
+			v[j] = comm_excitation(e, j, e->amp_V[j], (double)k * period);
 		}
 		ret = model_step(m, v);
 	}
@@ -155,7 +156,7 @@ static double room(const struct commission *c, const struct comm_exp *e, const c
 		for (int q = 0; q < 3; q++)
 			if (peak[q] > 0 && lim[q] / peak[q] < f) {
 				f = lim[q] / peak[q];
-				*why = q == 0 && lim[0] == EXC_MAX_RAD ? "the design's 0.6 rad"
+				*why = q == 0 && lim[0] == EXC_MAX_RAD ? "the design's 1.5 rad"
 								       : names[q];
 				*jw = j;
 			}
@@ -170,51 +171,61 @@ static double room(const struct commission *c, const struct comm_exp *e, const c
  */
 static int choose_amplitudes(struct commission *c)
 {
-	double one[CFG_JOINTS] = {EXC_PROBE_V, EXC_PROBE_V};
 	const char *why = "", *why_j[CFG_JOINTS] = {"--max-volts", "--max-volts"};
-	int jw = 0, ret;
+	int jw = 0;
 
 	for (int j = 0; j < CFG_JOINTS; j++) {
 		struct comm_exp *e = &c->exp[j]; /* excite-joint1, excite-joint2 */
 		double vmax = fmin(c->max_volts, 0.5 * c->base.safety.dac_limit_V[j]), f;
 
-		ret = predict(c, e, one);
-		if (ret)
-			return EXIT_CONFIG;
-		f = EXC_PROBE_V * room(c, e, &why, &jw);
-		c->amp_V[j] = vmax;
-		if (vmax < c->max_volts)
-			why_j[j] = "safety.dac_limit_V";
-		if (f < c->amp_V[j]) {
-			c->amp_V[j] = f;
-			why_j[j] = why;
+		/* the model is not linear (foreshortening, the coupling): the
+		 * amplitude is found by predicting and rescaling, a few passes */
+		e->amp_V[j] = EXC_PROBE_V;
+		for (int pass = 0; pass < 12; pass++) {
+			if (predict(c, e))
+				return EXIT_CONFIG;
+			f = 0.98 * e->amp_V[j] * fmin(room(c, e, &why, &jw), 2);
+			why_j[j] = f < vmax		 ? why
+				   : vmax < c->max_volts ? "safety.dac_limit_V"
+							 : "--max-volts";
+			f = fmin(f, vmax);
+			if (fabs(f - e->amp_V[j]) <= 0.01 * e->amp_V[j])
+				break;
+			e->amp_V[j] = f;
 		}
+		c->amp_V[j] = e->amp_V[j];
 	}
-	/* the model is not linear (foreshortening, friction): each experiment
-	 * is predicted at the amplitudes chosen and scaled down until it keeps
-	 * within the limits, a few times at most */
-	for (int i = 0; i < c->n_exp; i++)
-		for (int pass = 0; pass < 4; pass++) {
+	/*
+	 * Every experiment at the joints' amplitudes, predicted and scaled
+	 * down (both its joints together) until it keeps within the limits:
+	 * the model is not linear (foreshortening, friction), a few passes.
+	 */
+	for (int i = 0; i < c->n_exp; i++) {
+		struct comm_exp *e = &c->exp[i];
+
+		for (int j = 0; j < CFG_JOINTS; j++)
+			e->amp_V[j] = e->drive[j] ? c->amp_V[j] : 0;
+		for (int pass = 0; pass < 8; pass++) {
 			double f;
 
-			if (predict(c, &c->exp[i], c->amp_V))
+			if (predict(c, e))
 				return EXIT_CONFIG;
-			f = room(c, &c->exp[i], &why, &jw);
+			f = room(c, e, &why, &jw);
 			if (f >= 1)
 				break;
 			for (int j = 0; j < CFG_JOINTS; j++)
-				if (c->exp[i].drive[j]) {
-					c->amp_V[j] *= 0.98 * f;
-					why_j[j] = why;
-				}
+				e->amp_V[j] *= 0.98 * f;
+			if (i < CFG_JOINTS)
+				why_j[i] = why;
 		}
-	for (int i = 0; i < c->n_exp; i++)
-		if (predict(c, &c->exp[i], c->amp_V))
+		if (predict(c, e))
 			return EXIT_CONFIG;
+	}
 	for (int j = 0; j < CFG_JOINTS; j++) {
 		double count = 2 * M_PI / c->base.backend.encoders[j].counts_per_rev;
 		const struct comm_exp *e = &c->exp[j];
 
+		c->amp_V[j] = e->amp_V[j];
 		if (!(e->peak_rad[j] >= EXC_MIN_COUNTS * count)) {
 			fprintf(
 			    stderr,
@@ -222,7 +233,7 @@ static int choose_amplitudes(struct commission *c)
 			    "%s the excitation of joint %d is %.3g V, which moves its hub by %.3g "
 			    "rad, %.1f encoder counts (at least %d are needed to identify it); "
 			    "widen the limit or give the rig a safety: section that lets it move\n",
-			    c->file, why_j[j], j + 1, c->amp_V[j], e->peak_rad[j],
+			    c->file, why_j[j], j + 1, e->amp_V[j], e->peak_rad[j],
 			    e->peak_rad[j] / count, EXC_MIN_COUNTS);
 			return EXIT_CONFIG;
 		}
@@ -269,7 +280,7 @@ static int write_csv(const struct commission *c, const struct comm_exp *e, int j
 		return -ENOMEM;
 	for (long k = 0; k <= n; k++)
 		fprintf(f, "%.6f,%.9g\n", (double)k * period,
-			comm_excitation(e, j, c->amp_V[j], (double)k * period));
+			comm_excitation(e, j, e->amp_V[j], (double)k * period));
 	if (fclose(f)) {
 		free(buf);
 		return -ENOMEM;

@@ -33,6 +33,7 @@ struct comm_exp {
 	unsigned seed;		/* of its pulse widths */
 	bool held_back;		/* the validation experiment, not fitted */
 	double duration_s;
+	double amp_V[CFG_JOINTS]; /* its amplitude per joint (0: not driven) */
 	double peak_rad[CFG_JOINTS], peak_rate[CFG_JOINTS], peak_defl_m[CFG_JOINTS]; /* predicted */
 	int status; /* the child's exit: 0 ran, -1 not run, 128+sig killed */
 	double wall_s;
@@ -50,9 +51,11 @@ struct commission {
 	double max_volts; /* excitation amplitude at most (--max-volts) */
 	double max_corr;  /* refusal limits */
 	double max_rel_sigma;
-	double max_residual_counts; /* hub-angle misfit, in encoder counts, at most */
+	double max_residual; /* misfit RMS over the sensor's noise, at most */
+	int id_modes;	     /* the identification's modes per link (--modes) */
+	char id_modes_arg[16];
 	struct cfg base;	    /* FILE with --set */
-	double amp_V[CFG_JOINTS];   /* the excitation amplitude chosen per joint */
+	double amp_V[CFG_JOINTS];   /* each joint's amplitude in its own experiment */
 	int n_exp;
 	struct comm_exp exp[COMM_EXPS_MAX];
 	int interrupted; /* the signal that stopped it, 0 none */

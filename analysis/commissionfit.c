@@ -4,8 +4,8 @@
  * excitation runs fitted together by fit's least squares (analysis/fit.c,
  * fit_append), every estimate's 1 sigma and correlations; the refusals
  * (an arm that did not move, a parameter the experiments do not
- * determine, one on its bound, a misfit far above the encoders'
- * resolution); the held-back experiment predicted with the identified
+ * determine, one on its bound, a misfit far above the sensors'
+ * noise); the held-back experiment predicted with the identified
  * values.  docs/commission.md.
  */
 #include <errno.h>
@@ -18,6 +18,7 @@
 #include "analysis/commission.h"
 #include "config/exitcode.h"
 #include "hal/clock.h"
+#include "model/lqgdesign.h"
 
 /* what is identified unless --params says otherwise */
 static const char *const default_params[] = {
@@ -41,7 +42,7 @@ static const struct {
 	double hi;
 } zero_hi[] = {
     {"rig.payload.mass_kg", 1}, {"rig.payload.inertia_kgm2", 5e-3}, {"viscous_Nms_per_rad", 0.05},
-    {"coulomb_Nm", 0.05},	{"back_emf_Vs_per_rad", 0.5},
+    {"coulomb_Nm", 0.01},	{"back_emf_Vs_per_rad", 0.5},
 };
 
 static void default_bounds(const struct fit_param *p, double *lo, double *hi)
@@ -49,8 +50,12 @@ static void default_bounds(const struct fit_param *p, double *lo, double *hi)
 	*lo = p->key.lo;
 	*hi = p->key.hi;
 	if (p->x0 > 0) {
-		*lo = fmax(p->x0 / 3, p->key.lo);
-		*hi = fmin(3 * p->x0, p->key.hi);
+		/* a link's EI is known from its material and section to tens of %:
+		 * a wider search can match link 2's mode to the rig's next one */
+		double r = strstr(p->key.path, "flexural_rigidity") ? 1.5 : 3;
+
+		*lo = fmax(p->x0 / r, p->key.lo);
+		*hi = fmin(r * p->x0, p->key.hi);
 		return;
 	}
 	for (size_t i = 0; i < sizeof(zero_hi) / sizeof(zero_hi[0]); i++) {
@@ -75,6 +80,9 @@ static int add_one(struct fit *f, const char *spec, char *err, size_t errlen)
 	snprintf(with, sizeof(with), "%s=%.17g:%.17g", spec, lo, hi);
 	return fit_add_param(f, with, err, errlen);
 }
+
+/* a value this close to a bound, relative to the range, is on it */
+#define COMM_BOUND_REL 1e-3
 
 /* an excited hub that moved less than this many counts: the arm is not moving */
 #define MOVE_MIN_COUNTS 5
@@ -120,7 +128,10 @@ static int add_params(const struct commission *c, struct fit *f)
 static int load_runs(struct commission *c, struct fit *f)
 {
 	char err[CFG_ERR_MAX + 1024];
+	struct cfg_override over = {"model.modes_per_link", c->id_modes_arg};
 	bool first = true;
+
+	snprintf(c->id_modes_arg, sizeof(c->id_modes_arg), "%d", c->id_modes);
 
 	for (int i = 0; i < c->n_exp; i++) {
 		const struct comm_exp *e = &c->exp[i];
@@ -128,7 +139,7 @@ static int load_runs(struct commission *c, struct fit *f)
 
 		if (e->held_back)
 			continue;
-		ret = first ? fit_load(f, e->dir, NULL, 0, err, sizeof(err))
+		ret = first ? fit_load(f, e->dir, &over, 1, err, sizeof(err))
 			    : fit_append(f, e->dir, err, sizeof(err));
 		if (ret) {
 			fprintf(stderr, "flexrig: commission: %s\n", err);
@@ -173,7 +184,7 @@ static int check_moved(struct commission *c, const struct fit *f)
 				    "moved by %.3g rad (%.1f encoder counts) under +-%.3g V, where "
 				    "the file's model moves it by %.3g rad; check the drive "
 				    "(amplifier enabled, wiring, backend.dac) before commissioning",
-				    e->name, j + 1, mv, mv / count, c->amp_V[j], e->peak_rad[j]);
+				    e->name, j + 1, mv, mv / count, e->amp_V[j], e->peak_rad[j]);
 				return EXIT_DATAERR;
 			}
 		}
@@ -185,8 +196,13 @@ static int check_moved(struct commission *c, const struct fit *f)
 /* Refusals beyond fit's own: a value on its bound, a misfit far above the encoders' count. */
 static int judge(struct commission *c, const struct fit *f)
 {
+	static const char *const sig_names[FIT_SIGNALS] = {"hub angle 1", "hub angle 2", "gauge 1",
+							   "gauge 2"};
+	double noise[LQG_NY];
+
 	for (int j = 0; j < f->np; j++)
-		if (f->p[j].at_bound) {
+		if (f->p[j].at_bound || fmin(f->p[j].x - f->p[j].lo, f->p[j].hi - f->p[j].x) <
+					    COMM_BOUND_REL * (f->p[j].hi - f->p[j].lo)) {
 			snprintf(
 			    c->refusal, sizeof(c->refusal),
 			    "%s is not identified: the fit put it on its bound (%.6g %s, bounds "
@@ -196,21 +212,20 @@ static int judge(struct commission *c, const struct fit *f)
 			    f->p[j].key.path);
 			return EXIT_DATAERR;
 		}
-	for (int s = 0; s < 2; s++) {
-		double count = 2 * M_PI / f->base.backend.encoders[s].counts_per_rev;
-
-		if (!(f->rms_after[s] <= c->max_residual_counts * count)) {
+	lqg_noise_defaults(&c->base, noise);
+	for (int s = 0; s < FIT_SIGNALS; s++)
+		if (!(f->rms_after[s] <= c->max_residual * noise[s])) {
 			snprintf(
 			    c->refusal, sizeof(c->refusal),
-			    "the identified model does not explain the experiments: hub angle "
-			    "%d's misfit is %.3g rad RMS, %.1f encoder counts (at most %g: "
-			    "--max-residual-counts), so a parameter outside those fitted (%s...) "
-			    "is wrong; add it to --params",
-			    s + 1, f->rms_after[s], f->rms_after[s] / count, c->max_residual_counts,
-			    f->np ? f->p[0].key.path : "");
+			    "the identified model does not explain the experiments: %s's misfit "
+			    "is %.3g %s RMS, %.1f times the sensor's noise (%.3g %s; at most %g "
+			    "times: --max-residual), so a value is wrong or an unknown is "
+			    "missing from --params",
+			    sig_names[s], f->rms_after[s], s < 2 ? "rad" : "m",
+			    f->rms_after[s] / noise[s], noise[s], s < 2 ? "rad" : "m",
+			    c->max_residual);
 			return EXIT_DATAERR;
 		}
-	}
 	return 0;
 }
 
@@ -236,6 +251,7 @@ static int validate(struct commission *c)
 
 	for (int i = 0; i < c->n_exp; i++) {
 		struct comm_exp *e = &c->exp[i];
+		struct cfg_override over = {"model.modes_per_link", c->id_modes_arg};
 		struct fit *v;
 		char err[CFG_ERR_MAX + 1024];
 		double x[FIT_PARAMS_MAX], x0[FIT_PARAMS_MAX], *out, *file, *meas;
@@ -246,7 +262,7 @@ static int validate(struct commission *c)
 		v = malloc(sizeof(*v));
 		if (!v)
 			return 1;
-		ret = fit_load(v, e->dir, NULL, 0, err, sizeof(err));
+		ret = fit_load(v, e->dir, &over, 1, err, sizeof(err));
 		if (ret) {
 			fprintf(stderr, "flexrig: commission: %s\n", err);
 			free(v);
@@ -293,7 +309,7 @@ static int validate(struct commission *c)
 
 int comm_identify(struct commission *c)
 {
-	struct fit_opts o = {.max_iter = 100,
+	struct fit_opts o = {.max_iter = 300,
 			     .max_corr = c->max_corr,
 			     .max_rel_sigma = c->max_rel_sigma,
 			     .progress = show_progress,

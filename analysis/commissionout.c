@@ -224,8 +224,7 @@ static json_t *exp_json(struct jb *b, const struct commission *c, const struct c
 	jb_set_str(b, o, "dir", e->dir);
 	jb_set(b, o, "held_back", json_boolean(e->held_back));
 	jb_set(b, o, "duration_s", jnum(e->duration_s));
-	jb_set(b, o, "amplitude_V",
-	       json_pack("[ff]", e->drive[0] ? c->amp_V[0] : 0.0, e->drive[1] ? c->amp_V[1] : 0.0));
+	jb_set(b, o, "amplitude_V", jb_vec(b, e->amp_V, CFG_JOINTS, 1));
 	jb_set(b, o, "predicted_peak_rad", jb_vec(b, e->peak_rad, CFG_JOINTS, 1));
 	jb_set(b, o, "predicted_peak_rate_rad_per_s", jb_vec(b, e->peak_rate, CFG_JOINTS, 1));
 	jb_set(b, o, "predicted_peak_deflection_m", jb_vec(b, e->peak_defl_m, CFG_JOINTS, 1));
@@ -486,7 +485,7 @@ static int write_page(const struct commission *c, char *err, size_t errlen)
 	fputs("<dl class=\"facts\">\n<dt>file</dt><dd>", h);
 	page_text(h, c->file);
 	fputs("</dd>\n<dt>experiments</dt><dd>", h);
-	page_printf(h, "%d (one held back), at %.3g V and %.3g V", c->n_exp, c->amp_V[0],
+	page_printf(h, "%d (one held back), at most %.3g V and %.3g V", c->n_exp, c->amp_V[0],
 		    c->amp_V[1]);
 	fputs("</dd>\n<dt>identification</dt><dd>", h);
 	page_printf(h, "%d parameters over %zu ticks: %d iterations, %.2f s", c->fit->np,

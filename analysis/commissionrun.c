@@ -134,7 +134,7 @@ int comm_run_all(struct commission *c)
 		rig += c->exp[i].duration_s;
 	if (!c->quiet)
 		fprintf(stderr,
-			"commission: %d excitation experiments, %.0f s of rig time, at %.3g V "
+			"commission: %d excitation experiments, %.0f s of rig time, at most %.3g V "
 			"(joint 1) and %.3g V (joint 2)\n",
 			c->n_exp, rig, c->amp_V[0], c->amp_V[1]);
 	for (int i = 0; i < c->n_exp; i++) {

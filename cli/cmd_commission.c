@@ -22,7 +22,7 @@
 static const char usage[] =
     "flexrig commission FILE --out DIR [--set KEY=VALUE]... [--params KEY[=LO:HI],...]\n"
     "                   [--max-volts V] [--max-correlation R] [--max-rel-sigma F]\n"
-    "                   [--max-residual-counts N] [--quiet]\n"
+    "                   [--max-residual K] [--modes N] [--quiet]\n"
     "  runs excitation experiments on FILE's rig (each joint alone, both, and one\n"
     "  held back), each a run directory under DIR, within half of FILE's safety\n"
     "  limits; identifies the drive gains, the payload's mass and inertia and each\n"
@@ -45,6 +45,8 @@ static int parse_num(const char *s, double lo, double hi, double *v)
 
 static int option(struct commission *c, int opt, const char **out)
 {
+	double v;
+
 	switch (opt) {
 	case 'o':
 		*out = optarg;
@@ -79,11 +81,18 @@ static int option(struct commission *c, int opt, const char **out)
 		}
 		return 0;
 	case 'n':
-		if (parse_num(optarg, 0, 1e9, &c->max_residual_counts)) {
+		if (parse_num(optarg, 0, 1e9, &c->max_residual)) {
 			fprintf(stderr,
-				"flexrig: commission: --max-residual-counts takes a number >= 0\n");
+				"flexrig: commission: --max-residual takes a number >= 0\n");
 			return EXIT_USAGE;
 		}
+		return 0;
+	case 'm':
+		if (parse_num(optarg, 1, 8, &v) || v != floor(v)) {
+			fprintf(stderr, "flexrig: commission: --modes takes 1..8\n");
+			return EXIT_USAGE;
+		}
+		c->id_modes = (int)v;
 		return 0;
 	case 'q':
 		c->quiet = true;
@@ -101,7 +110,8 @@ static int options(struct commission *c, int argc, char **argv)
 	    {"max-volts", required_argument, NULL, 'v'},
 	    {"max-correlation", required_argument, NULL, 'c'},
 	    {"max-rel-sigma", required_argument, NULL, 'r'},
-	    {"max-residual-counts", required_argument, NULL, 'n'},
+	    {"max-residual", required_argument, NULL, 'n'},
+	    {"modes", required_argument, NULL, 'm'},
 	    {"quiet", no_argument, NULL, 'q'},
 	    {"help", no_argument, NULL, 'h'},
 	    {0, 0, 0, 0},
@@ -211,7 +221,8 @@ int cmd_commission(int argc, char **argv)
 	c->max_volts = 0.3;
 	c->max_corr = 0.99;
 	c->max_rel_sigma = 0.1;
-	c->max_residual_counts = 20;
+	c->max_residual = 20;
+	c->id_modes = 2;
 	code = options(c, argc, argv);
 	if (code >= 0) {
 		free(c);
