@@ -264,6 +264,7 @@ bench: all $(BENCH_BIN) $(TOOL_BIN) $(B)/bench/libmodelref.so
 	$(Q)sh tests/bench/socket-load.sh $(B)
 	$(Q)sh tests/bench/timing.sh $(B)
 	$(Q)sh tests/bench/footprint.sh $(B)
+	$(Q)sh tests/bench/commission.sh $(B)
 	$(Q)sh tests/vm/bench.sh $(B)
 
 # Install: every path below takes DESTDIR in front.  systemd's files go

@@ -126,6 +126,24 @@ int comm_run_child(struct commission *c, const char *config, const char *dir, co
 	return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+/* The last line of DIR/run.log (the run's own words on how it ended), "" if none. */
+static void last_line(const char *dir, char *out, size_t len)
+{
+	char path[CFG_PATH_MAX + 16], line[512];
+	FILE *f;
+
+	out[0] = '\0';
+	snprintf(path, sizeof(path), "%s/run.log", dir);
+	f = fopen(path, "re");
+	if (!f)
+		return;
+	while (fgets(line, sizeof(line), f))
+		if (line[0] != '\n')
+			snprintf(out, len, "%s", line);
+	fclose(f);
+	out[strcspn(out, "\n")] = '\0';
+}
+
 int comm_run_all(struct commission *c)
 {
 	double rig = 0;
@@ -161,11 +179,14 @@ int comm_run_all(struct commission *c)
 			return 128 + c->interrupted;
 		}
 		if (e->status) {
+			char last[512];
+
+			last_line(e->dir, last, sizeof(last));
 			fprintf(
 			    stderr,
-			    "flexrig: commission: experiment %s failed (exit %d): see %s/run.log; "
-			    "the outputs are at 0 V\n",
-			    e->name, e->status, e->dir);
+			    "flexrig: commission: experiment %s failed (exit %d)%s%s; see "
+			    "%s/run.log; the outputs are at 0 V, the experiments so far are kept\n",
+			    e->name, e->status, last[0] ? ": " : "", last, e->dir);
 			return 1;
 		}
 	}

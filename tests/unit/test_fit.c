@@ -114,3 +114,39 @@ TEST(fit_refuses_what_the_record_does_not_move)
 	fit_free(&f);
 	remove_run(dir);
 }
+
+/*
+ * Two runs fitted together (fit_append): the first never drives joint 2,
+ * so alone it cannot give joint 2's gain; with the second it does, and
+ * the replay starts each run at rest at its own first hub angles.
+ */
+TEST(fit_append_fits_runs_together)
+{
+	static struct fit f;
+	struct fit_opts o = {.max_iter = 100, .max_corr = 0.99, .max_rel_sigma = 0.1};
+	const double truth[2] = {1.5, 0.7};
+	char d1[64], d2[64], err[2048];
+
+	CHECK(make_run(d1, sizeof(d1), 200, false) == 0);
+	CHECK(make_run(d2, sizeof(d2), 300, true) == 0);
+	CHECK_MSG(fit_load(&f, d1, NULL, 0, err, sizeof(err)) == 0, "%s", err);
+	CHECK_MSG(fit_append(&f, d2, err, sizeof(err)) == 0, "%s", err);
+	CHECK(f.rec.n == 500 && f.rec.nseg == 2 && f.rec.seg_start[1] == 200);
+	CHECK(f.rec.cmd_V[200 * 2 + 1] != 0 && f.rec.cmd_V[199 * 2 + 1] == 0);
+	/* a run that is not there leaves the fit as it was */
+	CHECK(fit_append(&f, "/nonexistent-flexrig-run", err, sizeof(err)) < 0);
+	CHECK(f.rec.n == 500 && f.rec.nseg == 2);
+	CHECK(fit_add_param(&f, "rig.drive.0.gain_Nm_per_V", err, sizeof(err)) == 0);
+	CHECK(fit_add_param(&f, "rig.drive.1.gain_Nm_per_V", err, sizeof(err)) == 0);
+	synthesise(&f, truth);
+	/* the second run starts again at rest: its first outputs are the start's */
+	CHECK_NEAR(f.rec.meas[200 * FIT_SIGNALS], 0, 1e-12);
+	CHECK_NEAR(f.rec.meas[200 * FIT_SIGNALS + 2], 0, 1e-12);
+	CHECK(fabs(f.rec.meas[199 * FIT_SIGNALS]) > 1e-3);
+	CHECK_MSG(fit_run(&f, &o, err, sizeof(err)) == 0, "%s", err);
+	for (int j = 0; j < 2; j++)
+		CHECK_NEAR(f.p[j].x, truth[j], 1e-6 * truth[j]);
+	fit_free(&f);
+	remove_run(d1);
+	remove_run(d2);
+}

@@ -1,0 +1,114 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# flexrig commission: on simulated rigs whose hidden parameters
+# (backend.sim.*) the file does not know, the excitation experiments and the
+# identification recover the drive gains, the payload's mass and inertia and
+# both links' EI within docs/commission.md's tolerances, commissioned.yaml
+# runs the same rig with a controller that meets the step targets, and each
+# experiment is a run directory flexrig report reads; a rig the experiments
+# cannot determine is refused (exit 65, no commissioned.yaml); a file whose
+# safety limits leave no room, a backend that does not move the arm and an
+# interrupted run each end cleanly, the experiments so far kept readable.
+. tests/lib.sh
+
+F=config/paper-lqr.yaml
+PAY='--set backend.sim.payload_mass_kg=0.05 --set backend.sim.payload_inertia_kgm2=2.5e-4'
+
+# within REL (a fraction) of WANT: near VALUE WANT REL WHAT
+near() {
+	awk -v v="$1" -v w="$2" -v r="$3" 'BEGIN { d = v - w; if (d < 0) d = -d
+		exit !(d <= r * (w < 0 ? -w : w)) }' || fail "$4: $1, expected $2 within $3"
+}
+est() { jq -r --arg k "$2" '.identification.params[] | select(.key == $k) | .value' "$1/commission.json"; }
+
+# commissioned DIR GAINSCALE: the tolerances on DIR's estimates, the truth
+# being the paper-lqr rig with a 0.05 kg, 2.5e-4 kg m^2 payload and drive
+# gains GAINSCALE x the file's
+commissioned() {
+	d=$1
+	near "$(est "$d" 'rig.drive[0].gain_Nm_per_V')" "$(awk -v s="$2" 'BEGIN { print 1.298 * s }')" 0.03 "$d: joint 1 gain"
+	# joint 2's gain comes out 4-6 % low (docs/commission.md: the bearings' friction)
+	near "$(est "$d" 'rig.drive[1].gain_Nm_per_V')" "$(awk -v s="$2" 'BEGIN { print 0.646 * s }')" 0.07 "$d: joint 2 gain"
+	near "$(est "$d" 'rig.payload.mass_kg')" 0.05 0.10 "$d: payload mass"
+	near "$(est "$d" 'rig.payload.inertia_kgm2')" 2.5e-4 0.30 "$d: payload inertia"
+	near "$(est "$d" 'rig.links[0].flexural_rigidity_Nm2')" 1.40 0.05 "$d: link 1 EI"
+	near "$(est "$d" 'rig.links[1].flexural_rigidity_Nm2')" 0.482 0.05 "$d: link 2 EI"
+	jq -e '.status == "commissioned" and .rig_time_s <= 90
+		and ([.identification.params[].sigma | . > 0] | all)
+		and (.identification.correlation | length == 6)
+		and .experiments[3].held_back
+		and .experiments[3].rms_identified[1] < .experiments[3].rms_file[1]
+		and ([.confirm.tracking.joints[] | .true_overshoot_pct <= 5 and .true_settling_time_s <= 2
+			and (.true_final_error_rad | fabs) <= 1e-3] | all)' "$d/commission.json" >/dev/null ||
+		fail "$d/commission.json: $(jq -c '{status, reason, confirm}' "$d/commission.json")"
+	for f in commissioned.yaml commission.json commission.html; do [ -s "$d/$f" ] || fail "$d: no $f"; done
+	grep -q 'gain_Nm_per_V: .*# identified: .* +- ' "$d/commissioned.yaml" || fail "$d: commissioned.yaml has no sigma"
+	grep -q 'Identified parameters' "$d/commission.html" || fail "$d: commission.html has no table"
+	# commissioned.yaml is a file flexrig loads, and drives the same rig
+	./flexrig check "$d/commissioned.yaml" >/dev/null || fail "$d: commissioned.yaml does not load"
+}
+
+# --- three hidden rigs: a payload; and with it drive gains x 1.1 and x 0.9 --
+expect_exit 0 ./flexrig commission $F --out "$T/a" $PAY
+expect_out 'commissioned in'
+expect_out 'meets the targets'
+commissioned "$T/a" 1
+expect_exit 0 ./flexrig commission $F --out "$T/b" --quiet $PAY --set backend.sim.drive_gain_scale=1.1
+commissioned "$T/b" 1.1
+expect_exit 0 ./flexrig commission $F --out "$T/c" --quiet $PAY --set backend.sim.drive_gain_scale=0.9
+commissioned "$T/c" 0.9
+# each experiment is an ordinary run
+expect_exit 0 ./flexrig report "$T/a/excite-joint2"
+[ -s "$T/a/excite-joint2/report.html" ] || fail "report of an experiment"
+
+# --- must be refused: two unknowns the experiments see only together --------
+expect_exit 65 ./flexrig commission $F --out "$T/r" --quiet $PAY \
+	--set 'backend.sim.hub_viscous_Nms_per_rad=[0.005, 0]' --params rig.drive.0.viscous_Nms_per_rad,rig.drive.0.back_emf_Vs_per_rad
+expect_out 'viscous_Nms_per_rad and rig.drive\[0\].back_emf_Vs_per_rad are not identifiable apart'
+[ -e "$T/r/commissioned.yaml" ] && fail "a refused commissioning wrote commissioned.yaml"
+jq -e '.status == "refused" and (.reason | test("back_emf"))' "$T/r/commission.json" >/dev/null ||
+	fail "refused: $(jq -c '{status, reason}' "$T/r/commission.json")"
+# a softer link 2 (EI x 0.9) than the file's: refused, naming the parameter, not a wrong number
+expect_exit 65 ./flexrig commission $F --out "$T/s" --quiet $PAY --set backend.sim.ei_scale=0.9
+expect_out 'rig.payload.inertia_kgm2 is not identified: the fit put it on its bound'
+[ -e "$T/s/commissioned.yaml" ] && fail "EI x 0.9 wrote commissioned.yaml"
+
+# --- no room for excitation: hub rates of 20 mrad/s at most ------------------
+expect_exit 78 ./flexrig commission $F --out "$T/n" --set 'safety.rate_limit_rad_per_s=[0.02, 0.02]'
+expect_out 'no room for excitation: within half of safety.rate_limit_rad_per_s the excitation of joint 1'
+[ -e "$T/n/excite-joint1/run.csv" ] && fail "no room, yet an experiment ran"
+
+# --- a backend that does not move the arm (drive gains 1e-4 x) ---------------
+# the supervisor trips the first experiment on the frozen encoder ...
+expect_exit 1 ./flexrig commission $F --out "$T/m" --quiet --set backend.sim.drive_gain_scale=1e-4
+expect_out 'experiment excite-joint1 failed \(exit 1\): .*encoder 1 has not changed for 0.5 s'
+expect_exit 0 ./flexrig report "$T/m/excite-joint1"
+# ... and without that check, the identification refuses to start
+expect_exit 65 ./flexrig commission $F --out "$T/m2" --quiet --set backend.sim.drive_gain_scale=1e-4 \
+	--set safety.stale_s=0
+expect_out 'the backend is not moving the arm: in excite-joint1 joint 1'
+jq -e '.status == "refused"' "$T/m2/commission.json" >/dev/null || fail "not moving: commission.json"
+
+# --- interrupted midway: the real clock, SIGTERM during the first experiment -
+./flexrig commission $F --out "$T/i" --quiet --set loop.clock=real >"$T/i.out" 2>&1 &
+pid=$!
+has_rows() { [ "$(wc -l <"$T/i/excite-joint1/run.csv" 2>/dev/null || echo 0)" -gt 50 ]; }
+wait_until 20 has_rows || fail "the first experiment never started"
+kill -TERM $pid
+st=0
+wait $pid || st=$?
+[ $st = 143 ] || fail "interrupted: exit $st, expected 143: $(cat "$T/i.out")"
+grep -q 'interrupted by signal 15 during excite-joint1: the outputs are at 0 V' "$T/i.out" ||
+	fail "interrupted: $(cat "$T/i.out")"
+# the run stopped on the signal (its stop path puts the DACs at 0 V) and its record reads back
+jq -e '.end_reason | startswith("stopped")' "$T/i/excite-joint1/summary.json" >/dev/null ||
+	fail "the run was not stopped: $(jq .end_reason "$T/i/excite-joint1/summary.json")"
+expect_exit 0 ./flexrig report "$T/i/excite-joint1"
+[ -e "$T/i/excite-joint2" ] && fail "an experiment started after the signal"
+jq -e '.status == "interrupted"' "$T/i/commission.json" >/dev/null || fail "interrupted: commission.json"
+
+# --- usage -------------------------------------------------------------------
+expect_exit 64 ./flexrig commission $F
+expect_out '--out DIR is required'
+expect_exit 78 ./flexrig commission "$T/none.yaml" --out "$T/x"
+echo "commission: 3 rigs commissioned, 2 refused, no room, not moving, interrupted"
+exit 0
