@@ -91,7 +91,7 @@ jq -e '.status == "refused"' "$T/m2/commission.json" >/dev/null || fail "not mov
 # --- interrupted midway: the real clock, SIGTERM during the first experiment -
 ./flexrig commission $F --out "$T/i" --quiet --set loop.clock=real >"$T/i.out" 2>&1 &
 pid=$!
-has_rows() { [ "$(wc -l <"$T/i/excite-joint1/run.csv" 2>/dev/null || echo 0)" -gt 50 ]; }
+has_rows() { [ "$({ wc -l <"$T/i/excite-joint1/run.csv"; } 2>/dev/null || echo 0)" -gt 50 ]; }
 wait_until 20 has_rows || fail "the first experiment never started"
 kill -TERM $pid
 st=0
