@@ -120,12 +120,14 @@ int comm_write_yaml(struct commission *c)
 		"%s/commissioned.yaml\n",
 		f->rec.nseg, c->out);
 	if (c->base.backend.type == CFG_BACKEND_SIM)
-		fprintf(o,
-			"# backend.sim's hidden knobs are re-expressed against the identified "
-			"values so that\n# the plant is the one commissioned (drive gains kept to "
-			"%+.2g %%, %+.2g %%; EI to %+.2g %%, %+.2g %%)\n",
-			100 * c->truth_shift[0], 100 * c->truth_shift[1], 100 * c->truth_shift[2],
-			100 * c->truth_shift[3]);
+		fprintf(
+		    o,
+		    "# backend.sim's hidden knobs are re-expressed against the identified "
+		    "values so that\n# the plant stays the one commissioned, but for what its "
+		    "one scale for both joints\n# cannot keep: its drive gains move by %+.2g %%, "
+		    "%+.2g %%, its EI by %+.2g %%, %+.2g %%\n",
+		    100 * c->truth_shift[0], 100 * c->truth_shift[1], 100 * c->truth_shift[2],
+		    100 * c->truth_shift[3]);
 	cfg_print_noted(y, keys, np, f->np, o);
 	snprintf(path, sizeof(path), "%s/commissioned.yaml", c->out);
 	ret = page_write_stream(o, &buf, &len, path, err, sizeof(err));
