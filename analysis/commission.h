@@ -68,7 +68,6 @@ struct commission {
 	double v_period_s;
 	double *v_meas, *v_pred, *v_file; /* v_n x FIT_SIGNALS */
 	/* the sim's hidden knobs re-expressed in commissioned.yaml: what they could not keep */
-	double truth_shift[2 * CFG_JOINTS];
 	/* the confirming step */
 	bool confirm_ran;
 	int confirm_status;

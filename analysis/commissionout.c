@@ -31,30 +31,18 @@ static bool identified(const struct commission *c)
 	return c->fit && !c->fit_code && !strcmp(c->fit->status, "converged");
 }
 
-/* the geometric mean of @n ratios */
-static double gmean(const double *r, int n)
-{
-	double l = 0;
-
-	for (int i = 0; i < n; i++)
-		l += log(r[i]);
-	return exp(l / n);
-}
-
 /*
  * The sim's hidden knobs are relative to the rig's values (hal/sim.c,
  * sim_truth): with the identified values in rig:, they are re-expressed
- * so that the plant stays the one commissioned.  The drive-gain and EI
- * scales are one number for both joints: the geometric mean of the two
- * joints' ratios keeps them to within the estimates' own differences,
- * which c->truth_shift records.
+ * so that the plant stays the one commissioned, joint by joint and link
+ * by link.
  */
 static void keep_sim_truth(struct commission *c, struct cfg *y)
 {
 	const struct cfg *b = &c->base;
 	struct cfg_sim *ys = &y->backend.sim;
 	const struct cfg_sim *bs = &b->backend.sim;
-	double rg[CFG_JOINTS], re[CFG_JOINTS], sg, se;
+	double rg[CFG_JOINTS], re[CFG_JOINTS];
 
 	if (b->backend.type != CFG_BACKEND_SIM)
 		return;
@@ -72,13 +60,9 @@ static void keep_sim_truth(struct commission *c, struct cfg *y)
 		ys->hub_coulomb_Nm[j] = fmax(0, b->rig.drive[j].coulomb_Nm + bs->hub_coulomb_Nm[j] -
 						    y->rig.drive[j].coulomb_Nm);
 	}
-	sg = gmean(rg, CFG_JOINTS);
-	se = gmean(re, CFG_JOINTS);
-	ys->drive_gain_scale = bs->drive_gain_scale * sg;
-	ys->ei_scale = bs->ei_scale * se;
 	for (int j = 0; j < CFG_JOINTS; j++) {
-		c->truth_shift[j] = sg / rg[j] - 1;
-		c->truth_shift[CFG_JOINTS + j] = se / re[j] - 1;
+		ys->drive_gain_scale[j] = bs->drive_gain_scale[j] * rg[j];
+		ys->ei_scale[j] = bs->ei_scale[j] * re[j];
 	}
 }
 
@@ -120,14 +104,8 @@ int comm_write_yaml(struct commission *c)
 		"%s/commissioned.yaml\n",
 		f->rec.nseg, c->out);
 	if (c->base.backend.type == CFG_BACKEND_SIM)
-		fprintf(
-		    o,
-		    "# backend.sim's hidden knobs are re-expressed against the identified "
-		    "values so that\n# the plant stays the one commissioned, but for what its "
-		    "one scale for both joints\n# cannot keep: its drive gains move by %+.2g %%, "
-		    "%+.2g %%, its EI by %+.2g %%, %+.2g %%\n",
-		    100 * c->truth_shift[0], 100 * c->truth_shift[1], 100 * c->truth_shift[2],
-		    100 * c->truth_shift[3]);
+		fprintf(o, "# backend.sim's hidden knobs are re-expressed against the identified "
+			   "values so that\n# the plant stays the one commissioned\n");
 	cfg_print_noted(y, keys, np, f->np, o);
 	snprintf(path, sizeof(path), "%s/commissioned.yaml", c->out);
 	ret = page_write_stream(o, &buf, &len, path, err, sizeof(err));
@@ -280,10 +258,6 @@ static json_t *report_json(const struct commission *c, int code)
 	jb_set(&b, o, "rig_time_s", jnum(rig));
 	if (c->fit && c->fit->evaluations)
 		jb_set(&b, o, "identification", fit_json(c->fit));
-	if (identified(c))
-		jb_set(&b, o, "sim_truth_kept",
-		       json_pack("{s:o,s:o}", "drive_gain_rel", jb_vec(&b, c->truth_shift, 2, 1),
-				 "ei_rel", jb_vec(&b, c->truth_shift + 2, 2, 1)));
 	if (c->confirm_ran) {
 		json_t *q = json_object();
 
