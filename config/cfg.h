@@ -78,6 +78,9 @@ struct cfg_loop {
 	double stop_ramp_s;  /* a stop ramps the outputs to 0 V over this; 0 = cut */
 	int cpu;             /* the RT thread's CPU on the real clock; -1 = not pinned */
 	char other_cpus[64]; /* CPU list for every other thread; "" = allowed minus cpu */
+	double rest_rate_rad_per_s; /* a start waits for both hubs slower than this */
+	double rest_deflection_m;   /* ... and both gauges' |deflection| under this */
+	double rest_wait_s;	    /* ... for at most this long, then it is refused */
 };
 
 enum cfg_backend { CFG_BACKEND_SIM, CFG_BACKEND_COMEDI, CFG_BACKEND_CAN, CFG_BACKEND_REPLAY };

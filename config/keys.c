@@ -179,6 +179,12 @@ const struct key cfg_keys[] = {
 	     "real clock: the one CPU of the RT thread, which no other thread of flexrigd uses; -1 = not pinned"),
 	STR( "loop.other_cpus",   OFF(loop.other_cpus),   0, NULL,
 	     "with loop.cpu: the CPUs of every other thread, as a list like `0-2,5`; empty = the allowed CPUs but loop.cpu"),
+	NUM( "loop.rest_rate_rad_per_s", OFF(loop.rest_rate_rad_per_s), "rad/s", 0, 1e4, KF_LO_OPEN, 0.2,
+	     "in service mode an experiment starts only from rest: both hubs turning slower than this over half a second"),
+	NUM( "loop.rest_deflection_m", OFF(loop.rest_deflection_m), "m", 0, 10, KF_LO_OPEN, 5e-4,
+	     "and both gauges' deflections under this"),
+	NUM( "loop.rest_wait_s",  OFF(loop.rest_wait_s),  "s",       0,  60,      0,          3,
+	     "a start waits this long at most for the arm to come to rest, then is refused with what still moves"),
 
 	MAP( "backend",                             0, "the HAL backend and its calibration"),
 	ENUM("backend.type",                        OFF(backend.type),            backend_names,                       0,           0,

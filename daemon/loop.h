@@ -236,10 +236,12 @@ struct exp *loop_collect(struct loop *l);
 
 /*
  * exp_prepare - an experiment from @c for loop @l: observer,
- * profiles, ring, and the run directory @dir with its writer thread.
+ * profiles, ring, and the run directory @dir with its writer thread;
+ * first, on a loop that ticks, a wait for the arm at rest (the rig's
+ * loop.rest_*: over 0.5 s of ticks, for loop.rest_wait_s at most).
  * Context: init (non-RT).  Return: the experiment, or NULL with @err set
  * and *@code = -errno: -EINVAL for a config problem (the observer, a
- * profile), -ENOMEM, or any other -errno from the run directory (it
+ * profile), -EAGAIN for an arm not at rest, -ENOMEM, or any other -errno from the run directory (it
  * could not be made or written: an output error).
  */
 struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,

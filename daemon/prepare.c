@@ -121,14 +121,104 @@ int exp_print_design(const struct cfg *c, FILE *f)
 	return ret;
 }
 
+/* ---- a start only from rest ---- */
+
+#define REST_WINDOW_NS 500000000LL /* the span over which the hubs must keep still */
+#define REST_POLL_NS   5000000LL   /* how often the published status is sampled */
+
+/* What keeps a window from being at rest, from its first status @a to @b; "" if nothing. */
+static void rest_why(const struct cfg *c, const struct loop_status *a, const struct loop_status *b,
+		     char *why, size_t len)
+{
+	double span_s = (double)(b->heartbeat_ns - a->heartbeat_ns) * 1e-9;
+	double most = c->loop.rest_rate_rad_per_s * (double)REST_WINDOW_NS * 1e-9;
+
+	why[0] = '\0';
+	for (int j = 0; j < 2; j++) {
+		double moved = b->last.theta_rad[j] - a->last.theta_rad[j];
+
+		if (fabs(b->last.defl_m[j]) > c->loop.rest_deflection_m) {
+			errmsg(why, len,
+			       "link %d is deflected %.3g mm, more than "
+			       "loop.rest_deflection_m = %g mm",
+			       j + 1, 1e3 * b->last.defl_m[j], 1e3 * c->loop.rest_deflection_m);
+			return;
+		}
+		if (fabs(moved) > most) {
+			errmsg(why, len,
+			       "hub %d turns at %.3g rad/s (at %.4g rad), faster than "
+			       "loop.rest_rate_rad_per_s = %g rad/s",
+			       j + 1, span_s > 0 ? moved / span_s : 0.0, b->last.theta_rad[j],
+			       c->loop.rest_rate_rad_per_s);
+			return;
+		}
+	}
+}
+
+/*
+ * A start in service mode waits until the arm is at rest: over
+ * REST_WINDOW_NS of the loop's published ticks neither hub moves more than
+ * loop.rest_rate_rad_per_s would take it, and both gauges stay under
+ * loop.rest_deflection_m; for loop.rest_wait_s at most.  The limits are
+ * the rig's (the daemon's config), like loop.stop_ramp_s.  A loop that has
+ * not ticked yet (flexrig run, flexrigd --once) starts with the backend
+ * just opened: there is nothing to wait for.  Samples the status the RT
+ * thread publishes; the tick does nothing for it.  Context: the preparer
+ * (non-RT).  Return: 0, or -EAGAIN with @err saying what still moves (the
+ * start is refused like a busy rig's, exit 1).
+ */
+static int wait_for_rest(const struct loop *l, char *err, size_t errlen)
+{
+	const struct cfg *c = l->cfg; /* the rig's: no reload replaces it while a start is made */
+	struct loop_status a, b;
+	int64_t t0 = loop_now_ns(), limit = (int64_t)llround(c->loop.rest_wait_s * 1e9);
+	char why[160] = "";
+
+	status_read(&l->status, &a);
+	if (!a.heartbeat_ns)
+		return 0;
+	for (;;) {
+		struct timespec pause = {0, REST_POLL_NS};
+
+		nanosleep(&pause, NULL);
+		status_read(&l->status, &b);
+		if (b.state == LOOP_TRIPPED) {
+			errmsg(err, errlen, "the rig tripped while the start waited for rest (%s)",
+			       b.trip_reason);
+			return -EAGAIN;
+		}
+		rest_why(c, &a, &b, why, sizeof(why));
+		if (why[0])
+			a = b; /* it moved: a new window from here */
+		else if (b.heartbeat_ns - a.heartbeat_ns >= REST_WINDOW_NS)
+			return 0;
+		/* past the limit: refused if it moves; a still window may finish */
+		if (why[0] && loop_now_ns() - t0 >= limit)
+			break;
+		if (loop_now_ns() - t0 >= limit + REST_WINDOW_NS)
+			break;
+	}
+	errmsg(err, errlen,
+	       "the arm is not at rest: %s; waited %g s (loop.rest_wait_s): let it come to "
+	       "rest, or raise the limits",
+	       why[0] ? why : "it has not kept still for 0.5 s", c->loop.rest_wait_s);
+	return -EAGAIN;
+}
+
 struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
 			size_t errlen, int *code)
 {
-	struct exp *e = calloc(1, sizeof(*e));
+	struct exp *e;
 	uint64_t most;
 	size_t ring_cap;
 	int ret;
 
+	ret = wait_for_rest(l, err, errlen);
+	if (ret) {
+		*code = ret;
+		return NULL;
+	}
+	e = calloc(1, sizeof(*e));
 	if (!e) {
 		errmsg(err, errlen, "out of memory");
 		*code = -ENOMEM;

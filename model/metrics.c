@@ -19,12 +19,17 @@
  *
  * steady_state: mean of the last ceil(10 % of n) samples (at least one).
  *
- * settling_time_s: the band is +/-2 % of |steady state| about the steady
- * state.  When the steady state is ~0 - below 1e-9, or below 2 % of the
- * peak |y|, i.e. inside the band the peak would give - the response
- * returns to where it started (a deflection, a move back to zero) and a
+ * Everything else is judged on the move, y - y[0]: an experiment is
+ * judged against where it started, so that an arm that was still turning
+ * when it started (or had been left far from 0) is not "settled" because
+ * 2 % of a large angle is a wide band.
+ *
+ * settling_time_s: the band is +/-2 % of the move |steady state - y[0]|
+ * about the steady state.  When the move is ~0 - below 1e-9, or below 2 %
+ * of the peak |y - y[0]|, i.e. inside the band the peak would give - the
+ * response returns to where it started (a deflection, a move back) and a
  * band of 2 % of ~0 would be pure noise: the band is then +/-2 % of the
- * peak |y| about the steady state.  The time is measured from t[0]
+ * peak |y - y[0]| about the steady state.  The time is measured from t[0]
  * to the moment the response enters the band for the last time, linearly
  * interpolated between the last sample outside the band and the next one,
  * so it is accurate to well within one sample.  A response that never
@@ -32,17 +37,17 @@
  * has settled = false and settling time t[n-1] - t[0].
  *
  * overshoot_pct: the largest excursion beyond the steady state in the
- * direction of travel (from y[0] towards the steady state; for a response
- * that starts at 0, as in the paper, that is the sign of the steady
- * state), as a percentage of |steady state|; 0 if there is none, and 0
- * when the steady state is ~0 (as above), where a percentage means nothing.
+ * direction of travel (from y[0] towards the steady state), as a
+ * percentage of the move; 0 if there is none, and 0 when the move is ~0
+ * (as above), where a percentage means nothing.  For a response that
+ * starts at 0, as in the paper, the move is the steady state itself.
  *
  * Context: any.  Return: 0, or -EINVAL if n < 2 or an array is NULL.
  */
 int metrics_step(const double *t, const double *y, size_t n, struct step_metrics *out)
 {
 	size_t k, last_out = n;
-	double ss = 0, band, dir, peak = 0, ymax;
+	double ss = 0, band, dir, move, peak = 0, ymax = 0;
 	bool zero_ss;
 
 	if (!t || !y || !out || n < 2)
@@ -55,9 +60,12 @@ int metrics_step(const double *t, const double *y, size_t n, struct step_metrics
 		ss += y[i];
 	ss /= (double)k;
 
-	ymax = metrics_max_abs(y, n);
-	zero_ss = fabs(ss) < METRICS_ZERO_STEADY || fabs(ss) < METRICS_SETTLING_BAND * ymax;
-	band = METRICS_SETTLING_BAND * (zero_ss ? ymax : fabs(ss));
+	move = ss - y[0];
+	for (size_t i = 0; i < n; i++)
+		if (fabs(y[i] - y[0]) > ymax)
+			ymax = fabs(y[i] - y[0]);
+	zero_ss = fabs(move) < METRICS_ZERO_STEADY || fabs(move) < METRICS_SETTLING_BAND * ymax;
+	band = METRICS_SETTLING_BAND * (zero_ss ? ymax : fabs(move));
 
 	for (size_t i = n; i-- > 0;) {
 		if (fabs(y[i] - ss) > band) {
@@ -85,16 +93,14 @@ int metrics_step(const double *t, const double *y, size_t n, struct step_metrics
 	out->overshoot_pct = 0;
 	if (zero_ss)
 		return 0;
-	dir = ss - y[0];
-	if (dir == 0)
-		dir = ss;
+	dir = move;
 	for (size_t i = 0; i < n; i++) {
 		double beyond = dir > 0 ? y[i] - ss : ss - y[i];
 
 		if (beyond > peak)
 			peak = beyond;
 	}
-	out->overshoot_pct = peak / fabs(ss) * 100.0;
+	out->overshoot_pct = peak / fabs(move) * 100.0;
 	return 0;
 }
 

@@ -45,7 +45,12 @@ start_daemon() {
 	sd_config=$1
 	shift
 	rm -f "$S"
-	./flexrigd -c "$sd_config" --socket "$S" --set output.dir="$sd_runs" "$@" >"$sd_log" 2>&1 &
+	# a start waits for the arm at rest (loop.rest_*): that is
+	# service/start-rest.sh's; the other tests stop in mid-move and start
+	# again at once, which the sim's coasting hubs would refuse
+	./flexrigd -c "$sd_config" --socket "$S" --set output.dir="$sd_runs" \
+		--set loop.rest_rate_rad_per_s=1e4 --set loop.rest_deflection_m=10 \
+		"$@" >"$sd_log" 2>&1 &
 	dpid=$!
 	wait_socket "$sd_log"
 }

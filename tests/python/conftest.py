@@ -71,7 +71,11 @@ class Daemon:
         self.log_path = os.path.join(dir, "daemon.log")
         args = [FLEXRIGD, "-c", config, "--socket", self.socket, "--set",
                 f"output.dir={self.runs}", "--set", "loop.priority=80", "--set",
-                "safety.max_consecutive_overruns=0"]
+                "safety.max_consecutive_overruns=0",
+                # a start from rest is service/start-rest.sh's: these stop
+                # in mid-move and start again at once
+                "--set", "loop.rest_rate_rad_per_s=1e4",
+                "--set", "loop.rest_deflection_m=10"]
         for s in sets:
             args += ["--set", s]
         self.log = open(self.log_path, "w")

@@ -205,6 +205,41 @@ TEST(metrics_step_with_late_disturbance)
 	CHECK_NEAR(m.overshoot_pct, 25.0, 1e-9);
 }
 
+TEST(metrics_step_coasting_arm_far_from_zero_is_not_settled)
+{
+	/* an arm still turning at 0.8 rad/s when the record starts, at -50 rad,
+	 * for 5 s: 2 % of its -52 rad end is a 1 rad band, wider than its last
+	 * second's travel; judged on the move from -50 rad it is not settled */
+	struct step_metrics m;
+
+	for (size_t i = 0; i < 500; i++) {
+		ts[i] = 0.01 * (double)i;
+		ys[i] = -50.0 - 0.8 * ts[i];
+	}
+	CHECK(metrics_step(ts, ys, 500, &m) == 0);
+	CHECK(!m.settled);
+	CHECK_NEAR(m.settling_time_s, 4.99, 1e-9);
+}
+
+TEST(metrics_step_is_judged_on_the_move_from_its_start)
+{
+	/* the same second-order step from 0 and from 7 rad: the same settling
+	 * time and overshoot, the steady state moved by 7 */
+	double p[3] = {0.3, 6.0, 0.5};
+	struct step_metrics a, b;
+	size_t n = sample(second_order, p, 10, 0.001);
+
+	CHECK(metrics_step(ts, ys, n, &a) == 0);
+	for (size_t i = 0; i < n; i++)
+		ys[i] += 7.0;
+	CHECK(metrics_step(ts, ys, n, &b) == 0);
+	CHECK(a.settled && b.settled);
+	CHECK_NEAR(b.steady_state, a.steady_state + 7.0, 1e-9);
+	CHECK_NEAR(b.settling_time_s, a.settling_time_s, 1e-9);
+	CHECK_NEAR(b.overshoot_pct, a.overshoot_pct, 1e-9);
+	CHECK(a.overshoot_pct > 30);
+}
+
 TEST(metrics_step_rejects_short)
 {
 	struct step_metrics m;
