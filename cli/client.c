@@ -52,6 +52,24 @@ static bool is_socket(const char *path)
 	return !lstat(path, &st) && S_ISSOCK(st.st_mode);
 }
 
+/*
+ * No socket at @path: which socket was tried, how to start a daemon on it
+ * or the service, and the service's socket if one is there and @path is
+ * not it.
+ */
+static void no_daemon(const char *path, char *err, size_t errlen)
+{
+	bool other = strcmp(path, DEFAULT_SOCKET) && is_socket(DEFAULT_SOCKET);
+
+	errmsg(err, errlen,
+	       "flexrigd is not running at %s (no socket there)%s%s%s: start one on it "
+	       "(`flexrigd -c RIG.yaml --socket %s`), or the service (`systemctl start "
+	       "flexrigd`, socket %s), or name a running daemon's socket (--socket, "
+	       "$FLEXRIG_SOCKET)",
+	       path, other ? "; the service's socket " : "", other ? DEFAULT_SOCKET : "",
+	       other ? " is there" : "", path, DEFAULT_SOCKET);
+}
+
 int client_connect(const char *path, char *err, size_t errlen)
 {
 	struct sockaddr_un sa = {.sun_family = AF_UNIX};
@@ -70,7 +88,7 @@ int client_connect(const char *path, char *err, size_t errlen)
 	if (connect(fd, (struct sockaddr *)&sa, sizeof(sa))) {
 		int e = errno;
 		if (e == ENOENT)
-			errmsg(err, errlen, "flexrigd is not running (no socket at %s)", path);
+			no_daemon(path, err, errlen);
 		else if (e == EACCES)
 			errmsg(err, errlen,
 			       "permission denied on %s: ask to be added to group 'flexrig'", path);
@@ -509,7 +527,17 @@ static int start_options(int argc, char **argv, json_t *req, const char **sock, 
 	if (code >= 0)
 		goto out;
 	if (!realpath(argv[optind], path)) {
-		fprintf(stderr, "flexrig: %s: %s\n", argv[optind], strerror(errno));
+		char cwd[PATH_MAX];
+		int e = errno;
+
+		/* worded as every command words a file it cannot open (config/openfile.c) */
+		if (e == ENOENT && argv[optind][0] != '/' && getcwd(cwd, sizeof(cwd)))
+			fprintf(stderr,
+				"flexrig: %s: cannot open: %s (looked for in %s, the current "
+				"directory: give the path from there, or an absolute one)\n",
+				argv[optind], strerror(e), cwd);
+		else
+			fprintf(stderr, "flexrig: %s: cannot open: %s\n", argv[optind], strerror(e));
 		code = EXIT_CONFIG;
 		goto out;
 	}

@@ -74,18 +74,27 @@ static int parse_opts(int argc, char **argv, struct report_opts *o)
 	return -1;
 }
 
-/* RUNDIR loaded, its warnings said.  Return: the run, or NULL with the error said. */
-static struct report_run *load_run(const char *dir)
+/*
+ * RUNDIR loaded, its warnings said.  Return: the run, or NULL with the
+ * error said and *@code its exit: 66 (EX_NOINPUT) for no such run, as
+ * export and fit, else 1.
+ */
+static struct report_run *load_run(const char *dir, int *code)
 {
 	char err[CFG_ERR_MAX + 256];
 	struct report_run *r = malloc(sizeof(*r)); /* a struct cfg is large */
+	int ret;
 
+	*code = EXIT_FAILURE;
 	if (!r) {
 		fprintf(stderr, "flexrig: out of memory\n");
 		return NULL;
 	}
-	if (report_load(r, dir, err, sizeof(err))) {
+	ret = report_load(r, dir, err, sizeof(err));
+	if (ret) {
 		fprintf(stderr, "flexrig: %s\n", err);
+		if (ret == -ENOENT || ret == -ENOTDIR)
+			*code = EXIT_NOINPUT;
 		free(r);
 		return NULL;
 	}
@@ -185,9 +194,9 @@ int cmd_report(int argc, char **argv)
 
 	if (code >= 0)
 		return code;
-	r = load_run(o.dir);
+	r = load_run(o.dir, &code);
 	if (!r)
-		return 1;
+		return code;
 	if (o.base_dir) {
 		b = load_baseline(r, o.base_dir);
 		if (!b) {

@@ -3,6 +3,7 @@
  * from a YAML node of the file or the text of a --set, parsed, range-checked
  * against its key and stored in the key's field.
  */
+#include <ctype.h>
 #include <errno.h>
 #include <inttypes.h>
 #include <math.h>
@@ -46,18 +47,48 @@ static const char *got(const char *s, bool plain, char *buf, size_t len)
 	return buf;
 }
 
+/*
+ * The unit of @s if it is a number and then a word, like "5 s" or "50g"
+ * (a unit written in), with the number in @v; NULL if it is not.
+ */
+static const char *number_with_unit(const char *s, double *v)
+{
+	char *end;
+
+	errno = 0;
+	*v = strtod(s, &end);
+	if (end == s || errno || !isfinite(*v))
+		return NULL;
+	while (*end == ' ')
+		end++;
+	if (isalpha((unsigned char)*end) || (unsigned char)*end >= 0x80 || *end == '%')
+		return end;
+	return NULL;
+}
+
 /* One number for key @k at instance @idx (element @sub for K_PAIR), range-checked. */
 int cfg_apply_number(struct ctx *x, int k, int idx, const char *sub, const char *s, bool plain,
 		     const struct origin *o, double *dst)
 {
 	const struct key *kk = &cfg_keys[k];
 	char g[64], msg[160];
+	const char *unit = NULL;
 	double v;
 	int ret = plain ? parse_double(s, &v) : -EINVAL;
 
 	if (ret == -ERANGE)
 		return cfg_report_key(x, o, k, idx, sub,
 				      "number out of the range of a double: '%.40s'", s);
+	if (ret && plain && (unit = number_with_unit(s, &v)) && !strcmp(unit, kk->unit))
+		return cfg_report_key(x, o, k, idx, sub,
+				      "expected a number, got '%.40s': the unit is the key's (%s); "
+				      "write the number alone: %g",
+				      s, kk->unit, v);
+	if (ret && plain && unit)
+		return cfg_report_key(x, o, k, idx, sub,
+				      "expected a number, got '%.40s': the key's unit is %s; write "
+				      "the value in %s, without a unit",
+				      s, kk->unit, kk->unit);
 	if (ret)
 		return cfg_report_key(x, o, k, idx, sub, "expected a number, got %s",
 				      got(s, plain, g, sizeof(g)));

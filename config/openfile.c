@@ -5,6 +5,7 @@
  */
 #include <errno.h>
 #include <fcntl.h>
+#include <limits.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -38,8 +39,17 @@ int openfile_fd(const char *path, off_t max_bytes, char *err, size_t errlen)
 	 * for its carrier, returns at once instead of waiting forever */
 	fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY | O_NONBLOCK);
 	if (fd < 0) {
+		char cwd[PATH_MAX];
+
 		ret = -errno;
-		errmsg(err, errlen, "%s: cannot open: %s", path, strerror(-ret));
+		/* a relative name is looked for where the command runs: say where */
+		if (ret == -ENOENT && path[0] != '/' && getcwd(cwd, sizeof(cwd)))
+			errmsg(err, errlen,
+			       "%s: cannot open: %s (looked for in %s, the current directory: "
+			       "give the path from there, or an absolute one)",
+			       path, strerror(-ret), cwd);
+		else
+			errmsg(err, errlen, "%s: cannot open: %s", path, strerror(-ret));
 		return ret;
 	}
 	if (fstat(fd, &st)) {

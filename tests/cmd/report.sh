@@ -111,7 +111,7 @@ expect_exit 0 ./flexrig report "$T/p3"
 expect_out 'config.yaml'
 [ -s "$T/p3/report.html" ] || fail "no report without config.yaml"
 
-expect_exit 1 ./flexrig report "$T/nothere"
+expect_exit 66 ./flexrig report "$T/nothere"
 expect_out 'run.csv'
 expect_exit 64 ./flexrig report
 expect_exit 64 ./flexrig report "$T/p0" extra
