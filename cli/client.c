@@ -537,7 +537,8 @@ static int start_options(int argc, char **argv, json_t *req, const char **sock, 
 				"directory: give the path from there, or an absolute one)\n",
 				argv[optind], strerror(e), cwd);
 		else
-			fprintf(stderr, "flexrig: %s: cannot open: %s\n", argv[optind], strerror(e));
+			fprintf(stderr, "flexrig: %s: cannot open: %s\n", argv[optind],
+				strerror(e));
 		code = EXIT_CONFIG;
 		goto out;
 	}
