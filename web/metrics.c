@@ -16,6 +16,46 @@ struct mw {
 	bool om; /* OpenMetrics 1.0: counter families without _total, info type, # EOF */
 };
 
+/* @s begins with @prefix */
+static bool begins(const char *s, const char *prefix)
+{
+	return !strncmp(s, prefix, strlen(prefix));
+}
+
+/*
+ * The trip reasons the daemon gives (daemon/supervise.c, daemon/loop.c),
+ * told apart by their words, never their numbers or joints: every trip
+ * of one kind is the same series.
+ */
+const char *metrics_trip_code(const char *reason)
+{
+	const char *r = reason + strlen("supervisor: ");
+
+	if (begins(reason, "read: "))
+		return "read_fault";
+	if (begins(reason, "write: "))
+		return "write_fault";
+	if (begins(reason, "observer: "))
+		return "observer_diverged";
+	if (!begins(reason, "supervisor: "))
+		return "other";
+	if (strstr(r, " has not changed for "))
+		return "sensor_frozen";
+	if (begins(r, "hub "))
+		return strstr(r, " turns at ") ? "rate_limit" : "angle_limit";
+	if (begins(r, "link ") && strstr(r, " deflects "))
+		return "deflection_limit";
+	if (begins(r, "joint ") && strstr(r, " commanded "))
+		return "command_limit";
+	if (begins(r, "encoder ") && strstr(r, " jumped "))
+		return "encoder_jump";
+	if (begins(r, "the estimate diverged"))
+		return "estimator_diverged";
+	if (strstr(r, " overran "))
+		return "overruns";
+	return "other";
+}
+
 bool metrics_wants_openmetrics(const char *accept)
 {
 	const char *om, *text;
@@ -198,8 +238,9 @@ static void daemon_metrics(struct mw *m, const json_t *st)
 	s = json_string_value(json_object_get(st, "last_trip_reason"));
 	if (s) {
 		family(m, "flexrig_last_trip", "info",
-		       "The reason of the latest trip, in its label");
-		sample(m, "flexrig_last_trip_info", "reason", s, 1);
+		       "The kind of the latest trip, one of a fixed set of codes (docs/web.md); "
+		       "flexrig status gives its reason in words");
+		sample(m, "flexrig_last_trip_info", "code", metrics_trip_code(s), 1);
 	}
 	counter(m, st, "flexrig_experiments_started", "experiments_started",
 		"Experiments the daemon's loop accepted");

@@ -29,6 +29,15 @@ bool metrics_wants_openmetrics(const char *accept);
  * @feed is webfeed_stats().  Context: any thread of flexrig web.
  * Return: a malloc'd text of *@len bytes, or NULL (out of memory).
  */
+/*
+ * metrics_trip_code - the trip reason @reason (the daemon's words, with
+ * its numbers) as one of a fixed set of codes, flexrig_last_trip_info's
+ * label: angle_limit, rate_limit, deflection_limit, command_limit,
+ * encoder_jump, sensor_frozen, estimator_diverged, overruns, read_fault,
+ * write_fault, observer_diverged, other.  Context: any.
+ */
+const char *metrics_trip_code(const char *reason);
+
 char *metrics_render(const json_t *status, const json_t *feed, bool openmetrics, size_t *len);
 
 #endif

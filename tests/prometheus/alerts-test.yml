@@ -42,7 +42,7 @@ tests:
         values: '0x8'
       - series: 'flexrig_daemon_state{job="flexrig", instance="rig2:8080", state="tripped"}'
         values: '0 0 1 1 1 0 0 0 0'
-      - series: 'flexrig_last_trip_info{job="flexrig", instance="rig2:8080", reason="supervisor: hub 1 at 0.61 rad"}'
+      - series: 'flexrig_last_trip_info{job="flexrig", instance="rig2:8080", code="angle_limit"}'
         values: '_ _ 1x6'
     alert_rule_test:
       - eval_time: 1m
@@ -52,10 +52,10 @@ tests:
         alertname: FlexrigTripped
         exp_alerts:
           - exp_labels: {severity: warning, job: flexrig, instance: "rig2:8080", state: tripped,
-                         reason: "supervisor: hub 1 at 0.61 rad"}
+                         code: angle_limit}
             exp_annotations:
               summary: "the rig on rig2:8080 tripped"
-              description: "rig2:8080: supervisor: hub 1 at 0.61 rad. Outputs are at 0 V until `flexrig reset`."
+              description: "rig2:8080: angle_limit (`flexrig status` there says why). Outputs are at 0 V until `flexrig reset`."
       - eval_time: 6m
         alertname: FlexrigTripped
         exp_alerts: []

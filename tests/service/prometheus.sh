@@ -8,7 +8,8 @@
 # RMS of the run's own run.csv over the same ticks; the observer series
 # are gone (not 0) once the experiment has ended, the completed counter
 # has moved; a daemon with a tight deflection limit trips, and the trip's
-# reason reaches FlexrigTripped's labels; flexrig_up turns 0 when flexrigd
+# kind reaches FlexrigTripped's labels as a fixed code (a second trip of
+# the kind is the same series); flexrig_up turns 0 when flexrigd
 # shuts down.  promtool
 # accepts the exposition (idle and running), docs/service.md's scrape
 # config and alert rules, and the rules pass tests/prometheus/alerts-test.yml.
@@ -178,20 +179,27 @@ start_daemon --runs "$T/runs2" --log "$T/daemon2.log" config/paper.yaml --set lo
 	--set safety.max_consecutive_overruns=0 --set 'safety.deflection_limit_m=[0.001, 0.05]'
 expect_exit 1 ./flexrig start config/paper.yaml --socket "$S" --wait
 wait_q 10 'flexrig_daemon_state{state="tripped"} == 1' || fail "no tripped state in Prometheus"
-expr='(flexrig_daemon_state{job="flexrig", state="tripped"} == 1) * on(job, instance) group_left(reason) flexrig_last_trip_info'
-reason=$(curl -sf "http://$P/api/v1/query" --data-urlencode "query=$expr" | jq -r '.data.result[0].metric.reason // empty')
+expr='(flexrig_daemon_state{job="flexrig", state="tripped"} == 1) * on(job, instance) group_left(code) flexrig_last_trip_info'
+code=$(curl -sf "http://$P/api/v1/query" --data-urlencode "query=$expr" | jq -r '.data.result[0].metric.code // empty')
 ./flexrig status --socket "$S" >"$T/out" 2>&1
-grep -qF "$reason" "$T/out" && echo "$reason" | grep -q '^supervisor: link 1 deflects' ||
-	fail "trip reason in Prometheus '$reason', flexrig status: $(cat "$T/out")"
+[ "$code" = deflection_limit ] && grep -q 'supervisor: link 1 deflects' "$T/out" ||
+	fail "trip code in Prometheus '$code', flexrig status: $(cat "$T/out")"
 [ "$(q 'flexrig_trips_total')" = 1 ] && [ "$(q 'flexrig_experiments_ended_total{end="fault"}')" = 1 ] ||
 	fail "trips $(q 'flexrig_trips_total'), fault endings $(q 'flexrig_experiments_ended_total{end="fault"}')"
 check_metrics tripped
-# alerts JQ-FILTER: one of Prometheus's alerts passes it ($r: the trip's reason)
-alerts() { curl -sf "http://$P/api/v1/alerts" | jq -e --arg r "$reason" ".data.alerts[] | $1" >/dev/null; }
+# alerts JQ-FILTER: one of Prometheus's alerts passes it ($r: the trip's code)
+alerts() { curl -sf "http://$P/api/v1/alerts" | jq -e --arg r "$code" ".data.alerts[] | $1" >/dev/null; }
 # shellcheck disable=SC2016 # $r is jq's
 wait_until 5 alerts \
-	'select(.labels.alertname == "FlexrigTripped" and .labels.reason == $r and .state == "firing")' ||
+	'select(.labels.alertname == "FlexrigTripped" and .labels.code == $r and .state == "firing")' ||
 	fail "FlexrigTripped is not firing: $(curl -sf "http://$P/api/v1/alerts")"
+# a second trip of the kind, its reason's numbers other: the same series
+expect_exit 0 ./flexrig reset --socket "$S"
+wait_q 10 'flexrig_daemon_state{state="idle"} == 1' || fail "not idle in Prometheus after the reset"
+expect_exit 1 ./flexrig start config/paper.yaml --socket "$S" --wait --set 'profile.joints[0].amplitude_V=-0.12'
+wait_q 10 'flexrig_trips_total == 2' || fail "the second trip is not in Prometheus"
+n=$(q 'count(count_over_time(flexrig_last_trip_info[10m]))')
+[ "$n" = 1 ] || fail "$n flexrig_last_trip_info series after two trips of one kind, not 1"
 
 # the daemon goes: flexrig_up 0, and FlexrigDaemonDown's condition holds
 expect_exit 0 ./flexrig shutdown --socket "$S"
