@@ -385,6 +385,27 @@ static int check_shaper(struct ctx *x, const struct cfg *c)
 	return 0;
 }
 
+/*
+ * A payload is plausible: at most CFG_PAYLOAD_ARM_RATIO times the arm's
+ * own mass (both links and hub 2).  Grams written as kilograms (50 for a
+ * 50 g payload) would pass the key's range and run a model of a rig that
+ * is not there.
+ */
+#define CFG_PAYLOAD_ARM_RATIO 10
+
+static int check_payload(struct ctx *x, const struct cfg *c)
+{
+	double arm = c->rig.links[0].mass_kg + c->rig.links[1].mass_kg + c->rig.hub2_mass_kg;
+	double m = c->rig.payload_mass_kg;
+
+	if (m <= CFG_PAYLOAD_ARM_RATIO * arm)
+		return 0;
+	return vfail(x, "rig.payload.mass_kg", 0, NULL,
+		     "%.4g kg is more than %d times the arm's own mass (%.3g kg: both links "
+		     "and hub 2): implausible; the unit is kg (%.4g g is %.4g kg)",
+		     m, CFG_PAYLOAD_ARM_RATIO, arm, m, m * 1e-3);
+}
+
 static int check_cross(struct ctx *x, const struct cfg *c)
 {
 	char a[32], b[32];
@@ -435,6 +456,9 @@ static int check_cross(struct ctx *x, const struct cfg *c)
 		}
 	}
 	ret = check_shaper(x, c);
+	if (ret)
+		return ret;
+	ret = check_payload(x, c);
 	if (ret)
 		return ret;
 	if (c->loop.duration_s * 1e3 < c->loop.period_ms)

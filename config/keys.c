@@ -130,7 +130,7 @@ const struct key cfg_keys[] = {
 
 	MAP("rig.payload",                       0, "payload at link 2's tip"),
 	NUM("rig.payload.mass_kg",               OFF(rig.payload_mass_kg),      "kg",        0, 100,  0,                   0,
-	    "payload mass M_p"),
+	    "payload mass M_p; at most 10 times the arm's own (both links' and hub 2's masses)"),
 	NUM("rig.payload.inertia_kgm2",          OFF(rig.payload_inertia_kgm2), "kg m^2",    0, 10,   0,                   0,
 	    "payload inertia J_p"),
 	SEQ("rig.drive",                         0,

@@ -141,6 +141,15 @@ static double jnum(json_t *o, const char *path)
 	return cur && json_is_number(cur) ? json_number_value(cur) : NAN;
 }
 
+/* Column @c of the summary's table (rig 1, model 1, rig 2, model 2) has "settled": false. */
+static bool not_settled(json_t *s, int c)
+{
+	json_t *side = json_object_get(s, c % 2 ? "model" : "rig");
+	json_t *link = json_array_get(json_object_get(side, "links"), (size_t)(c / 2));
+
+	return json_is_false(json_object_get(link, "settled"));
+}
+
 void experiment_print_summary(const char *dir, FILE *f)
 {
 	char path[CFG_PATH_MAX + 32];
@@ -170,15 +179,29 @@ void experiment_print_summary(const char *dir, FILE *f)
 	    {"overshoot (%)", "overshoot_pct", 1},
 	    {"max deflection (mm)", "max_deflection_mm", 1},
 	};
+	bool unsettled = false;
+
 	for (size_t i = 0; i < sizeof(rows) / sizeof(rows[0]); i++) {
-		char k[4][96];
+		char k[4][96], cell[4][32];
+
 		for (int j = 0; j < 2; j++) {
 			snprintf(k[2 * j], sizeof(k[0]), "rig.links.%d.%s", j, rows[i].key);
 			snprintf(k[2 * j + 1], sizeof(k[0]), "model.links.%d.%s", j, rows[i].key);
 		}
-		fprintf(f, "  %-19s %8.3f %8.3f   %8.3f %8.3f\n", rows[i].label, jnum(s, k[0]),
-			jnum(s, k[1]), jnum(s, k[2]), jnum(s, k[3]));
+		for (int c = 0; c < 4; c++) {
+			bool late = i == 1 && not_settled(s, c);
+
+			/* a settling time that is only the record's length is no settling time */
+			snprintf(cell[c], sizeof(cell[c]), "%s%.3f", late ? ">" : "",
+				 jnum(s, k[c]));
+			unsettled |= late;
+		}
+		fprintf(f, "  %-19s %8s %8s   %8s %8s\n", rows[i].label, cell[0], cell[1], cell[2],
+			cell[3]);
 	}
+	if (unsettled)
+		fprintf(f,
+			"  (>: not settled within the record, which ends outside the 2 %% band)\n");
 	fprintf(f, "\n  observer error (rig - model)   link 1      link 2\n");
 	fprintf(f, "  angle RMS (mrad)            %9.3f   %9.3f\n",
 		1e3 * jnum(s, "observer.rms_angle_error_rad.0"),
