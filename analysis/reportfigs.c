@@ -1,7 +1,7 @@
 /*
  * reportfigs.c - the gnuplot script of a report's figures: run.csv's
  * columns and the spectra as datablocks, then the commands, hub angles,
- * deflections, spectra, model - rig error and, for a closed loop, the
+ * deflections, spectra, rig - model error and, for a closed loop, the
  * setpoint tracking (the paper's Figs. 5-16 redrawn).  plot.c runs it;
  * reportpage.c embeds the figures.
  */
@@ -23,7 +23,11 @@ static void gp_num(FILE *gp, double v)
 		fputs(" NaN", gp);
 }
 
-/* $run: t, cmd1, cmd2, rig and model angles, deflections (mm), model - rig (mrad, mm). */
+/*
+ * $run: t, cmd1, cmd2, rig and model angles, deflections (mm), rig - model
+ * (mrad, mm): the observer error with the sign of run.csv's err_ columns
+ * and the report's tables.
+ */
 static void data_run(FILE *gp, const struct runcsv *c)
 {
 	static const char *const names[] = {
@@ -45,10 +49,10 @@ static void data_run(FILE *gp, const struct runcsv *c)
 			gp_num(gp, v[j]);
 		for (int j = 7; j < 11; j++)
 			gp_num(gp, 1e3 * v[j]);
-		gp_num(gp, 1e3 * (v[5] - v[3]));
-		gp_num(gp, 1e3 * (v[6] - v[4]));
-		gp_num(gp, 1e3 * (v[9] - v[7]));
-		gp_num(gp, 1e3 * (v[10] - v[8]));
+		gp_num(gp, 1e3 * (v[3] - v[5]));
+		gp_num(gp, 1e3 * (v[4] - v[6]));
+		gp_num(gp, 1e3 * (v[7] - v[9]));
+		gp_num(gp, 1e3 * (v[8] - v[10]));
 		fputc('\n', gp);
 	}
 	fputs("EOD\n", gp);
@@ -202,7 +206,7 @@ static int figure_spectra(struct plot *p, const struct runmetrics *m, const char
 	return fig;
 }
 
-/* Model minus rig: hub angles, then gauge deflections. */
+/* Rig minus model (the observer error): hub angles, then gauge deflections. */
 static int figure_error(struct plot *p, double tmax)
 {
 	int fig = plot_figure(p, "error", 1000, 400);
@@ -210,9 +214,9 @@ static int figure_error(struct plot *p, double tmax)
 	fprintf(p->gp,
 		"set multiplot layout 1,2\nset xlabel 'time (s)'\nset xrange [0:%g]\n"
 		"set key top right\n"
-		"set title '(a) hub angles'\nset ylabel 'model - rig (mrad)'\n"
+		"set title '(a) hub angles'\nset ylabel 'rig - model (mrad)'\n"
 		"plot $run u 1:12 w l lt 1 t 'link 1', $run u 1:13 w l lt 6 t 'link 2'\n"
-		"set title '(b) gauge deflections'\nset ylabel 'model - rig (mm)'\n"
+		"set title '(b) gauge deflections'\nset ylabel 'rig - model (mm)'\n"
 		"plot $run u 1:14 w l lt 1 t 'link 1', $run u 1:15 w l lt 6 t 'link 2'\n"
 		"unset multiplot\n",
 		tmax);

@@ -161,10 +161,14 @@ static void compare(struct table *t, const char *title, const struct tables_entr
 		}
 	}
 	if (has_paper)
-		snprintf(t->note, sizeof(t->note),
-			 "Δ = (flexrig - paper) / |paper|.  flexrig's model is compared with the "
-			 "paper's simulation, flexrig's rig with the paper's experiment.  — : not "
-			 "found (a resonance) or not settled within the record.");
+		snprintf(
+		    t->note, sizeof(t->note),
+		    "Δ = (flexrig - paper) / |paper|.  flexrig's model is compared with the "
+		    "paper's simulation, flexrig's rig with the paper's experiment.  A large Δ "
+		    "measures the paper against itself (its Table 1 contradicts itself, its rig "
+		    "has friction it does not give: docs/paper-errata.md, docs/reproduction.md); "
+		    "flexrig's own accuracy is model against rig.  — : not found (a resonance) "
+		    "or not settled within the record.");
 }
 
 void tables_steady(struct table *t, const struct tables_entry *e, int n, const char *value_head)
