@@ -27,6 +27,8 @@ S=$T/flexrigd.sock
 # the VM tests) must not trip the rig under the page: this test is not
 # about the supervisor (tests/fault/trip.sh is)
 DAEMON_SET="--set loop.priority=80 --set safety.max_consecutive_overruns=0"
+# the page stops in mid-move and starts again at once (a start from rest: start-rest.sh)
+DAEMON_SET="$DAEMON_SET --set loop.rest_rate_rad_per_s=1e4 --set loop.rest_deflection_m=10"
 # start_web NAME ARGS...: flexrig web on a free port; its URL in $T/NAME.url
 start_web() {
 	name=$1

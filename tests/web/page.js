@@ -97,6 +97,16 @@ async function main() {
     if (!(await page.isHidden('#control'))) throw new Error('a read-only page shows Start / Stop');
     await page.selectOption('#win', '60'); // so the traces keep growing for the whole test
 
+    say('idle at 0 V: the DAC plot has volts about 0 on its axis, no Kalman panel');
+    await waitFor(page, 'records drawn', () => window.flexrig.plots[2].u.data[0].length > 20);
+    const idle = await page.evaluate(() => {
+      const y = window.flexrig.plots[2].u.scales.y;
+      return { min: y.min, max: y.max, est: document.getElementById('plot-est').hidden };
+    });
+    if (!(idle.min < 0 && idle.min >= -2 && idle.max > 0 && idle.max <= 2))
+      throw new Error(`the DAC axis at 0 V spans ${idle.min} to ${idle.max} V, not about 0`);
+    if (!idle.est) throw new Error('a Kalman panel is shown with no estimator running');
+
     say('start an experiment with flexrig start');
     flexrig('start', 'config/paper.yaml', '--set', 'loop.duration_s=30');
     await waitFor(page, 'status bar shows the running experiment',
@@ -110,6 +120,14 @@ async function main() {
     if (!(b.n >= a.n + 100 && b.xmax >= a.xmax + 1.2 && b.records >= a.records + 120))
       throw new Error(`traces did not grow in 1.5 s: ${JSON.stringify([a, b])}`);
     figures.points_growth_per_s = (b.n - a.n) / 1.5;
+
+    say('the time axis is time into the experiment, not the daemon\'s uptime');
+    const into = await page.evaluate(() => {
+      const s = window.flexrig.state.status, d = window.flexrig.plots[0].u.data[0];
+      return { x: d[d.length - 1], t: s.experiment.tick * s.period_s, first: d[0] };
+    });
+    if (!(Math.abs(into.x - into.t) < 1.0 && into.first < 0))
+      throw new Error(`the latest record is at ${into.x} s on the axis, the experiment at ${into.t} s (first at ${into.first})`);
 
     say('rig and model traces are both there');
     await sleep(1500); // the bang-bang has moved both hubs by now
@@ -183,7 +201,7 @@ async function main() {
     let [dl] = await Promise.all([page.waitForEvent('download'), page.click('#csv')]);
     await dl.saveAs(path.join(ART, 'web-export.csv'));
     const csv = fs.readFileSync(path.join(ART, 'web-export.csv'), 'utf8').trim().split('\n');
-    if (!csv[0].startsWith('loop_time_s,theta1_rad,model_theta1_rad,') || csv.length - 1 !== p2.n ||
+    if (!csv[0].startsWith('time_s,theta1_rad,model_theta1_rad,') || csv.length - 1 !== p2.n ||
         csv[1].split(',').length !== 19 || !/^[-0-9.e]+,[-0-9.e]+,,/.test(csv[1]))
       throw new Error(`CSV export: ${csv.length - 1} rows for ${p2.n} on screen, header ${csv[0]}`);
     [dl] = await Promise.all([page.waitForEvent('download'), page.click('#png')]);

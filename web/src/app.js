@@ -16,7 +16,9 @@ const MODEL = new Set(['model_theta1_rad', 'model_theta2_rad', 'model_defl1_mm',
   'err_theta1_mrad', 'err_theta2_mrad', 'err_defl1_mm', 'err_defl2_mm']);
 const hasModel = (r) => r.state === 'running' || r.state === 'stopping';
 const COLS = [
-  ['loop_time_s', (r, T) => r.loop_tick * T],
+  // seconds into the latest experiment (before the first: since the page's
+  // first record); idle records before a start are at negative times
+  ['time_s', (r, T) => (r.loop_tick - state.origin) * T],
   ['theta1_rad', (r) => r.theta_rad[0]],
   ['model_theta1_rad', (r) => r.model_theta_rad[0]],
   ['theta2_rad', (r) => r.theta_rad[1]],
@@ -38,6 +40,8 @@ const COLS = [
   ['innov_theta2_mrad', (r) => (r.innov_theta_rad ? r.innov_theta_rad[1] * 1e3 : null)],
 ];
 const col = Object.fromEntries(COLS.map(([name], i) => [name, i]));
+// Columns that may hold null (a gap): the model's and the estimator's.
+const NULLABLE = new Set([...MODEL, 'est_tip1_rad', 'est_tip2_rad', 'innov_theta1_mrad', 'innov_theta2_mrad']);
 
 // Link 1 blue, link 2 red; the rig solid and dark, the model dashed and light.
 const RIG1 = '#1f5fbf', MODEL1 = '#6fa8ff', RIG2 = '#c0392b', MODEL2 = '#ff8c7a';
@@ -94,7 +98,7 @@ class Store {
   constructor(n) {
     this.n = n;
     this.cap = 2 * n;
-    this.cols = COLS.map(([name]) => (MODEL.has(name) ? new Array(this.cap).fill(null) : new Float64Array(this.cap)));
+    this.cols = COLS.map(([name]) => (NULLABLE.has(name) ? new Array(this.cap).fill(null) : new Float64Array(this.cap)));
     this.len = 0;
   }
   push(vals) {
@@ -136,6 +140,7 @@ const state = {
   paused: false,
   dirty: false,
   lastTick: -1,
+  origin: -1,     // the loop tick at time 0: the latest experiment's tick 0
   lost: 0,        // loop ticks this page never got
   webLost: 0,     // of those, dropped by flexrig web for this page
   webUp: false,
@@ -164,7 +169,8 @@ function plotSize() {
   const pad = parseFloat(getComputedStyle(main).paddingLeft) + parseFloat(getComputedStyle(main).paddingRight);
   const width = Math.max(320, Math.floor(main.clientWidth - pad));
   const top = main.getBoundingClientRect().top + window.scrollY;
-  const each = (window.innerHeight - top - 12) / PLOTS.length - 30; // its title row
+  const shown = PLOTS.filter((d) => !($('plot-' + d.id) || {}).hidden).length || 1;
+  const each = (window.innerHeight - top - 12) / shown - 30; // its title row
   return { width, height: Math.max(150, Math.min(360, Math.floor(each))) };
 }
 
@@ -173,6 +179,30 @@ const drawHooks = {
   drawClear: [(u) => { u.flexrigT0 = performance.now(); }],
   draw: [(u) => { perf.drawMs += performance.now() - u.flexrigT0; perf.draws++; }],
 };
+
+// A y range about the data; a flat trace (commands at 0 V) gets one about
+// its value in its own unit, not uPlot's 0 to 100.
+function yRange(u, min, max) {
+  if (min == null || max == null || !Number.isFinite(min) || !Number.isFinite(max)) return [-1, 1];
+  if (min === max) {
+    const d = Math.abs(min) * 0.1 || 1;
+    return [min - d, max + d];
+  }
+  return uPlot.rangeNum(min, max, 0.1, true);
+}
+
+// The Kalman panel is shown only while what it draws exists (estimator.type kalman).
+function showEstimate(cols) {
+  const est = cols[col.est_tip1_rad];
+  let any = false;
+  for (let i = 0; i < est.length && !any; i++) any = est[i] != null && Number.isFinite(est[i]);
+  const box = $('plot-est');
+  if (box && box.hidden === any) {
+    box.hidden = !any;
+    const s = plotSize();
+    for (const p of plots) p.u.setSize(s);
+  }
+}
 
 function makePlots() {
   const size = plotSize();
@@ -187,9 +217,10 @@ function makePlots() {
     head.appendChild(h);
     box.appendChild(head);
     $('plots').appendChild(box);
+    if (def.id === 'est') box.hidden = true; // until an estimate arrives
     const last = k === PLOTS.length - 1;
     const axes = [
-      last ? { label: 'loop time (s)', labelSize: 18, size: 30 } : { size: 30 },
+      last ? { label: 'time into the experiment (s)', labelSize: 18, size: 30 } : { size: 30 },
       { scale: 'y', label: def.unit, labelSize: 18, size: 56, space: 22 },
       // every plot has a right-hand axis, so that their time axes line up
       def.unit2
@@ -198,9 +229,9 @@ function makePlots() {
     ];
     const scales = {
       x: { time: false, range: () => [state.view.xmin, state.view.xmax] },
-      y: { auto: true },
+      y: { auto: true, range: yRange },
     };
-    if (def.unit2) scales.y2 = { auto: true };
+    if (def.unit2) scales.y2 = { auto: true, range: yRange };
     const opts = {
       ...size,
       scales,
@@ -230,13 +261,15 @@ function render() {
   const src = state.paused ? state.snapshot : state.store;
   if (!src) return;
   const t0 = performance.now();
-  // a strip chart: it fills from loop time 0, then scrolls
+  // a strip chart: it fills from its oldest record, then scrolls
   const last = src.len ? src.lastX() : 0;
-  const xmax = Math.max(last, state.windowS);
+  const first = src.len ? src.cols[0][0] : 0;
+  const xmax = Math.max(last, first + state.windowS);
   const xmin = xmax - state.windowS;
   state.view = { xmin, xmax };
   const cols = src.view(src.lowerBound(xmin), src.len);
   state.shown = cols;
+  showEstimate(cols);
   for (const p of plots) p.u.setData([cols[0], ...p.cols.map((c) => cols[c])]);
   const ms = performance.now() - t0;
   perf.renders++;
@@ -266,6 +299,7 @@ function onRecord(data) {
   if (state.lastTick >= 0 && r.loop_tick > state.lastTick + 1) state.lost += r.loop_tick - state.lastTick - 1;
   state.lastTick = r.loop_tick;
   ensureStore();
+  newOrigin(r);
   const vals = new Array(COLS.length);
   const model = hasModel(r);
   for (let i = 0; i < COLS.length; i++)
@@ -276,9 +310,23 @@ function onRecord(data) {
   if (!state.paused) state.dirty = true;
 }
 
+// Time 0 is the latest experiment's tick 0: a new experiment moves it, and
+// the times of the records kept move with it.
+function newOrigin(r) {
+  const running = hasModel(r) && Number.isInteger(r.tick);
+  const origin = running ? r.loop_tick - r.tick : state.origin;
+  if (state.origin < 0) state.origin = origin >= 0 ? origin : r.loop_tick;
+  else if (running && origin !== state.origin) {
+    const dx = (origin - state.origin) * state.period, x = state.store.cols[0];
+    for (let i = 0; i < state.store.len; i++) x[i] -= dx;
+    state.origin = origin;
+  }
+}
+
 function clearTraces() {
   if (state.store) state.store.clear();
   state.lastTick = -1;
+  state.origin = -1;
   state.dirty = true;
 }
 
