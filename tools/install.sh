@@ -92,10 +92,9 @@ do_install() {
 	install -m 644 systemd/95-flexrig.rules "$D$UDEVRULESDIR/95-flexrig.rules"
 	install_conf "$tmp/rig.yaml" "$D$ETC/rig.yaml"
 	install -m 644 config/*.yaml "$D$ETC/examples/"
-	# the .TH line carries the version
+	# the .TH line carries the version as written in the tree (tests/meta/man.sh)
 	for m in $MANPAGES; do
-		sed "s/@VERSION@/$VERSION/g" "docs/man/${m#*/}" >"$tmp/${m#*/}"
-		install -m 644 "$tmp/${m#*/}" "$D$MANDIR/$m"
+		install -m 644 "docs/man/${m#*/}" "$D$MANDIR/$m"
 	done
 	install -m 644 docs/*.md "$D$DOCDIR/"
 	say "installed into ${D:-/}: $BINDIR/flexrigd, $BINDIR/flexrig, $UNITDIR/flexrigd.service, $ETC/rig.yaml"
