@@ -39,8 +39,10 @@ PRESETS = [("config/paper.yaml", 0.0), ("config/paper-payload-0.05.yaml", 0.05),
 def sim_daemon(flexrigd, rig_file, workdir):
     """A scratch flexrigd on the sim backend driving rig_file's rig; (process, socket)."""
     sock = os.path.join(workdir, "flexrigd.sock")
+    # SCHED_FIFO 80, as the service runs: a busy machine must not delay the
+    # real-time ticks (without the right to it, flexrigd warns and runs on)
     proc = subprocess.Popen([flexrigd, "-c", rig_file, "--socket", sock,
-                             "--set", f"output.dir={workdir}/runs"],
+                             "--set", f"output.dir={workdir}/runs", "--set", "loop.priority=80"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     for _ in range(100):
         if os.path.exists(sock):
@@ -50,6 +52,15 @@ def sim_daemon(flexrigd, rig_file, workdir):
         time.sleep(0.05)
     proc.kill()
     sys.exit(f"payload_sweep: flexrigd did not start: {proc.stderr.read()}")
+
+
+def runs_done(proc, wait_s=10):
+    """True once proc has exited by itself (after a shutdown), within wait_s."""
+    try:
+        proc.wait(wait_s)
+        return True
+    except subprocess.TimeoutExpired:
+        return False
 
 
 def run_one(client, exp_file, duration_s):
@@ -91,6 +102,8 @@ def main():
                     runs.append((mass, run_one(c, exp_file, args.duration)))
                     c.shutdown()
             finally:
+                if proc.poll() is None and not runs_done(proc):
+                    proc.terminate()  # the run failed before the shutdown
                 proc.wait(10)
         except flexrig.ConfigError as e:
             sys.exit(f"payload_sweep: {e}")  # e.g. the rig's file not yet changed
@@ -99,13 +112,20 @@ def main():
 
     print(f"\n{'payload':>8} {'settling 1 (s)':>15} {'settling 2 (s)':>15} "
           f"{'overshoot 2 (%)':>16} {'max defl 1 (mm)':>16}")
+    def settling(link):
+        # a settling time that is only the record's length is none: say so
+        return "not settled" if link["settled"] is False else f"{link['settling_time_s']:.3f}"
+
     for mass, run in runs:
         links = run.summary["rig"]["links"]
-        print(f"{mass:>6g}kg {links[0]['settling_time_s']:>15.3f} "
-              f"{links[1]['settling_time_s']:>15.3f} {links[1]['overshoot_pct']:>16.2f} "
-              f"{links[0]['max_deflection_mm']:>16.3f}")
+        print(f"{mass:>6g}kg {settling(links[0]):>15} {settling(links[1]):>15} "
+              f"{links[1]['overshoot_pct']:>16.2f} {links[0]['max_deflection_mm']:>16.3f}")
 
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        print("\nno figure: matplotlib is not installed (apt-get install python3-matplotlib)")
+        return
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
