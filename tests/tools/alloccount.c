@@ -274,11 +274,17 @@ int main(int argc, char **argv)
 	 * thousands of simulated seconds in which the frictionless sim arm,
 	 * left turning by the ramped stop, passes the default 100 rad limit */
 	static const struct cfg_override virt[] = {{"loop.clock", "virtual"},
-						   {"safety.theta_limit_rad", "[1e6, 1e6]"}};
-	/* counting heap calls, not timing: a late tick on a busy machine must not trip it */
+						   {"safety.theta_limit_rad", "[1e6, 1e6]"},
+						   {"loop.rest_rate_rad_per_s", "1e4"},
+						   {"loop.rest_deflection_m", "10"}};
+	/* counting heap calls, not timing: a late tick on a busy machine must not
+	 * trip it; and the experiments follow each other at once, the arm still
+	 * turning from the last (a start from rest is service/start-rest.sh's) */
 	static const struct cfg_override real[] = {{"loop.clock", "real"},
 						   {"loop.period_ms", "2"},
-						   {"safety.max_consecutive_overruns", "0"}};
+						   {"safety.max_consecutive_overruns", "0"},
+						   {"loop.rest_rate_rad_per_s", "1e4"},
+						   {"loop.rest_deflection_m", "10"}};
 	struct cfg_override replay[] = {{"loop.clock", "virtual"},
 					{"backend.type", "replay"},
 					{"backend.replay.file", rec}};
@@ -304,8 +310,8 @@ int main(int argc, char **argv)
 		perror("alloccount: mkdtemp");
 		return 2;
 	}
-	bad |= one_loop("sim, virtual clock", "config/paper.yaml", virt, 2, false, tmp);
-	bad |= one_loop("sim, real clock, 2 ms", "config/paper.yaml", real, 3, false, tmp);
+	bad |= one_loop("sim, virtual clock", "config/paper.yaml", virt, (int)(sizeof(virt) / sizeof(virt[0])), false, tmp);
+	bad |= one_loop("sim, real clock, 2 ms", "config/paper.yaml", real, (int)(sizeof(real) / sizeof(real[0])), false, tmp);
 	/* the replay backend plays back the paper preset's run.csv: the sim
 	 * loop's third experiment (serial 2, after the closed loops) */
 	snprintf(rec, sizeof(rec), "%s/paper-2/run.csv", tmp);
