@@ -310,8 +310,10 @@ int main(int argc, char **argv)
 		perror("alloccount: mkdtemp");
 		return 2;
 	}
-	bad |= one_loop("sim, virtual clock", "config/paper.yaml", virt, (int)(sizeof(virt) / sizeof(virt[0])), false, tmp);
-	bad |= one_loop("sim, real clock, 2 ms", "config/paper.yaml", real, (int)(sizeof(real) / sizeof(real[0])), false, tmp);
+	bad |= one_loop("sim, virtual clock", "config/paper.yaml", virt,
+			(int)(sizeof(virt) / sizeof(virt[0])), false, tmp);
+	bad |= one_loop("sim, real clock, 2 ms", "config/paper.yaml", real,
+			(int)(sizeof(real) / sizeof(real[0])), false, tmp);
 	/* the replay backend plays back the paper preset's run.csv: the sim
 	 * loop's third experiment (serial 2, after the closed loops) */
 	snprintf(rec, sizeof(rec), "%s/paper-2/run.csv", tmp);
