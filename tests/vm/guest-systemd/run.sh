@@ -97,6 +97,10 @@ S="--set backend.type=comedi --set backend.comedi.ai.0.aref=ground --set backend
 --set backend.comedi.encoders.0.counting=none --set backend.comedi.encoders.1.counting=none"
 flexrig check --schema | grep -q 'safety.stale_s' &&
 	S="$S --set safety.stale_s=0 --set safety.max_consecutive_overruns=0"
+# comedi_test's AI is a waveform, not a gauge at rest: no start would find
+# the arm still (loop.rest_*)
+flexrig check --schema | grep -q 'loop.rest_deflection_m' &&
+	S="$S --set loop.rest_deflection_m=10 --set loop.rest_rate_rad_per_s=1e4"
 cp $ETC/rig.yaml /tmp/rig.sim.yaml
 flexrig check $ETC/rig.yaml $S >/tmp/check 2>&1 || bad comedi-rig "flexrig check" /tmp/check
 tail -n +2 /tmp/check >/tmp/rig.comedi.yaml
