@@ -183,8 +183,8 @@ const struct key cfg_keys[] = {
 	     "in service mode an experiment starts only from rest: both hubs turning slower than this over half a second"),
 	NUM( "loop.rest_deflection_m", OFF(loop.rest_deflection_m), "m", 0, 10, KF_LO_OPEN, 5e-4,
 	     "and both gauges' deflections under this"),
-	NUM( "loop.rest_wait_s",  OFF(loop.rest_wait_s),  "s",       0,  60,      0,          3,
-	     "a start waits this long at most for the arm to come to rest, then is refused with what still moves"),
+	NUM( "loop.rest_wait_s",  OFF(loop.rest_wait_s),  "s",       0,  3.5,     0,          3,
+	     "a start waits this long at most for the arm to come to rest, then is refused with what still moves (at most 3.5 s: with the last half second of stillness, within the 5 s a client waits for its reply)"),
 
 	MAP( "backend",                             0, "the HAL backend and its calibration"),
 	ENUM("backend.type",                        OFF(backend.type),            backend_names,                       0,           0,
