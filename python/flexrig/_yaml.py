@@ -144,11 +144,41 @@ def _flow(s, i, lineno):
         v, n = _single_quoted(s[i:], lineno)
         return v, i + n
     if i < len(s) and s[i] == "{":
-        raise _error(lineno, "a flow mapping")
+        return _flow_map(s, i + 1, lineno)
     j = i
-    while j < len(s) and s[j] not in ",]":
+    while j < len(s) and s[j] not in ",]}":
         j += 1
     return plain_scalar(s[i:j].strip()), j
+
+
+def _flow_map(s, i, lineno):
+    """A flow mapping after its {: {} or {key: value, ...}; (dict, index after the })."""
+    d = {}
+    while True:
+        while i < len(s) and s[i] == " ":
+            i += 1
+        if i < len(s) and s[i] == "}":
+            return d, i + 1
+        if i < len(s) and s[i] in "\"'":
+            key, n = (_double_quoted if s[i] == '"' else _single_quoted)(s[i:], lineno)
+            i += n
+        else:
+            j = i
+            while j < len(s) and s[j] not in ":,}":
+                j += 1
+            key, i = s[i:j].strip(), j
+        if i >= len(s) or s[i] != ":":
+            raise _error(lineno, "a flow mapping's key without its colon")
+        v, i = _flow(s, i + 1, lineno)
+        d[key] = v
+        while i < len(s) and s[i] == " ":
+            i += 1
+        if i < len(s) and s[i] == ",":
+            i += 1
+        elif i < len(s) and s[i] == "}":
+            return d, i + 1
+        else:
+            raise _error(lineno, "a flow mapping without its closing }")
 
 
 def _value(s, lineno):

@@ -53,8 +53,14 @@ def test_config_yaml_reads_as_pyyaml_reads_it(scratch):
     same_yaml(mine, yaml.safe_load(text))
     assert mine["profile"]["joints"][0]["points"] == [[0, 1e-3], [0.05, -2.5e-07]]
     assert mine["backend"]["comedi"]["calibration"] == "C:\\x #1"
+    # a plugin's parameters: {} when there are none, a block mapping else
+    out = run_experiment(os.path.join(scratch, "kv"), "loop.duration_s=0.1")
+    text = open(os.path.join(out, "config.yaml")).read()
+    assert "params: {}" in text
+    assert _yaml.loads(text)["control"]["plugin"]["params"] == {}
+    assert _yaml.loads("a: {b: 1, 'c d': [1, 2]}\n") == yaml.safe_load("a: {b: 1, 'c d': [1, 2]}\n")
     with pytest.raises(ValueError, match="not the YAML flexrig writes"):
-        _yaml.loads("a: {b: 1}\n")
+        _yaml.loads("a: {b: 1\n")
 
 
 def test_h5_and_csv_give_the_same_run(paper_run):
