@@ -4,6 +4,7 @@
  * Each sends one JSON request line and reads JSON lines back.
  */
 #include <errno.h>
+#include <fcntl.h>
 #include <getopt.h>
 #include <jansson.h>
 #include <limits.h>
@@ -17,6 +18,7 @@
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/time.h>
+#include <sys/uio.h>
 #include <sys/un.h>
 #include <termios.h>
 #include <time.h>
@@ -24,8 +26,12 @@
 
 #include "cli/client.h"
 #include "cli/cmd.h"
+#include "config/cfg.h"
 #include "config/cmdline.h"
 #include "config/errmsg.h"
+#include "config/exitcode.h"
+#include "config/openfile.h"
+#include "config/outfile.h"
 #include "daemon/experiment.h"
 
 #define DEFAULT_SOCKET "/run/flexrig/flexrigd.sock"
@@ -118,7 +124,50 @@ static ssize_t read_line(int fd, char *buf, size_t cap, char *pend, size_t *pend
 	}
 }
 
-json_t *client_request(int fd, json_t *req, char *err, size_t errlen, int *code)
+/* @s and a newline in one sendmsg, with the @n descriptors @fds (SCM_RIGHTS).  Return: 0 or -1. */
+static int send_line(int fd, const char *s, const int *fds, int n)
+{
+	union {
+		struct cmsghdr h;
+		char b[CMSG_SPACE(sizeof(int) * CLIENT_FDS_MAX)];
+	} u;
+	struct iovec iov[2] = {{.iov_base = (void *)s, .iov_len = strlen(s)},
+			       {.iov_base = "\n", .iov_len = 1}};
+	struct msghdr m = {.msg_iov = iov, .msg_iovlen = 2};
+	size_t want = iov[0].iov_len + 1;
+	ssize_t r;
+
+	if (n > 0) {
+		memset(&u, 0, sizeof(u));
+		m.msg_control = u.b;
+		m.msg_controllen = CMSG_SPACE(sizeof(int) * (size_t)n);
+		u.h.cmsg_level = SOL_SOCKET;
+		u.h.cmsg_type = SCM_RIGHTS;
+		u.h.cmsg_len = CMSG_LEN(sizeof(int) * (size_t)n);
+		memcpy(CMSG_DATA(&u.h), fds, sizeof(int) * (size_t)n);
+	}
+	do
+		r = sendmsg(fd, &m, MSG_NOSIGNAL);
+	while (r < 0 && errno == EINTR);
+	if (r < 0)
+		return -1;
+	/* the rest, if the socket took only part (the descriptors went with the first byte) */
+	for (size_t done = (size_t)r; done < want;) {
+		const char *p = done < iov[0].iov_len ? s + done : "\n";
+		size_t len = done < iov[0].iov_len ? iov[0].iov_len - done : 1;
+
+		r = send(fd, p, len, MSG_NOSIGNAL);
+		if (r < 0 && errno == EINTR)
+			continue;
+		if (r < 0)
+			return -1;
+		done += (size_t)r;
+	}
+	return 0;
+}
+
+/* @req (consumed) sent with @fds, and the one reply line read as JSON; NULL with @err set. */
+static json_t *exchange(int fd, json_t *req, const int *fds, int n, char *err, size_t errlen)
 {
 	static char pend[CLIENT_BUF], line[CLIENT_BUF];
 	static size_t pend_len;
@@ -127,7 +176,7 @@ json_t *client_request(int fd, json_t *req, char *err, size_t errlen, int *code)
 	json_t *rep;
 
 	json_decref(req);
-	if (!s || send(fd, s, strlen(s), MSG_NOSIGNAL) < 0 || send(fd, "\n", 1, MSG_NOSIGNAL) < 0) {
+	if (!s || send_line(fd, s, fds, n)) {
 		errmsg(err, errlen, "lost the connection to flexrigd");
 		free(s);
 		return NULL;
@@ -138,20 +187,170 @@ json_t *client_request(int fd, json_t *req, char *err, size_t errlen, int *code)
 		return NULL;
 	}
 	rep = json_loads(line, 0, &je);
-	if (!rep) {
+	if (!rep)
 		errmsg(err, errlen, "bad reply from flexrigd: %s", je.text);
+	return rep;
+}
+
+/* @rep if it says "ok": true; else NULL with its error in @err and its exit code in @code. */
+static json_t *accepted(json_t *rep, char *err, size_t errlen, int *code)
+{
+	const char *m;
+
+	if (json_is_true(json_object_get(rep, "ok")))
+		return rep;
+	m = json_string_value(json_object_get(rep, "error"));
+	if (code)
+		*code = json_is_true(json_object_get(rep, "config_error"))   ? EXIT_CONFIG
+			: json_is_true(json_object_get(rep, "output_error")) ? EXIT_IOERR
+									     : 1;
+	errmsg(err, errlen, "%s", m ? m : "flexrigd refused without saying why");
+	json_decref(rep);
+	return NULL;
+}
+
+json_t *client_request(int fd, json_t *req, char *err, size_t errlen, int *code)
+{
+	json_t *rep = exchange(fd, req, NULL, 0, err, errlen);
+
+	return rep ? accepted(rep, err, errlen, code) : NULL;
+}
+
+/* The descriptors of a start, closed when it has been answered. */
+struct start_fds {
+	int fd[CLIENT_FDS_MAX];
+	int n;
+};
+
+/* @fd into @f, its index returned. */
+static int add_fd(struct start_fds *f, int fd)
+{
+	f->fd[f->n] = fd;
+	return f->n++;
+}
+
+/* @name (a path of ours) absolute, symlinks resolved when it can. */
+static void absolute(const char *name, char *out, size_t len)
+{
+	char cwd[PATH_MAX];
+
+	if (realpath(name, out))
+		return;
+	if (name[0] != '/' && getcwd(cwd, sizeof(cwd)))
+		errmsg(out, len, "%s/%s", cwd, name);
+	else
+		errmsg(out, len, "%s", name);
+}
+
+/* The run directory @out, made if missing and opened, with our rights.  Return: fd or -errno. */
+static int open_out(const char *out, char *err, size_t errlen)
+{
+	int fd, ret = outfile_mkdir_p(out, err, errlen);
+
+	if (ret)
+		return ret;
+	fd = open(out, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+	if (fd < 0) {
+		ret = -errno;
+		errmsg(err, errlen, "%s: cannot open: %s", out, strerror(errno));
+	}
+	return fd < 0 ? ret : fd;
+}
+
+/*
+ * The start's request: @file opened as "file", its name and our
+ * directory, @out as "out", @set.  Return: the request, or NULL with
+ * @err and @code set.
+ */
+static json_t *start_req(const char *file, const char *out, json_t *set, struct start_fds *f,
+			 char *err, size_t errlen, int *code)
+{
+	char name[PATH_MAX], cwd[PATH_MAX];
+	json_t *req;
+	int fd = openfile_fd(file, CFG_FILE_MAX, err, errlen);
+
+	if (fd < 0) {
+		*code = EXIT_CONFIG;
 		return NULL;
 	}
-	if (!json_is_true(json_object_get(rep, "ok"))) {
-		const char *m = json_string_value(json_object_get(rep, "error"));
-		if (code)
-			*code = json_is_true(json_object_get(rep, "config_error"))   ? EXIT_CONFIG
-				: json_is_true(json_object_get(rep, "output_error")) ? EXIT_IOERR
-										     : 1;
-		errmsg(err, errlen, "%s", m ? m : "flexrigd refused without saying why");
+	absolute(file, name, sizeof(name));
+	req = json_pack("{s:s, s:i, s:s, s:s}", "cmd", "start", "file", add_fd(f, fd), "name", name,
+			"cwd", getcwd(cwd, sizeof(cwd)) ? cwd : "/");
+	if (out) {
+		fd = open_out(out, err, errlen);
+		if (fd < 0) {
+			*code = EXIT_IOERR;
+			json_decref(req);
+			return NULL;
+		}
+		json_object_set_new(req, "out", json_integer(add_fd(f, fd)));
+	}
+	if (set && json_object_size(set))
+		json_object_set(req, "set", set);
+	return req;
+}
+
+/*
+ * The CSV profiles a refusal asks for (need_profiles), opened with our
+ * rights into @req's "profiles".  Return: 0, or -1 with @err and @code set.
+ */
+static int add_profiles(json_t *req, json_t *need, struct start_fds *f, char *err, size_t errlen,
+			int *code)
+{
+	json_t *prof = json_array();
+
+	for (size_t j = 0; j < 2; j++) {
+		const char *path = json_string_value(json_array_get(need, j));
+		int fd;
+
+		if (!path) {
+			json_array_append_new(prof, json_null());
+			continue;
+		}
+		fd = openfile_fd(path, OPENFILE_ANY_SIZE, err, errlen);
+		if (fd < 0) {
+			errmsg(err + strlen(err), errlen - strlen(err),
+			       " (profile.joints[%zu].file)", j);
+			*code = EXIT_CONFIG;
+			json_decref(prof);
+			return -1;
+		}
+		json_array_append_new(prof, json_integer(add_fd(f, fd)));
+	}
+	json_object_set_new(req, "profiles", prof);
+	return 0;
+}
+
+json_t *client_start(int sfd, const char *file, const char *out, json_t *set, char *err,
+		     size_t errlen, int *code)
+{
+	struct start_fds f = {.n = 0};
+	json_t *req = start_req(file, out, set, &f, err, errlen, code), *rep = NULL, *need;
+
+	if (!req)
+		goto out;
+	json_incref(req);
+	rep = exchange(sfd, req, f.fd, f.n, err, errlen);
+	need = rep ? json_object_get(rep, "need_profiles") : NULL;
+	if (json_is_array(need)) {
+		/* the file names CSV profiles: ours to open, then the start once more */
+		if (add_profiles(req, need, &f, err, errlen, code)) {
+			json_decref(rep);
+			rep = NULL;
+			goto out;
+		}
 		json_decref(rep);
-		return NULL;
+		json_incref(req);
+		rep = exchange(sfd, req, f.fd, f.n, err, errlen);
 	}
+	if (!rep)
+		*code = 1;
+	else
+		rep = accepted(rep, err, errlen, code);
+out:
+	json_decref(req);
+	for (int i = 0; i < f.n; i++)
+		close(f.fd[i]);
 	return rep;
 }
 
@@ -431,37 +630,28 @@ int client_safe(const char *sock, char *err, size_t errlen)
 	return 0;
 }
 
-/* --out DIR into @req, made absolute: the daemon's working directory is not ours. */
-static void start_out(json_t *req, const char *out)
-{
-	char outabs[PATH_MAX];
+/* What `flexrig start` was asked: the file, --out, --set, --socket, --wait. */
+struct start_args {
+	const char *file, *out, *sock;
+	json_t *set;
+	bool wait;
+};
 
-	if (out[0] != '/' && getcwd(outabs, sizeof(outabs))) {
-		size_t n = strlen(outabs);
-		snprintf(outabs + n, sizeof(outabs) - n, "/%s", out);
-	} else {
-		snprintf(outabs, sizeof(outabs), "%s", out);
-	}
-	json_object_set_new(req, "out", json_string(outabs));
-}
-
-/* One option @opt of `flexrig start` into @req, @set, @sock or @wait.  Return: -1 or an exit code.
- */
-static int start_option(int opt, const struct cmdline *cl, json_t *req, json_t *set,
-			const char **sock, bool *wait)
+/* One option @opt of `flexrig start` into @a.  Return: -1 or an exit code. */
+static int start_option(int opt, const struct cmdline *cl, struct start_args *a)
 {
 	char *eq;
 
 	switch (opt) {
 	case 'S':
-		*sock = optarg;
+		a->sock = optarg;
 		break;
 	case 'o':
 		if (!optarg[0]) {
 			fprintf(stderr, "flexrig: --out needs a directory, got ''\n");
 			return cmdline_usage_error(cl);
 		}
-		start_out(req, optarg);
+		a->out = optarg;
 		break;
 	case 's':
 		eq = strchr(optarg, '=');
@@ -470,20 +660,17 @@ static int start_option(int opt, const struct cmdline *cl, json_t *req, json_t *
 			return cmdline_usage_error(cl);
 		}
 		*eq = '\0';
-		json_object_set_new(set, optarg, json_string(eq + 1));
+		json_object_set_new(a->set, optarg, json_string(eq + 1));
 		break;
 	case 'w':
-		*wait = true;
+		a->wait = true;
 		break;
 	}
 	return -1;
 }
 
-/*
- * The command line of `flexrig start` into the request @req ("file",
- * "out", "set"), @sock and @wait.  Return: -1 go on, else the exit code.
- */
-static int start_options(int argc, char **argv, json_t *req, const char **sock, bool *wait)
+/* The command line of `flexrig start` into @a.  Return: -1 go on, else the exit code. */
+static int start_options(int argc, char **argv, struct start_args *a)
 {
 	static const struct option opts[] = {
 	    {"socket", required_argument, NULL, 'S'}, {"out", required_argument, NULL, 'o'},
@@ -496,54 +683,39 @@ static int start_options(int argc, char **argv, json_t *req, const char **sock, 
 			     .longopts = opts,
 			     .min_args = 1,
 			     .max_args = 1};
-	json_t *set = json_object();
-	char path[PATH_MAX];
-	int opt, code = -1;
+	int opt, code;
 
 	while ((opt = cmdline_next(&cl, argc, argv)) != -1) {
-		code = start_option(opt, &cl, req, set, sock, wait);
+		code = start_option(opt, &cl, a);
 		if (code >= 0)
-			goto out;
+			return code;
 	}
-	code = cl.code;
-	if (code >= 0)
-		goto out;
-	if (!realpath(argv[optind], path)) {
-		fprintf(stderr, "flexrig: %s: %s\n", argv[optind], strerror(errno));
-		code = EXIT_CONFIG;
-		goto out;
-	}
-	json_object_set_new(req, "file", json_string(path));
-	if (json_object_size(set))
-		json_object_set(req, "set", set);
-out:
-	json_decref(set);
-	return code;
+	if (cl.code >= 0)
+		return cl.code;
+	a->file = argv[optind];
+	return -1;
 }
 
 /*
- * Send the start request @req (taken) and say what started; its run
- * directory into @dir, whether this client writes its run.h5 into @hdf5.
+ * Start what @a says and say what started; its run directory into @dir,
+ * whether this client writes its run.h5 into @hdf5.
  * Return: the connection, or -1 with the exit code in @code.
  */
-static int send_start(const char *sock, json_t *req, char *dir, size_t dirlen, bool *hdf5,
-		      int *code)
+static int send_start(const struct start_args *a, char *dir, size_t dirlen, bool *hdf5, int *code)
 {
 	char err[1024];
-	int refused = 1, fd = client_connect(client_socket_path(sock), err, sizeof(err));
+	int fd = client_connect(client_socket_path(a->sock), err, sizeof(err));
 	json_t *rep;
 
 	if (fd < 0) {
 		fprintf(stderr, "flexrig: %s\n", err);
-		json_decref(req);
 		*code = 1;
 		return -1;
 	}
-	rep = client_request(fd, req, err, sizeof(err), &refused);
+	rep = client_start(fd, a->file, a->out, a->set, err, sizeof(err), code);
 	if (!rep) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		close(fd);
-		*code = refused;
 		return -1;
 	}
 	*hdf5 = json_is_true(json_object_get(rep, "hdf5"));
@@ -565,11 +737,18 @@ static int start_ended(json_t *le, const char *dir, bool hdf5)
 	const char *why = json_string_value(json_object_get(le, "end_reason"));
 	int code;
 
-	experiment_print_summary(dir, stdout);
 	/* "completed; run log: ..." ran but lost rows: an output error */
 	code = why && !strcmp(why, "completed")		? 0
 	       : why && !strncmp(why, "completed;", 10) ? EXIT_IOERR
 							: 1;
+	if (experiment_print_summary(dir, stdout)) {
+		/* the run ended, but its record is not ours to read */
+		fprintf(stderr,
+			"flexrig: the run in %s ended (%s) but its summary could not be "
+			"read\n",
+			dir, why ? why : "?");
+		return EXIT_NOINPUT;
+	}
 	if (code)
 		fprintf(stderr, "flexrig: %s\n", why);
 	/* output.hdf5: this client writes run.h5, from a run log that is whole */
@@ -619,24 +798,19 @@ static int start_wait(int fd, const char *dir, bool hdf5)
 
 int cmd_start(int argc, char **argv)
 {
-	json_t *req = json_pack("{s:s}", "cmd", "start");
-	const char *sock = NULL;
+	struct start_args a = {.set = json_object()};
 	char dir[PATH_MAX];
-	bool wait = false, hdf5 = false;
-	int fd, code = start_options(argc, argv, req, &sock, &wait);
+	bool hdf5 = false;
+	int fd, code = start_options(argc, argv, &a);
 
-	if (code >= 0) {
-		json_decref(req);
-		return code;
+	if (code < 0) {
+		fd = send_start(&a, dir, sizeof(dir), &hdf5, &code);
+		if (fd >= 0) {
+			code = a.wait ? start_wait(fd, dir, hdf5) : 0;
+			close(fd);
+		}
 	}
-	fd = send_start(sock, req, dir, sizeof(dir), &hdf5, &code);
-	if (fd < 0)
-		return code;
-	if (wait)
-		code = start_wait(fd, dir, hdf5);
-	else
-		code = 0;
-	close(fd);
+	json_decref(a.set);
 	return code;
 }
 

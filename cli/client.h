@@ -30,6 +30,23 @@ int client_connect(const char *path, char *err, size_t errlen);
  */
 json_t *client_request(int fd, json_t *req, char *err, size_t errlen, int *code);
 
+#define CLIENT_FDS_MAX 4 /* descriptors with a start: the file, two CSV profiles, the run dir */
+
+/*
+ * client_start - start the experiment @file on the connection @fd: the
+ * file opened with this process's rights and passed as a descriptor
+ * (SCM_RIGHTS) with its absolute name and our directory (the base of the
+ * relative paths in @set, {KEY: "VALUE"} or NULL); @out (NULL: the
+ * daemon's output.dir), made if missing and opened as ours, passed the
+ * same way; the CSV profiles the daemon then asks for opened and passed
+ * too (docs/socket.md, "start").  The daemon opens none of these paths.
+ * Context: non-RT, not reentrant (client_request).
+ * Return: the "ok" reply, or NULL with @err and *@code set (78 the file,
+ * 74 the run directory, 1 otherwise).
+ */
+json_t *client_start(int fd, const char *file, const char *out, json_t *set, char *err,
+		     size_t errlen, int *code);
+
 /* client_safe - ask a running daemon for the safe state.  Return: 0 or -errno, @err set. */
 int client_safe(const char *sock, char *err, size_t errlen);
 

@@ -155,25 +155,22 @@ static void dir_of(const char *path, char *out, size_t len)
 /* ---------------------------------------------------------------------- */
 
 /*
- * The whole file into @buf (at most CFG_FILE_MAX bytes, read through the
- * one opener of user-named files: a FIFO or a device is refused at once,
- * never waited on).  Return: 0 or -errno with the message in @x's buffer.
+ * The whole of @fd, the file @path, into @buf: at most CFG_FILE_MAX
+ * bytes, from its start (pread: a descriptor a client passed keeps its
+ * offset).  Return: 0 or -errno with the message in @x's buffer.
  */
-static int read_text(struct ctx *x, const char *path, unsigned char **buf, size_t *len)
+static int read_fd(struct ctx *x, int fd, const char *path, unsigned char **buf, size_t *len)
 {
-	int fd = openfile_fd(path, CFG_FILE_MAX, x->err, x->errlen), ret = 0;
 	size_t n = 0;
+	int ret = 0;
 
-	if (fd < 0)
-		return fd;
 	*buf = malloc(CFG_FILE_MAX + 1);
 	if (!*buf) {
-		close(fd);
 		errmsg(x->err, x->errlen, "%s: out of memory", path);
 		return -ENOMEM;
 	}
 	for (;;) {
-		ssize_t r = read(fd, *buf + n, CFG_FILE_MAX + 1 - n);
+		ssize_t r = pread(fd, *buf + n, CFG_FILE_MAX + 1 - n, (off_t)n);
 
 		if (r < 0 && errno == EINTR)
 			continue;
@@ -193,7 +190,6 @@ static int read_text(struct ctx *x, const char *path, unsigned char **buf, size_
 			break;
 		}
 	}
-	close(fd);
 	if (ret) {
 		free(*buf);
 		*buf = NULL;
@@ -201,6 +197,22 @@ static int read_text(struct ctx *x, const char *path, unsigned char **buf, size_
 	}
 	*len = n;
 	return 0;
+}
+
+/*
+ * The whole file into @buf (at most CFG_FILE_MAX bytes, read through the
+ * one opener of user-named files: a FIFO or a device is refused at once,
+ * never waited on).  Return: 0 or -errno with the message in @x's buffer.
+ */
+static int read_text(struct ctx *x, const char *path, unsigned char **buf, size_t *len)
+{
+	int fd = openfile_fd(path, CFG_FILE_MAX, x->err, x->errlen), ret;
+
+	if (fd < 0)
+		return fd;
+	ret = read_fd(x, fd, path, buf, len);
+	close(fd);
+	return ret;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -321,6 +333,20 @@ int cfg_load(const char *path, const struct cfg_override *over, int n_over, stru
 	return cfg_load_checked(path, over, n_over, NULL, c, err, errlen);
 }
 
+/* The text of @x parsed, walked, overridden and checked; @text freed. */
+static int load_read(struct ctx *x, unsigned char *text,
+		     int (*check)(const struct cfg *c, const char **key, char *msg, size_t len))
+{
+	int ret;
+
+	x->text = text;
+	ret = cfg_prescan(x);
+	if (!ret)
+		ret = load_text(x, check);
+	free(text);
+	return ret;
+}
+
 int cfg_load_checked(const char *path, const struct cfg_override *over, int n_over,
 		     int (*check)(const struct cfg *c, const char **key, char *msg, size_t len),
 		     struct cfg *c, char *err, size_t errlen)
@@ -332,13 +358,46 @@ int cfg_load_checked(const char *path, const struct cfg_override *over, int n_ov
 	if (!x)
 		return -ENOMEM;
 	ret = read_text(x, path, &text, &x->text_len);
-	if (!ret) {
-		x->text = text;
-		ret = cfg_prescan(x);
-		if (!ret)
-			ret = load_text(x, check);
-		free(text);
+	if (!ret)
+		ret = load_read(x, text, check);
+	free(x);
+	return ret;
+}
+
+int cfg_load_fd_checked(int fd, const char *name, const char *cwd, const struct cfg_override *over,
+			int n_over,
+			int (*check)(const struct cfg *c, const char **key, char *msg, size_t len),
+			struct cfg *c, char *err, size_t errlen)
+{
+	const char *slash = strrchr(name, '/');
+	unsigned char *text = NULL;
+	struct ctx *x;
+	int ret;
+
+	if (name[0] != '/' || cwd[0] != '/' || strlen(cwd) >= CFG_PATH_MAX) {
+		errmsg(err, errlen,
+		       "%s: the file's name and the caller's directory must be "
+		       "absolute paths",
+		       name);
+		return -EINVAL;
 	}
+	cfg_defaults(c);
+	x = cfg_ctx_new(c, name, err, errlen);
+	if (!x)
+		return -ENOMEM;
+	x->over = over;
+	x->n_over = n_over;
+	x->no_fs = true;
+	snprintf(c->source, sizeof(c->source), "%s", name);
+	base_name(name, c->name, sizeof(c->name));
+	/* strings only: the names are the client's, never resolved here */
+	snprintf(x->dir, sizeof(x->dir), "%.*s", slash == name ? 1 : (int)(slash - name), name);
+	snprintf(x->cwd, sizeof(x->cwd), "%s", cwd);
+	ret = openfile_check_fd(fd, name, CFG_FILE_MAX, err, errlen);
+	if (!ret)
+		ret = read_fd(x, fd, name, &text, &x->text_len);
+	if (!ret)
+		ret = load_read(x, text, check);
 	free(x);
 	return ret;
 }

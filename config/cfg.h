@@ -413,6 +413,22 @@ int cfg_load_checked(const char *path, const struct cfg_override *over, int n_ov
 		     struct cfg *c, char *err, size_t errlen);
 
 /*
+ * cfg_load_fd_checked - cfg_load_checked of the file open on @fd (a
+ * regular file of at most CFG_FILE_MAX bytes, read from its start), which
+ * a client opened with its own rights and passed.  @name is the file's
+ * absolute path as the client knows it, for messages and as the base of
+ * the relative paths in the file; @cwd the client's directory (absolute),
+ * the base of relative paths in @over.  Both are taken as strings: no
+ * path is opened, resolved or stat()ed (a CSV profile's existence is not
+ * checked: its reader gets a descriptor of its own).
+ * Context: init.  Return: as cfg_load.
+ */
+int cfg_load_fd_checked(int fd, const char *name, const char *cwd, const struct cfg_override *over,
+			int n_over,
+			int (*check)(const struct cfg *c, const char **key, char *msg, size_t len),
+			struct cfg *c, char *err, size_t errlen);
+
+/*
  * cfg_validate - bounds and cross-field checks on a filled struct.
  * Context: init.  Return: 0 or -EINVAL with a message in @err.
  */

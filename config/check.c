@@ -423,7 +423,7 @@ static int check_cross(struct ctx *x, const struct cfg *c)
 		ret = check_control(x, c, j);
 		if (ret)
 			return ret;
-		if (p->kind == CFG_PROFILE_CSV) {
+		if (p->kind == CFG_PROFILE_CSV && !x->no_fs) {
 			struct stat st;
 
 			if (stat(p->csv_path, &st) || access(p->csv_path, R_OK))

@@ -154,6 +154,7 @@ struct ctx {
 	const char *file;	/* as given, for messages */
 	char dir[CFG_PATH_MAX]; /* the file's directory, absolute if possible */
 	char cwd[CFG_PATH_MAX]; /* for --set file=... */
+	bool no_fs; /* a client's file, from its descriptor: no path opened or stat()ed */
 	const struct cfg_override *over;
 	int n_over;
 	yaml_document_t *doc;

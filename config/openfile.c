@@ -29,9 +29,56 @@ static const char *kind_of(mode_t m)
 	return "not a file";
 }
 
-int openfile_fd(const char *path, off_t max_bytes, char *err, size_t errlen)
+/* A regular file of at most @max_bytes.  Return: 0 or -errno with @err set. */
+static int check_st(int fd, const char *path, off_t max_bytes, char *err, size_t errlen)
 {
 	struct stat st;
+	int ret;
+
+	if (fstat(fd, &st)) {
+		ret = -errno;
+		errmsg(err, errlen, "%s: cannot open: %s", path, strerror(-ret));
+		return ret;
+	}
+	if (!S_ISREG(st.st_mode)) {
+		errmsg(err, errlen, "%s: not a regular file (%s)", path, kind_of(st.st_mode));
+		return -EINVAL;
+	}
+	if (max_bytes > 0 && st.st_size > max_bytes) {
+		errmsg(err, errlen, "%s: %lld bytes, more than the %lld allowed", path,
+		       (long long)st.st_size, (long long)max_bytes);
+		return -EFBIG;
+	}
+	return 0;
+}
+
+int openfile_check_fd(int fd, const char *name, off_t max_bytes, char *err, size_t errlen)
+{
+	return check_st(fd, name, max_bytes, err, errlen);
+}
+
+int openfile_stream_fd(int fd, const char *name, off_t max_bytes, FILE **f, char *err,
+		       size_t errlen)
+{
+	int d, ret;
+
+	*f = NULL;
+	ret = check_st(fd, name, max_bytes, err, errlen);
+	if (ret)
+		return ret;
+	d = fcntl(fd, F_DUPFD_CLOEXEC, 0);
+	if (d < 0 || lseek(d, 0, SEEK_SET) < 0 || !(*f = fdopen(d, "r"))) {
+		ret = errno ? -errno : -ENOMEM;
+		errmsg(err, errlen, "%s: cannot read: %s", name, strerror(-ret));
+		if (d >= 0)
+			close(d);
+		return ret;
+	}
+	return 0;
+}
+
+int openfile_fd(const char *path, off_t max_bytes, char *err, size_t errlen)
+{
 	int fd, fl, ret;
 
 	/* O_NONBLOCK: opening a FIFO with no writer, or a line that waits
@@ -42,22 +89,9 @@ int openfile_fd(const char *path, off_t max_bytes, char *err, size_t errlen)
 		errmsg(err, errlen, "%s: cannot open: %s", path, strerror(-ret));
 		return ret;
 	}
-	if (fstat(fd, &st)) {
-		ret = -errno;
-		errmsg(err, errlen, "%s: cannot open: %s", path, strerror(-ret));
+	ret = check_st(fd, path, max_bytes, err, errlen);
+	if (ret)
 		goto err_close;
-	}
-	if (!S_ISREG(st.st_mode)) {
-		errmsg(err, errlen, "%s: not a regular file (%s)", path, kind_of(st.st_mode));
-		ret = -EINVAL;
-		goto err_close;
-	}
-	if (max_bytes > 0 && st.st_size > max_bytes) {
-		errmsg(err, errlen, "%s: %lld bytes, more than the %lld allowed", path,
-		       (long long)st.st_size, (long long)max_bytes);
-		ret = -EFBIG;
-		goto err_close;
-	}
 	fl = fcntl(fd, F_GETFL);
 	if (fl < 0 || fcntl(fd, F_SETFL, fl & ~O_NONBLOCK)) {
 		ret = -errno;

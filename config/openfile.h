@@ -31,6 +31,22 @@
 int openfile_fd(const char *path, off_t max_bytes, char *err, size_t errlen);
 
 /*
+ * openfile_check_fd - openfile_fd's checks on a descriptor opened
+ * elsewhere (one a client passed over a socket): a regular file of at
+ * most @max_bytes, named @name in messages.  Nothing is opened.
+ * Context: init.  Return: 0, or -EINVAL / -EFBIG / -errno with @err set.
+ */
+int openfile_check_fd(int fd, const char *name, off_t max_bytes, char *err, size_t errlen);
+
+/*
+ * openfile_stream_fd - openfile_check_fd, then a stream of its own on a
+ * duplicate of @fd, from the file's start, into *@f (@fd stays the
+ * caller's).  Context: init.  Return: as openfile_stream.
+ */
+int openfile_stream_fd(int fd, const char *name, off_t max_bytes, FILE **f, char *err,
+		       size_t errlen);
+
+/*
  * openfile_stream - openfile_fd, then fdopen(fd, "r") into *@f.
  * Context: init.  Return: 0, or -errno (as openfile_fd; -ENOMEM if
  * fdopen fails) with @err set and *@f NULL.

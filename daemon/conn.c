@@ -77,9 +77,18 @@ void conn_flush(struct sock_client *cl)
 	}
 }
 
+void conn_close_fds(struct sock_client *cl)
+{
+	for (int i = 0; i < cl->n_fds; i++)
+		close(cl->fds[i]);
+	cl->n_fds = 0;
+	cl->fds_lost = false;
+}
+
 /* The buffers freed, the slot left as it is. */
 void conn_free(struct sock_client *cl)
 {
+	conn_close_fds(cl);
 	free(cl->in);
 	free(cl->out);
 	free(cl->held);

@@ -141,7 +141,7 @@ static double jnum(json_t *o, const char *path)
 	return cur && json_is_number(cur) ? json_number_value(cur) : NAN;
 }
 
-void experiment_print_summary(const char *dir, FILE *f)
+int experiment_print_summary(const char *dir, FILE *f)
 {
 	char path[CFG_PATH_MAX + 32];
 	json_error_t jerr;
@@ -151,7 +151,7 @@ void experiment_print_summary(const char *dir, FILE *f)
 	s = json_load_file(path, 0, &jerr);
 	if (!s) {
 		fprintf(f, "flexrig: cannot read %s: %s\n", path, jerr.text);
-		return;
+		return -1;
 	}
 	fprintf(f,
 		"%s: %s, %.0f ticks, %.0f overruns, %.0f dropped records (%s clock, %.3f s wall)\n",
@@ -205,6 +205,7 @@ void experiment_print_summary(const char *dir, FILE *f)
 			jnum(s, "loop.compute_ns.p99") * 1e-3);
 	fprintf(f, "  files: %s/run.csv, %s/summary.json, %s/config.yaml\n", dir, dir, dir);
 	json_decref(s);
+	return 0;
 }
 
 /* What the command line asks for. */

@@ -33,8 +33,9 @@ int experiment_main_then(const char *prog, int argc, char **argv,
 /*
  * experiment_print_summary - the one-screen summary of the run in @dir,
  * read from its summary.json so it says what the file says.  Context: init.
+ * Return: 0, or -1 when summary.json cannot be read (said on @f).
  */
 #include <stdio.h>
-void experiment_print_summary(const char *dir, FILE *f);
+int experiment_print_summary(const char *dir, FILE *f);
 
 #endif

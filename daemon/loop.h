@@ -245,6 +245,22 @@ struct exp *loop_collect(struct loop *l);
 struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
 			size_t errlen, int *code);
 
+/* Where an experiment's inputs and outputs are, when a client passed them as descriptors. */
+struct exp_where {
+	const char *dir;  /* the run directory's absolute name, for replies and records */
+	const char *base; /* where its files are opened (runlog_open_at) */
+	int dir_fd;	  /* the client's run directory (owned by the run log on success), or -1 */
+	int csv_fd[CFG_JOINTS]; /* each joint's CSV profile, or -1 */
+};
+
+/*
+ * exp_prepare_at - exp_prepare into the existing directory @w names, the
+ * CSV profiles read from @w's descriptors.  Context: init.  Return: as
+ * exp_prepare (on failure @w->dir_fd stays the caller's).
+ */
+struct exp *exp_prepare_at(const struct cfg *c, const struct loop *l, const struct exp_where *w,
+			   char *err, size_t errlen, int *code);
+
 /*
  * exp_check - the checks a config needs beyond config/'s own, as a
  * cfg_load_checked check: the input shaper (shaping_check), and the
@@ -268,6 +284,14 @@ int exp_print_design(const struct cfg *c, FILE *f);
  */
 int exp_finish(struct exp *e, const struct loop *l, struct run_stats *st, char *reason,
 	       size_t reasonlen, char *err, size_t errlen);
+
+/*
+ * exp_absolute_output_dir - a relative output.dir of @c made absolute
+ * against the working directory, once, as a service loads its config:
+ * its replies and records then name run directories the same from
+ * anywhere.  Context: init.  Return: 0 or -errno with @err set.
+ */
+int exp_absolute_output_dir(struct cfg *c, char *err, size_t errlen);
 
 /*
  * exp_default_dir - make a new run directory PARENT/NAME-YYYYmmdd-HHMMSS,

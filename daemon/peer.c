@@ -1,7 +1,7 @@
 /*
  * peer.c - a socket peer's credentials and what they grant: the right to
- * command (root, the daemon's uid, its group) and the file-access check
- * that keeps a reply from quoting a byte its requester could not read.
+ * command (root, the daemon's uid, its group) and the right to have the
+ * daemon write into a directory the peer passed as a descriptor.
  */
 #include <stdio.h>
 #include <string.h>
@@ -56,25 +56,7 @@ static unsigned peer_bits(const struct peer *p, const struct stat *st)
 	return st->st_mode & 7;
 }
 
-/*
- * The daemon reads a started file with its own rights; it parses one only
- * for a peer that could read it, so that no reply ever quotes a byte its
- * requester could not read.  @path is absolute (proto_parse).
- */
-bool peer_may_read(const struct peer *p, const char *path)
+bool peer_may_write_dir(const struct peer *p, const struct stat *st)
 {
-	char dir[CFG_PATH_MAX];
-	struct stat st;
-
-	if (p->uid == 0)
-		return true;
-	snprintf(dir, sizeof(dir), "%s", path);
-	for (char *s = dir + 1; (s = strchr(s, '/')); s++) {
-		*s = '\0';
-		if (stat(dir, &st) || !(peer_bits(p, &st) & 1))
-			return false;
-		*s = '/';
-	}
-	return !stat("/", &st) && (peer_bits(p, &st) & 1) && !stat(path, &st) &&
-	       (peer_bits(p, &st) & 4);
+	return p->uid == 0 || (peer_bits(p, st) & 3) == 3;
 }

@@ -2,12 +2,13 @@
  * peer.h - who is at the other end of a Unix socket: the uid, gid and
  * groups the kernel vouches for (SO_PEERCRED, SO_PEERGROUPS), and what
  * they grant there: the right to command the daemon, the right to have
- * a file read on their behalf.
+ * it write into a directory they passed.
  */
 #ifndef FLEXRIG_PEER_H
 #define FLEXRIG_PEER_H
 
 #include <stdbool.h>
+#include <sys/stat.h>
 #include <sys/types.h>
 
 #define PEER_GROUPS_MAX 64
@@ -28,11 +29,11 @@ bool peer_cred(struct peer *p, int fd);
 bool peer_privileged(const struct peer *p, gid_t group);
 
 /*
- * peer_may_read - could @p read the absolute @path itself: root, or the
- * mode bits of the file and the search bits of every directory above it.
- * ACLs are not consulted: a file readable only through one is refused.
- * Context: non-RT.
+ * peer_may_write_dir - could @p make files in the directory @st is of
+ * (fstat of a descriptor it passed, never a path): root, or its write and
+ * search bits.  ACLs are not consulted: a directory writable only through
+ * one is refused.  Context: any.
  */
-bool peer_may_read(const struct peer *p, const char *path);
+bool peer_may_write_dir(const struct peer *p, const struct stat *st);
 
 #endif

@@ -14,11 +14,31 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "config/errmsg.h"
 #include "config/outfile.h"
 #include "daemon/loop.h"
 #include "model/shaping.h"
+
+int exp_absolute_output_dir(struct cfg *c, char *err, size_t errlen)
+{
+	char cwd[CFG_PATH_MAX], abs[sizeof(c->output.dir)];
+
+	if (c->output.dir[0] == '/')
+		return 0;
+	if (!getcwd(cwd, sizeof(cwd))) {
+		errmsg(err, errlen, "output.dir %s: the working directory: %s", c->output.dir,
+		       strerror(errno));
+		return -errno;
+	}
+	if (snprintf(abs, sizeof(abs), "%s/%s", cwd, c->output.dir) >= (int)sizeof(abs)) {
+		errmsg(err, errlen, "output.dir %s/%s: path too long", cwd, c->output.dir);
+		return -ENAMETOOLONG;
+	}
+	memcpy(c->output.dir, abs, sizeof(abs));
+	return 0;
+}
 
 int exp_default_dir(const char *parent, const char *name, char *out, size_t len, char *err,
 		    size_t errlen)
@@ -124,6 +144,14 @@ int exp_print_design(const struct cfg *c, FILE *f)
 struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *dir, char *err,
 			size_t errlen, int *code)
 {
+	struct exp_where w = {.dir = dir, .base = NULL, .dir_fd = -1, .csv_fd = {-1, -1}};
+
+	return exp_prepare_at(c, l, &w, err, errlen, code);
+}
+
+struct exp *exp_prepare_at(const struct cfg *c, const struct loop *l, const struct exp_where *w,
+			   char *err, size_t errlen, int *code)
+{
 	struct exp *e = calloc(1, sizeof(*e));
 	uint64_t most;
 	size_t ring_cap;
@@ -146,7 +174,7 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 		goto err_free;
 	}
 	for (int j = 0; j < 2; j++) {
-		ret = profile_init(&e->prof[j], &e->cfg, j, err, errlen);
+		ret = profile_init_fd(&e->prof[j], &e->cfg, j, w->csv_fd[j], err, errlen);
 		if (ret) {
 			ret = ret == -ENOMEM ? ret : -EINVAL;
 			goto err_profiles;
@@ -172,7 +200,10 @@ struct exp *exp_prepare(const struct cfg *c, const struct loop *l, const char *d
 		ret = -ENOMEM;
 		goto err_profiles;
 	}
-	ret = runlog_open(&e->log, &e->cfg, dir, &e->ring, loop_other_cpus(l), err, errlen);
+	ret = w->base ? runlog_open_at(&e->log, &e->cfg, w->dir, w->base, w->dir_fd, &e->ring,
+				       loop_other_cpus(l), err, errlen)
+		      : runlog_open(&e->log, &e->cfg, w->dir, &e->ring, loop_other_cpus(l), err,
+				    errlen);
 	if (ret)
 		goto err_ring;
 	e->log_open = true;

@@ -358,7 +358,7 @@ static int csv_end(const struct csv_reader *r, const struct profile *p, ssize_t 
  * are read with strtod in the C locale (the daemon never calls setlocale).
  * Each line: its content, its fields, the row checked, the row added.
  */
-static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d, char *err,
+static int read_csv(struct profile *p, const char *path, int fd, const struct cfg_dac *d, char *err,
 		    size_t errlen)
 {
 	struct csv_reader r = {.path = path, .d = d, .err = err, .errlen = errlen};
@@ -368,7 +368,8 @@ static int read_csv(struct profile *p, const char *path, const struct cfg_dac *d
 	int ret;
 	FILE *f;
 
-	ret = openfile_stream(path, OPENFILE_ANY_SIZE, &f, err, errlen);
+	ret = fd >= 0 ? openfile_stream_fd(fd, path, OPENFILE_ANY_SIZE, &f, err, errlen)
+		      : openfile_stream(path, OPENFILE_ANY_SIZE, &f, err, errlen);
 	if (ret)
 		return ret;
 	while ((len = openfile_getline(f, &line, &line_cap, PROFILE_LINE_MAX)) > 0) {
@@ -405,7 +406,8 @@ err_free_rows:
 }
 
 /* The unshaped profile of joint @joint. */
-static int init_raw(struct profile *p, const struct cfg *c, int joint, char *err, size_t errlen)
+static int init_raw(struct profile *p, const struct cfg *c, int joint, int csv_fd, char *err,
+		    size_t errlen)
 {
 	const struct cfg_profile *cp;
 	const struct cfg_dac *d;
@@ -433,7 +435,7 @@ static int init_raw(struct profile *p, const struct cfg *c, int joint, char *err
 		ret = init_segments(p, cp, d, joint, err, errlen);
 		break;
 	case CFG_PROFILE_CSV:
-		ret = read_csv(p, cp->csv_path, d, err, errlen);
+		ret = read_csv(p, cp->csv_path, csv_fd, d, err, errlen);
 		break;
 	case CFG_PROFILE_STEP:
 	case CFG_PROFILE_TRAPEZOID:
@@ -476,9 +478,15 @@ static int init_shaper(struct profile *p, const struct cfg *c, char *err, size_t
 
 int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, size_t errlen)
 {
+	return profile_init_fd(p, c, joint, -1, err, errlen);
+}
+
+int profile_init_fd(struct profile *p, const struct cfg *c, int joint, int csv_fd, char *err,
+		    size_t errlen)
+{
 	int ret;
 
-	ret = init_raw(p, c, joint, err, errlen);
+	ret = init_raw(p, c, joint, csv_fd, err, errlen);
 	if (ret)
 		return ret;
 	ret = init_shaper(p, c, err, errlen);

@@ -45,6 +45,14 @@ struct profile {
 int profile_init(struct profile *p, const struct cfg *c, int joint, char *err, size_t errlen);
 
 /*
+ * profile_init_fd - profile_init, a CSV profile read from @csv_fd (a
+ * descriptor its client opened and passed; -1: open its path) instead of
+ * its path, which then only names it in messages.  Context: init.
+ */
+int profile_init_fd(struct profile *p, const struct cfg *c, int joint, int csv_fd, char *err,
+		    size_t errlen);
+
+/*
  * profile_volts - the command at experiment time @t_s: volts open loop, the
  * hub-angle setpoint in rad with control.type pid.  Before the first
  * point and after the last, the profile holds its end values; bang-bang

@@ -36,7 +36,8 @@ static bool key_allowed(enum proto_op op, const char *key)
 	if (!strcmp(key, "cmd"))
 		return true;
 	if (op == PROTO_START)
-		return !strcmp(key, "file") || !strcmp(key, "out") || !strcmp(key, "set");
+		return !strcmp(key, "file") || !strcmp(key, "name") || !strcmp(key, "cwd") ||
+		       !strcmp(key, "out") || !strcmp(key, "profiles") || !strcmp(key, "set");
 	if (op == PROTO_SUBSCRIBE)
 		return !strcmp(key, "decimation");
 	return false;
@@ -129,33 +130,95 @@ static int parse_set(json_t *v, struct proto_req *req, char *err, size_t errlen)
 	return 0;
 }
 
-/* A start's "file" (absolute), "out" (absolute, if given) and "set". */
+/* An index into the descriptors passed with the line, or -EINVAL. */
+static int fd_index(json_t *v, const char *what, char *err, size_t errlen)
+{
+	if (!json_is_integer(v) || json_integer_value(v) < 0 ||
+	    json_integer_value(v) >= PROTO_FDS_MAX) {
+		errmsg(err, errlen,
+		       "\"%s\" is the index of a descriptor passed with the request "
+		       "(SCM_RIGHTS), 0 to %d",
+		       what, PROTO_FDS_MAX - 1);
+		return -EINVAL;
+	}
+	return (int)json_integer_value(v);
+}
+
+/* An absolute path string @key of @o into @dst (required). */
+static int abs_str(json_t *o, const char *key, char *dst, size_t len, char *err, size_t errlen)
+{
+	json_t *v = json_object_get(o, key);
+
+	if (!v) {
+		errmsg(err, errlen, "start needs \"%s\" (docs/socket.md, \"start\")", key);
+		return -EINVAL;
+	}
+	if (copy_str(v, key, dst, len, err, errlen))
+		return -EINVAL;
+	if (dst[0] != '/') {
+		errmsg(err, errlen, "\"%s\" must be an absolute path", key);
+		return -EINVAL;
+	}
+	return 0;
+}
+
+/* A start's "profiles": [INDEX or null, INDEX or null], one per joint. */
+static int parse_profiles(json_t *v, struct proto_req *req, char *err, size_t errlen)
+{
+	if (!json_is_array(v) || json_array_size(v) != CFG_JOINTS) {
+		errmsg(err, errlen,
+		       "\"profiles\" is [INDEX or null, INDEX or null], one per joint");
+		return -EINVAL;
+	}
+	for (int j = 0; j < CFG_JOINTS; j++) {
+		json_t *x = json_array_get(v, (size_t)j);
+
+		if (json_is_null(x))
+			continue;
+		req->csv_fd[j] = fd_index(x, "profiles", err, errlen);
+		if (req->csv_fd[j] < 0)
+			return -EINVAL;
+	}
+	return 0;
+}
+
+/*
+ * A start: "file", the index of the experiment file's descriptor; "name"
+ * its absolute path and "cwd" the client's directory (strings the daemon
+ * never resolves); "out", a run directory's descriptor; "profiles", the
+ * CSV profiles' descriptors; "set".  A path in "file" is an old client's.
+ */
 static int parse_start(json_t *o, struct proto_req *req, char *err, size_t errlen)
 {
 	json_t *v = json_object_get(o, "file");
 
+	if (json_is_string(v)) {
+		errmsg(err, errlen,
+		       "\"file\" is a path: this flexrigd opens no file a client names; it reads "
+		       "the experiment file from a descriptor the client opened and passed "
+		       "(SCM_RIGHTS, docs/socket.md): use a flexrig client of this version");
+		return -EINVAL;
+	}
 	if (!v) {
-		errmsg(err, errlen, "start needs \"file\": the experiment file's path");
-		return -EINVAL;
-	}
-	if (copy_str(v, "file", req->file, sizeof(req->file), err, errlen))
-		return -EINVAL;
-	if (req->file[0] != '/') {
 		errmsg(err, errlen,
-		       "\"file\" must be an absolute path (the daemon's "
-		       "working directory is not yours)");
+		       "start needs \"file\": the index of the experiment file's descriptor");
 		return -EINVAL;
 	}
+	req->file_fd = fd_index(v, "file", err, errlen);
+	if (req->file_fd < 0)
+		return -EINVAL;
+	if (abs_str(o, "name", req->file, sizeof(req->file), err, errlen) ||
+	    abs_str(o, "cwd", req->cwd, sizeof(req->cwd), err, errlen))
+		return -EINVAL;
 	v = json_object_get(o, "out");
-	if (v && copy_str(v, "out", req->out, sizeof(req->out), err, errlen))
-		return -EINVAL;
-	if (v && req->out[0] != '/') {
-		errmsg(err, errlen,
-		       "\"out\" must be an absolute path (the daemon's "
-		       "working directory is not yours); leave it out for "
-		       "output.dir");
-		return -EINVAL;
+	if (v) {
+		req->out_fd = fd_index(v, "out", err, errlen);
+		if (req->out_fd < 0)
+			return -EINVAL;
 	}
+	v = json_object_get(o, "profiles");
+	if (v && parse_profiles(v, req, err, errlen))
+		return -EINVAL;
 	v = json_object_get(o, "set");
 	return v ? parse_set(v, req, err, errlen) : 0;
 }
@@ -183,6 +246,7 @@ int proto_parse(const char *line, size_t len, struct proto_req *req, char *err, 
 
 	memset(req, 0, sizeof(*req));
 	req->decimation = 1;
+	req->file_fd = req->out_fd = req->csv_fd[0] = req->csv_fd[1] = -1;
 	if (blank(line, len)) {
 		errmsg(err, errlen,
 		       "an empty line: a request is a JSON object like "

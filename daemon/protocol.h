@@ -28,11 +28,17 @@ enum proto_op {
 	PROTO_SHUTDOWN,
 };
 
+#define PROTO_FDS_MAX 4 /* descriptors with one request: the file, two CSV profiles, the run dir   \
+			 */
+
 /* A parsed request. */
 struct proto_req {
 	enum proto_op op;
-	char file[CFG_PATH_MAX]; /* start: the experiment file, absolute */
-	char out[CFG_PATH_MAX];	 /* start: run directory; "" = the daemon's choice */
+	char file[CFG_PATH_MAX]; /* start: the experiment file's absolute name, as the client has it
+				  */
+	char cwd[CFG_PATH_MAX];	 /* start: the client's directory, the base of --set paths */
+	/* start: indices into the descriptors passed with the line (SCM_RIGHTS), -1: none */
+	int file_fd, out_fd, csv_fd[CFG_JOINTS];
 	int decimation;		 /* subscribe: every Nth tick, >= 1 */
 	int n_set;		 /* start: overrides */
 	char set_key[PROTO_SET_MAX][128];

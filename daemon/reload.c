@@ -44,7 +44,8 @@ void sock_reload(struct sock *c)
 		return; /* keep *hup set: try again when no experiment runs */
 	}
 	*c->hup = 0;
-	if (cfg_load(c->cfg_file, c->over, c->n_over, n, err, sizeof(err))) {
+	if (cfg_load(c->cfg_file, c->over, c->n_over, n, err, sizeof(err)) ||
+	    exp_absolute_output_dir(n, err, sizeof(err))) {
 		fprintf(stderr, "flexrigd: reload refused, keeping the running config: %s\n", err);
 		c->hup_waiting = false;
 		return;

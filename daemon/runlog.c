@@ -272,8 +272,8 @@ static int write_header(struct runlog *w, const struct cfg *c)
 }
 
 /* Check the arguments and note where everything goes. */
-static int set_paths(struct runlog *w, const struct cfg *c, const char *dir, struct ring *ring,
-		     char *err, size_t errlen)
+static int set_paths(struct runlog *w, const struct cfg *c, const char *dir, const char *base,
+		     struct ring *ring, char *err, size_t errlen)
 {
 	if (!c || !dir || !dir[0] || !ring || !ring->slots) {
 		errmsg(err, errlen, "runlog: no config, directory or ring");
@@ -284,7 +284,8 @@ static int set_paths(struct runlog *w, const struct cfg *c, const char *dir, str
 		return -ENAMETOOLONG;
 	}
 	snprintf(w->dir, sizeof(w->dir), "%s", dir);
-	snprintf(w->csv_path, sizeof(w->csv_path), "%s/run.csv", dir);
+	snprintf(w->base, sizeof(w->base), "%s", base);
+	snprintf(w->csv_path, sizeof(w->csv_path), "%s/run.csv", base);
 	w->cfg = c;
 	w->ring = ring;
 	return 0;
@@ -380,31 +381,45 @@ static int start_writer(struct runlog *w, const cpu_set_t *cpus, char *err, size
 int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct ring *ring,
 		const cpu_set_t *cpus, char *err, size_t errlen)
 {
+	int ret = outfile_mkdir_p(dir, err, errlen);
+
+	if (ret) {
+		memset(w, 0, sizeof(*w));
+		w->dir_fd = -1;
+		return ret;
+	}
+	return runlog_open_at(w, c, dir, dir, -1, ring, cpus, err, errlen);
+}
+
+int runlog_open_at(struct runlog *w, const struct cfg *c, const char *dir, const char *base,
+		   int dir_fd, struct ring *ring, const cpu_set_t *cpus, char *err, size_t errlen)
+{
 	int ret;
 
 	memset(w, 0, sizeof(*w));
-	ret = set_paths(w, c, dir, ring, err, errlen);
+	w->dir_fd = -1;
+	ret = set_paths(w, c, dir, base, ring, err, errlen);
 	if (ret)
 		return ret;
-	ret = outfile_mkdir_p(w->dir, err, errlen);
-	if (ret)
-		return ret;
-	ret = configsync_begin(&w->config, w->dir, c, err, errlen);
-	if (ret)
-		return ret;
-	configsync_start(&w->config, cpus);
+	/* run.csv first, made exclusively: the directory is claimed before
+	 * anything of a run that may be refused replaces what is there */
 	ret = open_csv(w, c, err, errlen);
 	if (ret)
-		goto err_config;
-	ret = start_writer(w, cpus, err, errlen);
+		return ret;
+	ret = configsync_begin(&w->config, w->base, c, err, errlen);
 	if (ret)
 		goto err_close_csv;
+	configsync_start(&w->config, cpus);
+	ret = start_writer(w, cpus, err, errlen);
+	if (ret)
+		goto err_config;
+	w->dir_fd = dir_fd;
 	return 0;
 
-err_close_csv:
-	close_csv(w);
 err_config:
 	configsync_wait(&w->config); /* config.yaml stays, as it would have without the thread */
+err_close_csv:
+	close_csv(w);
 	return ret;
 }
 
@@ -477,5 +492,8 @@ int runlog_close(struct runlog *w, const struct run_stats *st, char *err, size_t
 		errmsg(err, errlen, "%s", msg);
 	}
 	runcsv_free(&csv);
+	if (w->dir_fd >= 0)
+		close(w->dir_fd);
+	w->dir_fd = -1;
 	return ret;
 }

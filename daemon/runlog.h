@@ -39,7 +39,9 @@ struct run_stats {
 };
 
 struct runlog {
-	char dir[CFG_PATH_MAX];
+	char dir[CFG_PATH_MAX];	 /* the run directory's name, for records and messages */
+	char base[CFG_PATH_MAX]; /* where its files are opened: dir, or /proc/self/fd/N of dir_fd */
+	int dir_fd;		 /* a client's directory, passed as a descriptor; -1: none */
 	char csv_path[CFG_PATH_MAX + 16];
 	FILE *csv;
 	struct ring *ring; /* drained by the writer: free it only after runlog_close */
@@ -76,6 +78,19 @@ struct runlog {
  */
 int runlog_open(struct runlog *w, const struct cfg *c, const char *dir, struct ring *ring,
 		const cpu_set_t *cpus, char *err, size_t errlen);
+
+/*
+ * runlog_open_at - runlog_open into a directory that exists: its files
+ * opened under @base (@dir itself, or /proc/self/fd/N of the descriptor
+ * @dir_fd a client passed, so that no path is resolved again), @dir only
+ * naming it.  run.csv is made first (O_EXCL): a directory that holds a
+ * run already is refused before config.yaml is written.  On success the
+ * run log owns @dir_fd (-1: none) and closes it in runlog_close; on
+ * failure it stays the caller's.  Context: init.
+ * Return: 0 or -errno with @err set (-EEXIST: a run is there).
+ */
+int runlog_open_at(struct runlog *w, const struct cfg *c, const char *dir, const char *base,
+		   int dir_fd, struct ring *ring, const cpu_set_t *cpus, char *err, size_t errlen);
 
 /*
  * runlog_close - drain the ring, flush, sync and close run.csv, then

@@ -122,6 +122,10 @@ static int load_config(struct service_args *a, struct cfg *cfg)
 		return EXIT_CONFIG;
 	}
 	cfg->loop.clock = CFG_CLOCK_REAL; /* a service drives its rig in real time */
+	if (exp_absolute_output_dir(cfg, err, sizeof(err))) {
+		fprintf(stderr, "flexrigd: %s\n", err);
+		return EXIT_CONFIG;
+	}
 	if (!a->sock)
 		a->sock = cfg->daemon.socket_path;
 	return -1;

@@ -15,6 +15,7 @@
 #include <string.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/uio.h>
 #include <sys/un.h>
 #include <unistd.h>
 
@@ -40,6 +41,7 @@ static void handle_line(struct sock *c, struct sock_client *cl, const char *line
 		       "permission denied: '%s' moves the arm or changes the daemon; only root "
 		       "and members of group '%s' may (you may: status, subscribe)",
 		       proto_op_name(req.op), c->rig->daemon.group);
+		conn_close_fds(cl);
 		conn_reply(cl, proto_error(msg));
 		return;
 	}
@@ -133,6 +135,53 @@ void sock_feed(struct sock *c, struct sock_client *cl, const char *buf, size_t n
 	}
 }
 
+/*
+ * recv(2) of @cl's bytes, and the descriptors that came with them
+ * (SCM_RIGHTS, close-on-exec) kept in @cl for the next start request, in
+ * place of any no start took; more than PROTO_FDS_MAX are closed and the
+ * start refused.
+ */
+static ssize_t recv_fds(struct sock_client *cl, char *buf, size_t len)
+{
+	union {
+		struct cmsghdr h;
+		char b[CMSG_SPACE(sizeof(int) * PROTO_FDS_MAX)];
+	} u;
+	struct iovec iov = {.iov_base = buf, .iov_len = len};
+	struct msghdr m = {
+	    .msg_iov = &iov, .msg_iovlen = 1, .msg_control = u.b, .msg_controllen = sizeof(u.b)};
+	ssize_t n = recvmsg(cl->fd, &m, MSG_DONTWAIT | MSG_CMSG_CLOEXEC);
+	bool first = true;
+
+	if (n < 0)
+		return n;
+	for (struct cmsghdr *h = CMSG_FIRSTHDR(&m); h; h = CMSG_NXTHDR(&m, h)) {
+		size_t k;
+
+		if (h->cmsg_level != SOL_SOCKET || h->cmsg_type != SCM_RIGHTS)
+			continue;
+		if (first) {
+			conn_close_fds(cl); /* those no start took are replaced */
+			first = false;
+		}
+		k = (h->cmsg_len - CMSG_LEN(0)) / sizeof(int);
+		for (size_t i = 0; i < k; i++) {
+			int fd;
+
+			memcpy(&fd, CMSG_DATA(h) + i * sizeof(int), sizeof(int));
+			if (cl->n_fds < PROTO_FDS_MAX) {
+				cl->fds[cl->n_fds++] = fd;
+			} else {
+				close(fd);
+				cl->fds_lost = true;
+			}
+		}
+	}
+	if (m.msg_flags & MSG_CTRUNC)
+		cl->fds_lost = true;
+	return n;
+}
+
 static void read_client(struct sock *c, struct sock_client *cl)
 {
 	char buf[16384];
@@ -144,7 +193,7 @@ static void read_client(struct sock *c, struct sock_client *cl)
 			cl->closing = true;
 		return;
 	}
-	n = recv(cl->fd, buf, sizeof(buf), MSG_DONTWAIT);
+	n = recv_fds(cl, buf, sizeof(buf));
 	if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
 		cl->closing = true;
 		cl->out_len = 0;

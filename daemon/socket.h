@@ -38,11 +38,14 @@ struct sock_prep {
 	int slot; /* the asking client's slot, and its serial there */
 	uint64_t serial;
 	struct peer who; /* a copy of its credentials */
+	int fds[PROTO_FDS_MAX]; /* the descriptors that came with it, the preparer's to close */
+	int n_fds;
 	int cancel;	 /* 0, or EXP_STOPPED / EXP_SAFE: a stop or safe came meanwhile */
 	/* the result, set by the preparer before PREP_DONE */
 	struct cfg *cfg;
 	struct exp *e; /* NULL: refused, with... */
-	int kind;      /* 'c' config error (78), 'o' output error (74), 'e' other */
+	int kind; /* 'c' config error (78), 'o' output error (74), 'p' profiles wanted, 'e' other */
+	char need[CFG_JOINTS][CFG_PATH_MAX]; /* 'p': the CSV profiles to pass ("" none) */
 	char dir[CFG_PATH_MAX];
 	char msg[CFG_ERR_MAX + 192];
 };

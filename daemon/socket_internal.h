@@ -36,7 +36,15 @@ struct sock_client {
 	int decimation;
 	uint64_t cursor, lost;
 	bool closing; /* close once the output is flushed */
+	/* descriptors passed (SCM_RIGHTS) with the bytes read last: the next
+	 * start takes them; the next ones passed replace them */
+	int fds[PROTO_FDS_MAX];
+	int n_fds;
+	bool fds_lost; /* more came than fit, or the kernel cut them */
 };
+
+/* conn.c: @cl's passed descriptors closed.  Context: the socket thread. */
+void conn_close_fds(struct sock_client *cl);
 
 /* conn.c: a client's buffers.  Context: the socket thread. */
 bool conn_reserve(char **buf, size_t *cap, size_t need, size_t max);

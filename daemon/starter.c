@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "config/errmsg.h"
@@ -39,6 +40,76 @@ static bool same_rig(const struct cfg *a, const struct cfg *b, char *err, size_t
 	return true;
 }
 
+/* The descriptor the request's index @i names, or -1. */
+static int passed(const struct sock_prep *p, int i)
+{
+	return i >= 0 && i < p->n_fds ? p->fds[i] : -1;
+}
+
+/*
+ * Every CSV profile of the config came as a descriptor; else the paths
+ * to pass into p->need and the message into p->msg (the names are the
+ * file's, which the client passed: nothing it could not read itself).
+ */
+static bool profiles_passed(struct sock_prep *p)
+{
+	bool all = true;
+
+	for (int j = 0; j < CFG_JOINTS; j++) {
+		p->need[j][0] = '\0';
+		if (p->cfg->profile[j].kind == CFG_PROFILE_CSV && passed(p, p->req.csv_fd[j]) < 0) {
+			snprintf(p->need[j], sizeof(p->need[j]), "%s", p->cfg->profile[j].csv_path);
+			if (all)
+				errmsg(p->msg, sizeof(p->msg),
+				       "%s: profile.joints[%d].file: %s came as no descriptor: the "
+				       "client opens each CSV profile and passes it (\"profiles\")",
+				       p->req.file, j, p->cfg->profile[j].csv_path);
+			all = false;
+		}
+	}
+	return all;
+}
+
+/*
+ * The run directory the client passed as a descriptor: a directory its
+ * peer may write and search (the mode bits; root may), named by the
+ * kernel's own path of it, its files opened under /proc/self/fd/N so
+ * that no path is resolved again.  Return: 0, or -1 with the refusal set.
+ */
+static int client_dir(struct sock_prep *p, struct exp_where *w, char *base, size_t len)
+{
+	char link[64];
+	struct stat st;
+	ssize_t n;
+	int fd = passed(p, p->req.out_fd);
+
+	p->kind = 'o';
+	if (fd < 0 || fstat(fd, &st) || !S_ISDIR(st.st_mode)) {
+		errmsg(p->msg, sizeof(p->msg),
+		       "\"out\": no directory's descriptor came with the request");
+		return -1;
+	}
+	if (!peer_may_write_dir(&p->who, &st)) {
+		errmsg(p->msg, sizeof(p->msg),
+		       "--out: uid %u may not write in the directory it passed, so the daemon "
+		       "does not either",
+		       (unsigned)p->who.uid);
+		return -1;
+	}
+	snprintf(link, sizeof(link), "/proc/self/fd/%d", fd);
+	n = readlink(link, p->dir, sizeof(p->dir) - 1);
+	if (n <= 0 || p->dir[0] != '/') {
+		errmsg(p->msg, sizeof(p->msg), "--out: the directory it passed has no name");
+		return -1;
+	}
+	p->dir[n] = '\0';
+	snprintf(base, len, "%s", link);
+	w->base = base;
+	w->dir_fd = fd;
+	p->kind = 'c';
+	return 0;
+}
+
 /*
  * The work of a start that may take long: the file read and checked, the
  * observer, profiles (a CSV of a million rows), shaper and design, the run
@@ -51,8 +122,9 @@ static void prep_work(struct sock *c)
 	struct sock_prep *p = &c->prep;
 	const struct proto_req *req = &p->req;
 	struct cfg_override over[PROTO_SET_MAX];
-	char err[CFG_ERR_MAX + 64];
-	int code;
+	struct exp_where w = {.dir_fd = -1};
+	char err[CFG_ERR_MAX + 64], base[64];
+	int code, fd;
 
 	p->e = NULL;
 	p->kind = 'c';
@@ -61,51 +133,68 @@ static void prep_work(struct sock *c)
 		over[i].key = req->set_key[i];
 		over[i].value = req->set_val[i];
 	}
-	if (!peer_may_read(&p->who, req->file)) {
+	fd = passed(p, req->file_fd);
+	if (fd < 0) {
 		errmsg(p->msg, sizeof(p->msg),
-		       "%s: uid %u could not read it: the daemon reads an experiment file only "
-		       "for a client that could read it itself (make it readable to you)",
-		       req->file, (unsigned)p->who.uid);
+		       "\"file\": no descriptor %d came with the request (send the line and its "
+		       "descriptors in one sendmsg, SCM_RIGHTS)",
+		       req->file_fd);
+		p->kind = 'e';
 		return;
 	}
-	if (cfg_load_checked(req->file, over, req->n_set, exp_check, p->cfg, err, sizeof(err))) {
+	/* the client's own file, read from its descriptor; no path of it resolved here */
+	if (cfg_load_fd_checked(fd, req->file, req->cwd, over, req->n_set, exp_check, p->cfg, err,
+				sizeof(err))) {
 		errmsg(p->msg, sizeof(p->msg), "%s", err);
 		malloc_trim(0); /* what the parse used goes back: the daemon's pages are locked */
 		return;
 	}
-	for (int j = 0; j < CFG_JOINTS; j++) {
-		const char *csv = p->cfg->profile[j].csv_path;
-
-		if (p->cfg->profile[j].kind == CFG_PROFILE_CSV && !peer_may_read(&p->who, csv)) {
-			errmsg(p->msg, sizeof(p->msg),
-			       "%s: profile.joints[%d].file: uid %u could not read %s, so the "
-			       "daemon does not either",
-			       req->file, j, (unsigned)p->who.uid, csv);
-			return;
-		}
+	if (!profiles_passed(p)) {
+		p->kind = 'p';
+		return;
 	}
 	if (!same_rig(p->cfg, c->rig, err, sizeof(err))) {
 		errmsg(p->msg, sizeof(p->msg), "%s: %s", req->file, err);
 		return;
 	}
 	p->cfg->loop.clock = CFG_CLOCK_REAL; /* a daemon drives a rig in real time */
-	if (req->out[0]) {
-		snprintf(p->dir, sizeof(p->dir), "%s", req->out);
+	w.csv_fd[0] = passed(p, req->csv_fd[0]);
+	w.csv_fd[1] = passed(p, req->csv_fd[1]);
+	if (req->out_fd >= 0) {
+		if (client_dir(p, &w, base, sizeof(base)))
+			return;
 	} else if ((code = exp_default_dir(c->rig->output.dir, p->cfg->name, p->dir, sizeof(p->dir),
 					   err, sizeof(err)))) {
 		p->kind = exit_for_output(code) == EXIT_IOERR ? 'o' : 'e';
 		errmsg(p->msg, sizeof(p->msg), "%s", err);
 		return;
+	} else {
+		w.base = p->dir; /* under the daemon's own output.dir, made just now */
 	}
-	p->e = exp_prepare(p->cfg, c->loop, p->dir, err, sizeof(err), &code);
+	w.dir = p->dir;
+	p->e = exp_prepare_at(p->cfg, c->loop, &w, err, sizeof(err), &code);
+	if (p->e && w.dir_fd >= 0)
+		p->fds[req->out_fd] = -1; /* the run log's now */
 	if (!p->e) {
-		if (!req->out[0])
+		if (req->out_fd < 0)
 			rmdir(p->dir); /* made above for this run: leave none behind */
 		p->kind = code == -EINVAL			? 'c'
 			  : exit_for_output(code) == EXIT_IOERR ? 'o'
 								: 'e'; /* memory, threads, fds */
 		errmsg(p->msg, sizeof(p->msg), "%s", err);
 	}
+}
+
+/* prep_work, then every descriptor the request passed closed but the one the run log took. */
+static void prep_run(struct sock *c)
+{
+	struct sock_prep *p = &c->prep;
+
+	prep_work(c);
+	for (int i = 0; i < p->n_fds; i++)
+		if (p->fds[i] >= 0)
+			close(p->fds[i]);
+	p->n_fds = 0;
 }
 
 void *prep_main(void *arg)
@@ -120,7 +209,7 @@ void *prep_main(void *arg)
 		if (p->quit)
 			break;
 		pthread_mutex_unlock(&p->lock);
-		prep_work(c);
+		prep_run(c);
 		atomic_store(&p->state, PREP_DONE);
 		pthread_mutex_lock(&p->lock);
 	}
@@ -135,7 +224,14 @@ void start_request(struct sock *c, struct sock_client *cl, const struct proto_re
 	char msg[CFG_ERR_MAX + 128];
 	int st;
 
+	if (cl->fds_lost) {
+		conn_close_fds(cl);
+		conn_reply(cl, proto_error("more descriptors came than a start takes (4), or the "
+					   "kernel cut them: not started"));
+		return;
+	}
 	if (atomic_load(&p->state) != PREP_IDLE) {
+		conn_close_fds(cl);
 		conn_reply(cl,
 			   proto_error("another start is being prepared: try again in a moment"));
 		return;
@@ -149,14 +245,19 @@ void start_request(struct sock *c, struct sock_client *cl, const struct proto_re
 		status_read(&c->loop->status, &s);
 		errmsg(msg, sizeof(msg), "the rig is tripped (%s): `flexrig reset` first",
 		       s.trip_reason);
+		conn_close_fds(cl);
 		conn_reply(cl, proto_error(msg));
 		return;
 	}
 	if (st != LOOP_IDLE || atomic_load(&c->loop->pending) || atomic_load(&c->loop->finished)) {
+		conn_close_fds(cl);
 		conn_reply(cl, proto_error("an experiment is running: `flexrig stop` it first"));
 		return;
 	}
 	p->req = *req;
+	memcpy(p->fds, cl->fds, sizeof(p->fds)); /* the preparer's now, to close */
+	p->n_fds = cl->n_fds;
+	cl->n_fds = 0;
 	p->slot = (int)(cl - c->clients);
 	p->serial = cl->serial;
 	p->who = cl->peer; /* only its credentials are read */
@@ -175,6 +276,15 @@ static json_t *refusal(const struct sock_prep *p)
 		return proto_config_error(p->msg);
 	if (p->kind == 'o')
 		return proto_output_error(p->msg);
+	if (p->kind == 'p') {
+		json_t *o = proto_error(p->msg), *need = json_array();
+
+		for (int j = 0; j < CFG_JOINTS; j++)
+			json_array_append_new(need, p->need[j][0] ? json_string(p->need[j])
+								  : json_null());
+		json_object_set_new(o, "need_profiles", need);
+		return o;
+	}
 	return proto_error(p->msg);
 }
 

@@ -256,7 +256,7 @@ int summary_write(const struct runlog *w, const struct run_stats *st, const stru
 		errmsg(err, errlen, "%s/summary.json: out of memory", w->dir);
 		return -ENOMEM;
 	}
-	snprintf(path, sizeof(path), "%s/summary.json", w->dir);
+	snprintf(path, sizeof(path), "%s/summary.json", w->base);
 	ret = outfile_write(path, text, len, err, errlen);
 	free(text);
 	return ret;

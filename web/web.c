@@ -319,9 +319,9 @@ static enum MHD_Result do_command(struct web *w, struct MHD_Connection *c, const
 	struct sockaddr_storage local;
 	char why[512], peer[80], err[1024];
 	const char *what = !strcmp(url, "/api/stop") ? "stop" : "start";
-	json_t *req, *rep;
+	json_t *req = NULL, *rep;
 	uid_t uid = (uid_t)-1;
-	int ret, fd;
+	int ret, fd, i = 0;
 
 	auth_req(w, c, &ar, &local);
 	addr_str(ar.peer, peer, sizeof(peer));
@@ -338,7 +338,6 @@ static enum MHD_Result do_command(struct web *w, struct MHD_Connection *c, const
 	} else {
 		json_t *body = json_loadb(p->body, p->len, 0, NULL);
 		const char *name = json_string_value(json_object_get(body, "experiment"));
-		int i;
 		for (i = 0; name && i < w->n_exp; i++)
 			if (!strcmp(name, w->exp_name[i]))
 				break;
@@ -349,14 +348,17 @@ static enum MHD_Result do_command(struct web *w, struct MHD_Connection *c, const
 					     "flexrig web was started with (--experiment)");
 		}
 		json_decref(body);
-		req = json_pack("{s:s, s:s}", "cmd", "start", "file", w->exp_file[i]);
 	}
 	/* the daemon sees this process's credentials, checked above for the person */
 	pthread_mutex_lock(&w->ctl_lock);
 	fd = client_connect(w->feed.sock, err, sizeof(err));
 	rep = NULL;
 	if (fd >= 0) {
-		rep = client_request(fd, req, err, sizeof(err), NULL);
+		int code;
+
+		/* a start: this process opens the file with its own rights and passes it */
+		rep = req ? client_request(fd, req, err, sizeof(err), NULL)
+			  : client_start(fd, w->exp_file[i], NULL, NULL, err, sizeof(err), &code);
 		close(fd);
 	} else {
 		json_decref(req);

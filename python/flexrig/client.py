@@ -10,6 +10,7 @@ stream one per line.
 import json
 import os
 import socket as _socket
+import stat
 import time
 
 import numpy as np
@@ -55,10 +56,16 @@ class _Conn:
             self.sock.close()
             self.sock = None
 
-    def send(self, obj):
+    def send(self, obj, fds=()):
+        """obj as one line; fds (descriptors) passed with it (SCM_RIGHTS)."""
         data = json.dumps(obj, separators=(",", ":")).encode() + b"\n"
         try:
-            self.sock.sendall(data)
+            if fds:
+                # the descriptors go with the first byte; the rest follows
+                n = _socket.send_fds(self.sock, [data], list(fds))
+                data = data[n:]
+            if data:
+                self.sock.sendall(data)
         except _socket.timeout:
             self.close()
             raise Timeout(f"flexrigd on {self.path} did not take the request") from None
@@ -86,9 +93,16 @@ class _Conn:
         line, _, self.buf = self.buf.partition(b"\n")
         return line
 
-    def request(self, obj):
+    def request(self, obj, fds=()):
         """Send obj; its reply as a dict, or the daemon's refusal raised."""
-        self.send(obj)
+        rep = self.exchange(obj, fds)
+        if not rep.get("ok"):
+            raise _refusal(rep)
+        return rep
+
+    def exchange(self, obj, fds=()):
+        """Send obj (with fds); its reply as a dict, refusal or not."""
+        self.send(obj, fds)
         line = self.read_line()
         if line is None:
             raise DaemonGone("flexrigd closed the connection")
@@ -97,8 +111,6 @@ class _Conn:
         except ValueError as e:
             self.close()
             raise FlexrigError(f"bad reply from flexrigd: {e}") from None
-        if not rep.get("ok"):
-            raise _refusal(rep)
         return rep
 
 
@@ -110,6 +122,28 @@ def _refusal(rep):
     if msg.startswith("permission denied"):
         return PermissionDenied(msg)
     return FlexrigError(msg)
+
+
+def _open_file(path, what):
+    """path opened read-only with this process's rights: a regular file, never waited on."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC | os.O_NOCTTY | os.O_NONBLOCK)
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot open: {e.strerror}{what}") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise ConfigError(f"{path}: not a regular file{what}")
+    os.set_blocking(fd, True)
+    return fd
+
+
+def _open_dir(path):
+    """The run directory path, made if missing and opened with this process's rights."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        return os.open(path, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    except OSError as e:
+        raise FlexrigError(f"{path}: cannot make or open the run directory: {e.strerror}") from None
 
 
 def _set_value(v):
@@ -169,14 +203,46 @@ class Client:
         (default: the daemon's output.dir); set: {KEY: VALUE} overrides, as
         --set.  Returns the reply: experiment, dir, ticks, duration_s.
         Raises ConfigError for a file the daemon will not load."""
-        req = {"cmd": "start", "file": os.path.abspath(os.fspath(file))}
-        if out is not None:
-            req["out"] = os.path.abspath(os.fspath(out))
-        if set:
-            req["set"] = {str(k): _set_value(v) for k, v in set.items()}
-        rep = self.request(req)
+        # the daemon opens no path of ours: this process opens the file,
+        # the run directory and the CSV profiles and passes them (docs/socket.md)
+        file = os.fspath(file)
+        fds = [_open_file(file, "")]
+        try:
+            req = {"cmd": "start", "file": 0, "name": os.path.realpath(file), "cwd": os.getcwd()}
+            if out is not None:
+                fds.append(_open_dir(os.fspath(out)))
+                req["out"] = len(fds) - 1
+            if set:
+                req["set"] = {str(k): _set_value(v) for k, v in set.items()}
+            rep = self._exchange(req, fds)
+            need = rep.get("need_profiles") if isinstance(rep, dict) else None
+            if not rep.get("ok") and isinstance(need, list) and len(need) == 2:
+                prof = []
+                for j, path in enumerate(need):
+                    if isinstance(path, str):
+                        fds.append(_open_file(path, f" (profile.joints[{j}].file)"))
+                        prof.append(len(fds) - 1)
+                    else:
+                        prof.append(None)
+                req["profiles"] = prof
+                rep = self._exchange(req, fds)
+        finally:
+            for fd in fds:
+                os.close(fd)
+        if not rep.get("ok"):
+            raise _refusal(rep)
         self.last_start = rep
         return rep
+
+    def _exchange(self, req, fds):
+        """A request with descriptors on this client's connection, its reply unchecked."""
+        if self._conn is None or self._conn.sock is None:
+            self._conn = _Conn(self.socket, self.timeout)
+        try:
+            return self._conn.exchange(req, fds)
+        except (DaemonGone, Timeout):
+            self.close()
+            raise
 
     def wait(self, dir=None, timeout=None, poll_s=0.05, check=True):
         """Wait until the experiment in run directory dir (default: this

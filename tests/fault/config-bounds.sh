@@ -5,7 +5,9 @@
 # is parsed, in well under a second; an unknown key as it streams in; a daemon still answers status while
 # and after refusing them; a start naming a file its requester could not
 # read is refused without a byte of the file in the reply (a member of
-# the daemon's group asking for /etc/shadow, or for a 0600 file of root's).
+# the daemon's group asking for /etc/shadow, or for a 0600 file of root's:
+# the client opens it with its own rights; tests/service/clientfiles.sh
+# has the rest).
 . tests/lib.sh
 
 [ "$(id -u)" -eq 0 ] || fail "needs root (it creates a user and a group)"
@@ -80,7 +82,7 @@ printf 'secret_key_42: value\n' >"$T/private.yaml"
 chmod 600 "$T/private.yaml"
 for f in "$T/private.yaml" /etc/shadow /proc/1/environ; do
 	expect_exit 78 as ./flexrig start "$f" --socket "$S"
-	expect_out "uid [0-9]+ could not read it"
+	expect_out "cannot open: Permission denied"
 	grep -q 'secret_key_42\|root:' "$T/out" && fail "the reply quotes the file: $(cat "$T/out")"
 done
 # the same file made readable to the member: the full message, quoted

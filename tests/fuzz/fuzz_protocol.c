@@ -23,12 +23,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 	if (req.op < PROTO_STATUS || req.op > PROTO_SHUTDOWN || req.n_set < 0 ||
 	    req.n_set > PROTO_SET_MAX || req.decimation < 1 || req.decimation > 100000)
 		abort();
-	if (!memchr(req.file, '\0', sizeof(req.file)) || !memchr(req.out, '\0', sizeof(req.out)))
+	if (!memchr(req.file, '\0', sizeof(req.file)) || !memchr(req.cwd, '\0', sizeof(req.cwd)))
 		abort();
-	if (req.op == PROTO_START && req.file[0] != '/')
-		abort();
-	if (req.op == PROTO_START && req.out[0] && req.out[0] != '/')
-		abort(); /* an out, when given, is absolute too */
+	if (req.op == PROTO_START && (req.file[0] != '/' || req.cwd[0] != '/'))
+		abort(); /* the names of a start are absolute */
+	if (req.op == PROTO_START &&
+	    (req.file_fd < 0 || req.file_fd >= PROTO_FDS_MAX || req.out_fd < -1 ||
+	     req.out_fd >= PROTO_FDS_MAX || req.csv_fd[0] < -1 || req.csv_fd[0] >= PROTO_FDS_MAX ||
+	     req.csv_fd[1] < -1 || req.csv_fd[1] >= PROTO_FDS_MAX))
+		abort(); /* every descriptor index in range */
 	for (int i = 0; i < req.n_set; i++)
 		if (!memchr(req.set_key[i], '\0', sizeof(req.set_key[i])) ||
 		    !memchr(req.set_val[i], '\0', sizeof(req.set_val[i])))

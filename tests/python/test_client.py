@@ -309,3 +309,38 @@ def test_start_wait_writes_run_h5_when_the_experiment_asks(daemon):
     run = flexrig.load_run(d)
     assert run.source == "run.h5" and len(run) == 30
     assert run.config["output"]["hdf5"] is True
+
+
+def test_start_passes_the_file_profiles_and_run_directory(daemon, scratch, monkeypatch):
+    # The daemon opens no path of the client's: the client opens the
+    # experiment file, its CSV profiles and --out and passes them; a
+    # relative path in set= is the caller's directory's, as for check.
+    work = os.path.join(scratch, "work")
+    os.makedirs(work)
+    with open(os.path.join(work, "p.csv"), "w") as f:
+        f.write("time_s,volts\n0,0\n0.2,0.5\n0.4,0\n")
+    with open(PAPER) as f:
+        head = f.read().split("\nprofile:")[0]
+    exp = os.path.join(scratch, "csv.yaml")
+    with open(exp, "w") as f:
+        f.write(head + "\nprofile:\n  joints:\n    - { type: csv, file: work/p.csv }\n"
+                "    - { type: zero }\n")
+    monkeypatch.chdir(work)
+    c = flexrig.Client(daemon.socket)
+    rep = c.start(exp, out="out1", set={"loop.duration_s": 0.3})
+    assert rep["dir"] == os.path.join(work, "out1")
+    assert c.wait(timeout=20)["end_reason"] == "completed"
+    assert os.path.exists(os.path.join(work, "out1", "summary.json"))
+    rep = c.start(exp, set={"loop.duration_s": 0.3, "profile.joints[0].file": "p.csv"})
+    assert os.path.isabs(rep["dir"])
+    c.wait(timeout=20)
+    # a second run into the same directory is refused, its first run untouched
+    with open(os.path.join(work, "out1", "config.yaml")) as f:
+        before = f.read()
+    with pytest.raises(flexrig.FlexrigError):
+        c.start(exp, out="out1", set={"loop.duration_s": 0.4})
+    with open(os.path.join(work, "out1", "config.yaml")) as f:
+        assert f.read() == before
+    with pytest.raises(flexrig.ConfigError) as e:
+        c.start(os.path.join(scratch, "nothere.yaml"))
+    assert "cannot open" in str(e.value)

@@ -143,10 +143,10 @@ csvexp "$T/pub/csv.yaml" rel.csv
 (cd "$T/work" && as "$TOP/flexrig" start "$T/pub/csv.yaml" --socket "$S" --wait \
 	--set profile.joints[0].file=rel.csv --set loop.duration_s=0.3) >"$T/out" 2>&1 ||
 	bad "N6: start with --set file=rel.csv from the caller's directory"
-grep -q 'started csv .* into /' "$T/out" || bad "the run directory in start's reply is not absolute"
-grep -q 'csv: completed' "$T/out" || bad "start --wait from another directory did not load the run"
+grep -q 'started paper .* into /' "$T/out" || bad "the run directory in start's reply is not absolute"
+grep -q 'paper: completed' "$T/out" || bad "start --wait from another directory did not load the run"
 ./flexrig status --socket "$S" >"$T/out" 2>&1
-grep -Eq "$T/elsewhere/runs/csv-" "$T/out" || bad "status: the last run directory is not absolute"
+grep -Eq "$T/elsewhere/runs/paper-" "$T/out" || bad "status: the last run directory is not absolute"
 
 # start --wait when the member cannot read the run: non-zero
 chmod 700 "$T/elsewhere"

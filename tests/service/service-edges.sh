@@ -9,14 +9,18 @@
 S=$T/flexrigd.sock
 cp config/paper.yaml "$T/rig.yaml"
 start_daemon "$T/rig.yaml" --set loop.priority=80
-raw() { "$1"/tools/ctlraw "$S" "$2" "$3" >"$T/out" 2>&1 || fail "ctlraw: $(cat "$T/out")"; }
+raw() { # raw BUILD REPLIES TEXT [FILE...]: TEXT sent, FILEs passed as descriptors
+	b=$1
+	shift
+	"$b"/tools/ctlraw "$S" "$@" >"$T/out" 2>&1 || fail "ctlraw: $(cat "$T/out")"
+}
 idle() {
 	wait_until 10 daemon_idle || fail "not idle after 10 s: $(./flexrig status --socket "$S" 2>&1 | head -3)"
 }
 exp=$(pwd)/config/paper.yaml
 
 # a start and a status in one write, read together: the status already says running
-raw "$1" 2 '{"cmd":"start","file":"'"$exp"'","set":{"loop.duration_s":"0.5"}}\n{"cmd":"status"}\n'
+raw "$1" 2 '{"cmd":"start","file":0,"name":"'"$exp"'","cwd":"/","set":{"loop.duration_s":"0.5"}}\n{"cmd":"status"}\n' "$exp"
 sed -n 1p "$T/out" | jq -e '.ok' >/dev/null || fail "start: $(cat "$T/out")"
 sed -n 2p "$T/out" | jq -e '.state == "running" and .experiment.name == "paper" and
 	.experiment.ticks == 50' >/dev/null || fail "status right after start: $(sed -n 2p "$T/out")"
@@ -27,12 +31,21 @@ raw "$1" 3 '\n \t\n{"cmd":"status"}\n'
 [ "$(grep -c '"error": *"an empty line' "$T/out")" -eq 2 ] || fail "blank lines: $(cat "$T/out")"
 sed -n 3p "$T/out" | jq -e '.ok' >/dev/null || fail "status after blank lines: $(cat "$T/out")"
 
-# "out" relative to the daemon's working directory, or empty: refused, nothing made
-for out in 'runs/rel' ''; do
-	raw "$1" 1 '{"cmd":"start","file":"'"$exp"'","out":"'"$out"'"}\n'
-	grep -q '"out\\" must be an absolute path' "$T/out" || fail "out '$out': $(cat "$T/out")"
+# "out" a path (relative, empty or not), or a descriptor of a file: refused, nothing made
+for out in '"runs/rel"' '""' '"/tmp/x"'; do
+	raw "$1" 1 '{"cmd":"start","file":0,"name":"'"$exp"'","cwd":"/","out":'"$out"'}\n' "$exp"
+	grep -q 'index of a descriptor' "$T/out" || fail "out $out: $(cat "$T/out")"
 done
 [ -e runs/rel ] && fail "a relative out made runs/rel in the daemon's directory"
+raw "$1" 1 '{"cmd":"start","file":0,"name":"'"$exp"'","cwd":"/","out":1}\n' "$exp" "$exp"
+grep -q "no directory's descriptor" "$T/out" || fail "out a file: $(cat "$T/out")"
+# the file a FIFO: refused at once, never waited on
+mkfifo "$T/fifo"
+raw "$1" 1 '{"cmd":"start","file":0,"name":"'"$T/fifo"'","cwd":"/"}\n' "$T/fifo"
+grep -q 'not a regular file (a FIFO)' "$T/out" || fail "a FIFO's descriptor: $(cat "$T/out")"
+# a descriptor index that came with no descriptor
+raw "$1" 1 '{"cmd":"start","file":1,"name":"'"$exp"'","cwd":"/"}\n' "$exp"
+grep -q 'no descriptor 1 came' "$T/out" || fail "a missing descriptor: $(cat "$T/out")"
 expect_exit 64 ./flexrig start config/paper.yaml --socket "$S" --out ''
 expect_out "--out needs a directory"
 

@@ -13,13 +13,15 @@ start_daemon config/paper.yaml --set safety.max_consecutive_overruns=0
 # send LINE... on one connection at once; print each reply, then the state
 # and DAC volts 0.3 s later
 pair() {
-	python3 - "$S" "$@" <<'PY'
-import json, socket, sys, time
+	EXP=$PWD/config/paper.yaml python3 - "$S" "$@" <<'PY'
+import json, os, socket, sys, time
 s = socket.socket(socket.AF_UNIX)
 s.connect(sys.argv[1])
 f = s.makefile("rw")
-f.write("".join(l + "\n" for l in sys.argv[2:]))
-f.flush()
+# the experiment file passed as descriptor 0 with the lines (docs/socket.md)
+fd = os.open(os.environ["EXP"], os.O_RDONLY)
+socket.send_fds(s, ["".join(l + "\n" for l in sys.argv[2:]).encode()], [fd])
+os.close(fd)
 for _ in sys.argv[2:]:
     print(f.readline().strip())
 time.sleep(0.3)
@@ -29,7 +31,7 @@ st = json.loads(f.readline())
 print("state", st["state"], "dac", st["last"]["cmd_V"][0], st["last"]["cmd_V"][1])
 PY
 }
-start='{"cmd":"start","file":"'$PWD'/config/paper.yaml"}'
+start='{"cmd":"start","file":0,"name":"'$PWD'/config/paper.yaml","cwd":"/"}'
 
 for cmd in safe stop; do
 	pair "$start" '{"cmd":"'$cmd'"}' >"$T/out" 2>&1
@@ -51,11 +53,13 @@ python3 -c "
 print('time_s,volts')
 for i in range(999999): print('%.6f,0' % (i * 1e-5))" >"$T/long.csv"
 python3 - "$S" "$PWD/config/paper.yaml" "$T/long.csv" >"$T/out" 2>&1 <<'PY2'
-import json, select, socket, sys
+import json, os, select, socket, sys
 a = socket.socket(socket.AF_UNIX); a.connect(sys.argv[1])
 b = socket.socket(socket.AF_UNIX); b.connect(sys.argv[1])
-a.sendall((json.dumps({"cmd": "start", "file": sys.argv[2], "set": {
-    "profile.joints.0.type": "csv", "profile.joints.0.file": sys.argv[3]}}) + "\n").encode())
+fds = [os.open(sys.argv[2], os.O_RDONLY), os.open(sys.argv[3], os.O_RDONLY)]
+socket.send_fds(a, [(json.dumps({"cmd": "start", "file": 0, "name": sys.argv[2], "cwd": "/",
+    "profiles": [1, None], "set": {"profile.joints.0.type": "csv",
+    "profile.joints.0.file": sys.argv[3]}}) + "\n").encode()], fds)
 b.sendall(b'{"cmd":"status"}\n')
 st = json.loads(b.makefile().readline())
 pending = not select.select([a], [], [], 0)[0]

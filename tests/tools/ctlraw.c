@@ -3,10 +3,13 @@
  * write(2) (so that the daemon reads them together, as a fast client's
  * would arrive), and prints each reply line it gets, one per line.
  *
- *   ctlraw SOCKET REPLIES TEXT
+ *   ctlraw SOCKET REPLIES TEXT [FILE...]
  * TEXT is sent as given, with \n in it meaning a newline and \t a tab.  Waits for
- * REPLIES lines, at most 3 s; exits 1 if fewer came.
+ * REPLIES lines, at most 3 s; exits 1 if fewer came.  Each FILE is opened
+ * (a directory O_DIRECTORY) and passed with TEXT as a descriptor
+ * (SCM_RIGHTS), FILE number i as index i of a start request.
  */
+#include <fcntl.h>
 #include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,6 +19,40 @@
 #include <time.h>
 #include <unistd.h>
 
+/* @out's @n bytes, the first with the @nf files @files opened and passed.  Return: 0 or -1. */
+static int send_all(int fd, const char *out, size_t n, char **files, int nf)
+{
+	union {
+		struct cmsghdr h;
+		char b[CMSG_SPACE(sizeof(int) * 4)];
+	} u;
+	struct iovec iov = {.iov_base = (void *)out, .iov_len = n};
+	struct msghdr m = {.msg_iov = &iov, .msg_iovlen = 1};
+	int fds[4];
+	ssize_t r;
+
+	for (int i = 0; i < nf; i++) {
+		fds[i] = open(files[i], O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+		if (fds[i] < 0) {
+			perror(files[i]);
+			return -1;
+		}
+	}
+	if (nf) {
+		memset(&u, 0, sizeof(u));
+		m.msg_control = u.b;
+		m.msg_controllen = CMSG_SPACE(sizeof(int) * (size_t)nf);
+		u.h.cmsg_level = SOL_SOCKET;
+		u.h.cmsg_type = SCM_RIGHTS;
+		u.h.cmsg_len = CMSG_LEN(sizeof(int) * (size_t)nf);
+		memcpy(CMSG_DATA(&u.h), fds, sizeof(int) * (size_t)nf);
+	}
+	r = sendmsg(fd, &m, MSG_NOSIGNAL);
+	for (int i = 0; i < nf; i++)
+		close(fds[i]);
+	return r == (ssize_t)n ? 0 : -1;
+}
+
 int main(int argc, char **argv)
 {
 	struct sockaddr_un sa = {.sun_family = AF_UNIX};
@@ -24,8 +61,8 @@ int main(int argc, char **argv)
 	int fd, want, got = 0;
 	struct timespec t0, t;
 
-	if (argc != 4) {
-		fprintf(stderr, "usage: ctlraw SOCKET REPLIES TEXT\n");
+	if (argc < 4 || argc > 4 + 4) {
+		fprintf(stderr, "usage: ctlraw SOCKET REPLIES TEXT [FILE...]\n");
 		return 2;
 	}
 	want = atoi(argv[2]);
@@ -43,7 +80,7 @@ int main(int argc, char **argv)
 		perror("ctlraw: connect");
 		return 2;
 	}
-	if (write(fd, out, n) != (ssize_t)n) {
+	if (send_all(fd, out, n, argv + 4, argc - 4)) {
 		perror("ctlraw: write");
 		return 2;
 	}

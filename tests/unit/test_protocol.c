@@ -27,12 +27,16 @@ TEST(protocol_parse_every_command)
 	      r.decimation == 1);
 	CHECK(parse("{\"cmd\":\"subscribe\",\"decimation\":10}", &r, err) == 0 &&
 	      r.decimation == 10);
-	CHECK(parse("  {\"cmd\": \"start\", \"file\": \"/etc/flexrig/exp.yaml\", "
-		    "\"out\": \"/tmp/o\", \"set\": {\"rig.payload.mass_kg\": \"0.05\"}}",
+	CHECK(parse("  {\"cmd\": \"start\", \"file\": 0, \"name\": \"/etc/flexrig/exp.yaml\", "
+		    "\"cwd\": \"/home/u\", \"out\": 1, \"profiles\": [null, 2], "
+		    "\"set\": {\"rig.payload.mass_kg\": \"0.05\"}}",
 		    &r, err) == 0);
 	CHECK(r.op == PROTO_START && !strcmp(r.file, "/etc/flexrig/exp.yaml") &&
-	      !strcmp(r.out, "/tmp/o") && r.n_set == 1 &&
-	      !strcmp(r.set_key[0], "rig.payload.mass_kg") && !strcmp(r.set_val[0], "0.05"));
+	      !strcmp(r.cwd, "/home/u") && r.file_fd == 0 && r.out_fd == 1 && r.csv_fd[0] == -1 &&
+	      r.csv_fd[1] == 2 && r.n_set == 1 && !strcmp(r.set_key[0], "rig.payload.mass_kg") &&
+	      !strcmp(r.set_val[0], "0.05"));
+	CHECK(parse("{\"cmd\":\"start\",\"file\":0,\"name\":\"/a\",\"cwd\":\"/\"}", &r, err) == 0 &&
+	      r.out_fd == -1 && r.csv_fd[0] == -1 && r.csv_fd[1] == -1);
 	CHECK(proto_op_privileged(PROTO_START) && proto_op_privileged(PROTO_RESET) &&
 	      proto_op_privileged(PROTO_STOP) && proto_op_privileged(PROTO_SHUTDOWN));
 	CHECK(!proto_op_privileged(PROTO_STATUS) && !proto_op_privileged(PROTO_SUBSCRIBE));
@@ -43,27 +47,47 @@ TEST(protocol_parse_rejects_bad_lines_with_a_reason)
 	static const struct {
 		const char *line, *says;
 	} bad[] = {
-		{"", "an empty line"},
-		{" \t\r", "an empty line"},
-		{"hello", "not JSON"},
-		{"{\"cmd\":\"status\"", "not JSON"},
-		{"[1,2]", "a JSON object"},
-		{"{}", "missing \"cmd\""},
-		{"{\"cmd\":3}", "missing \"cmd\""},
-		{"{\"cmd\":\"launch\"}", "unknown command 'launch'"},
-		{"{\"cmd\":\"status\",\"cmd\":\"stop\"}", "not JSON"}, /* duplicate key */
-		{"{\"cmd\":\"status\",\"verbose\":true}", "takes no key 'verbose'"},
-		{"{\"cmd\":\"start\"}", "needs \"file\""},
-		{"{\"cmd\":\"start\",\"file\":7}", "'file' must be a string"},
-		{"{\"cmd\":\"start\",\"file\":\"exp.yaml\"}", "absolute path"},
-		{"{\"cmd\":\"start\",\"file\":\"/a\",\"out\":\"runs/x\"}", "\"out\" must be an absolute"},
-		{"{\"cmd\":\"start\",\"file\":\"/a\",\"out\":\"\"}", "\"out\" must be an absolute"},
-		{"{\"cmd\":\"start\",\"file\":\"/a\\u0000b\"}", "NUL"},
-		{"{\"cmd\":\"start\",\"file\":\"/a\",\"set\":[1]}", "\"set\" is an object"},
-		{"{\"cmd\":\"start\",\"file\":\"/a\",\"set\":{\"k\":1}}", "'k' must be a string"},
-		{"{\"cmd\":\"subscribe\",\"decimation\":0}", "integer from 1"},
-		{"{\"cmd\":\"subscribe\",\"decimation\":\"2\"}", "integer from 1"},
-		{"{\"cmd\":\"subscribe\",\"decimation\":1.5}", "integer from 1"},
+	    {"", "an empty line"},
+	    {" \t\r", "an empty line"},
+	    {"hello", "not JSON"},
+	    {"{\"cmd\":\"status\"", "not JSON"},
+	    {"[1,2]", "a JSON object"},
+	    {"{}", "missing \"cmd\""},
+	    {"{\"cmd\":3}", "missing \"cmd\""},
+	    {"{\"cmd\":\"launch\"}", "unknown command 'launch'"},
+	    {"{\"cmd\":\"status\",\"cmd\":\"stop\"}", "not JSON"}, /* duplicate key */
+	    {"{\"cmd\":\"status\",\"verbose\":true}", "takes no key 'verbose'"},
+	    {"{\"cmd\":\"start\"}", "needs \"file\""},
+	    /* an old client's path: refused, never opened */
+	    {"{\"cmd\":\"start\",\"file\":\"/etc/shadow\"}", "from a descriptor"},
+	    {"{\"cmd\":\"start\",\"file\":\"exp.yaml\"}", "from a descriptor"},
+	    {"{\"cmd\":\"start\",\"file\":-1,\"name\":\"/a\",\"cwd\":\"/\"}",
+	     "index of a descriptor"},
+	    {"{\"cmd\":\"start\",\"file\":4,\"name\":\"/a\",\"cwd\":\"/\"}",
+	     "index of a descriptor"},
+	    {"{\"cmd\":\"start\",\"file\":true,\"name\":\"/a\",\"cwd\":\"/\"}",
+	     "index of a descriptor"},
+	    {"{\"cmd\":\"start\",\"file\":0,\"cwd\":\"/\"}", "needs \"name\""},
+	    {"{\"cmd\":\"start\",\"file\":0,\"name\":\"/a\"}", "needs \"cwd\""},
+	    {"{\"cmd\":\"start\",\"file\":0,\"name\":\"a.yaml\",\"cwd\":\"/\"}",
+	     "\"name\" must be an absolute"},
+	    {"{\"cmd\":\"start\",\"file\":0,\"name\":\"/a\",\"cwd\":\"rel\"}",
+	     "\"cwd\" must be an absolute"},
+	    {"{\"cmd\":\"start\",\"file\":0,\"name\":\"/a\",\"cwd\":\"/\",\"out\":\"/tmp/x\"}",
+	     "index of a descriptor"},
+	    {"{\"cmd\":\"start\",\"file\":0,\"name\":\"/a\\u0000b\",\"cwd\":\"/\"}", "NUL"},
+	    {"{\"cmd\":\"start\",\"file\":0,\"name\":\"/a\",\"cwd\":\"/\",\"profiles\":[1]}",
+	     "one per joint"},
+	    {"{\"cmd\":\"start\",\"file\":0,\"name\":\"/a\",\"cwd\":\"/\",\"profiles\":[\"/"
+	     "x.csv\",null]}",
+	     "index of a descriptor"},
+	    {"{\"cmd\":\"start\",\"file\":0,\"name\":\"/a\",\"cwd\":\"/\",\"set\":[1]}",
+	     "\"set\" is an object"},
+	    {"{\"cmd\":\"start\",\"file\":0,\"name\":\"/a\",\"cwd\":\"/\",\"set\":{\"k\":1}}",
+	     "'k' must be a string"},
+	    {"{\"cmd\":\"subscribe\",\"decimation\":0}", "integer from 1"},
+	    {"{\"cmd\":\"subscribe\",\"decimation\":\"2\"}", "integer from 1"},
+	    {"{\"cmd\":\"subscribe\",\"decimation\":1.5}", "integer from 1"},
 	};
 	struct proto_req r;
 
