@@ -440,8 +440,8 @@ const struct key cfg_keys[] = {
 	     "process noise: a white torque at each hub, 1 sigma over each period"),
 	PAIR("estimator.tip_force_noise_N",   OFF(estimator.tip_force_noise_N),     "N",      0,  1000, 0,          J(0.05, 0.05),
 	     "process noise: a white force at each link's tip, on its own modes"),
-	NUM( "estimator.divergence_sigma",    OFF(estimator.divergence_sigma),      "sigma",  1,  1e9,  0,          50,
-	     "an innovation beyond this many of its own sigma ..."),
+	NUM( "estimator.divergence_sigma",    OFF(estimator.divergence_sigma),      "sigma",  1,  100,  0,          50,
+	     "an innovation beyond this many of its own sigma (at most 100: a larger one would let a diverged estimate run on unchecked) ..."),
 	NUM( "estimator.divergence_s",        OFF(estimator.divergence_s),          "s",      0,  3600, 0,          0.1,
 	     "... on every tick for this long trips the rig (the estimate diverged); 0 = never"),
 

@@ -513,6 +513,8 @@ TEST(config_override_errors)
 	static const struct cfg_override needs[] = {{"profile.joints.1.type", "csv"}};
 	static const struct cfg_override second[] = {{"loop.period_ms", "10"},
 						     {"loop.period_ms", "0"}};
+	/* a divergence check that can never fire is no check (1e9 sigma passed) */
+	static const struct cfg_override sigma[] = {{"estimator.divergence_sigma", "1e9"}};
 
 	EXPECT_SET_ERR(BASE, abc, 1, "--set rig.payload.mass_kg=abc: expected a number",
 		       ", got 'abc'");
@@ -539,6 +541,8 @@ TEST(config_override_errors)
 	    "(for type 'csv')");
 	EXPECT_SET_ERR(BASE, second, 2, "--set loop.period_ms=0: must be in [1, 100] ms, got 0",
 		       "");
+	EXPECT_SET_ERR(BASE, sigma, 1, "--set estimator.divergence_sigma=1e9: must be in [1, 100]",
+		       "got 1000000000");
 }
 
 TEST(config_err_syntax)
