@@ -18,6 +18,7 @@
 
 #include "analysis/export_internal.h"
 #include "config/errmsg.h"
+#include "config/outfile.h"
 
 #include "version.h" /* FLEXRIG_VERSION, from the file VERSION */
 
@@ -76,19 +77,6 @@ static int write_all(struct h5 *h, const struct run_in *in)
 	return h->ret;
 }
 
-/* fsync @path (a file, or a directory for a rename in it).  Return: 0 or -errno. */
-static int sync_path(const char *path, bool dir)
-{
-	int fd = open(path, (dir ? O_RDONLY | O_DIRECTORY : O_RDONLY) | O_CLOEXEC), ret = 0;
-
-	if (fd < 0)
-		return -errno;
-	if (fsync(fd) && !(dir && errno == EINVAL))
-		ret = -errno;
-	close(fd);
-	return ret;
-}
-
 /*
  * A new empty file beside @path, named into @tmp (@path.tmp-XXXXXX), as
  * readable as run.csv.  Return: 0, or -errno with @err set and no file left.
@@ -137,32 +125,6 @@ static int write_h5(const struct run_in *in, const char *dir, const char *path, 
 	return ret;
 }
 
-/*
- * @tmp, synced, renamed over @path, and the rename synced (best effort:
- * once renamed, the file is there).  Return: 0 or -errno with @err set.
- */
-static int put_in_place(const char *tmp, const char *path, char *err, size_t errlen)
-{
-	char outdir[1024], *slash;
-	int ret = sync_path(tmp, false);
-
-	if (ret) {
-		errmsg(err, errlen, "%s: fsync: %s", tmp, strerror(-ret));
-		return ret;
-	}
-	if (rename(tmp, path)) {
-		ret = -errno;
-		errmsg(err, errlen, "rename %s to %s: %s", tmp, path, strerror(-ret));
-		return ret;
-	}
-	snprintf(outdir, sizeof(outdir), "%s", path);
-	slash = strrchr(outdir, '/');
-	if (slash)
-		*(slash == outdir ? slash + 1 : slash) = '\0';
-	sync_path(slash ? outdir : ".", true);
-	return 0;
-}
-
 int export_run_h5(const char *dir, const char *out, struct export_info *info, enum export_fail *why,
 		  char *err, size_t errlen)
 {
@@ -191,12 +153,15 @@ int export_run_h5(const char *dir, const char *out, struct export_info *info, en
 		snprintf(path, sizeof(path), "%s", out);
 	else
 		snprintf(path, sizeof(path), "%s/run.h5", dir);
-	ret = create_tmp(path, tmp, sizeof(tmp), err, errlen);
+	/* refused before anything is written: a FIFO, a device, a symlink is never replaced */
+	ret = outfile_check_target(path, err, errlen);
+	if (!ret)
+		ret = create_tmp(path, tmp, sizeof(tmp), err, errlen);
 	if (ret)
 		goto err_free_in;
 	ret = write_h5(&in, dir, path, tmp, why, err, errlen);
 	if (!ret)
-		ret = put_in_place(tmp, path, err, errlen);
+		ret = outfile_place(tmp, path, err, errlen);
 	if (ret) {
 		unlink(tmp);
 		goto err_free_in;

@@ -106,6 +106,10 @@ int cmd_export(int argc, char **argv)
 			}
 			break;
 		case 'o':
+			if (!optarg[0]) {
+				fprintf(stderr, "flexrig export: --out needs a file, got ''\n");
+				return EXIT_USAGE;
+			}
 			out = optarg;
 			break;
 		case 'q':

@@ -153,6 +153,10 @@ static int fit_option(struct fit_args *a, int opt)
 		a->params[a->n_params++] = optarg;
 		break;
 	case 'o':
+		if (!optarg[0]) {
+			fprintf(stderr, "flexrig: fit: --out needs a directory, got ''\n");
+			return EXIT_USAGE;
+		}
 		a->outdir = optarg;
 		break;
 	case 's':

@@ -50,6 +50,10 @@ static int take_option(struct sweep *s, int opt, const char **out)
 		break;
 	}
 	case 'o':
+		if (!optarg[0]) {
+			fprintf(stderr, "flexrig: sweep: --out needs a directory, got ''\n");
+			return EXIT_USAGE;
+		}
 		*out = optarg;
 		break;
 	case 'j':

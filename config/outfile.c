@@ -28,6 +28,67 @@ static void dir_part(const char *path, char *dir, size_t len)
 		snprintf(dir, len, "%.*s", (int)(slash - path), path);
 }
 
+/* What a non-regular file is, in a person's words. */
+static const char *kind_of(mode_t m)
+{
+	return S_ISLNK(m)    ? "a symbolic link"
+	       : S_ISDIR(m)  ? "a directory"
+	       : S_ISFIFO(m) ? "a FIFO"
+	       : S_ISCHR(m)  ? "a character device"
+	       : S_ISBLK(m)  ? "a block device"
+	       : S_ISSOCK(m) ? "a socket"
+			     : "not a file";
+}
+
+int outfile_check_target(const char *path, char *err, size_t errlen)
+{
+	struct stat st;
+
+	if (lstat(path, &st) || S_ISREG(st.st_mode))
+		return 0;
+	errmsg(err, errlen, "%s: not a regular file (%s): not replacing it", path,
+	       kind_of(st.st_mode));
+	return -EEXIST;
+}
+
+/* The directory of @path fsync()ed: the rename in it made durable (best effort). */
+static void sync_dir_of(const char *path)
+{
+	char dir[PATH_MAX];
+	int dfd;
+
+	dir_part(path, dir, sizeof(dir));
+	dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+	if (dfd >= 0) {
+		fsync(dfd);
+		close(dfd);
+	}
+}
+
+int outfile_place(const char *tmp, const char *path, char *err, size_t errlen)
+{
+	int fd = open(tmp, O_RDONLY | O_CLOEXEC), ret;
+
+	if (fd < 0 || fsync(fd)) {
+		ret = -errno;
+		if (fd >= 0)
+			close(fd);
+		errmsg(err, errlen, "%s: fsync: %s", tmp, strerror(-ret));
+		return ret;
+	}
+	close(fd);
+	ret = outfile_check_target(path, err, errlen);
+	if (ret)
+		return ret;
+	if (rename(tmp, path)) {
+		ret = -errno;
+		errmsg(err, errlen, "rename %s to %s: %s", tmp, path, strerror(-ret));
+		return ret;
+	}
+	sync_dir_of(path);
+	return 0;
+}
+
 int outfile_begin(struct outfile *o, const char *path, const void *data, size_t len, char *err,
 		  size_t errlen)
 {
@@ -40,6 +101,9 @@ int outfile_begin(struct outfile *o, const char *path, const void *data, size_t 
 		errmsg(err, errlen, "%s: path too long", path);
 		return -ENAMETOOLONG;
 	}
+	ret = outfile_check_target(path, err, errlen);
+	if (ret)
+		return ret;
 	for (int tries = 0; o->fd < 0; tries++) {
 		unsigned n = atomic_fetch_add(&serial, 1);
 
@@ -79,8 +143,7 @@ err_close_tmp:
 
 int outfile_commit(struct outfile *o, char *err, size_t errlen)
 {
-	char dir[PATH_MAX];
-	int fd = o->fd, dfd, ret = 0;
+	int fd = o->fd, ret = 0;
 
 	o->fd = -1;
 	if (fsync(fd)) {
@@ -91,17 +154,16 @@ int outfile_commit(struct outfile *o, char *err, size_t errlen)
 		ret = -errno;
 		goto err_unlink_tmp;
 	}
+	if (outfile_check_target(o->path, err, errlen)) {
+		unlink(o->tmp); /* what is there now is not a file: left as it is */
+		return -EEXIST;
+	}
 	if (rename(o->tmp, o->path)) {
 		ret = -errno;
 		goto err_unlink_tmp;
 	}
 	/* the rename itself is durable once the directory is synced; best effort */
-	dir_part(o->path, dir, sizeof(dir));
-	dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-	if (dfd >= 0) {
-		fsync(dfd);
-		close(dfd);
-	}
+	sync_dir_of(o->path);
 	return 0;
 
 err_close_tmp:

@@ -14,12 +14,33 @@
 /*
  * outfile_write - @len bytes of @data as @path: into a temporary file
  * beside it (PATH.PID-N.tmp, created exclusively, mode 0644), fsync()ed,
- * renamed over @path, and the directory fsync()ed.  On any error the
+ * renamed over @path, and the directory fsync()ed.  A @path that exists
+ * and is not a regular file (a FIFO, a device, a symlink, a directory) is
+ * refused, never replaced (outfile_check_target).  On any error the
  * temporary file is removed and @path is as it was.
  * Context: init (any thread but the RT one).
  * Return: 0, or -errno with @err = "PATH: REASON" (-ENOSPC for a full disk).
  */
 int outfile_write(const char *path, const void *data, size_t len, char *err, size_t errlen);
+
+/*
+ * outfile_check_target - may an output file replace @path: it does not
+ * exist, or it is a regular file (lstat: a symlink, FIFO, device,
+ * directory or socket is refused, never replaced).  outfile_begin and
+ * outfile_commit check it; a writer of its own temporary file (HDF5's)
+ * calls it and outfile_place.  Context: init.
+ * Return: 0, or -EEXIST with @err = "PATH: not a regular file (a FIFO):
+ * not replacing it".
+ */
+int outfile_check_target(const char *path, char *err, size_t errlen);
+
+/*
+ * outfile_place - @tmp, a temporary file its caller wrote and closed
+ * beside @path: fsync()ed, @path checked (outfile_check_target), @tmp
+ * renamed over it and the directory fsync()ed.  On error @tmp is left for
+ * its caller to remove.  Context: init.  Return: 0 or -errno with @err set.
+ */
+int outfile_place(const char *tmp, const char *path, char *err, size_t errlen);
 
 /* An output file half-way through outfile_write: written, not yet synced or renamed. */
 struct outfile {

@@ -38,13 +38,13 @@ expect_out 'config.yaml: File too large'
 [ -e "$T/lim/r1/config.yaml" ] && fail "a cut config.yaml of $(stat -c %s "$T/lim/r1/config.yaml") bytes was left"
 [ "$(ls -A "$T/lim/r1" 2>/dev/null)" = "" ] || fail "left in the run directory: $(ls -A "$T/lim/r1")"
 
-# config.yaml is put in place while the run starts: a directory in its way
-# (rename cannot replace it) does not stop the run, whose end says so: 74
+# a directory in config.yaml's way: refused before the run starts, left
+# as it is, no run.csv left behind: 74
 mkdir -p "$T/cfgdir/r/config.yaml/x"
 expect_exit 74 ./flexrig run config/paper.yaml --out "$T/cfgdir/r" --quiet
-expect_out "$T/cfgdir/r/config.yaml: Is a directory"
-[ -s "$T/cfgdir/r/run.csv" ] && [ -s "$T/cfgdir/r/summary.json" ] ||
-	fail "no run.csv or summary.json beside the refused config.yaml: $(ls -A "$T/cfgdir/r")"
+expect_out "$T/cfgdir/r/config.yaml: not a regular file \(a directory\): not replacing it"
+[ -d "$T/cfgdir/r/config.yaml/x" ] && [ ! -e "$T/cfgdir/r/run.csv" ] ||
+	fail "the refused run left: $(ls -A "$T/cfgdir/r")"
 [ "$(ls -A "$T/cfgdir/r" | grep -c tmp)" -eq 0 ] || fail "a temporary file was left: $(ls -A "$T/cfgdir/r")"
 
 # run.csv under a 32 KiB limit: the run completes, its log is cut: exit 74 (not 1: no fault)

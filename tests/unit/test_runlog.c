@@ -506,6 +506,19 @@ TEST(runlog_config_sync_error_is_reported_at_close)
 			snprintf(path, sizeof(path), "%s/config.yaml/x", dir);
 			CHECK(write_file(path, "x\n") == 0);
 		}
+		if (k) {
+			/* not a file in config.yaml's place: refused before anything is
+			 * written, and left as it is (outfile_check_target) */
+			snprintf(path, sizeof(path), "%s/config.yaml", dir);
+			CHECK(runlog_open(&w, &c, dir, &ring, NULL, err, sizeof(err)) == -EEXIST);
+			CHECK_MSG(strstr(err, path) &&
+				      strstr(err, "not a regular file (a directory)"),
+				  "err: %s", err);
+			CHECK(stat(path, &sb) == 0 && S_ISDIR(sb.st_mode));
+			snprintf(path, sizeof(path), "%s/run.csv", dir);
+			CHECK(stat(path, &sb) != 0);
+			continue;
+		}
 		CHECK_MSG(runlog_open(&w, &c, dir, &ring, NULL, err, sizeof(err)) == 0, "%s", err);
 		for (uint64_t i = 0; i < 10; i++) {
 			make_rec(&rec, i);
