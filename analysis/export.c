@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include "analysis/export_internal.h"
+#include "config/cfg.h"
 #include "config/errmsg.h"
 #include "config/outfile.h"
 
@@ -125,6 +126,26 @@ static int write_h5(const struct run_in *in, const char *dir, const char *path, 
 	return ret;
 }
 
+/* config.yaml's config hash against run.csv's, into @info when they differ (best effort). */
+static void config_agrees(const struct run_in *in, const char *dir, struct export_info *info)
+{
+	char path[1100], err[CFG_ERR_MAX];
+	struct cfg *c = malloc(sizeof(*c));
+	uint64_t h;
+
+	if (!c)
+		return;
+	snprintf(path, sizeof(path), "%s/config.yaml", dir);
+	if (!cfg_load(path, NULL, 0, c, err, sizeof(err))) {
+		h = cfg_hash(c);
+		if (in->csv.config_hash && h != in->csv.config_hash) {
+			info->yaml_hash = h;
+			info->run_hash = in->csv.config_hash;
+		}
+	}
+	free(c);
+}
+
 int export_run_h5(const char *dir, const char *out, struct export_info *info, enum export_fail *why,
 		  char *err, size_t errlen)
 {
@@ -167,6 +188,7 @@ int export_run_h5(const char *dir, const char *out, struct export_info *info, en
 		goto err_free_in;
 	}
 	if (info) {
+		config_agrees(&in, dir, info);
 		snprintf(info->path, sizeof(info->path), "%s", path);
 		info->rows = in.csv.rows;
 		info->cols = in.csv.cols;

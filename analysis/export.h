@@ -10,6 +10,7 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #define EXPORT_CHUNK_ROWS 65536 /* 512 KiB of doubles: within HDF5's default 1 MiB chunk cache */
 #define EXPORT_DEFLATE                                                                             \
@@ -21,6 +22,8 @@ struct export_info {
 	size_t rows, cols;
 	bool summary; /* summary.json was there (a crashed run has none) */
 	bool metrics; /* metrics.json was there (flexrig report writes it) */
+	/* config.yaml's config hash, when it loads and is not run.csv's (0: it is, or unknown) */
+	uint64_t yaml_hash, run_hash;
 };
 
 /* Why an export failed, for the exit code. */

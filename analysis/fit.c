@@ -213,6 +213,8 @@ int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, in
 	ret = runrec_load(dir, &csv, &f->recinfo, err, errlen);
 	if (ret)
 		return ret == -EINVAL ? -ENODATA : ret;
+	if (!n_over) /* the config as it was saved: it must be the one that ran */
+		runrec_check_config(&f->recinfo, &csv, cfg_hash(&f->base));
 	snprintf(f->name, sizeof(f->name), "%s", csv.name[0] ? csv.name : f->base.name);
 	ret = find_cols(&csv, &k, path, err, errlen);
 	if (ret)

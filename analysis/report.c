@@ -73,6 +73,8 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
 	}
 	r->cfg_ok = ret == 0;
 	if (r->cfg_ok)
+		runrec_check_config(&r->rec, &r->csv, cfg_hash(&r->cfg));
+	if (r->cfg_ok)
 		r->paper = paper_match(&r->cfg);
 	if (r->cfg_ok && r->cfg.control.type != CFG_CONTROL_OPEN)
 		tracking_compute(&r->csv, &r->trk); /* a run.csv without the columns: no section */

@@ -151,6 +151,15 @@ int runrec_load(const char *dir, struct runcsv *csv, struct runrec *rec, char *e
 	return 0;
 }
 
+void runrec_check_config(struct runrec *rec, const struct runcsv *csv, uint64_t yaml_hash)
+{
+	if (csv->config_hash && yaml_hash != csv->config_hash)
+		add_why(rec,
+			"config.yaml is of another run (its config hash %016" PRIx64
+			", run.csv's and summary.json's %016" PRIx64 ")",
+			yaml_hash, csv->config_hash);
+}
+
 json_t *runrec_json(const struct runrec *rec)
 {
 	struct jb b;

@@ -47,6 +47,14 @@ int runrec_load(const char *dir, struct runcsv *csv, struct runrec *rec, char *e
 		size_t errlen);
 
 /*
+ * runrec_check_config - @rec made partial, naming both hashes, when
+ * config.yaml's config hash (@yaml_hash, cfg_hash of it loaded) is not the
+ * one run.csv @csv and summary.json were written with: the results would
+ * use a config that did not run.  Context: init.
+ */
+void runrec_check_config(struct runrec *rec, const struct runcsv *csv, uint64_t yaml_hash);
+
+/*
  * runrec_json - the "record" object of metrics.json and fit.json:
  * {"partial", "rows", "ticks", "rows_written", "torn", "why"}.
  * Context: init.  Return: a new reference, or NULL (out of memory).

@@ -5,6 +5,7 @@
  * otherwise, and flexrig says the command is not in the build).
  */
 #include <getopt.h>
+#include <inttypes.h>
 #include <stdio.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -131,6 +132,12 @@ int cmd_export(int argc, char **argv)
 			"flexrig export: warning: %s has no summary.json (the run did "
 			"not finish?): run.h5 has no /summary\n",
 			argv[optind]);
+	if (info.yaml_hash)
+		fprintf(stderr,
+			"flexrig export: warning: %s: config.yaml is of another run (its config "
+			"hash %016" PRIx64 ", run.csv's %016" PRIx64 "): run.h5's /config is not "
+			"the config that ran\n",
+			argv[optind], info.yaml_hash, info.run_hash);
 	if (!quiet)
 		report(&info, argv[optind]);
 	return 0;

@@ -21,4 +21,6 @@ jq -e '.record.partial and (.record.why | test("config.yaml is of another run"))
 grep -q 'config.yaml is of another run' "$T/a/report.html" || fail "report.html does not say so"
 ./flexrig export "$T/a" --quiet >"$T/out" 2>&1
 expect_out "warning: .*config.yaml is of another run \(its config hash $other, run.csv's $want\)"
+./flexrig fit "$T/a" --params rig.drive.0.gain_Nm_per_V --out "$T/fit" >"$T/out" 2>&1
+expect_out "config.yaml is of another run \(its config hash $other"
 exit 0
