@@ -12,13 +12,14 @@ docs/python.md is the manual; docs/socket.md the protocol underneath.
 """
 
 from .client import Client, Subscription, socket_path, to_columns
-from .errors import (ConfigError, DaemonGone, FlexrigError, PermissionDenied, RunFailed,
+from .errors import (BadReply, ConfigError, DaemonGone, FlexrigError, PermissionDenied, RunFailed,
                      RunFileError, Timeout)
 from .run import Run, column_unit, load_run
 
 __version__ = "0.1"
 
 __all__ = [
+    "BadReply",
     "Client", "Subscription", "socket_path", "to_columns",
     "Run", "load_run", "column_unit",
     "FlexrigError", "ConfigError", "PermissionDenied", "DaemonGone", "Timeout", "RunFailed",

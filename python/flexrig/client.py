@@ -15,7 +15,8 @@ import time
 
 import numpy as np
 
-from .errors import ConfigError, DaemonGone, FlexrigError, PermissionDenied, RunFailed, Timeout
+from .errors import (BadReply, ConfigError, DaemonGone, FlexrigError, PermissionDenied,
+                     RunFailed, Timeout)
 
 DEFAULT_SOCKET = "/run/flexrig/flexrigd.sock"
 LINE_MAX = 1 << 20  # a reply or record longer than this is not flexrigd's
@@ -31,6 +32,7 @@ class _Conn:
 
     def __init__(self, path, timeout):
         self.path = path
+        self.timeout = timeout
         s = _socket.socket(_socket.AF_UNIX, _socket.SOCK_STREAM)
         s.settimeout(timeout)
         try:
@@ -74,11 +76,21 @@ class _Conn:
             raise DaemonGone("lost the connection to flexrigd") from None
 
     def read_line(self):
-        """The next line without its newline, or None when the daemon closed the connection."""
+        """The next line without its newline, or None when the daemon closed
+        the connection.  The whole line must come within the timeout (a
+        peer that drips a byte at a time does not hold the client), and be
+        at most LINE_MAX bytes."""
+        deadline = None if self.timeout is None else time.monotonic() + self.timeout
         while b"\n" not in self.buf:
             if len(self.buf) > LINE_MAX:
                 self.close()
-                raise FlexrigError("a line from flexrigd longer than 1 MiB")
+                raise BadReply(f"a line from {self.path} longer than {LINE_MAX} bytes")
+            if deadline is not None:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    self.close()
+                    raise Timeout(f"flexrigd on {self.path} did not answer in time")
+                self.sock.settimeout(left)
             try:
                 chunk = self.sock.recv(65536)
             except _socket.timeout:
@@ -91,7 +103,26 @@ class _Conn:
                 return None
             self.buf += chunk
         line, _, self.buf = self.buf.partition(b"\n")
+        if len(line) > LINE_MAX:
+            self.close()
+            raise BadReply(f"a line from {self.path} longer than {LINE_MAX} bytes")
         return line
+
+    def read_object(self):
+        """The next line as a JSON object (a dict), or None at the end."""
+        line = self.read_line()
+        if line is None:
+            return None
+        try:
+            obj = json.loads(line)
+        except (ValueError, RecursionError) as e:
+            self.close()
+            raise BadReply(f"bad reply from flexrigd: {str(e)[:200]}") from None
+        if not isinstance(obj, dict):
+            self.close()
+            raise BadReply(f"bad reply from flexrigd: a JSON {type(obj).__name__}, "
+                           "not an object")
+        return obj
 
     def request(self, obj, fds=()):
         """Send obj; its reply as a dict, or the daemon's refusal raised."""
@@ -103,15 +134,39 @@ class _Conn:
     def exchange(self, obj, fds=()):
         """Send obj (with fds); its reply as a dict, refusal or not."""
         self.send(obj, fds)
-        line = self.read_line()
-        if line is None:
+        rep = self.read_object()
+        if rep is None:
             raise DaemonGone("flexrigd closed the connection")
-        try:
-            rep = json.loads(line)
-        except ValueError as e:
+        ok = rep.get("ok")
+        if not isinstance(ok, bool):
             self.close()
-            raise FlexrigError(f"bad reply from flexrigd: {e}") from None
+            raise BadReply(f'bad reply from flexrigd: "ok" is {ok!r}, not true or false')
+        if not ok:
+            for k in ("config_error", "output_error"):
+                if k in rep and not isinstance(rep[k], bool):
+                    raise BadReply(f'bad reply from flexrigd: "{k}" is not a boolean')
+            if "error" in rep and not isinstance(rep["error"], str):
+                raise BadReply('bad reply from flexrigd: "error" is not a string')
         return rep
+
+
+def _field(rep, key, kind, what=None, optional=False):
+    """rep[key] if it is of kind (a type or tuple of types; bool is no number), else BadReply."""
+    if key not in rep:
+        if optional:
+            return None
+        raise BadReply(f'bad reply from flexrigd: no "{key}"' + (f" in {what}" if what else ""))
+    v = rep[key]
+    if v is None and optional:
+        return None
+    if isinstance(v, bool) and bool not in (kind if isinstance(kind, tuple) else (kind,)):
+        ok = False
+    else:
+        ok = isinstance(v, kind)
+    if not ok:
+        raise BadReply(f'bad reply from flexrigd: "{key}" is {type(v).__name__}'
+                       + (f" in {what}" if what else ""))
+    return v
 
 
 def _refusal(rep):
@@ -231,6 +286,7 @@ class Client:
                 os.close(fd)
         if not rep.get("ok"):
             raise _refusal(rep)
+        _field(rep, "dir", str, "the start reply")
         self.last_start = rep
         return rep
 
@@ -256,9 +312,12 @@ class Client:
             dir = self.last_start["dir"]
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:
-            le = self.status().get("last_experiment")
-            if le and le.get("dir") == dir:
-                reason = le.get("end_reason", "")
+            st = self.status()
+            le = st.get("last_experiment")
+            if le is not None and not isinstance(le, dict):
+                raise BadReply('bad reply from flexrigd: "last_experiment" is not an object')
+            if le and _field(le, "dir", str, "last_experiment", optional=True) == dir:
+                reason = _field(le, "end_reason", str, "last_experiment", optional=True) or ""
                 if check and reason != "completed":
                     raise RunFailed(f"{le.get('name')}: {reason} ({dir})", reason, dir)
                 return le
@@ -273,7 +332,7 @@ class Client:
         rep = self.request({"cmd": "stop"})
         if not wait:
             return rep
-        limit = timeout if timeout is not None else rep.get("ramp_s", 0) + 10
+        limit = timeout if timeout is not None else _field(rep, "ramp_s", (int, float)) + 10
         deadline = time.monotonic() + limit
         while True:
             st = self.status()
@@ -341,8 +400,15 @@ class Subscription:
         except Exception:
             self._conn.close()
             raise
-        self.decimation = rep["decimation"]
-        self.period_s = rep["period_s"]
+        try:
+            self.decimation = _field(rep, "decimation", int, "the subscribe reply")
+            self.period_s = _field(rep, "period_s", (int, float), "the subscribe reply")
+            if self.decimation < 1 or not self.period_s > 0:
+                raise BadReply("bad reply from flexrigd: a decimation below 1 or a period "
+                               "not above 0")
+        except BadReply:
+            self._conn.close()
+            raise
 
     def __iter__(self):
         return self
@@ -367,14 +433,17 @@ class Subscription:
         if self.end_reason is not None:
             raise StopIteration
         while True:
-            line = self._conn.read_line()
-            if line is None:
-                self._end("daemon went away")
             try:
-                rec = json.loads(line)
-            except ValueError:
-                continue
-            lt = rec.get("loop_tick")
+                rec = self._conn.read_object()
+                if rec is None:
+                    self._end("daemon went away")
+                lt = _field(rec, "loop_tick", int, "a record", optional=True)
+                _field(rec, "tick", int, "a record", optional=True)
+                _field(rec, "state", str, "a record", optional=True)
+            except BadReply:
+                self.end_reason = "bad record"
+                self._conn.close()
+                raise
             if self._last_loop_tick is not None and lt is not None:
                 self.gaps += max(0, (lt - self._last_loop_tick) // self.decimation - 1)
             self._last_loop_tick = lt

@@ -59,6 +59,12 @@ class PermissionDenied(FlexrigError, PermissionError):
     """The socket or the command is not for this user (root and group flexrig only)."""
 
 
+class BadReply(FlexrigError, ValueError):
+    """What came back is not a reply or record of flexrigd's: not a JSON
+    object, a line over the length bound, "ok" that is not a boolean, a
+    field of the wrong type.  The connection is closed."""
+
+
 class DaemonGone(FlexrigError, ConnectionError):
     """No flexrigd answers on the socket, or it closed the connection."""
 
