@@ -4,6 +4,10 @@
 //     sends TEXT (\r\n written as such) and prints one JSON line:
 //     {"status": N or null, "closed": true if the server closed the
 //      connection within 3 s of its reply (or of the request), "reply": "..."}
+//   node tests/web/oddhttp.js loris URL N
+//     N half-sent requests from 127.0.0.1 kept open (reopened every 8 s)
+//     while 40 scrapes of /metrics come from the same address: how many
+//     got a 200 ({"scrapes": 40, "ok": K}).
 //   node tests/web/oddhttp.js slow URL N
 //     N connections from 127.0.0.1 that send a request line and then one
 //     header line every 20 s, never finishing; after 2 s a GET / from
@@ -104,9 +108,51 @@ function slow(n) {
   }, 2000);
 }
 
+// One GET of @path from 127.0.0.1, its status (null: refused or cut) to @done.
+function get1(path, done) {
+  const s = net.connect({ host: u.hostname, port, localAddress: '127.0.0.1' });
+  let got = '';
+  let fin = false;
+  const end = (st) => { if (!fin) { fin = true; s.destroy(); done(st); } };
+  s.on('connect', () => s.write(`GET ${path} HTTP/1.1\r\nHost: 127.0.0.1:${port}\r\nConnection: close\r\n\r\n`));
+  s.on('data', (d) => {
+    got += d.toString('latin1');
+    const m = /^HTTP\/1\.[01] (\d{3})/.exec(got);
+    if (m) end(Number(m[1]));
+  });
+  s.on('error', () => end(null));
+  s.on('close', () => end(null));
+  setTimeout(() => end(null), 3000);
+}
+
+// loris URL N: N half-sent requests from 127.0.0.1, each reopened every 8 s
+// (under the 10 s cut), while 40 scrapes of /metrics from the same address
+// run one after another; prints {"scrapes": 40, "ok": how many got a 200}.
+function loris(n) {
+  const open = () => {
+    const s = net.connect({ host: u.hostname, port, localAddress: '127.0.0.1' });
+    s.on('connect', () => s.write('GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n'));
+    s.on('error', () => {});
+    setTimeout(() => { s.destroy(); open(); }, 8000);
+  };
+  for (let i = 0; i < n; i++) open();
+  let ok = 0;
+  let i = 0;
+  const next = () => {
+    if (i === 40) {
+      console.log(JSON.stringify({ scrapes: 40, ok }));
+      process.exit(0);
+    }
+    i++;
+    get1('/metrics', (st) => { if (st === 200) ok++; setTimeout(next, 100); });
+  };
+  setTimeout(next, 500);
+}
+
 if (mode === 'raw') raw(arg);
 else if (mode === 'slow') slow(Number(arg));
+else if (mode === 'loris') loris(Number(arg));
 else {
-  console.error('usage: oddhttp.js raw URL TEXT | slow URL N');
+  console.error('usage: oddhttp.js raw URL TEXT | slow URL N | loris URL N');
   process.exit(2);
 }
