@@ -42,6 +42,7 @@
 #define WEB_EXP_MAX	16 /* experiments --allow-control may start */
 #define WEB_CONNECTIONS 64 /* HTTP connections at once (one thread each) */
 #define WEB_PER_PEER	16 /* of those, from one address */
+#define WEB_UNFINISHED	16 /* requests not yet arrived whole, from all peers: the oldest is cut */
 #define WEB_TIMEOUT_S	60 /* a connection that takes nothing for this long is closed */
 #define WEB_REQUEST_S                                                                              \
 	10		       /* a request must arrive whole within this, from the connection     \
@@ -62,6 +63,8 @@ struct web_conn {
 	int fd;
 	bool in;	  /* the request is in (a handler runs, or a stream): no clock */
 	int64_t since_ns; /* CLOCK_MONOTONIC when the clock started */
+	struct sockaddr_storage peer; /* its address (the port aside): the per-peer limit */
+	bool cut;		      /* shut down, not yet closed: counted nowhere */
 };
 
 struct web {
@@ -433,8 +436,15 @@ static int header_count(struct MHD_Connection *c, const char *name)
  */
 static const char *request_ambiguity(struct MHD_Connection *c)
 {
+	const char *host = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST);
+
 	if (header_count(c, MHD_HTTP_HEADER_HOST) > 1)
 		return "more than one Host header";
+	/* no Host, or one a reader could take for another name (`Host :`) */
+	if (!host)
+		return "no Host header";
+	if (!host[strspn(host, " \t")])
+		return "an empty Host header";
 	if (header_count(c, MHD_HTTP_HEADER_CONTENT_LENGTH) > 1)
 		return "more than one Content-Length header";
 	if (header_count(c, MHD_HTTP_HEADER_CONTENT_LENGTH) &&
@@ -573,6 +583,72 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
 	}
 }
 
+/* The same address, the port aside. */
+static bool same_peer(const struct sockaddr_storage *a, const struct sockaddr_storage *b)
+{
+	if (a->ss_family != b->ss_family)
+		return false;
+	if (a->ss_family == AF_INET)
+		return !memcmp(&((const struct sockaddr_in *)a)->sin_addr,
+			       &((const struct sockaddr_in *)b)->sin_addr, sizeof(struct in_addr));
+	if (a->ss_family == AF_INET6)
+		return !memcmp(&((const struct sockaddr_in6 *)a)->sin6_addr,
+			       &((const struct sockaddr_in6 *)b)->sin6_addr,
+			       sizeof(struct in6_addr));
+	return true;
+}
+
+/* @wc's connection shut down: its own thread sees the end and closes it. */
+static void cut(struct web_conn *wc)
+{
+	shutdown(wc->fd, SHUT_RDWR);
+	wc->in = wc->cut = true; /* once */
+}
+
+/*
+ * Room for the new connection @nc, under conn_lock: past WEB_UNFINISHED
+ * requests not yet arrived whole (from anyone), or past WEB_PER_PEER
+ * connections from its address, the oldest unfinished one (of all, or of
+ * that address) is cut; a peer at its limit with no unfinished request
+ * (all streams) has @nc refused.  On loopback every client is the same
+ * peer: the half-sent requests of one are cut, the others are served.
+ */
+static void make_room(struct web *w, struct web_conn *nc)
+{
+	struct web_conn *old_all = NULL, *old_peer = NULL;
+	int unfinished = 0, peer = 0;
+
+	for (size_t i = 0; i < sizeof(w->conns) / sizeof(w->conns[0]); i++) {
+		struct web_conn *wc = &w->conns[i];
+		bool mine;
+
+		if (!wc->used || wc->cut || wc == nc)
+			continue;
+		mine = same_peer(&wc->peer, &nc->peer);
+		peer += mine;
+		if (wc->in)
+			continue;
+		unfinished++;
+		if (!old_all || wc->since_ns < old_all->since_ns)
+			old_all = wc;
+		if (mine && (!old_peer || wc->since_ns < old_peer->since_ns))
+			old_peer = wc;
+	}
+	if (peer >= WEB_PER_PEER) {
+		if (old_peer) {
+			if (old_peer == old_all)
+				old_all = NULL;
+			cut(old_peer);
+			unfinished--;
+		} else {
+			cut(nc);
+			return;
+		}
+	}
+	if (unfinished >= WEB_UNFINISHED && old_all)
+		cut(old_all);
+}
+
 static void on_connection(void *cls, struct MHD_Connection *c, void **ctx,
 			  enum MHD_ConnectionNotificationCode toe)
 {
@@ -599,8 +675,18 @@ static void on_connection(void *cls, struct MHD_Connection *c, void **ctx,
 	pthread_mutex_lock(&w->conn_lock);
 	for (size_t i = 0; i < sizeof(w->conns) / sizeof(w->conns[0]); i++)
 		if (!w->conns[i].used) {
-			w->conns[i] = (struct web_conn){true, fi->connect_fd, false, mono_ns()};
+			const union MHD_ConnectionInfo *ai =
+			    MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
+
+			w->conns[i] =
+			    (struct web_conn){true, fi->connect_fd, false, mono_ns(), {0}, false};
+			if (ai && ai->client_addr)
+				memcpy(&w->conns[i].peer, ai->client_addr,
+				       ai->client_addr->sa_family == AF_INET6
+					   ? sizeof(struct sockaddr_in6)
+					   : sizeof(struct sockaddr_in));
 			*ctx = &w->conns[i];
+			make_room(w, &w->conns[i]);
 			break;
 		}
 	pthread_mutex_unlock(&w->conn_lock);
@@ -624,10 +710,8 @@ static void *reaper_main(void *arg)
 			struct web_conn *wc = &w->conns[i];
 
 			if (wc->used && !wc->in &&
-			    now - wc->since_ns > (int64_t)WEB_REQUEST_S * 1000000000) {
-				shutdown(wc->fd, SHUT_RDWR);
-				wc->in = true; /* once */
-			}
+			    now - wc->since_ns > (int64_t)WEB_REQUEST_S * 1000000000)
+				cut(wc);
 		}
 		pthread_mutex_unlock(&w->conn_lock);
 		nanosleep(&second, NULL);
@@ -812,9 +896,10 @@ static int web_serve(struct web *w, int fd)
 		MHD_USE_ERROR_LOG | (ss.ss_family == AF_INET6 ? MHD_USE_IPv6 : 0),
 	    0, NULL, NULL, handle, w, MHD_OPTION_EXTERNAL_LOGGER, mhd_log, w,
 	    MHD_OPTION_LISTEN_SOCKET, fd, MHD_OPTION_CONNECTION_LIMIT, (unsigned)WEB_CONNECTIONS,
-	    MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)WEB_PER_PEER,
-	    MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)WEB_TIMEOUT_S, MHD_OPTION_NOTIFY_COMPLETED,
-	    on_completed, w, MHD_OPTION_NOTIFY_CONNECTION, on_connection, w, MHD_OPTION_END);
+	    MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)WEB_CONNECTIONS, /* make_room's */
+	    MHD_OPTION_STRICT_FOR_CLIENT, (int)1, MHD_OPTION_CONNECTION_TIMEOUT,
+	    (unsigned)WEB_TIMEOUT_S, MHD_OPTION_NOTIFY_COMPLETED, on_completed, w,
+	    MHD_OPTION_NOTIFY_CONNECTION, on_connection, w, MHD_OPTION_END);
 	if (!w->mhd) {
 		fprintf(stderr, "flexrig web: libmicrohttpd would not start on %s\n", w->listen);
 		close(fd);

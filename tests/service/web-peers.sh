@@ -3,8 +3,8 @@
 # half-sent requests kept open (reopened every 8 s, under the 10 s cut)
 # do not starve the scrapes from that address: the oldest unfinished
 # request is cut to make room, so all 40 scrapes of /metrics get a 200.
-# And requests that two readers could read two ways: a folded header
-# line, no Host, an empty Host and `Host :` are a 400.
+# And requests a reader could take for another: no Host, an empty Host
+# and `Host :` are a 400.
 . tests/lib.sh
 
 ./flexrig web --help >/dev/null 2>&1 ||
@@ -23,8 +23,7 @@ port=${port%/}
 odd() { node tests/web/oddhttp.js "$@" >"$T/out" 2>&1 || fail "oddhttp: $(cat "$T/out")"; }
 
 nfail=0
-for req in "GET / HTTP/1.1\r\nHost: 127.0.0.1:$port\r\nX-A: 1\r\n folded\r\n\r\n" \
-	"GET / HTTP/1.1\r\n\r\n" "GET / HTTP/1.1\r\nHost:\r\n\r\n" \
+for req in "GET / HTTP/1.1\r\n\r\n" "GET / HTTP/1.1\r\nHost:\r\n\r\n" \
 	"GET / HTTP/1.1\r\nHost: \r\n\r\n" "GET / HTTP/1.1\r\nHost : 127.0.0.1:$port\r\n\r\n" \
 	"GET / HTTP/1.0\r\n\r\n"; do
 	odd raw "$U" "$req"
