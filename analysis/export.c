@@ -6,6 +6,7 @@
  * fsync()ed and renamed into place; a failed write unwinds to a removed
  * temporary file.  The layout is docs/hdf5.md.
  */
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <inttypes.h>
@@ -14,6 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "analysis/export_internal.h"
@@ -79,8 +81,22 @@ static int write_all(struct h5 *h, const struct run_in *in)
 }
 
 /*
+ * An open-file-description lock of @type (F_WRLCK: the writer's, F_RDLCK:
+ * a test that none is held) on the whole of @fd, not waited for (not
+ * flock: HDF5 takes one of those on the file it creates).  Return: 0 or -1.
+ */
+static int ofd_lock(int fd, short type)
+{
+	struct flock l = {.l_type = type, .l_whence = SEEK_SET};
+
+	return fcntl(fd, F_OFD_SETLK, &l);
+}
+
+/*
  * A new empty file beside @path, named into @tmp (@path.tmp-XXXXXX), as
- * readable as run.csv.  Return: 0, or -errno with @err set and no file left.
+ * readable as run.csv, its lock held (ofd_lock) until the descriptor
+ * returned is closed.  Return: the descriptor, or -errno with @err set and
+ * no file left.
  */
 static int create_tmp(const char *path, char *tmp, size_t tmplen, char *err, size_t errlen)
 {
@@ -94,6 +110,7 @@ static int create_tmp(const char *path, char *tmp, size_t tmplen, char *err, siz
 		errmsg(err, errlen, "%s: cannot create it: %s", path, strerror(-ret));
 		return ret;
 	}
+	ofd_lock(fd, F_WRLCK); /* held while it is written: remove_stale leaves it */
 	/* mkostemp makes it 0600; a run file is as readable as run.csv */
 	mask = umask(0);
 	umask(mask);
@@ -104,8 +121,43 @@ static int create_tmp(const char *path, char *tmp, size_t tmplen, char *err, siz
 		unlink(tmp);
 		return ret;
 	}
-	close(fd);
-	return 0;
+	return fd;
+}
+
+/*
+ * The temporary files of exports of @path that were killed (SIGKILL, a
+ * power cut) removed: PATH.tmp-XXXXXX, regular, older than a minute, and
+ * locked by no one (a running export holds its lock).  Best effort.
+ */
+static void remove_stale(const char *path)
+{
+	char dir[1024], pre[300], full[1400];
+	const char *slash = strrchr(path, '/');
+	struct dirent *e;
+	DIR *d;
+
+	snprintf(dir, sizeof(dir), "%.*s", slash ? (int)(slash - path) : 1, slash ? path : ".");
+	if (slash == path)
+		snprintf(dir, sizeof(dir), "/");
+	snprintf(pre, sizeof(pre), "%s.tmp-", slash ? slash + 1 : path);
+	d = opendir(dir);
+	while (d && (e = readdir(d))) {
+		struct stat st;
+		int fd;
+
+		if (strncmp(e->d_name, pre, strlen(pre)) || strlen(e->d_name) != strlen(pre) + 6)
+			continue;
+		snprintf(full, sizeof(full), "%s/%s", dir, e->d_name);
+		fd = open(full, O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
+		if (fd < 0)
+			continue;
+		if (!fstat(fd, &st) && S_ISREG(st.st_mode) && time(NULL) - st.st_mtime > 60 &&
+		    !ofd_lock(fd, F_RDLCK))
+			unlink(full);
+		close(fd);
+	}
+	if (d)
+		closedir(d);
 }
 
 /* run.h5 of @in into @tmp (messages name @path).  Return: 0 or -errno with @why set. */
@@ -152,7 +204,7 @@ int export_run_h5(const char *dir, const char *out, struct export_info *info, en
 	enum export_fail dummy;
 	struct run_in in;
 	char path[1024], tmp[1100];
-	int ret;
+	int ret, lock;
 
 	if (!why)
 		why = &dummy;
@@ -176,17 +228,22 @@ int export_run_h5(const char *dir, const char *out, struct export_info *info, en
 		snprintf(path, sizeof(path), "%s/run.h5", dir);
 	/* refused before anything is written: a FIFO, a device, a symlink is never replaced */
 	ret = outfile_check_target(path, err, errlen);
-	if (!ret)
-		ret = create_tmp(path, tmp, sizeof(tmp), err, errlen);
 	if (ret)
 		goto err_free_in;
+	remove_stale(path);
+	lock = create_tmp(path, tmp, sizeof(tmp), err, errlen);
+	if (lock < 0) {
+		ret = lock;
+		goto err_free_in;
+	}
 	ret = write_h5(&in, dir, path, tmp, why, err, errlen);
 	if (!ret)
 		ret = outfile_place(tmp, path, err, errlen);
-	if (ret) {
+	if (ret)
 		unlink(tmp);
+	close(lock);
+	if (ret)
 		goto err_free_in;
-	}
 	if (info) {
 		config_agrees(&in, dir, info);
 		snprintf(info->path, sizeof(info->path), "%s", path);

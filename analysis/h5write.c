@@ -40,6 +40,7 @@ int h5_fail(struct h5 *h, hid_t loc, const char *fmt, ...)
 {
 	struct h5_reason r = {"", ""};
 	char what[512], where[256] = "";
+	int sys = errno; /* the system's reason, when HDF5 names none (a disk full to the end) */
 	va_list ap;
 
 	H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, reason_cb, &r);
@@ -54,6 +55,7 @@ int h5_fail(struct h5 *h, hid_t loc, const char *fmt, ...)
 	errmsg(h->err, h->errlen, "%s: %s%s%s: %s", h->path, where, where[0] ? ": " : "", what,
 	       r.os[0]	    ? r.os
 	       : r.first[0] ? r.first
+	       : sys	    ? strerror(sys)
 			    : "HDF5 gave no reason");
 	h->ret = -EIO;
 	h->why = EXPORT_WRITE;
@@ -267,6 +269,7 @@ int h5_open(struct h5 *h, const char *tmp)
 		H5Pclose(fapl);
 		return h5_fail(h, -1, "file creation properties");
 	}
+	errno = 0; /* what the create's own system calls leave is its reason */
 	h->file = H5Fcreate(tmp, H5F_ACC_TRUNC, fcpl, fapl);
 	H5Pclose(fcpl);
 	H5Pclose(fapl);

@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # What a killed or failed `flexrig export` leaves: a temporary run.h5 of an
-# export killed with SIGKILL (no one holds it) is removed by the next
-# export beside it, one another export is writing (it holds its lock) is
-# left alone; a full disk (a 64 KiB tmpfs) is said as the system says it,
+# export killed with SIGKILL (older than a minute, no one holds its lock)
+# is removed by the next export beside it, one another export is writing
+# (it holds its lock) is left alone; a full disk (a 64 KiB tmpfs) is said as the system says it,
 # not "HDF5 gave no reason", and leaves no temporary file.
 . tests/lib.sh
 
@@ -12,10 +12,17 @@
 # what a kill -9 mid-export leaves, and one being written now
 printf 'half' >"$T/r/run.h5.tmp-Ab12Cd"
 printf 'busy' >"$T/r/run.h5.tmp-Busy00"
-flock "$T/r/run.h5.tmp-Busy00" sleep 30 &
+touch -d '5 minutes ago' "$T/r/run.h5.tmp-Ab12Cd" "$T/r/run.h5.tmp-Busy00"
+# held as an export holds its temporary file: an OFD lock (fcntl F_OFD_SETLK)
+python3 -c '
+import fcntl, os, struct, sys, time
+fd = os.open(sys.argv[1], os.O_RDWR)
+fcntl.fcntl(fd, 37, struct.pack("hhqqi", fcntl.F_WRLCK, 0, 0, 0, 0))  # F_OFD_SETLK
+open(sys.argv[1] + ".held", "w").close()
+time.sleep(30)' "$T/r/run.h5.tmp-Busy00" &
 lpid=$!
 trap 'kill $lpid 2>/dev/null; umount "$T/small" 2>/dev/null; rm -rf "$T"' EXIT
-wait_until 5 sh -c "! flock -n '$T/r/run.h5.tmp-Busy00' true"
+wait_until 5 test -e "$T/r/run.h5.tmp-Busy00.held"
 expect_exit 0 ./flexrig export "$T/r" --quiet
 nfail=0
 [ -e "$T/r/run.h5.tmp-Ab12Cd" ] && {
