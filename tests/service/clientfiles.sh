@@ -36,8 +36,8 @@ bad() {
 }
 
 # the member's own directory, a root-only one, one the member may read only
-mkdir "$T/pub" "$T/secret" "$T/ro" "$T/work" "$T/elsewhere"
-chown "$IN" "$T/pub" "$T/work"
+mkdir "$T/pub" "$T/secret" "$T/ro" "$T/mine" "$T/elsewhere"
+chown "$IN" "$T/pub" "$T/mine"
 chmod 700 "$T/secret"
 chmod 755 "$T/ro"
 cp config/paper.yaml "$T/pub/paper.yaml"
@@ -55,8 +55,8 @@ csvexp() { # csvexp FILE CSV: paper.yaml with a CSV profile for joint 1
 csvexp "$T/pub/hidden.yaml" "$T/secret/there.csv"
 csvexp "$T/pub/missing.yaml" "$T/secret/nothere.csv"
 printf 'time_s,volts\n0,0\n0.2,0.5\n0.4,0\n' >"$T/secret/there.csv"
-printf 'time_s,volts\n0,0\n0.2,0.5\n0.4,0\n' >"$T/work/rel.csv"
-chmod 644 "$T/secret/there.csv" "$T/work/rel.csv"
+printf 'time_s,volts\n0,0\n0.2,0.5\n0.4,0\n' >"$T/mine/rel.csv"
+chmod 644 "$T/secret/there.csv" "$T/mine/rel.csv"
 printf 'loop: {duration_s: -1}\n' >"$T/pub/bad.yaml"
 chmod 644 "$T/pub/bad.yaml"
 
@@ -138,9 +138,9 @@ grep -q '"ok":false' "$T/out" && grep -q 'descriptor' "$T/out" ||
 
 # N6 and absolute run directories: --set file=rel.csv from the member's directory
 csvexp "$T/pub/csv.yaml" rel.csv
-(cd "$T/work" && as "$TOP/flexrig" check "$T/pub/csv.yaml" --set profile.joints[0].file=rel.csv \
+(cd "$T/mine" && as "$TOP/flexrig" check "$T/pub/csv.yaml" --set profile.joints[0].file=rel.csv \
 	--set loop.duration_s=0.3) >"$T/out" 2>&1 || bad "N6: check with --set file=rel.csv"
-(cd "$T/work" && as "$TOP/flexrig" start "$T/pub/csv.yaml" --socket "$S" --wait \
+(cd "$T/mine" && as "$TOP/flexrig" start "$T/pub/csv.yaml" --socket "$S" --wait \
 	--set profile.joints[0].file=rel.csv --set loop.duration_s=0.3) >"$T/out" 2>&1 ||
 	bad "N6: start with --set file=rel.csv from the caller's directory"
 grep -q 'started paper .* into /' "$T/out" || bad "the run directory in start's reply is not absolute"
