@@ -11,6 +11,8 @@
 #      write: nothing made there;
 #  N6  a relative path in --set: the caller's directory, as check takes it;
 #  an old client's path-based start: a clear error, nothing read;
+#  the same daemon run as a service user of its own: the member's 0600
+#  file in its 0700 directory runs, --out into its group-writable one;
 #  run directories in replies are absolute whatever the daemon's working
 #  directory, and `start --wait` loads the run from anywhere, exiting
 #  non-zero when the member cannot read it.
@@ -19,9 +21,11 @@
 [ "$(id -u)" -eq 0 ] || fail "needs root (it creates a user and a group)"
 G=frc$$g
 IN=frc$$i
+SVC=frc$$s
 groupadd "$G" || fail "groupadd $G"
 useradd -M -N -g nogroup -G "$G" -s /usr/sbin/nologin "$IN" || fail "useradd $IN"
-trap 'kill $dpid 2>/dev/null; kill $flip 2>/dev/null; userdel "$IN"; groupdel "$G"; rm -rf "$T"' EXIT
+trap 'kill $dpid 2>/dev/null; kill $flip 2>/dev/null; userdel "$IN"; userdel "$SVC" 2>/dev/null
+	groupdel "$G"; rm -rf "$T"' EXIT
 flip=
 chmod 755 "$T"
 TOP=$(pwd)
@@ -154,6 +158,48 @@ st "$T/pub/paper.yaml" --set loop.duration_s=0.1 --wait &&
 	bad "start --wait exited 0 though the member could not read the run's summary"
 chmod 755 "$T/elsewhere"
 
+./flexrig shutdown --socket "$S" >/dev/null 2>&1
+wait $dpid
+dpid=
+
+# (it needs the unit's LimitMEMLOCK=infinity: a service user's daemon
+# locks its memory, and an 8 MiB limit leaves no room to read a file)
+if [ "$(ulimit -Hl)" != unlimited ]; then
+	[ $nfail -eq 0 ] || fail "$nfail of the checks above"
+	echo "clientfiles: 120 flipped starts, 0 leaks; the service-user pass needs RLIMIT_MEMLOCK unlimited, this machine allows $(ulimit -Hl) KiB: not run"
+	exit 0
+fi
+# the same daemon as a service user of its own (in daemon.group), the
+# member its client: the member's files in its own 0700 directory start,
+# a run goes into the member's group-writable directory, nothing into the
+# root-only one, and a path is still refused
+useradd -M -N -g "$G" -s /usr/sbin/nologin "$SVC" || fail "useradd $SVC"
+mkdir "$T/svc" "$T/priv" "$T/shared"
+chown "$SVC" "$T/svc"
+chown "$IN" "$T/priv"
+chown "$IN:$G" "$T/shared"
+chmod 700 "$T/priv"
+chmod 770 "$T/shared"
+cp "$T/pub/paper.yaml" "$T/priv/mine.yaml"
+chown "$IN" "$T/priv/mine.yaml"
+chmod 600 "$T/priv/mine.yaml"
+S=$T/svc/flexrigd.sock
+setpriv --reuid="$SVC" --regid="$G" --init-groups ./flexrigd -c config/paper.yaml --socket "$S" \
+	--set output.dir="$T/svc/runs" --set daemon.group="$G" \
+	--set safety.max_consecutive_overruns=0 >"$T/daemon.log" 2>&1 &
+dpid=$!
+wait_socket "$T/daemon.log"
+st "$T/priv/mine.yaml" --set loop.duration_s=0.2 --wait ||
+	bad "service user: the member's own 0600 file in its 0700 directory did not run"
+grep -q "into $T/svc/runs/paper-" "$T/out" || bad "service user: not under its output.dir"
+st "$T/priv/mine.yaml" --set loop.duration_s=0.2 --out "$T/shared/r1" --wait ||
+	bad "service user: --out into the member's group-writable directory"
+[ -s "$T/shared/r1/summary.json" ] || bad "service user: no summary.json in $T/shared/r1"
+st "$T/pub/paper.yaml" --set loop.duration_s=0.1 --out "$T/secret/run2" &&
+	bad "service user: --out into a 0700 root directory succeeded"
+[ -e "$T/secret/run2" ] && bad "service user: $T/secret/run2 was made"
+raw "$T/pub/paper.yaml"
+grep -q 'descriptor' "$T/out" || bad "service user: a path-based start not refused"
 ./flexrig shutdown --socket "$S" >/dev/null 2>&1
 wait $dpid
 dpid=
