@@ -741,12 +741,12 @@ static int start_ended(json_t *le, const char *dir, bool hdf5)
 	code = why && !strcmp(why, "completed")		? 0
 	       : why && !strncmp(why, "completed;", 10) ? EXIT_IOERR
 							: 1;
-	if (experiment_print_summary(dir, stdout)) {
-		/* the run ended, but its record is not ours to read */
+	if (experiment_print_summary(dir, stdout) && !code) {
+		/* it completed, but its record is not ours to read (a run log's
+		 * own error, a full disk, keeps its 74) */
 		fprintf(stderr,
-			"flexrig: the run in %s ended (%s) but its summary could not be "
-			"read\n",
-			dir, why ? why : "?");
+			"flexrig: the run in %s completed but its summary could not be read\n",
+			dir);
 		return EXIT_NOINPUT;
 	}
 	if (code)

@@ -110,6 +110,17 @@ static int client_dir(struct sock_prep *p, struct exp_where *w, char *base, size
 	return 0;
 }
 
+/* @err into @msg, @base (/proc/self/fd/N) at its start named @dir, as the client knows it. */
+static void named(char *msg, size_t len, const char *err, const char *base, const char *dir)
+{
+	const char *at = base ? strstr(err, base) : NULL;
+
+	if (at && base != dir)
+		errmsg(msg, len, "%.*s%s%s", (int)(at - err), err, dir, at + strlen(base));
+	else
+		errmsg(msg, len, "%s", err);
+}
+
 /*
  * The work of a start that may take long: the file read and checked, the
  * observer, profiles (a CSV of a million rows), shaper and design, the run
@@ -181,7 +192,7 @@ static void prep_work(struct sock *c)
 		p->kind = code == -EINVAL			? 'c'
 			  : exit_for_output(code) == EXIT_IOERR ? 'o'
 								: 'e'; /* memory, threads, fds */
-		errmsg(p->msg, sizeof(p->msg), "%s", err);
+		named(p->msg, sizeof(p->msg), err, w.base, p->dir);
 	}
 }
 

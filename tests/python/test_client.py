@@ -337,8 +337,9 @@ def test_start_passes_the_file_profiles_and_run_directory(daemon, scratch, monke
     # a second run into the same directory is refused, its first run untouched
     with open(os.path.join(work, "out1", "config.yaml")) as f:
         before = f.read()
-    with pytest.raises(flexrig.FlexrigError):
+    with pytest.raises(flexrig.FlexrigError) as e:
         c.start(exp, out="out1", set={"loop.duration_s": 0.4})
+    assert f"{work}/out1/run.csv: exists" in str(e.value)
     with open(os.path.join(work, "out1", "config.yaml")) as f:
         assert f.read() == before
     with pytest.raises(flexrig.ConfigError) as e:
