@@ -1018,3 +1018,55 @@ TEST(config_print_params)
 	CHECK_NEAR(d.rig.payload_mass_kg, 0.05, 0);
 	free(text);
 }
+
+/*
+ * A file a client passed as a descriptor: read from it (not from its
+ * name, which names nothing on disk here), its relative paths joined to
+ * the name's directory and --set's to the caller's, none stat()ed; a FIFO
+ * descriptor refused at once; relative names refused.
+ */
+TEST(config_load_fd_resolves_nothing)
+{
+	static struct cfg c;
+	static const struct cfg_override rel[] = {{"profile.joints[1].type", "csv"},
+						  {"profile.joints[1].file", "mine.csv"}};
+	char path[256], fifo[256], err[CFG_ERR_MAX];
+	int fd;
+
+	tmp_path("fd.yaml", path, sizeof(path));
+	write_file(path, BASE "profile:\n  joints:\n    - {type: csv, file: p.csv}\n"
+			      "    - {type: zero}\n");
+	fd = open(path, O_RDONLY);
+	CHECK(fd >= 0);
+	CHECK_MSG(cfg_load_fd_checked(fd, "/nowhere/exp/x.yaml", "/home/u", rel, 2, NULL, &c, err,
+				      sizeof(err)) == 0,
+		  "%s", err);
+	CHECK_MSG(!strcmp(c.profile[0].csv_path, "/nowhere/exp/p.csv"), "%s",
+		  c.profile[0].csv_path);
+	CHECK_MSG(!strcmp(c.profile[1].csv_path, "/home/u/mine.csv"), "%s", c.profile[1].csv_path);
+	CHECK(!strcmp(c.source, "/nowhere/exp/x.yaml") && !strcmp(c.name, "x"));
+	/* read from its start, wherever its offset was left */
+	CHECK(lseek(fd, 17, SEEK_SET) == 17);
+	CHECK(cfg_load_fd_checked(fd, "/a/x.yaml", "/", NULL, 0, NULL, &c, err, sizeof(err)) == 0);
+	CHECK(cfg_load_fd_checked(fd, "x.yaml", "/", NULL, 0, NULL, &c, err, sizeof(err)) ==
+	      -EINVAL);
+	CHECK(cfg_load_fd_checked(fd, "/a/x.yaml", "home", NULL, 0, NULL, &c, err, sizeof(err)) ==
+	      -EINVAL);
+	close(fd);
+	/* an error names the client's name, with its line and column */
+	write_file(path, BASE "bogus_key: 1\n");
+	fd = open(path, O_RDONLY);
+	CHECK(cfg_load_fd_checked(fd, "/c/e.yaml", "/", NULL, 0, NULL, &c, err, sizeof(err)) ==
+	      -EINVAL);
+	CHECK_MSG(!strncmp(err, "/c/e.yaml:", 10) && strstr(err, "bogus_key"), "%s", err);
+	close(fd);
+	tmp_path("fd.fifo", fifo, sizeof(fifo));
+	unlink(fifo);
+	CHECK(mkfifo(fifo, 0600) == 0);
+	fd = open(fifo, O_RDONLY | O_NONBLOCK);
+	CHECK(cfg_load_fd_checked(fd, "/f/x.yaml", "/", NULL, 0, NULL, &c, err, sizeof(err)) ==
+	      -EINVAL);
+	CHECK_MSG(strstr(err, "not a regular file (a FIFO)") != NULL, "%s", err);
+	close(fd);
+	unlink(fifo);
+}
