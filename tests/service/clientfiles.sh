@@ -105,10 +105,18 @@ grep -q 'started' "$T/a" && bad "N1: a CSV profile the member cannot read was ru
 # N2: a symlink flipped between a public file and /etc/shadow
 ln -s "$T/pub/bad.yaml" "$T/pub/flip.yaml"
 chown -h "$IN" "$T/pub/flip.yaml"
-(while :; do
-	ln -sfn /etc/shadow "$T/pub/flip.yaml"
-	ln -sfn "$T/pub/bad.yaml" "$T/pub/flip.yaml"
-done) &
+# flipped as fast as rename(2) goes, so that a check-then-open is caught between
+python3 -c '
+import os, sys
+f, a, b = sys.argv[1:]
+while True:
+    for t in (a, b):
+        try:
+            os.symlink(t, f + ".n")
+        except FileExistsError:
+            os.unlink(f + ".n")
+            os.symlink(t, f + ".n")
+        os.replace(f + ".n", f)' "$T/pub/flip.yaml" /etc/shadow "$T/pub/bad.yaml" &
 flip=$!
 leaks=0
 i=0
