@@ -3,13 +3,10 @@
  * command (root, the daemon's uid, its group) and the right to have the
  * daemon write into a directory the peer passed as a descriptor.
  */
-#include <stdio.h>
-#include <string.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "config/cfg.h"
 #include "daemon/peer.h"
 
 bool peer_cred(struct peer *p, int fd)
