@@ -150,7 +150,7 @@ static bool not_settled(json_t *s, int c)
 	return json_is_false(json_object_get(link, "settled"));
 }
 
-void experiment_print_summary(const char *dir, FILE *f)
+int experiment_print_summary(const char *dir, FILE *f)
 {
 	char path[CFG_PATH_MAX + 32];
 	json_error_t jerr;
@@ -160,7 +160,7 @@ void experiment_print_summary(const char *dir, FILE *f)
 	s = json_load_file(path, 0, &jerr);
 	if (!s) {
 		fprintf(f, "flexrig: cannot read %s: %s\n", path, jerr.text);
-		return;
+		return -1;
 	}
 	fprintf(f,
 		"%s: %s, %.0f ticks, %.0f overruns, %.0f dropped records (%s clock, %.3f s wall)\n",
@@ -228,6 +228,7 @@ void experiment_print_summary(const char *dir, FILE *f)
 			jnum(s, "loop.compute_ns.p99") * 1e-3);
 	fprintf(f, "  files: %s/run.csv, %s/summary.json, %s/config.yaml\n", dir, dir, dir);
 	json_decref(s);
+	return 0;
 }
 
 /* What the command line asks for. */

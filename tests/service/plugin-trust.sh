@@ -7,10 +7,10 @@
 # socket, a plugin named by its bare name there runs; one outside them
 # (by path, through .., through a symlink out of them), one that is
 # group-writable, one in a world-writable directory, and one the
-# client's own file claims is trusted (its daemon.plugin_dirs), and one
-# there the client could not read itself (0600, for a member of
-# daemon.group who is not root) are each refused with exit 78 and the
-# reason, and the daemon carries on.  A
+# client's own file claims is trusted (its daemon.plugin_dirs) are each
+# refused with exit 78 and the reason, and the daemon carries on; the
+# daemon resolves no path of the client's to decide (a 0600 plugin there
+# is the lab's own, loaded for any member of daemon.group).  A
 # plugin that crashes takes flexrigd down with SIGSEGV, for the service
 # manager's ExecStopPost=flexrig safe (docs/safety.md), which then runs.
 . tests/lib.sh
@@ -29,8 +29,6 @@ cp "$X/pd_strain.so" "$D/pd.so"
 cp "$X/pd_strain.so" "$D/groupw.so"
 chmod 664 "$D/groupw.so"
 cp "$X/pd_strain.so" "$D/open/pd.so"
-cp "$X/pd_strain.so" "$D/private.so"
-chmod 600 "$D/private.so"
 plugin_cc "$D/crash.so" tests/plugins/misbehave.c
 cp "$X/pd_strain.so" "$T/pd.so"
 ln -s "$T/pd.so" "$D/link.so"
@@ -72,15 +70,6 @@ refused "file $D/groupw.so is writable by its group" groupw.so
 refused "directory $D/open is writable by others" "$D/open/pd.so"
 # the client's own daemon.plugin_dirs is its file's, not the daemon's: it changes nothing
 refused "outside daemon.plugin_dirs \\($D:$D/open\\)" "$T/pd.so" --set daemon.plugin_dirs="$T"
-# a member of the group who could not read the file: the daemon does not load it for them
-setpriv --reuid="$U" --regid=nogroup --init-groups ./flexrig start "$T/pid.yaml" --socket "$S" \
-	--set control.type=plugin --set control.plugin.path="$D/private.so" >"$T/out" 2>&1
-code=$?
-[ $code -eq 78 ] || fail "private.so as $U: exit $code, expected 78: $(cat "$T/out")"
-expect_out "control.plugin.path: uid [0-9]+ could not read $D/private.so, so the daemon does not load it either"
-# root (who may read it) may
-start "$D/private.so" --wait || fail "$D/private.so as root: $(cat "$T/out")"
-expect_out 'paper-pid: completed, 200 ticks'
 # flexrig run, the user's own process, loads what the user names
 expect_exit 0 ./flexrig run config/paper-pid.yaml --set loop.duration_s=0.4 --set control.type=plugin \
 	--set control.plugin.path="$T/pd.so" --out "$T/own"
