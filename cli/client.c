@@ -722,9 +722,17 @@ static int start_options(int argc, char **argv, struct start_args *a)
 static int send_start(const struct start_args *a, char *dir, size_t dirlen, bool *hdf5, int *code)
 {
 	char err[1024];
-	int fd = client_connect(client_socket_path(a->sock), err, sizeof(err));
+	int fd = openfile_fd(a->file, CFG_FILE_MAX, err, sizeof(err));
 	json_t *rep;
 
+	/* a file that cannot be opened is the config's error, daemon or not */
+	if (fd < 0) {
+		fprintf(stderr, "flexrig: %s\n", err);
+		*code = EXIT_CONFIG;
+		return -1;
+	}
+	close(fd);
+	fd = client_connect(client_socket_path(a->sock), err, sizeof(err));
 	if (fd < 0) {
 		fprintf(stderr, "flexrig: %s\n", err);
 		*code = 1;

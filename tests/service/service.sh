@@ -16,7 +16,7 @@ expect_exit 1 ./flexrig reset --socket "$S"
 expect_out 'not tripped'
 expect_exit 0 ./flexrig stop --socket "$S"
 expect_exit 1 ./flexrig status --socket "$T/nothing.sock"
-expect_out 'flexrigd is not running at [^ ]* (no socket there): start one on it'
+expect_out 'flexrigd is not running at [^ ]* \(no socket there\): start one on it'
 
 # experiment errors come back with the file's own position, exit 78
 printf 'rig: 3\n' >"$T/bad.yaml"
