@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig - plain, non-recursive Makefile.  Objects go under build/.
 #   make          build flexrigd and flexrig
 #   make check    every test (installs missing Debian packages first)

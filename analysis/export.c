@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * export.c - flexrig export: a run directory into one HDF5 file.  The
  * pipeline: the run is read and checked first (exportin.c), then run.h5

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * export.h - a run directory as one HDF5 file, run.h5, for MATLAB and
  * Python (`flexrig export`): every run.csv column as a dataset with its

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * export_internal.h - what the files of flexrig export share, and nothing
  * else includes: the run directory read and checked (exportin.c), the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * exportin.c - the inputs of flexrig export: a run directory read and
  * checked before anything is written.  run.csv comes through hal/runcsv,

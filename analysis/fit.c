@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fit.c - chosen model parameters fitted to a recorded run (the record
  * itself is loaded by fitrec.c).  The observer of daemon/loop.c is

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fit.h - model parameters fitted to a recorded run: the observer replayed
  * over the whole record with candidate values of chosen config keys, the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fitpage.c - what `flexrig fit` writes: fit.json (everything, machine
  * readable), fit.yaml (the fitted values in the config's own nesting, to

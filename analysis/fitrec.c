@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fitrec.c - the record a fit replays: one run directory's run.csv and
  * config.yaml loaded (fit_load), further runs of the same rig appended

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * h5tree.c - trees as HDF5 groups and attributes, for flexrig export:
  * config.yaml's nodes (a mapping a group, a scalar an attribute, number

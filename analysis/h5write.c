@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * h5write.c - the HDF5 file of flexrig export and the objects in it: the
  * property lists every object shares (UTF-8 names, creation order, no

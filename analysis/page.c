@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * page.c - HTML page pieces and a table that renders as HTML or
  * Markdown.  The page is one file: its style is inline and its figures

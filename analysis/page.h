@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * page.h - the pieces of a self-contained HTML report page (inline CSS,
  * figures embedded as data: URIs, nothing fetched from the network) and a

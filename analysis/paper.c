@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * paper.c - Tables 2, 3 and 4 of Khairudin, Mohamed, Husain and Mamat
  * (2013), as printed, and the steady states quoted in §4.1-§4.2.  Where the

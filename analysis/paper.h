@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * paper.h - the published results of Khairudin et al. (2013) that
  * flexrig's reports compare against: Tables 2, 3 and 4 and the steady

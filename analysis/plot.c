@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * plot.c - gnuplot as a child process: posix_spawnp with the script on
  * its standard input and its messages in a file of the temporary

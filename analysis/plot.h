@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * plot.h - figures drawn by gnuplot, run as a child process: the caller
  * writes one gnuplot script (data inline as datablocks) with one SVG file

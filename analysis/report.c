@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * report.c - a run directory read back and characterised: run.csv,
  * config.yaml and summary.json loaded, and what `flexrig report` derives

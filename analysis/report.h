@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * report.h - one run directory read back and characterised: run.csv and
  * config.yaml in, metrics.json and a self-contained report.html out.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * report_internal.h - what the files of `flexrig report` share inside
  * analysis/ and nowhere else: the figures (reportfigs.c) that the page

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * reportfigs.c - the gnuplot script of a report's figures: run.csv's
  * columns and the spectra as datablocks, then the commands, hub angles,

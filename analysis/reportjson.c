@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * reportjson.c - a characterised run as metrics.json: the run metrics,
  * the record, tracking, the estimator, the residual vibration, the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * reportpage.c - a characterised run as report.html: the record's state,
  * the run's facts, the result tables (and the paper's, for its

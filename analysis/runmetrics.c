@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runmetrics.c - one run's characterisation from its run.csv columns.
  * Step metrics, peak deflection and the observer's RMS and max are the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runmetrics.h - the characterisation of one run, from its run.csv: per
  * link, for the rig and for the model, the paper's §4 measures (steady

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runrec.c - see runrec.h.  summary.json is written last, atomically, by
  * the run log (daemon/summary.c) with the count of rows it wrote: the

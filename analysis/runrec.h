@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runrec.h - the one reader of a run directory's record for the offline
  * tools (report, fit, sweep): run.csv read whole rows only, then checked

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * sweep.c - a sweep's data: its axes (--payload, --param KEY=, each a
  * list of values as typed), the grid of runs over them (label, directory,

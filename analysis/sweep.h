@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * sweep.h - a sweep: an experiment file run once per value of one or two
  * swept keys.  Its axes, its grid of runs and sweep.json (sweep.c); the

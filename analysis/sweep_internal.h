@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * sweep_internal.h - what analysis/sweep*.c share, and nothing outside
  * them includes: the payload's inertia rule and the overrides of one run.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * sweeppage.c - a sweep's page, DIR/report.html: the facts, the paper's
  * Tables 2-4 over the runs (also as DIR/tables.md), the measures plotted

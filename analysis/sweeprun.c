@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * sweeprun.c - a sweep's runs: each a `flexrig run` child process
  * (posix_spawn of /proc/self/exe, its output in DIR/run.log), as many at

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * tables.c - characterisation and comparison tables.  Every comparison
  * row is (value, link, quantity): flexrig's model beside the paper's

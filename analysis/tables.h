@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * tables.h - the report's tables: one run's characterisation (rig beside
  * model), and the paper's Tables 2, 3 and 4 (and §4's steady states)

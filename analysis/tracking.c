@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * tracking.c - setpoint tracking of a closed-loop run (tracking.h).
  */

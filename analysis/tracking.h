@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * tracking.h - how a closed-loop run followed its setpoints, from its
  * run.csv: per joint, the step measures against the final setpoint

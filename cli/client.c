@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * client.c - the `flexrig` commands that talk to a running flexrigd over
  * its socket: status, start, stop, reset, shutdown, tail, watch.

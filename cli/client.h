@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * client.h - talking to flexrigd's socket from the `flexrig`
  * commands (cli/client.c, cli/watch.c).

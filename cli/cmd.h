@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmd.h - the `flexrig` subcommands.  Each takes the arguments after its
  * own name (argv[0] is the subcommand) and returns the process exit code.

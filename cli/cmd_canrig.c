@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmd_canrig.c - `flexrig can-rig FILE`: the simulated rig served over a
  * CAN bus, for running whole experiments through the CAN backend with no

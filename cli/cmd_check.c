@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmd_check.c - `flexrig check FILE [--set KEY=VALUE]...`: load and validate
  * an experiment file, print "FILE: ok" and the resolved values with units,

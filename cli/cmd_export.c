@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmd_export.c - `flexrig export RUNDIR [--format hdf5] [--out FILE]`:
  * the run directory as one HDF5 file (analysis/export.c) for MATLAB and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmd_fit.c - `flexrig fit RUNDIR --params KEY,...`: fits config keys of
  * the model to a recorded run (analysis/fit.c) and writes fit.json,

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmd_modes.c - `flexrig modes FILE [--json]`: the model's eigenfrequencies
  * linearised about the configured pose with the hubs free, and per link

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmd_probe.c - `flexrig probe [DEVICE]`: what a Comedi card offers
  * (board, subdevices, channels, ranges, calibration) and a starting

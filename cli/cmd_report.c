@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmd_report.c - `flexrig report RUNDIR`: reads the run's run.csv and
  * config.yaml and writes RUNDIR/metrics.json and RUNDIR/report.html

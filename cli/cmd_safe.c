@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmd_safe.c - `flexrig safe [FILE] [--set KEY=VALUE]... [--socket PATH]`:
  * put the rig's motor outputs at 0 V.  A running flexrigd is asked first

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmd_sweep.c - `flexrig sweep FILE --payload L [--param KEY=L]`: the
  * experiment once per value (the product, if both are given), each run a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * flexrig.c - the command-line tool: one binary, one subcommand per job.
  * Each subcommand is a small program of its own (cli/cmd_*.c).

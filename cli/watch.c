@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * watch.c - `flexrig watch`: a live terminal view of a running flexrigd at
  * about 10 Hz: state, loop timing, angles, deflections, DAC volts, and the

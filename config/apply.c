@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * apply.c - a value into the config: one scalar, pair or list of points,
  * from a YAML node of the file or the text of a --set, parsed, range-checked

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cfg.c - the experiment file loader's pipeline: defaults -> the file,
  * read once -> the pre-scan (prescan.c) -> the YAML document (libyaml

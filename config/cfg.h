@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cfg.h - the experiment file as a validated, frozen struct.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cfgerr.c - the loader's error reports: where each value came from (a
  * place in the file or a --set), and the one formatter of its messages,

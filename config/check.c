@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * check.c - validation: keys present only where their profile type allows
  * and wherever they are required, every value within its key's bounds, and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmdline.c - see cmdline.h.  getopt_long's own messages ("stop:
  * unrecognized option '--x'") stay; the usage follows them.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cmdline.h - the option loop the flexrig commands share: -h/--help, an
  * unknown option or one without its argument, and the wrong number of

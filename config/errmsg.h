@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * errmsg.h - the one way a message gets into a caller's error buffer.
  * Every init-time function that can fail takes (char *err, size_t errlen)

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * exitcode.h - the exit codes every flexrig program uses beyond 0 and 1
  * (sysexits.h's numbers).  In config/ because the first of them is this

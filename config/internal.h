@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * internal.h - what config/'s files share, and nothing outside config/
  * includes: questions asked of the key table (schema.c), the load context

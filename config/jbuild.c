@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * jbuild.c - building a JSON tree with jansson and dumping its text,
  * knowing whether any of it was lost to a failed allocation (see jbuild.h).

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * jbuild.h - the one builder of the JSON files flexrig writes
  * (summary.json, metrics.json, fit.json): a jansson tree built without

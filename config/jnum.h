@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * jnum.h - a number for the JSON files flexrig writes (metrics.json,
  * summary.json, fit.json): its value, or null when it is NaN or infinite

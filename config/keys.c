@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * keys.c - the key table: every key of the experiment file, one macro call
  * each (path, field of struct cfg, unit, bounds, flags, default, doc line),

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * keys.h - config/'s private view of the key table (config/keys.c): one
  * entry per key of the experiment file, with its type, place in struct

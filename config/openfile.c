@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * openfile.c - see openfile.h.  The one place where a path a user named
  * becomes an open file: every reader of such files (configs, CSV

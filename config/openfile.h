@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * openfile.h - opening a file that a user named (an experiment or rig
  * file, a CSV profile, a recording, a run directory's files), and reading

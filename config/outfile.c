@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * outfile.c - see outfile.h.  Writing through a renamed temporary file is
  * what makes a file whole or absent: rename(2) replaces the name in one

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * outfile.h - the one writer of flexrig's output files (config.yaml,
  * summary.json, metrics.json, report.html, fit.*, figures, sweep pages):

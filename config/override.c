@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * override.c - the `--set KEY=VALUE` overrides: the argument split, the key
  * as typed resolved in the table, and the value applied over the file's.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * prescan.c - the pass over the YAML event stream before a document is
  * built: nesting too deep and the first unknown key are refused as they

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * print.c - a config as YAML: every resolved value with its unit
  * (cfg_print), which cfg_load reads back to the same struct; the same text

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * schema.c - the key table as an API: find a key or its parent, name an
  * instance, say a key's range and check a value against it, suggest the

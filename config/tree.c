@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * tree.c - a YAML file as a tree of mappings, sequences and scalar texts
  * (libyaml's document API, copied out so that nothing of libyaml's

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * tree.h - a YAML file as a plain tree of mappings, sequences and scalar
  * texts, for readers that need a file's shape, not its meaning (flexrig

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * configsync.c - a run directory's config.yaml, written at open and
  * synced and renamed into place on a thread of its own (see configsync.h).

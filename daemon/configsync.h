@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * configsync.h - a run directory's config.yaml: the resolved config
  * (cfg_print) written whole to its temporary file when the run log

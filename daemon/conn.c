@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * conn.c - a socket client's buffers: input and output grown by use up to
  * bounds, replies queued as lines, output flushed without blocking, the

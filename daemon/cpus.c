@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * cpus.c - the loop's CPU placement: loop.cpu checked against the CPUs
  * this process may run on, every other thread kept off that CPU

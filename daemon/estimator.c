@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * estimator.c - the steady-state Kalman filter's tick (estimator.h).
  */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * estimator.h - the Kalman filter in the tick: the predict step with the
  * volts held over the last period, the update with both encoder angles

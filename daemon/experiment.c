@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * experiment.c - one experiment from a YAML file to a run directory:
  * `flexrig run FILE --out DIR` and `flexrigd --once FILE --out DIR`.

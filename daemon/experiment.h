@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * experiment.h - run one experiment file to completion (shared by
  * `flexrig run` and `flexrigd --once`).

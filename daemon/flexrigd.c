@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * flexrigd.c - the daemon.  `flexrigd -c RIG.yaml` serves the control
  * socket (daemon/service.c); `flexrigd --once FILE [--out DIR]` runs one

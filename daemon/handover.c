@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * handover.c - what crosses between the RT thread and the others, both
  * sides: a command word (stop, safe, reset, shutdown), a prepared

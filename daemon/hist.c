@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * hist.c - log-linear histogram: values below HIST_SUB land in exact
  * buckets; above, each octave [2^k, 2^(k+1)) is split into HIST_SUB.

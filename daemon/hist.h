@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * hist.h - a fixed-size log-linear histogram of nanosecond durations
  * (wake-up latency, tick compute time): 32 sub-buckets per octave, so a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * loop.c - the RT loop: the tick's stages, tick() that runs them in
  * order, and loop_run that ticks on absolute deadlines (or a virtual

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * loop.h - the fixed-rate control loop.  It owns the HAL and ticks for as
  * long as the daemon lives: idle ticks read the rig and hold the DACs at

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * loop_internal.h - what the loop's files share, and nothing outside them
  * includes: the tick and loop_run (loop.c), the setup (setup.c), the CPU

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * lqr.h - full-state feedback in the tick: the LQR designed at init on
  * the Kalman filter's model (model/lqgdesign.c), applied to the filter's

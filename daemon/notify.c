@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * notify.c - READY, STATUS, WATCHDOG and STOPPING for the service manager,
  * in the datagram protocol of sd_notify(3): one AF_UNIX datagram of

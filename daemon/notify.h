@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * notify.h - flexrigd's messages to its service manager: READY=1 once the
  * rig is up at 0 V, STATUS= lines a person can read, WATCHDOG=1 only

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * peer.c - a socket peer's credentials and what they grant: the right to
  * command (root, the daemon's uid, its group) and the right to have the

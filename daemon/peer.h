@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * peer.h - who is at the other end of a Unix socket: the uid, gid and
  * groups the kernel vouches for (SO_PEERCRED, SO_PEERGROUPS), and what

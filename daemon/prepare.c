@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * prepare.c - an experiment made ready before the RT thread takes it, and
  * undone after it hands it back: exp_prepare builds everything a tick

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * profile.c - per-joint command profiles (zero, bang-bang, segments, CSV).
  * profile_init copies or reads the whole profile into two arrays at init;

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * profile.h - per-joint command profiles: bang-bang, piecewise segments
  * from the YAML, or a user CSV of (time, volts).  Built at init from the

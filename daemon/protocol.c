@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * protocol.c - the socket's wire format: a request line checked and parsed
  * into a struct proto_req, every refusal with its reason, and the JSON of

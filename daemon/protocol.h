@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * protocol.h - the socket's wire format (docs/socket.md): a request line
  * parsed into a struct proto_req, and the JSON of the replies and the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * record.h - one tick of an experiment as the RT thread publishes it:
  * what was commanded, what the rig measured, what the observer predicted,

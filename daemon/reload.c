@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * reload.c - SIGHUP: the rig's config read again from its file and handed
  * to the loop, when no experiment runs.  What a running loop can take is

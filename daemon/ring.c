@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * ring.c - the SPSC record ring: head and tail are free-running 64-bit
  * counters (index = counter & mask), published with release stores and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * ring.h - a preallocated lock-free single-producer/single-consumer ring
  * of tick records, from the RT thread to the log writer.  Push never

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * rowfmt.c - run.csv's rows, formatted (see rowfmt.h).  A double's nine
  * significant digits come from exact integer arithmetic on its binary

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * rowfmt.h - run.csv's rows and their numbers, written as printf writes
  * them (to the byte) but without printf's cost, which was most of the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runlog.c - the run directory's writer: it opens the directory, writes
  * run.csv's header and drains the record ring into its rows on a thread

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runlog.h - the run directory of one experiment: a writer thread drains
  * the record ring into run.csv (whole rows only, written at least every

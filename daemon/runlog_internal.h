@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runlog_internal.h - what the run log's files share (runlog.c, the
  * writer and its open and close; summary.c, summary.json).  Not for use

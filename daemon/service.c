@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * service.c - flexrigd in service mode: `flexrigd -c RIG.yaml [--socket PATH]`.
  * Opens the HAL with the DACs at 0 V, serves the socket (daemon/socket.c)

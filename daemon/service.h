@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * service.h - flexrigd's service mode (daemon/service.c).
  */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * servo.c - the per-joint PID of the closed loop (servo.h).
  */

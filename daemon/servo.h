@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * servo.h - the closed loop's per-joint controller: PID on the hub angle
  * (or the tip estimate), derivative on the filtered rate of the hub,

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * setup.c - the loop set up and taken down, off the tick: loop_init (the
  * CPU placement, the HAL with the DACs at 0 V, the supervisor, the

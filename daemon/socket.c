@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * socket.c - the socket's server: the socket file opened and closed, and
  * the thread that accepts clients, reads their request lines, carries

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * socket.h - the daemon's socket: a Unix stream socket speaking
  * line-delimited JSON (daemon/protocol.h, docs/socket.md).  One non-RT

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * socket_internal.h - what the socket's files share and nobody else
  * uses: a client's slot, and the steps one file hands to another

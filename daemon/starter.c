@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * starter.c - an experiment's way from a start request to the loop and
  * back: the checks of the socket thread, the preparer thread that does

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * status.c - what the socket thread reports of the loop and of itself:
  * the status reply, and the journal's lines on trips, resets and idle

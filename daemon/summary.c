@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * summary.c - summary.json, the JSON report of a run computed after it
  * from run.csv as read back (runcsv_load) and the loop's own figures:

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * supervise.c - the safety supervisor: the checks that trip the rig from
  * inside the tick (hub angle, rate, gauge and estimated tip deflection

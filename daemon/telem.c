@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * telem.c - broadcast ring and status seqlock.  The writer never waits:
  * it marks a slot odd, copies, marks it even.  A reader copies, then

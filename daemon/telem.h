@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * telem.h - what the RT thread publishes for other threads to read
  * without ever making it wait: a broadcast ring of tick records (many

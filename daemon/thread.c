@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * thread.c - non-RT threads with a bounded, explicit footprint and policy
  * (thread.h says why).

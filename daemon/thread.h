@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * thread.h - how the daemon starts a thread that is not the RT thread:
  * always SCHED_OTHER (never the RT thread's policy, which a thread created

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """payload_sweep.py - the paper's experiment at three payloads, run on a
 live flexrigd from Python, loaded and plotted with matplotlib.
 

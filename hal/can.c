@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * can.c - drives and sensors on a CAN bus, through a SocketCAN raw
  * socket.  Each tick: an optional SYNC frame (CANopen style), then every

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * can.h - what the SocketCAN backend offers beyond its ops table: the raw
  * socket set-up that `flexrig can-rig` shares, and zero-volt command

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * canframe.c - encode and decode the CAN backend's frames (canframe.h).
  * Pure: every function is a function of its arguments.

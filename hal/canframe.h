@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * canframe.h - the byte layout of the CAN backend's frames, as pure
  * functions of backend.can and a frame's bytes: no sockets, no clocks, no

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * clock.h - CLOCK_MONOTONIC as one number, for timeouts, deadlines and
  * wall-time measurements in the HAL and everything above it.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * comedi.c - a Comedi DAQ card as the rig's I/O, through libcomedi: the
  * strain-gauge bridges on analogue inputs, the motor commands on analogue

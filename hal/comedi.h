@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * comedi.h - what the Comedi backend offers beyond its ops table: outputs
  * to 0 V without the rest of the set-up (`flexrig safe`), and a survey of

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * hal.c - what every backend shares: the choice of backend, the
  * conversion of raw counts and volts with the config's calibration, the

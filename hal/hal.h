@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * hal.h - the hardware-abstraction layer: one const ops table per backend
  * (sim, comedi, can, replay), chosen at run time from the config's

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * replay.c - a recording as a rig: `backend: replay` feeds a recorded run
  * through the same loop and observer, so the model can be checked against

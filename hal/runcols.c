@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runcols.c - the table of run.csv's columns (runcols.h): names in the
  * order the run log writes them, units and descriptions, and the table
@@ -100,7 +101,8 @@ static void put_py_str(FILE *out, const char *s)
 
 static void print_python(FILE *out)
 {
-	fprintf(out, "\"\"\"COLUMNS: run.csv's columns in the order flexrig writes them, each as\n"
+	fprintf(out, "# SPDX-License-Identifier: GPL-3.0-or-later\n"
+		     "\"\"\"COLUMNS: run.csv's columns in the order flexrig writes them, each as\n"
 		     "(name, unit, what it holds).  Generated from hal/runcols.c by\n"
 		     "tools/gen-columns.sh, and a unit test holds the two equal: do not edit.\n"
 		     "\"\"\"\n\n"

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runcols.h - the one table of run.csv's columns, in the order they are
  * written: each column's name, unit and a sentence saying what it holds.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runcsv.c - reads a run.csv back into a row-major table of doubles:
  * optional "# key: value" comment lines (name, config_hash, start_time

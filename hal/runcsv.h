@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * runcsv.h - reads a flexrig run.csv back into columns: for
  * summary.json, `flexrig report`, and the replay backend.

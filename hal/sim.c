@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * sim.c - the simulated rig: a real backend that drives no hardware.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * sim.h - the simulated rig's extras beyond the HAL ops: fault switches
  * for tests, and read-only views of what the DACs hold and of the plant.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * unwrap.h - a hardware counter of a few bits turned into a 64-bit count,
  * with a plausibility limit on each step.  Shared by the Comedi and CAN

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * dynamics.c - the nonlinear Lagrangian dynamics of the two-link arm,
  * M(pos) acc + c(pos, vel) + K q + D qdot = tau (paper eq. 28), and a

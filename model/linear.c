@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * linear.c - the model linearised about rest, and the coupled
  * eigenfrequencies with the hubs free.  At rest the velocity-product

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * lqg.c - matrix exponential, zero-order hold, DARE (SLICOT SB02OD), LQR
  * and Kalman gains, eigenvalue radii (lqg.h).  Dense row-major matrices

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * lqg.h - the linear-quadratic maths of the estimator and the state
  * feedback: matrix exponential, exact zero-order-hold discretisation,

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * lqgdesign.c - the Kalman filter and the LQR designed on the AMM model
  * (lqgdesign.h): linearisation at rest (model_linearise), exact ZOH

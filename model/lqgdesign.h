@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * lqgdesign.h - the estimator and the state feedback designed on the AMM
  * model: the model linearised at rest and discretised exactly at the loop

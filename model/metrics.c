@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * metrics.c - step-response metrics (steady state, settling time,
  * overshoot) and error statistics on sampled arrays.  Pure maths: no I/O,

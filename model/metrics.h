@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * metrics.h - the paper's time-domain characterisation of a response
  * (§4: steady state, settling time, overshoot, peak deflection) and

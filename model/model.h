@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * model.h - the assumed-mode (AMM) model of the two-link flexible arm.
  *

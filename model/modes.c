@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * modes.c - assumed mode shapes of one link: a beam clamped at its hub
  * with a tip mass and tip rotary inertia (paper eqs. 20-25, corrected as

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * shaper.c - ZV, ZVD and EI input shapers for one damped mode, their
  * rounding to the loop period, and their residual vibration.  Pure maths;

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * shaper.h - input shapers for one lightly damped mode: the continuous ZV,
  * ZVD and EI impulse sequences, their rounding to a loop period that keeps

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * shaping.c - from profile.shaper to the impulses the tick applies: the
  * observer model is built from the config as the loop builds it, its

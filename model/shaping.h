@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * shaping.h - the input shaper of an experiment, designed at init from the
  * observer model's own coupled modes (model_damped_modes at the configured

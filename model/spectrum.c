@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * spectrum.c - windowed, zero-padded amplitude spectrum (FFTW3) and
  * resonance peak picking with Gaussian interpolation.  No I/O.  Used

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * spectrum.h - amplitude spectrum of a sampled signal (FFTW3) and its
  * resonance peaks: the paper's frequency-domain characterisation (§4,

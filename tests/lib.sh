@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lib.sh - helpers for the shell tests: sourced, not run.
 set -u
 T=$(mktemp -d /tmp/flexrig-cli-XXXXXX)

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # run.sh - every test: the unit-test binary, then each shell test of the
 # tiers cmd, fault, service and meta (tests/README.md), then the VM tests.
 # Prints one line per test and a closing "check: N passed, N failed".

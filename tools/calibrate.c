@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * calibrate.c - fits what the paper leaves open (the two drive gains and
  * the bang-bang switching times) to its zero-payload results, on the

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # deb.sh - `make deb`: flexrig_VERSION_ARCH.deb and python3-flexrig_VERSION_all.deb
 # with Debian's own tooling.
 # The tree's files (as git lists them) are copied into BUILD_DIR/deb/src,

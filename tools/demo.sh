@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # demo.sh - the paper's experiment on the simulated rig: the model's
 # modes, then the zero-payload bang-bang run with the observer in
 # lockstep, its report, and the one file to open next (and how to watch

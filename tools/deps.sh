@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # deps.sh - install the Debian packages listed in tools/apt-packages.txt that
 # are missing.  As root it runs apt-get; otherwise it prints the exact command
 # and fails.  Usage: tools/deps.sh [LIST]

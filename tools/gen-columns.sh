@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # gen-columns.sh - regenerate run.csv's column table where it is copied:
 # python/flexrig/columns.py (whole) and docs/hdf5.md (between the markers),
 # from the one table, hal/runcols.c (`flexrig --columns python|markdown`).

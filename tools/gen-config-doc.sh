@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # gen-config-doc.sh - regenerate the key tables of docs/config.md from the
 # loader's own table (`flexrig check --schema`), between the markers.
 set -eu

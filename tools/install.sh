@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # install.sh - `make install` and `make uninstall`: binaries, the systemd
 # units (flexrigd, flexrig-web), sysusers.d / tmpfiles.d / udev files, /etc/flexrig/rig.yaml (the
 # paper preset set up for the service) with the presets as examples, man

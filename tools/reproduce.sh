@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # reproduce.sh - regenerates the tables and figures of docs/reproduction.md
 # from the presets: the calibration, the paper's experiment at its three
 # payloads (run, report, sweep), the paper-literal variants and the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // embed.js - turns the bundled page into C arrays for web/webassets.h.
 //   node web/embed.js OUT.c URLPATH=FILE...
 // Each asset gets its Content-Type from its extension and an ETag from a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * metrics.c - /metrics of `flexrig web`: the daemon's status reply as
  * Prometheus metrics.  Every value is one the daemon measured or counted;

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * metrics.h - `flexrig web`'s /metrics: flexrigd's latest status reply and
  * flexrig web's own counters in the Prometheus text exposition format

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * mhd.c - the few libmicrohttpd calls of `flexrig web`, with the library
  * opened (dlopen) at the first of them rather than linked: every other

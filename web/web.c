@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * web.c - `flexrig web`: a page of live traces for a running flexrigd,
  * and its event stream, over HTTP (libmicrohttpd).  A process of its own,

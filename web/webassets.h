@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * webassets.h - the page `flexrig web` serves, built into the binary:
  * web/src bundled by esbuild at build time and turned into C arrays by

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * webauth.c - who is behind an HTTP request, and may they command the
  * arm.  The peer's user comes from the kernel (NETLINK_SOCK_DIAG exact

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * webauth.h - may this HTTP request command the arm?  flexrigd decides
  * by the credentials of the process at the other end of its Unix socket;

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * webfeed.c - flexrigd's telemetry, fanned out to browser streams.  One
  * thread dials the socket, subscribes at every tick, polls status

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * webfeed.h - the `flexrig web` process's side of flexrigd: one control-
  * socket connection (subscribe at every tick, status polls), re-dialled

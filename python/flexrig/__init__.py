@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """flexrig: scripted experiments on flexrigd, and run directories as numpy.
 
     import flexrig

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """A reader of the YAML that flexrig itself writes (a run's config.yaml).
 
 config.yaml is what `flexrig check` prints: block mappings by indentation,

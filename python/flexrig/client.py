@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """Client: flexrigd's socket from Python (docs/socket.md).
 
 The protocol is line-delimited JSON on a Unix stream socket: one request

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """COLUMNS: run.csv's columns in the order flexrig writes them, each as
 (name, unit, what it holds).  Generated from hal/runcols.c by
 tools/gen-columns.sh, and a unit test holds the two equal: do not edit.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """The exceptions of the flexrig package.
 
 Every error the daemon sends back becomes one of these, carrying the

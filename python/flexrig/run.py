@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """load_run: a flexrig run directory as numpy arrays and dicts.
 
 A run directory holds run.csv (one row per tick), config.yaml (the

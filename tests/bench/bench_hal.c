@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * bench_hal.c - one tick's HAL read + write (hal_read, then hal_write of
  * 0 V) on the backend FILE configures, as median and p99 over many ticks.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * bench_loop.c - the full tick on the sim backend (HAL read + profile +
  * write, which steps the sim's plant, + observer + ring push) as median

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * bench_model.c - cost of one loop-period model step (the observer's
  * default: 2 modes per link, default substeps, foreshortening), as median

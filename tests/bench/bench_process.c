@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * bench_process.c - the end-to-end path as a lab scripts it: whole
  * `flexrig run config/paper.yaml --quiet` processes (wall, CPU, peak RSS,

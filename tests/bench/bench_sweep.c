@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * bench_sweep.c - wall time of `flexrig sweep config/paper.yaml --payload
  * 0,0.05,0.1`: three child runs on the available cores, their metrics,

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # footprint.sh - make bench's footprint part: peak RSS (VmHWM) and CPU use
 # of flexrigd in service mode, idle and running an experiment at 100 Hz,
 # on the default sim rig, on a lighter sim (one plant mode per link) and

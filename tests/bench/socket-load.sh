@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # socket-load.sh - the loop's wake-up latency p99 of a 3 s experiment in
 # service mode (SCHED_FIFO 80, real clock), once with the socket quiet and
 # once under load (16 subscribers, 10,000 bad lines, a client that never

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # timing.sh - make bench's timing part: wake-up latency of cyclictest
 # (rt-tests: what this kernel can do) and of the RT loop of `flexrig run`
 # (sim backend, real clock; the supervisor's overrun trip off, so that a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig check: good presets pass and print units; bad files give
 # file:line:col, the key, and exit 78; usage errors exit 64.
 . tests/lib.sh

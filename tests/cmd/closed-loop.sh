@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # The closed loop on the sim rig (config/paper-pid.yaml, virtual clock):
 # step responses within the stated overshoot and settling bounds, read by
 # `flexrig report` from metrics.json; stable over the payload range with

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig fit: on sim runs whose true parameters differ from the model's
 # (backend.sim.*, seeded noise) the fit recovers them within the stated
 # tolerances (docs/fit.md) and lowers the error; with nothing changed the

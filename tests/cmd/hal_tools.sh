@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig safe / probe / can-rig on a machine without the hardware: what
 # they say and how they exit.  The real devices are tested in the VM
 # (tests/vm/); this is the part that needs none.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # State feedback at the rig's 10 ms (config/paper-lqr.yaml, virtual clock):
 # the Kalman filter and the LQR on the sim rig's own 4-mode plant, steps
 # with each payload's design against the targets (with margin, on the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig modes: the JSON shape of the issue, frequencies ascending,
 # four coupled modes with two assumed modes per link, payload lowers them.
 . tests/lib.sh

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Output files and run directories: parallel runs into one output.dir each
 # get a directory of their own; an empty --out is a usage error (64); a
 # disk that refuses a file (here a file-size limit) leaves no cut

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # backend: replay: a recorded sim run replayed through the loop gives the
 # live run's observer errors; another system's CSV replays through a
 # column map and ends cleanly at its last row; bad maps and rates are

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # report.html in headless Chromium: the page renders without errors, every
 # figure loads (naturalWidth > 0) and the screenshot is not blank.  The
 # screenshot is kept as build/test-artifacts/report.png.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig report: metrics.json has the documented keys and agrees with
 # summary.json (the same metric code); report.html is one self-contained
 # page with its five figures; the paper presets get the paper's tables,

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig run / flexrigd --once: the paper preset end to end through the
 # binaries; a bad config exits 78 and writes nothing; SIGINT stops a
 # real-clock run cleanly with its rows readable.

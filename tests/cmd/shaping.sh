@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Input shaping on the sim rig with the paper preset (virtual clock): each
 # of ZV, ZVD and EI on mode 1 cuts the residual gauge deflection RMS after
 # the move in that mode's band by at least 5x on both gauges against the

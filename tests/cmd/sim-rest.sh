@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # The simulated rig in service mode leaves every state without a restart:
 # after an experiment its hubs come to rest (the sim's bearing friction,
 # backend.sim.hub_coulomb_Nm), where a frictionless arm drifts on; and a

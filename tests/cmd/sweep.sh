@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig sweep: three payloads in parallel child runs, each with its
 # metrics.json, one combined page with Tables 2-4 and five figures; what
 # --payload sets; a --param sweep; config errors stop before anything runs.

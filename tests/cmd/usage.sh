@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Every flexrig command with options answers a wrong command line the
 # same way (config/cmdline.c): -h and --help print its usage on stdout and
 # exit 0; an unknown option, an option without its argument, an operand

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # The YAML loader's bounds, and what a socket peer may be told of a file.
 # A FIFO, a directory or /dev/zero named as an experiment or rig file is
 # refused at once (exit 78) by check, run, flexrigd and a daemon's start;

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Init faults in-process (build/tools/faultinit): `flexrig run`'s sequence
 # with the Nth allocation, open or file read failing, for every N; the
 # sim's DACs hold 0 V whenever the HAL is open outside the run, the loop

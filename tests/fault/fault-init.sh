@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Init faults, SQLite's way: `flexrig run` (sim backend, 5 ticks) with the
 # Nth allocation, then the Nth open (files, sockets), then the Nth read of
 # a file made to fail (tests/preload/libinterpose.so), for N = 1, 2, ...

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Out of memory in `flexrig report`, SQLite's way: a whole run of the paper
 # preset reported with its Nth allocation made to fail (tests/preload/
 # libinterpose.so), for N = 1, 2, ... until no call is left to break.

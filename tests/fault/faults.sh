@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Run-time faults through the sim backend's switches (backend.sim.fault,
 # switched on by the backend itself at fault_after_s), each on flexrigd in
 # service mode on the real clock: the experiment ends in the state

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Durability: flexrigd (service mode, real clock, SCHED_FIFO 80) is killed
 # with SIGKILL at 20 random points of an experiment.  Each time run.csv
 # must read back (runcsv_load, through `flexrig report`) with whole rows

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # A record cut short is never passed off as a whole run: flexrig report and
 # flexrig fit read run.csv against summary.json's row count (analysis/
 # runrec.c); a torn or short run.csv, or one without summary.json, is

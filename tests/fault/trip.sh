@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # A supervisor trip in service mode: the limit is the daemon's own, the
 # experiment ends "fault" with the reason, the outputs are at 0 V, motion
 # is refused until `flexrig reset`, and the journal (stderr) says why.

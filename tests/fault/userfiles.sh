@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Files a user names, as a careless or hostile user names them: a FIFO (or
 # a directory) given as a CSV profile, a replay recording or a run
 # directory's run.csv / summary.json (report, fit) or config.yaml /

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fuzz.h - shared by the libFuzzer harnesses of tests/fuzz/: a private
  * scratch file for parsers that read a path (each harness process has

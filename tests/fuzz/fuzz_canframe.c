@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fuzz_canframe.c - libFuzzer harness of the CAN frame decoder.  The
  * first 12 bytes of an input choose a frame layout (for each of the six

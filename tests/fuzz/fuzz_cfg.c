@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fuzz_cfg.c - libFuzzer harness of the experiment-file loader: any bytes
  * as a YAML file through cfg_load (defaults, libyaml, the key table,

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fuzz_profile.c - libFuzzer harness of the CSV profile reader: any bytes
  * as joint 1's `time_s,volts` file through profile_init (both interp

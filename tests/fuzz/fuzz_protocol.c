@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fuzz_protocol.c - libFuzzer harness of the socket's request parser:
  * any bytes as one request line through proto_parse.  A request that

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fuzz_runcsv.c - libFuzzer harness of the run.csv / recording reader:
  * any bytes as a file through runcsv_load, and, when it loads, through

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # run.sh - every libFuzzer harness of tests/fuzz/ (built by the Makefile
 # into BUILD_DIR/fuzz/): first the kept regression inputs
 # (tests/fuzz/regress/NAME/, each once), then fuzzing for SECONDS from the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # The RT thread makes no heap call: build/tools/alloccount runs loop_run
 # on its main thread, as flexrigd does, through nine experiments (bang-bang,
 # segments, the segments input-shaped, CSV profile, an LQR with the Kalman

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # A short run of every libFuzzer harness (tests/fuzz/): the kept regression
 # inputs once, then FUZZ_CHECK_SECONDS (default 4) of fuzzing each.  make
 # fuzz runs them for longer.  Under SANITIZE=1 they are not rebuilt: they

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # The rooms' dependencies point one way (README.md, "Source layout"): each
 # room's sources include headers of the rooms it may use and of no other.
 # A new #include "room/..." across a forbidden edge fails here, naming

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # The repository stands alone: no file of it (code, configs, tests, docs)
 # names a file or an absolute path outside it, and every relative link in
 # README.md and docs/**/*.md leads to a file of the repository (and, for a

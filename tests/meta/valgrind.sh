@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # valgrind memcheck on the end-to-end run: `flexrig run` of the paper
 # preset (config, sim backend, observer, RT loop, writer thread, run.csv
 # read back, summary.json) with no memory error and no leak.  Under

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * interpose.c - an LD_PRELOAD library for the tests: it stands between the
  * program and the C library's allocator, opens and reads, to count and to

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * interpose.h - what tests/preload/libinterpose.so exports to programs it
  * is preloaded into (interpose.c says what it does).  Declared weak: a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """Fixtures of the Python tests (tests/service/python.sh runs them).
 
 The flexrig package is imported from the source tree (python/ first on

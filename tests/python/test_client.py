@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """The flexrig Python client against live sim daemons on scratch sockets:
 a scripted batch of three payload runs started, waited for and loaded; a
 subscription that sees every tick of a run, equal to its run.csv; and

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """flexrig export read back with Debian's h5py: every run.csv cell to the
 last printed digit, the units, the config against an independent YAML
 reader (PyYAML), summary.json and metrics.json; and every error path with

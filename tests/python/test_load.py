@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """flexrig.load_run: the same run from run.h5 and from run.csv, value for
 value; config.yaml read as PyYAML reads it; torn and cut runs refused;
 and the package imports from the source tree and installs with pip."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """The observer model transcribed into NumPy (tests/bench/scipy/model_np.py,
 make bench's SciPy reference) against flexrig's C model: the derivative at
 random states and volts through libmodelref.so (model_ref.c's

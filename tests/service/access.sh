@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # Who may command flexrigd: the CLI run as unprivileged users made for
 # the test (removed after).  The socket is 0660 in daemon.group: a user
 # outside the group cannot even connect, and is told how to get access.

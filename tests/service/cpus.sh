@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # loop.cpu: in `flexrig run --clock real` and in flexrigd's service mode
 # (control, notify and writer threads up), the RT thread runs on loop.cpu
 # alone and every other thread on the other CPUs, or on loop.other_cpus;

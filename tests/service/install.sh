@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # make install / uninstall into a DESTDIR: every file where it belongs;
 # rig.yaml is the paper preset set up for the service and loads; both units
 # (flexrigd, flexrig-web) pass `systemd-analyze verify` and rate at most

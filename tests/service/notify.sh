@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrigd under a stand-in service manager (build/tools/notifylisten on
 # its own NOTIFY_SOCKET, WATCHDOG_USEC = 1 s): READY=1 with an idle
 # STATUS, a running STATUS with the experiment's name, tick and error RMS,

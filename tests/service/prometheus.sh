@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig web's /metrics through the real thing: Debian's prometheus
 # server on a scratch port of 127.0.0.1 (storage in the test's temp dir,
 # 1 s scrapes, killed at the end and bounded by timeout) scrapes a

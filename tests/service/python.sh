@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # The Python tests (tests/python/, pytest): flexrig export read back with
 # h5py, the flexrig Python package against live sim daemons (a scripted
 # batch, a subscription that sees every tick, every error path), load_run,

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # SIGHUP reloads the rig's config when idle: new safety limits take effect
 # for the next experiment; a file with errors, or one that changes the
 # backend, the period or the CPUs, is refused and the running config kept.

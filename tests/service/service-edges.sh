@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrigd in service mode at its edges: a status right after an ok start
 # says running; every socket line gets one reply, a blank one too; a
 # relative or empty "out" is refused like a relative "file"; --socket

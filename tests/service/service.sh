@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrigd in service mode on the sim backend, real clock: every command
 # round trip; start + subscribe gives one record per tick with no gaps;
 # stop returns the DACs to 0 V; 10,000 malformed lines, a client that never

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # A stop or safe that reaches the daemon right after a start, before the
 # loop has taken the experiment, is for that experiment: it ends at tick 0
 # and the arm never moves.  A safe sent before a start does not cancel it.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig watch under tmux in an 80x24 terminal: it shows the live state
 # and values of a running experiment, and q quits with the terminal back.
 . tests/lib.sh

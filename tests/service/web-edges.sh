@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig web under odd HTTP and slow clients (tests/web/oddhttp.js, raw
 # sockets): two Host headers, a local one first, are a 400 and no command;
 # Content-Length beside Transfer-Encoding is a 400 and the connection is

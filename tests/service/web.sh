@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexrig web against flexrigd on the sim backend, real clock:
 #  - the page in headless Chromium (tests/web/page.js, playwright-core):
 #    traces grow, rig and model drawn, status bar, pause, CSV and PNG,

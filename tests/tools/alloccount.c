@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * alloccount.c - counts the heap calls (malloc, calloc, realloc, free and
  * the aligned allocators) the RT thread makes, through the preloaded

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * ctlload.c - loads a running flexrigd's socket the way a bad day
  * would: N subscribers at decimation 1, one client that subscribes and

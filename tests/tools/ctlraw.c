@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * ctlraw.c - sends raw lines to a flexrigd socket, all in one
  * write(2) (so that the daemon reads them together, as a fast client's

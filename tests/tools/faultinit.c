@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * faultinit.c - the init path of `flexrig run` (daemon/experiment.c: load,
  * open the loop and its HAL, prepare the experiment, run it, close the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * notifylisten.c - plays the service manager's end of sd_notify(3) for
  * the tests: binds a datagram socket at PATH and prints every message it

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * main.c - runs every registered unit test, or those whose name contains
  * argv[1], and prints "unit: N passed, N failed".

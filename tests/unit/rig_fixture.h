@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * rig_fixture.h - the paper's rig (Table 1, with the physically consistent
  * EI of docs/model.md) as plain structs, for tests that must not depend on

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test.h - the unit-test harness: TEST() registers a case, CHECK*() record
  * failures without stopping the case, the runner prints one line per case

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_canframe.c - the CAN backend's frame layout (hal/canframe.c) and
  * the counter unwrapping both hardware backends share (hal/unwrap.h):

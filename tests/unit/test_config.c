@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_config.c - config/: the presets load, print -> load round-trips, the
  * hash is the FNV-1a of the comment-free print, and every class of error

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_cpus.c - the RT thread's CPU: loop.cpu and loop.other_cpus as the
  * config reads and checks them (cfg_cpu_list_parse, the cross-key check),

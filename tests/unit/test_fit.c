@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_fit.c - the fit engine on a record its own model made: with no
  * structural error the true values come back to solver precision, the

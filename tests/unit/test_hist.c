@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_hist.c - histogram buckets and quantiles against exact values. */
 #include <stdint.h>
 

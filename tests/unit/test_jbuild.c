@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_jbuild.c - the JSON builder (config/jbuild.h): a tree built whole
  * is its text with a final newline, a value lost on the way fails the

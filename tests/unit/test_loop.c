@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_loop.c - the controller end to end on the simulated rig: the paper
  * preset through the real loop, HAL, observer, ring and run log, checked

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_lqg.c - the linear-quadratic maths of model/lqg.c against what
  * defines them: e^A against its Taylor series and closed forms, the

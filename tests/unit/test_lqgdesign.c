@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_lqgdesign.c - the estimator and the LQR designed on the paper rig
  * (model/lqgdesign.c): the discretised plant against the linearised model

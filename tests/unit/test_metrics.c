@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_metrics.c - step metrics and error statistics against signals with
  * closed-form answers: first- and second-order steps, a negative step, a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_model.c - the AMM model against textbook values, closed forms and
  * its own invariants: roots of the frequency equation, tip conditions,

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_notify.c - the service-manager messages: the STATUS= texts, and
  * the notify thread against a datagram socket of the test's own (READY,

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_openfile.c - the opener of user-named files (config/openfile.h):
  * a FIFO, a directory or a device is refused at once, never waited on; a

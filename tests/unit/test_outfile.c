@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_outfile.c - the writer of output files (config/outfile.h): a file
  * is whole or untouched when the disk refuses it, with no temporary left;

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_page.c - the page layer's memory streams and lost-output count
  * (analysis/page.h): what was written comes back whole, and a stream, a

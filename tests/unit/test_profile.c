@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_profile.c - command profiles: bang-bang at its switching instants,
  * segments and CSV profiles (linear and hold) at, between and outside

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_protocol.c - the socket's request parser: every command, and
  * every kind of bad line a client could send, with its message.

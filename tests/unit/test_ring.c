@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_ring.c - the SPSC record ring: capacity rounding, fill / drain /
  * wrap-around in one thread, drop counting, and two-thread stress runs

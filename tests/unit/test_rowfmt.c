@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_rowfmt.c - run.csv's own number writer against printf: every
  * value it is given must come out as "%.9g" (or the integer formats)

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_runcols.c - the one table of run.csv's columns (hal/runcols.c)
  * against its users: the column line the run log's writer puts in

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_runlog.c - the run directory end to end: records through the ring
  * and a real writer thread into run.csv, read back with runcsv_load, and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_runmetrics.c - one run's characterisation from a synthetic run.csv
  * with known answers: the spectrum is taken over the free decay after the

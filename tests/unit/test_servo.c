@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_servo.c - the closed loop's pieces: the PID's terms, its limits
  * and anti-windup on a saturating error, the rate filter, bad input; and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_shaper.c - the ZV, ZVD and EI shapers against their defining
  * properties, and their rounding to the loop period against naive

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_spectrum.c - the amplitude spectrum and its peak picking against
  * signals with known answers: a sine's amplitude, two damped sines at

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_tree.c - config/tree.c: a resolved config.yaml (cfg_print of a
  * preset) read back as a tree has the shape flexrig export relies on;

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * test_web.c - flexrig web's parts that need no HTTP: the feed's ring
  * (order, lapping with a count, the latest status and connection state),

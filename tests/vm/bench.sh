@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # bench.sh - `make bench`'s HAL part in the VM: one tick's read + write on
 # the sim, Comedi (comedi_test) and CAN (vcan + flexrig can-rig)
 # backends, measured in the same VM and given as ratios to the sim.  The

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * comedi_peek.c - a test tool for the VM: the code and volts on analogue
  * inputs of a Comedi device, on range 0 (comedi_test: +/-10 V, where AI

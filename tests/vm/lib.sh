@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # lib.sh - host side of the real-kernel tests: Debian's packaged kernel
 # under QEMU with a busybox initramfs.  Sourced, not run.  Everything is
 # built under $VM (BUILD_DIR/vm) and the kernel and base archive are cached

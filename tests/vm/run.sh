@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # run.sh - the real-kernel tests: one boot of Debian's packaged kernel
 # under QEMU runs tests/vm/guest/{comedi,can}.sh against the comedi,
 # comedi_test, can, can-raw and vcan drivers.  Prints one line per check

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: GPL-3.0-or-later
 # systemd.sh - the installed service on a whole Debian system: a root
 # file system made with debootstrap (cached under BUILD_DIR/vm/debian),
 # booted as the initramfs of Debian's packaged kernel under QEMU with

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // backpressure.js - browser streams that stop reading cannot hurt anyone.
 //   node tests/web/backpressure.js URL [--stalled N] [--seconds S]
 // Opens N streams that send their request and never read another byte,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // http.js - one HTTP request for the shell tests; prints "STATUS BODY".
 //   node tests/web/http.js METHOD URL [-H 'Name: value']... [-d BODY]
 // Node's own client, so that the test needs no curl; -H Host: ... sets

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // oddhttp.js - HTTP as no browser sends it, for tests/service/web-edges.sh,
 // over raw TCP sockets (Node's own client would not send these).
 //   node tests/web/oddhttp.js raw URL TEXT

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // page.js - flexrig web's page in a real browser: Debian's Chromium,
 // headless, driven by playwright-core (never a downloaded browser).
 //   node tests/web/page.js    (everything from the environment, below)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // sse.js - a minimal Server-Sent Events reader for the tests: calls
 // onEvent(name, data) for every complete event on a GET of url.
 'use strict';

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
 // app.js - the flexrig web page: an EventSource on api/stream, a sliding
 // store of the last 60 s of tick records, and five uPlot charts redrawn at
 // most once per animation frame.  Bundled by esbuild at build time

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 """model_np.py - the observer's equations of motion in plain NumPy, as a lab
 would script them from the paper (Khairudin, Mohamed, Husain and Mamat,
 2013) and docs/model.md, written without flexrig's C model: the mode

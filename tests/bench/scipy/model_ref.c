@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * model_ref.c - the observer model of an experiment file as a state
  * derivative for SciPy (solve_ivp.py loads it with ctypes): the same

@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: GPL-3.0-or-later
 """solve_ivp.py - make bench's reference for the end-to-end figures: what a
 lab would script instead of flexrig, SciPy's solve_ivp (RK45) on the same
 nonlinear model, the experiment's observer (2 modes per link for the paper

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # run.sh - inside the systemd guest of tests/vm/systemd.sh (as root, from
 # flexrig-vmtest.service, once multi-user.target is up): the Debian
 # package installed with apt, flexrigd.service from its first start to the

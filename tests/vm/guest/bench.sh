@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # guest/bench.sh - bench_hal on each backend in the same VM (busybox sh).
 . tests/vm/guest/lib.sh
 ip link add dev vcan0 type vcan && ip link set vcan0 up

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # guest/can.sh - the CAN backend against the real can, can-raw and vcan
 # drivers (busybox sh, in the VM): `flexrig can-rig` serves the simulated
 # rig on vcan0, flexrigd drives it through hal/can.c.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # guest/comedi.sh - the Comedi backend against the real comedi and
 # comedi_test drivers (busybox sh, in the VM).  comedi_test loops AO
 # channel N back to AI channel N as raw codes and has no counters, so the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # guest/lib.sh - functions shared by the guest scripts (busybox sh, inside the VM).
 # Each check prints "VMTEST ok NAME" or "VMTEST FAIL NAME: why"; the host
 # counts them.
