@@ -10,6 +10,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdio.h>
+#include <sys/types.h>
 
 #define CLIENT_BUF (1 << 20) /* longest reply line kept */
 
@@ -47,6 +48,23 @@ json_t *client_request(int fd, json_t *req, char *err, size_t errlen, int *code)
  */
 json_t *client_start(int fd, const char *file, const char *out, json_t *set, char *err,
 		     size_t errlen, int *code);
+
+/*
+ * client_read_line - one line from @fd into @buf (without its newline),
+ * @pend / *@pend_len holding what came after it for the next call; a
+ * signal caught by client_catch_interrupt ends the wait.
+ * Return: its length, or -1 at the end, an error or a time-out.
+ */
+ssize_t client_read_line(int fd, char *buf, size_t cap, char *pend, size_t *pend_len);
+
+/*
+ * client_catch_interrupt - SIGINT (and SIGTERM if @term) from now on only
+ * sets the flag client_interrupted() reads; a blocked read returns.
+ */
+void client_catch_interrupt(bool term);
+
+/* client_interrupted - whether one of those signals came.  Context: any. */
+bool client_interrupted(void);
 
 /* client_safe - ask a running daemon for the safe state.  Return: 0 or -errno, @err set. */
 int client_safe(const char *sock, char *err, size_t errlen);
