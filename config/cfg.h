@@ -541,4 +541,12 @@ void cfg_print_noted(const struct cfg *c, const struct cfg_param *p, const char 
  */
 void cfg_schema_print(FILE *out);
 
+/*
+ * cfg_first_difference - the first key under @prefix ("rig.", "backend.")
+ * whose value differs between @a and @b, as "KEY: A here, B in the running
+ * rig's" into @out.  Context: init.  Return: 1 if one was found, else 0.
+ */
+int cfg_first_difference(const struct cfg *a, const struct cfg *b, const char *prefix, char *out,
+			 size_t len);
+
 #endif

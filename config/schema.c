@@ -626,3 +626,42 @@ void cfg_schema_print(FILE *out)
 			kk->doc ? kk->doc : "", kinds);
 	}
 }
+
+int cfg_first_difference(const struct cfg *a, const struct cfg *b, const char *prefix, char *out,
+			 size_t len)
+{
+	size_t np = strlen(prefix);
+
+	for (int k = 0; k < cfg_n_keys; k++) {
+		const struct key *kk = &cfg_keys[k];
+		const char *br = strstr(kk->path, "[]");
+		int n = br ? CFG_JOINTS : 1;
+
+		if (is_group(kk) || strncmp(kk->path, prefix, np))
+			continue;
+		for (int i = 0; i < n; i++) {
+			const void *x = cfield(a, kk, i), *y = cfield(b, kk, i);
+			char path[160];
+
+			if (!memcmp(x, y, kk->size))
+				continue;
+			if (br)
+				snprintf(path, sizeof(path), "%.*s[%d]%s", (int)(br - kk->path),
+					 kk->path, i, br + 2);
+			else
+				snprintf(path, sizeof(path), "%s", kk->path);
+			if (kk->type == K_NUM)
+				errmsg(out, len, "%s: %.9g here, %.9g in the running rig's", path,
+				       *(const double *)x, *(const double *)y);
+			else if (kk->type == K_PAIR)
+				errmsg(out, len,
+				       "%s: [%.9g, %.9g] here, [%.9g, %.9g] in the running rig's",
+				       path, ((const double *)x)[0], ((const double *)x)[1],
+				       ((const double *)y)[0], ((const double *)y)[1]);
+			else
+				errmsg(out, len, "%s differs from the running rig's", path);
+			return 1;
+		}
+	}
+	return 0;
+}

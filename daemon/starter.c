@@ -21,16 +21,24 @@
 /* The experiment must be for the rig the daemon drives. */
 static bool same_rig(const struct cfg *a, const struct cfg *b, char *err, size_t errlen)
 {
-	if (memcmp(&a->rig, &b->rig, sizeof(a->rig))) {
+	static const char *const sections[] = {"rig.", "backend."};
+	const void *pa[] = {&a->rig, &a->backend}, *pb[] = {&b->rig, &b->backend};
+	const size_t size[] = {sizeof(a->rig), sizeof(a->backend)};
+
+	for (int s = 0; s < 2; s++) {
+		char what[256];
+
+		if (!memcmp(pa[s], pb[s], size[s]))
+			continue;
+		if (!cfg_first_difference(a, b, sections[s], what, sizeof(what)))
+			snprintf(what, sizeof(what),
+				 "its %.*s section differs from the running rig's",
+				 (int)strlen(sections[s]) - 1, sections[s]);
 		errmsg(err, errlen,
-		       "its rig section differs from the running rig's (%s); "
-		       "`flexrig check` both files and compare the rig: values",
-		       b->source);
-		return false;
-	}
-	if (memcmp(&a->backend, &b->backend, sizeof(a->backend))) {
-		errmsg(err, errlen, "its backend section differs from the running rig's (%s)",
-		       b->source);
+		       "%s (%s, with flexrigd's own --set overrides if it was given any); an "
+		       "experiment runs on the rig the daemon drives: `flexrig check` both and "
+		       "compare",
+		       what, b->source);
 		return false;
 	}
 	if (a->loop.period_ms != b->loop.period_ms) {

@@ -142,7 +142,7 @@ def test_config_errors_carry_file_line_col(daemon, scratch):
         assert str(e.value).startswith(f"{bad}:1:6: rig: ")
         with pytest.raises(flexrig.ConfigError) as e:
             c.start(PRESETS[2][0])
-        assert "its rig section differs from the running rig's" in str(e.value)
+        assert "rig.payload.mass_kg: 0.1 here, 0 in the running rig's" in str(e.value)
         with pytest.raises(flexrig.ConfigError) as e:
             c.start(PAPER, set={"loop.duration_s": -1})
         assert e.value.key == "loop.duration_s" and e.value.line is None

@@ -24,7 +24,7 @@ printf 'rig: 3\n' >"$T/bad.yaml"
 expect_exit 78 ./flexrig start "$T/bad.yaml" --socket "$S"
 expect_out 'bad.yaml:1:6: rig'
 expect_exit 78 ./flexrig start config/paper-payload-0.1.yaml --socket "$S"
-expect_out 'rig section differs'
+expect_out 'rig.payload.mass_kg: 0.1 here, 0 in the running rig.s \(.*paper.yaml, with flexrigd.s own --set overrides if it was given any\)'
 
 # start + subscribe: one record per tick, no gaps.  The tail's first
 # record is in the file once it has subscribed (the idle loop's ticks are
