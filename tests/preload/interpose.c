@@ -13,7 +13,7 @@
  * constructor on.  CLASS is
  *   alloc  malloc, calloc, realloc (NULL, ENOMEM)
  *   open   open, openat, fopen, fdopen, socket (-1 / NULL, EMFILE)
- *   read   fread, fgets, getline, getdelim, read of a regular file
+ *   read   fread, fgets, getline, getdelim, read and pread of a regular file
  *          (0 / NULL / -1, EIO, and the stream's error flag set)
  * FLEXRIG_FAULT_TRACE=1 names the caller of the failed call on stderr.
  * FLEXRIG_FAULT_PROG=NAME limits that to the program called NAME (so not
@@ -69,6 +69,7 @@ static char *(*real_fgets)(char *, int, FILE *);
 static ssize_t (*real_getline)(char **, size_t *, FILE *);
 static ssize_t (*real_getdelim)(char **, size_t *, int, FILE *);
 static ssize_t (*real_read)(int, void *, size_t);
+static ssize_t (*real_pread)(int, void *, size_t, off_t);
 
 /* dlsym may allocate before real_calloc is known: serve it from here */
 static char boot_heap[64 * 1024] __attribute__((aligned(16)));
@@ -113,6 +114,7 @@ static void resolve(void)
 	real_getline = dlsym(RTLD_NEXT, "getline");
 	real_getdelim = dlsym(RTLD_NEXT, "getdelim");
 	real_read = dlsym(RTLD_NEXT, "read");
+	real_pread = dlsym(RTLD_NEXT, "pread");
 	real_pthread_create = dlsym(RTLD_NEXT, "pthread_create");
 	real_free = dlsym(RTLD_NEXT, "free");
 	resolving = 0;
@@ -494,6 +496,22 @@ EXPORT ssize_t read(int fd, void *buf, size_t n)
 		return -1;
 	}
 	return real_read(fd, buf, n);
+}
+
+/* pread(2) of a regular file alike: the config loader reads a descriptor it was given so */
+EXPORT ssize_t pread(int fd, void *buf, size_t n, off_t off)
+{
+	struct stat st;
+
+	if (!real_pread)
+		resolve();
+	if (atomic_load_explicit(&fault_on, memory_order_relaxed) &&
+	    atomic_load_explicit(&fault_class, memory_order_relaxed) == INTERPOSE_READ &&
+	    !fstat(fd, &st) && S_ISREG(st.st_mode) && fail_now(INTERPOSE_READ)) {
+		errno = EIO;
+		return -1;
+	}
+	return real_pread(fd, buf, n, off);
 }
 
 /* ---- threads: their calls count from their start routine on ---- */
