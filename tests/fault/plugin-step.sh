@@ -61,7 +61,13 @@ summary sleep2 step_max_ns | grep -qE '[0-9]{7}$' || fail "sleep2: step_max_ns $
 # a crash: the process dies by SIGSEGV (no handler hides it), and a run.csv is there to read
 run crash '{mode: crash}' --set loop.clock=real
 code=$?
-[ $code -eq 139 ] || fail "crash: exit $code (expected 139, SIGSEGV): $(cat "$T/out")"
+if ldd ./flexrig | grep -q libasan; then
+	# a sanitizer build: AddressSanitizer takes the SIGSEGV, reports it, exits non-zero
+	[ $code -ne 0 ] && grep -q 'AddressSanitizer: SEGV' "$T/out" ||
+		fail "crash: exit $code, no AddressSanitizer report: $(cat "$T/out")"
+else
+	[ $code -eq 139 ] || fail "crash: exit $code (expected 139, SIGSEGV): $(cat "$T/out")"
+fi
 [ -s "$T/crash/run.csv" ] || fail "crash: no run.csv"
 expect_exit 0 ./flexrig report "$T/crash" --quiet
 expect_out 'partial'

@@ -17,7 +17,7 @@
 
 [ "$(id -u)" -eq 0 ] || fail "needs root (the trusted directory is root's)"
 X=$1/examples/controllers
-D=$(cd "$1" && pwd)/plugin-trust.$$
+D=$(cd "$1" && pwd -P)/plugin-trust.$$ # as the daemon resolves it
 G=frp$$g
 U=frp$$u
 groupadd "$G" || fail "groupadd $G"
@@ -80,7 +80,12 @@ wait_until 5 gone "$dpid" || fail "flexrigd still runs after its plugin crashed"
 wait "$dpid"
 code=$?
 dpid=
-[ $code -eq 139 ] || fail "flexrigd exited $code after its plugin crashed, expected 139 (SIGSEGV)"
+# (a sanitizer build's AddressSanitizer takes the SIGSEGV, reports it and exits non-zero)
+if ldd ./flexrigd | grep -q libasan; then
+	[ $code -ne 0 ] || fail "flexrigd exited 0 after its plugin crashed"
+else
+	[ $code -eq 139 ] || fail "flexrigd exited $code after its plugin crashed, expected 139 (SIGSEGV)"
+fi
 # what the unit's ExecStopPost runs then (here: the sim drives nothing)
 expect_exit 0 ./flexrig safe config/paper-pid.yaml
 echo "plugin-trust: 3 trusted starts, 8 refusals, the crash left to the service manager"
