@@ -29,7 +29,9 @@ import tempfile
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "python"))  # the package, uninstalled
+# the tree above examples/, as named (not through a symlinked examples/'s target)
+TOP = os.path.normpath(os.path.join(HERE, ".."))
+sys.path.insert(0, os.path.join(TOP, "python"))  # the package, uninstalled
 
 import flexrig  # noqa: E402
 
@@ -77,12 +79,12 @@ def main():
     ap.add_argument("--socket", help="a running flexrigd driving the real rig")
     ap.add_argument("--out", default=None, help="where the figure goes (default: a temp dir)")
     ap.add_argument("--duration", type=float, default=5.0, help="seconds per run")
-    ap.add_argument("--flexrigd", default=os.path.join(HERE, "..", "flexrigd"),
+    ap.add_argument("--flexrigd", default=os.path.join(TOP, "flexrigd"),
                     help="the flexrigd binary for the simulated rigs")
     args = ap.parse_args()
     out = args.out or tempfile.mkdtemp(prefix="payload-sweep-")
     os.makedirs(out, exist_ok=True)
-    top = os.path.join(HERE, "..")
+    top = TOP
 
     runs = []
     for rel, mass in PRESETS:
