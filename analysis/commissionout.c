@@ -379,21 +379,7 @@ static void tables(FILE *h, const struct commission *c)
 	}
 	table_html(&t, h);
 	table_free(&t);
-	if (f->np > 1) {
-		table_init(&t, "Correlations of the estimates", f->np + 1);
-		table_head(&t, 0, "");
-		for (int j = 0; j < f->np; j++)
-			table_head(&t, j + 1, f->p[j].key.path);
-		for (int i = 0; i < f->np; i++) {
-			int r = table_row(&t);
-
-			table_set(&t, r, 0, "%s", f->p[i].key.path);
-			for (int j = 0; j < f->np; j++)
-				table_set(&t, r, j + 1, "%.3f", f->corr[i][j]);
-		}
-		table_html(&t, h);
-		table_free(&t);
-	}
+	fit_corr_table(f, "Correlations of the estimates", 3, h);
 	for (int i = 0; i < c->n_exp; i++) {
 		const struct comm_exp *e = &c->exp[i];
 

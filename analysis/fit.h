@@ -150,4 +150,11 @@ int fit_write(const struct fit *f, const char *outdir, char *err, size_t errlen)
 
 void fit_free(struct fit *f);
 
+/*
+ * fit_corr_table - the estimates' correlation matrix as an HTML table on @h,
+ * @digits decimals (fit.html, commission.html); nothing for fewer than two
+ * parameters or more than a table's columns.  Context: init.
+ */
+void fit_corr_table(const struct fit *f, const char *title, int digits, FILE *h);
+
 #endif

@@ -345,21 +345,28 @@ static void tables(FILE *h, const struct fit *f)
 	table_html(&t, h);
 	table_free(&t);
 
-	if (f->np > 1 && f->np < TABLE_COLS_MAX) {
-		table_init(&t, "Correlation of the estimates", f->np + 1);
-		table_head(&t, 0, "");
-		for (int j = 0; j < f->np; j++)
-			table_head(&t, j + 1, f->p[j].key.path);
-		for (int i = 0; i < f->np; i++) {
-			int r = table_row(&t);
+	fit_corr_table(f, "Correlation of the estimates", 4, h);
+}
 
-			table_set(&t, r, 0, "%s", f->p[i].key.path);
-			for (int j = 0; j < f->np; j++)
-				table_set(&t, r, j + 1, "%.4f", f->corr[i][j]);
-		}
-		table_html(&t, h);
-		table_free(&t);
+void fit_corr_table(const struct fit *f, const char *title, int digits, FILE *h)
+{
+	struct table t;
+
+	if (f->np < 2 || f->np >= TABLE_COLS_MAX)
+		return;
+	table_init(&t, title, f->np + 1);
+	table_head(&t, 0, "");
+	for (int j = 0; j < f->np; j++)
+		table_head(&t, j + 1, f->p[j].key.path);
+	for (int i = 0; i < f->np; i++) {
+		int r = table_row(&t);
+
+		table_set(&t, r, 0, "%s", f->p[i].key.path);
+		for (int j = 0; j < f->np; j++)
+			table_set(&t, r, j + 1, "%.*f", digits, f->corr[i][j]);
 	}
+	table_html(&t, h);
+	table_free(&t);
 }
 
 static int write_page(const struct fit *f, const char *dir, char *err, size_t errlen)

@@ -482,36 +482,36 @@ EXPORT ssize_t getline(char **line, size_t *cap, FILE *f)
 	return real_getline(line, cap, f);
 }
 
-/* only regular files: a socket's or a pipe's read is not a "read of a file" */
-EXPORT ssize_t read(int fd, void *buf, size_t n)
+/*
+ * Whether this read(2) or pread(2) of @fd is the one to break (errno set):
+ * only regular files, a socket's or a pipe's read is not a "read of a file".
+ */
+static bool fail_file_read(int fd)
 {
 	struct stat st;
 
-	if (!real_read)
-		resolve();
 	if (atomic_load_explicit(&fault_on, memory_order_relaxed) &&
 	    atomic_load_explicit(&fault_class, memory_order_relaxed) == INTERPOSE_READ &&
 	    !fstat(fd, &st) && S_ISREG(st.st_mode) && fail_now(INTERPOSE_READ)) {
 		errno = EIO;
-		return -1;
+		return true;
 	}
-	return real_read(fd, buf, n);
+	return false;
 }
 
-/* pread(2) of a regular file alike: the config loader reads a descriptor it was given so */
+EXPORT ssize_t read(int fd, void *buf, size_t n)
+{
+	if (!real_read)
+		resolve();
+	return fail_file_read(fd) ? -1 : real_read(fd, buf, n);
+}
+
+/* the config loader reads a descriptor it was given with pread */
 EXPORT ssize_t pread(int fd, void *buf, size_t n, off_t off)
 {
-	struct stat st;
-
 	if (!real_pread)
 		resolve();
-	if (atomic_load_explicit(&fault_on, memory_order_relaxed) &&
-	    atomic_load_explicit(&fault_class, memory_order_relaxed) == INTERPOSE_READ &&
-	    !fstat(fd, &st) && S_ISREG(st.st_mode) && fail_now(INTERPOSE_READ)) {
-		errno = EIO;
-		return -1;
-	}
-	return real_pread(fd, buf, n, off);
+	return fail_file_read(fd) ? -1 : real_pread(fd, buf, n, off);
 }
 
 /* ---- threads: their calls count from their start routine on ---- */
