@@ -74,6 +74,14 @@ static bool is_socket(const char *path)
 	return !lstat(path, &st) && S_ISSOCK(st.st_mode);
 }
 
+/* How long a reply may take on @fd, in seconds (SO_RCVTIMEO). */
+static void reply_deadline(int fd, int seconds)
+{
+	struct timeval tv = {.tv_sec = seconds, .tv_usec = 0};
+
+	setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+}
+
 /*
  * No socket at @path: which socket was tried, how to start a daemon on it
  * or the service, and the service's socket if one is there and @path is
@@ -124,8 +132,8 @@ int client_connect(const char *path, char *err, size_t errlen)
 		return -e;
 	}
 	/* a daemon that stopped answering must not hang its clients */
-	struct timeval tv = {.tv_sec = 5, .tv_usec = 0};
-	setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+	reply_deadline(fd, CLIENT_REPLY_S);
+	struct timeval tv = {.tv_sec = CLIENT_REPLY_S, .tv_usec = 0};
 	setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof(tv));
 	return fd;
 }
@@ -217,7 +225,15 @@ static json_t *exchange(int fd, json_t *req, const int *fds, int n, char *err, s
 	}
 	free(s);
 	if (client_read_line(fd, line, sizeof(line), pend, &pend_len) < 0) {
-		errmsg(err, errlen, "flexrigd closed the connection");
+		struct timeval tv;
+		socklen_t len = sizeof(tv);
+
+		if ((errno == EAGAIN || errno == EWOULDBLOCK) &&
+		    !getsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, &len))
+			errmsg(err, errlen, "flexrigd did not answer within %ld s",
+			       (long)tv.tv_sec);
+		else
+			errmsg(err, errlen, "flexrigd closed the connection");
 		return NULL;
 	}
 	rep = json_loads(line, 0, &je);
@@ -363,6 +379,8 @@ json_t *client_start(int sfd, const char *file, const char *out, json_t *set, ch
 
 	if (!req)
 		goto out;
+	/* a start is answered once it is prepared: the design, and the arm at rest */
+	reply_deadline(sfd, CLIENT_START_REPLY_S);
 	json_incref(req);
 	rep = exchange(sfd, req, f.fd, f.n, err, errlen);
 	need = rep ? json_object_get(rep, "need_profiles") : NULL;
@@ -382,6 +400,7 @@ json_t *client_start(int sfd, const char *file, const char *out, json_t *set, ch
 	else
 		rep = accepted(rep, err, errlen, code);
 out:
+	reply_deadline(sfd, CLIENT_REPLY_S);
 	json_decref(req);
 	for (int i = 0; i < f.n; i++)
 		close(f.fd[i]);

@@ -12,7 +12,12 @@
 #include <stdio.h>
 #include <sys/types.h>
 
-#define CLIENT_BUF (1 << 20) /* longest reply line kept */
+#define CLIENT_BUF     (1 << 20) /* longest reply line kept */
+#define CLIENT_REPLY_S 5	 /* s a reply may take */
+/* s a start's reply may take: the daemon prepares it first (the config, an
+ * LQG's design, the arm at rest: loop.rest_wait_s), which on a slow machine
+ * can be seconds */
+#define CLIENT_START_REPLY_S 30
 
 /* --socket PATH, else $FLEXRIG_SOCKET, else /run/flexrig/flexrigd.sock.  Context: any. */
 const char *client_socket_path(const char *opt);

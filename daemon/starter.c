@@ -309,9 +309,11 @@ static json_t *refusal(const struct sock_prep *p)
 }
 
 /*
- * The prepared start: handed to the loop, or refused, and the asker told
- * (if still connected).  A stop or safe that came while it was prepared
- * ends it before it starts.  Context: the socket thread.
+ * The prepared start: handed to the loop, or refused, and the asker told.
+ * A stop or safe that came while it was prepared ends it before it
+ * starts, and so does the asker's leaving (its deadline passed, or it
+ * was interrupted): nobody would know the arm moves.  Context: the
+ * socket thread.
  */
 void finish_start(struct sock *c)
 {
@@ -328,11 +330,16 @@ void finish_start(struct sock *c)
 			conn_reply(cl, refusal(p));
 		goto done;
 	}
-	code = p->cancel ? -ECANCELED : loop_submit(c->loop, e);
+	code = p->cancel || !here ? -ECANCELED : loop_submit(c->loop, e);
 	if (code) {
 		e->end = p->cancel ? p->cancel : EXP_SAFE;
 		exp_finish(e, c->loop, &rs, reason, sizeof(reason), err, sizeof(err));
-		if (code == -ECANCELED)
+		if (code == -ECANCELED && !p->cancel)
+			fprintf(stderr,
+				"flexrigd: experiment %s: its client left before it was prepared: "
+				"not started (%s)\n",
+				p->cfg->name, p->dir);
+		else if (code == -ECANCELED)
 			fprintf(stderr, "flexrigd: experiment %s: %s before it started (%s)\n",
 				p->cfg->name, exp_end_name(p->cancel), p->dir);
 		if (here)

@@ -92,6 +92,8 @@ class _Conn:
                     self.close()
                     raise Timeout(f"flexrigd on {self.path} did not answer in time")
                 self.sock.settimeout(left)
+            else:
+                self.sock.settimeout(None)
             try:
                 chunk = self.sock.recv(65536)
             except _socket.timeout:
@@ -216,14 +218,18 @@ class Client:
 
     socket: the daemon's socket (default $FLEXRIG_SOCKET, else
     /run/flexrig/flexrigd.sock).  timeout: seconds to wait for any one
-    reply or record before raising Timeout.  The connection is opened at
+    reply or record before raising Timeout; start_timeout: for a start's
+    reply, which comes once the daemon has prepared it (the config, an
+    LQG's design, the arm at rest), seconds on a slow machine.  The
+    connection is opened at
     the first request, and again after the daemon went away.  Use it as a
     context manager, or call close().
     """
 
-    def __init__(self, socket=None, timeout=5.0):
+    def __init__(self, socket=None, timeout=5.0, start_timeout=30.0):
         self.socket = socket_path(socket)
         self.timeout = timeout
+        self.start_timeout = start_timeout
         self._conn = None
         self.last_start = None  # the reply to this client's last start()
 
@@ -270,7 +276,7 @@ class Client:
                 req["out"] = len(fds) - 1
             if set:
                 req["set"] = {str(k): _set_value(v) for k, v in set.items()}
-            rep = self._exchange(req, fds)
+            rep = self._exchange(req, fds, self.start_timeout)
             need = rep.get("need_profiles") if isinstance(rep, dict) else None
             if not rep.get("ok") and isinstance(need, list) and len(need) == 2:
                 prof = []
@@ -281,7 +287,7 @@ class Client:
                     else:
                         prof.append(None)
                 req["profiles"] = prof
-                rep = self._exchange(req, fds)
+                rep = self._exchange(req, fds, self.start_timeout)
         finally:
             for fd in fds:
                 os.close(fd)
@@ -291,15 +297,20 @@ class Client:
         self.last_start = rep
         return rep
 
-    def _exchange(self, req, fds):
-        """A request with descriptors on this client's connection, its reply unchecked."""
+    def _exchange(self, req, fds, timeout):
+        """A request with descriptors on this client's connection, its reply
+        unchecked, within timeout seconds."""
         if self._conn is None or self._conn.sock is None:
             self._conn = _Conn(self.socket, self.timeout)
+        self._conn.timeout = timeout
         try:
             return self._conn.exchange(req, fds)
         except (DaemonGone, Timeout):
             self.close()
             raise
+        finally:
+            if self._conn is not None:
+                self._conn.timeout = self.timeout
 
     def wait(self, dir=None, timeout=None, poll_s=0.05, check=True):
         """Wait until the experiment in run directory dir (default: this

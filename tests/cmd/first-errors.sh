@@ -40,5 +40,19 @@ expect_exit 1 ./flexrig status --socket "$T/no.sock"
 expect_out "flexrigd is not running at $T/no\.sock \(no socket there\): start one on it \(\`flexrigd -c RIG\.yaml --socket $T/no\.sock\`\), or the service \(\`systemctl start flexrigd\`, socket /run/flexrig/flexrigd\.sock\)"
 FLEXRIG_SOCKET=$T/env.sock expect_exit 1 ./flexrig stop
 expect_out "not running at $T/env\.sock"
-echo "first-errors: typo, unit, missing file, no run, no daemon"
+# a daemon that takes the connection and never answers: said so, not
+# "closed the connection"
+python3 -c '
+import socket, sys, time
+s = socket.socket(socket.AF_UNIX)
+s.bind(sys.argv[1])
+s.listen(1)
+c, _ = s.accept()
+time.sleep(20)' "$T/mute.sock" &
+mute=$!
+wait_until 5 test -S "$T/mute.sock"
+expect_exit 1 ./flexrig status --socket "$T/mute.sock"
+expect_out "flexrigd did not answer within 5 s"
+kill $mute
+echo "first-errors: typo, unit, missing file, no run, no daemon, a mute daemon"
 exit 0

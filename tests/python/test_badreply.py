@@ -158,3 +158,21 @@ def test_a_subscription_that_drips(fake):
     with pytest.raises((flexrig.Timeout, flexrig.BadReply)):
         next(s)
     assert time.monotonic() - t0 < 3
+
+
+def test_a_start_may_take_longer_than_other_replies(fake, scratch):
+    """A start's reply comes once the daemon has prepared it (an LQG's
+    design, the arm at rest): it has start_timeout, not timeout."""
+    exp = os.path.join(scratch, "exp.yaml")
+    with open(exp, "w") as f:
+        f.write("name: x\n")
+    rep = b'{"ok":true,"experiment":"x","dir":"/tmp/x","ticks":1,"duration_s":0.01,"hdf5":false}\n'
+    d = fake([rep], drip=0.02)  # about 1.7 s for the whole line
+    with flexrig.Client(d.path, timeout=0.5, start_timeout=10) as c:
+        assert c.start(exp)["dir"] == "/tmp/x"
+    d = fake([rep], drip=0.02)
+    with flexrig.Client(d.path, timeout=10, start_timeout=0.5) as c:
+        t0 = time.monotonic()
+        with pytest.raises(flexrig.Timeout):
+            c.start(exp)
+        assert time.monotonic() - t0 < 2

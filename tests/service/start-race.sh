@@ -72,4 +72,21 @@ expect_out '^start \{"ok":true,"experiment":"paper"'
 expect_exit 0 ./flexrig stop --socket "$S"
 grep -q 'experiment paper: safe at tick 0' "$T/daemon.log" ||
 	fail "the daemon's log does not say the experiment ended at tick 0: $(cat "$T/daemon.log")"
+
+# a client that leaves before its start's reply (its deadline passed, or
+# it was interrupted) does not leave the arm moving with nobody told: the
+# prepared start is not started
+python3 - "$S" "$PWD/config/paper.yaml" "$T/long.csv" >"$T/out" 2>&1 <<'PY3'
+import json, os, socket, sys
+a = socket.socket(socket.AF_UNIX); a.connect(sys.argv[1])
+fds = [os.open(sys.argv[2], os.O_RDONLY), os.open(sys.argv[3], os.O_RDONLY)]
+socket.send_fds(a, [(json.dumps({"cmd": "start", "file": 0, "name": sys.argv[2], "cwd": "/",
+    "profiles": [1, None], "set": {"profile.joints.0.type": "csv",
+    "profile.joints.0.file": sys.argv[3]}}) + "\n").encode()], fds)
+a.close()
+PY3
+left() { grep -q 'experiment paper: its client left before it was prepared: not started' "$T/daemon.log"; }
+wait_until 20 left || fail "a start whose client left: no 'not started' in the daemon's log: $(tail -5 "$T/daemon.log")"
+expect_exit 0 ./flexrig status --socket "$S"
+expect_out '^flexrigd: idle'
 exit 0

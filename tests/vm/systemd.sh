@@ -5,13 +5,19 @@
 # booted as the initramfs of Debian's packaged kernel under QEMU with
 # systemd as PID 1, comedi_test loaded at boot, and the package of `make
 # deb` in it.  The guest (tests/vm/guest-systemd/run.sh, run by a test
-# unit) installs it with `apt-get install ./flexrig_*.deb` (no network:
-# the root file system holds the package's Depends already) and checks
-# that flexrigd.service is enabled and not started, reaches READY, runs
-# experiments, leaves the DACs at 0 V after kill -9 (ExecStopPost, read
-# back through AO -> AI) and is restarted, that a stalled loop is killed
-# by the watchdog, that flexrig-web.service serves the daemon's metrics,
-# and that remove keeps /var/lib/flexrig and purge removes it.
+# unit) installs both packages with `apt-get install ./flexrig_*.deb
+# ./python3-flexrig_*.deb` (no network: the root file system holds their
+# Depends already) and checks that flexrigd.service is enabled and not
+# started, reaches READY, runs experiments, leaves the DACs at 0 V after
+# kill -9 (ExecStopPost, read back through AO -> AI) and is restarted,
+# that a stalled loop is killed by the watchdog, that flexrig-web.service
+# serves the daemon's metrics; that an unprivileged member of group
+# flexrig, against the service user's daemon, runs its own 0600 file, gets
+# a run into its group-writable directory and nothing where it may not
+# write, no byte of a file it cannot read, runs docs/python.md's snippet
+# with the installed Python package, and builds a control plugin against
+# the installed header that the service runs once root installs it (and
+# not before); and that remove keeps /var/lib/flexrig and purge removes it.
 # Prints "ok   vm-systemd/NAME" / "FAIL vm-systemd/NAME" lines and closes
 # with "vm-systemd: N passed, N failed".  A machine that cannot build the
 # image fails loudly as vm-systemd/prepare.  Facts behind the choices:
@@ -45,7 +51,7 @@ lib_packages() {
 # The package's Depends as debootstrap's list: each first alternative,
 # without its version.
 deb_depends() {
-	dpkg-deb -f "$1" Depends | tr ',' '\n' | sed -e 's/|.*//' -e 's/(.*//' -e 's/ //g' |
+	dpkg-deb -f "$1" Depends | tr ',' '\n' | sed -e 's/|.*//' -e 's/(.*//' -e 's/:any//' -e 's/ //g' |
 		grep . | sort -u | tr '\n' ',' | sed 's/,$//'
 }
 
@@ -56,9 +62,11 @@ deb_depends() {
 vm_debian() {
 	cc -O2 -o "$SD/bin/comedi-peek" tests/vm/comedi_peek.c -lcomedi || return 1
 	libs=$(lib_packages "$SD/bin/comedi-peek")
-	# procps: /bin/kill, the unit's ExecReload (every real system has it)
-	pkgs="systemd,systemd-sysv,udev,dbus,kmod,procps,$(deb_depends "$DEB"),$libs"
-	key="rootfs 2: $pkgs" # bump the number when vm_debian changes
+	# procps: /bin/kill, the unit's ExecReload (every real system has it);
+	# gcc and libc6-dev: a member builds a control plugin against the
+	# installed header (docs/controllers.md)
+	pkgs="systemd,systemd-sysv,udev,dbus,kmod,procps,gcc,libc6-dev,$(deb_depends "$DEB"),$(deb_depends "$PYDEB"),$libs"
+	key="rootfs 3: $pkgs" # bump the number when vm_debian changes
 	if [ -s "$VM/debian.cpio.gz" ] && [ "$(cat "$VM/debian.key" 2>/dev/null)" = "$key" ]; then
 		return 0
 	fi
@@ -101,7 +109,7 @@ vm_debian() {
 # at boot), the test unit and its script.
 vm_systemd_payload() {
 	P=$SD/payload
-	rm -rf "$P"
+	rm -rf "$P" "$SD/snip"
 	mkdir -p "$P"
 	ver=$(sed 's/^linux-image-//' "$VM"/kernel/*.ok)
 	md=$P/usr/lib/modules/$ver/kernel/drivers/comedi
@@ -113,7 +121,13 @@ vm_systemd_payload() {
 	mkdir -p "$P/etc/modules-load.d" "$P/etc/systemd/system/multi-user.target.wants" \
 		"$P/flexrig-test"
 	echo comedi_test >"$P/etc/modules-load.d/comedi_test.conf"
-	cp tests/vm/guest-systemd/run.sh "$SD/bin/comedi-peek" "$DEB" "$P/flexrig-test/"
+	cp tests/vm/guest-systemd/run.sh "$SD/bin/comedi-peek" "$DEB" "$PYDEB" "$P/flexrig-test/"
+	# docs/python.md's first Python snippet, as tools/snippets.py extracts it
+	python3 tools/snippets.py write "$SD/snip" docs/python.md || return 1
+	py=$(awk -F'\t' '$1 ~ /\.py$/ && $3 == "" { print $1; exit }' "$SD/snip/index")
+	[ -n "$py" ] || return 1
+	cp "$SD/snip/$py" "$P/flexrig-test/python-snippet.py"
+	awk -F'\t' -v f="$py" '$1 == f { print $2 }' "$SD/snip/index" >"$P/flexrig-test/python-snippet.where"
 	cat >"$P/etc/systemd/system/flexrig-vmtest.service" <<-'EOF'
 	[Unit]
 	Description=flexrig full-system test
@@ -126,7 +140,7 @@ vm_systemd_payload() {
 	StandardOutput=tty
 	StandardError=tty
 	TTYPath=/dev/ttyS0
-	RuntimeMaxSec=360
+	RuntimeMaxSec=600
 	[Install]
 	WantedBy=multi-user.target
 	EOF
@@ -144,6 +158,8 @@ command -v debootstrap >/dev/null || prep_fail "no debootstrap (tools/apt-packag
 make -s deb >"$SD/deb.log" 2>&1 || { cat "$SD/deb.log"; prep_fail "make deb failed"; }
 DEB=$(ls "$B"/deb/flexrig_"$(cat VERSION)"_*.deb 2>/dev/null | head -1)
 [ -s "$DEB" ] || prep_fail "make deb made no $B/deb/flexrig_$(cat VERSION)_*.deb"
+PYDEB=$(ls "$B"/deb/python3-flexrig_"$(cat VERSION)"_all.deb 2>/dev/null | head -1)
+[ -s "$PYDEB" ] || prep_fail "make deb made no $B/deb/python3-flexrig_$(cat VERSION)_all.deb"
 vm_debian || prep_fail "debootstrap or packing the root file system failed ($VM/debootstrap.log)"
 vm_systemd_payload || prep_fail "the payload failed"
 t1=$(date +%s.%N)
@@ -151,7 +167,7 @@ log=$SD/console.log
 accel=tcg
 [ -w /dev/kvm ] && accel=kvm
 boot() {
-	timeout 460 qemu-system-x86_64 -M pc -accel $accel -m 768 -smp 2 -nographic -nic none \
+	timeout 700 qemu-system-x86_64 -M pc -accel $accel -m 2048 -smp 2 -nographic -nic none \
 		-no-reboot -kernel "$VM/kernel/vmlinuz" -initrd "$SD/initrd.gz" \
 		-append "console=ttyS0 quiet panic=-1 systemd.show_status=0" </dev/null >"$log" 2>&1
 }

@@ -37,13 +37,14 @@ echo "VMTEST BOOT $(now)"
 
 # the package, as an operator installs it (no network: its Depends are in the image)
 cd /flexrig-test
-if DEBIAN_FRONTEND=noninteractive apt-get install -y ./flexrig_*.deb >/tmp/apt 2>&1 &&
-	dpkg-query -W -f='${Status} ${Version}' flexrig >/tmp/dpkg 2>&1 &&
-	grep -q '^install ok installed ' /tmp/dpkg; then
+if DEBIAN_FRONTEND=noninteractive apt-get install -y ./flexrig_*.deb ./python3-flexrig_*.deb \
+	>/tmp/apt 2>&1 && dpkg-query -W -f='${Status} ${Version}' flexrig >/tmp/dpkg 2>&1 &&
+	grep -q '^install ok installed ' /tmp/dpkg &&
+	[ "$(dpkg-query -W -f='${Status} ${Version}' python3-flexrig 2>&1)" = "install ok installed $(dpkg-query -W -f='${Version}' flexrig)" ]; then
 	ok apt-install
-	echo "VMTEST NOTE installed $(cat /tmp/dpkg)"
+	echo "VMTEST NOTE installed $(cat /tmp/dpkg), python3-flexrig too"
 else
-	bad apt-install "apt-get install ./flexrig_*.deb" /tmp/apt
+	bad apt-install "apt-get install ./flexrig_*.deb ./python3-flexrig_*.deb" /tmp/apt
 fi
 cd /
 # enabled, as Debian's packages are, but not started: rig.yaml comes first
@@ -203,7 +204,92 @@ else
 fi
 [ "$(systemctl show -p ActiveState --value flexrig-web.service)" = active ] && ok web-active ||
 	bad web-active "flexrig-web.service $(systemctl show -p ActiveState --value flexrig-web.service)"
-systemctl stop flexrig-web.service $U
+systemctl stop flexrig-web.service
+
+# An unprivileged member of group flexrig (useradd -G flexrig, as
+# docs/service.md adds one) against the service user's daemon: the
+# member's files are opened by the member and passed as descriptors
+# (docs/socket.md, "Files"); the daemon, user flexrig, runs what the
+# member can read and writes only where the member could.  The daemon's
+# rig is config/paper-lqr.yaml's (a closed loop, for the plugin below).
+M=/home/member
+useradd -m -s /bin/sh -G flexrig member >/tmp/useradd 2>&1 || bad member-user "useradd" /tmp/useradd
+chmod 700 $M
+as_member() { (cd $M && setpriv --reuid=member --regid=member --init-groups \
+	env HOME=$M USER=member LOGNAME=member PATH=/usr/bin:/bin "$@"); }
+SVC="--set output.dir=/var/lib/flexrig/runs --set daemon.socket_path=/run/flexrig/flexrigd.sock
+--set daemon.group=flexrig --set loop.priority=80 --set safety.max_consecutive_overruns=0"
+flexrig check $ETC/examples/paper-lqr.yaml $SVC >/tmp/check 2>&1 || bad member-rig "flexrig check" /tmp/check
+tail -n +2 /tmp/check >$ETC/rig.yaml
+systemctl restart $U
+wait_for 60 active || { journal x; bad member-rig "the LQR sim rig did not come up" /tmp/journal.txt; }
+cp $ETC/rig.yaml $M/mine.yaml
+chown member:member $M/mine.yaml
+chmod 600 $M/mine.yaml
+# its own 0600 file in its 0700 home; the run where the service's runs go
+as_member flexrig start --wait mine.yaml --set loop.duration_s=3 >/tmp/m 2>&1 &&
+	grep -q 'completed' /tmp/m && grep -q 'into /var/lib/flexrig/runs/paper-lqr-' /tmp/m &&
+	ok member-own-0600-file || bad member-own-0600-file "flexrig start --wait mine.yaml" /tmp/m
+# --out into its own group-writable directory (inside the 0700 home: the
+# daemon writes through the directory it was passed, not a path)
+mkdir $M/shared
+chown member:flexrig $M/shared
+chmod 2770 $M/shared
+as_member flexrig start --wait mine.yaml --set loop.duration_s=0.5 --out shared/r1 >/tmp/m 2>&1 &&
+	[ "$(stat -c %U $M/shared/r1/summary.json 2>&1)" = flexrig ] &&
+	grep -q '"end_reason": *"completed"' $M/shared/r1/summary.json &&
+	ok member-out-own-dir || bad member-out-own-dir "--out shared/r1: $(ls -l $M/shared/r1 2>&1)" /tmp/m
+# nothing where the member may not write: root's home, the daemon's own state
+as_member flexrig start mine.yaml --set loop.duration_s=0.5 --out /root/r2 >/tmp/m 2>&1
+rc1=$?
+as_member flexrig start mine.yaml --set loop.duration_s=0.5 --out /var/lib/flexrig/r3 >/tmp/m2 2>&1
+rc2=$?
+[ $rc1 -ne 0 ] && [ $rc2 -ne 0 ] && [ ! -e /root/r2 ] && [ ! -e /var/lib/flexrig/r3 ] &&
+	ok member-out-refused ||
+	bad member-out-refused "exit $rc1 and $rc2; $(ls -d /root/r2 /var/lib/flexrig/r3 2>&1)" /tmp/m /tmp/m2
+# no byte of a file the member cannot read: a symlink to /etc/shadow, and a
+# start by path from a client of its own (the daemon opens no client's path)
+ln -s /etc/shadow $M/shadow.yaml
+as_member flexrig start shadow.yaml >/tmp/m 2>&1
+rc=$?
+as_member python3 -c '
+import socket
+s = socket.socket(socket.AF_UNIX)
+s.settimeout(10)
+s.connect("/run/flexrig/flexrigd.sock")
+s.sendall(b"{\"cmd\":\"start\",\"file\":\"/etc/shadow\"}\n")
+print(s.recv(65536).decode())' >/tmp/m2 2>&1
+[ $rc -ne 0 ] && ! grep -q 'root:' /tmp/m /tmp/m2 && grep -q '"ok": *false' /tmp/m2 &&
+	grep -q descriptor /tmp/m2 && ok member-no-foreign-bytes ||
+	bad member-no-foreign-bytes "start of a link to /etc/shadow exit $rc; a path-based start:" /tmp/m /tmp/m2
+# docs/python.md's first snippet, as written, with the installed package
+# (no PYTHONPATH) and the service's socket (no FLEXRIG_SOCKET); its
+# config/paper.yaml is the member's copy of the rig the daemon drives
+mkdir -p $M/snip/config
+cp /flexrig-test/python-snippet.py $M/snip/
+cp $ETC/rig.yaml $M/snip/config/paper.yaml
+chown -R member:member $M/snip
+as_member sh -c 'cd snip && python3 python-snippet.py' >/tmp/m 2>&1 &&
+	as_member python3 -c 'import flexrig; print(flexrig.__file__)' >/tmp/m2 2>&1 &&
+	grep -q '^/usr/lib/python3/dist-packages/flexrig/' /tmp/m2 && ok python-snippet ||
+	bad python-snippet "$(cat /flexrig-test/python-snippet.where) as the member" /tmp/m /tmp/m2
+# a control plugin built against the installed header (docs/controllers.md):
+# refused from the member's home, run by the service once root installs it
+as_member cc -shared -fPIC -O2 -Wall -I/usr/include/flexrig -o lqr_mine.so \
+	/usr/share/doc/flexrig/examples/controllers/lqr.c >/tmp/m 2>&1 && ok plugin-build ||
+	bad plugin-build "cc -shared -fPIC -I/usr/include/flexrig .../lqr.c" /tmp/m
+P="--set control.type=plugin --set loop.duration_s=2"
+as_member flexrig start mine.yaml $P --set control.plugin.path=$M/lqr_mine.so >/tmp/m 2>&1
+rc=$?
+[ $rc -ne 0 ] && grep -q plugin_dirs /tmp/m && ok plugin-outside-refused ||
+	bad plugin-outside-refused "a plugin in the member's home: exit $rc" /tmp/m
+install -m 644 $M/lqr_mine.so $ETC/controllers/lqr_mine.so
+as_member flexrig start --wait mine.yaml $P --set control.plugin.path=lqr_mine.so >/tmp/m 2>&1
+d=$(sed -n 's/.* into \(\/[^ ]*\).*/\1/p' /tmp/m | head -1)
+grep -q 'completed' /tmp/m && grep -q '"path": *"/etc/flexrig/controllers/lqr_mine.so"' "$d/summary.json" &&
+	grep -q '"outputs_clamped": *0' "$d/summary.json" && ok plugin-service-run ||
+	bad plugin-service-run "flexrig start --wait with control.plugin.path=lqr_mine.so ($d)" /tmp/m
+systemctl stop $U
 
 # remove keeps the runs; purge removes the state, and the units are gone
 DEBIAN_FRONTEND=noninteractive apt-get remove -y flexrig >/tmp/apt 2>&1 && [ ! -e /usr/bin/flexrigd ] &&
