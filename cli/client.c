@@ -292,9 +292,32 @@ static void absolute(const char *name, char *out, size_t len)
 		errmsg(out, len, "%s", name);
 }
 
-/* The run directory @out, made if missing and opened, with our rights.  Return: fd or -errno. */
-static int open_out(const char *out, char *err, size_t errlen)
+/*
+ * The run directory @dfd, just made by us, given to flexrigd on @sfd when
+ * it runs as a user of its own (the service's): it writes its files there
+ * with its own rights, so the directory gets the daemon's group (when we
+ * are in it, as its clients are) and g+rwx, setgid so that the run's
+ * files are that group's too and we can read them.  A daemon run as root
+ * or as us needs nothing; where we cannot, the daemon's own error says why.
+ */
+static void share_out(int sfd, int dfd)
 {
+	struct ucred uc;
+	socklen_t len = sizeof(uc);
+	struct stat sb;
+
+	if (getsockopt(sfd, SOL_SOCKET, SO_PEERCRED, &uc, &len) || uc.uid == 0 ||
+	    uc.uid == geteuid() || fstat(dfd, &sb) || sb.st_uid != geteuid())
+		return;
+	if (sb.st_gid != uc.gid && fchown(dfd, (uid_t)-1, uc.gid))
+		return;
+	(void)fchmod(dfd, (sb.st_mode & 07777) | S_IRWXG | S_ISGID);
+}
+
+/* The run directory @out, made if missing and opened, with our rights.  Return: fd or -errno. */
+static int open_out(int sfd, const char *out, char *err, size_t errlen)
+{
+	bool made = access(out, F_OK) != 0;
 	int fd, ret = outfile_mkdir_p(out, err, errlen);
 
 	if (ret)
@@ -303,6 +326,8 @@ static int open_out(const char *out, char *err, size_t errlen)
 	if (fd < 0) {
 		ret = -errno;
 		errmsg(err, errlen, "%s: cannot open: %s", out, strerror(errno));
+	} else if (made) {
+		share_out(sfd, fd);
 	}
 	return fd < 0 ? ret : fd;
 }
@@ -312,8 +337,8 @@ static int open_out(const char *out, char *err, size_t errlen)
  * directory, @out as "out", @set.  Return: the request, or NULL with
  * @err and @code set.
  */
-static json_t *start_req(const char *file, const char *out, json_t *set, struct start_fds *f,
-			 char *err, size_t errlen, int *code)
+static json_t *start_req(int sfd, const char *file, const char *out, json_t *set,
+			 struct start_fds *f, char *err, size_t errlen, int *code)
 {
 	char name[PATH_MAX], cwd[PATH_MAX];
 	json_t *req;
@@ -327,7 +352,7 @@ static json_t *start_req(const char *file, const char *out, json_t *set, struct 
 	req = json_pack("{s:s, s:i, s:s, s:s}", "cmd", "start", "file", add_fd(f, fd), "name", name,
 			"cwd", getcwd(cwd, sizeof(cwd)) ? cwd : "/");
 	if (out) {
-		fd = open_out(out, err, errlen);
+		fd = open_out(sfd, out, err, errlen);
 		if (fd < 0) {
 			*code = EXIT_IOERR;
 			json_decref(req);
@@ -375,7 +400,7 @@ json_t *client_start(int sfd, const char *file, const char *out, json_t *set, ch
 		     size_t errlen, int *code)
 {
 	struct start_fds f = {.n = 0};
-	json_t *req = start_req(file, out, set, &f, err, errlen, code), *rep = NULL, *need;
+	json_t *req = start_req(sfd, file, out, set, &f, err, errlen, code), *rep = NULL, *need;
 
 	if (!req)
 		goto out;

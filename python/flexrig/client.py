@@ -12,6 +12,7 @@ import json
 import os
 import socket as _socket
 import stat
+import struct
 import time
 
 import numpy as np
@@ -195,13 +196,38 @@ def _open_file(path, what):
     return fd
 
 
-def _open_dir(path):
-    """The run directory path, made if missing and opened with this process's rights."""
+def _open_dir(path, sock):
+    """The run directory path, made if missing and opened with this
+    process's rights; one it made is shared with the daemon on sock (_share_dir)."""
     try:
+        made = not os.path.lexists(path)
         os.makedirs(path, exist_ok=True)
-        return os.open(path, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+        fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
     except OSError as e:
         raise FlexrigError(f"{path}: cannot make or open the run directory: {e.strerror}") from None
+    if made:
+        _share_dir(sock, fd)
+    return fd
+
+
+def _share_dir(sock, fd):
+    """The run directory fd, just made, given to a flexrigd that runs as a
+    user of its own (the service's): it writes the run with its own rights,
+    so the directory gets the daemon's group (when this user is in it, as
+    its clients are), g+rwx and setgid (the run's files that group's, so
+    that this user reads them).  A daemon run as root or as this user
+    needs nothing; where this user cannot, the daemon's own error says why."""
+    try:
+        _pid, uid, gid = struct.unpack("3i", sock.getsockopt(
+            _socket.SOL_SOCKET, _socket.SO_PEERCRED, struct.calcsize("3i")))
+        st = os.fstat(fd)
+        if uid in (0, os.geteuid()) or st.st_uid != os.geteuid():
+            return
+        if st.st_gid != gid:
+            os.fchown(fd, -1, gid)
+        os.fchmod(fd, stat.S_IMODE(st.st_mode) | stat.S_IRWXG | stat.S_ISGID)
+    except OSError:
+        pass
 
 
 def _set_value(v):
@@ -268,11 +294,13 @@ class Client:
         # the daemon opens no path of ours: this process opens the file,
         # the run directory and the CSV profiles and passes them (docs/socket.md)
         file = os.fspath(file)
+        if self._conn is None or self._conn.sock is None:
+            self._conn = _Conn(self.socket, self.timeout)
         fds = [_open_file(file, "")]
         try:
             req = {"cmd": "start", "file": 0, "name": os.path.realpath(file), "cwd": os.getcwd()}
             if out is not None:
-                fds.append(_open_dir(os.fspath(out)))
+                fds.append(_open_dir(os.fspath(out), self._conn.sock))
                 req["out"] = len(fds) - 1
             if set:
                 req["set"] = {str(k): _set_value(v) for k, v in set.items()}
