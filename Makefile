@@ -69,7 +69,7 @@ EXPORT_SRC := analysis/export.c analysis/exportin.c analysis/h5write.c analysis/
 LIB_SRC := $(wildcard config/*.c model/*.c) \
            $(filter-out daemon/flexrigd.c,$(wildcard daemon/*.c)) \
            $(filter-out cli/flexrig.c $(EXPORT_SRC),$(wildcard analysis/*.c cli/*.c)) \
-           $(filter-out web/web.c web/webconn.c web/metrics.c,$(wildcard web/*.c))
+           $(filter-out web/web.c web/webconn.c web/webreq.c web/metrics.c,$(wildcard web/*.c))
 LIB_OBJ := $(LIB_SRC:%.c=$(B)/%.o)
 LIB     := $(B)/libflexrig.a
 # HAL backends are linked as objects, not from the archive: hal.c finds
@@ -121,7 +121,7 @@ endif
 # library is not linked but opened by web/mhd.c (docs/performance.md, "Linking").
 ifneq ($(HAVE_WEB),)
 NPM_DIR  := $(B)/npm
-WEB_OBJ  := $(B)/web/web.o $(B)/web/webconn.o $(B)/web/assets.o $(B)/web/metrics.o $(B)/web/mhd.o
+WEB_OBJ  := $(B)/web/web.o $(B)/web/webconn.o $(B)/web/webreq.o $(B)/web/assets.o $(B)/web/metrics.o $(B)/web/mhd.o
 WEB_LIBS :=
 endif
 

@@ -23,7 +23,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <strings.h>
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
@@ -360,57 +359,6 @@ static enum MHD_Result do_metrics(struct web *w, struct MHD_Connection *c)
 
 /* ---- dispatch ---- */
 
-/* Counts the request's headers called @cls's name. */
-struct header_count {
-	const char *name;
-	int n;
-};
-
-static enum MHD_Result count_header(void *cls, enum MHD_ValueKind kind, const char *key,
-				    const char *value)
-{
-	struct header_count *hc = cls;
-
-	(void)kind;
-	(void)value;
-	if (key && !strcasecmp(key, hc->name))
-		hc->n++;
-	return MHD_YES;
-}
-
-static int header_count(struct MHD_Connection *c, const char *name)
-{
-	struct header_count hc = {name, 0};
-
-	MHD_get_connection_values(c, MHD_HEADER_KIND, count_header, &hc);
-	return hc.n;
-}
-
-/*
- * What makes a request mean two things to two readers, so that a check
- * on one reading lets the other through: more than one Host (webauth
- * reads the first), Content-Length beside Transfer-Encoding (RFC 9112
- * 6.3: a sign of request smuggling).  Return: why, or NULL.
- */
-static const char *request_ambiguity(struct MHD_Connection *c)
-{
-	const char *host = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_HOST);
-
-	if (header_count(c, MHD_HTTP_HEADER_HOST) > 1)
-		return "more than one Host header";
-	/* no Host, or one a reader could take for another name (`Host :`) */
-	if (!host)
-		return "no Host header";
-	if (!host[strspn(host, " \t")])
-		return "an empty Host header";
-	if (header_count(c, MHD_HTTP_HEADER_CONTENT_LENGTH) > 1)
-		return "more than one Content-Length header";
-	if (header_count(c, MHD_HTTP_HEADER_CONTENT_LENGTH) &&
-	    header_count(c, MHD_HTTP_HEADER_TRANSFER_ENCODING))
-		return "both Content-Length and Transfer-Encoding";
-	return NULL;
-}
-
 /* 400, and the connection closed after it: what follows cannot be trusted. */
 static enum MHD_Result respond_bad_request(struct MHD_Connection *c, const char *why)
 {
@@ -468,7 +416,7 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 
 	(void)version;
 	if (!*con_cls) {
-		const char *bad = request_ambiguity(c);
+		const char *bad = request_ambiguity(c, method);
 		if (bad)
 			return respond_bad_request(c, bad);
 	}

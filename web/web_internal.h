@@ -1,8 +1,9 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
- * web_internal.h - what web.c (requests and set-up) and webconn.c (who
- * may connect, and the reaper of slow requests) share: the server's one
- * context struct and its connections' table.
+ * web_internal.h - what web.c (requests and set-up), webconn.c (who
+ * may connect, and the reaper of slow requests) and webreq.c (requests
+ * refused unread) share: the server's one context struct and its
+ * connections' table.
  */
 #ifndef FLEXRIG_WEB_INTERNAL_H
 #define FLEXRIG_WEB_INTERNAL_H
@@ -70,5 +71,8 @@ void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
 void on_connection(void *cls, struct MHD_Connection *c, void **ctx,
 		   enum MHD_ConnectionNotificationCode toe);
 void *reaper_main(void *arg);
+
+/* Why the request on @c (@method: the handler's) is refused unread, or NULL (webreq.c). */
+const char *request_ambiguity(struct MHD_Connection *c, const char *method);
 
 #endif

@@ -4,7 +4,10 @@
 # do not starve the scrapes from that address: the oldest unfinished
 # request is cut to make room, so all 40 scrapes of /metrics get a 200.
 # And requests a reader could take for another: no Host, an empty Host
-# and `Host :` are a 400.
+# and `Host :` are a 400; so is a folded header line (obs-fold, RFC 9112
+# 5.2: a line that starts with a space or tab), of any header or of Host,
+# with CRLF or bare LF, on HTTP/1.1 or 1.0, and the connection is closed
+# (as is a first header line that starts with one).
 . tests/lib.sh
 
 ./flexrig web --help >/dev/null 2>&1 ||
@@ -34,6 +37,34 @@ for req in "GET / HTTP/1.1\r\n\r\n" "GET / HTTP/1.1\r\nHost:\r\n\r\n" \
 done
 odd raw "$U" "GET / HTTP/1.1\r\nHost: 127.0.0.1:$port\r\n\r\n"
 jq -e '.status == 200' "$T/out" >/dev/null || fail "a plain GET /: $(cat "$T/out")"
+
+H="Host: 127.0.0.1:$port"
+tab=$(printf '\t')
+for req in "GET /metrics HTTP/1.1\r\n$H\r\nX-A: a\r\n b\r\n\r\n" \
+	"GET / HTTP/1.1\r\nX-A: a\r\n${tab}b c\r\n$H\r\n\r\n" \
+	"GET / HTTP/1.1\r\nHost: 127.0.0.1:\r\n $port\r\n\r\n" \
+	"GET / HTTP/1.1\r\nHost: evil.example\r\n x\r\n$H\r\n\r\n" \
+	"GET / HTTP/1.1\r\n$H\r\n \r\n\r\n" \
+	"GET / HTTP/1.1\n$H\nX-A: a\n b\n\n" \
+	"GET / HTTP/1.1\r\n X-A: a\r\n$H\r\n\r\n" \
+	"GET / HTTP/1.0\r\n$H\r\nX-A: a\r\n b\r\n\r\n"; do
+	odd raw "$U" "$req"
+	jq -e '.status == 400 and .closed' "$T/out" >/dev/null || {
+		echo "FAIL: folded: $req: $(cat "$T/out" | head -c 300)"
+		nfail=$((nfail + 1))
+	}
+done
+# no fold: spaces and tabs inside and after values, an empty value, a
+# cookie, bare LF
+for req in "GET /metrics HTTP/1.1\r\n$H\r\nX-A: a b${tab} \r\nX-B:\r\nX-C:${tab}c\r\n\r\n" \
+	"GET / HTTP/1.1\r\nCookie: a=1; b=2\r\nX-D: d\r\n$H\r\n\r\n" \
+	"GET / HTTP/1.1\n$H\nX-A: a\n\n"; do
+	odd raw "$U" "$req"
+	jq -e '.status == 200' "$T/out" >/dev/null || {
+		echo "FAIL: not folded: $req: $(cat "$T/out" | head -c 300)"
+		nfail=$((nfail + 1))
+	}
+done
 
 odd loris "$U" 16
 jq -e '.ok == 40' "$T/out" >/dev/null || {
