@@ -8,7 +8,14 @@
 # PYTHONPATH=python as docs/python.md says).  A block the docs mark
 # <!-- snippet: skip REASON --> (the hardware, root, another machine) is
 # skipped and named with its reason; any other that fails fails the test.
+# And no command escapes it: an indented code block, a fenced block with
+# no info string, or shell or Python marked otherwise (```bash,
+# ```console, ...) fails the test, named (tools/snippets.py check).
 . tests/lib.sh
+
+python3 tools/snippets.py check >"$T/check" 2>&1 ||
+	fail "code blocks this test would not run or could not tell from output:
+$(sed 's/^/  /' "$T/check")"
 
 top=$(pwd)
 S=$T/flexrigd.sock
