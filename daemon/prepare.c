@@ -351,6 +351,10 @@ struct exp *exp_prepare_at(const struct cfg *c, const struct loop *l, const stru
 	if (ret)
 		goto err_ring;
 	e->log_open = true;
+	/* summary.json's margins are the design's: not designed once more at the
+	 * run's end, on the socket thread (seconds on a slow machine) */
+	if (e->lqr)
+		e->log.margins = &e->lqr_ctl.g.margins;
 	return e;
 
 err_ring:

@@ -21,7 +21,9 @@
 #include "daemon/ring.h"
 #include "hal/runcols.h"
 
-#define RUNLOG_FLUSH_MS 100 /* run.csv is flushed at least this often */
+struct lqg_margins;
+
+#define RUNLOG_FLUSH_MS 100	  /* run.csv is flushed at least this often */
 #define RUNLOG_NCOLS	RUNCOLS_N /* run.csv's columns: the table of hal/runcols.c */
 
 /* What the loop knows at the end, for summary.json. */
@@ -62,6 +64,9 @@ struct runlog {
 	_Atomic uint64_t rows; /* rows written */
 	_Atomic int io_error;  /* first write error (-errno), 0 if none */
 	const struct cfg *cfg; /* must stay valid until runlog_close */
+	/* the run's LQR's margins, from its design at start (summary.json's
+	 * "margins"), valid as long; NULL: designed again from cfg */
+	const struct lqg_margins *margins;
 	/* config.yaml: written by runlog_open, synced and renamed into place
 	 * by a thread of its own while the experiment starts (joined by
 	 * runlog_close, which reports its error) */

@@ -187,13 +187,18 @@ static json_t *shaper_json(const struct cfg *c)
 	return shaping_json(&sh);
 }
 
-/* The LQR's margins (designed the same way at start, so it succeeds), or null. */
-static json_t *margins_json(const struct cfg *c)
+/*
+ * The LQR's margins: those of the run's own design, else designed again
+ * from @w's config (the same way as at start, so it succeeds), or null.
+ */
+static json_t *margins_json(const struct runlog *w)
 {
 	struct lqg_margins mg;
 	char err[CFG_ERR_MAX];
 
-	if (lqg_design_margins(c, &mg, err, sizeof(err)))
+	if (w->margins)
+		return lqg_margins_json(w->margins);
+	if (lqg_design_margins(w->cfg, &mg, err, sizeof(err)))
 		return json_pack("{s:s}", "error", err);
 	return lqg_margins_json(&mg);
 }
@@ -231,7 +236,7 @@ static json_t *summary_json(struct jb *b, const struct runlog *w, const struct r
 	jb_set(b, root, "observer", observer_json(b, csv));
 	jb_set(b, root, "estimator", estimator_json(b, csv));
 	jb_set(b, root, "shaper", shaper_json(c));
-	jb_set(b, root, "margins", margins_json(c));
+	jb_set(b, root, "margins", margins_json(w));
 	if (st && st->plugin_name) {
 		json_t *pl = json_object();
 
