@@ -174,7 +174,7 @@ dpid=
 # locks its memory, and an 8 MiB limit leaves no room to read a file)
 if [ "$(ulimit -Hl)" != unlimited ]; then
 	[ $nfail -eq 0 ] || fail "$nfail of the checks above"
-	echo "clientfiles: 120 flipped starts, 0 leaks; the service-user pass needs RLIMIT_MEMLOCK unlimited, this machine allows $(ulimit -Hl) KiB: not run"
+	echo "clientfiles: 120 flipped starts, 0 leaks; the service-user pass needs RLIMIT_MEMLOCK unlimited, this machine allows $(ulimit -Hl) KiB: not run here (tests/vm/systemd.sh runs its checks against the installed service, user flexrig)"
 	exit 0
 fi
 # the same daemon as a service user of its own (in daemon.group), the
