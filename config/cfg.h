@@ -349,6 +349,7 @@ struct cfg_lqr {
 	double min_disk_margin;			/* alpha; 0 = none */
 	double integral_rad_s[CFG_JOINTS];	/* size of the angle error's integral; 0 = none */
 	double integral_band_rad;		/* the error integrated is clipped to +/- this */
+	double prefilter_s;			/* the reference model's 2 % settling time; 0 = none */
 };
 
 /* control.plugin.params: a free mapping of scalars, kept as the text written. */

@@ -439,6 +439,8 @@ const struct key cfg_keys[] = {
 	     "integral action: the size of the tracked angle's error integral that costs as the other sizes do [joint 1, joint 2]; 0 = none (docs/closed-loop.md, \"Offset-free\")"),
 	NUM( "control.lqr.integral_band_rad",        OFF(control.lqr.integral_band_rad),  "rad",   0, 10,  KF_LO_OPEN, 0.005,
 	     "the error the integral takes is clipped to +/- this, so a large step does not wind it up"),
+	NUM( "control.lqr.prefilter_s",              OFF(control.lqr.prefilter_s),        "s",     0, 100, 0,          0,
+	     "each setpoint passes through a critically damped third-order reference model with this 2 % settling time before the LQR sees it, the feed-forward from its rate, acceleration and jerk; 0 = none (docs/closed-loop.md, \"Reference prefilter\")"),
 	MAP( "control.plugin",                       0,
 	     "control.type plugin: a control law in a shared object, called every tick (docs/controllers.md)"),
 	PATH("control.plugin.path",                  OFF(control.plugin.path),                                   KF_BARE,

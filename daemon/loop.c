@@ -312,19 +312,23 @@ static bool control_plugin(const struct loop *l, struct exp *e, const struct hal
 			   struct hal_out *out, char *msg, size_t len)
 {
 	struct flexrig_ctl_input *pi = &e->plug.in;
-	double sp[4], period_s = (double)l->period_ns * 1e-9;
+	double sp[2][4], period_s = (double)l->period_ns * 1e-9;
 
 	pi->t_s = t_s;
 	pi->tick = e->tick;
 	pi->have_estimate = e->kalman;
 	pi->xhat = e->kalman ? e->est.x : NULL;
 	for (int j = 0; j < 2; j++) {
-		setpoint_derivs(&e->prof[j], t_s, period_s, sp);
-		setpoint_rad[j] = sp[0];
-		pi->sp_rad[j] = sp[0];
-		pi->sp_rate_rad_per_s[j] = sp[1];
-		pi->sp_acc_rad_per_s2[j] = sp[2];
-		pi->sp_jerk_rad_per_s3[j] = sp[3];
+		setpoint_derivs(&e->prof[j], t_s, period_s, sp[j]);
+		setpoint_rad[j] = sp[j][0];
+	}
+	if (e->plugin_lqr) /* what the built-in LQR would track */
+		lqr_shape(&e->lqr_ctl, sp);
+	for (int j = 0; j < 2; j++) {
+		pi->sp_rad[j] = sp[j][0];
+		pi->sp_rate_rad_per_s[j] = sp[j][1];
+		pi->sp_acc_rad_per_s2[j] = sp[j][2];
+		pi->sp_jerk_rad_per_s3[j] = sp[j][3];
 		pi->hub_rad[j] = in->theta_rad[j];
 		pi->defl_m[j] = in->defl_m[j];
 		pi->tip_rad[j] = tip_rad[j];
@@ -356,7 +360,7 @@ static bool control(const struct loop *l, struct exp *e, int state, const struct
 			servo_reset(&e->servo[j]);
 			profile_set_origin(&e->prof[j], e->tip_feedback ? tip : in->theta_rad[j]);
 		}
-		if (e->lqr)
+		if (e->lqr || e->plugin_lqr)
 			lqr_reset(&e->lqr_ctl);
 		if (e->plugin)
 			plugin_reset(&e->plug);
@@ -372,6 +376,7 @@ static bool control(const struct loop *l, struct exp *e, int state, const struct
 			setpoint_derivs(&e->prof[j], t_s, period_s, sp[j]);
 			setpoint_rad[j] = sp[j][0];
 		}
+		lqr_shape(&e->lqr_ctl, sp);
 		lqr_step(&e->lqr_ctl, e->est.x, l->hal.last.dac_V, sp, out->dac_V);
 	} else if (e->plugin) {
 		if (control_plugin(l, e, in, tip_rad, t_s, setpoint_rad, out, msg, len))

@@ -5,18 +5,70 @@
 #include <math.h>
 #include <string.h>
 
+#include "config/errmsg.h"
 #include "daemon/lqr.h"
 
-int lqr_init(struct lqr *s, const struct lqg_est *k, const struct model *dm,
-	     const struct model *om, const struct cfg *c, char *err, size_t errlen)
+/*
+ * The reference model: jerk w^3 (s - r) - 3 w^2 r' - 3 w r'' for setpoint s,
+ * a triple pole at -w, whose step response 1 - e^{-wt} (1 + wt + (wt)^2 / 2)
+ * rises without overshoot and enters the 2 % band at wt = REF_X98.
+ */
+#define REF_X98 7.5159
+
+static int ref_init(struct lqr_ref *f, double settle_s, double t_s)
+{
+	double w, a[9] = {0, 1, 0, 0, 0, 1, 0, 0, 0}, b[3] = {0, 0, 0};
+
+	f->on = settle_s > 0;
+	if (!f->on)
+		return 0;
+	w = REF_X98 / settle_s;
+	a[6] = -w * w * w, a[7] = -3 * w * w, a[8] = -3 * w;
+	b[2] = w * w * w;
+	f->w = w;
+	return lqg_c2d(3, 1, a, b, t_s, f->phi, f->gam);
+}
+
+void lqr_shape(struct lqr *s, double sp[2][4])
+{
+	struct lqr_ref *f = &s->ref;
+	double w = f->w;
+
+	if (!f->on)
+		return;
+	for (int j = 0; j < 2; j++) {
+		double *r = f->r[j], u = sp[j][0], nx[3];
+
+		if (!f->primed)
+			r[0] = u, r[1] = r[2] = 0;
+		sp[j][0] = r[0];
+		sp[j][1] = r[1];
+		sp[j][2] = r[2];
+		sp[j][3] = w * w * w * (u - r[0]) - 3 * w * w * r[1] - 3 * w * r[2];
+		for (int i = 0; i < 3; i++)
+			nx[i] = f->phi[i * 3] * r[0] + f->phi[i * 3 + 1] * r[1] +
+				f->phi[i * 3 + 2] * r[2] + f->gam[i] * u;
+		memcpy(r, nx, sizeof(nx));
+	}
+	f->primed = true;
+}
+
+int lqr_init(struct lqr *s, const struct lqg_est *k, const struct model *dm, const struct model *om,
+	     const struct cfg *c, char *err, size_t errlen)
 {
 	int ret;
 
 	memset(s, 0, sizeof(*s));
+	s->t_s = c->loop.period_ms * 1e-3;
+	ret = ref_init(&s->ref, c->control.lqr.prefilter_s, s->t_s);
+	if (ret) {
+		errmsg(err, errlen, "control.lqr.prefilter_s: its reference model: %s",
+		       strerror(-ret));
+		return ret;
+	}
 	ret = lqg_ctl_design(&s->g, k, dm, om, c, err, errlen);
 	if (ret)
 		return ret;
-	s->t_s = c->loop.period_ms * 1e-3;
 	s->band_rad = c->control.lqr.integral_band_rad;
 	for (int j = 0; j < 2; j++) {
 		double lim = fmin(c->control.joints[j].limit_V, c->safety.dac_limit_V[j]);
@@ -31,6 +83,7 @@ void lqr_reset(struct lqr *s)
 {
 	s->uff_prev_V[0] = s->uff_prev_V[1] = 0;
 	s->z[0] = s->z[1] = 0;
+	s->ref.primed = false;
 }
 
 void lqr_step(struct lqr *s, const double *xhat, const double u_prev_V[2], const double sp[2][4],
@@ -58,7 +111,8 @@ void lqr_step(struct lqr *s, const double *xhat, const double u_prev_V[2], const
 		s->xref[n + j] = sp[j][1] - bend_rate;
 	}
 	for (int i = 0; i < 2; i++)
-		s->uff_V[i] = g->fu[i][0] * acc[0] + g->fu[i][1] * acc[1] + g->fv[i] * s->xref[n + i];
+		s->uff_V[i] =
+		    g->fu[i][0] * acc[0] + g->fu[i][1] * acc[1] + g->fv[i] * s->xref[n + i];
 	for (int i = 0; i < 2; i++) {
 		double u = s->uff_V[i];
 

@@ -13,8 +13,21 @@
 #include "config/cfg.h"
 #include "model/lqgdesign.h"
 
+/*
+ * The reference model each setpoint passes through first
+ * (control.lqr.prefilter_s): a critically damped third-order lag.
+ */
+struct lqr_ref {
+	bool on;
+	double w;		/* its triple pole, rad/s */
+	double phi[9], gam[3];	/* discrete: r+ = phi r + gam setpoint */
+	bool primed;		/* (RT) r has been set */
+	double r[2][3];		/* (RT) per joint: angle, rate, acceleration */
+};
+
 struct lqr {
 	struct lqg_ctl g;              /* the design (init) */
+	struct lqr_ref ref;	       /* the setpoints' reference model (init; state RT) */
 	double lo_V[2], hi_V[2];       /* output limits */
 	double t_s, band_rad;	       /* the period; the integrals' error clip */
 	/* state (RT) */
@@ -36,6 +49,16 @@ int lqr_init(struct lqr *s, const struct lqg_est *k, const struct model *dm,
 
 /* lqr_reset - forget the history (start of an experiment).  Context: RT. */
 void lqr_reset(struct lqr *s);
+
+/*
+ * lqr_shape - with control.lqr.prefilter_s, each joint's setpoint @sp[j]
+ * = (angle, rate, acceleration, jerk) replaced, in place, by the reference
+ * model's for the setpoint angle: the step a profile asks for becomes a
+ * motion whose acceleration starts from 0 and which enters the 2 % band
+ * of the step at prefilter_s without overshoot, and the feed-forward and
+ * the planned bending follow it.  Without, @sp as it is.  Context: RT.
+ */
+void lqr_shape(struct lqr *s, double sp[2][4]);
 
 /*
  * lqr_step - the volts for this tick from the estimate @xhat (x(k|k)), the

@@ -93,7 +93,7 @@ static double stages_ns(const char *file, double *est_ns)
 	static struct lqr lq;
 	char err[CFG_ERR_MAX];
 	const int n = 200000;
-	double u[2] = {0, 0}, y[4], sp[2][4] = {{-0.5, 0, 0, 0}, {0.35, 0, 0, 0}};
+	double u[2] = {0, 0}, y[4], sp[2][4] = {{-0.5, 0, 0, 0}, {0.35, 0, 0, 0}}, spk[2][4];
 	volatile double sink = 0;
 	int64_t t0, t1, t2;
 	double period_s;
@@ -120,7 +120,9 @@ static double stages_ns(const char *file, double *est_ns)
 	for (int i = 0; i < n; i++) {
 		y[0] = -0.5 + 1e-3 * (i % 7), y[1] = 0.35, y[2] = 1e-4 * (i % 3), y[3] = 0;
 		estimator_step(&est, y, u);
-		lqr_step(&lq, est.x, u, sp, u);
+		memcpy(spk, sp, sizeof(spk));
+		lqr_shape(&lq, spk); /* the reference model, as the tick runs it */
+		lqr_step(&lq, est.x, u, spk, u);
 		sink += u[0];
 	}
 	t2 = mono_ns();
