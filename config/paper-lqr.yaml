@@ -65,9 +65,12 @@ estimator:
 # (11.1 and 12.5 Hz): the two-mode model puts link 2's upper mode at 42 Hz
 # where the rig has 35 Hz, near the 50 Hz Nyquist limit, and feeding it
 # back destabilised the finer plant.  Weights are sizes that cost alike;
-# the volts' change at 0.15 V/s rolls the command off above the rigid
+# the volts' change at 0.02 V/s rolls the command off above the rigid
 # motion, which keeps the loop clear of the modes when the rig is not its
-# model (docs/closed-loop.md, "Robustness").
+# model (gain margin x1.7 at joint 1, where 0.15 V/s left x1.2), and each
+# step passes through a reference model that takes 1.6 s to the 2 % band,
+# so the step does not bend the links to the supervisor's limit
+# (docs/closed-loop.md, "Robustness").
 control:
   type: lqr
   feedback: hub
@@ -78,15 +81,19 @@ control:
     tip_deflection_m: [0.002, 0.002]  # m
     tip_rate_m_per_s: [0.02, 0.02]    # m/s
     volts_V: [0.3, 0.3]               # V
-    volts_rate_V_per_s: [0.15, 0.15]  # V/s: rolls the command off above the rigid motion
+    volts_rate_V_per_s: [0.02, 0.02]  # V/s: rolls the command off above the rigid motion
     max_pole_radius: 0.999            # per tick, on the observer model
     payload_margin: 0
     # integral action on the tracked angle: a bearing's stick, a drive's
     # offset or a wrong gain leave no error at rest (docs/closed-loop.md,
-    # "Offset-free"); the integral takes the error clipped to +/-5 mrad,
+    # "Offset-free"); the integral takes the error clipped to +/-3 mrad,
     # and holds while a command is at its limit
-    integral_rad_s: [0.01, 0.01]      # rad s
-    integral_band_rad: 0.005          # rad
+    integral_rad_s: [0.004, 0.004]    # rad s
+    integral_band_rad: 0.003          # rad
+    # the setpoints' reference model: a step reaches its 2 % band in 1.6 s
+    # with no overshoot and no jump in torque (docs/closed-loop.md,
+    # "Reference prefilter")
+    prefilter_s: 1.6                  # s
   joints:
     - limit_V: 0.5                    # V
     - limit_V: 0.5

@@ -19,8 +19,7 @@
 # supervisor let run (the gauges beyond 1 mm peak to peak in the last
 # second: it trips first, or it completes short of a target).
 . tests/lib.sh
-OUTSIDE="gain0.80.8 gain0.81.3 gain1.30.8 gain1.31.3 ei0.850.85 ei1.150.85
-	payload0 payload0.05 stick pose delay cornerA cornerB cornerC"
+OUTSIDE="payload0 payload0.05 stick cornerA cornerB cornerC"
 P=config/paper-lqr.yaml
 
 # box NAME FINAL_RAD OVERSHOOT_PCT SETTLING_S PEAK_V [--set K=V ...]

@@ -126,12 +126,12 @@ jt unknown 'all($s.estimator.tip_error_rms_rad[]; . <= 0.002)
 # it is not told of): the estimate runs away and the supervisor trips; a
 # 2 s open-loop move, flexrig fit of the payload, and the LQR designed for
 # the fitted value less 10 % meet the step targets.  (Designed for none
-# the loop now rides it out, but far outside the targets: 11.6 and 11.9 %
-# overshoot, 3.1 and 5.9 s to settle.)
+# the loop now rides it out, but outside the targets: 9.4 and 7.7 %
+# overshoot, 4.2 and 5.4 s to settle, 6.3 mrad short at 6 s.)
 expect_exit 0 ./flexrig run "$P" --out "$T/blind" --set loop.duration_s=6 \
 	--set backend.sim.payload_mass_kg=0.05
 expect_exit 0 ./flexrig report "$T/blind"
-jt blind 'all($j[]; .true_overshoot_pct > 10 and .true_settling_time_s > 3)'
+jt blind 'all($j[]; .true_settling_time_s > 3 and (.true_final_error_rad | fabs) > 0.001)'
 expect_exit 0 ./flexrig run config/paper.yaml --out "$T/ident" --set loop.duration_s=2 \
 	--set backend.sim.payload_mass_kg=0.05
 expect_exit 0 ./flexrig fit "$T/ident" --params rig.payload.mass_kg=0:0.2 --quiet
@@ -154,18 +154,20 @@ expect_exit 78 ./flexrig check "$P" --set control.design_modes=5
 expect_out 'control.design_modes.*4 coupled flexible modes'
 [ ! -e "$T/r1" ] && [ ! -e "$T/r3" ] || fail "a refused design left a run directory"
 
-# a diverging estimate trips the rig with its own reason: bridge 1 wired
-# the wrong way round (its deflection reads with the wrong sign); the
+# a diverging estimate trips the rig with its own reason: bridge 2 wired
+# the wrong way round (its deflection reads with the wrong sign; the
+# preset's loop rides out bridge 1 so wired, a trip at tick 54 with the
+# earlier weights, and completes); the
 # estimated tip's limit and swing, and the encoders' jump and rate, which
 # trip it sooner, out of the way
 NOTIP="--set safety.deflection_limit_m=[10,10] --set safety.oscillation_s=0
 	--set safety.encoder_jump_rad=100 --set safety.rate_limit_rad_per_s=[1e4,1e4]"
-expect_exit 1 ./flexrig run "$P" --out "$T/div" --set backend.bridges.0.m_per_V=-4.444e-3 $NOTIP
+expect_exit 1 ./flexrig run "$P" --out "$T/div" --set backend.bridges.1.m_per_V=-5.966e-3 $NOTIP
 expect_out 'supervisor: the estimate diverged: (gauge|encoder) [12].s innovation beyond 50 sigma for 10 ticks'
 jq -e '.end_reason | test("estimate diverged")' "$T/div/summary.json" >/dev/null ||
 	fail "summary.json does not say the estimate diverged"
 # ... and with the bound off it does not trip for that reason
-./flexrig run "$P" --out "$T/div0" --set backend.bridges.0.m_per_V=-4.444e-3 $NOTIP \
+./flexrig run "$P" --out "$T/div0" --set backend.bridges.1.m_per_V=-5.966e-3 $NOTIP \
 	--set estimator.divergence_s=0 >"$T/out" 2>&1
 grep -q 'estimate diverged' "$T/out" && fail "divergence_s 0 still tripped on the estimate"
 exit 0
