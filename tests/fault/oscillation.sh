@@ -33,13 +33,17 @@ expect_exit 0 ./flexrig run config/paper-pid.yaml --out "$T/chatter0" --quiet --
 	$CHATTER --set safety.oscillation_s=0
 jq -e '.end_reason == "completed"' "$T/chatter0/summary.json" >/dev/null || fail "chatter0 did not complete"
 
-# the LQR on drives 16 % stronger than its design: the tips ring at
-# 1.5 Hz, the gauges read a few mm
+# the LQR with the weights the preset had before its prefilter and roll-off
+# (its gain margin at joint 1 x1.2; docs/closed-loop.md, "Robustness"),
+# on drives 16 % stronger than its design: the tips ring at 1.5 Hz, the
+# gauges read a few mm
+FRAGILE="--set control.lqr.volts_rate_V_per_s=[0.15,0.15] --set control.lqr.integral_rad_s=[0.01,0.01]
+--set control.lqr.integral_band_rad=0.005 --set control.lqr.prefilter_s=0"
 tripped ring "oscillation: link 1's estimated tip swung beyond \+/-10 mm 6 times within 2 s" \
-	config/paper-lqr.yaml --set backend.sim.drive_gain_scale=1.16
+	config/paper-lqr.yaml $FRAGILE --set backend.sim.drive_gain_scale=1.16
 # 20 % stronger: link 1's tip goes beyond 50 mm while its gauge reads a few
 tripped tip "link 1 deflects -?5[0-9.]* mm at its tip by the estimate, beyond \+/-50 mm" \
-	config/paper-lqr.yaml --set backend.sim.drive_gain_scale=1.2
+	config/paper-lqr.yaml $FRAGILE --set backend.sim.drive_gain_scale=1.2
 # the nominal steps and the open-loop bang-bang run to the end
 for c in config/paper-lqr.yaml config/paper-pid.yaml config/paper.yaml; do
 	n=$(basename "$c" .yaml)
