@@ -90,6 +90,11 @@ int lqg_design_model_init(struct model *m, const struct cfg *c, double period_s,
 
 	rig.payload_mass_kg *= f;
 	rig.payload_inertia_kgm2 *= f;
+	/* a linear design has no place for a sign function: linearised at rest,
+	 * model.coulomb_smoothing_rad_per_s would make the friction a damping
+	 * c / w_s that no moving hub has (0.02 N m s/rad for 2e-4 N m) */
+	for (int j = 0; j < 2; j++)
+		rig.drive[j].coulomb_Nm = 0;
 	return model_init(m, &rig, &c->model, period_s, err, errlen);
 }
 
