@@ -54,8 +54,8 @@ struct commission {
 	double max_residual; /* misfit RMS over the sensor's noise, at most */
 	int id_modes;	     /* the identification's modes per link (--modes) */
 	char id_modes_arg[16];
-	struct cfg base;	    /* FILE with --set */
-	double amp_V[CFG_JOINTS];   /* each joint's amplitude in its own experiment */
+	struct cfg base;	  /* FILE with --set */
+	double amp_V[CFG_JOINTS]; /* each joint's amplitude in its own experiment */
 	int n_exp;
 	struct comm_exp exp[COMM_EXPS_MAX];
 	int interrupted; /* the signal that stopped it, 0 none */
@@ -63,6 +63,10 @@ struct commission {
 	int fit_code;	 /* 0 identified, else the exit code of the refusal or failure */
 	char refusal[1200];
 	double fit_wall_s;
+	/* the start from the gauges' spectra (commissionseed.c): the distance
+	 * at the file's values and at the start, model runs, wall time */
+	double seed_d0, seed_d, seed_wall_s;
+	int seed_evals;
 	/* the held-back experiment: measured, predicted identified, predicted by the file */
 	size_t v_n;
 	double v_period_s;
@@ -118,6 +122,15 @@ int comm_run_all(struct commission *c);
  * Return: 0, or the exit code (EXIT_DATAERR: refused, c->refusal says why).
  */
 int comm_identify(struct commission *c);
+
+/*
+ * comm_seed - the start of @f's search for the links' EI and the payload's
+ * mass and inertia, those of them @f fits: grid searches for the values
+ * whose model gauge spectra over the runs match the rig's best (each
+ * parameter's guess); the distances in @c.  Context: init.  Return: 0 or
+ * -errno (the file's model has no modes, out of memory).
+ */
+int comm_seed(struct commission *c, struct fit *f);
 
 /*
  * comm_write_yaml - DIR/commissioned.yaml: the file with its --set, each

@@ -28,6 +28,8 @@ static const char *const default_params[] = {
     "rig.payload.inertia_kgm2",
     "rig.links.0.flexural_rigidity_Nm2",
     "rig.links.1.flexural_rigidity_Nm2",
+    "rig.drive.0.coulomb_Nm",
+    "rig.drive.1.coulomb_Nm",
 };
 #define N_DEFAULT (sizeof(default_params) / sizeof(default_params[0]))
 
@@ -66,6 +68,14 @@ static void default_bounds(const struct fit_param *p, double *lo, double *hi)
 	}
 }
 
+/* A hub's friction: a rig may have none, and 0 is then the answer. */
+static bool is_friction(const struct fit_param *p)
+{
+	return !strncmp(p->key.path, "rig.drive[", 10) &&
+	       (strstr(p->key.path, "].coulomb_Nm") ||
+		strstr(p->key.path, "].viscous_Nms_per_rad"));
+}
+
 /* @spec into @f; a key without LO:HI gets default_bounds.  Return: 0 or -EINVAL. */
 static int add_one(struct fit *f, const char *spec, char *err, size_t errlen)
 {
@@ -78,7 +88,10 @@ static int add_one(struct fit *f, const char *spec, char *err, size_t errlen)
 	default_bounds(&f->p[f->np - 1], &lo, &hi);
 	f->np--;
 	snprintf(with, sizeof(with), "%s=%.17g:%.17g", spec, lo, hi);
-	return fit_add_param(f, with, err, errlen);
+	ret = fit_add_param(f, with, err, errlen);
+	if (!ret)
+		f->p[f->np - 1].zero_ok = is_friction(&f->p[f->np - 1]);
+	return ret;
 }
 
 /* a value this close to a bound, relative to the range, is on it */
@@ -201,8 +214,10 @@ static int judge(struct commission *c, const struct fit *f)
 	double noise[LQG_NY];
 
 	for (int j = 0; j < f->np; j++)
-		if (f->p[j].at_bound || fmin(f->p[j].x - f->p[j].lo, f->p[j].hi - f->p[j].x) <
-					    COMM_BOUND_REL * (f->p[j].hi - f->p[j].lo)) {
+		if (fit_param_vanished(&f->p[j]))
+			continue;
+		else if (f->p[j].at_bound || fmin(f->p[j].x - f->p[j].lo, f->p[j].hi - f->p[j].x) <
+						 COMM_BOUND_REL * (f->p[j].hi - f->p[j].lo)) {
 			snprintf(
 			    c->refusal, sizeof(c->refusal),
 			    "%s is not identified: the fit put it on its bound (%.6g %s, bounds "
@@ -336,10 +351,17 @@ int comm_identify(struct commission *c)
 		fprintf(stderr, "flexrig: commission: %s\n", c->refusal);
 		return c->fit_code = ret;
 	}
+	ret = comm_seed(c, f);
+	if (ret) {
+		fprintf(stderr, "flexrig: commission: the start from the gauges' spectra: %s\n",
+			strerror(-ret));
+		return c->fit_code = 1;
+	}
 	if (!c->quiet)
 		fprintf(stderr,
-			"commission: identifying %d parameters over %d experiments, %zu ticks\n",
-			f->np, f->rec.nseg, f->rec.n);
+			"commission: identifying %d parameters over %d experiments, %zu ticks "
+			"(the start from the gauges' spectra: %d model runs, %.1f s)\n",
+			f->np, f->rec.nseg, f->rec.n, c->seed_evals, c->seed_wall_s);
 	ret = fit_run(f, &o, err, sizeof(err));
 	if (c->tty && !c->quiet)
 		fputc('\n', stderr);

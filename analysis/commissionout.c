@@ -85,8 +85,9 @@ int comm_write_yaml(struct commission *c)
 		*cfg_param_ptr(y, &f->p[j].key) = f->p[j].x;
 		keys[j] = f->p[j].key;
 		snprintf(notes[j], sizeof(notes[j]),
-			 "identified: %.6g +- %.2g %s (1 sigma); the file said %.6g", f->p[j].x,
-			 f->p[j].sigma, f->p[j].key.unit, f->p[j].x0);
+			 "identified: %.6g +- %.2g %s (1 sigma)%s; the file said %.6g", f->p[j].x,
+			 f->p[j].sigma, f->p[j].key.unit,
+			 fit_param_vanished(&f->p[j]) ? ", none resolved" : "", f->p[j].x0);
 		np[j] = notes[j];
 	}
 	keep_sim_truth(c, y);
@@ -375,7 +376,10 @@ static void tables(FILE *h, const struct commission *c)
 		table_set(&t, r, 2, "%.6g", f->p[j].x0);
 		table_set(&t, r, 3, "%.6g", f->p[j].x);
 		table_set(&t, r, 4, "%.2g", f->p[j].sigma);
-		table_set(&t, r, 5, "%.3f", 100 * f->p[j].sigma / fabs(f->p[j].x));
+		if (fit_param_vanished(&f->p[j]))
+			table_set(&t, r, 5, "none resolved");
+		else
+			table_set(&t, r, 5, "%.3f", 100 * f->p[j].sigma / fabs(f->p[j].x));
 	}
 	table_html(&t, h);
 	table_free(&t);

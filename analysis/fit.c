@@ -36,6 +36,9 @@ const char *const fit_signal_names[FIT_SIGNALS] = {"theta1_rad", "theta2_rad", "
 #define FIT_MIN_SENSITIVITY 1e-6
 /* fits with reweighted signals, at most */
 #define FIT_PASSES_MAX 5
+/* the search stops when the cost fell by less than this, relative, over FIT_COST_ITERS */
+#define FIT_COST_RTOL  1e-7
+#define FIT_COST_ITERS 3
 /* residual of a candidate the model refuses: a step there is rejected */
 #define FIT_REFUSED_RESIDUAL 1e3
 
@@ -119,6 +122,7 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 	field = cfg_param_ptr(&f->base, &p->key);
 	p->x0 = *field;
 	p->x = p->x0;
+	p->guess = NAN;
 	p->sigma = NAN;
 	f->np++;
 	return 0;
@@ -166,6 +170,13 @@ static bool on_bound(const struct fit_param *p, double u)
 	double s = 1 / (1 + exp(-(p->z0 + u)));
 
 	return s < 1e-9 || s > 1 - 1e-9;
+}
+
+bool fit_param_vanished(const struct fit_param *p)
+{
+	if (!p->zero_ok || p->lo != 0)
+		return false;
+	return p->at_bound ? p->x < 0.5 * p->hi : !(p->x > 2 * p->sigma);
 }
 
 /* The size a parameter's uncertainty and sensitivity are measured against. */
@@ -427,6 +438,8 @@ static int refuse_uncertain(struct fit *f, const struct fit_opts *o, double wors
 		struct fit_param *p = &f->p[j];
 		double rel = p->sigma / typical(p, p->x);
 
+		if (fit_param_vanished(p))
+			continue;
 		if (!p->at_bound && !(rel <= o->max_rel_sigma)) {
 			snprintf(f->reason, sizeof(f->reason),
 				 "%s is not identifiable from this record: its 1-sigma uncertainty "
@@ -512,6 +525,59 @@ static int judge(struct fit *f, const struct fit_opts *o, gsl_multifit_nlinear_w
 	return refuse_uncertain(f, o, worst, wi, wj);
 }
 
+/* ||f||^2 of the workspace's residuals */
+static double cost_of(const gsl_multifit_nlinear_workspace *w)
+{
+	double nrm = gsl_blas_dnrm2(gsl_multifit_nlinear_residual(w));
+
+	return nrm * nrm;
+}
+
+/*
+ * GSL's driver (gsl_multifit_nlinear_driver), with one more test: the
+ * cost fell by less than FIT_COST_RTOL of itself over the last
+ * FIT_COST_ITERS iterations.  GSL 2's own cost test (ftol) is not
+ * implemented, and its step and gradient tests at 1e-8 are met only
+ * long after the cost has stopped moving: a parameter k sigmas from the
+ * minimum raises the cost by k^2 / (residuals - parameters) of itself, so
+ * at 1e-7 over three iterations what is left is a few hundredths of a
+ * sigma.  Return: as the driver; @info its reason.
+ */
+static int drive(size_t maxiter, struct fit_ctx *ctx, int *info, gsl_multifit_nlinear_workspace *w)
+{
+	double hist[FIT_COST_ITERS + 1];
+	size_t iter = 0;
+	int st;
+
+	hist[0] = cost_of(w);
+	on_iteration(0, ctx, w);
+	do {
+		st = gsl_multifit_nlinear_iterate(w);
+		/* no step on the first iteration: nothing better is near */
+		if (st == GSL_ENOPROG && iter == 0) {
+			*info = st;
+			return GSL_EMAXITER;
+		}
+		++iter;
+		on_iteration(iter, ctx, w);
+		st = gsl_multifit_nlinear_test(1e-8, 1e-8, 0.0, info, w);
+		memmove(hist + 1, hist, sizeof(hist) - sizeof(hist[0]));
+		hist[0] = cost_of(w);
+		if (st == GSL_CONTINUE && iter >= FIT_COST_ITERS &&
+		    hist[FIT_COST_ITERS] - hist[0] <= FIT_COST_RTOL * hist[0]) {
+			*info = 3;
+			st = GSL_SUCCESS;
+		}
+	} while (st == GSL_CONTINUE && iter < maxiter);
+	if (st == GSL_ETOLF || st == GSL_ETOLX || st == GSL_ETOLG) {
+		*info = st;
+		st = GSL_SUCCESS;
+	}
+	if (iter >= maxiter && st != GSL_SUCCESS)
+		st = GSL_EMAXITER;
+	return st;
+}
+
 /*
  * One search from @z: solve, reweight (reweight()), solve again, until
  * the weights settle.  @z and @x get the solution, *@passes the solves.
@@ -525,8 +591,7 @@ static int search(struct fit *f, struct fit_ctx *ctx, gsl_multifit_nlinear_fdf *
 
 	gsl_multifit_nlinear_init(z, fdf, w);
 	for (*passes = 1;; (*passes)++) {
-		st = gsl_multifit_nlinear_driver((size_t)(o->max_iter - used), 1e-8, 1e-8, 1e-10,
-						 on_iteration, ctx, &info, w);
+		st = drive((size_t)(o->max_iter - used), ctx, &info, w);
 		used += (int)gsl_multifit_nlinear_niter(w);
 		/* the driver's way of saying that the first step found nothing
 		 * better: the new weights' optimum is where the last one was */
@@ -564,7 +629,7 @@ static void start_inside(struct fit *f, gsl_vector *z)
 		struct fit_param *p = &f->p[j];
 		double m = 1e-3 * (p->hi - p->lo);
 
-		p->start = fmin(fmax(p->x0, p->lo + m), p->hi - m);
+		p->start = fmin(fmax(isfinite(p->guess) ? p->guess : p->x0, p->lo + m), p->hi - m);
 		p->z0 = 0;
 		p->z0 = x_to_z(p, p->start);
 		gsl_vector_set(z, (size_t)j, 0);

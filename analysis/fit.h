@@ -20,7 +20,7 @@
 #include "model/model.h"
 
 #define FIT_PARAMS_MAX 8
-#define FIT_SIGNALS    4 /* theta1, theta2 (rad), defl1, defl2 (m) */
+#define FIT_SIGNALS    4  /* theta1, theta2 (rad), defl1, defl2 (m) */
 #define FIT_SEGS_MAX   16 /* runs fitted together (fit_append) */
 /* the replay is the run's observer if it agrees to this, relative to each signal's peak */
 #define FIT_REPLAY_REL_TOL 1e-8
@@ -36,20 +36,25 @@ struct fit_param {
 	char given[256]; /* as typed in --params */
 	double lo, hi;	 /* bounds used: the key table's, or LO:HI */
 	double x0;	 /* the run's value */
-	double start;	 /* where the search starts: x0, moved inside the bounds */
+	double guess;	 /* a better start than x0, or NaN (fit_add_param: NaN) */
+	double start;	 /* where the search starts: guess or x0, moved inside the bounds */
 	double z0;	 /* the start's z (fit.c: the solver works on offsets from it) */
 	double x;	 /* fitted */
 	double sigma;	 /* 1 sigma, from the Jacobian at x; NaN on a bound */
 	double col_norm; /* |d residuals / d ln x| at the start, RMS-normalised */
 	bool at_bound;
+	/* a quantity that may be absent (a friction): ending on a lower bound
+	 * of 0, or within 2 sigma of it, is an answer (none resolved), not a
+	 * reason to refuse (fit_add_param: false) */
+	bool zero_ok;
 };
 
 /* The run as the fit reads it: one row per tick. */
 struct fit_record {
-	size_t n;		      /* ticks */
-	double *cmd_V;		      /* n x 2, the volts the observer was stepped with */
-	double *meas;		      /* n x FIT_SIGNALS, the rig's */
-	double *model_csv;	      /* n x FIT_SIGNALS, run.csv's model columns (NaN: absent) */
+	size_t n;		       /* ticks */
+	double *cmd_V;		       /* n x 2, the volts the observer was stepped with */
+	double *meas;		       /* n x FIT_SIGNALS, the rig's */
+	double *model_csv;	       /* n x FIT_SIGNALS, run.csv's model columns (NaN: absent) */
 	double theta0_rad[CFG_JOINTS]; /* the observer's start */
 	double period_s;
 	/* runs fitted together: segment i starts at tick seg_start[i], the
@@ -71,21 +76,21 @@ struct fit_opts {
 struct fit {
 	char dir[CFG_PATH_MAX];
 	char name[CFG_NAME_MAX];
-	struct cfg base;     /* config.yaml (+ --set), with model.substeps fixed */
+	struct cfg base; /* config.yaml (+ --set), with model.substeps fixed */
 	struct fit_record rec;
 	struct runrec recinfo; /* run.csv against summary.json: partial, and why */
 	int np;
 	struct fit_param p[FIT_PARAMS_MAX];
-	double scale[FIT_SIGNALS];    /* residual divisors: the final weights (fit.c, reweight) */
+	double scale[FIT_SIGNALS]; /* residual divisors: the final weights (fit.c, reweight) */
 	double rms_before[FIT_SIGNALS], rms_after[FIT_SIGNALS]; /* model - rig, SI */
-	double cost_before, cost_after; /* mean squared weighted residual */
+	double cost_before, cost_after;				/* mean squared weighted residual */
 	double replay_diff[FIT_SIGNALS]; /* max |replayed - run.csv's model|, SI */
 	bool replay_ok;			 /* the replay is the run's observer to round-off */
 	double corr[FIT_PARAMS_MAX][FIT_PARAMS_MAX];
 	int iterations, evaluations, passes;
 	double wall_s;
-	char status[64];   /* "converged", "not identifiable", ... */
-	char reason[1024]; /* why not identifiable, or the solver's complaint */
+	char status[64];		/* "converged", "not identifiable", ... */
+	char reason[1024];		/* why not identifiable, or the solver's complaint */
 	double *out_before, *out_after; /* n x FIT_SIGNALS model outputs */
 	struct model *m;		/* scratch for replays */
 	struct cfg *trial;		/* scratch: base with candidate values */
@@ -100,8 +105,8 @@ struct fit {
  * lacks a column, skips ticks or holds a non-finite value.  @err says which.
  * On failure nothing stays allocated.
  */
-int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, int n_over,
-	     char *err, size_t errlen);
+int fit_load(struct fit *f, const char *dir, const struct cfg_override *over, int n_over, char *err,
+	     size_t errlen);
 
 /*
  * fit_append - another run of the same rig, DIR/run.csv, fitted together
@@ -119,6 +124,12 @@ int fit_append(struct fit *f, const char *dir, char *err, size_t errlen);
  * key table's).  Context: init.  Return: 0, or -EINVAL with @err set.
  */
 int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen);
+
+/*
+ * fit_param_vanished - @p may be absent (zero_ok) and the fit found none:
+ * on its lower bound of 0, or within 2 sigma of it.  Context: any.
+ */
+bool fit_param_vanished(const struct fit_param *p);
 
 /*
  * fit_replay - the observer over the record with parameter values @x

@@ -44,6 +44,8 @@ static json_t *param_json(struct jb *b, const struct fit_param *p)
 	jb_set(b, q, "sigma", jnum(p->sigma));
 	jb_set(b, q, "sensitivity", jnum(p->col_norm));
 	jb_set(b, q, "at_bound", json_boolean(p->at_bound));
+	if (p->zero_ok) /* a friction that may be absent: was one resolved? */
+		jb_set(b, q, "none_resolved", json_boolean(fit_param_vanished(p)));
 	return q;
 }
 

@@ -163,8 +163,12 @@ static void summary(const struct commission *c)
 	printf("  %-38s %12s %12s %10s %8s\n", "parameter", "file's", "identified", "1 sigma",
 	       "sigma %");
 	for (int j = 0; j < f->np; j++)
-		printf("  %-38s %12.6g %12.6g %10.2g %8.3f\n", f->p[j].key.path, f->p[j].x0,
-		       f->p[j].x, f->p[j].sigma, 100 * f->p[j].sigma / fabs(f->p[j].x));
+		if (fit_param_vanished(&f->p[j])) /* a friction the experiments do not see */
+			printf("  %-38s %12.6g %12.6g %10.2g %8s\n", f->p[j].key.path, f->p[j].x0,
+			       f->p[j].x, f->p[j].sigma, "none");
+		else
+			printf("  %-38s %12.6g %12.6g %10.2g %8.3f\n", f->p[j].key.path, f->p[j].x0,
+			       f->p[j].x, f->p[j].sigma, 100 * f->p[j].sigma / fabs(f->p[j].x));
 	for (int i = 0; i < c->n_exp; i++)
 		if (c->exp[i].held_back && c->v_n)
 			printf("\n  held-back %s, model - rig RMS: hub angles %.3g, %.3g mrad "

@@ -20,21 +20,25 @@ near() {
 }
 est() { jq -r --arg k "$2" '.identification.params[] | select(.key == $k) | .value' "$1/commission.json"; }
 
-# commissioned DIR GAINSCALE: the tolerances on DIR's estimates, the truth
-# being the paper-lqr rig with a 0.05 kg, 2.5e-4 kg m^2 payload and drive
-# gains GAINSCALE x the file's
+# commissioned DIR GAINSCALE EI1SCALE EI2SCALE: the tolerances on DIR's
+# estimates, the truth being the paper-lqr rig with a 0.05 kg, 2.5e-4 kg m^2
+# payload, drive gains GAINSCALE x the file's and each link's EI its scale
+# x the file's; the hubs' Coulomb friction, fitted beside them, is the
+# sim's bearings' (2e-4 N m; joint 2's 2e-5 is below what the experiments
+# resolve, and is none)
 commissioned() {
 	d=$1
 	near "$(est "$d" 'rig.drive[0].gain_Nm_per_V')" "$(awk -v s="$2" 'BEGIN { print 1.298 * s }')" 0.03 "$d: joint 1 gain"
-	# joint 2's gain comes out 4-6 % low (docs/commission.md: the bearings' friction)
-	near "$(est "$d" 'rig.drive[1].gain_Nm_per_V')" "$(awk -v s="$2" 'BEGIN { print 0.646 * s }')" 0.07 "$d: joint 2 gain"
+	near "$(est "$d" 'rig.drive[1].gain_Nm_per_V')" "$(awk -v s="$2" 'BEGIN { print 0.646 * s }')" 0.03 "$d: joint 2 gain"
 	near "$(est "$d" 'rig.payload.mass_kg')" 0.05 0.10 "$d: payload mass"
 	near "$(est "$d" 'rig.payload.inertia_kgm2')" 2.5e-4 0.30 "$d: payload inertia"
-	near "$(est "$d" 'rig.links[0].flexural_rigidity_Nm2')" 1.40 0.05 "$d: link 1 EI"
-	near "$(est "$d" 'rig.links[1].flexural_rigidity_Nm2')" 0.482 0.05 "$d: link 2 EI"
+	near "$(est "$d" 'rig.links[0].flexural_rigidity_Nm2')" "$(awk -v s="$3" 'BEGIN { print 1.40 * s }')" 0.05 "$d: link 1 EI"
+	near "$(est "$d" 'rig.links[1].flexural_rigidity_Nm2')" "$(awk -v s="$4" 'BEGIN { print 0.482 * s }')" 0.05 "$d: link 2 EI"
+	near "$(est "$d" 'rig.drive[0].coulomb_Nm')" 2e-4 0.5 "$d: joint 1 Coulomb friction"
 	jq -e '.status == "commissioned" and .rig_time_s <= 90
-		and ([.identification.params[].sigma | . > 0] | all)
-		and (.identification.correlation | length == 6)
+		and ([.identification.params[] | select(.none_resolved | not) | .sigma | . > 0] | all)
+		and ([.identification.params[] | select(.key == "rig.drive[1].coulomb_Nm") | .none_resolved] == [true])
+		and (.identification.correlation | length == 8)
 		and .experiments[3].held_back
 		and .experiments[3].rms_identified[1] < .experiments[3].rms_file[1]
 		and ([.confirm.tracking.joints[] | .true_overshoot_pct <= 5 and .true_settling_time_s <= 2
@@ -47,15 +51,17 @@ commissioned() {
 	./flexrig check "$d/commissioned.yaml" >/dev/null || fail "$d: commissioned.yaml does not load"
 }
 
-# --- three hidden rigs: a payload; and with it drive gains x 1.1 and x 0.9 --
+# --- three hidden rigs: a payload; with it both links softer (EI x 0.9); and
+# link 2 softer still (x 0.85) with drive gains x 1.1 ---------------------
 expect_exit 0 ./flexrig commission $F --out "$T/a" $PAY
 expect_out 'commissioned in'
 expect_out 'meets the targets'
-commissioned "$T/a" 1
-expect_exit 0 ./flexrig commission $F --out "$T/b" --quiet $PAY --set backend.sim.drive_gain_scale=1.1
-commissioned "$T/b" 1.1
-expect_exit 0 ./flexrig commission $F --out "$T/c" --quiet $PAY --set backend.sim.drive_gain_scale=0.9
-commissioned "$T/c" 0.9
+commissioned "$T/a" 1 1 1
+expect_exit 0 ./flexrig commission $F --out "$T/b" --quiet $PAY --set backend.sim.ei_scale=0.9
+commissioned "$T/b" 1 0.9 0.9
+expect_exit 0 ./flexrig commission $F --out "$T/c" --quiet $PAY --set 'backend.sim.ei_scale=[1, 0.85]' \
+	--set backend.sim.drive_gain_scale=1.1
+commissioned "$T/c" 1.1 1 0.85
 # each experiment is an ordinary run
 expect_exit 0 ./flexrig report "$T/a/excite-joint2"
 [ -s "$T/a/excite-joint2/report.html" ] || fail "report of an experiment"
@@ -67,10 +73,6 @@ expect_out 'viscous_Nms_per_rad and rig.drive\[0\].back_emf_Vs_per_rad are not i
 [ -e "$T/r/commissioned.yaml" ] && fail "a refused commissioning wrote commissioned.yaml"
 jq -e '.status == "refused" and (.reason | test("back_emf"))' "$T/r/commission.json" >/dev/null ||
 	fail "refused: $(jq -c '{status, reason}' "$T/r/commission.json")"
-# a softer link 2 (EI x 0.9) than the file's: refused, naming the parameter, not a wrong number
-expect_exit 65 ./flexrig commission $F --out "$T/s" --quiet $PAY --set backend.sim.ei_scale=0.9
-expect_out 'rig.payload.inertia_kgm2 is not identified: the fit put it on its bound'
-[ -e "$T/s/commissioned.yaml" ] && fail "EI x 0.9 wrote commissioned.yaml"
 
 # --- no room for excitation: hub rates of 20 mrad/s at most ------------------
 expect_exit 78 ./flexrig commission $F --out "$T/n" --set 'safety.rate_limit_rad_per_s=[0.02, 0.02]'
@@ -110,5 +112,5 @@ jq -e '.status == "interrupted"' "$T/i/commission.json" >/dev/null || fail "inte
 expect_exit 64 ./flexrig commission $F
 expect_out '--out DIR is required'
 expect_exit 78 ./flexrig commission "$T/none.yaml" --out "$T/x"
-echo "commission: 3 rigs commissioned, 2 refused, no room, not moving, interrupted"
+echo "commission: 3 rigs commissioned, 1 refused, no room, not moving, interrupted"
 exit 0
