@@ -327,6 +327,10 @@ int comm_identify(struct commission *c)
 	struct fit_opts o = {.max_iter = 300,
 			     .max_corr = c->max_corr,
 			     .max_rel_sigma = c->max_rel_sigma,
+			     /* the start from the spectra: on the rigs of docs/commission.md
+			      * the hub-angle search ended where this one did, a little less
+			      * likely, in as many iterations again */
+			     .one_search = true,
 			     .progress = show_progress,
 			     .arg = c};
 	char err[CFG_ERR_MAX + 1024];

@@ -664,7 +664,8 @@ static gsl_multifit_nlinear_workspace *solver_new(gsl_multifit_nlinear_fdf *fdf,
  * weighted by its RMS on the rig, and from the hub angles alone (the
  * deflections 1000 times lighter); the one whose misfits are the more
  * likely (sum of the signals' log RMS misfits, the concentrated
- * likelihood) is kept, in @z and @x, and the workspace is left at it.
+ * likelihood) is kept, in @z and @x, and the workspace is left at it;
+ * with o->one_search, the first alone.
  * Return: the kept search's GSL status, or -ENOMEM.
  */
 static int two_searches(struct fit *f, struct fit_ctx *ctx, gsl_multifit_nlinear_fdf *fdf,
@@ -680,6 +681,14 @@ static int two_searches(struct fit *f, struct fit_ctx *ctx, gsl_multifit_nlinear
 	memcpy(s0, f->scale, sizeof(s0));
 	gsl_vector_memcpy(za, z);
 	sta = search(f, ctx, fdf, w, o, za, xa, &pa);
+	if (o->one_search) { /* the start was placed by other means: the first is kept */
+		gsl_vector_memcpy(z, za);
+		memcpy(x, xa, sizeof(xa));
+		f->passes = pa;
+		gsl_vector_free(za);
+		gsl_multifit_nlinear_init(z, fdf, w);
+		return sta;
+	}
 	la = likelihood_cost(f, xa, ctx->out);
 	memcpy(sa, f->scale, sizeof(sa));
 	for (int s = 0; s < FIT_SIGNALS; s++)

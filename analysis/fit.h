@@ -68,6 +68,10 @@ struct fit_opts {
 	int max_iter;	      /* solver iterations, at most */
 	double max_corr;      /* |correlation| above this: not identifiable */
 	double max_rel_sigma; /* 1 sigma / scale above this: not identifiable */
+	/* only the search weighted by the signals' RMS on the rig, not the one
+	 * from the hub angles alone: the start is placed by other means
+	 * (`flexrig commission`'s spectra) */
+	bool one_search;
 	/* called after each iteration with the mean squared weighted residual */
 	void (*progress)(void *arg, int iter, double cost);
 	void *arg;

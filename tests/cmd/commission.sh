@@ -20,18 +20,18 @@ near() {
 }
 est() { jq -r --arg k "$2" '.identification.params[] | select(.key == $k) | .value' "$1/commission.json"; }
 
-# commissioned DIR GAINSCALE EI1SCALE EI2SCALE: the tolerances on DIR's
-# estimates, the truth being the paper-lqr rig with a 0.05 kg, 2.5e-4 kg m^2
-# payload, drive gains GAINSCALE x the file's and each link's EI its scale
-# x the file's; the hubs' Coulomb friction, fitted beside them, is the
-# sim's bearings' (2e-4 N m; joint 2's 2e-5 is below what the experiments
-# resolve, and is none)
+# commissioned DIR GAINSCALE EI1SCALE EI2SCALE [MASS INERTIA]: the tolerances
+# on DIR's estimates, the truth being the paper-lqr rig with a payload (0.05
+# kg, 2.5e-4 kg m^2 unless given), drive gains GAINSCALE x the file's and
+# each link's EI its scale x the file's; the hubs' Coulomb friction, fitted
+# beside them, is the sim's bearings' (2e-4 N m; joint 2's 2e-5 is below
+# what the experiments resolve, and is none)
 commissioned() {
 	d=$1
 	near "$(est "$d" 'rig.drive[0].gain_Nm_per_V')" "$(awk -v s="$2" 'BEGIN { print 1.298 * s }')" 0.03 "$d: joint 1 gain"
 	near "$(est "$d" 'rig.drive[1].gain_Nm_per_V')" "$(awk -v s="$2" 'BEGIN { print 0.646 * s }')" 0.03 "$d: joint 2 gain"
-	near "$(est "$d" 'rig.payload.mass_kg')" 0.05 0.10 "$d: payload mass"
-	near "$(est "$d" 'rig.payload.inertia_kgm2')" 2.5e-4 0.30 "$d: payload inertia"
+	near "$(est "$d" 'rig.payload.mass_kg')" "${5:-0.05}" 0.10 "$d: payload mass"
+	near "$(est "$d" 'rig.payload.inertia_kgm2')" "${6:-2.5e-4}" 0.30 "$d: payload inertia"
 	near "$(est "$d" 'rig.links[0].flexural_rigidity_Nm2')" "$(awk -v s="$3" 'BEGIN { print 1.40 * s }')" 0.05 "$d: link 1 EI"
 	near "$(est "$d" 'rig.links[1].flexural_rigidity_Nm2')" "$(awk -v s="$4" 'BEGIN { print 0.482 * s }')" 0.05 "$d: link 2 EI"
 	near "$(est "$d" 'rig.drive[0].coulomb_Nm')" 2e-4 0.5 "$d: joint 1 Coulomb friction"
@@ -51,8 +51,9 @@ commissioned() {
 	./flexrig check "$d/commissioned.yaml" >/dev/null || fail "$d: commissioned.yaml does not load"
 }
 
-# --- three hidden rigs: a payload; with it both links softer (EI x 0.9); and
-# link 2 softer still (x 0.85) with drive gains x 1.1 ---------------------
+# --- four hidden rigs: a payload; with it both links softer (EI x 0.9); link
+# 2 softer still (x 0.85) with drive gains x 1.1; a heavier payload with gains
+# x 1.05 ---------------------------------------------------------------------
 expect_exit 0 ./flexrig commission $F --out "$T/a" $PAY
 expect_out 'commissioned in'
 expect_out 'meets the targets'
@@ -62,6 +63,9 @@ commissioned "$T/b" 1 0.9 0.9
 expect_exit 0 ./flexrig commission $F --out "$T/c" --quiet $PAY --set 'backend.sim.ei_scale=[1, 0.85]' \
 	--set backend.sim.drive_gain_scale=1.1
 commissioned "$T/c" 1.1 1 0.85
+expect_exit 0 ./flexrig commission $F --out "$T/d" --quiet --set backend.sim.payload_mass_kg=0.08 \
+	--set backend.sim.payload_inertia_kgm2=4e-4 --set backend.sim.drive_gain_scale=1.05
+commissioned "$T/d" 1.05 1 1 0.08 4e-4
 # each experiment is an ordinary run
 expect_exit 0 ./flexrig report "$T/a/excite-joint2"
 [ -s "$T/a/excite-joint2/report.html" ] || fail "report of an experiment"
@@ -112,5 +116,5 @@ jq -e '.status == "interrupted"' "$T/i/commission.json" >/dev/null || fail "inte
 expect_exit 64 ./flexrig commission $F
 expect_out '--out DIR is required'
 expect_exit 78 ./flexrig commission "$T/none.yaml" --out "$T/x"
-echo "commission: 3 rigs commissioned, 1 refused, no room, not moving, interrupted"
+echo "commission: 4 rigs commissioned, 1 refused, no room, not moving, interrupted"
 exit 0
