@@ -259,6 +259,15 @@ static json_t *report_json(const struct commission *c, int code)
 	jb_set(&b, o, "rig_time_s", jnum(rig));
 	if (c->fit && c->fit->evaluations)
 		jb_set(&b, o, "identification", fit_json(c->fit));
+	if (c->seed_evals) { /* the start from the gauges' spectra (commissionseed.c) */
+		json_t *q = json_object();
+
+		jb_set(&b, q, "distance_file", jnum(c->seed_d0));
+		jb_set(&b, q, "distance_start", jnum(c->seed_d));
+		jb_set(&b, q, "model_runs", json_integer(c->seed_evals));
+		jb_set(&b, q, "wall_s", jnum(c->seed_wall_s));
+		jb_set(&b, o, "start", q);
+	}
 	if (c->confirm_ran) {
 		json_t *q = json_object();
 

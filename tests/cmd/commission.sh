@@ -39,6 +39,7 @@ commissioned() {
 		and ([.identification.params[] | select(.none_resolved | not) | .sigma | . > 0] | all)
 		and ([.identification.params[] | select(.key == "rig.drive[1].coulomb_Nm") | .none_resolved] == [true])
 		and (.identification.correlation | length == 8)
+		and .start.distance_start < .start.distance_file
 		and .experiments[3].held_back
 		and .experiments[3].rms_identified[1] < .experiments[3].rms_file[1]
 		and ([.confirm.tracking.joints[] | .true_overshoot_pct <= 5 and .true_settling_time_s <= 2
