@@ -25,6 +25,11 @@
 #define TARGET_OVERSHOOT_PCT 5.0
 #define TARGET_SETTLING_S    2.0
 #define TARGET_FINAL_RAD     1e-3
+/* the confirming step runs the file's duration, and at least this: the
+ * last 1-2 mrad of the final error are the integral action's, which a
+ * 1.6 s reference model and a slow integral (config/paper-lqr.yaml) have
+ * not removed in its 4 s (docs/commission.md) */
+#define CONFIRM_MIN_S 10.0
 
 static bool identified(const struct commission *c)
 {
@@ -85,8 +90,9 @@ int comm_write_yaml(struct commission *c)
 		*cfg_param_ptr(y, &f->p[j].key) = f->p[j].x;
 		keys[j] = f->p[j].key;
 		snprintf(notes[j], sizeof(notes[j]),
-			 "identified: %.6g +- %.2g %s (1 sigma); the file said %.6g", f->p[j].x,
-			 f->p[j].sigma, f->p[j].key.unit, f->p[j].x0);
+			 "identified: %.6g +- %.2g %s (1 sigma)%s; the file said %.6g", f->p[j].x,
+			 f->p[j].sigma, f->p[j].key.unit,
+			 fit_param_vanished(&f->p[j]) ? ", none resolved" : "", f->p[j].x0);
 		np[j] = notes[j];
 	}
 	keep_sim_truth(c, y);
@@ -161,8 +167,8 @@ int comm_confirm(struct commission *c)
 		 (int)sizeof(c->confirm_dir) - 16, c->out);
 	if (!c->quiet)
 		fprintf(stderr, "commission: the confirming step on commissioned.yaml\n");
-	c->confirm_status =
-	    comm_run_child(c, cfgpath, c->confirm_dir, "confirm", c->base.loop.duration_s, &wall);
+	c->confirm_status = comm_run_child(c, cfgpath, c->confirm_dir, "confirm",
+					   fmax(c->base.loop.duration_s, CONFIRM_MIN_S), &wall);
 	c->confirm_ran = true;
 	if (c->tty && !c->quiet)
 		fputc('\n', stderr);
@@ -258,6 +264,15 @@ static json_t *report_json(const struct commission *c, int code)
 	jb_set(&b, o, "rig_time_s", jnum(rig));
 	if (c->fit && c->fit->evaluations)
 		jb_set(&b, o, "identification", fit_json(c->fit));
+	if (c->seed_evals) { /* the start from the gauges' spectra (commissionseed.c) */
+		json_t *q = json_object();
+
+		jb_set(&b, q, "distance_file", jnum(c->seed_d0));
+		jb_set(&b, q, "distance_start", jnum(c->seed_d));
+		jb_set(&b, q, "model_runs", json_integer(c->seed_evals));
+		jb_set(&b, q, "wall_s", jnum(c->seed_wall_s));
+		jb_set(&b, o, "start", q);
+	}
 	if (c->confirm_ran) {
 		json_t *q = json_object();
 
@@ -375,7 +390,10 @@ static void tables(FILE *h, const struct commission *c)
 		table_set(&t, r, 2, "%.6g", f->p[j].x0);
 		table_set(&t, r, 3, "%.6g", f->p[j].x);
 		table_set(&t, r, 4, "%.2g", f->p[j].sigma);
-		table_set(&t, r, 5, "%.3f", 100 * f->p[j].sigma / fabs(f->p[j].x));
+		if (fit_param_vanished(&f->p[j]))
+			table_set(&t, r, 5, "none resolved");
+		else
+			table_set(&t, r, 5, "%.3f", 100 * f->p[j].sigma / fabs(f->p[j].x));
 	}
 	table_html(&t, h);
 	table_free(&t);

@@ -35,16 +35,18 @@ static void on_signal(int sig)
 		kill(child_pid, sig);
 }
 
-static int spawn(const char *config, const char *dir, pid_t *pid)
+static int spawn(const char *config, const char *dir, double rig_s, pid_t *pid)
 {
-	char log[CFG_PATH_MAX + 16];
-	char *argv[] = {"flexrig", "run", (char *)config, "--out", (char *)dir, "--quiet", NULL};
+	char log[CFG_PATH_MAX + 16], dur[64];
+	char *argv[] = {"flexrig", "run", (char *)config, "--out", (char *)dir, "--quiet", "--set",
+			dur,	   NULL};
 	posix_spawn_file_actions_t fa;
 	int ret;
 
 	ret = outfile_mkdir_p(dir, NULL, 0);
 	if (ret)
 		return ret;
+	snprintf(dur, sizeof(dur), "loop.duration_s=%.17g", rig_s);
 	snprintf(log, sizeof(log), "%s/run.log", dir);
 	ret = -posix_spawn_file_actions_init(&fa);
 	if (ret)
@@ -93,7 +95,7 @@ int comm_run_child(struct commission *c, const char *config, const char *dir, co
 	sigemptyset(&sa.sa_mask);
 	sigaction(SIGINT, &sa, &old_int);
 	sigaction(SIGTERM, &sa, &old_term);
-	ret = got_signal ? -EINTR : spawn(config, dir, &pid);
+	ret = got_signal ? -EINTR : spawn(config, dir, rig_s, &pid);
 	if (!ret)
 		child_pid = pid;
 	while (!ret) {
