@@ -35,11 +35,22 @@ static void on_signal(int sig)
 		kill(child_pid, sig);
 }
 
-static int spawn(const char *config, const char *dir, double rig_s, pid_t *pid)
+/*
+ * A rig of hardware (comedi, can): its experiments run in real time
+ * whatever the file's loop.clock says, since the excitation's response is
+ * the rig's in real time (on the virtual clock the loop would drive the
+ * card as fast as it answers).
+ */
+static bool hardware(const struct cfg *c)
 {
-	char log[CFG_PATH_MAX + 16], dur[64];
-	char *argv[] = {"flexrig", "run", (char *)config, "--out", (char *)dir, "--quiet", "--set",
-			dur,	   NULL};
+	return c->backend.type == CFG_BACKEND_COMEDI || c->backend.type == CFG_BACKEND_CAN;
+}
+
+static int spawn(const char *config, const char *dir, double rig_s, bool real, pid_t *pid)
+{
+	char log[CFG_PATH_MAX + 16], dur[64], clk[] = "loop.clock=real";
+	char *argv[] = {"flexrig", "run", (char *)config, "--out",	     (char *)dir, "--quiet",
+			"--set",   dur,	  "--set",	  real ? clk : NULL, NULL};
 	posix_spawn_file_actions_t fa;
 	int ret;
 
@@ -95,7 +106,7 @@ int comm_run_child(struct commission *c, const char *config, const char *dir, co
 	sigemptyset(&sa.sa_mask);
 	sigaction(SIGINT, &sa, &old_int);
 	sigaction(SIGTERM, &sa, &old_term);
-	ret = got_signal ? -EINTR : spawn(config, dir, rig_s, &pid);
+	ret = got_signal ? -EINTR : spawn(config, dir, rig_s, hardware(&c->base), &pid);
 	if (!ret)
 		child_pid = pid;
 	while (!ret) {

@@ -126,6 +126,33 @@ d=$(ls -d /var/lib/flexrig/runs/paper-* 2>/dev/null | head -1)
 [ -n "$d" ] && grep -q '"end_reason": *"completed"' "$d/summary.json" && [ "$(stat -c %U "$d")" = flexrig ] &&
 	ok experiment-run-dir || bad experiment-run-dir "no completed run in /var/lib/flexrig/runs ($d)"
 
+# flexrig report on DIR: metrics.json and report.html written (the image
+# has no gnuplot-nox, a Recommends: the page then says it has no figures
+# and the command exits 1 naming gnuplot)
+report_ok() {
+	flexrig report "$1" >/tmp/comm.rep 2>&1
+	rc=$?
+	[ -s "$1/metrics.json" ] && [ -s "$1/report.html" ] &&
+		{ [ $rc -eq 0 ] || { [ $rc -eq 1 ] && grep -q 'cannot run gnuplot' /tmp/comm.rep; }; }
+}
+# flexrig commission on the card in real time, with the service stopped
+# (it needs the rig to itself) and each experiment's supervisor armed:
+# comedi_test moves no arm (no counters), so after its 30 s of excitation
+# it is refused, saying so (exit 65), the outputs are at 0 V, and the
+# experiments it ran are readable run directories
+systemctl stop $U
+t=$(now)
+flexrig commission /tmp/rig.comedi.yaml --out /tmp/comm --quiet >/tmp/comm.out 2>&1
+rc=$?
+echo "VMTEST TIME commission on comedi_test, 30 s of excitation: $(awk -v a="$t" -v b="$(now)" 'BEGIN { printf "%.1f", b - a }') s"
+[ $rc -eq 65 ] && grep -q 'the backend is not moving the arm' /tmp/comm.out && at0V &&
+	grep -q '"status": *"refused"' /tmp/comm/commission.json &&
+	grep -q '"clock": *"real"' /tmp/comm/excite-joint1/summary.json && report_ok /tmp/comm/excite-joint1 &&
+	ok commission-comedi-refused ||
+	bad commission-comedi-refused "exit $rc, AO $(ao)" /tmp/comm.out /tmp/comm.rep
+systemctl start $U
+wait_for 60 active || bad commission-comedi-refused "the service did not come back" /tmp/journal.txt
+
 # kill -9 while the card holds 2 V / -1 V: ExecStopPost puts AO at 0 V
 # before the restart (RestartSec=2s), then the unit is back
 H="--set profile.joints.0.type=segments --set profile.joints.0.points=[[0,2],[100,2]]
