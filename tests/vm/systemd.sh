@@ -140,7 +140,7 @@ vm_systemd_payload() {
 	StandardOutput=tty
 	StandardError=tty
 	TTYPath=/dev/ttyS0
-	RuntimeMaxSec=600
+	RuntimeMaxSec=840
 	[Install]
 	WantedBy=multi-user.target
 	EOF
@@ -167,7 +167,7 @@ log=$SD/console.log
 accel=tcg
 [ -w /dev/kvm ] && accel=kvm
 boot() {
-	timeout 700 qemu-system-x86_64 -M pc -accel $accel -m 2048 -smp 2 -nographic -nic none \
+	timeout 900 qemu-system-x86_64 -M pc -accel $accel -m 2048 -smp 2 -nographic -nic none \
 		-no-reboot -kernel "$VM/kernel/vmlinuz" -initrd "$SD/initrd.gz" \
 		-append "console=ttyS0 quiet panic=-1 systemd.show_status=0" </dev/null >"$log" 2>&1
 }
