@@ -5,9 +5,10 @@
  * replayed over run.csv with candidate values (a new model_init each
  * time: the mode shapes depend on EI and the payload),
  * and GSL's trust-region Levenberg-Marquardt minimises the weighted
- * model-minus-rig error over every tick.  Runs after an experiment, never
- * in one.  docs/fit.md describes the cost, the bounds, the uncertainties
- * and when a fit is refused.
+ * model-minus-rig error over every tick; a bridge's fitted scale
+ * (backend.bridges[].m_per_V) rescales its recorded deflection instead.
+ * Runs after an experiment, never in one.  docs/fit.md describes the
+ * cost, the bounds, the uncertainties and when a fit is refused.
  */
 #include <errno.h>
 #include <math.h>
@@ -46,6 +47,16 @@ const char *const fit_signal_names[FIT_SIGNALS] = {"theta1_rad", "theta2_rad", "
 /* Parameters                                                             */
 /* ---------------------------------------------------------------------- */
 
+/* backend.bridges[i].m_per_V: the scale of bridge i, which reads gauge i */
+static bool is_bridge_scale(const struct cfg_param *k)
+{
+	static const char head[] = "backend.bridges[", tail[] = "].m_per_V";
+	size_t n = strlen(k->path), m = sizeof(tail) - 1;
+
+	return !strncmp(k->path, head, sizeof(head) - 1) && n > m &&
+	       !strcmp(k->path + n - m, tail) && k->idx >= 0 && k->idx < FIT_SIGNALS - 2;
+}
+
 static int parse_bound(const char *s, const char *end, double *v)
 {
 	char buf[64], *e;
@@ -81,11 +92,13 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 		errmsg(err, errlen, "--params %s: %s", spec, kerr);
 		return -EINVAL;
 	}
-	/* the observer is built from rig: and model: alone */
-	if (strncmp(p->key.path, "rig.", 4) && strncmp(p->key.path, "model.", 6)) {
+	/* the observer is built from rig: and model: alone; a bridge's scale
+	 * acts on the record instead (fit_rig_gains) */
+	p->gauge = is_bridge_scale(&p->key) ? 2 + p->key.idx : -1;
+	if (strncmp(p->key.path, "rig.", 4) && strncmp(p->key.path, "model.", 6) && p->gauge < 0) {
 		errmsg(err, errlen,
 		       "--params %s: %s is not a parameter of the model (only rig.* and model.* "
-		       "keys are)",
+		       "keys are, and the bridges' backend.bridges[].m_per_V)",
 		       spec, p->key.path);
 		return -EINVAL;
 	}
@@ -96,6 +109,12 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 		}
 	p->lo = p->key.lo;
 	p->hi = p->key.hi;
+	field = cfg_param_ptr(&f->base, &p->key);
+	/* a bridge's sign is its wiring's: the search stays on the run's side of 0 */
+	if (p->gauge >= 0 && !eq) {
+		p->lo = *field > 0 ? 0 : p->key.lo;
+		p->hi = *field > 0 ? p->key.hi : 0;
+	}
 	if (eq) {
 		const char *colon = strchr(eq + 1, ':');
 		double lo, hi;
@@ -119,7 +138,6 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen)
 		p->lo = lo;
 		p->hi = hi;
 	}
-	field = cfg_param_ptr(&f->base, &p->key);
 	p->x0 = *field;
 	p->x = p->x0;
 	p->guess = NAN;
@@ -231,16 +249,29 @@ int fit_replay(struct fit *f, const double *x, double *out)
 	return 0;
 }
 
-/* RMS of model - rig per signal, and the mean squared weighted residual. */
-static double errors(const struct fit *f, const double *out, double rms[FIT_SIGNALS])
+void fit_rig_gains(const struct fit *f, const double *x, double g[FIT_SIGNALS])
 {
-	double cost = 0;
+	for (int s = 0; s < FIT_SIGNALS; s++)
+		g[s] = 1;
+	for (int j = 0; x && j < f->np; j++)
+		if (f->p[j].gauge >= 0)
+			g[f->p[j].gauge] = x[j] / f->p[j].x0;
+}
 
+/* RMS of model - rig per signal (the rig's record scaled by fit_rig_gains
+ * at @x, NULL: the run's values), and the mean squared weighted residual. */
+static double errors(const struct fit *f, const double *out, const double *x,
+		     double rms[FIT_SIGNALS])
+{
+	double cost = 0, g[FIT_SIGNALS];
+
+	fit_rig_gains(f, x, g);
 	for (int s = 0; s < FIT_SIGNALS; s++) {
 		double ss = 0;
 
 		for (size_t k = 0; k < f->rec.n; k++) {
-			double e = out[k * FIT_SIGNALS + s] - f->rec.meas[k * FIT_SIGNALS + s];
+			double e =
+			    out[k * FIT_SIGNALS + s] - g[s] * f->rec.meas[k * FIT_SIGNALS + s];
 
 			ss += e * e;
 		}
@@ -266,7 +297,7 @@ static int residuals(const gsl_vector *z, void *arg, gsl_vector *r)
 {
 	struct fit_ctx *c = arg;
 	struct fit *f = c->f;
-	double x[FIT_PARAMS_MAX];
+	double x[FIT_PARAMS_MAX], g[FIT_SIGNALS];
 	size_t n = f->rec.n;
 
 	for (int j = 0; j < f->np; j++)
@@ -277,12 +308,13 @@ static int residuals(const gsl_vector *z, void *arg, gsl_vector *r)
 		gsl_vector_set_all(r, FIT_REFUSED_RESIDUAL);
 		return GSL_SUCCESS;
 	}
+	fit_rig_gains(f, x, g);
 	for (int s = 0; s < FIT_SIGNALS; s++)
 		for (size_t k = 0; k < n; k++)
-			gsl_vector_set(
-			    r, (size_t)s * n + k,
-			    (c->out[k * FIT_SIGNALS + s] - f->rec.meas[k * FIT_SIGNALS + s]) /
-				f->scale[s]);
+			gsl_vector_set(r, (size_t)s * n + k,
+				       (c->out[k * FIT_SIGNALS + s] -
+					g[s] * f->rec.meas[k * FIT_SIGNALS + s]) /
+					   f->scale[s]);
 	return GSL_SUCCESS;
 }
 
@@ -309,6 +341,13 @@ static void not_excited_hint(const struct fit *f, const struct fit_param *p, cha
 			snprintf(out, len,
 				 " (joint %d is never driven: its command is 0 V throughout)",
 				 j + 1);
+	} else if (p->gauge >= 0) {
+		bool bent = false;
+
+		for (size_t k = 0; k < f->rec.n; k++)
+			bent |= f->rec.meas[k * FIT_SIGNALS + p->gauge] != 0;
+		if (!bent)
+			snprintf(out, len, " (gauge %d reads 0 m throughout)", p->gauge - 1);
 	}
 }
 
@@ -364,17 +403,17 @@ static void first_scales(struct fit *f)
 
 /*
  * Reweight: each signal's divisor becomes the RMS of its own misfit at
- * @out (at least its floor), the maximum-likelihood weights when each
+ * @out and @x (at least its floor), the maximum-likelihood weights when each
  * signal's error has a variance of its own.  A signal the model cannot
  * follow (the gauges see modes the observer lacks) then stops steering
  * the parameters the others determine.  Return: a divisor moved > 5 %.
  */
-static bool reweight(struct fit *f, const double *out)
+static bool reweight(struct fit *f, const double *out, const double *x)
 {
 	double rms[FIT_SIGNALS];
 	bool moved = false;
 
-	errors(f, out, rms);
+	errors(f, out, x, rms);
 	for (int s = 0; s < FIT_SIGNALS; s++) {
 		double v = fmax(rms[s], scale_floor(f, s));
 
@@ -601,7 +640,7 @@ static int search(struct fit *f, struct fit_ctx *ctx, gsl_multifit_nlinear_fdf *
 		for (int j = 0; j < f->np; j++)
 			x[j] = z_to_x(&f->p[j], gsl_vector_get(z, (size_t)j));
 		if ((st != GSL_SUCCESS && st != GSL_ENOPROG) || *passes == FIT_PASSES_MAX ||
-		    used >= o->max_iter || fit_replay(f, x, ctx->out) || !reweight(f, ctx->out))
+		    used >= o->max_iter || fit_replay(f, x, ctx->out) || !reweight(f, ctx->out, x))
 			break;
 		gsl_multifit_nlinear_init(z, fdf, w);
 	}
@@ -616,7 +655,7 @@ static double likelihood_cost(struct fit *f, const double *x, double *out)
 
 	if (fit_replay(f, x, out))
 		return INFINITY;
-	errors(f, out, rms);
+	errors(f, out, x, rms);
 	for (int s = 0; s < FIT_SIGNALS; s++)
 		l += log(fmax(rms[s], scale_floor(f, s)));
 	return l;
@@ -733,8 +772,8 @@ static int conclude(struct fit *f, const struct fit_opts *o, gsl_multifit_nlinea
 		return ret ? ret : -EDOM;
 	}
 	/* before and after, with the final weights */
-	f->cost_before = errors(f, f->out_before, f->rms_before);
-	f->cost_after = errors(f, f->out_after, f->rms_after);
+	f->cost_before = errors(f, f->out_before, NULL, f->rms_before);
+	f->cost_after = errors(f, f->out_after, x, f->rms_after);
 	if (ret)
 		return ret;
 	ret = judge(f, o, w);

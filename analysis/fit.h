@@ -1,9 +1,10 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * fit.h - model parameters fitted to a recorded run: the observer replayed
- * over the whole record with candidate values of chosen config keys, the
+ * over the whole record with candidate values of chosen config keys (and
+ * the bridges' scales, which rescale the recorded deflections), the
  * weighted model-versus-rig error minimised by GSL's multifit_nlinear
- * (bounded through a sine map), uncertainties from the Jacobian, and
+ * (bounded through a logistic map), uncertainties from the Jacobian, and
  * a refusal when the record does not determine a parameter.
  * `flexrig fit` is a thin command around it (cli/cmd_fit.c); docs/fit.md.
  */
@@ -19,7 +20,7 @@
 #include "config/cfg.h"
 #include "model/model.h"
 
-#define FIT_PARAMS_MAX 8
+#define FIT_PARAMS_MAX 12
 #define FIT_SIGNALS    4  /* theta1, theta2 (rad), defl1, defl2 (m) */
 #define FIT_SEGS_MAX   16 /* runs fitted together (fit_append) */
 /* the replay is the run's observer if it agrees to this, relative to each signal's peak */
@@ -47,6 +48,9 @@ struct fit_param {
 	 * of 0, or within 2 sigma of it, is an answer (none resolved), not a
 	 * reason to refuse (fit_add_param: false) */
 	bool zero_ok;
+	/* a bridge's scale (backend.bridges[i].m_per_V): the signal whose
+	 * recorded deflection it rescales (fit_rig_gains), else -1 */
+	int gauge;
 };
 
 /* The run as the fit reads it: one row per tick. */
@@ -134,6 +138,16 @@ int fit_add_param(struct fit *f, const char *spec, char *err, size_t errlen);
  * on its lower bound of 0, or within 2 sigma of it.  Context: any.
  */
 bool fit_param_vanished(const struct fit_param *p);
+
+/*
+ * fit_rig_gains - the factor on each recorded signal at values @x (NULL:
+ * the run's, all 1).  run.csv holds each gauge's volts times the run's
+ * backend.bridges[i].m_per_V; a fitted m_per_V reads the same volts, so
+ * gauge i's recorded deflection is scaled by x / the run's m_per_V before
+ * it is compared with the model, whose outputs do not depend on it.
+ * Every other signal's factor is 1.  Context: any.
+ */
+void fit_rig_gains(const struct fit *f, const double *x, double g[FIT_SIGNALS]);
 
 /*
  * fit_replay - the observer over the record with parameter values @x

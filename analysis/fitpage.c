@@ -226,9 +226,24 @@ static void gp_num(FILE *gp, double v)
 		fputs(" NaN", gp);
 }
 
-/* $fit: t, then per signal rig, before, after (angles rad, deflections mm). */
+/* The fitted values, for fit_rig_gains. */
+static void fitted_x(const struct fit *f, double x[FIT_PARAMS_MAX])
+{
+	for (int j = 0; j < f->np; j++)
+		x[j] = f->p[j].x;
+}
+
+/*
+ * $fit: t, then per signal rig, before, after, and the rig as the fitted
+ * bridge scale reads it (the same as rig where none is fitted; angles
+ * rad, deflections mm).
+ */
 static void data_fit(FILE *gp, const struct fit *f)
 {
+	double x[FIT_PARAMS_MAX], g[FIT_SIGNALS];
+
+	fitted_x(f, x);
+	fit_rig_gains(f, x, g);
 	fputs("$fit << EOD\n", gp);
 	for (size_t k = 0; k < f->rec.n; k++) {
 		gp_num(gp, (double)k * f->rec.period_s);
@@ -239,6 +254,7 @@ static void data_fit(FILE *gp, const struct fit *f)
 			gp_num(gp, u * f->rec.meas[i]);
 			gp_num(gp, u * f->out_before[i]);
 			gp_num(gp, u * f->out_after[i]);
+			gp_num(gp, u * g[s] * f->rec.meas[i]);
 		}
 		fputc('\n', gp);
 	}
@@ -247,11 +263,34 @@ static void data_fit(FILE *gp, const struct fit *f)
 
 enum { FIG_ANGLES, FIG_DEFL, FIG_ERR, FIG_N };
 
+/* $fit's first column of signal @s */
+#define FIT_COL(s) (2 + 4 * (s))
+
+/* The misfits before (against the record) and fitted (against the record as fitted). */
+static void error_plot(FILE *gp, int s0, double u)
+{
+	static const int lt[2][2] = {{7, 1}, {8, 6}};
+
+	fputs("plot", gp);
+	for (int j = 0; j < 2; j++) {
+		int c = FIT_COL(s0 + j);
+
+		fprintf(gp,
+			"%s $fit u 1:(%g*($%d-$%d)) w l lt %d dt 2 t 'link %d before', "
+			"$fit u 1:(%g*($%d-$%d)) w l lt %d t 'link %d fitted'",
+			j ? "," : "", u, c + 1, c, lt[j][0], j + 1, u, c + 2, c + 3, lt[j][1],
+			j + 1);
+	}
+	fputc('\n', gp);
+}
+
 static void figures(struct plot *p, const struct fit *f, const char *rig, int idx[FIG_N])
 {
 	FILE *gp = p->gp;
-	double tmax = (double)(f->rec.n - 1) * f->rec.period_s;
+	double tmax = (double)(f->rec.n - 1) * f->rec.period_s, x[FIT_PARAMS_MAX], g[FIT_SIGNALS];
 
+	fitted_x(f, x);
+	fit_rig_gains(f, x, g);
 	data_fit(gp, f);
 	for (int fig = 0; fig < 2; fig++) {
 		idx[fig] = plot_figure(p, fig ? "fit-deflections" : "fit-angles", 1000, 400);
@@ -260,13 +299,17 @@ static void figures(struct plot *p, const struct fit *f, const char *rig, int id
 			"set xrange [0:%g]\nset key top right\n",
 			fig ? "deflection at the gauge (mm)" : "hub angle (rad)", tmax);
 		for (int j = 0; j < 2; j++) {
-			int c = 2 + 3 * (2 * fig + j);
+			int s = 2 * fig + j, c = FIT_COL(s);
 
 			fprintf(gp,
 				"set title '(%c) link %d'\n"
 				"plot $fit u 1:%d w l lt 1 t '%s', $fit u 1:%d w l lt 7 dt 2 t "
-				"'model before', $fit u 1:%d w l lt 2 t 'model fitted'\n",
+				"'model before', $fit u 1:%d w l lt 2 t 'model fitted'",
 				'a' + j, j + 1, c, rig, c + 1, c + 2);
+			if (g[s] != 1)
+				fprintf(gp, ", $fit u 1:%d w l lt 4 t '%s, fitted m_per_V'", c + 3,
+					rig);
+			fputc('\n', gp);
 		}
 		fputs("unset multiplot\n", gp);
 	}
@@ -275,17 +318,11 @@ static void figures(struct plot *p, const struct fit *f, const char *rig, int id
 		"set multiplot layout 1,2\nset xlabel 'time (s)'\nset xrange [0:%g]\n"
 		"set key top right\n",
 		tmax);
-	fprintf(gp, "set title '(a) hub angles'\nset ylabel 'model - rig (mrad)'\n"
-		    "plot $fit u 1:(1e3*($3-$2)) w l lt 7 dt 2 t 'link 1 before', "
-		    "$fit u 1:(1e3*($4-$2)) w l lt 1 t 'link 1 fitted', "
-		    "$fit u 1:(1e3*($6-$5)) w l lt 8 dt 2 t 'link 2 before', "
-		    "$fit u 1:(1e3*($7-$5)) w l lt 6 t 'link 2 fitted'\n");
-	fprintf(gp, "set title '(b) gauge deflections'\nset ylabel 'model - rig (mm)'\n"
-		    "plot $fit u 1:($9-$8) w l lt 7 dt 2 t 'link 1 before', "
-		    "$fit u 1:($10-$8) w l lt 1 t 'link 1 fitted', "
-		    "$fit u 1:($12-$11) w l lt 8 dt 2 t 'link 2 before', "
-		    "$fit u 1:($13-$11) w l lt 6 t 'link 2 fitted'\n"
-		    "unset multiplot\n");
+	fputs("set title '(a) hub angles'\nset ylabel 'model - rig (mrad)'\n", gp);
+	error_plot(gp, 0, 1e3);
+	fputs("set title '(b) gauge deflections'\nset ylabel 'model - rig (mm)'\n", gp);
+	error_plot(gp, 2, 1);
+	fputs("unset multiplot\n", gp);
 }
 
 static void tables(FILE *h, const struct fit *f)

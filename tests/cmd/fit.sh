@@ -92,6 +92,45 @@ near "$(value "$T/c" 2)" "$(awk 'BEGIN { print 0.652 * 1.15 }')" 0.05 "joint 2 g
 jq -e '.params[0].lo == 0 and .params[0].hi == 0.2 and (.correlation | length == 3)' "$T/c/fit.json" \
 	>/dev/null || fail "bounds: $(jq -c .params[0] "$T/c/fit.json")"
 
+# --- the bridges' scale: bridge gains 1.1 and 0.9 x what m_per_V assumes ----
+# run.csv holds volts x the file's m_per_V; a fitted m_per_V rescales the
+# recorded deflection.  Fitted beside both links' EI (the modes' frequencies
+# set EI, their amplitude EI with the scale), each follows its hidden bridge
+# gain: the same rig with exact bridges gives m_per_V 1.1 and 0.9 times
+# larger.  Against its static calibration bridge 1 is recovered within 5 %;
+# bridge 2 comes out 12 % high on this rig, the observer's deflection at the
+# gauge being 1.10 x what a statically calibrated bridge reads of its
+# strain (docs/fit.md)
+B=backend.bridges.0.m_per_V,backend.bridges.1.m_per_V
+E=rig.links.0.flexural_rigidity_Nm2=0.9:2.1,rig.links.1.flexural_rigidity_Nm2=0.3:0.72
+expect_exit 0 ./flexrig run $P --out "$T/br0" --quiet --set backend.sim.seed=9
+expect_exit 0 ./flexrig run $P --out "$T/br" --quiet --set backend.sim.seed=9 \
+	--set 'backend.sim.bridge_gain_scale=[1.1, 0.9]'
+expect_exit 0 ./flexrig fit "$T/br0" --params $B,$E --quiet
+expect_exit 0 ./flexrig fit "$T/br" --params $B,$E --quiet
+near "$(value "$T/br" 0)" "$(awk 'BEGIN { print 4.444e-3 / 1.1 }')" 0.05 "bridge 1's scale"
+near "$(value "$T/br" 0)" "$(awk -v v="$(value "$T/br0" 0)" 'BEGIN { print v / 1.1 }')" 0.005 "bridge 1's scale, against exact bridges"
+near "$(value "$T/br" 1)" "$(awk -v v="$(value "$T/br0" 1)" 'BEGIN { print v / 0.9 }')" 0.005 "bridge 2's scale, against exact bridges"
+near "$(value "$T/br" 2)" "$(value "$T/br0" 2)" 0.001 "link 1 EI beside the bridges"
+near "$(value "$T/br" 3)" "$(value "$T/br0" 3)" 0.001 "link 2 EI beside the bridges"
+jq -e '.status == "converged" and (.correlation[0][2] | fabs) < 0.5 and (.correlation[1][3] | fabs) < 0.5
+	and .rms_after[2] < .rms_before[2] and .rms_after[3] < .rms_before[3]' "$T/br/fit.json" >/dev/null ||
+	fail "bridges: $(jq -c '{status, correlation, rms_before, rms_after}' "$T/br/fit.json")"
+grep -q '^    - m_per_V: .*# fitted: .* +- .*; was 0.004444' "$T/br/fit.yaml" || fail "fit.yaml: no bridge scale"
+# shellcheck disable=SC2046
+expect_exit 0 ./flexrig check "$T/br/config.yaml" $(sed -n 's/^#   --set/--set/p' "$T/br/fit.yaml")
+grep -q "m_per_V: $(value "$T/br" 1)" "$T/out" || fail "fit.yaml's --set line: no bridge 2 scale"
+# a record whose gauges bend only quasi-statically (a slow sine on joint 2,
+# no edge to ring the modes) sees the scale only over EI: refused
+expect_exit 0 ./flexrig run $P --out "$T/brs" --quiet --set 'backend.sim.bridge_gain_scale=[1.1, 0.9]' \
+	--set profile.joints.0.type=zero --set profile.joints.1.type=segments \
+	--set "profile.joints.1.points=$(awk 'BEGIN { printf "["; for (i = 0; i <= 20; i++)
+		printf "%s[%g, %.4f]", i ? ", " : "", i / 4, 0.03 * sin(2 * 3.14159265 * i / 20); print "]" }')"
+expect_exit 65 ./flexrig fit "$T/brs" --params backend.bridges.1.m_per_V,rig.links.1.flexural_rigidity_Nm2=0.3:0.72
+expect_out 'backend.bridges\[1\].m_per_V and rig.links\[1\].flexural_rigidity_Nm2 are not identifiable apart'
+# the scale alone, EI known, it determines
+expect_exit 0 ./flexrig fit "$T/brs" --params backend.bridges.1.m_per_V --quiet
+
 # --- a parameter whose best value is its bound ------------------------------
 # (on a rig without friction: the sim's own bearing friction, which the
 # model lacks, would otherwise give viscous friction a small true value)
@@ -149,6 +188,8 @@ expect_out 'not a real number \(an integer\)'
 expect_exit 78 ./flexrig fit "$T/g" --params model.stiffness
 expect_out 'not a real number \(a name\)'
 expect_exit 78 ./flexrig fit "$T/g" --params backend.sim.ei_scale.0
+expect_out 'not a parameter of the model'
+expect_exit 78 ./flexrig fit "$T/g" --params backend.bridges.0.offset_V
 expect_out 'not a parameter of the model'
 expect_exit 78 ./flexrig fit "$T/g" --params rig.payload.mass_kg=0.2:0.1
 expect_out 'bounds must satisfy LO < HI'
