@@ -35,7 +35,7 @@ static const char *const default_params[] = {
 
 /*
  * A key's bounds when --params gives none: a third to three times the
- * file's value, or for a value the file leaves at 0 a range of the
+ * file's value (of its sign: a bridge's scale), or for a value the file leaves at 0 a range of the
  * quantity's size on this rig (the key table's reach far beyond it, and
  * fit starts a search 1e-3 of the range inside a bound).
  */
@@ -51,13 +51,14 @@ static void default_bounds(const struct fit_param *p, double *lo, double *hi)
 {
 	*lo = p->key.lo;
 	*hi = p->key.hi;
-	if (p->x0 > 0) {
+	if (p->x0 != 0) {
 		/* a link's EI is known from its material and section to tens of %:
 		 * a wider search can match link 2's mode to the rig's next one */
 		double r = strstr(p->key.path, "flexural_rigidity") ? 1.5 : 3;
 
-		*lo = fmax(p->x0 / r, p->key.lo);
-		*hi = fmin(r * p->x0, p->key.hi);
+		/* a negative value (a bridge wired the other way) keeps its sign */
+		*lo = fmax(p->x0 > 0 ? p->x0 / r : r * p->x0, p->key.lo);
+		*hi = fmin(p->x0 > 0 ? r * p->x0 : p->x0 / r, p->key.hi);
 		return;
 	}
 	for (size_t i = 0; i < sizeof(zero_hi) / sizeof(zero_hi[0]); i++) {
@@ -244,13 +245,18 @@ static int judge(struct commission *c, const struct fit *f)
 	return 0;
 }
 
-static void rms(const struct fit *v, const double *out, double r[FIT_SIGNALS])
+/* RMS of @out - the record, as the bridges' scales at @x read it (fit_rig_gains). */
+static void rms(const struct fit *v, const double *out, const double *x, double r[FIT_SIGNALS])
 {
+	double g[FIT_SIGNALS];
+
+	fit_rig_gains(v, x, g);
 	for (int s = 0; s < FIT_SIGNALS; s++) {
 		double ss = 0;
 
 		for (size_t k = 0; k < v->rec.n; k++) {
-			double e = out[k * FIT_SIGNALS + s] - v->rec.meas[k * FIT_SIGNALS + s];
+			double e =
+			    out[k * FIT_SIGNALS + s] - g[s] * v->rec.meas[k * FIT_SIGNALS + s];
 
 			ss += e * e;
 		}
@@ -292,9 +298,14 @@ static int validate(struct commission *c)
 		file = ret ? NULL : malloc(v->rec.n * FIT_SIGNALS * sizeof(double));
 		meas = ret ? NULL : malloc(v->rec.n * FIT_SIGNALS * sizeof(double));
 		if (out && file && meas && !fit_replay(v, x, out) && !fit_replay(v, x0, file)) {
-			rms(v, out, e->rms_valid);
-			rms(v, file, e->rms_file);
-			memcpy(meas, v->rec.meas, v->rec.n * FIT_SIGNALS * sizeof(double));
+			double g[FIT_SIGNALS];
+
+			rms(v, out, x, e->rms_valid);
+			rms(v, file, x0, e->rms_file);
+			/* measured as the identified bridges' scales read it */
+			fit_rig_gains(v, x, g);
+			for (size_t k = 0; k < v->rec.n * FIT_SIGNALS; k++)
+				meas[k] = g[k % FIT_SIGNALS] * v->rec.meas[k];
 			free(c->v_meas);
 			free(c->v_pred);
 			free(c->v_file);

@@ -293,6 +293,15 @@ static json_t *report_json(const struct commission *c, int code)
 	return o;
 }
 
+/* A bridge's scale is among the identified: the measured deflections are read with it. */
+static bool bridge_fitted(const struct fit *f)
+{
+	for (int j = 0; f && j < f->np; j++)
+		if (f->p[j].gauge >= 0)
+			return true;
+	return false;
+}
+
 /* The held-back experiment and the confirming step, as gnuplot datablocks and figures. */
 static void figures(struct plot *p, const struct commission *c, int idx[3])
 {
@@ -484,7 +493,10 @@ static int write_page(const struct commission *c, char *err, size_t errlen)
 				    "the identified model and by the file's");
 		if (idx[1] >= 0)
 			page_figure(h, p.path[idx[1]], "held-back deflections",
-				    "The held-back experiment's gauge deflections");
+				    bridge_fitted(c->fit)
+					? "The held-back experiment's gauge deflections, measured "
+					  "as the identified bridge scales read them"
+					: "The held-back experiment's gauge deflections");
 		if (idx[2] >= 0)
 			page_figure(h, p.path[idx[2]], "confirming step",
 				    "The confirming step on commissioned.yaml");

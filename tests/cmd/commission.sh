@@ -2,7 +2,8 @@
 # flexrig commission: on simulated rigs whose hidden parameters
 # (backend.sim.*) the file does not know, the excitation experiments and the
 # identification recover the drive gains, the payload's mass and inertia and
-# both links' EI within docs/commission.md's tolerances, commissioned.yaml
+# both links' EI within docs/commission.md's tolerances (and, asked for,
+# the bridges' scales), commissioned.yaml
 # runs the same rig with a controller that meets the step targets, and each
 # experiment is a run directory flexrig report reads; a rig the experiments
 # cannot determine is refused (exit 65, no commissioned.yaml); a file whose
@@ -38,12 +39,12 @@ commissioned() {
 	jq -e '.status == "commissioned" and .rig_time_s <= 90
 		and ([.identification.params[] | select(.none_resolved | not) | .sigma | . > 0] | all)
 		and ([.identification.params[] | select(.key == "rig.drive[1].coulomb_Nm") | .none_resolved] == [true])
-		and (.identification.correlation | length == 8)
+		and (.identification.correlation | length == $np)
 		and .start.distance_start < .start.distance_file
 		and .experiments[3].held_back
 		and .experiments[3].rms_identified[1] < .experiments[3].rms_file[1]
 		and ([.confirm.tracking.joints[] | .true_overshoot_pct <= 5 and .true_settling_time_s <= 2
-			and (.true_final_error_rad | fabs) <= 1e-3] | all)' "$d/commission.json" >/dev/null ||
+			and (.true_final_error_rad | fabs) <= 1e-3] | all)' --argjson np "${NP:-8}" "$d/commission.json" >/dev/null ||
 		fail "$d/commission.json: $(jq -c '{status, reason, confirm}' "$d/commission.json")"
 	for f in commissioned.yaml commission.json commission.html; do [ -s "$d/$f" ] || fail "$d: no $f"; done
 	grep -q 'gain_Nm_per_V: .*# identified: .* +- ' "$d/commissioned.yaml" || fail "$d: commissioned.yaml has no sigma"
@@ -67,6 +68,21 @@ commissioned "$T/c" 1.1 1 0.85
 expect_exit 0 ./flexrig commission $F --out "$T/d" --quiet --set backend.sim.payload_mass_kg=0.08 \
 	--set backend.sim.payload_inertia_kgm2=4e-4 --set backend.sim.drive_gain_scale=1.05
 commissioned "$T/d" 1.05 1 1 0.08 4e-4
+# the payload rig whose bridges read 1.1 and 0.9 x what their m_per_V
+# assumes, the bridges' scales fitted beside the defaults: the defaults
+# alone take joint 1's friction for none and joint 2's gain 2.4 % low
+# (docs/commission.md); bridge 1 within 5 % of its static calibration,
+# bridge 2 within 15 % (the observer's deflection at the gauge is 0.89-0.93
+# x what a statically calibrated bridge reads of link 2's strain here)
+DEF=rig.drive.0.gain_Nm_per_V,rig.drive.1.gain_Nm_per_V,rig.payload.mass_kg,rig.payload.inertia_kgm2
+DEF=$DEF,rig.links.0.flexural_rigidity_Nm2,rig.links.1.flexural_rigidity_Nm2,rig.drive.0.coulomb_Nm,rig.drive.1.coulomb_Nm
+expect_exit 0 ./flexrig commission $F --out "$T/e" --quiet $PAY --set 'backend.sim.bridge_gain_scale=[1.1, 0.9]' \
+	--params $DEF,backend.bridges.0.m_per_V,backend.bridges.1.m_per_V
+NP=10 commissioned "$T/e" 1 1 1
+near "$(est "$T/e" 'backend.bridges[0].m_per_V')" "$(awk 'BEGIN { print 4.444e-3 / 1.1 }')" 0.05 "bridge 1's scale"
+near "$(est "$T/e" 'backend.bridges[1].m_per_V')" "$(awk 'BEGIN { print 5.966e-3 / 0.9 }')" 0.15 "bridge 2's scale"
+grep -q '^    - m_per_V: .*# identified: .* +- .* m/V (1 sigma); the file said 0.004444' "$T/e/commissioned.yaml" ||
+	fail "commissioned.yaml: no identified bridge scale"
 # each experiment is an ordinary run
 expect_exit 0 ./flexrig report "$T/a/excite-joint2"
 [ -s "$T/a/excite-joint2/report.html" ] || fail "report of an experiment"
