@@ -49,8 +49,8 @@ static bool hardware(const struct cfg *c)
 static int spawn(const char *config, const char *dir, double rig_s, bool real, pid_t *pid)
 {
 	char log[CFG_PATH_MAX + 16], dur[64], clk[] = "loop.clock=real";
-	char *argv[] = {"flexrig", "run", (char *)config, "--out",	     (char *)dir, "--quiet",
-			"--set",   dur,	  "--set",	  real ? clk : NULL, NULL};
+	char *argv[] = {"flexrig", "run", (char *)config, "--out", (char *)dir, "--quiet",
+			"--set",   dur,	  "--set",	  clk,	   NULL};
 	posix_spawn_file_actions_t fa;
 	int ret;
 
@@ -58,6 +58,8 @@ static int spawn(const char *config, const char *dir, double rig_s, bool real, p
 	if (ret)
 		return ret;
 	snprintf(dur, sizeof(dur), "loop.duration_s=%.17g", rig_s);
+	if (!real)
+		argv[8] = NULL; /* the file's own loop.clock */
 	snprintf(log, sizeof(log), "%s/run.log", dir);
 	ret = -posix_spawn_file_actions_init(&fa);
 	if (ret)
