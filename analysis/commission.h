@@ -20,6 +20,7 @@
 #include "analysis/fit.h"
 #include "analysis/tracking.h"
 #include "config/cfg.h"
+#include "model/lqgdesign.h"
 
 #define COMM_EXPS_MAX	4
 #define COMM_SETS_MAX	64
@@ -72,6 +73,11 @@ struct commission {
 	double v_period_s;
 	double *v_meas, *v_pred, *v_file; /* v_n x FIT_SIGNALS */
 	/* the sim's hidden knobs re-expressed in commissioned.yaml: what they could not keep */
+	/* the LQG designed on commissioned.yaml (model/lqgdesign.c): its margins
+	 * at the plant inputs (valid false: the file has no LQR), or why the
+	 * design refused it (the file's control.lqr.max_pole_radius, min_*) */
+	struct lqg_margins margins;
+	char design_err[CFG_ERR_MAX];
 	/* the confirming step */
 	bool confirm_ran;
 	int confirm_status;

@@ -15,6 +15,7 @@
 #include "analysis/commission.h"
 #include "analysis/page.h"
 #include "analysis/plot.h"
+#include "analysis/report.h"
 #include "analysis/runrec.h"
 #include "config/exitcode.h"
 #include "config/jbuild.h"
@@ -96,6 +97,13 @@ int comm_write_yaml(struct commission *c)
 		np[j] = notes[j];
 	}
 	keep_sim_truth(c, y);
+	/* the controller the confirming step runs, designed as its init will,
+	 * and its margins checked against the file's minimums */
+	if (lqg_design_margins(y, &c->margins, c->design_err, sizeof(c->design_err)) == -ENOMEM) {
+		free(y);
+		fprintf(stderr, "flexrig: commission: out of memory for the design\n");
+		return 1;
+	}
 	o = page_stream(&buf, &len);
 	if (!o) {
 		free(y);
@@ -161,6 +169,14 @@ int comm_confirm(struct commission *c)
 		snprintf(c->confirm_note, sizeof(c->confirm_note),
 			 "no confirming step: the file has no controller (control.type open)");
 		return 0;
+	}
+	if (c->design_err[0]) {
+		snprintf(c->confirm_note, sizeof(c->confirm_note),
+			 "no confirming step: the controller designed on the identified model is "
+			 "refused: %s",
+			 c->design_err);
+		fprintf(stderr, "flexrig: commission: %s\n", c->confirm_note);
+		return 1;
 	}
 	snprintf(cfgpath, sizeof(cfgpath), "%s/commissioned.yaml", c->out);
 	snprintf(c->confirm_dir, sizeof(c->confirm_dir), "%.*s/confirm",
@@ -236,7 +252,7 @@ static const char *status_of(const struct commission *c, int code)
 	return code ? "not confirmed" : "commissioned";
 }
 
-static json_t *report_json(const struct commission *c, int code)
+static json_t *comm_report_json(const struct commission *c, int code)
 {
 	struct jb b;
 	json_t *o, *ex = json_array(), *sets = json_array();
@@ -273,6 +289,10 @@ static json_t *report_json(const struct commission *c, int code)
 		jb_set(&b, q, "wall_s", jnum(c->seed_wall_s));
 		jb_set(&b, o, "start", q);
 	}
+	if (c->margins.valid)
+		jb_set(&b, o, "margins", lqg_margins_json(&c->margins));
+	else if (c->design_err[0])
+		jb_set(&b, o, "margins", json_pack("{s:s}", "error", c->design_err));
 	if (c->confirm_ran) {
 		json_t *q = json_object();
 
@@ -483,6 +503,8 @@ static int write_page(const struct commission *c, char *err, size_t errlen)
 	page_text(h, c->confirm_note);
 	fputs("</dd>\n</dl>\n", h);
 	tables(h, c);
+	if (c->margins.valid) /* of the controller designed on the identified model */
+		report_margins_section(h, &c->margins);
 	fputs("<h2>Figures</h2>\n", h);
 	if (plot_ret) {
 		page_no_figures(h, plot_err);
@@ -517,7 +539,7 @@ int comm_write_report(struct commission *c, int code)
 {
 	char path[CFG_PATH_MAX + 32], err[CFG_PATH_MAX + 1024];
 	unsigned long mark = page_mark();
-	json_t *o = report_json(c, code);
+	json_t *o = comm_report_json(c, code);
 	int ret;
 
 	snprintf(path, sizeof(path), "%s/commission.json", c->out);

@@ -46,14 +46,14 @@ struct report_run {
 	char cfg_err[CFG_ERR_MAX];
 	struct runmetrics m;
 	const struct paper_case *paper; /* the paper case this run reproduces, or NULL */
-	struct tracking trk;            /* closed-loop runs: setpoint tracking (trk.ok) */
-	struct metrics_estimation est;  /* the Kalman filter's statistics, the truth's (sim) */
+	struct tracking trk;		/* closed-loop runs: setpoint tracking (trk.ok) */
+	struct metrics_estimation est;	/* the Kalman filter's statistics, the truth's (sim) */
 	struct lqg_margins margins; /* the LQR's, designed from config.yaml (valid false: none) */
 	/* residual vibration after the move (docs/shaping.md) */
-	struct shaping shaping;          /* designed from config.yaml; type none without it */
-	int target_mode;                 /* 1-based: the shaper's, else the baseline's, else 1 */
-	struct runmetrics_residual res;  /* ok false if it could not be computed */
-	bool have_base;                  /* report_set_baseline was called */
+	struct shaping shaping;		/* designed from config.yaml; type none without it */
+	int target_mode;		/* 1-based: the shaper's, else the baseline's, else 1 */
+	struct runmetrics_residual res; /* ok false if it could not be computed */
+	bool have_base;			/* report_set_baseline was called */
 	char base_dir[CFG_PATH_MAX];
 	struct shaping base_shaping;
 	struct runmetrics_residual base_res; /* the baseline's, over the same window as res */
@@ -77,8 +77,7 @@ int report_load(struct report_run *r, const char *dir, char *err, size_t errlen)
  * moves' ends to the end of @r's record, in the bands of @r's model modes.
  * Context: init.  Return: 0 or -errno with @err set.
  */
-int report_set_baseline(struct report_run *r, const struct report_run *b, char *err,
-			size_t errlen);
+int report_set_baseline(struct report_run *r, const struct report_run *b, char *err, size_t errlen);
 
 /* report_json - the whole metrics.json object.  Context: init.  Return: new ref or NULL. */
 json_t *report_json(const struct report_run *r);
@@ -127,5 +126,12 @@ int report_write_page_text(const struct report_run *r, const char *html, size_t 
 const char *report_rig_label(const struct report_run *r);
 
 void report_free(struct report_run *r);
+
+/*
+ * report_margins_section - @mg as a page's "Stability margins" section: a
+ * table of each plant input's gain, phase, delay and disk margins and the
+ * disk margin of both at once (report.html, commission.html).
+ */
+void report_margins_section(FILE *f, const struct lqg_margins *mg);
 
 #endif

@@ -24,8 +24,11 @@
 /* The closed loop's table: how each joint followed its setpoint. */
 static void tracking_section(FILE *f, const struct report_run *r, const char *fig)
 {
-	static const char *const heads[] = {"joint", "target (rad)", "overshoot (%)",
-					    "settling 2 % (s)", "final error (mrad)",
+	static const char *const heads[] = {"joint",
+					    "target (rad)",
+					    "overshoot (%)",
+					    "settling 2 % (s)",
+					    "final error (mrad)",
 					    "hub error RMS / max (mrad)",
 					    "tip error RMS / max (mrad)"};
 	struct table t;
@@ -66,8 +69,7 @@ static void tracking_section(FILE *f, const struct report_run *r, const char *fi
 	table_html(&t, f);
 	table_free(&t);
 	if (fig)
-		page_figure(f, fig, "setpoint tracking",
-			    "Setpoints, hub angles and tip estimates");
+		page_figure(f, fig, "setpoint tracking", "Setpoints, hub angles and tip estimates");
 }
 
 /* The Kalman filter: its innovation, and its tip angles against the sim's truth. */
@@ -85,12 +87,13 @@ static void estimator_section(FILE *f, const struct report_run *r)
 	fputs("<h2>Estimator</h2>\n", f);
 	if (e->have_estimate) {
 		fputs("<p>", f);
-		page_printf(f,
-			    "Steady-state Kalman filter on the observer model (estimator: in "
-			    "config.yaml). Its normalised innovation squared averages %.3g against "
-			    "an expected 4 (the measurements): below 4 the noise it assumes is larger "
-			    "than the innovations show, above it smaller.",
-			    e->nis_mean);
+		page_printf(
+		    f,
+		    "Steady-state Kalman filter on the observer model (estimator: in "
+		    "config.yaml). Its normalised innovation squared averages %.3g against "
+		    "an expected 4 (the measurements): below 4 the noise it assumes is larger "
+		    "than the innovations show, above it smaller.",
+		    e->nis_mean);
 		fputs("</p>\n", f);
 	}
 	if (e->have_truth) {
@@ -128,7 +131,7 @@ static void gain_cell(struct table *t, int row, int col, double k)
 }
 
 /* The LQG's stability margins at the plant inputs, as designed (docs/closed-loop.md). */
-static void margins_section(FILE *f, const struct lqg_margins *mg)
+void report_margins_section(FILE *f, const struct lqg_margins *mg)
 {
 	static const char *const heads[] = {"input",	    "gain down to", "gain up to",
 					    "phase margin", "delay margin", "disk margin"};
@@ -208,7 +211,8 @@ static void profile_text(const struct cfg_profile *p, char *out, size_t len)
 		snprintf(out, len, "setpoint step to %+g rad at %g s", p->target_rad, p->start_s);
 		break;
 	case CFG_PROFILE_TRAPEZOID:
-		snprintf(out, len, "setpoint trapezoid to %+g rad from %g s over %g s (%g accelerating)",
+		snprintf(out, len,
+			 "setpoint trapezoid to %+g rad from %g s over %g s (%g accelerating)",
 			 p->target_rad, p->start_s, p->move_s, p->accel_fraction);
 		break;
 	case CFG_PROFILE_MINJERK:
@@ -309,10 +313,11 @@ static void residual_section(FILE *f, const struct report_run *r)
 		return;
 	fputs("<h2>Residual vibration after the move</h2>\n<p class=\"note\">", f);
 	shaper_text(&r->shaping, buf, sizeof(buf));
-	fprintf(f, "Rig gauge deflection from %.3f s (both commands at their final values) to "
-		   "%.3f s: RMS about the mean, and RMS in each coupled mode's band (Parseval "
-		   "on one unwindowed FFT; mode k's band runs half way to its neighbours, at "
-		   "most %.0f %% either side). Shaper: ",
+	fprintf(f,
+		"Rig gauge deflection from %.3f s (both commands at their final values) to "
+		"%.3f s: RMS about the mean, and RMS in each coupled mode's band (Parseval "
+		"on one unwindowed FFT; mode k's band runs half way to its neighbours, at "
+		"most %.0f %% either side). Shaper: ",
 		a->t0_s, a->t1_s, RUNMETRICS_BAND_REL * 100);
 	page_text(f, buf);
 	if (base) {
@@ -341,8 +346,9 @@ static void residual_section(FILE *f, const struct report_run *r)
 		residual_row(f, label, b->rms_m[j], b->mode_rms_m[j], a->n_modes, false,
 			     r->target_mode);
 		for (int k = 0; k < a->n_modes; k++)
-			ratio[k] = a->mode_rms_m[j][k] > 0 ? b->mode_rms_m[j][k] / a->mode_rms_m[j][k]
-							   : NAN;
+			ratio[k] = a->mode_rms_m[j][k] > 0
+				       ? b->mode_rms_m[j][k] / a->mode_rms_m[j][k]
+				       : NAN;
 		snprintf(label, sizeof(label), "gauge %d, baseline / this run", j + 1);
 		residual_row(f, label, a->rms_m[j] > 0 ? b->rms_m[j] / a->rms_m[j] : NAN, ratio,
 			     a->n_modes, true, r->target_mode);
@@ -393,12 +399,9 @@ static void observer_tables(FILE *f, const struct runmetrics *m)
 {
 	struct table t;
 	static const double scale[RM_ERRS] = {1e3, 1e3, 1e3, 1e3};
-	static const char *const heads[] = {"",
-					    "hub angle 1 (mrad)",
-					    "hub angle 2 (mrad)",
-					    "deflection 1 (mm)",
-					    "deflection 2 (mm)"};
-	static const char *const win_heads[] = {"window (s)",	      "hub angle 1 (mrad)",
+	static const char *const heads[] = {"", "hub angle 1 (mrad)", "hub angle 2 (mrad)",
+					    "deflection 1 (mm)", "deflection 2 (mm)"};
+	static const char *const win_heads[] = {"window (s)", "hub angle 1 (mrad)",
 						"hub angle 2 (mrad)", "deflection 1 (mm)",
 						"deflection 2 (mm)"};
 
@@ -605,7 +608,7 @@ static void sections(FILE *f, const struct report_run *r, const struct drawn *d)
 	if (r->est.have_estimate || r->est.have_truth)
 		estimator_section(f, r);
 	if (r->margins.valid)
-		margins_section(f, &r->margins);
+		report_margins_section(f, &r->margins);
 	spectrum_method(f, &r->m);
 	observer_tables(f, &r->m);
 	kinematics_section(f, r);

@@ -176,6 +176,16 @@ static void summary(const struct commission *c)
 			       c->exp[i].name, 1e3 * c->exp[i].rms_valid[0],
 			       1e3 * c->exp[i].rms_valid[1], 1e3 * c->exp[i].rms_file[0],
 			       1e3 * c->exp[i].rms_file[1]);
+	if (c->margins.valid) {
+		printf(
+		    "  the LQG designed on the identified model, margins at the plant inputs:\n");
+		for (int j = 0; j < LQG_NU; j++) {
+			const struct lqg_margin *m = &c->margins.in[j];
+
+			printf("    joint %d: gain up to x%.3g, phase %.1f deg, disk %.3f\n", j + 1,
+			       m->gm_up, m->pm_deg, m->disk_alpha);
+		}
+	}
 	if (c->confirm_ran && c->trk.ok)
 		for (int j = 0; j < CFG_JOINTS; j++) {
 			const struct tracking_joint *q = &c->trk.j[j];

@@ -43,12 +43,14 @@ commissioned() {
 		and .start.distance_start < .start.distance_file
 		and .experiments[3].held_back
 		and .experiments[3].rms_identified[1] < .experiments[3].rms_file[1]
+		and ([.margins.inputs[] | .gain_up > 1.3 and .phase_deg > 10 and .disk > 0.2] | all)
 		and ([.confirm.tracking.joints[] | .true_overshoot_pct <= 5 and .true_settling_time_s <= 2
 			and (.true_final_error_rad | fabs) <= 1e-3] | all)' --argjson np "${NP:-8}" "$d/commission.json" >/dev/null ||
 		fail "$d/commission.json: $(jq -c '{status, reason, confirm}' "$d/commission.json")"
 	for f in commissioned.yaml commission.json commission.html; do [ -s "$d/$f" ] || fail "$d: no $f"; done
 	grep -q 'gain_Nm_per_V: .*# identified: .* +- ' "$d/commissioned.yaml" || fail "$d: commissioned.yaml has no sigma"
 	grep -q 'Identified parameters' "$d/commission.html" || fail "$d: commission.html has no table"
+	grep -q 'Stability margins' "$d/commission.html" || fail "$d: commission.html has no margins"
 	# commissioned.yaml is a file flexrig loads, and drives the same rig
 	./flexrig check "$d/commissioned.yaml" >/dev/null || fail "$d: commissioned.yaml does not load"
 }
@@ -58,6 +60,7 @@ commissioned() {
 # x 1.05 ---------------------------------------------------------------------
 expect_exit 0 ./flexrig commission $F --out "$T/a" $PAY
 expect_out 'commissioned in'
+expect_out '^    joint 1: gain up to x[0-9.]*, phase [0-9.]* deg, disk 0\.[0-9]*$'
 expect_out 'meets the targets'
 commissioned "$T/a" 1 1 1
 expect_exit 0 ./flexrig commission $F --out "$T/b" --quiet $PAY --set backend.sim.ei_scale=0.9
@@ -94,6 +97,14 @@ expect_out 'viscous_Nms_per_rad and rig.drive\[0\].back_emf_Vs_per_rad are not i
 [ -e "$T/r/commissioned.yaml" ] && fail "a refused commissioning wrote commissioned.yaml"
 jq -e '.status == "refused" and (.reason | test("back_emf"))' "$T/r/commission.json" >/dev/null ||
 	fail "refused: $(jq -c '{status, reason}' "$T/r/commission.json")"
+
+# --- the controller designed on the identified model below the file's
+# minimum margin: no confirming step, exit 1, the margin named ------------
+expect_exit 1 ./flexrig commission $F --out "$T/mm" --quiet $PAY --set control.lqr.min_phase_margin_deg=60
+expect_out "no confirming step: the controller designed on the identified model is refused: the loop broken at joint 1's input has a phase margin of [0-9.]* deg .*below control.lqr.min_phase_margin_deg 60"
+[ -e "$T/mm/confirm" ] && fail "a refused design, yet a confirming step ran"
+jq -e '.status == "not confirmed" and (.margins.error | test("phase margin"))' "$T/mm/commission.json" >/dev/null ||
+	fail "refused design: $(jq -c '{status, margins}' "$T/mm/commission.json")"
 
 # --- no room for excitation: hub rates of 20 mrad/s at most ------------------
 expect_exit 78 ./flexrig commission $F --out "$T/n" --set 'safety.rate_limit_rad_per_s=[0.02, 0.02]'
