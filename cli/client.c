@@ -224,6 +224,7 @@ static json_t *exchange(int fd, json_t *req, const int *fds, int n, char *err, s
 		return NULL;
 	}
 	free(s);
+	errno = 0; /* EAGAIN below is this read's time-out, not an older call's */
 	if (client_read_line(fd, line, sizeof(line), pend, &pend_len) < 0) {
 		struct timeval tv;
 		socklen_t len = sizeof(tv);
