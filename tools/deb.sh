@@ -26,11 +26,15 @@ changelog() {
 		return 1
 	}
 	awk -v maint="$maint" '
+		# NEWS.md gives days only: versions of one day are a minute apart,
+		# the newest latest (dpkg and lintian want each entry newer than the
+		# one below it)
 		function close_entry() {
 			if (ver == "") return
-			cmd = "date -u -R -d " date " 2>/dev/null"
+			cmd = "date -u -R -d \"" date " 12:00 UTC " (n + 0) " minutes ago\" 2>/dev/null"
 			cmd | getline rfc
 			close(cmd)
+			n++
 			printf "\n -- %s  %s\n\n", maint, rfc
 		}
 		/^## / {
