@@ -40,31 +40,33 @@ jq -e '.status == 200' "$T/out" >/dev/null || fail "a plain GET /: $(cat "$T/out
 
 H="Host: 127.0.0.1:$port"
 tab=$(printf '\t')
-for req in "GET /metrics HTTP/1.1\r\n$H\r\nX-A: a\r\n b\r\n\r\n" \
+# answered REQ_JQ LABEL REQUEST...: each raw request's answer matches REQ_JQ
+answered() {
+	aw=$1 al=$2
+	shift 2
+	for req in "$@"; do
+		odd raw "$U" "$req"
+		jq -e "$aw" "$T/out" >/dev/null || {
+			echo "FAIL: $al: $req: $(head -c 300 "$T/out")"
+			nfail=$((nfail + 1))
+		}
+	done
+}
+answered '.status == 400 and .closed' folded \
+	"GET /metrics HTTP/1.1\r\n$H\r\nX-A: a\r\n b\r\n\r\n" \
 	"GET / HTTP/1.1\r\nX-A: a\r\n${tab}b c\r\n$H\r\n\r\n" \
 	"GET / HTTP/1.1\r\nHost: 127.0.0.1:\r\n $port\r\n\r\n" \
 	"GET / HTTP/1.1\r\nHost: evil.example\r\n x\r\n$H\r\n\r\n" \
 	"GET / HTTP/1.1\r\n$H\r\n \r\n\r\n" \
 	"GET / HTTP/1.1\n$H\nX-A: a\n b\n\n" \
 	"GET / HTTP/1.1\r\n X-A: a\r\n$H\r\n\r\n" \
-	"GET / HTTP/1.0\r\n$H\r\nX-A: a\r\n b\r\n\r\n"; do
-	odd raw "$U" "$req"
-	jq -e '.status == 400 and .closed' "$T/out" >/dev/null || {
-		echo "FAIL: folded: $req: $(cat "$T/out" | head -c 300)"
-		nfail=$((nfail + 1))
-	}
-done
+	"GET / HTTP/1.0\r\n$H\r\nX-A: a\r\n b\r\n\r\n"
 # no fold: spaces and tabs inside and after values, an empty value, a
 # cookie, bare LF
-for req in "GET /metrics HTTP/1.1\r\n$H\r\nX-A: a b${tab} \r\nX-B:\r\nX-C:${tab}c\r\n\r\n" \
+answered '.status == 200' "not folded" \
+	"GET /metrics HTTP/1.1\r\n$H\r\nX-A: a b${tab} \r\nX-B:\r\nX-C:${tab}c\r\n\r\n" \
 	"GET / HTTP/1.1\r\nCookie: a=1; b=2\r\nX-D: d\r\n$H\r\n\r\n" \
-	"GET / HTTP/1.1\n$H\nX-A: a\n\n"; do
-	odd raw "$U" "$req"
-	jq -e '.status == 200' "$T/out" >/dev/null || {
-		echo "FAIL: not folded: $req: $(cat "$T/out" | head -c 300)"
-		nfail=$((nfail + 1))
-	}
-done
+	"GET / HTTP/1.1\n$H\nX-A: a\n\n"
 
 odd loris "$U" 16
 jq -e '.ok == 40' "$T/out" >/dev/null || {
