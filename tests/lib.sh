@@ -103,7 +103,8 @@ fault_setup() {
 	if ldd ./flexrig | grep -q libasan; then
 		san=1
 		export ASAN_OPTIONS=verify_asan_link_order=0:detect_leaks=1:exitcode=99
-		export LSAN_OPTIONS=exitcode=98
+		# (a leak of libyaml's own on an out-of-memory path: tests/preload/lsan.supp)
+		export LSAN_OPTIONS=exitcode=98:suppressions=$(pwd -P)/tests/preload/lsan.supp:print_suppressions=0
 		export UBSAN_OPTIONS=print_stacktrace=1
 	fi
 }
