@@ -8,9 +8,7 @@
  * closes its record; no experiment starts after one.
  */
 #include <errno.h>
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,11 +17,9 @@
 #include <unistd.h>
 
 #include "analysis/commission.h"
+#include "analysis/runchild.h"
 #include "config/exitcode.h"
-#include "config/outfile.h"
 #include "hal/clock.h"
-
-extern char **environ;
 
 static volatile sig_atomic_t got_signal;
 static volatile pid_t child_pid;
@@ -48,32 +44,14 @@ static bool hardware(const struct cfg *c)
 
 static int spawn(const char *config, const char *dir, double rig_s, bool real, pid_t *pid)
 {
-	char log[CFG_PATH_MAX + 16], dur[64], clk[] = "loop.clock=real";
+	char dur[64], clk[] = "loop.clock=real";
 	char *argv[] = {"flexrig", "run", (char *)config, "--out", (char *)dir, "--quiet",
 			"--set",   dur,	  "--set",	  clk,	   NULL};
-	posix_spawn_file_actions_t fa;
-	int ret;
 
-	ret = outfile_mkdir_p(dir, NULL, 0);
-	if (ret)
-		return ret;
 	snprintf(dur, sizeof(dur), "loop.duration_s=%.17g", rig_s);
 	if (!real)
 		argv[8] = NULL; /* the file's own loop.clock */
-	snprintf(log, sizeof(log), "%s/run.log", dir);
-	ret = -posix_spawn_file_actions_init(&fa);
-	if (ret)
-		return ret;
-	ret = -posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-	if (!ret)
-		ret = -posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log,
-							O_WRONLY | O_CREAT | O_TRUNC, 0644);
-	if (!ret)
-		ret = -posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-	if (!ret)
-		ret = -posix_spawn(pid, "/proc/self/exe", &fa, NULL, argv, environ);
-	posix_spawn_file_actions_destroy(&fa);
-	return ret;
+	return run_child_spawn(argv, dir, pid);
 }
 
 /* New lines of DIR/run.csv since *@off, counted into *@rows. */

@@ -6,8 +6,6 @@
  * ends, with the progress on stderr.
  */
 #include <errno.h>
-#include <fcntl.h>
-#include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,21 +13,18 @@
 #include <unistd.h>
 
 #include "analysis/report.h"
+#include "analysis/runchild.h"
 #include "analysis/sweep.h"
 #include "analysis/sweep_internal.h"
-#include "config/outfile.h"
 #include "hal/clock.h"
 
-extern char **environ;
-
-/* posix_spawn `/proc/self/exe run FILE --out DIR --quiet --set ...` with output in DIR/run.log. */
+/* `flexrig run FILE --out DIR --quiet --set ...` as a child (run_child_spawn). */
 static int spawn_run(struct sweep *s, struct sweep_run *r)
 {
 	char kv[SWEEP_OVERRIDES_MAX][2][SWEEP_KV_LEN],
-	    sets[SWEEP_OVERRIDES_MAX][2 * SWEEP_KV_LEN + 10], log[CFG_PATH_MAX + 16];
+	    sets[SWEEP_OVERRIDES_MAX][2 * SWEEP_KV_LEN + 10];
 	char *argv[8 + 2 * SWEEP_OVERRIDES_MAX];
-	posix_spawn_file_actions_t fa;
-	int n = sweep_run_overrides(s, r, kv), a = 0, ret;
+	int n = sweep_run_overrides(s, r, kv), a = 0;
 
 	argv[a++] = "flexrig";
 	argv[a++] = "run";
@@ -43,24 +38,7 @@ static int spawn_run(struct sweep *s, struct sweep_run *r)
 		argv[a++] = sets[k];
 	}
 	argv[a] = NULL;
-	ret = outfile_mkdir_p(r->dir, NULL, 0);
-	if (ret)
-		return ret;
-	snprintf(log, sizeof(log), "%s/run.log", r->dir);
-	/* each action allocates: one not added would send the run's messages to ours */
-	ret = -posix_spawn_file_actions_init(&fa);
-	if (!ret)
-		ret =
-		    -posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-	if (!ret)
-		ret = -posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log,
-							O_WRONLY | O_CREAT | O_TRUNC, 0644);
-	if (!ret)
-		ret = -posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-	if (!ret)
-		ret = -posix_spawn(&r->pid, "/proc/self/exe", &fa, NULL, argv, environ);
-	posix_spawn_file_actions_destroy(&fa);
-	return ret;
+	return run_child_spawn(argv, r->dir, &r->pid);
 }
 
 static void progress(const struct sweep *s, int done, int running, int failed, double t0,
