@@ -245,23 +245,12 @@ static int judge(struct commission *c, const struct fit *f)
 	return 0;
 }
 
-/* RMS of @out - the record, as the bridges' scales at @x read it (fit_rig_gains). */
+/* RMS of @out - the record, as the bridges' scales at @x read it (fit_misfit). */
 static void rms(const struct fit *v, const double *out, const double *x, double r[FIT_SIGNALS])
 {
-	double g[FIT_SIGNALS];
+	double ss[FIT_SIGNALS];
 
-	fit_rig_gains(v, x, g);
-	for (int s = 0; s < FIT_SIGNALS; s++) {
-		double ss = 0;
-
-		for (size_t k = 0; k < v->rec.n; k++) {
-			double e =
-			    out[k * FIT_SIGNALS + s] - g[s] * v->rec.meas[k * FIT_SIGNALS + s];
-
-			ss += e * e;
-		}
-		r[s] = sqrt(ss / (double)v->rec.n);
-	}
+	fit_misfit(v, out, x, ss, r);
 }
 
 /* The held-back experiments replayed with the identified values and the file's.  Return: 0 or

@@ -258,26 +258,33 @@ void fit_rig_gains(const struct fit *f, const double *x, double g[FIT_SIGNALS])
 			g[f->p[j].gauge] = x[j] / f->p[j].x0;
 }
 
-/* RMS of model - rig per signal (the rig's record scaled by fit_rig_gains
- * at @x, NULL: the run's values), and the mean squared weighted residual. */
-static double errors(const struct fit *f, const double *out, const double *x,
-		     double rms[FIT_SIGNALS])
+void fit_misfit(const struct fit *f, const double *out, const double *x, double ss[FIT_SIGNALS],
+		double rms[FIT_SIGNALS])
 {
-	double cost = 0, g[FIT_SIGNALS];
+	double g[FIT_SIGNALS];
 
 	fit_rig_gains(f, x, g);
 	for (int s = 0; s < FIT_SIGNALS; s++) {
-		double ss = 0;
-
+		ss[s] = 0;
 		for (size_t k = 0; k < f->rec.n; k++) {
 			double e =
 			    out[k * FIT_SIGNALS + s] - g[s] * f->rec.meas[k * FIT_SIGNALS + s];
 
-			ss += e * e;
+			ss[s] += e * e;
 		}
-		rms[s] = sqrt(ss / (double)f->rec.n);
-		cost += ss / (f->scale[s] * f->scale[s]);
+		rms[s] = sqrt(ss[s] / (double)f->rec.n);
 	}
+}
+
+/* fit_misfit's RMS per signal, and the mean squared weighted residual. */
+static double errors(const struct fit *f, const double *out, const double *x,
+		     double rms[FIT_SIGNALS])
+{
+	double cost = 0, ss[FIT_SIGNALS];
+
+	fit_misfit(f, out, x, ss, rms);
+	for (int s = 0; s < FIT_SIGNALS; s++)
+		cost += ss[s] / (f->scale[s] * f->scale[s]);
 	return cost / (double)(f->rec.n * FIT_SIGNALS);
 }
 

@@ -150,6 +150,14 @@ bool fit_param_vanished(const struct fit_param *p);
 void fit_rig_gains(const struct fit *f, const double *x, double g[FIT_SIGNALS]);
 
 /*
+ * fit_misfit - each signal's sum of squares of @out (the model's, per
+ * tick and signal) minus the record as fit_rig_gains at @x reads it, into
+ * @ss, and its RMS over the record's ticks into @rms.  Context: any.
+ */
+void fit_misfit(const struct fit *f, const double *out, const double *x, double ss[FIT_SIGNALS],
+		double rms[FIT_SIGNALS]);
+
+/*
  * fit_replay - the observer over the record with parameter values @x
  * (NULL: the run's), exactly as daemon/loop.c steps it: started at the
  * measured hub angles at tick 0, rates and modes 0, stepped each tick
