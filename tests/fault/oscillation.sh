@@ -33,11 +33,14 @@ expect_exit 0 ./flexrig run config/paper-pid.yaml --out "$T/chatter0" --quiet --
 	$CHATTER --set safety.oscillation_s=0
 jq -e '.end_reason == "completed"' "$T/chatter0/summary.json" >/dev/null || fail "chatter0 did not complete"
 
-# the LQR with the weights the preset had before its prefilter and roll-off
+# the LQR with the weights the preset had before its prefilter and roll-off,
+# all of them named so that a change of the preset leaves this loop as it was
 # (its gain margin at joint 1 x1.2; docs/closed-loop.md, "Robustness"),
 # on drives 16 % stronger than its design: the tips ring at 1.5 Hz, the
 # gauges read a few mm
-FRAGILE="--set control.lqr.volts_rate_V_per_s=[0.15,0.15] --set control.lqr.integral_rad_s=[0.01,0.01]
+FRAGILE="--set control.lqr.angle_rad=[0.015,0.012] --set control.lqr.hub_rate_rad_per_s=[0.04,0.04]
+--set control.lqr.tip_deflection_m=[0.002,0.002] --set control.lqr.tip_rate_m_per_s=[0.02,0.02]
+--set control.lqr.volts_rate_V_per_s=[0.15,0.15] --set control.lqr.integral_rad_s=[0.01,0.01]
 --set control.lqr.integral_band_rad=0.005 --set control.lqr.prefilter_s=0"
 tripped ring "oscillation: link 1's estimated tip swung beyond \+/-10 mm 6 times within 2 s" \
 	config/paper-lqr.yaml $FRAGILE --set backend.sim.drive_gain_scale=1.16
